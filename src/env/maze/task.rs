@@ -1,0 +1,97 @@
+//! Maze tasks: where an episode starts, where the goal is, and how it is rewarded.
+//!
+//! Two kinds are provided: SiMPL's (fixed start, success radius 1.0, terminate on success,
+//! horizon 2000) and D4RL maze2d's (random free-cell start, radius 0.5, never terminates,
+//! the dataset's horizons).
+
+use serde::{Deserialize, Serialize};
+
+use super::layout::Layout;
+
+/// Where an episode starts, before the reset noise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Start {
+    /// A fixed point in qpos coordinates.
+    Point([f64; 2]),
+    /// A uniformly chosen free cell of the layout (D4RL's reset).
+    AnyFreeCell,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reward {
+    /// 1 within the success radius, else 0.
+    Sparse,
+    /// exp(−distance).
+    Dense,
+}
+
+/// A maze task. Coordinates are qpos coordinates (≈ grid indices).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MazeTask {
+    pub start: Start,
+    /// Half-width of the uniform noise added to the start position.
+    pub start_noise: f64,
+    /// Standard deviation of the Gaussian initial velocity.
+    pub velocity_noise: f64,
+    pub goal: [f64; 2],
+    pub success_radius: f64,
+    pub terminate_on_success: bool,
+    /// Low-level steps before truncation.
+    pub horizon: usize,
+    pub reward: Reward,
+}
+
+/// SiMPL's start for every maze task.
+pub const SIMPL_START: [f64; 2] = [10.0, 10.0];
+
+impl MazeTask {
+    /// SiMPL's task (`simpl/env/maze`): start (10, 10), sparse reward within 1.0, terminate.
+    pub fn simpl(goal: [f64; 2]) -> Self {
+        MazeTask {
+            start: Start::Point(SIMPL_START),
+            start_noise: 0.1,
+            velocity_noise: 0.1,
+            goal,
+            success_radius: 1.0,
+            terminate_on_success: true,
+            horizon: 2000,
+            reward: Reward::Sparse,
+        }
+    }
+
+    /// D4RL maze2d's v1 task on a named layout: the `G` cell as goal, random free-cell starts,
+    /// radius 0.5, no termination, the layout's v1 horizon.
+    pub fn d4rl(layout: &Layout) -> Option<Self> {
+        let (r, c) = layout.goal_cell()?;
+        let horizon = match layout.name() {
+            "umaze" | "umaze-eval" => 300,
+            "medium" | "medium-eval" => 600,
+            "large" | "large-eval" => 800,
+            "open" => 150,
+            _ => 1000,
+        };
+        Some(MazeTask {
+            start: Start::AnyFreeCell,
+            start_noise: 0.1,
+            velocity_noise: 0.1,
+            goal: [r as f64, c as f64],
+            success_radius: 0.5,
+            terminate_on_success: false,
+            horizon,
+            reward: Reward::Sparse,
+        })
+    }
+
+    pub fn distance(&self, pos: &[f64]) -> f64 {
+        (pos[0] - self.goal[0]).hypot(pos[1] - self.goal[1])
+    }
+
+    pub fn reward(&self, distance: f64) -> f64 {
+        match self.reward {
+            Reward::Sparse => f64::from(u8::from(distance <= self.success_radius)),
+            Reward::Dense => (-distance).exp(),
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! The environment API every algorithm is written against, shaped like gymnasium's.
+//!
+//! An `Env` is a physics scene plus a task (reset distribution, observation, reward,
+//! termination). MuJoCo environments and the lightweight simulators implement the same
+//! trait, so any policy runs on either and their fidelity can be compared.
+
+pub mod maze;
+mod space;
+
+pub use space::BoxSpace;
+
+use crate::mujoco::MujocoError;
+
+/// Why an episode was cut short without reaching a terminal state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Truncation {
+    /// The task's horizon was reached.
+    TimeLimit,
+    /// The physics engine reported a condition that makes further steps unreliable.
+    Physics(String),
+}
+
+/// Side information of a step or reset.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Info {
+    /// The task's success predicate at this step.
+    pub success: bool,
+    /// Distance to the goal, where the task has one.
+    pub goal_distance: Option<f64>,
+    /// Set when `truncated` is true: the reason.
+    pub truncation: Option<Truncation>,
+    /// Low-level steps taken in this episode so far.
+    pub elapsed_steps: usize,
+}
+
+/// The result of one `step`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    pub obs: Vec<f64>,
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub info: Info,
+}
+
+impl Step {
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error("action has {found} values, the action space has {expected}")]
+    ActionLength { expected: usize, found: usize },
+    #[error("action[{index}] is {value}: actions must be finite")]
+    NonFiniteAction { index: usize, value: f64 },
+    #[error("step called on a finished episode (terminated or truncated); call reset first")]
+    EpisodeOver,
+    #[error("step called before reset")]
+    NotReset,
+    #[error("physics became invalid at step {step}: {source}")]
+    Physics {
+        step: usize,
+        #[source]
+        source: MujocoError,
+    },
+    #[error(transparent)]
+    Mujoco(#[from] MujocoError),
+    #[error("invalid environment configuration: {0}")]
+    Config(String),
+}
+
+/// A gymnasium-style environment.
+pub trait Env: Send {
+    fn observation_space(&self) -> &BoxSpace;
+    fn action_space(&self) -> &BoxSpace;
+    /// Starts an episode. `Some(seed)` reseeds the environment's random stream; `None`
+    /// continues it.
+    fn reset(&mut self, seed: Option<u64>) -> Result<(Vec<f64>, Info), EnvError>;
+    fn step(&mut self, action: &[f64]) -> Result<Step, EnvError>;
+}
+
+/// Rejects actions of the wrong length or with non-finite entries.
+pub fn check_action(space: &BoxSpace, action: &[f64]) -> Result<(), EnvError> {
+    if action.len() != space.dim() {
+        return Err(EnvError::ActionLength {
+            expected: space.dim(),
+            found: action.len(),
+        });
+    }
+    match action.iter().position(|a| !a.is_finite()) {
+        Some(index) => Err(EnvError::NonFiniteAction {
+            index,
+            value: action[index],
+        }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,133 @@
+//! The expert stage: the waypoint expert rolled out in the MuJoCo point maze on a goal list,
+//! in parallel, one episode per (goal, repeat), each seeded from (seed, goal, repeat).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::preset::ExpertStage;
+use crate::env::maze::{Layout, MazeTask, PointMazeEnv, point_maze_model};
+use crate::env::{Env, EnvError};
+use crate::planner::waypoint::WaypointExpert;
+
+/// One expert episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExpertEpisode {
+    pub goal_index: usize,
+    pub goal_x: f64,
+    pub goal_y: f64,
+    pub repeat: usize,
+    pub success: bool,
+    pub steps: usize,
+    pub final_distance: f64,
+    pub wall_contact_steps: usize,
+}
+
+/// All episodes of the stage plus throughput.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExpertReport {
+    pub episodes: Vec<ExpertEpisode>,
+    pub total_steps: usize,
+    pub seconds: f64,
+    pub steps_per_second: f64,
+    pub threads: usize,
+}
+
+impl ExpertReport {
+    pub fn success_rate(&self) -> f64 {
+        let n = self.episodes.len().max(1) as f64;
+        self.episodes.iter().filter(|e| e.success).count() as f64 / n
+    }
+}
+
+/// Seed of episode (goal, repeat) of a run seeded with `seed`.
+fn episode_seed(seed: u64, goal: usize, repeat: usize) -> u64 {
+    seed.wrapping_mul(1_000_003)
+        .wrapping_add((goal as u64) << 20)
+        .wrapping_add(repeat as u64)
+}
+
+/// Runs one expert episode to termination or the horizon.
+pub fn expert_episode(
+    env: &mut PointMazeEnv,
+    expert: &mut WaypointExpert,
+    seed: u64,
+) -> Result<(bool, usize, f64, usize), EnvError> {
+    expert.reset();
+    let goal = env.task().goal;
+    let (mut obs, _) = env.reset(Some(seed))?;
+    let mut steps = 0;
+    let mut wall_steps = 0;
+    let info = loop {
+        let (action, _) = expert.act(&obs, goal);
+        let step = env.step(&action)?;
+        steps += 1;
+        wall_steps += usize::from(env.scene().touches_wall());
+        if step.done() {
+            break step.info;
+        }
+        obs = step.obs;
+    };
+    Ok((
+        info.success,
+        steps,
+        info.goal_distance.unwrap_or(f64::NAN),
+        wall_steps,
+    ))
+}
+
+pub fn run_expert_stage(stage: &ExpertStage, seed: u64) -> Result<ExpertReport, EnvError> {
+    let layout =
+        Arc::new(Layout::named(&stage.layout).map_err(|e| EnvError::Config(e.to_string()))?);
+    let model = point_maze_model(&layout)?;
+    let goals = stage.goals.goals();
+    let jobs: Vec<(usize, usize)> = (0..goals.len())
+        .flat_map(|g| (0..stage.episodes_per_goal).map(move |r| (g, r)))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(stage.threads)
+        .build()
+        .map_err(|e| EnvError::Config(format!("thread pool: {e}")))?;
+    let bar = ProgressBar::new(jobs.len() as u64).with_style(
+        ProgressStyle::with_template("expert {bar:30} {pos}/{len} episodes {elapsed}")
+            .expect("static template"),
+    );
+    let start = Instant::now();
+    let episodes: Result<Vec<ExpertEpisode>, EnvError> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(g, r)| {
+                let task = MazeTask::simpl(goals[g]);
+                let mut env = PointMazeEnv::with_model(model.clone(), layout.clone(), task)?;
+                let s = episode_seed(seed, g, r);
+                let mut expert = WaypointExpert::new((*layout).clone(), stage.waypoint.clone(), s);
+                let (success, steps, final_distance, wall_contact_steps) =
+                    expert_episode(&mut env, &mut expert, s)?;
+                bar.inc(1);
+                Ok(ExpertEpisode {
+                    goal_index: g,
+                    goal_x: goals[g][0],
+                    goal_y: goals[g][1],
+                    repeat: r,
+                    success,
+                    steps,
+                    final_distance,
+                    wall_contact_steps,
+                })
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let episodes = episodes?;
+    let seconds = start.elapsed().as_secs_f64();
+    let total_steps = episodes.iter().map(|e| e.steps).sum();
+    Ok(ExpertReport {
+        steps_per_second: total_steps as f64 / seconds.max(1e-9),
+        total_steps,
+        seconds,
+        threads: pool.current_num_threads(),
+        episodes,
+    })
+}

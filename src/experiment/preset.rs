@@ -1,0 +1,185 @@
+//! Presets: TOML files in `presets/` holding every tunable of a run.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::maze::GoalSet;
+use crate::planner::waypoint::WaypointConfig;
+
+#[derive(Debug, thiserror::Error)]
+pub enum PresetError {
+    #[error("preset {name:?} not found (looked for {path}); available: {available}")]
+    NotFound {
+        name: String,
+        path: PathBuf,
+        available: String,
+    },
+    #[error("cannot read preset {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("preset {path} is invalid: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("preset {path}: field `{field}` {problem}")]
+    Value {
+        path: PathBuf,
+        field: &'static str,
+        problem: String,
+    },
+}
+
+/// The expert-rollout stage: the D4RL waypoint expert on a goal list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExpertStage {
+    pub layout: String,
+    pub goals: GoalSet,
+    pub episodes_per_goal: usize,
+    /// Worker threads for the rollouts; 0 uses every core.
+    pub threads: usize,
+    pub waypoint: WaypointConfig,
+}
+
+impl Default for ExpertStage {
+    fn default() -> Self {
+        ExpertStage {
+            layout: "simpl-seed0".into(),
+            goals: GoalSet::Target,
+            episodes_per_goal: 1,
+            threads: 0,
+            waypoint: WaypointConfig::default(),
+        }
+    }
+}
+
+/// A whole run's configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Preset {
+    pub name: String,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub expert: ExpertStage,
+}
+
+/// Where named presets live: `presets/` of the crate.
+pub fn presets_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("presets")
+}
+
+impl Preset {
+    /// Loads a preset from a path, or by name from `presets/<name>.toml`.
+    pub fn load(name_or_path: &str) -> Result<Self, PresetError> {
+        let as_path = Path::new(name_or_path);
+        let path = if as_path.extension().is_some_and(|e| e == "toml") || as_path.is_file() {
+            as_path.to_path_buf()
+        } else {
+            presets_dir().join(format!("{name_or_path}.toml"))
+        };
+        if !path.is_file() {
+            return Err(PresetError::NotFound {
+                name: name_or_path.into(),
+                path,
+                available: available_presets().join(", "),
+            });
+        }
+        let text = std::fs::read_to_string(&path).map_err(|source| PresetError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        Self::parse(&text, &path)
+    }
+
+    /// Parses TOML text; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, PresetError> {
+        let preset: Preset = toml::from_str(text).map_err(|e| PresetError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        preset.validate(path)?;
+        Ok(preset)
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), PresetError> {
+        let bad = |field, problem: String| PresetError::Value {
+            path: path.to_path_buf(),
+            field,
+            problem,
+        };
+        if self.expert.episodes_per_goal == 0 {
+            return Err(bad("expert.episodes_per_goal", "must be at least 1".into()));
+        }
+        if let Err(e) = crate::env::maze::Layout::named(&self.expert.layout) {
+            return Err(bad("expert.layout", e.to_string()));
+        }
+        let wp = &self.expert.waypoint;
+        for (field, v) in [
+            ("expert.waypoint.p_gain", wp.p_gain),
+            ("expert.waypoint.d_gain", wp.d_gain),
+            ("expert.waypoint.waypoint_radius", wp.waypoint_radius),
+            ("expert.waypoint.velocity_threshold", wp.velocity_threshold),
+            ("expert.waypoint.jitter", wp.jitter),
+        ] {
+            if !v.is_finite() {
+                return Err(bad(field, format!("must be finite, got {v}")));
+            }
+        }
+        if wp.waypoint_radius <= 0.0 {
+            return Err(bad(
+                "expert.waypoint.waypoint_radius",
+                format!("must be positive, got {}", wp.waypoint_radius),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn available_presets() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(presets_dir())
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let p = e.path();
+            if p.extension()? != "toml" {
+                return None;
+            }
+            Some(p.file_stem()?.to_string_lossy().into_owned())
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bundled_presets_parse() {
+        for name in available_presets() {
+            Preset::load(&name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+        assert!(available_presets().contains(&"maze-quick".to_string()));
+    }
+
+    #[test]
+    fn bad_presets_name_the_problem() {
+        let p = Path::new("x.toml");
+        let unknown = Preset::parse("name = \"a\"\nsed = 1\n", p).unwrap_err();
+        assert!(unknown.to_string().contains("sed"), "{unknown}");
+        let zero = Preset::parse("name = \"a\"\n[expert]\nepisodes_per_goal = 0\n", p).unwrap_err();
+        assert!(
+            zero.to_string().contains("expert.episodes_per_goal"),
+            "{zero}"
+        );
+        let layout = Preset::parse("name = \"a\"\n[expert]\nlayout = \"mars\"\n", p).unwrap_err();
+        assert!(layout.to_string().contains("mars"), "{layout}");
+        let missing = Preset::load("no-such-preset").unwrap_err();
+        assert!(missing.to_string().contains("maze-quick"), "{missing}");
+    }
+}

@@ -1,0 +1,136 @@
+//! Run directories: `runs/<name>/` with the resolved config, metrics and a report.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::expert::ExpertReport;
+use super::preset::Preset;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot serialise the resolved config: {0}")]
+    Serialise(String),
+}
+
+/// A run's output folder.
+pub struct RunDir {
+    root: PathBuf,
+}
+
+fn write(path: &Path, text: &str) -> Result<(), RunDirError> {
+    std::fs::write(path, text).map_err(|source| RunDirError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The git revision of the working tree, if it is a checkout.
+pub fn git_revision() -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+impl RunDir {
+    /// Creates `<base>/<preset name>/` and writes the resolved config with the revision.
+    pub fn create(base: &Path, preset: &Preset) -> Result<Self, RunDirError> {
+        let root = base.join(&preset.name);
+        std::fs::create_dir_all(&root).map_err(|source| RunDirError::Io {
+            path: root.clone(),
+            source,
+        })?;
+        let config =
+            toml::to_string_pretty(preset).map_err(|e| RunDirError::Serialise(e.to_string()))?;
+        let header = format!(
+            "# resolved config of run {:?}\n# git revision: {}\n# simpl {}\n",
+            preset.name,
+            git_revision().unwrap_or_else(|| "unknown".into()),
+            env!("CARGO_PKG_VERSION")
+        );
+        write(&root.join("config.toml"), &(header + &config))?;
+        Ok(RunDir { root })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.root
+    }
+
+    /// Writes `expert.csv` (one row per episode), `expert.json` and `report.md`.
+    pub fn write_expert(&self, report: &ExpertReport) -> Result<(), RunDirError> {
+        let mut csv = String::from(
+            "goal_index,goal_x,goal_y,repeat,success,steps,final_distance,wall_contact_steps\n",
+        );
+        for e in &report.episodes {
+            writeln!(
+                csv,
+                "{},{},{},{},{},{},{:.6},{}",
+                e.goal_index,
+                e.goal_x,
+                e.goal_y,
+                e.repeat,
+                u8::from(e.success),
+                e.steps,
+                e.final_distance,
+                e.wall_contact_steps
+            )
+            .expect("String write");
+        }
+        write(&self.root.join("expert.csv"), &csv)?;
+        let json = serde_json::to_string_pretty(report)
+            .map_err(|e| RunDirError::Serialise(e.to_string()))?;
+        write(&self.root.join("expert.json"), &json)?;
+        write(&self.root.join("report.md"), &expert_markdown(report))
+    }
+}
+
+/// The human-readable summary: success and steps per goal.
+pub fn expert_markdown(report: &ExpertReport) -> String {
+    let mut md = String::from("# Waypoint expert on the SiMPL maze\n\n");
+    writeln!(
+        md,
+        "Success {:.1}% over {} episodes; {} env steps in {:.2} s = {:.0} steps/s on {} threads.\n",
+        100.0 * report.success_rate(),
+        report.episodes.len(),
+        report.total_steps,
+        report.seconds,
+        report.steps_per_second,
+        report.threads
+    )
+    .expect("String write");
+    md.push_str("| goal | (x, y) | success | mean steps |\n|---|---|---|---|\n");
+    let n_goals = report
+        .episodes
+        .iter()
+        .map(|e| e.goal_index + 1)
+        .max()
+        .unwrap_or(0);
+    for g in 0..n_goals {
+        let eps: Vec<_> = report
+            .episodes
+            .iter()
+            .filter(|e| e.goal_index == g)
+            .collect();
+        let wins = eps.iter().filter(|e| e.success).count();
+        let mean = eps.iter().map(|e| e.steps as f64).sum::<f64>() / eps.len().max(1) as f64;
+        writeln!(
+            md,
+            "| {g} | ({}, {}) | {wins}/{} | {mean:.0} |",
+            eps[0].goal_x,
+            eps[0].goal_y,
+            eps.len()
+        )
+        .expect("String write");
+    }
+    md
+}

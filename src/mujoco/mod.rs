@@ -1,0 +1,20 @@
+//! The crate's only `unsafe` boundary: a safe layer over MuJoCo 2.2.2's C API.
+//!
+//! A `Model` is compiled once and shared read-only (`Arc<Model>`); each worker owns a `Data`.
+//! MuJoCo's error hook unwinds back into Rust (see `error`), so the engine never calls
+//! `exit()`, and every step checks the warning counters.
+
+mod data;
+mod error;
+mod ffi;
+mod model;
+
+pub use data::{Contact, Data};
+pub use error::{MujocoError, Warning};
+pub use model::{GeomType, Integrator, JointType, Model, ObjKind};
+
+/// The linked library's version (e.g. 222 for 2.2.2).
+pub fn version() -> i32 {
+    // SAFETY: no arguments, no state.
+    unsafe { ffi::mj_version() }
+}

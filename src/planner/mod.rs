@@ -1,0 +1,3 @@
+//! Expert planners that drive the environments to generate data.
+
+pub mod waypoint;
