@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 use simpl::env::maze::GoalSet;
+use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
 use simpl::experiment::{ExpertStage, Preset, RunDir, run_expert_stage};
 use simpl::nn::{Backend, DevicePreference, select_device};
 
@@ -44,6 +45,22 @@ enum Command {
         episodes: usize,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// 0 = every core.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+    /// Compare the MuJoCo point maze with the lightweight simulator (JSON, CSV, plots, report).
+    Fidelity {
+        #[arg(long, default_value = "runs/fidelity")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Random start cells besides SiMPL's start.
+        #[arg(long, default_value_t = 4)]
+        starts: usize,
+        /// Steps of each open-loop sequence.
+        #[arg(long, default_value_t = 500)]
+        steps: usize,
         /// 0 = every core.
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -96,6 +113,25 @@ fn main() -> Result<()> {
             };
             let report = run_expert_stage(&stage, seed)?;
             print_expert(&report);
+        }
+        Command::Fidelity {
+            out,
+            seed,
+            starts,
+            steps,
+            threads,
+        } => {
+            let config = FidelityConfig {
+                seed,
+                random_starts: starts,
+                open_loop_steps: steps,
+                threads,
+                ..FidelityConfig::default()
+            };
+            let report = run_fidelity(&config)?;
+            write_report(&out, &report)?;
+            println!("{}", std::fs::read_to_string(out.join("report.md"))?);
+            println!("results in {}", out.display());
         }
         Command::Info { device } => {
             println!("MuJoCo {}", simpl::mujoco::version());

@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use simpl::env::maze::{
-    GoalSet, Layout, MazeTask, PARTICLE_OFFSET, PointMazeEnv, Start, point_maze_model,
-    point_maze_xml,
+    GoalSet, Layout, MazeTask, PARTICLE_OFFSET, PointMassPhysics, PointMazeEnv, Start,
+    point_maze_model, point_maze_xml,
 };
 use simpl::env::{Env, EnvError, Truncation};
 use simpl::mujoco::{GeomType, Integrator, JointType, Model, ObjKind};

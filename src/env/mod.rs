@@ -4,9 +4,12 @@
 //! termination). MuJoCo environments and the lightweight simulators implement the same
 //! trait, so any policy runs on either and their fidelity can be compared.
 
+mod episode;
+pub mod light;
 pub mod maze;
 mod space;
 
+pub use episode::{EpisodeClock, Outcome};
 pub use space::BoxSpace;
 
 use crate::mujoco::MujocoError;

@@ -9,7 +9,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::preset::ExpertStage;
-use crate::env::maze::{Layout, MazeTask, PointMazeEnv, point_maze_model};
+use crate::env::maze::{
+    Layout, MazeEnv, MazeTask, PointMassPhysics, PointMazeEnv, point_maze_model,
+};
 use crate::env::{Env, EnvError};
 use crate::planner::waypoint::WaypointExpert;
 
@@ -50,9 +52,9 @@ fn episode_seed(seed: u64, goal: usize, repeat: usize) -> u64 {
         .wrapping_add(repeat as u64)
 }
 
-/// Runs one expert episode to termination or the horizon.
-pub fn expert_episode(
-    env: &mut PointMazeEnv,
+/// Runs one expert episode to termination or the horizon, on either physics.
+pub fn expert_episode<P: PointMassPhysics>(
+    env: &mut MazeEnv<P>,
     expert: &mut WaypointExpert,
     seed: u64,
 ) -> Result<(bool, usize, f64, usize), EnvError> {

@@ -1,6 +1,8 @@
 //! Runs: presets, the pipeline stages, run directories and reports.
 
 pub mod expert;
+pub mod fidelity;
+pub mod plot;
 pub mod preset;
 pub mod run_dir;
 

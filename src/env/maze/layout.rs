@@ -11,8 +11,10 @@ use std::fmt;
 pub enum Cell {
     Wall,
     Free,
-    /// A free cell marked `G`: the fixed goal of D4RL's maze2d tasks.
+    /// A free cell marked `G`: a goal cell (maze2d's fixed goal, antmaze's goal candidates).
     Goal,
+    /// A free cell marked `R`: the start (reset) cell, placed at the origin in the ant maze.
+    Start,
 }
 
 impl Cell {
@@ -35,7 +37,7 @@ pub enum LayoutError {
         found: usize,
     },
     #[error(
-        "layout {name}: unknown character {ch:?} at row {row}, column {col} (expected '#', 'O' or 'G')"
+        "layout {name}: unknown character {ch:?} at row {row}, column {col} (expected '#', 'O', 'G' or 'R')"
     )]
     UnknownChar {
         name: String,
@@ -83,8 +85,46 @@ const D4RL_LAYOUTS: [(&str, &str); 8] = [
     ("open", "#######\\#OOOOO#\\#OOGOO#\\#OOOOO#\\#######"),
 ];
 
+/// D4RL antmaze layouts (`d4rl/locomotion/maze_env.py`): `R` start, `G` goal cells.
+const ANT_LAYOUTS: [(&str, &str); 10] = [
+    ("ant-umaze", "#####\\#ROO#\\###O#\\#GOO#\\#####"),
+    ("ant-umaze-eval", "#####\\#OOR#\\#O###\\#OOG#\\#####"),
+    (
+        "ant-big",
+        "########\\#RO##OO#\\#OO#OOG#\\##OOO###\\#OO#OOO#\\#G#OO#O#\\#OOO#GO#\\########",
+    ),
+    (
+        "ant-big-test",
+        "########\\#RO##OO#\\#OO#OOO#\\##OOO###\\#OO#OOO#\\#O#OO#O#\\#OOO#OG#\\########",
+    ),
+    (
+        "ant-big-eval",
+        "########\\#ROOOOG#\\#O#O##O#\\#OOOO#O#\\###OO###\\#GOOOOO#\\#OO##GO#\\########",
+    ),
+    (
+        "ant-big-eval-test",
+        "########\\#ROOOOG#\\#O#O##O#\\#OOOO#O#\\###OO###\\#OOOOOO#\\#OO##OO#\\########",
+    ),
+    (
+        "ant-hardest",
+        "############\\#ROOO#GOOOO#\\#O##O#O#O#O#\\#OOOOGO#OOG#\\#O####O###O#\\#OG#O#OOOOO#\\##O#O#O#O###\\#OO#GOG#OGO#\\############",
+    ),
+    (
+        "ant-hardest-test",
+        "############\\#ROOO#OOOOO#\\#O##O#O#O#O#\\#OOOOOO#OOO#\\#O####O###O#\\#OO#O#OOOOO#\\##O#O#O#O###\\#OO#OOO#OGO#\\############",
+    ),
+    (
+        "ant-hardest-eval",
+        "############\\#RO#GOO#OGO#\\##O###O#O#O#\\#OO#O#GOOOO#\\#O##O#OO##O#\\#GOOOOO#OOO#\\#O##O#O#O###\\#OOOG#GOOOG#\\############",
+    ),
+    (
+        "ant-hardest-eval-test",
+        "############\\#RO#OOO#OGO#\\##O###O#O#O#\\#OO#O#OOOOO#\\#O##O#OO##O#\\#OOOOOO#OOO#\\#O##O#O#O###\\#OOOO#OOOOO#\\############",
+    ),
+];
+
 /// Names accepted by `Layout::named`.
-pub const LAYOUT_NAMES: [&str; 9] = [
+pub const LAYOUT_NAMES: [&str; 19] = [
     "simpl-seed0",
     "umaze",
     "umaze-eval",
@@ -94,10 +134,20 @@ pub const LAYOUT_NAMES: [&str; 9] = [
     "large-eval",
     "small",
     "open",
+    "ant-umaze",
+    "ant-umaze-eval",
+    "ant-big",
+    "ant-big-test",
+    "ant-big-eval",
+    "ant-big-eval-test",
+    "ant-hardest",
+    "ant-hardest-test",
+    "ant-hardest-eval",
+    "ant-hardest-eval-test",
 ];
 
 impl Layout {
-    /// Parses rows of `#` (wall), `O` (free) and `G` (goal), separated by newlines or by
+    /// Parses rows of `#` (wall), `O` (free), `G` (goal) and `R` (start), separated by newlines or by
     /// D4RL's backslash. Blank lines and surrounding whitespace are ignored.
     pub fn parse(name: &str, text: &str) -> Result<Self, LayoutError> {
         let rows: Vec<&str> = text
@@ -125,6 +175,7 @@ impl Layout {
                     '#' => Cell::Wall,
                     'O' => Cell::Free,
                     'G' => Cell::Goal,
+                    'R' => Cell::Start,
                     _ => {
                         return Err(LayoutError::UnknownChar {
                             name: name.into(),
@@ -151,6 +202,7 @@ impl Layout {
         }
         D4RL_LAYOUTS
             .iter()
+            .chain(ANT_LAYOUTS.iter())
             .find(|(n, _)| *n == name)
             .map(|(n, text)| Self::parse(n, text))
             .unwrap_or_else(|| Err(LayoutError::UnknownName(name.into())))
@@ -193,9 +245,21 @@ impl Layout {
         self.cells_where(Cell::is_free).collect()
     }
 
-    /// The `G` cell, if the layout has one.
+    /// The first `G` cell, if the layout has one.
     pub fn goal_cell(&self) -> Option<(usize, usize)> {
-        self.cells_where(|c| c == Cell::Goal).next()
+        self.goal_cells().first().copied()
+    }
+
+    /// Every `G` cell, row-major.
+    pub fn goal_cells(&self) -> Vec<(usize, usize)> {
+        self.cells_where(|c| c == Cell::Goal).collect()
+    }
+
+    /// The `R` cell, or else the first free cell.
+    pub fn start_cell(&self) -> Option<(usize, usize)> {
+        self.cells_where(|c| c == Cell::Start)
+            .next()
+            .or_else(|| self.cells_where(Cell::is_free).next())
     }
 
     fn cells_where(&self, pred: fn(Cell) -> bool) -> impl Iterator<Item = (usize, usize)> + '_ {
@@ -264,6 +328,7 @@ impl fmt::Display for Layout {
                     Cell::Wall => '#',
                     Cell::Free => 'O',
                     Cell::Goal => 'G',
+                    Cell::Start => 'R',
                 })
                 .collect();
             writeln!(f, "{row}")?;

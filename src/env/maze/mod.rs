@@ -1,14 +1,22 @@
-//! Mazes: layouts, goal lists, tasks and the MuJoCo point maze.
+//! Mazes: layouts, goal lists, tasks, the MuJoCo point maze and the ant maze.
 
+mod ant;
+mod env;
 mod goals;
 mod layout;
 mod point;
 mod task;
+mod walls;
 
+pub use ant::{
+    ANT_ACTION_DIM, ANT_CELL_SIZE, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, AntGoal,
+    AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_xml,
+};
+pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
 pub use goals::GoalSet;
 pub use layout::{Cell, LAYOUT_NAMES, Layout, LayoutError};
 pub use point::{
-    PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, VELOCITY_LIMIT, WALL_HALF_SIZE,
-    point_maze_model, point_maze_xml,
+    PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, WALL_HALF_SIZE, point_maze_model,
+    point_maze_xml,
 };
 pub use task::{MazeTask, Reward, SIMPL_START, Start};

@@ -1,0 +1,97 @@
+<!--
+  simpl Franka Kitchen: oven (4 knobs coupled to 4 burner slides) and range hood.
+  Source: shared/reference/environments.md §1.4 (frames, sizes, masses, joint table, equalities).
+  Units: m, rad, kg. Included by scene.xml (uses its kitchen classes). Joint order here gives
+  qpos 9..16: knob_Joint_1, burner_Joint_1, knob_Joint_2, burner_Joint_2, ..., burner_Joint_4.
+
+  Knob/burner mapping (§1.4): the robot looks along +y, x < 0 is its left.
+    knob 1: lower row (z 2.226), right column (x -0.133) -> burner 1 front right (0.221, 0.339)
+    knob 2: lower row, left column (x -0.256)            -> burner 2 front left  (-0.225, 0.339) "bottom burner"
+    knob 3: upper row (z 2.340), right column             -> burner 3 back right  (0.219, 0.780)
+    knob 4: upper row, left column                        -> burner 4 back left   (-0.222, 0.780) "top burner"
+  The knobs sit on the front face of the hood box (y 0.675) and face -y.
+-->
+<mujoco model="kitchen_oven">
+  <worldbody>
+    <!-- §1.4: ovenroot at world (0.015, 0.458, 0.983). Static. -->
+    <body name="ovenroot" childclass="kitchen" pos="0.015 0.458 0.983">
+      <!-- §1.4: main collision box half (0.5, 0.625, 0.81) at local (-0.017, 0.28, -0.175), mass 5:
+           world x -0.502..0.498, y 0.113..1.363, top at z 1.618 (the kettle rests on it). -->
+      <geom name="oven_body" class="kitchen_col" type="box" size="0.5 0.625 0.81" pos="-0.017 0.28 -0.175" mass="5"/>
+      <!-- §1.4 lists 6 oven handle cylinders but not where; they are left out (front of the oven,
+           below the working area). -->
+
+      <!-- §1.4: knob bodies at local (-0.148 / -0.271, 0.22, 1.243 / 1.357), euler (1.57, 0, 0)
+           (quat below), so the knob z axis points to world -y; hinge about local z, range
+           [-1.57, 0]; collision box half (0.014, 0.048, 0.018) at local z 0.038 (0.01 kg) and cylinder
+           r 0.05 half-length 0.008 at z 0.013 (0.01 kg); site at local (0, 0, 0.038). -->
+      <body name="knob1" pos="-0.148 0.22 1.243" quat="0.70738827 0.70682518 0 0">
+        <joint name="knob_Joint_1" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
+        <geom name="knob1_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob1_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <site name="knob1_site" pos="0 0 0.038" size="0.01" group="2"/>
+      </body>
+      <!-- §1.4: burner bodies at the slide anchors (world (0.221, 0.339, 1.593) etc.), slide along
+           world (0,0,-1), range [-0.009, 0] m; explicit inertial 0.01 kg, diag 0.001; stiffness 0 on
+           burner 1, 1 on burners 2-4 (as in the joint table). Visual plate only (no collision). -->
+      <body name="burner1" pos="0.206 -0.119 0.61">
+        <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
+        <joint name="burner_Joint_1" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="0"/>
+        <geom name="burner1_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
+      </body>
+
+      <body name="knob2" pos="-0.271 0.22 1.243" quat="0.70738827 0.70682518 0 0">
+        <joint name="knob_Joint_2" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
+        <geom name="knob2_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob2_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <!-- §1.4: knob2_site world (-0.256, 0.640, 2.226); approach site of "bottom burner". -->
+        <site name="knob2_site" pos="0 0 0.038" size="0.01" group="2"/>
+      </body>
+      <body name="burner2" pos="-0.240 -0.119 0.61">
+        <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
+        <joint name="burner_Joint_2" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
+        <geom name="burner2_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
+      </body>
+
+      <body name="knob3" pos="-0.148 0.22 1.357" quat="0.70738827 0.70682518 0 0">
+        <joint name="knob_Joint_3" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
+        <geom name="knob3_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob3_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <site name="knob3_site" pos="0 0 0.038" size="0.01" group="2"/>
+      </body>
+      <body name="burner3" pos="0.204 0.322 0.61">
+        <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
+        <joint name="burner_Joint_3" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
+        <geom name="burner3_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
+      </body>
+
+      <body name="knob4" pos="-0.271 0.22 1.357" quat="0.70738827 0.70682518 0 0">
+        <joint name="knob_Joint_4" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
+        <geom name="knob4_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob4_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <!-- §1.4: knob4_site world (-0.256, 0.640, 2.340); approach site of "top burner". -->
+        <site name="knob4_site" pos="0 0 0.038" size="0.01" group="2"/>
+      </body>
+      <body name="burner4" pos="-0.237 0.322 0.61">
+        <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
+        <joint name="burner_Joint_4" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
+        <geom name="burner4_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
+      </body>
+    </body>
+
+    <!-- §1.4: hoodroot at world (0.0, 0.938, 2.33); collision box half (0.502, 0.336, 0.12) at local
+         (0, 0.073, -0.046), mass 2: world y 0.675..1.347, z 2.164..2.404. Static. -->
+    <body name="hoodroot" childclass="kitchen" pos="0 0.938 2.33">
+      <geom name="hood" class="kitchen_col" type="box" size="0.502 0.336 0.12" pos="0 0.073 -0.046" mass="2"/>
+    </body>
+  </worldbody>
+
+  <!-- §1.4: each knob drives its burner, knob = 174 x burner (full knob travel -1.57 rad <-> burner
+       -0.009 m); default solref (0.02 1), solimp (0.9 0.95 0.001). -->
+  <equality>
+    <joint name="knob1_burner1" joint1="knob_Joint_1" joint2="burner_Joint_1" polycoef="0 174 0 0 0"/>
+    <joint name="knob2_burner2" joint1="knob_Joint_2" joint2="burner_Joint_2" polycoef="0 174 0 0 0"/>
+    <joint name="knob3_burner3" joint1="knob_Joint_3" joint2="burner_Joint_3" polycoef="0 174 0 0 0"/>
+    <joint name="knob4_burner4" joint1="knob_Joint_4" joint2="burner_Joint_4" polycoef="0 174 0 0 0"/>
+  </equality>
+</mujoco>

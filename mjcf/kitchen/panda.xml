@@ -1,0 +1,204 @@
+<!--
+  Franka Panda arm of the simpl Franka Kitchen, written for simpl from the facts recorded in
+  shared/reference/environments.md (§1.3 kitchen arm, §1.8 Panda reference). Included by scene.xml;
+  not a standalone model (it relies on the compiler/option settings of scene.xml).
+
+  Units: metres, radians, kilograms, seconds, newtons (N·m for hinges).
+  Frames: the kitchen (vikashplus/franka derived) link frames of §1.3, NOT the standard DH frames:
+  link6 and link7 carry extra twists, see the comments on those bodies. Every body orientation is a
+  quaternion (w x y z) computed from the §1.3 values (euler values converted with MuJoCo's default
+  eulerseq "xyz", intrinsic, and checked against MuJoCo 2.2.2's own conversion).
+
+  Collision: primitives only (capsules per link, a capsule hand, 3 capsules + 1 box per finger).
+  The reference uses convex link meshes (§1.3), which cost ~10x in MuJoCo 2.2.2 (Part 5); capsules
+  are the intended approximation (Part 4 item 6). Robot geoms have contype 1 / conaffinity 0, so no
+  robot-robot pair is ever tested, while robot-kitchen (conaffinity 1) and robot-kettle
+  (conaffinity 3) pairs are.
+
+  Inertia: explicit <inertial> per body from the compiled-model table of §1.3 (mass, COM, principal
+  inertia). The table gives principal moments but not the principal axes (except for the fingers),
+  so the principal axes are taken aligned with the body frame (deviation, small).
+-->
+<mujoco model="panda_kitchen_arm">
+  <default>
+    <!-- §1.3: class panda limited=true; arm armature 0, frictionloss 0. -->
+    <default class="panda">
+      <joint type="hinge" axis="0 0 1" limited="true" armature="0" frictionloss="0"/>
+      <!-- §1.3: panda_arm joints 1-4 damping 100 N·m·s/rad -->
+      <default class="panda_arm">
+        <joint damping="100"/>
+      </default>
+      <!-- §1.3: panda_forearm joints 5-7 damping 10 N·m·s/rad -->
+      <default class="panda_forearm">
+        <joint damping="10"/>
+      </default>
+      <!-- §1.3: finger slides damping 100 N·s/m, armature 5 kg, range [0, 0.04] m -->
+      <default class="panda_finger_joint">
+        <joint type="slide" damping="100" armature="5" range="0 0.04"/>
+      </default>
+      <!-- Visual geoms: never collide, no mass (group 2 is outside inertiagrouprange 3..5). -->
+      <default class="panda_visual">
+        <geom contype="0" conaffinity="0" group="2" mass="0" rgba="0.95 0.95 0.95 1"/>
+      </default>
+      <!-- Arm collision capsules: §1.3 panda_col is group 3. contype 1 / conaffinity 0 (instead of
+           the reference 1/1): collide with the kitchen and the kettle, never with the arm itself. -->
+      <default class="panda_col">
+        <geom type="capsule" contype="1" conaffinity="0" group="3" condim="3" mass="0"
+              rgba="0.9 0.9 0.9 1"/>
+      </default>
+      <!-- §1.3 panda_finger geom class: friction (1 0.5 0.0001), solref (0.01 1),
+           solimp (0.8 0.9 0.001), margin 0.001 m, condim 6, contype 1, conaffinity 0, group 3. -->
+      <default class="panda_finger">
+        <geom contype="1" conaffinity="0" group="3" condim="6" margin="0.001" mass="0"
+              friction="1 0.5 0.0001" solref="0.01 1" solimp="0.8 0.9 0.001" rgba="0.3 0.3 0.3 1"/>
+      </default>
+    </default>
+  </default>
+
+  <worldbody>
+    <!-- §1.3: arm base at world (0, 0, 1.8), euler (0 0 1.57) = yaw +1.57 rad (the reference value,
+         kept rather than pi/2), facing +y toward the kitchen. quat = (cos 0.785, 0, 0, sin 0.785).
+         The reference puts panda0_link0 at the origin of a separate base body; here link0 is that
+         body (same frame, one body fewer). -->
+    <body name="panda0_link0" childclass="panda" pos="0 0 1.8" quat="0.70738827 0 0 0.70682518">
+      <!-- §1.3 compiled table: link0 2.91242 kg, COM (-0.02919,-0.00088,0.0566). Static (no joint),
+           so it does not enter the dynamics. -->
+      <inertial pos="-0.02919 -0.00088 0.0566" mass="2.91242" diaginertia="0.012253 0.011364 0.008278"/>
+      <!-- §1.3 pedestal: cylinder radius 0.12, half-height 0.90 at local (-0.04, 0, -0.90);
+           class panda_viz in the reference: no collision, no mass. -->
+      <geom name="panda0_pedestal" class="panda_visual" type="cylinder" size="0.12 0.9" pos="-0.04 0 -0.9"
+            rgba="0.4 0.4 0.4 1"/>
+      <!-- Base housing (approximation of collision/link0.stl). -->
+      <geom name="panda0_link0_col" class="panda_col" fromto="-0.06 0 0.065  0 0 0.065" size="0.08"/>
+
+      <!-- §1.3: link1 at (0,0,0.333), identity; joint1 range [-2.8973, 2.8973], damping 100. -->
+      <body name="panda0_link1" pos="0 0 0.333">
+        <inertial pos="0.00001 -0.03127 -0.06937" mass="2.7063" diaginertia="0.016029 0.015028 0.005332"/>
+        <joint name="panda0_joint1" class="panda_arm" range="-2.8973 2.8973"/>
+        <!-- vertical column and the -y half of the joint-2 housing -->
+        <geom name="panda0_link1_col0" class="panda_col" fromto="0 0 -0.19  0 0 -0.04" size="0.065"/>
+        <geom name="panda0_link1_col1" class="panda_col" fromto="0 -0.075 0  0 0 0" size="0.06"/>
+
+        <!-- §1.3: link2 at 0, quat (0.707107,-0.707107,0,0); joint2 range [-1.7628, 1.7628]. -->
+        <body name="panda0_link2" quat="0.707107 -0.707107 0 0">
+          <inertial pos="-0.00001 -0.07032 0.03118" mass="2.73046" diaginertia="0.016372 0.015353 0.005394"/>
+          <joint name="panda0_joint2" class="panda_arm" range="-1.7628 1.7628"/>
+          <!-- +z half of the joint-2 housing, then the upper arm toward joint 3 at (0,-0.316,0) -->
+          <geom name="panda0_link2_col0" class="panda_col" fromto="0 0 0  0 0 0.075" size="0.06"/>
+          <geom name="panda0_link2_col1" class="panda_col" fromto="0 -0.05 0  0 -0.22 0" size="0.06"/>
+
+          <!-- §1.3: link3 at (0,-0.316,0), quat (0.707107,0.707107,0,0); joint3 [-2.8973, 2.8973]. -->
+          <body name="panda0_link3" pos="0 -0.316 0" quat="0.707107 0.707107 0 0">
+            <inertial pos="0.04435 0.02493 -0.03813" mass="2.04104" diaginertia="0.008705 0.008526 0.003659"/>
+            <joint name="panda0_joint3" class="panda_arm" range="-2.8973 2.8973"/>
+            <!-- top of the upper arm, and the +y half of the elbow (joint 4) housing at x 0.0825 -->
+            <geom name="panda0_link3_col0" class="panda_col" fromto="0 0 -0.11  0 0 -0.03" size="0.06"/>
+            <geom name="panda0_link3_col1" class="panda_col" fromto="0.0825 0.07 0  0.0825 0 0" size="0.055"/>
+
+            <!-- §1.3: link4 at (0.0825,0,0), quat (0.707107,0.707107,0,0); joint4 [-3.0718, -0.4]
+                 (upper limit reduced from the real -0.0698). -->
+            <body name="panda0_link4" pos="0.0825 0 0" quat="0.707107 0.707107 0 0">
+              <inertial pos="-0.03855 0.03953 0.02472" mass="2.08129" diaginertia="0.009007 0.008832 0.003773"/>
+              <joint name="panda0_joint4" class="panda_arm" range="-3.0718 -0.4"/>
+              <!-- other half of the elbow housing, then the forearm root at x -0.0825 -->
+              <geom name="panda0_link4_col0" class="panda_col" fromto="0 0 0  0 0 0.07" size="0.055"/>
+              <geom name="panda0_link4_col1" class="panda_col" fromto="-0.0825 0.04 0  -0.0825 0.11 0" size="0.06"/>
+
+              <!-- §1.3: link5 at (-0.0825,0.384,0), quat (0.707107,-0.707107,0,0); joint5
+                   [-2.8973, 2.8973], damping 10. -->
+              <body name="panda0_link5" pos="-0.0825 0.384 0" quat="0.707107 -0.707107 0 0">
+                <inertial pos="-0.00006 0.03841 -0.10997" mass="3.00049" diaginertia="0.026186 0.025242 0.005348"/>
+                <joint name="panda0_joint5" class="panda_forearm" range="-2.8973 2.8973"/>
+                <!-- forearm: thick lower part, thin strut, wrist (joint 6) housing -->
+                <geom name="panda0_link5_col0" class="panda_col" fromto="0 0 -0.27  0 0.035 -0.17" size="0.06"/>
+                <geom name="panda0_link5_col1" class="panda_col" fromto="0 0.08 -0.15  0 0.085 -0.05" size="0.03"/>
+                <geom name="panda0_link5_col2" class="panda_col" fromto="0 0.02 0  0 0.08 0" size="0.06"/>
+
+                <!-- §1.3: link6 at 0, euler (1.57, 0, 1.57) (non-standard frame: the standard Panda
+                     frame turned +1.57 about the joint-6 axis), quat computed from that euler.
+                     joint6 range [-1.6573, 2.1127]. -->
+                <body name="panda0_link6" quat="0.50039816 0.49999984 -0.49960184 0.49999984">
+                  <inertial pos="0.051 0.00693 0.00617" mass="1.3235" diaginertia="0.004018 0.003285 0.002079"/>
+                  <joint name="panda0_joint6" class="panda_forearm" range="-1.6573 2.1127"/>
+                  <!-- bar from the joint-6 axis to the joint-7 axis at x 0.088, and the joint-7 housing -->
+                  <geom name="panda0_link6_col0" class="panda_col" fromto="0 0 0  0.075 0.005 0" size="0.052"/>
+                  <geom name="panda0_link6_col1" class="panda_col" fromto="0.088 0.035 0  0.088 -0.01 0" size="0.05"/>
+
+                  <!-- §1.3: link7 at (0.088,0,0), euler (1.57, 0, 0.7854) (includes the pi/4 flange
+                       twist), quat computed from that euler. joint7 range [-2.8973, 2.8973]. -->
+                  <body name="panda0_link7" pos="0.088 0 0" quat="0.65354129 0.65302107 -0.27049089 0.27070637">
+                    <!-- §1.3: link7 + hand = 0.2 + 0.81909 = 1.01909 kg, COM (0.00168,0.00168,0.12076). -->
+                    <inertial pos="0.00168 0.00168 0.12076" mass="1.01909" diaginertia="0.003502 0.00286 0.001122"/>
+                    <joint name="panda0_joint7" class="panda_forearm" range="-2.8973 2.8973"/>
+                    <!-- flange cylinder -->
+                    <geom name="panda0_link7_col0" class="panda_col" fromto="0 0 0.03  0 0 0.085" size="0.048"/>
+                    <!-- Hand: §1.3 hand frame on link7 at (0,0,0.107), quat (0.92388,0,0,-0.382683)
+                         (yaw -pi/4). One capsule along the hand y axis, hand z 0.03, hand y ±0.07,
+                         radius 0.032 (hand ≈ 0.2 m wide, 0.065 m tall). Written in link7 coordinates:
+                         hand y axis = (0.70711, 0.70711, 0); 0.07·0.70711 = 0.049497. -->
+                    <geom name="panda0_hand_col" class="panda_col"
+                          fromto="-0.049497 -0.049497 0.137  0.049497 0.049497 0.137" size="0.032"/>
+                    <!-- §1.3: site end_effector on link7 at (0,0,0.210), euler (0,0,-0.785398). -->
+                    <site name="end_effector" pos="0 0 0.21" quat="0.92387956 0 0 -0.38268336" size="0.01"
+                          rgba="1 0 0 1" group="2"/>
+
+                    <!-- §1.3: fingers on link7 at (0,0,0.1654) (= hand + 0.0584), quat
+                         (0.92388,0,0,-0.382683): finger frames have the hand orientation. -->
+                    <body name="panda0_leftfinger" pos="0 0 0.1654" quat="0.92388 0 0 -0.382683">
+                      <!-- §1.3 explicit finger inertial: 0.0927059 kg. -->
+                      <inertial pos="-1.57863e-05 0.0118731 0.0434103" quat="0.705868 0.0310348 -0.0314925 0.706962"
+                                mass="0.0927059" diaginertia="6.57134e-05 6.09611e-05 1.09932e-05"/>
+                      <!-- §1.3: slide finger_joint1, axis (0,1,0), range [0, 0.04] m, damping 100, armature 5 -->
+                      <joint name="panda0_finger_joint1" class="panda_finger_joint" axis="0 1 0"/>
+                      <!-- §1.3 box: half (0.0185, 0.012, 0.0175) at (0, +0.014, 0.015), euler (+0.03,0,0) -->
+                      <geom name="panda0_leftfinger_box" class="panda_finger" type="box" size="0.0185 0.012 0.0175"
+                            pos="0 0.014 0.015" quat="0.9998875 0.014999438 0 0"/>
+                      <!-- §1.3: 6 crossed capsule pairs at z 0.035..0.0875 (radius 0.011..0.007), x ±0.009,
+                           y 0.006..0.015. Simplified to 3 capsules along x at the pad's mean y 0.0095,
+                           covering z 0.03..0.092 without gaps. -->
+                      <geom name="panda0_leftfinger_pad0" class="panda_finger" type="capsule"
+                            fromto="-0.009 0.0095 0.04  0.009 0.0095 0.04" size="0.0105"/>
+                      <geom name="panda0_leftfinger_pad1" class="panda_finger" type="capsule"
+                            fromto="-0.009 0.0095 0.0625  0.009 0.0095 0.0625" size="0.0085"/>
+                      <geom name="panda0_leftfinger_pad2" class="panda_finger" type="capsule"
+                            fromto="-0.009 0.0095 0.085  0.009 0.0095 0.085" size="0.0072"/>
+                    </body>
+                    <body name="panda0_rightfinger" pos="0 0 0.1654" quat="0.92388 0 0 -0.382683">
+                      <inertial pos="1.57863e-05 -0.0118731 0.0434103" quat="0.705868 -0.0310348 0.0314925 0.706962"
+                                mass="0.0927059" diaginertia="6.57134e-05 6.09611e-05 1.09932e-05"/>
+                      <!-- §1.3: slide finger_joint2, axis (0,-1,0) -->
+                      <joint name="panda0_finger_joint2" class="panda_finger_joint" axis="0 -1 0"/>
+                      <!-- mirror (y -> -y) of the left finger -->
+                      <geom name="panda0_rightfinger_box" class="panda_finger" type="box" size="0.0185 0.012 0.0175"
+                            pos="0 -0.014 0.015" quat="0.9998875 -0.014999438 0 0"/>
+                      <geom name="panda0_rightfinger_pad0" class="panda_finger" type="capsule"
+                            fromto="-0.009 -0.0095 0.04  0.009 -0.0095 0.04" size="0.0105"/>
+                      <geom name="panda0_rightfinger_pad1" class="panda_finger" type="capsule"
+                            fromto="-0.009 -0.0095 0.0625  0.009 -0.0095 0.0625" size="0.0085"/>
+                      <geom name="panda0_rightfinger_pad2" class="panda_finger" type="capsule"
+                            fromto="-0.009 -0.0095 0.085  0.009 -0.0095 0.085" size="0.0072"/>
+                    </body>
+                  </body>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+
+  <!-- §1.3 actuators: 9 position servos, gear 1, no kv; force = kp (ctrl - q) clamped to forcerange;
+       ctrl and force both limited. kp in N·m/rad (N/m for fingers), forcerange in N·m (N). -->
+  <actuator>
+    <position name="panda0_joint1" joint="panda0_joint1" gear="1" kp="870" ctrllimited="true" ctrlrange="-2.9671 2.9671" forcelimited="true" forcerange="-87 87"/>
+    <position name="panda0_joint2" joint="panda0_joint2" gear="1" kp="870" ctrllimited="true" ctrlrange="-1.8326 1.8326" forcelimited="true" forcerange="-87 87"/>
+    <position name="panda0_joint3" joint="panda0_joint3" gear="1" kp="870" ctrllimited="true" ctrlrange="-2.9671 2.9671" forcelimited="true" forcerange="-87 87"/>
+    <position name="panda0_joint4" joint="panda0_joint4" gear="1" kp="870" ctrllimited="true" ctrlrange="-3.1416 0.0" forcelimited="true" forcerange="-87 87"/>
+    <position name="panda0_joint5" joint="panda0_joint5" gear="1" kp="120" ctrllimited="true" ctrlrange="-2.9671 2.9671" forcelimited="true" forcerange="-12 12"/>
+    <position name="panda0_joint6" joint="panda0_joint6" gear="1" kp="120" ctrllimited="true" ctrlrange="-3.7525 2.1817" forcelimited="true" forcerange="-12 12"/>
+    <position name="panda0_joint7" joint="panda0_joint7" gear="1" kp="120" ctrllimited="true" ctrlrange="-2.9671 2.9671" forcelimited="true" forcerange="-12 12"/>
+    <position name="r_gripper_finger_joint" joint="panda0_finger_joint1" gear="1" kp="500" ctrllimited="true" ctrlrange="0 0.04" forcelimited="true" forcerange="-70 70"/>
+    <position name="l_gripper_finger_joint" joint="panda0_finger_joint2" gear="1" kp="500" ctrllimited="true" ctrlrange="0 0.04" forcelimited="true" forcerange="-70 70"/>
+  </actuator>
+</mujoco>

@@ -1,0 +1,118 @@
+<!--
+  simpl Franka Kitchen: top model file. Written for simpl from the facts recorded in
+  shared/reference/environments.md, Part 1 (§1.1-1.6, §1.8) and Part 5 (MuJoCo 2.2.2).
+  No third-party model file was copied: every number below comes from that text (section cited
+  in the comments) or is marked as an assumption.
+
+  Units: metres, radians, kilograms, seconds, newtons.
+  World: floor plane z = 0; the arm base (panda0_link0) at (0, 0, 1.8) yawed +1.57 rad, facing +y
+  toward the kitchen; x < 0 is the robot's left.
+
+  qpos layout (identical to D4RL, §1.4): 0-6 panda0_joint1..7, 7 panda0_finger_joint1,
+  8 panda0_finger_joint2, 9 knob_Joint_1, 10 burner_Joint_1, 11 knob_Joint_2, 12 burner_Joint_2,
+  13 knob_Joint_3, 14 burner_Joint_3, 15 knob_Joint_4, 16 burner_Joint_4, 17 lightswitch_joint,
+  18 light_joint, 19 slidedoor_joint, 20 leftdoorhinge, 21 rightdoorhinge, 22 microjoint,
+  23-29 kettle_root (x y z, quat w x y z). MuJoCo numbers joints in depth-first body order, so the
+  includes below MUST stay in this order (panda, oven, lightswitch, slidecabinet, hingecabinet,
+  microwave, kettle); counters and walls have no joints.
+
+  Collision filtering (contype/conaffinity bits; a pair is tested if (ct1 & ca2) || (ct2 & ca1)):
+    robot geoms      ct 1  ca 0   -> robot-robot never tested
+    kitchen geoms    ct 0  ca 1   -> kitchen-kitchen never tested; robot-kitchen, kettle-kitchen tested
+    kettle geoms     ct 3  ca 3   -> kettle-robot, kettle-kitchen, kettle-floor tested
+    floor            ct 2  ca 2   -> only the kettle touches it (not the robot, not the kitchen)
+    visual geoms     ct 0  ca 0
+-->
+<mujoco model="simpl_franka_kitchen">
+  <!-- §1.2: angle radian, inertiafromgeom auto, inertiagrouprange 3 5 (collision groups carry the
+       mass; visual groups 1/2 do not). Part 5: autolimits (accepted by 2.2.2; every limited element
+       below also states limited/ctrllimited/forcelimited explicitly where it matters). -->
+  <compiler angle="radian" autolimits="true" inertiafromgeom="auto" inertiagrouprange="3 5"/>
+
+  <!-- §1.2: timestep 0.002 s; all other options MuJoCo defaults (written out): Euler, Newton,
+       100 iterations, tolerance 1e-8, pyramidal cone, auto Jacobian, gravity -9.81 m/s^2, no noslip.
+       (MuJoCo 2.2.2 has no ls_iterations option.) -->
+  <option timestep="0.002" integrator="Euler" solver="Newton" iterations="100" tolerance="1e-8"
+          cone="pyramidal" jacobian="auto" gravity="0 0 -9.81" noslip_iterations="0"/>
+
+  <!-- §1.2: D4RL uses njmax 1000 / nconmax 1000. In MuJoCo 2.2.2 these are fixed preallocations
+       in mjData (no dynamic arena): njmax rows of the constraint Jacobian (efc_AR is njmax x njmax
+       doubles, so 1000 costs ~12 MB per mjData) and nconmax contacts. Exceeding either gives
+       warning mjWARN_CNSTRFULL / mjWARN_CONTACTFULL and drops constraints. This model has ~30
+       rows at rest; a worst case (every finger/kettle geom touching) stays well below 300 rows.
+       500 / 100 keeps mjData at ~3.4 MB, which matters for many parallel envs. -->
+  <size njmax="500" nconmax="100"/>
+
+  <!-- Kitchen classes (§1.4). The arm classes live in panda.xml. -->
+  <default>
+    <default class="kitchen">
+      <joint limited="true"/>
+      <!-- §1.4: kitchen visual geoms group 1, contype 0, conaffinity 0 (no mass: group 1 is
+           outside inertiagrouprange). -->
+      <default class="kitchen_visual">
+        <geom contype="0" conaffinity="0" group="1" mass="0"/>
+      </default>
+      <!-- §1.4: kitchen collision geoms group 4, contype 0, conaffinity 1, margin 0.001 m;
+           solref (0.02 1), solimp (0.9 0.95 0.001) (= MuJoCo defaults), friction (1 0.005 0.0001). -->
+      <default class="kitchen_col">
+        <geom contype="0" conaffinity="1" group="4" margin="0.001" condim="3"
+              friction="1 0.005 0.0001" solref="0.02 1" solimp="0.9 0.95 0.001" rgba="0.7 0.7 0.7 1"/>
+        <!-- §1.4: microwave and hinge-cabinet collision classes use solimp (0.8 0.9 0.01). -->
+        <default class="kitchen_col_soft">
+          <geom solimp="0.8 0.9 0.01"/>
+        </default>
+      </default>
+      <!-- §1.4: kettle collision contype 1 conaffinity 1 condim 4, solimp (0.8 0.9 0.01). Here
+           contype/conaffinity 3 = bits 1|2, bit 2 being the floor's. -->
+      <default class="kettle_col">
+        <geom contype="3" conaffinity="3" group="4" condim="4" friction="1 0.005 0.0001"
+              solimp="0.8 0.9 0.01" rgba="0.85 0.45 0.2 1"/>
+      </default>
+      <!-- §1.4: oven class joints (knobs, burners, light): damping 2, armature 0.001,
+           frictionloss 0 (the light switch and light slide set frictionloss 1 explicitly). -->
+      <default class="oven_joint">
+        <joint damping="2" armature="0.001" frictionloss="0"/>
+      </default>
+      <!-- §1.4: microwave, slidecabinet, hingecabinet, counters classes: damping 2,
+           frictionloss 2, armature 0.01. -->
+      <default class="cabinet_joint">
+        <joint damping="2" frictionloss="2" armature="0.01"/>
+      </default>
+    </default>
+  </default>
+
+  <visual>
+    <global offwidth="640" offheight="480"/>
+  </visual>
+
+  <worldbody>
+    <light name="sun" directional="true" pos="0 0 4" dir="0.2 0.4 -1" diffuse="0.7 0.7 0.7"/>
+    <!-- §1.4: floor plane at z = 0, condim 3. Bits 2/2 so that only the kettle (ct/ca 3) can touch it. -->
+    <geom name="floor" type="plane" size="4 4 0.1" pos="0 0 0" contype="2" conaffinity="2" condim="3"
+          rgba="0.45 0.45 0.5 1"/>
+  </worldbody>
+
+  <!-- Order matters (qpos layout, see header). -->
+  <include file="panda.xml"/>
+  <include file="objects/oven.xml"/>
+  <include file="objects/lightswitch.xml"/>
+  <include file="objects/slidecabinet.xml"/>
+  <include file="objects/hingecabinet.xml"/>
+  <include file="objects/microwave.xml"/>
+  <include file="objects/kettle.xml"/>
+  <include file="objects/counters.xml"/>
+  <include file="objects/walls.xml"/>
+
+  <!-- §1.6 "Initial state": the D4RL/gymnasium init_qpos (30 values, qvel 0). The kettle quaternion
+       is unnormalised (w = 1.00618764) exactly as given; MuJoCo normalises quaternions on use.
+       ctrl = the 9 robot values (MuJoCo clamps ctrl[7] = 0.0479 to the finger ctrlrange 0.04). -->
+  <keyframe>
+    <key name="init"
+         qpos="0.148388023 -1.76848573 1.84390296 -2.4768576 0.260252026 0.712533105 1.59515394 0.0479267505 0.0371350919
+               -2.66279850e-04 -5.18043486e-05 3.12877220e-05 -4.51199853e-05 -3.90842156e-06 -4.22629655e-05
+               6.28065475e-05 4.04984708e-05 4.62730939e-04 -2.26906415e-04 -4.65501369e-04 -6.44129196e-03
+               -1.77048263e-03 1.08009684e-03
+               -0.26939744 0.350383255 1.61944683 1.00618764 0.0040639512 -0.00662095997 -0.000268278933"
+         ctrl="0.148388023 -1.76848573 1.84390296 -2.4768576 0.260252026 0.712533105 1.59515394 0.0479267505 0.0371350919"/>
+  </keyframe>
+</mujoco>

@@ -1,0 +1,311 @@
+//! The ant maze on MuJoCo: D4RL antmaze physics (0.02 s RK4 steps, 5 per action, ±30 N·m
+//! motors) in a maze of 4 m cells built from the same layouts as the point maze.
+
+use std::sync::Arc;
+
+use rand::Rng as _;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use super::layout::Layout;
+use super::task::Reward;
+use super::walls::{WALL_MARKER, wall_geoms};
+use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
+use crate::mujoco::{Data, Model, MujocoError, ObjKind};
+use crate::rng::{self, Rng};
+
+/// The MJCF template (walls are generated per layout).
+pub const ANT_TEMPLATE: &str = include_str!("../../../mjcf/antmaze/antmaze.xml");
+/// Metres per maze cell (D4RL's maze_size_scaling).
+pub const ANT_CELL_SIZE: f64 = 4.0;
+/// Physics steps per env step (D4RL frame_skip).
+pub const ANT_FRAME_SKIP: usize = 5;
+/// Policy actions in [−1, 1] are scaled to torques in ±30 N·m (D4RL's NormalizedBoxEnv).
+pub const ANT_TORQUE: f64 = 30.0;
+pub const ANT_OBS_DIM: usize = 29;
+pub const ANT_ACTION_DIM: usize = 8;
+
+/// Maps between maze cells and world coordinates: the start cell is the origin, columns run
+/// along +x and rows along +y (D4RL antmaze's convention).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AntMazeFrame {
+    pub start: (usize, usize),
+}
+
+impl AntMazeFrame {
+    pub fn of(layout: &Layout) -> Self {
+        AntMazeFrame {
+            start: layout.start_cell().unwrap_or((1, 1)),
+        }
+    }
+
+    pub fn cell_centre(&self, row: usize, col: usize) -> [f64; 2] {
+        [
+            ANT_CELL_SIZE * (col as f64 - self.start.1 as f64),
+            ANT_CELL_SIZE * (row as f64 - self.start.0 as f64),
+        ]
+    }
+
+    /// The cell containing world point `xy` as (row, col), possibly outside the grid.
+    pub fn cell_of(&self, xy: [f64; 2]) -> (i64, i64) {
+        (
+            (xy[1] / ANT_CELL_SIZE).round() as i64 + self.start.0 as i64,
+            (xy[0] / ANT_CELL_SIZE).round() as i64 + self.start.1 as i64,
+        )
+    }
+}
+
+/// The MJCF of an ant maze: one 4 × 4 × 2 m box per wall cell.
+pub fn ant_maze_xml(layout: &Layout) -> String {
+    let frame = AntMazeFrame::of(layout);
+    let centre = |r, c| {
+        let [x, y] = frame.cell_centre(r, c);
+        [x, y, 1.0]
+    };
+    let walls = wall_geoms(
+        layout,
+        [ANT_CELL_SIZE / 2.0, ANT_CELL_SIZE / 2.0, 1.0],
+        centre,
+        r#"contype="1" conaffinity="1" rgba="0.7 0.5 0.3 1""#,
+    );
+    ANT_TEMPLATE.replace(WALL_MARKER, &walls)
+}
+
+pub fn ant_maze_model(layout: &Layout) -> Result<Arc<Model>, MujocoError> {
+    let name = format!("antmaze[{}].xml", layout.name());
+    Model::from_xml_str_with_assets(&name, &ant_maze_xml(layout), &[]).map(Arc::new)
+}
+
+/// Where the goal of an episode is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AntGoal {
+    /// A fixed world point.
+    Point([f64; 2]),
+    /// At every reset, one of these cells' centres plus D4RL's positive-only noise
+    /// U(0, 1) + U(0, 0.5) per axis (antmaze v2 semantics).
+    Cells(Vec<(usize, usize)>),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AntMazeTask {
+    pub goal: AntGoal,
+    /// Half-width of the uniform noise added to every qpos entry at reset.
+    pub start_noise: f64,
+    /// Standard deviation of the Gaussian qvel at reset.
+    pub velocity_noise: f64,
+    pub success_radius: f64,
+    pub terminate_on_success: bool,
+    pub horizon: usize,
+    pub reward: Reward,
+}
+
+impl AntMazeTask {
+    /// D4RL antmaze's evaluation task on a layout: its `G` cells, radius 0.5, terminate at
+    /// the goal, horizon 700 (umaze) or 1000.
+    pub fn d4rl(layout: &Layout) -> Result<Self, EnvError> {
+        let cells = layout.goal_cells();
+        if cells.is_empty() {
+            return Err(EnvError::Config(format!(
+                "layout {} has no goal cell 'G' for an ant maze task",
+                layout.name()
+            )));
+        }
+        Ok(AntMazeTask {
+            goal: AntGoal::Cells(cells),
+            start_noise: 0.1,
+            velocity_noise: 0.1,
+            success_radius: 0.5,
+            terminate_on_success: true,
+            horizon: if layout.name().contains("umaze") {
+                700
+            } else {
+                1000
+            },
+            reward: Reward::Sparse,
+        })
+    }
+}
+
+/// Ids resolved once at load.
+#[derive(Debug, Clone, Copy)]
+struct AntIds {
+    torso: usize,
+}
+
+/// The ant-maze environment: observation qpos[:15] + qvel[:14] (29-d), action 8-d in [−1, 1].
+pub struct AntMazeEnv {
+    data: Data,
+    ids: AntIds,
+    frame: AntMazeFrame,
+    task: AntMazeTask,
+    goal: [f64; 2],
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+    rng: Rng,
+    clock: EpisodeClock,
+}
+
+impl AntMazeEnv {
+    pub fn new(layout: &Layout, task: AntMazeTask) -> Result<Self, EnvError> {
+        Self::with_model(ant_maze_model(layout)?, layout, task)
+    }
+
+    pub fn with_model(
+        model: Arc<Model>,
+        layout: &Layout,
+        task: AntMazeTask,
+    ) -> Result<Self, EnvError> {
+        if model.nq() < 15 || model.nv() < 14 || model.nu() != ANT_ACTION_DIM {
+            return Err(EnvError::Config(format!(
+                "model {} is not an ant (nq {}, nv {}, nu {})",
+                model.source(),
+                model.nq(),
+                model.nv(),
+                model.nu()
+            )));
+        }
+        if let AntGoal::Cells(cells) = &task.goal
+            && cells.is_empty()
+        {
+            return Err(EnvError::Config(
+                "ant task has an empty goal-cell list".into(),
+            ));
+        }
+        let ids = AntIds {
+            torso: model.id(ObjKind::Body, "torso")?,
+        };
+        Ok(AntMazeEnv {
+            data: Data::new(model)?,
+            ids,
+            frame: AntMazeFrame::of(layout),
+            goal: [0.0, 0.0],
+            observation_space: BoxSpace::uniform(ANT_OBS_DIM, f64::NEG_INFINITY, f64::INFINITY),
+            action_space: BoxSpace::uniform(ANT_ACTION_DIM, -1.0, 1.0),
+            rng: rng::stream(0, "antmaze-reset", 0),
+            clock: EpisodeClock::new(task.horizon)?,
+            task,
+        })
+    }
+
+    pub fn data(&self) -> &Data {
+        &self.data
+    }
+
+    pub fn frame(&self) -> AntMazeFrame {
+        self.frame
+    }
+
+    /// The goal of the current episode (world xy).
+    pub fn goal(&self) -> [f64; 2] {
+        self.goal
+    }
+
+    /// Torso position in the world.
+    pub fn torso_xy(&self) -> [f64; 2] {
+        let p = self.data.xpos()[self.ids.torso];
+        [p[0], p[1]]
+    }
+
+    fn observation(&self) -> Vec<f64> {
+        let mut obs = Vec::with_capacity(ANT_OBS_DIM);
+        obs.extend_from_slice(&self.data.qpos()[..15]);
+        obs.extend_from_slice(&self.data.qvel()[..14]);
+        obs
+    }
+
+    fn xy_distance(&self) -> f64 {
+        let q = self.data.qpos();
+        (q[0] - self.goal[0]).hypot(q[1] - self.goal[1])
+    }
+
+    fn sample_goal(&mut self) -> [f64; 2] {
+        match &self.task.goal {
+            AntGoal::Point(p) => *p,
+            AntGoal::Cells(cells) => {
+                let (r, c) = cells[self.rng.random_range(0..cells.len())];
+                let [x, y] = self.frame.cell_centre(r, c);
+                let mut noise =
+                    || self.rng.random_range(0.0..1.0) + self.rng.random_range(0.0..0.5);
+                [x + noise(), y + noise()]
+            }
+        }
+    }
+
+    fn info(&self, distance: f64) -> Info {
+        Info {
+            success: distance <= self.task.success_radius,
+            goal_distance: Some(distance),
+            truncation: None,
+            elapsed_steps: self.clock.steps(),
+        }
+    }
+}
+
+impl Env for AntMazeEnv {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.observation_space
+    }
+
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Result<(Vec<f64>, Info), EnvError> {
+        if let Some(seed) = seed {
+            self.rng = rng::stream(seed, "antmaze-reset", 0);
+        }
+        self.goal = self.sample_goal();
+        self.data.reset();
+        let n = self.task.start_noise;
+        if n > 0.0 {
+            for q in self.data.qpos_mut().iter_mut() {
+                *q += self.rng.random_range(-n..n);
+            }
+        }
+        let sd = self.task.velocity_noise;
+        if sd > 0.0 {
+            let normal = Normal::new(0.0, sd)
+                .map_err(|e| EnvError::Config(format!("ant velocity_noise {sd}: {e}")))?;
+            for v in self.data.qvel_mut().iter_mut() {
+                *v = normal.sample(&mut self.rng);
+            }
+        }
+        self.data.forward()?;
+        self.clock.begin();
+        Ok((self.observation(), self.info(self.xy_distance())))
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        self.clock.check_running()?;
+        check_action(&self.action_space, action)?;
+        for (u, a) in self.data.ctrl_mut().iter_mut().zip(action) {
+            *u = a.clamp(-1.0, 1.0) * ANT_TORQUE;
+        }
+        let mut physics = None;
+        for _ in 0..ANT_FRAME_SKIP {
+            physics = self.clock.physics(self.data.step())?;
+            if physics.is_some() {
+                break;
+            }
+        }
+        let distance = self.xy_distance();
+        let success = distance <= self.task.success_radius;
+        let outcome = self
+            .clock
+            .finish(success && self.task.terminate_on_success, physics);
+        let mut info = self.info(distance);
+        info.truncation = outcome.truncation;
+        let reward = match self.task.reward {
+            Reward::Sparse => f64::from(u8::from(success)),
+            Reward::Dense => -distance,
+        };
+        Ok(Step {
+            obs: self.observation(),
+            reward,
+            terminated: outcome.terminated,
+            truncated: outcome.truncated,
+            info,
+        })
+    }
+}

@@ -1,0 +1,236 @@
+//! Figures written as both PNG (to look at) and SVG (to put in papers).
+//!
+//! Text needs a font: plotters' ab_glyph renderer is given DejaVu Sans (Debian's
+//! `fonts-dejavu-core`, installed by `scripts/setup`) so no fontconfig is involved.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::env::maze::Layout;
+
+const FONT_PATHS: [&str; 2] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+const SIZE: (u32, u32) = (900, 560);
+
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum PlotError {
+    #[error("no font for plot text: looked for {0}; install Debian's fonts-dejavu-core")]
+    Font(String),
+    #[error("cannot draw {path}: {message}")]
+    Draw { path: PathBuf, message: String },
+}
+
+fn ensure_font() -> Result<(), PlotError> {
+    static FONT: OnceLock<Result<(), PlotError>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        let bytes = FONT_PATHS
+            .iter()
+            .find_map(|p| std::fs::read(p).ok())
+            .ok_or_else(|| PlotError::Font(FONT_PATHS.join(", ")))?;
+        // The renderer keeps the font for the life of the process.
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+            .map_err(|_| PlotError::Font("DejaVuSans.ttf did not parse".into()))
+    })
+    .clone()
+}
+
+/// A named polyline.
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+fn draw_err(path: &Path, e: impl std::fmt::Display) -> PlotError {
+    PlotError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Something drawable on any plotters backend.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Draws a figure on a PNG and an SVG canvas: `<stem>.png` and `<stem>.svg`.
+fn both(stem: &Path, figure: &impl Figure) -> Result<(), PlotError> {
+    ensure_font()?;
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    {
+        let root = BitMapBackend::new(&png, SIZE).into_drawing_area();
+        figure.draw(&root).map_err(|e| draw_err(&png, e))?;
+        root.present().map_err(|e| draw_err(&png, e))?;
+    }
+    let root = SVGBackend::new(&svg, SIZE).into_drawing_area();
+    figure.draw(&root).map_err(|e| draw_err(&svg, e))?;
+    root.present().map_err(|e| draw_err(&svg, e))
+}
+
+fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+    let pts = series.iter().flat_map(|s| s.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in pts {
+        if x.is_finite() && y.is_finite() {
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+    }
+    if x0 > x1 {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    let pad = |lo: f64, hi: f64| {
+        if hi - lo < 1e-12 {
+            (lo - 0.5, hi + 0.5)
+        } else {
+            (lo, hi + 0.05 * (hi - lo))
+        }
+    };
+    (pad(x0, x1), pad(y0.min(0.0), y1))
+}
+
+struct LineChart<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    series: &'a [Series],
+}
+
+impl Figure for LineChart<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let ((x0, x1), (y0, y1)) = bounds(self.series);
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_label)
+            .y_desc(self.y_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, s) in self.series.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(s.name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// A line chart of several series.
+pub fn line_chart(
+    stem: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<(), PlotError> {
+    let chart = LineChart {
+        title,
+        x_label,
+        y_label,
+        series,
+    };
+    both(stem, &chart)
+}
+
+struct MazeChart<'a> {
+    title: &'a str,
+    layout: &'a Layout,
+    /// Shift from layout indices to plot coordinates of wall centres (qpos: −0.2).
+    wall_offset: f64,
+    paths: &'a [Series],
+}
+
+impl Figure for MazeChart<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let (rows, cols) = (self.layout.rows() as f64, self.layout.cols() as f64);
+        let o = self.wall_offset;
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d((o - 0.5)..(rows + o - 0.5), (o - 0.5)..(cols + o - 0.5))
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (row)")
+            .y_desc("y (column)")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let walls = self.layout.walls().map(|(r, c)| {
+            let (x, y) = (r as f64 + o, c as f64 + o);
+            Rectangle::new(
+                [(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)],
+                RGBColor(90, 90, 100).filled(),
+            )
+        });
+        chart.draw_series(walls).map_err(|e| e.to_string())?;
+        for (i, s) in self.paths.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(s.name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Trajectories (in qpos coordinates) drawn over the maze's walls.
+pub fn maze_paths(
+    stem: &Path,
+    title: &str,
+    layout: &Layout,
+    wall_offset: f64,
+    paths: &[Series],
+) -> Result<(), PlotError> {
+    let chart = MazeChart {
+        title,
+        layout,
+        wall_offset,
+        paths,
+    };
+    both(stem, &chart)
+}

@@ -1,0 +1,179 @@
+//! The lightweight point maze against MuJoCo, and the fidelity report.
+
+use std::sync::Arc;
+
+use simpl::env::Env;
+use simpl::env::light::{LightMazeEnv, LightParams};
+use simpl::env::maze::{GoalSet, Layout, MazeTask, PointMassPhysics, PointMazeEnv, Start};
+use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
+
+fn open_task() -> MazeTask {
+    MazeTask {
+        start: Start::Point([3.0, 3.0]),
+        start_noise: 0.0,
+        velocity_noise: 0.0,
+        goal: [-50.0, -50.0],
+        terminate_on_success: false,
+        ..MazeTask::simpl([0.0, 0.0])
+    }
+}
+
+#[test]
+fn both_simulators_agree_in_open_space() {
+    // A 7 × 7 room: from its centre (qpos 2.8, 2.8) with small actions no wall is touched.
+    let room = "#######\n#OOOOO#\n#OOOOO#\n#OOOOO#\n#OOOOO#\n#OOOOO#\n#######";
+    let centre = [2.8, 2.8];
+    for start_velocity in [[0.3, -0.2], [0.0, 0.0]] {
+        let layout = Arc::new(Layout::parse("room", room).unwrap());
+        let mut mj = PointMazeEnv::new(layout.clone(), open_task()).unwrap();
+        let mut li = LightMazeEnv::light(layout, open_task(), LightParams::default()).unwrap();
+        let (a, _) = mj.reset_to(centre, start_velocity).unwrap();
+        let (b, _) = li.reset_to(centre, start_velocity).unwrap();
+        assert_eq!(a, b);
+        let mut max_err: f64 = 0.0;
+        for t in 0..100 {
+            let s = t as f64 * 0.07;
+            let action = [0.4 * s.sin(), 0.3 * (1.7 * s).cos()];
+            let x = mj.step(&action).unwrap().obs;
+            let y = li.step(&action).unwrap().obs;
+            for i in 0..4 {
+                max_err = max_err.max((x[i] - y[i]).abs());
+            }
+            assert!(!mj.scene().touches_wall() && !li.scene().touches_wall());
+        }
+        assert!(max_err < 1e-3, "max state difference {max_err}");
+    }
+}
+
+#[test]
+fn light_walls_stop_the_ball_at_the_face() {
+    let layout = Arc::new(Layout::simpl());
+    let (r, c) = layout
+        .free_cells()
+        .into_iter()
+        .find(|&(r, c)| !layout.is_free(r as i64 + 1, c as i64))
+        .unwrap();
+    let task = MazeTask {
+        start: Start::Point([r as f64, c as f64]),
+        start_noise: 0.0,
+        velocity_noise: 0.0,
+        ..MazeTask::simpl([1.0, 1.0])
+    };
+    let mut env = LightMazeEnv::light(layout, task, LightParams::default()).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut x = 0.0;
+    for _ in 0..300 {
+        x = env.step(&[1.0, 0.0]).unwrap().obs[0];
+    }
+    // Wall centre at qpos x = r + 2 − 1.2, face 0.5 nearer, ball radius 0.1.
+    let stop = (r + 2) as f64 - 1.2 - 0.5 - 0.1;
+    assert!((x - stop).abs() < 1e-9, "x {x} vs {stop}");
+    assert!(env.scene().touches_wall());
+    assert_eq!(env.scene().velocity()[0], 0.0);
+}
+
+#[test]
+fn light_env_has_the_same_interface_and_rejects_bad_input() {
+    let layout = Arc::new(Layout::simpl());
+    let mut mj = PointMazeEnv::new(layout.clone(), MazeTask::simpl([12.0, 7.0])).unwrap();
+    let mut li = LightMazeEnv::light(
+        layout.clone(),
+        MazeTask::simpl([12.0, 7.0]),
+        LightParams::default(),
+    )
+    .unwrap();
+    assert_eq!(mj.observation_space(), li.observation_space());
+    assert_eq!(mj.action_space(), li.action_space());
+    // Same seed, same reset distribution.
+    assert_eq!(mj.reset(Some(9)).unwrap().0, li.reset(Some(9)).unwrap().0);
+    assert!(li.step(&[f64::NAN, 0.0]).is_err());
+    assert!(li.step(&[0.0]).is_err());
+    let bad = LightParams {
+        mass: 0.0,
+        ..LightParams::default()
+    };
+    let err = LightMazeEnv::light(layout, MazeTask::simpl([1.0, 1.0]), bad)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("mass"), "{err}");
+}
+
+#[test]
+fn fidelity_report_on_a_tiny_case_has_the_documented_fields() {
+    let config = FidelityConfig {
+        random_starts: 1,
+        open_loop_steps: 60,
+        random_sequences: 1,
+        goal_sets: vec![GoalSet::Target],
+        threads: 1,
+        ..FidelityConfig::default()
+    };
+    let report = run_fidelity(&config).unwrap();
+    // 2 starts × (1 random + 4 pushes + 1 sweep) open-loop cases + 10 expert cases.
+    assert_eq!(report.cases.len(), 2 * 6 + 10);
+    assert_eq!(report.agreement.len(), 1);
+    assert_eq!(report.agreement[0].n, 10);
+    let factors: Vec<_> = report.effects.iter().map(|e| e.factor.as_str()).collect();
+    for f in [
+        "contact margin",
+        "soft contacts (and margin)",
+        "damping treatment",
+        "velocity clip",
+        "integrator",
+    ] {
+        assert!(factors.contains(&f), "{factors:?}");
+    }
+    // Open space with implicit damping matches MuJoCo to rounding; explicit damping does not.
+    let damping = report
+        .effects
+        .iter()
+        .find(|e| e.factor == "damping treatment")
+        .unwrap();
+    assert!(
+        damping.max_error_without < 1e-9 && damping.max_error_with > 1e-4,
+        "{damping:?}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    write_report(dir.path(), &report).unwrap();
+    for f in [
+        "fidelity.json",
+        "cases.csv",
+        "errors.csv",
+        "report.md",
+        "error_vs_time.png",
+        "error_vs_time.svg",
+        "trajectories.png",
+        "trajectories.svg",
+    ] {
+        let meta = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(meta.len() > 100, "{f} is nearly empty");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("fidelity.json")).unwrap())
+            .unwrap();
+    let case = &json["cases"][0];
+    for field in [
+        "name",
+        "kind",
+        "start",
+        "steps_mujoco",
+        "steps_light",
+        "contact_steps_mujoco",
+        "contact_steps_light",
+        "contact_events_mujoco",
+        "contact_events_light",
+        "success_mujoco",
+        "success_light",
+    ] {
+        assert!(!case[field].is_null(), "case field {field} missing");
+    }
+    for field in ["mean", "p95", "max", "first_above_0_1", "first_above_0_5"] {
+        assert!(
+            case["error"].get(field).is_some(),
+            "error field {field} missing"
+        );
+    }
+    let header = std::fs::read_to_string(dir.path().join("cases.csv")).unwrap();
+    assert!(header.starts_with("name,kind,start_x,start_y,steps_mujoco"));
+}
