@@ -3,6 +3,7 @@
 //! Layers, each importing only those before it: `mujoco` (the one unsafe boundary) →
 //! `env` → `planner` → `experiment`.
 
+pub mod data;
 pub mod env;
 pub mod experiment;
 pub mod mujoco;

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+use simpl::data::maze::{MazeDataConfig, MazeSource};
+use simpl::data::{Dataset, Target, export_npz, generate};
 use simpl::env::maze::GoalSet;
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
 use simpl::experiment::{ExpertStage, Preset, RunDir, run_expert_stage};
@@ -65,11 +67,110 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+    /// Generate, inspect or export offline datasets.
+    Data {
+        #[command(subcommand)]
+        command: DataCommand,
+    },
     /// Print the linked MuJoCo and libtorch versions and check that both run.
     Info {
         #[arg(long, default_value = "auto")]
         device: DevicePreference,
     },
+}
+
+#[derive(Subcommand)]
+enum DataCommand {
+    /// The maze dataset: the waypoint expert between random reachable cells (resumable).
+    Maze {
+        #[arg(long, default_value = "datasets/generated/maze")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1_000_000)]
+        transitions: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Gaussian action noise σ (D4RL's noisy variant: 0.5).
+        #[arg(long, default_value_t = 0.0)]
+        noise: f64,
+        #[arg(long, default_value = "simpl-seed0")]
+        layout: String,
+        /// 0 = every core.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+    /// Validate a dataset and print its counts.
+    Info { dataset: PathBuf },
+    /// Export a dataset as a D4RL-style .npz.
+    Export {
+        dataset: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
+    Ok(rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?)
+}
+
+fn run_data(command: DataCommand) -> Result<()> {
+    match command {
+        DataCommand::Maze {
+            out,
+            transitions,
+            seed,
+            noise,
+            layout,
+            threads,
+        } => {
+            let config = MazeDataConfig {
+                layout,
+                seed,
+                transitions,
+                action_noise: noise,
+                ..MazeDataConfig::default()
+            };
+            let source = MazeSource::new(config).map_err(anyhow::Error::msg)?;
+            let target = Target {
+                transitions: Some(transitions),
+                episodes: None,
+                shard_size: 256,
+                max_indices: u64::MAX,
+            };
+            let start = std::time::Instant::now();
+            let summary = thread_pool(threads)?.install(|| generate(&out, &source, target))?;
+            println!(
+                "{} episodes, {} transitions in {} shards ({} resumed) in {:.1} s → {}",
+                summary.episodes,
+                summary.transitions,
+                summary.shards,
+                summary.resumed_shards,
+                start.elapsed().as_secs_f64(),
+                out.display()
+            );
+        }
+        DataCommand::Info { dataset } => {
+            let d = Dataset::load(&dataset)?;
+            let lengths: Vec<usize> = d.episodes.iter().map(|e| e.len()).collect();
+            let mean = lengths.iter().sum::<usize>() as f64 / lengths.len().max(1) as f64;
+            println!(
+                "{}: env {}, generator {}, {} episodes, {} transitions (mean length {mean:.1}), layout {:?}",
+                dataset.display(),
+                d.manifest.env,
+                d.manifest.generator,
+                d.episodes.len(),
+                d.transitions(),
+                d.manifest.layout
+            );
+        }
+        DataCommand::Export { dataset, out } => {
+            let d = Dataset::load(&dataset)?;
+            export_npz(&d, &out)?;
+            println!("{} transitions → {}", d.transitions(), out.display());
+        }
+    }
+    Ok(())
 }
 
 fn print_expert(report: &simpl::experiment::ExpertReport) {
@@ -133,6 +234,7 @@ fn main() -> Result<()> {
             println!("{}", std::fs::read_to_string(out.join("report.md"))?);
             println!("results in {}", out.display());
         }
+        Command::Data { command } => run_data(command)?,
         Command::Info { device } => {
             println!("MuJoCo {}", simpl::mujoco::version());
             let device = select_device(device, 0)?;

@@ -16,12 +16,25 @@
   includes below MUST stay in this order (panda, oven, lightswitch, slidecabinet, hingecabinet,
   microwave, kettle); counters and walls have no joints.
 
-  Collision filtering (contype/conaffinity bits; a pair is tested if (ct1 & ca2) || (ct2 & ca1)):
-    robot geoms      ct 1  ca 0   -> robot-robot never tested
-    kitchen geoms    ct 0  ca 1   -> kitchen-kitchen never tested; robot-kitchen, kettle-kitchen tested
-    kettle geoms     ct 3  ca 3   -> kettle-robot, kettle-kitchen, kettle-floor tested
-    floor            ct 2  ca 2   -> only the kettle touches it (not the robot, not the kitchen)
-    visual geoms     ct 0  ca 0
+  Collision filtering. A geom pair is tested iff (ct1 & ca2) || (ct2 & ca1). Bits: 1 = robot,
+  2 = kettle body box, 4 = other kettle geoms (handle, posts, spout).
+    robot geoms (panda.xml)       ct 1  ca 0   robot-robot pairs are never tested
+    kettle body box               ct 6  ca 1   hits the robot, every kitchen class, the floor
+    kettle handle/posts/spout     ct 4  ca 1   hits the robot and class kitchen_col only
+    kitchen_col (+ _soft)         ct 0  ca 7   robot and the whole kettle (doors, knobs, handles,
+                                               carcasses, hood, sink)
+    kitchen_support               ct 0  ca 3   robot and the kettle body box: horizontal support
+                                               surfaces the kettle stands on (oven top, counter top)
+    kitchen_robotonly             ct 0  ca 1   robot only: vertical faces below the work surface
+    kitchen_far                   ct 0  ca 2   kettle body only: walls, out of the arm's reach
+    floor                         ct 0  ca 2   kettle body only
+    visual geoms                  ct 0  ca 0
+  Kitchen geoms have contype 0, so no kitchen-kitchen pair is ever tested (as §1.4).
+  Speed: MuJoCo 2.2.2 prunes with per-body AABBs and per-geom bounding spheres only, so large
+  static boxes are tested against everything near them. The big boxes of §1.4 (oven body,
+  counters, hood, walls) are therefore written as their exposed faces, tiled into bodies of
+  at most ~0.45 m bounding radius; hidden volume (inside counters, behind walls) is left out.
+  Measured effect: 119 -> ~10 narrow-phase pairs per step at the init pose.
 -->
 <mujoco model="simpl_franka_kitchen">
   <!-- §1.2: angle radian, inertiafromgeom auto, inertiagrouprange 3 5 (collision groups carry the
@@ -52,20 +65,33 @@
       <default class="kitchen_visual">
         <geom contype="0" conaffinity="0" group="1" mass="0"/>
       </default>
-      <!-- §1.4: kitchen collision geoms group 4, contype 0, conaffinity 1, margin 0.001 m;
+      <!-- §1.4: kitchen collision geoms group 4, contype 0, conaffinity 1 (here 7 = robot bit 1 +
+           kettle bits 2|4, see the header), margin 0.001 m;
            solref (0.02 1), solimp (0.9 0.95 0.001) (= MuJoCo defaults), friction (1 0.005 0.0001). -->
       <default class="kitchen_col">
-        <geom contype="0" conaffinity="1" group="4" margin="0.001" condim="3"
+        <geom contype="0" conaffinity="7" group="4" margin="0.001" condim="3"
               friction="1 0.005 0.0001" solref="0.02 1" solimp="0.9 0.95 0.001" rgba="0.7 0.7 0.7 1"/>
         <!-- §1.4: microwave and hinge-cabinet collision classes use solimp (0.8 0.9 0.01). -->
         <default class="kitchen_col_soft">
           <geom solimp="0.8 0.9 0.01"/>
         </default>
+        <!-- Support surfaces (oven top, counter top): robot + kettle body box only. -->
+        <default class="kitchen_support">
+          <geom conaffinity="3"/>
+        </default>
+        <!-- Faces below the work surface that only the arm can reach. -->
+        <default class="kitchen_robotonly">
+          <geom conaffinity="1"/>
+        </default>
+        <!-- Walls: beyond the arm's reach (> 1.02 m from joint 2, measured); kettle body box only. -->
+        <default class="kitchen_far">
+          <geom conaffinity="2"/>
+        </default>
       </default>
-      <!-- §1.4: kettle collision contype 1 conaffinity 1 condim 4, solimp (0.8 0.9 0.01). Here
-           contype/conaffinity 3 = bits 1|2, bit 2 being the floor's. -->
+      <!-- §1.4: kettle collision condim 4, solimp (0.8 0.9 0.01), friction (1 0.005 0.0001).
+           contype 4 / conaffinity 1 here (the body box overrides contype to 6), see the header. -->
       <default class="kettle_col">
-        <geom contype="3" conaffinity="3" group="4" condim="4" friction="1 0.005 0.0001"
+        <geom contype="4" conaffinity="1" group="4" condim="4" friction="1 0.005 0.0001"
               solimp="0.8 0.9 0.01" rgba="0.85 0.45 0.2 1"/>
       </default>
       <!-- §1.4: oven class joints (knobs, burners, light): damping 2, armature 0.001,
@@ -87,8 +113,9 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 4" dir="0.2 0.4 -1" diffuse="0.7 0.7 0.7"/>
-    <!-- §1.4: floor plane at z = 0, condim 3. Bits 2/2 so that only the kettle (ct/ca 3) can touch it. -->
-    <geom name="floor" type="plane" size="4 4 0.1" pos="0 0 0" contype="2" conaffinity="2" condim="3"
+    <!-- §1.4: floor plane at z = 0, condim 3. contype 0 / conaffinity 2: only the kettle body box
+         can touch it (the arm cannot reach below z ~1.3). -->
+    <geom name="floor" type="plane" size="4 4 0.1" pos="0 0 0" contype="0" conaffinity="2" condim="3"
           rgba="0.45 0.45 0.5 1"/>
   </worldbody>
 

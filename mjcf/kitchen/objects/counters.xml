@@ -1,26 +1,44 @@
 <!--
   simpl Franka Kitchen: counters (static). Source: shared/reference/environments.md §1.4.
   Units: m. Included by scene.xml. No joints.
+
+  §1.4 gives: `counters` at world (-0.1, 0.75, 0) (= the `desk` frame); left block half
+  (0.46, 1.07, 0.777) at local (-0.86, -0.5, 0.78) with a top slab half (0.463, 1.08, 0.03) at z 1.57
+  (world: x -1.423..-0.497, y -0.83..1.33, top surface z 1.6, where the microwave stands); sink block
+  half (0.304, 0.606, 0.71) at local (0.907, -0.045, 0.71) (world x 0.503..1.111, y 0.099..1.311,
+  top z 1.42), plus sink rim boxes and faucet capsules/cylinders (sizes not given).
+
+  Written as exposed faces in compact static bodies (speed, see scene.xml header):
+    left top slab: tiled 2 (x) x 3 (y), class kitchen_support (robot + kettle body box);
+    left block: only its +x face in front of the oven (world y -0.82..0.113), z 1.2..1.54, robot
+      only (the rest is hidden under the slab / beside the oven / beyond reach);
+    sink: front face, left rim up to z 1.6, basin floor (sizes assumed).
+  Positions below are local to `counters`; world = local + (-0.1, 0.75, 0).
 -->
 <mujoco model="kitchen_counters">
   <worldbody>
-    <!-- §1.4: `counters` at world (-0.1, 0.75, 0) (= the `desk` frame all kitchen parts hang from). -->
     <body name="counters" childclass="kitchen" pos="-0.1 0.75 0">
-      <!-- §1.4: left block half (0.46, 1.07, 0.777) at local (-0.86, -0.5, 0.78);
-           top slab half (0.463, 1.08, 0.03) at z 1.57 (top surface z 1.6, the microwave stands on it). -->
-      <geom name="counter_left"    class="kitchen_col" type="box" size="0.46 1.07 0.777" pos="-0.86 -0.5 0.78"/>
-      <geom name="counter_lefttop" class="kitchen_col" type="box" size="0.463 1.08 0.03" pos="-0.86 -0.5 1.57" rgba="0.6 0.55 0.5 1"/>
-      <!-- §1.4: sink block half (0.304, 0.606, 0.71) at local (0.907, -0.045, 0.71) (top z 1.42). -->
-      <geom name="counter_sink"    class="kitchen_col" type="box" size="0.304 0.606 0.71" pos="0.907 -0.045 0.71"/>
-      <!-- §1.4 mentions sink rim boxes and faucet capsules/cylinders without sizes. Assumed here: a
-           rim 0.08 m thick up to z 1.6 around the sink block, and a faucet (vertical capsule plus a
-           spout capsule) at the back. -->
-      <geom name="sink_rim_front" class="kitchen_col" type="box" size="0.304 0.04 0.09" pos="0.907 -0.611 1.51"/>
-      <geom name="sink_rim_back"  class="kitchen_col" type="box" size="0.304 0.04 0.09" pos="0.907 0.521 1.51"/>
-      <geom name="sink_rim_left"  class="kitchen_col" type="box" size="0.04 0.526 0.09" pos="0.643 -0.045 1.51"/>
-      <geom name="sink_rim_right" class="kitchen_col" type="box" size="0.04 0.526 0.09" pos="1.171 -0.045 1.51"/>
-      <geom name="faucet_riser"   class="kitchen_col" type="capsule" size="0.02" fromto="0.907 0.45 1.6  0.907 0.45 1.85"/>
-      <geom name="faucet_spout"   class="kitchen_col" type="capsule" size="0.015" fromto="0.907 0.45 1.85  0.907 0.3 1.85"/>
+      <!-- left top slab tiles: half (0.2315, 0.36, 0.03), centres x -1.0915 / -0.6285,
+           y -1.22 / -0.5 / 0.22, z 1.57 (local) -->
+      <body name="counter_top0" pos="-1.0915 -1.22 1.57"><geom name="counter_top0" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top1" pos="-0.6285 -1.22 1.57"><geom name="counter_top1" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top2" pos="-1.0915 -0.5 1.57"><geom name="counter_top2" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top3" pos="-0.6285 -0.5 1.57"><geom name="counter_top3" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top4" pos="-1.0915 0.22 1.57"><geom name="counter_top4" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top5" pos="-0.6285 0.22 1.57"><geom name="counter_top5" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <!-- left block +x face skin: world x -0.55..-0.5 (half 0.025 at x -0.525), y -0.82..0.113,
+           z 1.2..1.54 -->
+      <body name="counter_side" pos="-0.425 -1.1035 1.37"><geom name="counter_side" class="kitchen_robotonly" type="box" size="0.025 0.4665 0.17"/></body>
+
+      <!-- sink (assumed layout inside the §1.4 sink block footprint; world x 0.503..1.111,
+           y 0.099..1.311): front face + front rim (z 1.2..1.6), left rim up to z 1.6, basin floor at
+           the block top (z 1.42). The right and back rims and the faucet are beyond the arm's reach
+           (> 1.02 m from joint 2) and are left out. -->
+      <body name="sink" pos="0.907 -0.045 0">
+        <geom name="sink_front"    class="kitchen_col" type="box" size="0.304 0.04 0.2"    pos="0 -0.566 1.4"/>
+        <geom name="sink_rim_left" class="kitchen_col" type="box" size="0.04 0.566 0.09"   pos="-0.264 0.04 1.51"/>
+        <geom name="sink_basin"    class="kitchen_col" type="box" size="0.264 0.566 0.025" pos="0.04 0.04 1.395"/>
+      </body>
     </body>
   </worldbody>
 </mujoco>

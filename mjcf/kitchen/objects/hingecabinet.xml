@@ -6,32 +6,23 @@
 -->
 <mujoco model="kitchen_hingecabinet">
   <worldbody>
-    <!-- §1.4: hingecab root at world (-0.604, 1.03, 2.6). Static carcass: §1.4 gives 9 boxes without
-         sizes; 6 are used here (top, bottom, two sides, back, middle divider) forming a shell
-         x -1.004..-0.204, y 0.73..1.25, z 2.405..2.795 world (assumption). Collision class
-         hingecabinet: solimp (0.8 0.9 0.01). -->
+    <!-- §1.4: hingecab root at world (-0.604, 1.03, 2.6). Static carcass: 9 boxes in the reference
+         (sizes not given). Here ONE solid box filling the carcass volume behind the doors (world
+         x -1.004..-0.204, y 0.73..1.25, z 2.405..2.795; assumption), as for the slide cabinet.
+         Collision class hingecabinet: solimp (0.8 0.9 0.01). -->
     <body name="hingecab" childclass="kitchen" pos="-0.604 1.03 2.6">
-      <geom name="hinge_top"     class="kitchen_col_soft" type="box" size="0.4 0.26 0.01"   pos="0 -0.04 0.185"/>
-      <geom name="hinge_bottom"  class="kitchen_col_soft" type="box" size="0.4 0.26 0.01"   pos="0 -0.04 -0.185"/>
-      <geom name="hinge_left"    class="kitchen_col_soft" type="box" size="0.01 0.26 0.195" pos="-0.39 -0.04 0"/>
-      <geom name="hinge_right"   class="kitchen_col_soft" type="box" size="0.01 0.26 0.195" pos="0.39 -0.04 0"/>
-      <geom name="hinge_back"    class="kitchen_col_soft" type="box" size="0.4 0.01 0.195"  pos="0 0.21 0"/>
-      <geom name="hinge_divider" class="kitchen_col_soft" type="box" size="0.01 0.26 0.185" pos="0 -0.04 0"/>
+      <geom name="hinge_carcass" class="kitchen_col_soft" type="box" size="0.4 0.26 0.195" pos="0 -0.04 0"/>
 
       <!-- §1.4: left door at local (-0.38, -0.32, 0) = world (-0.984, 0.710, 2.600) (hinge anchor),
            leftdoorhinge about (0,0,1), range [-1.57, 0]; class hingecabinet: damping 2, frictionloss 2,
-           armature 0.01. Door 0.34 kg (panel 0.30, handle 0.02, standoffs 0.01 + 0.01). -->
+           armature 0.01. Door 0.34 kg (panel 0.32, handle 0.02). -->
       <body name="hingeleftdoor" pos="-0.38 -0.32 0">
         <joint name="leftdoorhinge" class="cabinet_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
         <!-- §1.4: door box half (0.193, 0.03, 0.2) at (+0.184, -0.015, 0) -->
-        <geom name="hinge_leftdoor" class="kitchen_col_soft" type="box" size="0.193 0.03 0.2" pos="0.184 -0.015 0" mass="0.3" rgba="0.55 0.6 0.65 1"/>
+        <geom name="hinge_leftdoor" class="kitchen_col_soft" type="box" size="0.193 0.03 0.2" pos="0.184 -0.015 0" mass="0.32" rgba="0.55 0.6 0.65 1"/>
         <!-- §1.4: handle cylinder r 0.022, half-length 0.16 at (+0.302, -0.128, 0), vertical -->
         <geom name="hinge_lefthandle" class="kitchen_col_soft" type="cylinder" size="0.022 0.16" pos="0.302 -0.128 0" mass="0.02" rgba="0.8 0.8 0.8 1"/>
-        <!-- 2 standoffs (§1.4 gives the count only; r 0.019 half-length 0.05 along y, z ±0.12 assumed) -->
-        <geom name="hinge_leftstandoff0" class="kitchen_col_soft" type="cylinder" size="0.019 0.05" pos="0.302 -0.08 0.12"
-              quat="0.70710678 0.70710678 0 0" mass="0.01" rgba="0.8 0.8 0.8 1"/>
-        <geom name="hinge_leftstandoff1" class="kitchen_col_soft" type="cylinder" size="0.019 0.05" pos="0.302 -0.08 -0.12"
-              quat="0.70710678 0.70710678 0 0" mass="0.01" rgba="0.8 0.8 0.8 1"/>
+        <!-- §1.4: + 2 standoffs per handle: left out (see slidecabinet.xml). -->
         <!-- §1.4: hinge_site1 world (-0.682, 0.582, 2.6) -->
         <site name="hinge_site1" pos="0.302 -0.128 0" size="0.01" group="2"/>
       </body>
@@ -40,12 +31,8 @@
            rightdoorhinge about (0,0,1), range [0, 1.57]. -->
       <body name="hingerightdoor" pos="0.38 -0.32 0">
         <joint name="rightdoorhinge" class="cabinet_joint" type="hinge" axis="0 0 1" range="0 1.57"/>
-        <geom name="hinge_rightdoor" class="kitchen_col_soft" type="box" size="0.193 0.03 0.2" pos="-0.184 -0.015 0" mass="0.3" rgba="0.55 0.6 0.65 1"/>
+        <geom name="hinge_rightdoor" class="kitchen_col_soft" type="box" size="0.193 0.03 0.2" pos="-0.184 -0.015 0" mass="0.32" rgba="0.55 0.6 0.65 1"/>
         <geom name="hinge_righthandle" class="kitchen_col_soft" type="cylinder" size="0.022 0.16" pos="-0.302 -0.128 0" mass="0.02" rgba="0.8 0.8 0.8 1"/>
-        <geom name="hinge_rightstandoff0" class="kitchen_col_soft" type="cylinder" size="0.019 0.05" pos="-0.302 -0.08 0.12"
-              quat="0.70710678 0.70710678 0 0" mass="0.01" rgba="0.8 0.8 0.8 1"/>
-        <geom name="hinge_rightstandoff1" class="kitchen_col_soft" type="cylinder" size="0.019 0.05" pos="-0.302 -0.08 -0.12"
-              quat="0.70710678 0.70710678 0 0" mass="0.01" rgba="0.8 0.8 0.8 1"/>
         <!-- §1.4: hinge_site2 (right door handle) world (-0.526, 0.582, 2.6); approach site. -->
         <site name="hinge_site2" pos="-0.302 -0.128 0" size="0.01" group="2"/>
       </body>

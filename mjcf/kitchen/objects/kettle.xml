@@ -11,9 +11,12 @@
     <body name="kettle" pos="-0.269 0.35 1.626">
       <joint name="kettle_root" type="free" damping="0" armature="0" limited="false"/>
       <!-- §1.4 collision geoms (kettle frame); class kettle: condim 4, solimp (0.8 0.9 0.01).
+           The body box (contype 6) collides with everything; handle, posts and spout (contype 4)
+           collide with the robot and class kitchen_col, not with the support surfaces / floor /
+           walls, which only the box can rest on (see scene.xml header).
            Mass split: body box 0.8 kg (§1.4), handle 0.02, posts 0.02 each, spout 0.02 (sum 0.88). -->
       <!-- body: box half (0.122, 0.122, 0.058) at z 0.058 -->
-      <geom name="kettle_body" class="kettle_col" type="box" size="0.122 0.122 0.058" pos="0 0 0.058" mass="0.8"/>
+      <geom name="kettle_body" class="kettle_col" contype="6" type="box" size="0.122 0.122 0.058" pos="0 0 0.058" mass="0.8"/>
       <!-- top handle: capsule r 0.032, half-length 0.1 at z 0.259, euler (0, 1.57, 0) (axis ~ kettle x) -->
       <geom name="kettle_handle" class="kettle_col" type="capsule" size="0.032 0.1" pos="0 0 0.259"
             quat="0.70738827 0 0.70682518 0" mass="0.02"/>

@@ -16,19 +16,34 @@
     <!-- §1.4: ovenroot at world (0.015, 0.458, 0.983). Static. -->
     <body name="ovenroot" childclass="kitchen" pos="0.015 0.458 0.983">
       <!-- §1.4: main collision box half (0.5, 0.625, 0.81) at local (-0.017, 0.28, -0.175), mass 5:
-           world x -0.502..0.498, y 0.113..1.363, top at z 1.618 (the kettle rests on it). -->
-      <geom name="oven_body" class="kitchen_col" type="box" size="0.5 0.625 0.81" pos="-0.017 0.28 -0.175" mass="5"/>
+           world x -0.502..0.498, y 0.113..1.363, z -0.002..1.618 (top at 1.618: the kettle rests
+           on it). Written as its exposed faces (speed, see scene.xml header):
+             top slab, world z 1.538..1.618, tiled 2 x 2 (half 0.25 x 0.3125 x 0.04), class
+               kitchen_support (robot + kettle body box);
+             front face, world y 0.113..0.193, z 1.2..1.538, 2 tiles, robot only (the arm reaches
+               down to z ~1.3).
+           Each tile is its own static body: MuJoCo 2.2.2 loops over all geom pairs of every pair
+           of bodies whose AABBs overlap, so compact single-geom bodies keep that loop short.
+           The hidden volume below (z < 1.2, inside) is left out; the 5 kg mass of the static
+           oven does not enter the dynamics and is put on the top tiles (4 x 1.25 kg). -->
+      <body name="oven_top_fl" pos="-0.267 -0.0325 0.595"><geom name="oven_top_fl" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_fr" pos="0.233 -0.0325 0.595"><geom name="oven_top_fr" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_bl" pos="-0.267 0.5925 0.595"><geom name="oven_top_bl" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_br" pos="0.233 0.5925 0.595"><geom name="oven_top_br" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_front_l" pos="-0.267 -0.305 0.386"><geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
+      <body name="oven_front_r" pos="0.233 -0.305 0.386"><geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
       <!-- §1.4 lists 6 oven handle cylinders but not where; they are left out (front of the oven,
            below the working area). -->
 
       <!-- §1.4: knob bodies at local (-0.148 / -0.271, 0.22, 1.243 / 1.357), euler (1.57, 0, 0)
            (quat below), so the knob z axis points to world -y; hinge about local z, range
            [-1.57, 0]; collision box half (0.014, 0.048, 0.018) at local z 0.038 (0.01 kg) and cylinder
-           r 0.05 half-length 0.008 at z 0.013 (0.01 kg); site at local (0, 0, 0.038). -->
+           r 0.05 half-length 0.008 at z 0.013 (0.01 kg); site at local (0, 0, 0.038).
+           Here only the box (the tab a finger pushes), carrying both masses (0.02 kg); the flat
+           base disk, flush with the hood face, is left out (speed). -->
       <body name="knob1" pos="-0.148 0.22 1.243" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_1" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob1_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
-        <geom name="knob1_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob1_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <site name="knob1_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
       <!-- §1.4: burner bodies at the slide anchors (world (0.221, 0.339, 1.593) etc.), slide along
@@ -42,8 +57,7 @@
 
       <body name="knob2" pos="-0.271 0.22 1.243" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_2" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob2_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
-        <geom name="knob2_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob2_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <!-- §1.4: knob2_site world (-0.256, 0.640, 2.226); approach site of "bottom burner". -->
         <site name="knob2_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
@@ -55,8 +69,7 @@
 
       <body name="knob3" pos="-0.148 0.22 1.357" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_3" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob3_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
-        <geom name="knob3_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob3_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <site name="knob3_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
       <body name="burner3" pos="0.204 0.322 0.61">
@@ -67,8 +80,7 @@
 
       <body name="knob4" pos="-0.271 0.22 1.357" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_4" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob4_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
-        <geom name="knob4_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob4_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <!-- §1.4: knob4_site world (-0.256, 0.640, 2.340); approach site of "top burner". -->
         <site name="knob4_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
@@ -80,7 +92,8 @@
     </body>
 
     <!-- §1.4: hoodroot at world (0.0, 0.938, 2.33); collision box half (0.502, 0.336, 0.12) at local
-         (0, 0.073, -0.046), mass 2: world y 0.675..1.347, z 2.164..2.404. Static. -->
+         (0, 0.073, -0.046), mass 2: world x -0.502..0.502, y 0.675..1.347, z 2.164..2.404. Static.
+         The knobs and the light switch sit on its front face (y 0.675). -->
     <body name="hoodroot" childclass="kitchen" pos="0 0.938 2.33">
       <geom name="hood" class="kitchen_col" type="box" size="0.502 0.336 0.12" pos="0 0.073 -0.046" mass="2"/>
     </body>

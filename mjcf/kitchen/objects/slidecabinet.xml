@@ -5,31 +5,24 @@
 -->
 <mujoco model="kitchen_slidecabinet">
   <worldbody>
-    <!-- §1.4: slide cabinet root `slide` at world (0.3, 1.05, 2.6). Static carcass of 5 boxes
-         (§1.4 gives only the count; the boxes here are an open-front shell x -0.15..0.75,
-         y 0.745..1.25, z 2.405..2.795 world, sized to the door and the wall; assumption). -->
+    <!-- §1.4: slide cabinet root `slide` at world (0.3, 1.05, 2.6). Static carcass: 5 boxes in the
+         reference (sizes not given). Here ONE solid box filling the carcass volume behind the door
+         plane (world x -0.15..0.75, y 0.745..1.25, z 2.405..2.795; assumption sized to the door and
+         the wall): the arm never needs to enter the cabinet, and one geom instead of five cuts the
+         collision work (MuJoCo 2.2.2 tests every overlapping body pair geom by geom). -->
     <body name="slide" childclass="kitchen" pos="0.3 1.05 2.6">
-      <geom name="slide_top"    class="kitchen_col" type="box" size="0.45 0.2525 0.01"  pos="0 -0.0525 0.185"/>
-      <geom name="slide_bottom" class="kitchen_col" type="box" size="0.45 0.2525 0.01"  pos="0 -0.0525 -0.185"/>
-      <geom name="slide_left"   class="kitchen_col" type="box" size="0.01 0.2525 0.195" pos="-0.44 -0.0525 0"/>
-      <geom name="slide_right"  class="kitchen_col" type="box" size="0.01 0.2525 0.195" pos="0.44 -0.0525 0"/>
-      <geom name="slide_back"   class="kitchen_col" type="box" size="0.45 0.01 0.195"   pos="0 0.19 0"/>
+      <geom name="slide_carcass" class="kitchen_col" type="box" size="0.45 0.2525 0.195" pos="0 -0.0525 0"/>
       <!-- §1.4: door `slidelink` at local (-0.225, -0.32, 0) = world (0.075, 0.730, 2.600) (joint anchor);
            slidedoor_joint slide along (1,0,0), range [0, 0.44] m; class slidecabinet: damping 2,
-           frictionloss 2, armature 0.01. Door mass 0.34 kg (split: panel 0.30, handle 0.02,
-           standoffs 0.01 + 0.01). -->
+           frictionloss 2, armature 0.01. Door mass 0.34 kg (panel 0.32, handle 0.02). -->
       <body name="slidelink" pos="-0.225 -0.32 0">
         <joint name="slidedoor_joint" class="cabinet_joint" type="slide" axis="1 0 0" range="0 0.44"/>
         <!-- §1.4: door box half (0.225, 0.03, 0.195) at (0, -0.02, 0) -->
-        <geom name="slide_door" class="kitchen_col" type="box" size="0.225 0.03 0.195" pos="0 -0.02 0" mass="0.3" rgba="0.55 0.6 0.65 1"/>
+        <geom name="slide_door" class="kitchen_col" type="box" size="0.225 0.03 0.195" pos="0 -0.02 0" mass="0.32" rgba="0.55 0.6 0.65 1"/>
         <!-- §1.4: handle cylinder r 0.022, half-length 0.159 at (-0.183, -0.123, 0) (vertical) -->
         <geom name="slide_handle" class="kitchen_col" type="cylinder" size="0.022 0.159" pos="-0.183 -0.123 0" mass="0.02" rgba="0.8 0.8 0.8 1"/>
-        <!-- §1.4: 2 standoff cylinders r 0.019, half-length 0.053 (placement assumed: along y from the
-             handle into the door, at z ±0.12) -->
-        <geom name="slide_standoff0" class="kitchen_col" type="cylinder" size="0.019 0.053" pos="-0.183 -0.07 0.12"
-              quat="0.70710678 0.70710678 0 0" mass="0.01" rgba="0.8 0.8 0.8 1"/>
-        <geom name="slide_standoff1" class="kitchen_col" type="cylinder" size="0.019 0.053" pos="-0.183 -0.07 -0.12"
-              quat="0.70710678 0.70710678 0 0" mass="0.01" rgba="0.8 0.8 0.8 1"/>
+        <!-- §1.4 also has 2 standoff cylinders (r 0.019, half-length 0.053) joining the handle to
+             the door; left out (the handle ends are what a finger meets first; speed). -->
         <!-- §1.4: slide_site world (-0.108, 0.607, 2.6): the handle centre; approach site. -->
         <site name="slide_site" pos="-0.183 -0.123 0" size="0.01" group="2"/>
       </body>

@@ -1,0 +1,313 @@
+//! A dataset: a folder of MCAP shards and a `manifest.json` that records, for every shard,
+//! how many episodes and transitions it holds. The manifest is what lets the loader say
+//! exactly how much a damaged shard lost, and lets a killed generator resume.
+
+use std::path::{Path, PathBuf};
+
+use rand::Rng as _;
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+
+use super::episode::{Episode, StepLayout};
+use super::store::{StoreError, read_episodes};
+use crate::rng;
+
+pub const MANIFEST: &str = "manifest.json";
+pub const FORMAT: &str = "simpl-dataset/1";
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    pub file: String,
+    pub episodes: usize,
+    pub transitions: usize,
+    /// Generator episode indices covered by the shard (dropped episodes included).
+    pub first_index: u64,
+    pub end_index: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub env: String,
+    pub generator: String,
+    /// The generator's resolved config; a resumed run must match it.
+    pub config: serde_json::Value,
+    pub crate_version: String,
+    pub layout: StepLayout,
+    pub shards: Vec<ShardInfo>,
+    /// False while the generator is still adding shards.
+    pub complete: bool,
+}
+
+impl Manifest {
+    pub fn episodes(&self) -> usize {
+        self.shards.iter().map(|s| s.episodes).sum()
+    }
+    pub fn transitions(&self) -> usize {
+        self.shards.iter().map(|s| s.transitions).sum()
+    }
+
+    pub fn load(dir: &Path) -> Result<Self, DataError> {
+        let path = dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path).map_err(|source| DataError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| DataError::Manifest {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
+        if manifest.format != FORMAT {
+            return Err(DataError::Manifest {
+                path,
+                reason: format!("format {:?}, expected {FORMAT:?}", manifest.format),
+            });
+        }
+        Ok(manifest)
+    }
+
+    /// Writes atomically (temporary file, then rename), so a kill never leaves half a manifest.
+    pub fn save(&self, dir: &Path) -> Result<(), DataError> {
+        let path = dir.join(MANIFEST);
+        let tmp = dir.join(format!("{MANIFEST}.tmp"));
+        let text = serde_json::to_string_pretty(self).expect("manifest serialises");
+        std::fs::write(&tmp, text).map_err(|source| DataError::Io {
+            path: tmp.clone(),
+            source,
+        })?;
+        std::fs::rename(&tmp, &path).map_err(|source| DataError::Io { path, source })
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DataError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("dataset manifest {path} is invalid: {reason}")]
+    Manifest { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error(
+        "dataset {dir} is damaged: {} — {recovered} of {expected} episodes readable, {lost} lost (load it with `load_partial` to use the rest)",
+        damage.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; ")
+    )]
+    Damaged {
+        dir: PathBuf,
+        damage: Vec<Damage>,
+        recovered: usize,
+        lost: usize,
+        expected: usize,
+    },
+    #[error(
+        "dataset {dir} is incomplete ({episodes} episodes so far): its generator has not finished; rerun it to resume"
+    )]
+    Incomplete { dir: PathBuf, episodes: usize },
+    #[error("dataset {dir}: {reason}")]
+    Invalid { dir: PathBuf, reason: String },
+}
+
+/// What went wrong in one shard.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Damage {
+    pub file: PathBuf,
+    pub reason: String,
+    pub recovered: usize,
+    pub expected: usize,
+}
+
+impl std::fmt::Display for Damage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} ({} of {} episodes recovered)",
+            self.file.display(),
+            self.reason,
+            self.recovered,
+            self.expected
+        )
+    }
+}
+
+/// A loaded dataset.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    pub dir: PathBuf,
+    pub manifest: Manifest,
+    pub episodes: Vec<Episode>,
+}
+
+impl Dataset {
+    /// Loads every shard; any damage is an error that says what was lost.
+    pub fn load(dir: &Path) -> Result<Self, DataError> {
+        let (dataset, damage) = Self::load_partial(dir)?;
+        if damage.is_empty() {
+            return Ok(dataset);
+        }
+        let expected = dataset.manifest.episodes();
+        Err(DataError::Damaged {
+            dir: dir.to_path_buf(),
+            recovered: dataset.episodes.len(),
+            lost: expected - dataset.episodes.len(),
+            expected,
+            damage,
+        })
+    }
+
+    /// Loads what is readable and lists the damage, for a caller that accepts a partial
+    /// dataset explicitly.
+    pub fn load_partial(dir: &Path) -> Result<(Self, Vec<Damage>), DataError> {
+        let manifest = Manifest::load(dir)?;
+        if !manifest.complete {
+            return Err(DataError::Incomplete {
+                dir: dir.to_path_buf(),
+                episodes: manifest.episodes(),
+            });
+        }
+        let mut episodes = Vec::with_capacity(manifest.episodes());
+        let mut damage = Vec::new();
+        for shard in &manifest.shards {
+            let path = dir.join(&shard.file);
+            let contents = match read_episodes(&path) {
+                Ok(c) => c,
+                Err(StoreError::Io { path, source }) => {
+                    damage.push(Damage {
+                        file: path,
+                        reason: source.to_string(),
+                        recovered: 0,
+                        expected: shard.episodes,
+                    });
+                    continue;
+                }
+                Err(e) => return Err(e.into()),
+            };
+            if contents.layout != manifest.layout {
+                return Err(DataError::Invalid {
+                    dir: dir.to_path_buf(),
+                    reason: format!(
+                        "{} has layout {:?}, the manifest {:?}",
+                        path.display(),
+                        contents.layout,
+                        manifest.layout
+                    ),
+                });
+            }
+            let n = contents.episodes.len();
+            let reason = match contents.damage {
+                Some(reason) => Some(reason),
+                None if n != shard.episodes => Some(format!(
+                    "holds {n} episodes, the manifest says {}",
+                    shard.episodes
+                )),
+                None => None,
+            };
+            if let Some(reason) = reason {
+                damage.push(Damage {
+                    file: path,
+                    reason,
+                    recovered: n.min(shard.episodes),
+                    expected: shard.episodes,
+                });
+            }
+            episodes.extend(contents.episodes);
+        }
+        Ok((
+            Dataset {
+                dir: dir.to_path_buf(),
+                manifest,
+                episodes,
+            },
+            damage,
+        ))
+    }
+
+    pub fn transitions(&self) -> usize {
+        self.episodes.iter().map(Episode::len).sum()
+    }
+
+    /// Splits episodes (not windows) into train and validation sets, by a seeded shuffle.
+    pub fn split(&self, validation_fraction: f64, seed: u64) -> (Vec<&Episode>, Vec<&Episode>) {
+        let mut order: Vec<usize> = (0..self.episodes.len()).collect();
+        order.shuffle(&mut rng::stream(seed, "dataset-split", 0));
+        let n_val =
+            ((self.episodes.len() as f64) * validation_fraction.clamp(0.0, 1.0)).round() as usize;
+        let (val, train) = order.split_at(n_val.min(order.len()));
+        let pick = |ix: &[usize]| {
+            let mut v: Vec<usize> = ix.to_vec();
+            v.sort_unstable();
+            v.into_iter().map(|i| &self.episodes[i]).collect()
+        };
+        (pick(train), pick(val))
+    }
+}
+
+/// All K-step windows of a set of episodes, for skill training.
+pub struct Windows<'a> {
+    episodes: Vec<&'a Episode>,
+    /// (episode, first step) of every window.
+    starts: Vec<(usize, usize)>,
+    k: usize,
+}
+
+/// A batch of windows, flat row-major: `obs[b][t][d]`, `actions[b][t][d]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowBatch {
+    pub batch: usize,
+    pub k: usize,
+    pub obs: Vec<f32>,
+    pub actions: Vec<f32>,
+}
+
+impl<'a> Windows<'a> {
+    pub fn new(episodes: Vec<&'a Episode>, k: usize) -> Self {
+        let starts = episodes
+            .iter()
+            .enumerate()
+            .flat_map(|(e, ep)| (0..(ep.len() + 1).saturating_sub(k)).map(move |s| (e, s)))
+            .collect();
+        Windows {
+            episodes,
+            starts,
+            k,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.starts.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.starts.is_empty()
+    }
+
+    /// The window `i` as (obs rows, action rows).
+    pub fn window(&self, i: usize) -> (Vec<&'a [f64]>, Vec<&'a [f64]>) {
+        let (e, s) = self.starts[i];
+        let ep = self.episodes[e];
+        (
+            (s..s + self.k).map(|t| ep.obs_at(t)).collect(),
+            (s..s + self.k).map(|t| ep.action_at(t)).collect(),
+        )
+    }
+
+    /// Samples `batch` windows uniformly (with replacement).
+    pub fn sample(&self, batch: usize, rng: &mut rng::Rng) -> WindowBatch {
+        let mut out = WindowBatch {
+            batch,
+            k: self.k,
+            obs: Vec::new(),
+            actions: Vec::new(),
+        };
+        for _ in 0..batch {
+            let (obs, actions) = self.window(rng.random_range(0..self.starts.len()));
+            out.obs
+                .extend(obs.iter().flat_map(|r| r.iter().map(|&v| v as f32)));
+            out.actions
+                .extend(actions.iter().flat_map(|r| r.iter().map(|&v| v as f32)));
+        }
+        out
+    }
+}

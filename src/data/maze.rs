@@ -1,0 +1,191 @@
+//! The maze dataset, generated like D4RL's maze2d: the waypoint expert drives the MuJoCo
+//! point maze from a random reachable start to a random reachable goal.
+//!
+//! Episodes are task-agnostic: nothing about the goal is in the observation, and rewards are
+//! stored as 0 (the goal is recorded in the episode metadata only).
+
+use std::sync::Arc;
+
+use rand::Rng as _;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use super::episode::{Episode, EpisodeMeta, StepLayout};
+use super::generate::EpisodeSource;
+use crate::env::Env;
+use crate::env::maze::{
+    Layout, MazeTask, PointMassPhysics, PointMazeEnv, SIMPL_START, Start, point_maze_model,
+};
+use crate::mujoco::Model;
+use crate::planner::waypoint::{WaypointConfig, WaypointExpert};
+use crate::rng;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MazeDataConfig {
+    pub layout: String,
+    pub seed: u64,
+    /// Transitions to generate (D4RL maze2d-style default: 1M).
+    pub transitions: usize,
+    /// Longest episode; a goal not reached by then ends in a timeout.
+    pub max_steps: usize,
+    /// Episodes of this many steps or fewer are dropped.
+    pub drop_at_most: usize,
+    /// Standard deviation of Gaussian action noise (D4RL's noisy variant: 0.5).
+    pub action_noise: f64,
+    pub waypoint: WaypointConfig,
+}
+
+impl Default for MazeDataConfig {
+    fn default() -> Self {
+        MazeDataConfig {
+            layout: "simpl-seed0".into(),
+            seed: 0,
+            transitions: 1_000_000,
+            max_steps: 2000,
+            drop_at_most: 20,
+            action_noise: 0.0,
+            waypoint: WaypointConfig::default(),
+        }
+    }
+}
+
+/// Produces maze episodes by index.
+pub struct MazeSource {
+    config: MazeDataConfig,
+    layout: Arc<Layout>,
+    model: Arc<Model>,
+    /// Cells reachable from SiMPL's start: starts and goals are drawn from these.
+    cells: Vec<(usize, usize)>,
+}
+
+impl MazeSource {
+    pub fn new(config: MazeDataConfig) -> Result<Self, String> {
+        let layout = Arc::new(Layout::named(&config.layout).map_err(|e| e.to_string())?);
+        let origin = layout
+            .start_cell()
+            .filter(|_| config.layout != "simpl-seed0")
+            .unwrap_or((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
+        let cells = layout.reachable_from(origin);
+        if cells.len() < 2 {
+            return Err(format!(
+                "layout {} has fewer than two reachable cells",
+                layout.name()
+            ));
+        }
+        if !(config.action_noise.is_finite() && config.action_noise >= 0.0) {
+            return Err(format!(
+                "action_noise must be finite and non-negative, got {}",
+                config.action_noise
+            ));
+        }
+        let model = point_maze_model(&layout).map_err(|e| e.to_string())?;
+        Ok(MazeSource {
+            config,
+            layout,
+            model,
+            cells,
+        })
+    }
+}
+
+fn jitter(rng: &mut rng::Rng, cell: (usize, usize)) -> [f64; 2] {
+    [
+        cell.0 as f64 + rng.random_range(-0.1..0.1),
+        cell.1 as f64 + rng.random_range(-0.1..0.1),
+    ]
+}
+
+impl EpisodeSource for MazeSource {
+    type Config = MazeDataConfig;
+
+    fn env_name(&self) -> &str {
+        "maze"
+    }
+    fn generator_name(&self) -> &str {
+        "waypoint-expert"
+    }
+    fn config(&self) -> &MazeDataConfig {
+        &self.config
+    }
+    fn layout(&self) -> StepLayout {
+        StepLayout {
+            obs_dim: 4,
+            action_dim: 2,
+            nq: 2,
+            nv: 2,
+        }
+    }
+
+    fn episode(&self, index: u64) -> Result<Option<Episode>, String> {
+        let cfg = &self.config;
+        let mut rng = rng::stream(cfg.seed, "maze-data", index);
+        let start_cell = self.cells[rng.random_range(0..self.cells.len())];
+        let goal_cell = loop {
+            let c = self.cells[rng.random_range(0..self.cells.len())];
+            if c != start_cell {
+                break c;
+            }
+        };
+        let (start, goal) = (jitter(&mut rng, start_cell), jitter(&mut rng, goal_cell));
+        let task = MazeTask {
+            start: Start::Point(start),
+            start_noise: 0.0,
+            velocity_noise: 0.1,
+            goal,
+            success_radius: cfg.waypoint.waypoint_radius,
+            terminate_on_success: false,
+            horizon: cfg.max_steps,
+            reward: crate::env::maze::Reward::Sparse,
+        };
+        let mut env = PointMazeEnv::with_model(self.model.clone(), self.layout.clone(), task)
+            .map_err(|e| e.to_string())?;
+        let mut expert = WaypointExpert::new(
+            (*self.layout).clone(),
+            cfg.waypoint.clone(),
+            rng::stream(cfg.seed, "maze-data-expert", index).random(),
+        );
+        let noise = (cfg.action_noise > 0.0)
+            .then(|| Normal::new(0.0, cfg.action_noise).expect("validated"));
+        let (mut obs, _) = env.reset(Some(rng.random())).map_err(|e| e.to_string())?;
+        let meta = EpisodeMeta {
+            index,
+            env: "maze".into(),
+            task: format!(
+                "{} start ({:.3}, {:.3}) goal ({:.3}, {:.3})",
+                self.layout.name(),
+                start[0],
+                start[1],
+                goal[0],
+                goal[1]
+            ),
+            seed: cfg.seed,
+            generator: self.generator_name().into(),
+            steps: 0,
+            subtask_completions: Vec::new(),
+            extra: [
+                ("goal_x".to_string(), goal[0].to_string()),
+                ("goal_y".to_string(), goal[1].to_string()),
+            ]
+            .into(),
+        };
+        let mut episode = Episode::new(meta, self.layout());
+        loop {
+            let (mut action, solved) = expert.act(&obs, goal);
+            if let Some(n) = &noise {
+                for a in &mut action {
+                    *a = (*a + n.sample(&mut rng)).clamp(-1.0, 1.0);
+                }
+            }
+            let t = episode.len();
+            let timeout = !solved && t + 1 >= cfg.max_steps;
+            let (qpos, qvel) = (env.scene().position(), env.scene().velocity());
+            episode.push(&obs, &action, 0.0, solved, timeout, &qpos, &qvel);
+            if solved || timeout {
+                break;
+            }
+            obs = env.step(&action).map_err(|e| e.to_string())?.obs;
+        }
+        Ok((episode.len() > cfg.drop_at_most).then_some(episode))
+    }
+}

@@ -1,0 +1,364 @@
+//! MCAP files of episodes: a writer, and a reader that validates schema and counts and
+//! recovers every complete episode before any damage.
+//!
+//! An episode's steps are messages on `/step`; an `/episode` message (JSON metadata) follows
+//! them and closes the episode, so a reader knows an episode is whole only when that message
+//! arrives and its step count matches.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata, Record};
+use mcap::{Compression, WriteOptions};
+
+use super::episode::{Episode, EpisodeMeta, StepLayout};
+use super::schema::{
+    DATASET_METADATA, EPISODE_SCHEMA, EPISODE_TOPIC, STEP_MESSAGE_ENCODING, STEP_SCHEMA,
+    STEP_SCHEMA_ENCODING, STEP_TOPIC, StepSchema, decode_step, encode_step,
+};
+
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("cannot open {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot write {path}: {message}")]
+    Write { path: PathBuf, message: String },
+    #[error("{path} is not a simpl episode file: {reason}")]
+    Schema { path: PathBuf, reason: String },
+}
+
+/// Writes one MCAP file of episodes.
+pub struct EpisodeWriter {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    layout: StepLayout,
+    step_channel: u16,
+    episode_channel: u16,
+    sequence: u32,
+    buf: Vec<u8>,
+}
+
+impl EpisodeWriter {
+    /// Creates `path` with the dataset-level metadata record (generator config, version).
+    pub fn create(
+        path: &Path,
+        layout: StepLayout,
+        dataset: &BTreeMap<String, String>,
+    ) -> Result<Self, StoreError> {
+        let file = File::create(path).map_err(|source| StoreError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let err = |e: mcap::McapError| StoreError::Write {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let mut writer = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .calculate_chunk_crcs(true)
+            .profile("simpl")
+            .library(format!("simpl {}", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(err)?;
+        let schema = serde_json::to_vec(&StepSchema::new(layout)).expect("schema serialises");
+        let step_schema = writer
+            .add_schema(STEP_SCHEMA, STEP_SCHEMA_ENCODING, &schema)
+            .map_err(err)?;
+        let step_channel = writer
+            .add_channel(
+                step_schema,
+                STEP_TOPIC,
+                STEP_MESSAGE_ENCODING,
+                &BTreeMap::new(),
+            )
+            .map_err(err)?;
+        let episode_schema = writer
+            .add_schema(EPISODE_SCHEMA, "jsonschema", br#"{"type":"object"}"#)
+            .map_err(err)?;
+        let episode_channel = writer
+            .add_channel(episode_schema, EPISODE_TOPIC, "json", &BTreeMap::new())
+            .map_err(err)?;
+        writer
+            .write_metadata(&Metadata {
+                name: DATASET_METADATA.into(),
+                metadata: dataset.clone(),
+            })
+            .map_err(err)?;
+        Ok(EpisodeWriter {
+            path: path.to_path_buf(),
+            writer,
+            layout,
+            step_channel,
+            episode_channel,
+            sequence: 0,
+            buf: Vec::new(),
+        })
+    }
+
+    fn err(&self, e: impl std::fmt::Display) -> StoreError {
+        StoreError::Write {
+            path: self.path.clone(),
+            message: e.to_string(),
+        }
+    }
+
+    pub fn write_episode(&mut self, episode: &Episode) -> Result<(), StoreError> {
+        if episode.layout != self.layout {
+            return Err(self.err(format!(
+                "episode {} has layout {:?}, the file {:?}",
+                episode.meta.index, episode.layout, self.layout
+            )));
+        }
+        let index = episode.meta.index;
+        for t in 0..episode.len() {
+            encode_step(
+                &mut self.buf,
+                index,
+                t as u32,
+                episode.obs_at(t),
+                episode.action_at(t),
+                episode.rewards[t],
+                episode.terminals[t],
+                episode.timeouts[t],
+                episode.qpos_at(t),
+                episode.qvel_at(t),
+            );
+            let header = self.header(self.step_channel, index << 20 | t as u64);
+            self.writer
+                .write_to_known_channel(&header, &self.buf)
+                .map_err(|e| self.err(e))?;
+        }
+        let mut meta = episode.meta.clone();
+        meta.steps = episode.len();
+        let json = serde_json::to_vec(&meta).map_err(|e| self.err(e))?;
+        let header = self.header(self.episode_channel, index << 20 | episode.len() as u64);
+        self.writer
+            .write_to_known_channel(&header, &json)
+            .map_err(|e| self.err(e))
+    }
+
+    /// The next message header; log time orders messages by (episode, step).
+    fn header(&mut self, channel_id: u16, time: u64) -> MessageHeader {
+        let sequence = self.sequence;
+        self.sequence = self.sequence.wrapping_add(1);
+        MessageHeader {
+            channel_id,
+            sequence,
+            log_time: time,
+            publish_time: time,
+        }
+    }
+
+    /// Writes the summary and footer and flushes to disk.
+    pub fn finish(mut self) -> Result<(), StoreError> {
+        self.writer.finish().map_err(|e| self.err(e))?;
+        let path = self.path;
+        let err = |e: &dyn std::fmt::Display| StoreError::Write {
+            path: path.clone(),
+            message: e.to_string(),
+        };
+        let file = self
+            .writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| err(e.error()))?;
+        file.sync_all().map_err(|e| err(&e))
+    }
+}
+
+/// What a file held, and where it was damaged if it was.
+#[derive(Debug, Clone)]
+pub struct FileContents {
+    pub path: PathBuf,
+    pub layout: StepLayout,
+    pub dataset: BTreeMap<String, String>,
+    pub episodes: Vec<Episode>,
+    /// Set if reading stopped early: what was wrong.
+    pub damage: Option<String>,
+}
+
+/// Reads every complete episode of a file. Schema problems are errors; damage to the data
+/// (truncation, a bad chunk CRC, a malformed message) stops the read and is reported in
+/// `damage`, with the episodes before it returned.
+pub fn read_episodes(path: &Path) -> Result<FileContents, StoreError> {
+    let bytes = std::fs::read(path).map_err(|source| StoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let schema_err = |reason: String| StoreError::Schema {
+        path: path.to_path_buf(),
+        reason,
+    };
+    if bytes.len() < 8 || &bytes[..8] != b"\x89MCAP0\r\n" {
+        return Err(schema_err("no MCAP magic at the start".into()));
+    }
+    let options = mcap::read::Options::ValidateChunkCrcs | mcap::read::Options::IgnoreEndMagic;
+    let records = mcap::read::ChunkFlattener::new_with_options(&bytes, options)
+        .map_err(|e| schema_err(e.to_string()))?;
+
+    let mut layout: Option<StepLayout> = None;
+    let mut step_schema = None;
+    let mut channels: BTreeMap<u16, &'static str> = BTreeMap::new();
+    let mut dataset = BTreeMap::new();
+    let mut episodes = Vec::new();
+    let mut current: Option<Episode> = None;
+    let mut damage = None;
+    let mut finished = false;
+
+    for record in records {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                damage = Some(format!(
+                    "unreadable record after {} complete episodes: {e}",
+                    episodes.len()
+                ));
+                break;
+            }
+        };
+        match record {
+            Record::Schema { header, data } if header.name == STEP_SCHEMA => {
+                if header.encoding != STEP_SCHEMA_ENCODING {
+                    return Err(schema_err(format!(
+                        "step schema encoding {:?}, expected {STEP_SCHEMA_ENCODING:?}",
+                        header.encoding
+                    )));
+                }
+                let s: StepSchema = serde_json::from_slice(&data)
+                    .map_err(|e| schema_err(format!("step schema: {e}")))?;
+                layout = Some(s.layout);
+                step_schema = Some(header.id);
+            }
+            Record::Schema { .. } => {}
+            Record::Channel(ch) => {
+                let role = match ch.topic.as_str() {
+                    STEP_TOPIC => {
+                        if Some(ch.schema_id) != step_schema
+                            || ch.message_encoding != STEP_MESSAGE_ENCODING
+                        {
+                            return Err(schema_err(format!(
+                                "channel {STEP_TOPIC} has encoding {:?} / schema {}, expected {STEP_MESSAGE_ENCODING:?}",
+                                ch.message_encoding, ch.schema_id
+                            )));
+                        }
+                        STEP_TOPIC
+                    }
+                    EPISODE_TOPIC => EPISODE_TOPIC,
+                    other => return Err(schema_err(format!("unexpected channel {other:?}"))),
+                };
+                channels.insert(ch.id, role);
+            }
+            Record::Metadata(m) if m.name == DATASET_METADATA => dataset = m.metadata,
+            Record::Message { header, data } => {
+                let Some(layout) = layout else {
+                    return Err(schema_err("a message precedes the step schema".into()));
+                };
+                match channels.get(&header.channel_id).copied() {
+                    Some(STEP_TOPIC) => {
+                        let Some(step) = decode_step(&data, &layout) else {
+                            damage = Some(format!(
+                                "malformed step message (sequence {}) after {} complete episodes",
+                                header.sequence,
+                                episodes.len()
+                            ));
+                            break;
+                        };
+                        let ep = current.get_or_insert_with(|| {
+                            Episode::new(placeholder_meta(step.episode), layout)
+                        });
+                        if ep.meta.index != step.episode || ep.len() != step.t as usize {
+                            damage = Some(format!(
+                                "step {} of episode {} out of order (expected step {} of episode {}) after {} complete episodes",
+                                step.t,
+                                step.episode,
+                                ep.len(),
+                                ep.meta.index,
+                                episodes.len()
+                            ));
+                            break;
+                        }
+                        ep.push(
+                            &step.obs,
+                            &step.action,
+                            step.reward,
+                            step.terminal,
+                            step.timeout,
+                            &step.qpos,
+                            &step.qvel,
+                        );
+                    }
+                    Some(_) => {
+                        let meta: EpisodeMeta = match serde_json::from_slice(&data) {
+                            Ok(m) => m,
+                            Err(e) => {
+                                damage = Some(format!(
+                                    "malformed episode record after {} complete episodes: {e}",
+                                    episodes.len()
+                                ));
+                                break;
+                            }
+                        };
+                        let mut ep = current
+                            .take()
+                            .unwrap_or_else(|| Episode::new(placeholder_meta(meta.index), layout));
+                        if ep.meta.index != meta.index || ep.len() != meta.steps {
+                            damage = Some(format!(
+                                "episode {} declares {} steps but {} were read",
+                                meta.index,
+                                meta.steps,
+                                ep.len()
+                            ));
+                            break;
+                        }
+                        ep.meta = meta;
+                        episodes.push(ep);
+                    }
+                    None => {
+                        return Err(schema_err(format!(
+                            "message on unknown channel {}",
+                            header.channel_id
+                        )));
+                    }
+                }
+            }
+            Record::DataEnd(_) | Record::Footer(_) => finished = true,
+            _ => {}
+        }
+    }
+    if damage.is_none() && !finished {
+        damage = Some(format!(
+            "file ends without its footer (truncated) after {} complete episodes",
+            episodes.len()
+        ));
+    }
+    if damage.is_none() && current.as_ref().is_some_and(|e| !e.is_empty()) {
+        damage = Some("the last episode has no closing record".into());
+    }
+    let layout = layout.ok_or_else(|| schema_err("no step schema record".into()))?;
+    Ok(FileContents {
+        path: path.to_path_buf(),
+        layout,
+        dataset,
+        episodes,
+        damage,
+    })
+}
+
+fn placeholder_meta(index: u64) -> EpisodeMeta {
+    EpisodeMeta {
+        index,
+        env: String::new(),
+        task: String::new(),
+        seed: 0,
+        generator: String::new(),
+        steps: 0,
+        subtask_completions: Vec::new(),
+        extra: BTreeMap::new(),
+    }
+}

@@ -1,0 +1,302 @@
+//! The trajectory store and the maze dataset generator.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use simpl::data::maze::{MazeDataConfig, MazeSource};
+use simpl::data::{
+    DataError, Dataset, Episode, EpisodeMeta, EpisodeWriter, Manifest, StepLayout, StoreError,
+    Target, Windows, generate, read_episodes,
+};
+
+fn target(transitions: usize) -> Target {
+    Target {
+        transitions: Some(transitions),
+        episodes: None,
+        shard_size: 16,
+        max_indices: 100_000,
+    }
+}
+
+fn small_maze(dir: &Path, transitions: usize, seed: u64, threads: usize) -> Dataset {
+    let source = MazeSource::new(MazeDataConfig {
+        seed,
+        transitions,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| generate(dir, &source, target(transitions)))
+        .unwrap();
+    Dataset::load(dir).unwrap()
+}
+
+fn synthetic(index: u64, steps: usize) -> Episode {
+    let layout = StepLayout {
+        obs_dim: 3,
+        action_dim: 2,
+        nq: 2,
+        nv: 1,
+    };
+    let meta = EpisodeMeta {
+        index,
+        env: "test".into(),
+        task: "synthetic".into(),
+        seed: 1,
+        generator: "unit".into(),
+        steps,
+        subtask_completions: vec![("kettle".into(), 3)],
+        extra: BTreeMap::new(),
+    };
+    let mut ep = Episode::new(meta, layout);
+    for t in 0..steps {
+        let x = (index * 1000 + t as u64) as f64;
+        // Values that do not survive a round trip through f32 or decimal text.
+        let obs = [x.sqrt(), -x / 3.0, f64::MIN_POSITIVE * x];
+        ep.push(
+            &obs,
+            &[(x * 0.1).sin(), 1.0 / 7.0],
+            x * 1e-300,
+            t + 1 == steps,
+            false,
+            &[x.ln_1p(), 0.1 + x],
+            &[-x],
+        );
+    }
+    ep
+}
+
+#[test]
+fn mcap_round_trip_is_bit_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("episodes.mcap");
+    let episodes: Vec<Episode> = (0..5).map(|i| synthetic(i, 20 + i as usize)).collect();
+    let mut w = EpisodeWriter::create(
+        &path,
+        episodes[0].layout,
+        &BTreeMap::from([("k".into(), "v".into())]),
+    )
+    .unwrap();
+    for e in &episodes {
+        w.write_episode(e).unwrap();
+    }
+    w.finish().unwrap();
+    let read = read_episodes(&path).unwrap();
+    assert!(read.damage.is_none(), "{:?}", read.damage);
+    assert_eq!(read.dataset.get("k").map(String::as_str), Some("v"));
+    assert_eq!(read.episodes.len(), 5);
+    for (a, b) in episodes.iter().zip(&read.episodes) {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.obs), bits(&b.obs));
+        assert_eq!(bits(&a.actions), bits(&b.actions));
+        assert_eq!(bits(&a.rewards), bits(&b.rewards));
+        assert_eq!(bits(&a.qpos), bits(&b.qpos));
+        assert_eq!(bits(&a.qvel), bits(&b.qvel));
+        assert_eq!((&a.terminals, &a.timeouts), (&b.terminals, &b.timeouts));
+        assert_eq!(a.meta, b.meta);
+    }
+}
+
+fn corrupt(path: &Path, at_fraction: f64, truncate: bool) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let at = (bytes.len() as f64 * at_fraction) as usize;
+    if truncate {
+        bytes.truncate(at);
+    } else {
+        for b in &mut bytes[at..at + 64] {
+            *b ^= 0xA5;
+        }
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn truncated_and_corrupt_shards_are_reported_with_what_was_lost() {
+    for truncate in [true, false] {
+        let dir = tempfile::tempdir().unwrap();
+        let full = small_maze(dir.path(), 12_000, 3, 2);
+        let expected = full.episodes.len();
+        let manifest = Manifest::load(dir.path()).unwrap();
+        assert!(
+            manifest.shards.len() >= 2,
+            "need two shards, got {}",
+            manifest.shards.len()
+        );
+        let victim = dir.path().join(&manifest.shards[1].file);
+        corrupt(&victim, 0.6, truncate);
+        match Dataset::load(dir.path()) {
+            Err(DataError::Damaged {
+                damage,
+                recovered,
+                lost,
+                expected: e,
+                ..
+            }) => {
+                assert_eq!(e, expected);
+                assert_eq!(recovered + lost, expected);
+                assert!(
+                    lost > 0 && lost < manifest.shards[1].episodes + 1,
+                    "lost {lost}"
+                );
+                assert_eq!(damage.len(), 1);
+                assert!(damage[0].file.ends_with(&manifest.shards[1].file));
+                let text = DataError::Damaged {
+                    damage: damage.clone(),
+                    recovered,
+                    lost,
+                    expected,
+                    dir: dir.path().into(),
+                }
+                .to_string();
+                assert!(
+                    text.contains("shard-00001.mcap") && text.contains("lost"),
+                    "{text}"
+                );
+            }
+            other => panic!(
+                "expected a damage error, got {:?}",
+                other.map(|d| d.episodes.len())
+            ),
+        }
+        // Explicitly partial loading keeps everything before the damage, identical.
+        let (partial, damage) = Dataset::load_partial(dir.path()).unwrap();
+        assert_eq!(damage.len(), 1);
+        assert!(partial.episodes.len() < expected);
+        for (a, b) in partial.episodes.iter().zip(&full.episodes) {
+            assert_eq!(a, b);
+        }
+    }
+}
+
+#[test]
+fn wrong_schema_and_missing_manifest_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("other.mcap");
+    {
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut w = mcap::Writer::new(file).unwrap();
+        let s = w.add_schema("pose", "jsonschema", b"{}").unwrap();
+        let c = w.add_channel(s, "/pose", "json", &BTreeMap::new()).unwrap();
+        let h = mcap::records::MessageHeader {
+            channel_id: c,
+            sequence: 0,
+            log_time: 0,
+            publish_time: 0,
+        };
+        w.write_to_known_channel(&h, b"{}").unwrap();
+        w.finish().unwrap();
+    }
+    let err = read_episodes(&path).unwrap_err();
+    assert!(matches!(err, StoreError::Schema { .. }), "{err}");
+    assert!(
+        err.to_string().contains("other.mcap") && err.to_string().contains("/pose"),
+        "{err}"
+    );
+    std::fs::write(dir.path().join("junk.mcap"), b"not an mcap file").unwrap();
+    let junk = read_episodes(&dir.path().join("junk.mcap")).unwrap_err();
+    assert!(junk.to_string().contains("magic"), "{junk}");
+    let none = Dataset::load(&dir.path().join("nothing")).unwrap_err();
+    assert!(none.to_string().contains("manifest.json"), "{none}");
+}
+
+#[test]
+fn same_seed_same_dataset_with_one_and_two_threads() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let one = small_maze(a.path(), 8_000, 11, 1);
+    let two = small_maze(b.path(), 8_000, 11, 2);
+    assert_eq!(one.episodes, two.episodes);
+    assert_eq!(one.manifest, two.manifest);
+    let c = tempfile::tempdir().unwrap();
+    let other = small_maze(c.path(), 8_000, 12, 2);
+    assert_ne!(one.episodes, other.episodes);
+}
+
+#[test]
+fn every_kept_maze_episode_reaches_its_goal() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = small_maze(dir.path(), 15_000, 5, 2);
+    assert!(d.transitions() >= 15_000);
+    for ep in &d.episodes {
+        assert!(ep.len() > 20, "short episodes are dropped");
+        let goal = [
+            ep.meta.extra["goal_x"].parse::<f64>().unwrap(),
+            ep.meta.extra["goal_y"].parse::<f64>().unwrap(),
+        ];
+        let last = ep.obs_at(ep.len() - 1);
+        let dist = (last[0] - goal[0]).hypot(last[1] - goal[1]);
+        assert!(
+            *ep.terminals.last().unwrap() && dist < 0.1,
+            "episode {} ends {dist} from its goal",
+            ep.meta.index
+        );
+        assert_eq!(ep.terminals.iter().filter(|&&t| t).count(), 1);
+        assert!(
+            ep.rewards.iter().all(|&r| r == 0.0),
+            "no reward labels are stored"
+        );
+        assert!(ep.actions.iter().all(|a| (-1.0..=1.0).contains(a)));
+        // The stored physics state is the observed state.
+        assert_eq!(&ep.obs_at(3)[..2], ep.qpos_at(3));
+    }
+}
+
+#[test]
+fn killed_generation_resumes_to_the_uninterrupted_result() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let whole = small_maze(a.path(), 10_000, 9, 2);
+    let _ = small_maze(b.path(), 10_000, 9, 2);
+    // What a kill after the first shard leaves behind: one shard, an incomplete manifest and a
+    // half-written temporary file.
+    let mut m = Manifest::load(b.path()).unwrap();
+    assert!(m.shards.len() >= 2);
+    for s in &m.shards[1..] {
+        std::fs::remove_file(b.path().join(&s.file)).unwrap();
+    }
+    m.shards.truncate(1);
+    m.complete = false;
+    m.save(b.path()).unwrap();
+    std::fs::write(b.path().join("shard-00001.mcap.tmp"), b"partial").unwrap();
+    assert!(matches!(
+        Dataset::load(b.path()),
+        Err(DataError::Incomplete { .. })
+    ));
+    let resumed = small_maze(b.path(), 10_000, 9, 1);
+    assert_eq!(resumed.episodes, whole.episodes);
+    assert_eq!(resumed.manifest, whole.manifest);
+    // A different config in the same folder is refused rather than mixed in.
+    let source = MazeSource::new(MazeDataConfig {
+        seed: 10,
+        transitions: 10_000,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    let err = generate(b.path(), &source, target(10_000)).unwrap_err();
+    assert!(err.to_string().contains("different config"), "{err}");
+}
+
+#[test]
+fn windows_and_episode_split() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = small_maze(dir.path(), 6_000, 2, 2);
+    let (train, val) = d.split(0.2, 0);
+    assert_eq!(train.len() + val.len(), d.episodes.len());
+    assert!(!val.is_empty());
+    for v in &val {
+        assert!(
+            train.iter().all(|t| t.meta.index != v.meta.index),
+            "split is by episode"
+        );
+    }
+    let windows = Windows::new(train.clone(), 10);
+    let expected: usize = train.iter().map(|e| e.len() - 9).sum();
+    assert_eq!(windows.len(), expected);
+    let (obs, actions) = windows.window(0);
+    assert_eq!((obs.len(), actions.len()), (10, 10));
+    assert_eq!(obs[1], train[0].obs_at(1));
+    let batch = windows.sample(32, &mut simpl::rng::stream(0, "test", 0));
+    assert_eq!(batch.obs.len(), 32 * 10 * 4);
+    assert_eq!(batch.actions.len(), 32 * 10 * 2);
+}
