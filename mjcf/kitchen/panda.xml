@@ -60,14 +60,18 @@
          kept rather than pi/2), facing +y toward the kitchen. quat = (cos 0.785, 0, 0, sin 0.785).
          The reference puts panda0_link0 at the origin of a separate base body; here link0 is that
          body (same frame, one body fewer). -->
+    <body name="panda0_pedestal" childclass="panda" pos="0 0 1.8" quat="0.70738827 0 0 0.70682518">
+        <!-- §1.3 pedestal: cylinder radius 0.12, half-height 0.90 at local (-0.04, 0, -0.90);
+             class panda_viz in the reference: no collision, no mass. It is a separate body (same frame
+             as link0): MuJoCo 2.2.2 builds a body's broad-phase box from ALL its geoms, visual ones
+             included, and the 1.8 m pedestal on link0 would pair link0 with half the kitchen. -->
+        <geom name="panda0_pedestal" class="panda_visual" type="cylinder" size="0.12 0.9" pos="-0.04 0 -0.9"
+              rgba="0.4 0.4 0.4 1"/>
+    </body>
     <body name="panda0_link0" childclass="panda" pos="0 0 1.8" quat="0.70738827 0 0 0.70682518">
       <!-- §1.3 compiled table: link0 2.91242 kg, COM (-0.02919,-0.00088,0.0566). Static (no joint),
            so it does not enter the dynamics. -->
       <inertial pos="-0.02919 -0.00088 0.0566" mass="2.91242" diaginertia="0.012253 0.011364 0.008278"/>
-      <!-- §1.3 pedestal: cylinder radius 0.12, half-height 0.90 at local (-0.04, 0, -0.90);
-           class panda_viz in the reference: no collision, no mass. -->
-      <geom name="panda0_pedestal" class="panda_visual" type="cylinder" size="0.12 0.9" pos="-0.04 0 -0.9"
-            rgba="0.4 0.4 0.4 1"/>
       <!-- Base housing (approximation of collision/link0.stl). -->
       <geom name="panda0_link0_col" class="panda_col" fromto="-0.06 0 0.065  0 0 0.065" size="0.08"/>
 
@@ -75,44 +79,39 @@
       <body name="panda0_link1" pos="0 0 0.333">
         <inertial pos="0.00001 -0.03127 -0.06937" mass="2.7063" diaginertia="0.016029 0.015028 0.005332"/>
         <joint name="panda0_joint1" class="panda_arm" range="-2.8973 2.8973"/>
-        <!-- vertical column and the -y half of the joint-2 housing -->
-        <geom name="panda0_link1_col0" class="panda_col" fromto="0 0 -0.19  0 0 -0.04" size="0.065"/>
-        <geom name="panda0_link1_col1" class="panda_col" fromto="0 -0.075 0  0 0 0" size="0.06"/>
+        <!-- vertical column up to the joint-2 axis (the sphere end covers the joint-2 housing) -->
+        <geom name="panda0_link1_col" class="panda_col" fromto="0 0 -0.19  0 0 0" size="0.065"/>
 
         <!-- §1.3: link2 at 0, quat (0.707107,-0.707107,0,0); joint2 range [-1.7628, 1.7628]. -->
         <body name="panda0_link2" quat="0.707107 -0.707107 0 0">
           <inertial pos="-0.00001 -0.07032 0.03118" mass="2.73046" diaginertia="0.016372 0.015353 0.005394"/>
           <joint name="panda0_joint2" class="panda_arm" range="-1.7628 1.7628"/>
-          <!-- +z half of the joint-2 housing, then the upper arm toward joint 3 at (0,-0.316,0) -->
-          <geom name="panda0_link2_col0" class="panda_col" fromto="0 0 0  0 0 0.075" size="0.06"/>
-          <geom name="panda0_link2_col1" class="panda_col" fromto="0 -0.05 0  0 -0.22 0" size="0.06"/>
+          <!-- upper arm from the joint-2 axis toward joint 3 at (0,-0.316,0) -->
+          <geom name="panda0_link2_col" class="panda_col" fromto="0 0 0  0 -0.22 0" size="0.06"/>
 
           <!-- §1.3: link3 at (0,-0.316,0), quat (0.707107,0.707107,0,0); joint3 [-2.8973, 2.8973]. -->
           <body name="panda0_link3" pos="0 -0.316 0" quat="0.707107 0.707107 0 0">
             <inertial pos="0.04435 0.02493 -0.03813" mass="2.04104" diaginertia="0.008705 0.008526 0.003659"/>
             <joint name="panda0_joint3" class="panda_arm" range="-2.8973 2.8973"/>
-            <!-- top of the upper arm, and the +y half of the elbow (joint 4) housing at x 0.0825 -->
-            <geom name="panda0_link3_col0" class="panda_col" fromto="0 0 -0.11  0 0 -0.03" size="0.06"/>
-            <geom name="panda0_link3_col1" class="panda_col" fromto="0.0825 0.07 0  0.0825 0 0" size="0.055"/>
+            <!-- top of the upper arm to the elbow (joint 4) housing at x 0.0825 -->
+            <geom name="panda0_link3_col" class="panda_col" fromto="0 0 -0.1  0.0825 0.03 0" size="0.06"/>
 
             <!-- §1.3: link4 at (0.0825,0,0), quat (0.707107,0.707107,0,0); joint4 [-3.0718, -0.4]
                  (upper limit reduced from the real -0.0698). -->
             <body name="panda0_link4" pos="0.0825 0 0" quat="0.707107 0.707107 0 0">
               <inertial pos="-0.03855 0.03953 0.02472" mass="2.08129" diaginertia="0.009007 0.008832 0.003773"/>
               <joint name="panda0_joint4" class="panda_arm" range="-3.0718 -0.4"/>
-              <!-- other half of the elbow housing, then the forearm root at x -0.0825 -->
-              <geom name="panda0_link4_col0" class="panda_col" fromto="0 0 0  0 0 0.07" size="0.055"/>
-              <geom name="panda0_link4_col1" class="panda_col" fromto="-0.0825 0.04 0  -0.0825 0.11 0" size="0.06"/>
+              <!-- elbow housing to the forearm root at x -0.0825 -->
+              <geom name="panda0_link4_col" class="panda_col" fromto="0 0 0.03  -0.0825 0.1 0" size="0.06"/>
 
               <!-- §1.3: link5 at (-0.0825,0.384,0), quat (0.707107,-0.707107,0,0); joint5
                    [-2.8973, 2.8973], damping 10. -->
               <body name="panda0_link5" pos="-0.0825 0.384 0" quat="0.707107 -0.707107 0 0">
                 <inertial pos="-0.00006 0.03841 -0.10997" mass="3.00049" diaginertia="0.026186 0.025242 0.005348"/>
                 <joint name="panda0_joint5" class="panda_forearm" range="-2.8973 2.8973"/>
-                <!-- forearm: thick lower part, thin strut, wrist (joint 6) housing -->
-                <geom name="panda0_link5_col0" class="panda_col" fromto="0 0 -0.27  0 0.035 -0.17" size="0.06"/>
-                <geom name="panda0_link5_col1" class="panda_col" fromto="0 0.08 -0.15  0 0.085 -0.05" size="0.03"/>
-                <geom name="panda0_link5_col2" class="panda_col" fromto="0 0.02 0  0 0.08 0" size="0.06"/>
+                <!-- forearm (thick lower part tapering toward the wrist) and the wrist (joint 6) housing -->
+                <geom name="panda0_link5_col0" class="panda_col" fromto="0 0 -0.27  0 0.06 -0.09" size="0.055"/>
+                <geom name="panda0_link5_col1" class="panda_col" fromto="0 0.02 0  0 0.08 0" size="0.06"/>
 
                 <!-- §1.3: link6 at 0, euler (1.57, 0, 1.57) (non-standard frame: the standard Panda
                      frame turned +1.57 about the joint-6 axis), quat computed from that euler.
@@ -120,9 +119,8 @@
                 <body name="panda0_link6" quat="0.50039816 0.49999984 -0.49960184 0.49999984">
                   <inertial pos="0.051 0.00693 0.00617" mass="1.3235" diaginertia="0.004018 0.003285 0.002079"/>
                   <joint name="panda0_joint6" class="panda_forearm" range="-1.6573 2.1127"/>
-                  <!-- bar from the joint-6 axis to the joint-7 axis at x 0.088, and the joint-7 housing -->
-                  <geom name="panda0_link6_col0" class="panda_col" fromto="0 0 0  0.075 0.005 0" size="0.052"/>
-                  <geom name="panda0_link6_col1" class="panda_col" fromto="0.088 0.035 0  0.088 -0.01 0" size="0.05"/>
+                  <!-- bar from the joint-6 axis to the joint-7 housing at x 0.088 -->
+                  <geom name="panda0_link6_col" class="panda_col" fromto="0 0 0  0.088 0.02 0" size="0.055"/>
 
                   <!-- §1.3: link7 at (0.088,0,0), euler (1.57, 0, 0.7854) (includes the pi/4 flange
                        twist), quat computed from that euler. joint7 range [-2.8973, 2.8973]. -->

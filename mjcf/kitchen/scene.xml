@@ -26,15 +26,15 @@
     kitchen_support               ct 0  ca 3   robot and the kettle body box: horizontal support
                                                surfaces the kettle stands on (oven top, counter top)
     kitchen_robotonly             ct 0  ca 1   robot only: vertical faces below the work surface
-    kitchen_far                   ct 0  ca 2   kettle body only: walls, out of the arm's reach
-    floor                         ct 0  ca 2   kettle body only
+    kitchen_far                   ct 0  ca 2   kettle body only: floor tiles (below the arm's reach)
     visual geoms                  ct 0  ca 0
   Kitchen geoms have contype 0, so no kitchen-kitchen pair is ever tested (as §1.4).
   Speed: MuJoCo 2.2.2 prunes with per-body AABBs and per-geom bounding spheres only, so large
   static boxes are tested against everything near them. The big boxes of §1.4 (oven body,
   counters, hood, walls) are therefore written as their exposed faces, tiled into bodies of
   at most ~0.45 m bounding radius; hidden volume (inside counters, behind walls) is left out.
-  Measured effect: 119 -> ~10 narrow-phase pairs per step at the init pose.
+  Measured effect: 119 -> 3 narrow-phase pairs per step at the init pose. The walls are visual
+  only (beyond reach, see walls.xml).
 -->
 <mujoco model="simpl_franka_kitchen">
   <!-- §1.2: angle radian, inertiafromgeom auto, inertiagrouprange 3 5 (collision groups carry the
@@ -83,15 +83,19 @@
         <default class="kitchen_robotonly">
           <geom conaffinity="1"/>
         </default>
-        <!-- Walls: beyond the arm's reach (> 1.02 m from joint 2, measured); kettle body box only. -->
+        <!-- Beyond the arm's reach (floor): kettle body box only. -->
         <default class="kitchen_far">
           <geom conaffinity="2"/>
         </default>
       </default>
       <!-- §1.4: kettle collision condim 4, solimp (0.8 0.9 0.01), friction (1 0.005 0.0001).
+           DEVIATION: condim 3 here. The kettle stands on 4 box-corner contacts 0.24 m apart, so
+           sliding friction (mu 1) already resists yaw far more than the torsional term (0.005 m);
+           condim 4 costs 2 extra pyramid rows per contact (24 vs 16 rows at rest, measured
+           +2.6 us per step). Contacts with the fingers stay condim 6 (max of the two geoms).
            contype 4 / conaffinity 1 here (the body box overrides contype to 6), see the header. -->
       <default class="kettle_col">
-        <geom contype="4" conaffinity="1" group="4" condim="4" friction="1 0.005 0.0001"
+        <geom contype="4" conaffinity="1" group="4" condim="3" friction="1 0.005 0.0001"
               solimp="0.8 0.9 0.01" rgba="0.85 0.45 0.2 1"/>
       </default>
       <!-- §1.4: oven class joints (knobs, burners, light): damping 2, armature 0.001,
@@ -113,10 +117,22 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 4" dir="0.2 0.4 -1" diffuse="0.7 0.7 0.7"/>
-    <!-- §1.4: floor plane at z = 0, condim 3. contype 0 / conaffinity 2: only the kettle body box
-         can touch it (the arm cannot reach below z ~1.3). -->
-    <geom name="floor" type="plane" size="4 4 0.1" pos="0 0 0" contype="0" conaffinity="2" condim="3"
+    <!-- §1.4: floor plane at z = 0, condim 3. Here the plane is VISUAL ONLY and a dropped kettle is
+         caught by the floor tiles below (same surface z = 0). Reason: in MuJoCo 2.2.2 a collidable
+         plane pairs with every body in the broad phase (measured +1 us per step); the tiles' bounding
+         boxes stay below z 0.8, far from everything but a falling kettle. The arm cannot reach
+         below z ~1.3, so only the kettle body box needs the floor (class kitchen_far). -->
+    <geom name="floor" type="plane" size="4 4 0.1" pos="0 0 0" contype="0" conaffinity="0" group="0"
           rgba="0.45 0.45 0.5 1"/>
+    <body name="floor_tiles" childclass="kitchen" pos="0 0 -0.05">
+      <!-- 3 x 2 boxes, half (0.6, 0.6, 0.05), top at z 0, covering x -1.8..1.8, y -1.0..1.4 -->
+      <geom name="floor_tile0" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="-1.2 -0.4 0" condim="3"/>
+      <geom name="floor_tile1" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="0 -0.4 0" condim="3"/>
+      <geom name="floor_tile2" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="1.2 -0.4 0" condim="3"/>
+      <geom name="floor_tile3" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="-1.2 0.8 0" condim="3"/>
+      <geom name="floor_tile4" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="0 0.8 0" condim="3"/>
+      <geom name="floor_tile5" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="1.2 0.8 0" condim="3"/>
+    </body>
   </worldbody>
 
   <!-- Order matters (qpos layout, see header). -->

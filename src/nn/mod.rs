@@ -3,6 +3,15 @@
 //! The engine is chosen here once: the device at run time (CUDA when present, else CPU) and
 //! the intra-op thread count from the config, so every network of the pipeline agrees.
 
+pub mod checkpoint;
 mod device;
+pub mod gaussian;
+pub mod lstm;
+pub mod mlp;
+pub mod radam;
 
 pub use device::{Backend, DevicePreference, select_device};
+pub use gaussian::{DiagGaussian, TanhGaussian};
+pub use lstm::LstmEncoder;
+pub use mlp::{ReluMlp, SpirlMlp};
+pub use radam::RAdam;

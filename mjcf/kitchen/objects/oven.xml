@@ -17,21 +17,21 @@
     <body name="ovenroot" childclass="kitchen" pos="0.015 0.458 0.983">
       <!-- §1.4: main collision box half (0.5, 0.625, 0.81) at local (-0.017, 0.28, -0.175), mass 5:
            world x -0.502..0.498, y 0.113..1.363, z -0.002..1.618 (top at 1.618: the kettle rests
-           on it). Written as its exposed faces (speed, see scene.xml header):
+           on it). Written as its exposed faces (speed, see scene.xml header), as geoms of ovenroot:
              top slab, world z 1.538..1.618, tiled 2 x 2 (half 0.25 x 0.3125 x 0.04), class
                kitchen_support (robot + kettle body box);
              front face, world y 0.113..0.193, z 1.2..1.538, 2 tiles, robot only (the arm reaches
                down to z ~1.3).
-           Each tile is its own static body: MuJoCo 2.2.2 loops over all geom pairs of every pair
-           of bodies whose AABBs overlap, so compact single-geom bodies keep that loop short.
-           The hidden volume below (z < 1.2, inside) is left out; the 5 kg mass of the static
-           oven does not enter the dynamics and is put on the top tiles (4 x 1.25 kg). -->
-      <body name="oven_top_fl" pos="-0.267 -0.0325 0.595"><geom name="oven_top_fl" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_fr" pos="0.233 -0.0325 0.595"><geom name="oven_top_fr" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_bl" pos="-0.267 0.5925 0.595"><geom name="oven_top_bl" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_br" pos="0.233 0.5925 0.595"><geom name="oven_top_br" class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_front_l" pos="-0.267 -0.305 0.386"><geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
-      <body name="oven_front_r" pos="0.233 -0.305 0.386"><geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
+           Tiles keep each geom's bounding sphere small (0.4 m) so that the arm's base links and the
+           kettle are not narrow-phase tested against the whole slab every step. The hidden volume
+           below/inside is left out; the 5 kg (static, irrelevant to the dynamics) is put on the
+           top tiles. -->
+      <geom name="oven_top_fl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="-0.267 -0.0325 0.595" mass="1.25"/>
+      <geom name="oven_top_fr"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="0.233 -0.0325 0.595" mass="1.25"/>
+      <geom name="oven_top_bl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="-0.267 0.5925 0.595" mass="1.25"/>
+      <geom name="oven_top_br"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="0.233 0.5925 0.595" mass="1.25"/>
+      <geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169" pos="-0.267 -0.305 0.386"/>
+      <geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169" pos="0.233 -0.305 0.386"/>
       <!-- §1.4 lists 6 oven handle cylinders but not where; they are left out (front of the oven,
            below the working area). -->
 
@@ -48,11 +48,11 @@
       </body>
       <!-- §1.4: burner bodies at the slide anchors (world (0.221, 0.339, 1.593) etc.), slide along
            world (0,0,-1), range [-0.009, 0] m; explicit inertial 0.01 kg, diag 0.001; stiffness 0 on
-           burner 1, 1 on burners 2-4 (as in the joint table). Visual plate only (no collision). -->
+           burner 1, 1 on burners 2-4 (as in the joint table). No geoms (the reference has a
+           visual plate only; left out to keep the geom count low). -->
       <body name="burner1" pos="0.206 -0.119 0.61">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
         <joint name="burner_Joint_1" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="0"/>
-        <geom name="burner1_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
       </body>
 
       <body name="knob2" pos="-0.271 0.22 1.243" quat="0.70738827 0.70682518 0 0">
@@ -64,7 +64,6 @@
       <body name="burner2" pos="-0.240 -0.119 0.61">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
         <joint name="burner_Joint_2" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
-        <geom name="burner2_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
       </body>
 
       <body name="knob3" pos="-0.148 0.22 1.357" quat="0.70738827 0.70682518 0 0">
@@ -75,7 +74,6 @@
       <body name="burner3" pos="0.204 0.322 0.61">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
         <joint name="burner_Joint_3" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
-        <geom name="burner3_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
       </body>
 
       <body name="knob4" pos="-0.271 0.22 1.357" quat="0.70738827 0.70682518 0 0">
@@ -87,7 +85,6 @@
       <body name="burner4" pos="-0.237 0.322 0.61">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
         <joint name="burner_Joint_4" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
-        <geom name="burner4_plate" class="kitchen_visual" type="cylinder" size="0.09 0.004" pos="0 0 0.027" rgba="0.15 0.15 0.15 1"/>
       </body>
     </body>
 

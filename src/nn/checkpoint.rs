@@ -1,0 +1,214 @@
+//! Weights as safetensors files with a config header (the safetensors `__metadata__` map).
+//!
+//! Loading checks the file against the network: a missing, unexpected or mis-shaped tensor is
+//! an error that names the tensor (and both shapes), never a silent partial load.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("cannot access {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path} is not a valid safetensors file: {message}")]
+    Format { path: PathBuf, message: String },
+    #[error(
+        "{path}: tensor {tensor} has shape {file:?} in the file but {network:?} in the network"
+    )]
+    Shape {
+        path: PathBuf,
+        tensor: String,
+        file: Vec<i64>,
+        network: Vec<i64>,
+    },
+    #[error("{path}: the network's tensor {tensor} is missing from the file")]
+    Missing { path: PathBuf, tensor: String },
+    #[error("{path}: tensor {tensor} in the file has no place in the network")]
+    Unexpected { path: PathBuf, tensor: String },
+    #[error("{path}: tensor {tensor} has dtype {dtype}, expected F32 or F64")]
+    Dtype {
+        path: PathBuf,
+        tensor: String,
+        dtype: String,
+    },
+}
+
+fn bytes_of(t: &Tensor) -> (Dtype, Vec<u8>) {
+    let t = t.to_device(Device::Cpu).contiguous();
+    match t.kind() {
+        Kind::Double => (
+            Dtype::F64,
+            Vec::<f64>::try_from(t.flatten(0, -1))
+                .expect("f64 tensor")
+                .iter()
+                .flat_map(|v| v.to_le_bytes())
+                .collect(),
+        ),
+        _ => (
+            Dtype::F32,
+            Vec::<f32>::try_from(t.to_kind(Kind::Float).flatten(0, -1))
+                .expect("f32 tensor")
+                .iter()
+                .flat_map(|v| v.to_le_bytes())
+                .collect(),
+        ),
+    }
+}
+
+/// Writes named tensors and a metadata map.
+pub fn save_tensors(
+    path: &Path,
+    tensors: &[(String, Tensor)],
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), CheckpointError> {
+    let owned: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = tensors
+        .iter()
+        .map(|(name, t)| {
+            let (dtype, bytes) = bytes_of(t);
+            (
+                name.clone(),
+                dtype,
+                t.size().iter().map(|&d| d as usize).collect(),
+                bytes,
+            )
+        })
+        .collect();
+    let views: Vec<(String, TensorView)> = owned
+        .iter()
+        .map(|(n, d, s, b)| {
+            (
+                n.clone(),
+                TensorView::new(*d, s.clone(), b).expect("consistent view"),
+            )
+        })
+        .collect();
+    let meta: HashMap<String, String> = metadata
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    let bytes = safetensors::tensor::serialize(views, &Some(meta)).map_err(|e| {
+        CheckpointError::Format {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
+    })?;
+    // Temporary file then rename: a kill mid-write never leaves a torn checkpoint.
+    let tmp = path.with_extension("safetensors.tmp");
+    std::fs::write(&tmp, bytes).map_err(|source| CheckpointError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, path).map_err(|source| CheckpointError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Reads every tensor (on the CPU) and the metadata map.
+pub fn load_tensors(
+    path: &Path,
+) -> Result<(BTreeMap<String, Tensor>, BTreeMap<String, String>), CheckpointError> {
+    let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let format = |e: safetensors::SafeTensorError| CheckpointError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(format)?;
+    let metadata: BTreeMap<String, String> = meta
+        .metadata()
+        .clone()
+        .unwrap_or_default()
+        .into_iter()
+        .collect();
+    let st = SafeTensors::deserialize(&bytes).map_err(format)?;
+    let mut tensors = BTreeMap::new();
+    for (name, view) in st.tensors() {
+        let kind = match view.dtype() {
+            Dtype::F32 => Kind::Float,
+            Dtype::F64 => Kind::Double,
+            other => {
+                return Err(CheckpointError::Dtype {
+                    path: path.to_path_buf(),
+                    tensor: name,
+                    dtype: format!("{other:?}"),
+                });
+            }
+        };
+        let shape: Vec<i64> = view.shape().iter().map(|&d| d as i64).collect();
+        tensors.insert(name, Tensor::from_data_size(view.data(), &shape, kind));
+    }
+    Ok((tensors, metadata))
+}
+
+/// Saves every variable of a store (trainable weights and BatchNorm statistics).
+pub fn save_var_store(
+    vs: &VarStore,
+    path: &Path,
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), CheckpointError> {
+    let mut named: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
+    named.sort_by(|a, b| a.0.cmp(&b.0));
+    save_tensors(path, &named, metadata)
+}
+
+/// Copies `tensors` into the store's variables, checking names and shapes both ways.
+pub fn load_into_var_store(
+    vs: &VarStore,
+    tensors: &BTreeMap<String, Tensor>,
+    path: &Path,
+) -> Result<(), CheckpointError> {
+    let vars = vs.variables();
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in &names {
+        let var = &vars[*name];
+        let Some(t) = tensors.get(*name) else {
+            return Err(CheckpointError::Missing {
+                path: path.to_path_buf(),
+                tensor: (*name).clone(),
+            });
+        };
+        if t.size() != var.size() {
+            return Err(CheckpointError::Shape {
+                path: path.to_path_buf(),
+                tensor: (*name).clone(),
+                file: t.size(),
+                network: var.size(),
+            });
+        }
+    }
+    if let Some(extra) = tensors.keys().find(|k| !vars.contains_key(*k)) {
+        return Err(CheckpointError::Unexpected {
+            path: path.to_path_buf(),
+            tensor: extra.clone(),
+        });
+    }
+    tch::no_grad(|| {
+        for name in names {
+            let mut var = vars[name].shallow_clone();
+            var.copy_(&tensors[name].to_kind(var.kind()).to_device(var.device()));
+        }
+    });
+    Ok(())
+}
+
+/// Loads a file saved by `save_var_store`, returning its metadata.
+pub fn load_var_store(
+    vs: &VarStore,
+    path: &Path,
+) -> Result<BTreeMap<String, String>, CheckpointError> {
+    let (tensors, metadata) = load_tensors(path)?;
+    load_into_var_store(vs, &tensors, path)?;
+    Ok(metadata)
+}

@@ -1,0 +1,83 @@
+//! SPiRL's sequence encoder: an embedding layer, one LSTM cell unrolled over time, and a
+//! per-step output layer.
+
+use tch::nn::{self, Module};
+use tch::{Kind, Tensor};
+
+#[derive(Debug)]
+pub struct LstmEncoder {
+    embed: nn::Linear,
+    w_ih: Tensor,
+    w_hh: Tensor,
+    b_ih: Tensor,
+    b_hh: Tensor,
+    output: nn::Linear,
+    hidden: i64,
+}
+
+impl LstmEncoder {
+    /// `input` → Linear(embed) → LSTMCell(embed → hidden) → Linear(hidden → output) per step.
+    pub fn new(path: &nn::Path, input: i64, embed: i64, hidden: i64, output: i64) -> Self {
+        let bound = 1.0 / (hidden as f64).sqrt();
+        let u = nn::Init::Uniform {
+            lo: -bound,
+            up: bound,
+        };
+        let cell = path / "cell";
+        let b_ih = cell.var("b_ih", &[4 * hidden], u);
+        let b_hh = cell.var("b_hh", &[4 * hidden], u);
+        // SPiRL sets the forget-gate slice of both biases to 1 (an effective +2), so the cell
+        // starts out remembering. PyTorch's gate order is input, forget, cell, output.
+        tch::no_grad(|| {
+            for b in [&b_ih, &b_hh] {
+                let _ = b.narrow(0, hidden, hidden).fill_(1.0);
+            }
+        });
+        LstmEncoder {
+            embed: nn::linear(path / "embed", input, embed, Default::default()),
+            w_ih: cell.var("w_ih", &[4 * hidden, embed], u),
+            w_hh: cell.var("w_hh", &[4 * hidden, hidden], u),
+            b_ih,
+            b_hh,
+            output: nn::linear(path / "output", hidden, output, Default::default()),
+            hidden,
+        }
+    }
+
+    /// Per-step outputs for `x` of shape [batch, time, input]: [batch, time, output].
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let (batch, time) = (x.size()[0], x.size()[1]);
+        let e = self.embed.forward(x);
+        let zeros = Tensor::zeros([batch, self.hidden], (e.kind(), e.device()));
+        let (mut h, mut c) = (zeros.shallow_clone(), zeros);
+        let mut outs = Vec::with_capacity(time as usize);
+        for t in 0..time {
+            let (h2, c2) = e.select(1, t).lstm_cell(
+                &[&h, &c],
+                &self.w_ih,
+                &self.w_hh,
+                Some(&self.b_ih),
+                Some(&self.b_hh),
+            );
+            (h, c) = (h2, c2);
+            outs.push(self.output.forward(&h));
+        }
+        Tensor::stack(&outs, 1)
+    }
+
+    /// The output of the last step: [batch, output].
+    pub fn last(&self, x: &Tensor) -> Tensor {
+        let out = self.forward(x);
+        let time = out.size()[1];
+        out.select(1, time - 1)
+    }
+
+    /// The forget-gate bias slices (for tests of the initialisation).
+    pub fn forget_bias(&self) -> (Tensor, Tensor) {
+        let h = self.hidden;
+        (
+            self.b_ih.narrow(0, h, h).to_kind(Kind::Double),
+            self.b_hh.narrow(0, h, h).to_kind(Kind::Double),
+        )
+    }
+}

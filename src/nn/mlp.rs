@@ -1,0 +1,101 @@
+//! Multi-layer perceptrons: SPiRL's layout (used by the skill decoder and prior) and a plain
+//! ReLU MLP (used by SiMPL's policies and critics).
+
+use tch::Tensor;
+use tch::nn::{self, Module, ModuleT};
+
+/// Xavier-normal weights and zero biases, as SPiRL initialises every layer.
+fn xavier_linear(path: nn::Path, input: i64, output: i64, bias: bool) -> nn::Linear {
+    let stdev = (2.0 / (input + output) as f64).sqrt();
+    nn::linear(
+        path,
+        input,
+        output,
+        nn::LinearConfig {
+            ws_init: nn::Init::Randn { mean: 0.0, stdev },
+            bs_init: bias.then_some(nn::Init::Const(0.0)),
+            bias,
+        },
+    )
+}
+
+/// LeakyReLU with SPiRL's slope 0.2.
+pub fn leaky_relu_02(x: &Tensor) -> Tensor {
+    x.maximum(&(x * 0.2))
+}
+
+/// SPiRL's `Predictor`: Linear(in → h) + LeakyReLU(0.2), then (layers − 1) × [Linear(h → h,
+/// no bias) + BatchNorm + LeakyReLU(0.2)], then Linear(h → out). `layers` counts hidden layers.
+#[derive(Debug)]
+pub struct SpirlMlp {
+    input: nn::Linear,
+    blocks: Vec<(nn::Linear, nn::BatchNorm)>,
+    output: nn::Linear,
+}
+
+impl SpirlMlp {
+    pub fn new(path: &nn::Path, input: i64, hidden: i64, layers: usize, output: i64) -> Self {
+        assert!(layers >= 1, "an MLP needs at least one hidden layer");
+        SpirlMlp {
+            input: xavier_linear(path / "input", input, hidden, true),
+            blocks: (1..layers)
+                .map(|i| {
+                    let p = path / format!("block{i}");
+                    (
+                        xavier_linear(&p / "linear", hidden, hidden, false),
+                        nn::batch_norm1d(&p / "norm", hidden, Default::default()),
+                    )
+                })
+                .collect(),
+            output: xavier_linear(path / "output", hidden, output, true),
+        }
+    }
+}
+
+impl ModuleT for SpirlMlp {
+    /// `train` selects BatchNorm's batch statistics (true) or its running averages (false).
+    fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
+        let mut h = leaky_relu_02(&self.input.forward(x));
+        for (linear, norm) in &self.blocks {
+            h = leaky_relu_02(&norm.forward_t(&linear.forward(&h), train));
+        }
+        self.output.forward(&h)
+    }
+}
+
+/// Linear layers with ReLU between them (PyTorch's default initialisation).
+#[derive(Debug)]
+pub struct ReluMlp {
+    layers: Vec<nn::Linear>,
+}
+
+impl ReluMlp {
+    /// `hidden` lists the widths of the hidden layers.
+    pub fn new(path: &nn::Path, input: i64, hidden: &[i64], output: i64) -> Self {
+        let mut dims = vec![input];
+        dims.extend_from_slice(hidden);
+        dims.push(output);
+        ReluMlp {
+            layers: dims
+                .windows(2)
+                .enumerate()
+                .map(|(i, w)| {
+                    nn::linear(path / format!("layer{i}"), w[0], w[1], Default::default())
+                })
+                .collect(),
+        }
+    }
+}
+
+impl Module for ReluMlp {
+    fn forward(&self, x: &Tensor) -> Tensor {
+        let last = self.layers.len() - 1;
+        self.layers
+            .iter()
+            .enumerate()
+            .fold(x.shallow_clone(), |h, (i, l)| {
+                let y = l.forward(&h);
+                if i < last { y.relu() } else { y }
+            })
+    }
+}

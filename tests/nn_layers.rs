@@ -1,0 +1,244 @@
+//! Network layers against closed forms and finite differences; checkpoints.
+
+use std::collections::BTreeMap;
+
+use simpl::nn::checkpoint::{CheckpointError, load_var_store, save_var_store};
+use simpl::nn::{DiagGaussian, LstmEncoder, RAdam, ReluMlp, SpirlMlp, TanhGaussian};
+use tch::nn::{self, Module, ModuleT};
+use tch::{Device, Kind, Tensor};
+
+fn t(values: &[f64]) -> Tensor {
+    Tensor::from_slice(values).to_kind(Kind::Double)
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + b.abs())
+}
+
+#[test]
+fn gaussian_closed_forms() {
+    // KL(N(0, 1) ‖ N(1, 2²)) = ln 2 + (1 + 1) / 8 − 1/2.
+    let p = DiagGaussian::new(t(&[0.0]), &t(&[1.0]));
+    let q = DiagGaussian::new(t(&[1.0]), &t(&[2.0]));
+    assert!(close(
+        p.kl(&q).double_value(&[]),
+        2f64.ln() + 0.25 - 0.5,
+        1e-12
+    ));
+    assert!(close(p.kl(&p).double_value(&[]), 0.0, 1e-12));
+    // log N(x; μ, σ²) in two dimensions.
+    let g = DiagGaussian::new(t(&[0.5, -1.0]), &t(&[0.3, 2.0]));
+    let x = t(&[0.2, 1.0]);
+    let lp = |x: f64, m: f64, s: f64| {
+        -0.5 * ((x - m) / s).powi(2) - s.ln() - 0.5 * (2.0 * std::f64::consts::PI).ln()
+    };
+    assert!(close(
+        g.log_prob(&x).double_value(&[]),
+        lp(0.2, 0.5, 0.3) + lp(1.0, -1.0, 2.0),
+        1e-12
+    ));
+    // Entropy ½ ln(2πe σ²) per dimension.
+    let h = |s: f64| 0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E * s * s).ln();
+    assert!(close(g.entropy().double_value(&[]), h(0.3) + h(2.0), 1e-12));
+    // log σ from network parameters is clamped to [−10, 2].
+    let from = DiagGaussian::from_params(&t(&[0.0, 0.0, 50.0, -50.0]));
+    assert_eq!(
+        Vec::<f64>::try_from(from.log_std).unwrap(),
+        vec![2.0, -10.0]
+    );
+    // Standard-normal KL is the closed form ½(σ² + μ² − 1) − ln σ.
+    let std_kl = g.kl(&DiagGaussian::standard(&g.mean)).double_value(&[]);
+    let e = |m: f64, s: f64| 0.5 * (s * s + m * m - 1.0) - s.ln();
+    assert!(close(std_kl, e(0.5, 0.3) + e(-1.0, 2.0), 1e-12));
+}
+
+#[test]
+fn tanh_gaussian_log_prob_has_the_jacobian_correction() {
+    let base = DiagGaussian::new(t(&[0.1, -0.4]), &t(&[0.5, 1.5]));
+    let u = t(&[0.3, -2.0]);
+    let expected = base.log_prob(&u).double_value(&[])
+        - [0.3f64, -2.0]
+            .iter()
+            .map(|v| (1.0 - v.tanh().powi(2)).ln())
+            .sum::<f64>();
+    let squashed = TanhGaussian { base };
+    assert!(close(
+        squashed.log_prob(&u).double_value(&[]),
+        expected,
+        1e-10
+    ));
+    // Stable far in the tails, where 1 − tanh² underflows.
+    let far = squashed.log_prob(&t(&[30.0, -30.0])).double_value(&[]);
+    assert!(far.is_finite());
+    let (u, a) = squashed.rsample();
+    assert!(
+        Vec::<f64>::try_from(a.abs())
+            .unwrap()
+            .iter()
+            .all(|&v| v < 1.0)
+    );
+    assert_eq!(u.size(), vec![2]);
+}
+
+/// Compares autograd gradients of f = Σ w ⊙ module(x) with central differences, for the
+/// input and for every parameter entry sampled.
+fn gradient_check(vs: &nn::VarStore, x: &Tensor, f: &dyn Fn(&Tensor) -> Tensor) {
+    let x = x.set_requires_grad(true);
+    let y = f(&x);
+    let w = Tensor::linspace(-1.0, 1.0, y.numel() as i64, (Kind::Double, Device::Cpu))
+        .reshape(y.size());
+    let loss = (&y * &w).sum(Kind::Double);
+    let mut targets: Vec<(String, Tensor)> = vs
+        .trainable_variables()
+        .into_iter()
+        .enumerate()
+        .map(|(i, t)| (format!("param{i}"), t))
+        .collect();
+    targets.push(("input".into(), x.shallow_clone()));
+    for (_, t) in &mut targets {
+        t.zero_grad();
+    }
+    loss.backward();
+    let eps = 1e-6;
+    for (name, target) in &targets {
+        let grad = target.grad();
+        let n = target.numel() as i64;
+        for k in [0, n / 3, n - 1] {
+            let flat = target.view(-1);
+            let analytic = grad.view(-1).double_value(&[k]);
+            let orig = flat.double_value(&[k]);
+            let eval = |v: f64| {
+                tch::no_grad(|| {
+                    let _ = flat.get(k).fill_(v);
+                    (f(&x) * &w).sum(Kind::Double).double_value(&[])
+                })
+            };
+            let numeric = (eval(orig + eps) - eval(orig - eps)) / (2.0 * eps);
+            tch::no_grad(|| {
+                let _ = flat.get(k).fill_(orig);
+            });
+            assert!(
+                (analytic - numeric).abs() <= 1e-5 * (1.0 + numeric.abs()),
+                "{name}[{k}]: autograd {analytic} vs finite difference {numeric}"
+            );
+        }
+    }
+}
+
+fn double_store() -> nn::VarStore {
+    nn::VarStore::new(Device::Cpu)
+}
+
+#[test]
+fn spirl_mlp_gradients_match_finite_differences() {
+    tch::manual_seed(0);
+    let mut vs = double_store();
+    let mlp = SpirlMlp::new(&vs.root(), 5, 8, 3, 4);
+    vs.double();
+    let x = Tensor::randn([6, 5], (Kind::Double, Device::Cpu));
+    gradient_check(&vs, &x, &|x| mlp.forward_t(x, true));
+    // In eval mode BatchNorm uses running statistics: the output of a row does not depend on
+    // the rest of the batch.
+    let alone = mlp.forward_t(&x.narrow(0, 0, 1), false);
+    let within = mlp.forward_t(&x, false).narrow(0, 0, 1);
+    assert!(alone.allclose(&within, 1e-12, 1e-12, false));
+}
+
+#[test]
+fn relu_mlp_and_lstm_gradients_match_finite_differences() {
+    tch::manual_seed(1);
+    let (mut vs_mlp, mut vs_lstm) = (double_store(), double_store());
+    let mlp = ReluMlp::new(&vs_mlp.root(), 3, &[7, 7], 2);
+    let lstm = LstmEncoder::new(&vs_lstm.root(), 3, 6, 5, 4);
+    vs_mlp.double();
+    vs_lstm.double();
+    let x = Tensor::randn([4, 3], (Kind::Double, Device::Cpu));
+    gradient_check(&vs_mlp, &x, &|x| mlp.forward(x));
+    let seq = Tensor::randn([2, 5, 3], (Kind::Double, Device::Cpu));
+    gradient_check(&vs_lstm, &seq, &|x| lstm.forward(x));
+    assert_eq!(lstm.forward(&seq).size(), vec![2, 5, 4]);
+    assert_eq!(lstm.last(&seq).size(), vec![2, 4]);
+}
+
+#[test]
+fn lstm_forget_bias_is_one_in_both_biases() {
+    let vs = nn::VarStore::new(Device::Cpu);
+    let lstm = LstmEncoder::new(&vs.root(), 3, 8, 16, 4);
+    let (bi, bh) = lstm.forget_bias();
+    for b in [bi, bh] {
+        assert_eq!(Vec::<f64>::try_from(b).unwrap(), vec![1.0; 16]);
+    }
+}
+
+#[test]
+fn save_load_round_trip_and_mismatch_errors() {
+    tch::manual_seed(2);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let mlp = SpirlMlp::new(&vs.root(), 4, 16, 3, 2);
+    let x = Tensor::randn([8, 4], (Kind::Float, Device::Cpu));
+    let _ = mlp.forward_t(&x, true); // updates BatchNorm running statistics
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mlp.safetensors");
+    save_var_store(
+        &vs,
+        &path,
+        &BTreeMap::from([("kind".into(), "spirl-mlp".into())]),
+    )
+    .unwrap();
+
+    tch::manual_seed(99);
+    let other = nn::VarStore::new(Device::Cpu);
+    let copy = SpirlMlp::new(&other.root(), 4, 16, 3, 2);
+    assert!(
+        !copy
+            .forward_t(&x, false)
+            .allclose(&mlp.forward_t(&x, false), 1e-6, 1e-6, false)
+    );
+    let meta = load_var_store(&other, &path).unwrap();
+    assert_eq!(meta["kind"], "spirl-mlp");
+    assert!(copy.forward_t(&x, false).equal(&mlp.forward_t(&x, false)));
+
+    let wrong = nn::VarStore::new(Device::Cpu);
+    let _ = SpirlMlp::new(&wrong.root(), 4, 32, 3, 2);
+    match load_var_store(&wrong, &path) {
+        Err(CheckpointError::Shape {
+            tensor,
+            file,
+            network,
+            ..
+        }) => {
+            assert!(file != network);
+            assert!(!tensor.is_empty());
+        }
+        other => panic!("expected a shape error, got {other:?}"),
+    }
+    let deeper = nn::VarStore::new(Device::Cpu);
+    let _ = SpirlMlp::new(&deeper.root(), 4, 16, 4, 2);
+    let err = load_var_store(&deeper, &path).unwrap_err();
+    assert!(matches!(err, CheckpointError::Missing { .. }), "{err}");
+    assert!(err.to_string().contains("block3"), "{err}");
+    std::fs::write(dir.path().join("bad.safetensors"), b"garbage").unwrap();
+    assert!(matches!(
+        load_var_store(&vs, &dir.path().join("bad.safetensors")),
+        Err(CheckpointError::Format { .. })
+    ));
+}
+
+#[test]
+fn radam_minimises_a_quadratic_and_its_state_round_trips() {
+    let vs = nn::VarStore::new(Device::Cpu);
+    let w = vs.root().var("w", &[3], nn::Init::Const(2.0));
+    let target = Tensor::from_slice(&[1.0f32, -1.0, 0.5]);
+    let mut opt = RAdam::new(&vs, 0.05);
+    for _ in 0..400 {
+        opt.zero_grad();
+        (&w - &target).square().sum(Kind::Float).backward();
+        opt.step();
+    }
+    let err = (&w - &target).abs().max().double_value(&[]);
+    assert!(err < 1e-2, "RAdam did not converge: {err}");
+    let state: BTreeMap<String, Tensor> = opt.state().into_iter().collect();
+    let mut fresh = RAdam::new(&vs, 0.05);
+    fresh.load_state(&state).unwrap();
+    assert_eq!(fresh.steps(), 400);
+}
