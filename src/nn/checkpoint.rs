@@ -112,10 +112,11 @@ pub fn save_tensors(
     })
 }
 
+/// Named tensors and the metadata map of a checkpoint file.
+pub type Loaded = (BTreeMap<String, Tensor>, BTreeMap<String, String>);
+
 /// Reads every tensor (on the CPU) and the metadata map.
-pub fn load_tensors(
-    path: &Path,
-) -> Result<(BTreeMap<String, Tensor>, BTreeMap<String, String>), CheckpointError> {
+pub fn load_tensors(path: &Path) -> Result<Loaded, CheckpointError> {
     let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
         path: path.to_path_buf(),
         source,
