@@ -10,3 +10,4 @@ pub mod mujoco;
 pub mod nn;
 pub mod planner;
 pub mod rng;
+pub mod skill;

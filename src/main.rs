@@ -2,15 +2,17 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
 use simpl::env::maze::GoalSet;
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
-use simpl::experiment::{ExpertStage, Preset, RunDir, run_expert_stage};
+use simpl::experiment::skills::evaluate_skills;
+use simpl::experiment::{ExpertStage, Preset, run_expert_stage, run_pipeline};
 use simpl::nn::{Backend, DevicePreference, select_device};
+use simpl::skill::{FrozenSkills, train_skills};
 
 #[derive(Parser)]
 #[command(
@@ -36,6 +38,8 @@ enum Command {
         /// Overrides the preset's seed.
         #[arg(long)]
         seed: Option<u64>,
+        #[arg(long, default_value = "auto")]
+        device: DevicePreference,
     },
     /// Roll out the D4RL waypoint expert on a SiMPL goal list and print success and steps/s.
     Expert {
@@ -66,6 +70,11 @@ enum Command {
         /// 0 = every core.
         #[arg(long, default_value_t = 0)]
         threads: usize,
+    },
+    /// Phase 1: train the skill model, or evaluate a trained one.
+    Skills {
+        #[command(subcommand)]
+        command: SkillsCommand,
     },
     /// Generate, inspect or export offline datasets.
     Data {
@@ -106,6 +115,63 @@ enum DataCommand {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(Subcommand)]
+enum SkillsCommand {
+    /// Train on a dataset (resumes from the run directory's checkpoint).
+    Train {
+        #[arg(long, default_value = "maze-quick")]
+        preset: String,
+        #[arg(long)]
+        dataset: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "auto")]
+        device: DevicePreference,
+    },
+    /// Prior rollouts in the maze against N(0, I) skills and random actions.
+    Eval {
+        #[arg(long, default_value = "maze-quick")]
+        preset: String,
+        /// A skills.safetensors artefact.
+        #[arg(long)]
+        skills: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "auto")]
+        device: DevicePreference,
+    },
+}
+
+fn run_skills(command: SkillsCommand) -> Result<()> {
+    match command {
+        SkillsCommand::Train {
+            preset,
+            dataset,
+            out,
+            device,
+        } => {
+            let preset = Preset::load(&preset)?;
+            let device = select_device(device, preset.skills.threads)?;
+            let data = Dataset::load(&dataset)?;
+            let report = train_skills(&out, &data, &preset.skills, preset.seed, device, None)?;
+            print_skill_report(&report);
+        }
+        SkillsCommand::Eval {
+            preset,
+            skills,
+            out,
+            device,
+        } => {
+            let preset = Preset::load(&preset)?;
+            let device = select_device(device, preset.skills.threads)?;
+            let frozen = FrozenSkills::load(&skills, device)?;
+            let results = evaluate_skills(&frozen, &preset.skill_eval, preset.seed, &out)?;
+            print_eval(&results);
+        }
+    }
+    Ok(())
 }
 
 fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
@@ -173,6 +239,33 @@ fn run_data(command: DataCommand) -> Result<()> {
     Ok(())
 }
 
+fn print_skill_report(report: &simpl::skill::SkillTrainReport) {
+    for m in report.validation() {
+        println!(
+            "step {:>6} validation reconstruction {:.5} kl {:.4} prior NLL {:.4}",
+            m.step, m.reconstruction, m.kl, m.prior_nll
+        );
+    }
+    println!(
+        "artefact {} ({:.1} s)",
+        report.artefact.display(),
+        report.seconds
+    );
+}
+
+fn print_eval(arms: &[simpl::skill::eval::ArmResult]) {
+    for a in arms {
+        println!(
+            "{:?}: coverage {:.1}% ({}/{}), target goals touched {:.0}%",
+            a.arm,
+            100.0 * a.coverage,
+            a.cells_visited,
+            a.cells_reachable,
+            100.0 * a.target_goals_touched
+        );
+    }
+}
+
 fn print_expert(report: &simpl::experiment::ExpertReport) {
     println!("{}", simpl::experiment::run_dir::expert_markdown(report));
 }
@@ -185,18 +278,20 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
-        Command::Run { preset, out, seed } => {
+        Command::Run {
+            preset,
+            out,
+            seed,
+            device,
+        } => {
             let mut preset = Preset::load(&preset)?;
             if let Some(seed) = seed {
                 preset.seed = seed;
             }
-            let run = RunDir::create(&out, &preset)?;
-            tracing::info!("run {} → {}", preset.name, run.path().display());
-            let report =
-                run_expert_stage(&preset.expert, preset.seed).context("expert stage failed")?;
-            run.write_expert(&report)?;
-            print_expert(&report);
-            println!("results in {}", run.path().display());
+            let device = select_device(device, preset.skills.threads)?;
+            let report = run_pipeline(&preset, &out, device)?;
+            println!("{report}");
+            println!("results in {}", out.join(&preset.name).display());
         }
         Command::Expert {
             goals,
@@ -235,6 +330,7 @@ fn main() -> Result<()> {
             println!("results in {}", out.display());
         }
         Command::Data { command } => run_data(command)?,
+        Command::Skills { command } => run_skills(command)?,
         Command::Info { device } => {
             println!("MuJoCo {}", simpl::mujoco::version());
             let device = select_device(device, 0)?;

@@ -2,10 +2,13 @@
 
 pub mod expert;
 pub mod fidelity;
+pub mod pipeline;
 pub mod plot;
 pub mod preset;
 pub mod run_dir;
+pub mod skills;
 
 pub use expert::{ExpertEpisode, ExpertReport, run_expert_stage};
-pub use preset::{ExpertStage, Preset, PresetError};
+pub use pipeline::run_pipeline;
+pub use preset::{ExpertStage, Preset, PresetError, Stage};
 pub use run_dir::RunDir;

@@ -234,3 +234,74 @@ pub fn maze_paths(
     };
     both(stem, &chart)
 }
+
+struct Heatmap<'a> {
+    title: &'a str,
+    layout: &'a Layout,
+    /// Visits per cell, `[row * cols + col]`.
+    counts: &'a [u64],
+}
+
+impl Figure for Heatmap<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let (rows, cols) = (self.layout.rows(), self.layout.cols());
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(-0.5..(rows as f64 - 0.5), -0.5..(cols as f64 - 0.5))
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("row (x)")
+            .y_desc("column (y)")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let max = self.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
+        let cells = (0..rows)
+            .flat_map(|r| (0..cols).map(move |c| (r, c)))
+            .map(|(r, c)| {
+                let colour = if !self.layout.is_free(r as i64, c as i64) {
+                    RGBColor(90, 90, 100)
+                } else {
+                    let n = self.counts[r * cols + c] as f64;
+                    if n == 0.0 {
+                        RGBColor(245, 245, 245)
+                    } else {
+                        // Log scale from pale yellow to dark red.
+                        let f = (n.ln_1p() / max.ln_1p()).clamp(0.0, 1.0);
+                        RGBColor(
+                            255 - (80.0 * f) as u8,
+                            230 - (210.0 * f) as u8,
+                            150 - (130.0 * f) as u8,
+                        )
+                    }
+                };
+                let (x, y) = (r as f64, c as f64);
+                Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], colour.filled())
+            });
+        chart.draw_series(cells).map_err(|e| e.to_string())?;
+        Ok(())
+    }
+}
+
+/// Visit counts per maze cell (log colour scale), walls grey.
+pub fn visitation_map(
+    stem: &Path,
+    title: &str,
+    layout: &Layout,
+    counts: &[u64],
+) -> Result<(), PlotError> {
+    both(
+        stem,
+        &Heatmap {
+            title,
+            layout,
+            counts,
+        },
+    )
+}

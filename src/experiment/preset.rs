@@ -4,8 +4,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::data::maze::MazeDataConfig;
 use crate::env::maze::GoalSet;
 use crate::planner::waypoint::WaypointConfig;
+use crate::skill::SkillConfig;
+use crate::skill::eval::SkillEvalConfig;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PresetError {
@@ -55,6 +58,24 @@ impl Default for ExpertStage {
     }
 }
 
+/// The pipeline stages, in the order they run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Stage {
+    /// The waypoint expert on the preset's goal list (a physics sanity check).
+    Expert,
+    /// The offline dataset for skill extraction.
+    Data,
+    /// Phase 1: skill model training.
+    Skills,
+    /// Phase 1 evaluation: prior rollouts against N(0, I) skills and random actions.
+    SkillEval,
+}
+
+fn all_stages() -> Vec<Stage> {
+    vec![Stage::Expert, Stage::Data, Stage::Skills, Stage::SkillEval]
+}
+
 /// A whole run's configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -62,8 +83,16 @@ pub struct Preset {
     pub name: String,
     #[serde(default)]
     pub seed: u64,
+    #[serde(default = "all_stages")]
+    pub stages: Vec<Stage>,
     #[serde(default)]
     pub expert: ExpertStage,
+    #[serde(default)]
+    pub data: MazeDataConfig,
+    #[serde(default)]
+    pub skills: SkillConfig,
+    #[serde(default)]
+    pub skill_eval: SkillEvalConfig,
 }
 
 /// Where named presets live: `presets/` of the crate.
@@ -110,6 +139,39 @@ impl Preset {
             field,
             problem,
         };
+        if self.skills.horizon == 0 || self.skills.batch == 0 || self.skills.z_dim == 0 {
+            return Err(bad(
+                "skills",
+                "horizon, batch and z_dim must be at least 1".into(),
+            ));
+        }
+        if !(self.skills.lr.is_finite() && self.skills.lr > 0.0) {
+            return Err(bad(
+                "skills.lr",
+                format!("must be positive, got {}", self.skills.lr),
+            ));
+        }
+        if !(0.0..1.0).contains(&self.skills.validation_fraction) {
+            return Err(bad(
+                "skills.validation_fraction",
+                format!("must be in [0, 1), got {}", self.skills.validation_fraction),
+            ));
+        }
+        if self.skills.validate_every == 0 || self.skills.checkpoint_every == 0 {
+            return Err(bad(
+                "skills",
+                "validate_every and checkpoint_every must be at least 1".into(),
+            ));
+        }
+        if self.data.transitions == 0 {
+            return Err(bad("data.transitions", "must be at least 1".into()));
+        }
+        if self.skill_eval.episodes == 0 || self.skill_eval.horizon == 0 {
+            return Err(bad(
+                "skill_eval",
+                "episodes and horizon must be at least 1".into(),
+            ));
+        }
         if self.expert.episodes_per_goal == 0 {
             return Err(bad("expert.episodes_per_goal", "must be at least 1".into()));
         }

@@ -44,9 +44,14 @@ impl DiagGaussian {
         self.log_std.exp()
     }
 
-    /// A reparameterised sample: differentiable in the mean and σ.
+    /// A reparameterised sample (differentiable in the mean and σ) with libtorch's noise.
     pub fn rsample(&self) -> Tensor {
-        &self.mean + self.std() * self.mean.randn_like()
+        self.sample_with(&self.mean.randn_like())
+    }
+
+    /// A reparameterised sample from given standard-normal noise `eps` (same shape).
+    pub fn sample_with(&self, eps: &Tensor) -> Tensor {
+        &self.mean + self.std() * eps
     }
 
     /// Log density, summed over the last dimension.

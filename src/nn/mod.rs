@@ -9,6 +9,7 @@ pub mod gaussian;
 pub mod lstm;
 pub mod mlp;
 pub mod radam;
+pub mod seeding;
 
 pub use device::{Backend, DevicePreference, select_device};
 pub use gaussian::{DiagGaussian, TanhGaussian};

@@ -1,0 +1,141 @@
+//! `simpl run`: the preset's stages in order, each resumable, into one run directory with a
+//! combined `report.md`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use tch::Device;
+
+use super::expert::run_expert_stage;
+use super::preset::{Preset, Stage};
+use super::run_dir::{RunDir, expert_markdown};
+use super::skills::{eval_markdown, evaluate_skills};
+use crate::data::maze::{MazeDataConfig, MazeSource};
+use crate::data::{Dataset, Target, generate};
+use crate::skill::{FrozenSkills, train_skills};
+
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error("expert stage: {0}")]
+    Expert(#[from] crate::env::EnvError),
+    #[error(transparent)]
+    RunDir(#[from] super::run_dir::RunDirError),
+    #[error("data stage: {0}")]
+    Data(String),
+    #[error(transparent)]
+    Generate(#[from] crate::data::GenerateError),
+    #[error(transparent)]
+    Dataset(#[from] crate::data::DataError),
+    #[error(transparent)]
+    Skills(#[from] crate::skill::SkillError),
+    #[error(transparent)]
+    Frozen(#[from] crate::skill::FrozenError),
+    #[error(transparent)]
+    SkillEval(#[from] super::skills::SkillEvalError),
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Where a preset's maze dataset lives: one folder per generator config, shared by runs.
+pub fn dataset_dir(config: &MazeDataConfig) -> PathBuf {
+    let noise = if config.action_noise > 0.0 {
+        format!("-noise{}", config.action_noise)
+    } else {
+        String::new()
+    };
+    PathBuf::from("datasets/generated").join(format!(
+        "maze-{}-{}-s{}{noise}",
+        config.layout, config.transitions, config.seed
+    ))
+}
+
+/// Runs every stage of the preset; returns the markdown report it wrote.
+pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<String, PipelineError> {
+    let run = RunDir::create(out, preset)?;
+    let mut report = format!(
+        "# Run {}\n\nSeed {}; stages {:?}.\n\n",
+        preset.name, preset.seed, preset.stages
+    );
+    let data_dir = dataset_dir(&preset.data);
+    let skills_dir = run.path().join("skills");
+    for stage in &preset.stages {
+        let start = std::time::Instant::now();
+        match stage {
+            Stage::Expert => {
+                let r = run_expert_stage(&preset.expert, preset.seed)?;
+                run.write_expert(&r)?;
+                report.push_str(&expert_markdown(&r).replacen("# ", "## ", 1));
+            }
+            Stage::Data => {
+                let source = MazeSource::new(preset.data.clone()).map_err(PipelineError::Data)?;
+                let target = Target {
+                    transitions: Some(preset.data.transitions),
+                    episodes: None,
+                    shard_size: 256,
+                    max_indices: u64::MAX,
+                };
+                let s = generate(&data_dir, &source, target)?;
+                writeln!(
+                    report,
+                    "## Dataset\n\n{} episodes, {} transitions in `{}` ({} of {} shards reused from an earlier run).\n",
+                    s.episodes,
+                    s.transitions,
+                    data_dir.display(),
+                    s.resumed_shards,
+                    s.shards
+                )
+                .expect("String write");
+            }
+            Stage::Skills => {
+                let dataset = Dataset::load(&data_dir)?;
+                let r = train_skills(
+                    &skills_dir,
+                    &dataset,
+                    &preset.skills,
+                    preset.seed,
+                    device,
+                    None,
+                )?;
+                let val = r.validation();
+                let (first, last) = (val.first(), val.last());
+                writeln!(
+                    report,
+                    "## Skill model (phase 1)\n\n{} steps at batch {} in {:.0} s{}. Validation reconstruction NLL {:.4} → {:.4}, prior NLL {:.3} → {:.3}.\n\n![losses](skills/plots/losses.png)\n",
+                    preset.skills.steps,
+                    preset.skills.batch,
+                    r.seconds,
+                    r.resumed_from.map_or(String::new(), |s| format!(" (resumed at step {s})")),
+                    first.map_or(f64::NAN, |m| m.reconstruction),
+                    last.map_or(f64::NAN, |m| m.reconstruction),
+                    first.map_or(f64::NAN, |m| m.prior_nll),
+                    last.map_or(f64::NAN, |m| m.prior_nll),
+                )
+                .expect("String write");
+            }
+            Stage::SkillEval => {
+                let frozen = FrozenSkills::load(&skills_dir.join("skills.safetensors"), device)?;
+                let arms = evaluate_skills(
+                    &frozen,
+                    &preset.skill_eval,
+                    preset.seed,
+                    &skills_dir.join("eval"),
+                )?;
+                report.push_str(
+                    &eval_markdown(&arms, &preset.skill_eval)
+                        .replace("(visits-", "(skills/eval/visits-"),
+                );
+            }
+        }
+        tracing::info!(
+            "stage {stage:?} done in {:.1} s",
+            start.elapsed().as_secs_f64()
+        );
+    }
+    let path = run.path().join("report.md");
+    std::fs::write(&path, &report).map_err(|source| PipelineError::Io { path, source })?;
+    Ok(report)
+}

@@ -1,0 +1,161 @@
+//! Skill-quality evaluation: what the skill space reaches when skills are drawn at random.
+//!
+//! From the task's start, every K steps a skill z is drawn (from the learned prior p(z | s),
+//! or from N(0, I)) and decoded for K steps; a third arm takes uniformly random actions. For
+//! the maze it reports the fraction of reachable cells visited and of target goals touched;
+//! episodes run in lockstep so the networks see one batch per step.
+
+use std::sync::Arc;
+
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor};
+
+use super::frozen::FrozenSkills;
+use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, SIMPL_START, point_maze_model};
+use crate::env::{Env, EnvError};
+use crate::nn::seeding::standard_normal;
+use crate::rng;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SkillEvalConfig {
+    pub episodes: usize,
+    pub horizon: usize,
+    pub layout: String,
+}
+
+impl Default for SkillEvalConfig {
+    fn default() -> Self {
+        SkillEvalConfig {
+            episodes: 20,
+            horizon: 2000,
+            layout: "simpl-seed0".into(),
+        }
+    }
+}
+
+/// How skills (or actions) are chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Arm {
+    /// z ~ p(z | s) every K steps.
+    Prior,
+    /// z ~ N(0, I) every K steps.
+    StandardNormal,
+    /// a ~ U(−1, 1) every step.
+    RandomActions,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ArmResult {
+    pub arm: Arm,
+    pub episodes: usize,
+    /// Fraction of the cells reachable from the start that some episode visited.
+    pub coverage: f64,
+    pub cells_visited: usize,
+    pub cells_reachable: usize,
+    /// Fraction of the 10 SiMPL target goals that some episode came within 1.0 of.
+    pub target_goals_touched: f64,
+    /// Mean distance travelled per episode (path length).
+    pub mean_path_length: f64,
+    #[serde(skip)]
+    pub visits: Vec<u64>,
+}
+
+/// Runs one arm on the maze.
+pub fn maze_arm(
+    skills: Option<&FrozenSkills>,
+    arm: Arm,
+    config: &SkillEvalConfig,
+    seed: u64,
+) -> Result<ArmResult, EnvError> {
+    let layout =
+        Arc::new(Layout::named(&config.layout).map_err(|e| EnvError::Config(e.to_string()))?);
+    let model = point_maze_model(&layout)?;
+    let task = MazeTask {
+        horizon: config.horizon,
+        terminate_on_success: false,
+        ..MazeTask::simpl([-100.0, -100.0])
+    };
+    let n = config.episodes;
+    let mut envs = (0..n)
+        .map(|_| PointMazeEnv::with_model(model.clone(), layout.clone(), task.clone()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut obs: Vec<Vec<f64>> = envs
+        .iter_mut()
+        .enumerate()
+        .map(|(i, e)| {
+            e.reset(Some(
+                rng::stream(seed, "skill-eval-reset", i as u64).random(),
+            ))
+            .map(|(o, _)| o)
+        })
+        .collect::<Result<_, _>>()?;
+    let (rows, cols) = (layout.rows(), layout.cols());
+    let mut visits = vec![0u64; rows * cols];
+    let targets = GoalSet::Target.goals();
+    let mut touched = vec![false; targets.len()];
+    let mut path = 0.0;
+    let mut rng = rng::stream(seed, "skill-eval", arm as u64);
+    let k = skills.map_or(1, |s| s.sizes.horizon);
+    let z_dim = skills.map_or(0, |s| s.sizes.z_dim) as i64;
+    let mut z = Tensor::zeros(
+        [n as i64, z_dim.max(1)],
+        (Kind::Float, skills.map_or(tch::Device::Cpu, |s| s.device())),
+    );
+    for t in 0..config.horizon {
+        let states = || {
+            let flat: Vec<f32> = obs.iter().flatten().map(|&v| v as f32).collect();
+            Tensor::from_slice(&flat).reshape([n as i64, 4])
+        };
+        let actions: Vec<[f64; 2]> = match (arm, skills) {
+            (Arm::RandomActions, _) | (_, None) => (0..n)
+                .map(|_| [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)])
+                .collect(),
+            (_, Some(s)) => {
+                let st = states().to_device(s.device());
+                if t % k == 0 {
+                    let eps = standard_normal(&[n as i64, z_dim], &mut rng, s.device());
+                    z = match arm {
+                        Arm::Prior => s.prior(&st).sample_with(&eps),
+                        _ => eps,
+                    };
+                }
+                let a = Vec::<f32>::try_from(
+                    s.decode(&st, &z).to_device(tch::Device::Cpu).flatten(0, -1),
+                )
+                .expect("f32 actions");
+                a.chunks(2).map(|c| [c[0] as f64, c[1] as f64]).collect()
+            }
+        };
+        for (i, env) in envs.iter_mut().enumerate() {
+            let step = env.step(&actions[i])?;
+            let (x, y) = (step.obs[0], step.obs[1]);
+            path += (x - obs[i][0]).hypot(y - obs[i][1]);
+            let (r, c) = (x.round() as i64, y.round() as i64);
+            if layout.is_free(r, c) {
+                visits[r as usize * cols + c as usize] += 1;
+            }
+            for (g, goal) in targets.iter().enumerate() {
+                touched[g] |= (x - goal[0]).hypot(y - goal[1]) <= 1.0;
+            }
+            obs[i] = step.obs;
+        }
+    }
+    let reachable = layout.reachable_from((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
+    let cells_visited = reachable
+        .iter()
+        .filter(|&&(r, c)| visits[r * cols + c] > 0)
+        .count();
+    Ok(ArmResult {
+        arm,
+        episodes: n,
+        coverage: cells_visited as f64 / reachable.len() as f64,
+        cells_visited,
+        cells_reachable: reachable.len(),
+        target_goals_touched: touched.iter().filter(|&&b| b).count() as f64 / targets.len() as f64,
+        mean_path_length: path / n as f64,
+        visits,
+    })
+}

@@ -1,0 +1,155 @@
+//! The frozen skill artefact that phases 2 and 3 build on: the decoder and the prior with
+//! their sizes, in one safetensors file, used in inference mode (BatchNorm running statistics,
+//! no gradients).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use tch::nn::{self, ModuleT};
+use tch::{Device, Tensor};
+
+use super::model::SkillModel;
+use crate::nn::checkpoint::{CheckpointError, load_into_var_store, load_tensors, save_tensors};
+use crate::nn::{DiagGaussian, SpirlMlp};
+
+pub const ARTEFACT_KIND: &str = "simpl-skills/1";
+
+#[derive(Debug, thiserror::Error)]
+pub enum FrozenError {
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error("{path} is not a skill artefact: {reason}")]
+    NotAnArtefact { path: PathBuf, reason: String },
+}
+
+/// Sizes stored in the artefact's header.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SkillSizes {
+    pub horizon: usize,
+    pub z_dim: usize,
+    pub state_dim: usize,
+    pub action_dim: usize,
+    pub hidden: usize,
+    pub decoder_layers: usize,
+    pub prior_layers: usize,
+}
+
+impl SkillSizes {
+    fn to_metadata(self) -> BTreeMap<String, String> {
+        BTreeMap::from([
+            ("kind".to_string(), ARTEFACT_KIND.to_string()),
+            ("horizon".to_string(), self.horizon.to_string()),
+            ("z_dim".to_string(), self.z_dim.to_string()),
+            ("state_dim".to_string(), self.state_dim.to_string()),
+            ("action_dim".to_string(), self.action_dim.to_string()),
+            ("hidden".to_string(), self.hidden.to_string()),
+            (
+                "decoder_layers".to_string(),
+                self.decoder_layers.to_string(),
+            ),
+            ("prior_layers".to_string(), self.prior_layers.to_string()),
+        ])
+    }
+
+    fn from_metadata(meta: &BTreeMap<String, String>, path: &Path) -> Result<Self, FrozenError> {
+        let bad = |reason: String| FrozenError::NotAnArtefact {
+            path: path.to_path_buf(),
+            reason,
+        };
+        if meta.get("kind").map(String::as_str) != Some(ARTEFACT_KIND) {
+            return Err(bad(format!(
+                "header kind is {:?}, expected {ARTEFACT_KIND:?}",
+                meta.get("kind")
+            )));
+        }
+        let get = |key: &str| -> Result<usize, FrozenError> {
+            meta.get(key)
+                .ok_or_else(|| bad(format!("header has no {key}")))?
+                .parse()
+                .map_err(|e| bad(format!("header {key}: {e}")))
+        };
+        Ok(SkillSizes {
+            horizon: get("horizon")?,
+            z_dim: get("z_dim")?,
+            state_dim: get("state_dim")?,
+            action_dim: get("action_dim")?,
+            hidden: get("hidden")?,
+            decoder_layers: get("decoder_layers")?,
+            prior_layers: get("prior_layers")?,
+        })
+    }
+}
+
+/// Writes the decoder and prior of a trained model as the frozen artefact.
+pub fn export_artefact(model: &SkillModel, path: &Path) -> Result<(), FrozenError> {
+    let sizes = SkillSizes {
+        horizon: model.config.horizon,
+        z_dim: model.config.z_dim,
+        state_dim: model.state_dim as usize,
+        action_dim: model.action_dim as usize,
+        hidden: model.config.hidden,
+        decoder_layers: model.config.decoder_layers,
+        prior_layers: model.config.prior_layers,
+    };
+    let mut tensors: Vec<(String, Tensor)> = model
+        .vs
+        .variables()
+        .into_iter()
+        .filter(|(name, _)| name.starts_with("decoder.") || name.starts_with("prior."))
+        .collect();
+    tensors.sort_by(|a, b| a.0.cmp(&b.0));
+    save_tensors(path, &tensors, &sizes.to_metadata())?;
+    Ok(())
+}
+
+/// The frozen decoder and prior.
+pub struct FrozenSkills {
+    _vs: nn::VarStore,
+    pub sizes: SkillSizes,
+    decoder: SpirlMlp,
+    prior: SpirlMlp,
+    device: Device,
+}
+
+impl FrozenSkills {
+    pub fn load(path: &Path, device: Device) -> Result<Self, FrozenError> {
+        let (tensors, meta) = load_tensors(path)?;
+        let sizes = SkillSizes::from_metadata(&meta, path)?;
+        let mut vs = nn::VarStore::new(device);
+        let root = vs.root();
+        let (s, a, z, h) = (
+            sizes.state_dim as i64,
+            sizes.action_dim as i64,
+            sizes.z_dim as i64,
+            sizes.hidden as i64,
+        );
+        let decoder = SpirlMlp::new(&(&root / "decoder"), s + z, h, sizes.decoder_layers, a);
+        let prior = SpirlMlp::new(&(&root / "prior"), s, h, sizes.prior_layers, 2 * z);
+        load_into_var_store(&vs, &tensors, path)?;
+        vs.freeze();
+        Ok(FrozenSkills {
+            _vs: vs,
+            sizes,
+            decoder,
+            prior,
+            device,
+        })
+    }
+
+    pub fn device(&self) -> Device {
+        self.device
+    }
+
+    /// p(z | s) for states [N, S].
+    pub fn prior(&self, states: &Tensor) -> DiagGaussian {
+        tch::no_grad(|| DiagGaussian::from_params(&self.prior.forward_t(states, false)))
+    }
+
+    /// The decoder's action for states [N, S] and skills [N, Z]: deterministic.
+    pub fn decode(&self, states: &Tensor, z: &Tensor) -> Tensor {
+        tch::no_grad(|| {
+            self.decoder
+                .forward_t(&Tensor::cat(&[states, z], -1), false)
+        })
+    }
+}

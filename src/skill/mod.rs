@@ -1,0 +1,10 @@
+//! Phase 1 of SiMPL: skill extraction from the offline data (SPiRL's closed-loop skill model).
+
+pub mod eval;
+mod frozen;
+mod model;
+mod train;
+
+pub use frozen::{ARTEFACT_KIND, FrozenError, FrozenSkills, SkillSizes, export_artefact};
+pub use model::{Losses, SkillConfig, SkillModel};
+pub use train::{MetricRow, SkillError, SkillTrainReport, train_skills};

@@ -1,0 +1,180 @@
+//! SPiRL's closed-loop skill model (phase 1 of SiMPL): a skill encoder q(z | s, a) over
+//! K-step windows, a skill decoder π(a | s, z) applied at every step, and a skill prior
+//! p(z | s₀) that learns which skills are likely from a state.
+
+use serde::{Deserialize, Serialize};
+use tch::nn::{self, ModuleT};
+use tch::{Device, Kind, Tensor};
+
+use crate::nn::{DiagGaussian, LstmEncoder, SpirlMlp};
+
+/// Sizes and training settings; defaults are SPiRL's closed-loop kitchen / SkiLD maze
+/// configuration (K = 10, z = 10, 128-wide networks, decoder 6 layers, prior 7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SkillConfig {
+    /// Skill horizon K (low-level steps per skill).
+    pub horizon: usize,
+    pub z_dim: usize,
+    pub lstm_embed: usize,
+    pub lstm_hidden: usize,
+    /// Width of the encoder's per-step output (SPiRL's nz_enc).
+    pub encoder_out: usize,
+    pub hidden: usize,
+    pub decoder_layers: usize,
+    pub prior_layers: usize,
+    /// Weight β of KL(q ‖ N(0, I)): 1e-3 maze, 5e-4 kitchen.
+    pub beta: f64,
+    pub lr: f64,
+    pub batch: usize,
+    /// Gradient steps to train.
+    pub steps: usize,
+    /// SPiRL clips the gradient norm to 0.001 during the first 100 steps only.
+    pub early_clip_steps: usize,
+    pub early_clip_norm: f64,
+    /// Fraction of episodes held out for validation.
+    pub validation_fraction: f64,
+    /// Validate every this many steps.
+    pub validate_every: usize,
+    /// Checkpoint every this many steps.
+    pub checkpoint_every: usize,
+    /// libtorch intra-op threads (0 = libtorch's default).
+    pub threads: usize,
+}
+
+impl Default for SkillConfig {
+    fn default() -> Self {
+        SkillConfig {
+            horizon: 10,
+            z_dim: 10,
+            lstm_embed: 128,
+            lstm_hidden: 128,
+            encoder_out: 128,
+            hidden: 128,
+            decoder_layers: 6,
+            prior_layers: 7,
+            beta: 1e-3,
+            lr: 1e-3,
+            batch: 128,
+            steps: 20_000,
+            early_clip_steps: 100,
+            early_clip_norm: 0.001,
+            validation_fraction: 0.05,
+            validate_every: 500,
+            checkpoint_every: 1000,
+            threads: 0,
+        }
+    }
+}
+
+/// The three networks, in one variable store.
+pub struct SkillModel {
+    pub vs: nn::VarStore,
+    pub config: SkillConfig,
+    pub state_dim: i64,
+    pub action_dim: i64,
+    encoder: LstmEncoder,
+    encoder_head: nn::Linear,
+    pub decoder: SpirlMlp,
+    pub prior: SpirlMlp,
+}
+
+/// The loss terms of one batch (scalars).
+#[derive(Debug)]
+pub struct Losses {
+    pub reconstruction: Tensor,
+    pub kl: Tensor,
+    pub prior_nll: Tensor,
+    pub total: Tensor,
+}
+
+const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
+
+impl SkillModel {
+    pub fn new(config: SkillConfig, state_dim: usize, action_dim: usize, device: Device) -> Self {
+        let vs = nn::VarStore::new(device);
+        let root = vs.root();
+        let (s, a, z) = (state_dim as i64, action_dim as i64, config.z_dim as i64);
+        let h = config.hidden as i64;
+        let encoder = LstmEncoder::new(
+            &(&root / "encoder"),
+            a + s,
+            config.lstm_embed as i64,
+            config.lstm_hidden as i64,
+            config.encoder_out as i64,
+        );
+        let encoder_head = nn::linear(
+            &root / "encoder" / "head",
+            config.encoder_out as i64,
+            2 * z,
+            Default::default(),
+        );
+        let decoder = SpirlMlp::new(&(&root / "decoder"), s + z, h, config.decoder_layers, a);
+        let prior = SpirlMlp::new(&(&root / "prior"), s, h, config.prior_layers, 2 * z);
+        SkillModel {
+            vs,
+            config,
+            state_dim: s,
+            action_dim: a,
+            encoder,
+            encoder_head,
+            decoder,
+            prior,
+        }
+    }
+
+    /// q(z | s_{0:K−1}, a_{0:K−1}) from obs [B, K, S] and actions [B, K, A].
+    pub fn posterior(&self, obs: &Tensor, actions: &Tensor) -> DiagGaussian {
+        let x = Tensor::cat(&[actions, obs], -1);
+        let last = self.encoder.last(&x);
+        DiagGaussian::from_params(&tch::nn::Module::forward(&self.encoder_head, &last))
+    }
+
+    /// p(z | s) for states [.., S].
+    pub fn prior_dist(&self, states: &Tensor, train: bool) -> DiagGaussian {
+        DiagGaussian::from_params(&self.prior.forward_t(states, train))
+    }
+
+    /// Decoded actions for obs [B, K, S] and one skill per window z [B, Z]: [B, K, A].
+    pub fn decode(&self, obs: &Tensor, z: &Tensor, train: bool) -> Tensor {
+        let (b, k) = (obs.size()[0], obs.size()[1]);
+        let zz = z.unsqueeze(1).expand([b, k, z.size()[1]], false);
+        let x = Tensor::cat(&[obs, &zz], -1).reshape([b * k, -1]);
+        self.decoder
+            .forward_t(&x, train)
+            .reshape([b, k, self.action_dim])
+    }
+
+    /// SPiRL's loss: unit-variance Gaussian NLL of the actions (mean over batch × time ×
+    /// action), β · KL(q ‖ N(0, I)) averaged over batch and latent dims, and the prior's NLL of
+    /// a detached posterior sample (summed over latent dims, mean over batch). `noise` is the
+    /// standard-normal draw of the reparameterised sample [B, Z]; without it the posterior
+    /// mean stands in for the sample (deterministic validation).
+    pub fn losses(
+        &self,
+        obs: &Tensor,
+        actions: &Tensor,
+        train: bool,
+        noise: Option<&Tensor>,
+    ) -> Losses {
+        let q = self.posterior(obs, actions);
+        let z = match noise {
+            Some(eps) => q.sample_with(eps),
+            None => q.mean.shallow_clone(),
+        };
+        let recon = self.decode(obs, &z, train);
+        let reconstruction = ((actions - recon).square() * 0.5 + HALF_LOG_2PI).mean(Kind::Float);
+        let kl = q
+            .kl_per_dim(&DiagGaussian::standard(&q.mean))
+            .mean(Kind::Float);
+        let p = self.prior_dist(&obs.select(1, 0), train);
+        let prior_nll = -p.log_prob(&z.detach()).mean(Kind::Float);
+        let total = &reconstruction + &kl * self.config.beta + &prior_nll;
+        Losses {
+            reconstruction,
+            kl,
+            prior_nll,
+            total,
+        }
+    }
+}

@@ -1,0 +1,149 @@
+//! Phase 1: the skill model trains, round-trips through its artefact, and resumes exactly.
+
+use std::path::Path;
+
+use simpl::data::maze::{MazeDataConfig, MazeSource};
+use simpl::data::{Dataset, Target, generate};
+use simpl::skill::eval::{Arm, SkillEvalConfig, maze_arm};
+use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, train_skills};
+use tch::{Device, Kind, Tensor};
+
+const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
+
+fn dataset(dir: &Path) -> Dataset {
+    let source = MazeSource::new(MazeDataConfig {
+        seed: 4,
+        transitions: 10_000,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    let target = Target {
+        transitions: Some(10_000),
+        episodes: None,
+        shard_size: 32,
+        max_indices: 10_000,
+    };
+    generate(dir, &source, target).unwrap();
+    Dataset::load(dir).unwrap()
+}
+
+fn tiny(steps: usize) -> SkillConfig {
+    SkillConfig {
+        lstm_embed: 32,
+        lstm_hidden: 32,
+        encoder_out: 32,
+        hidden: 64,
+        decoder_layers: 3,
+        prior_layers: 3,
+        batch: 64,
+        steps,
+        validation_fraction: 0.2,
+        validate_every: 20,
+        checkpoint_every: 20,
+        threads: 1,
+        ..SkillConfig::default()
+    }
+}
+
+#[test]
+fn tiny_dataset_trains_and_validation_reconstruction_falls() {
+    let data_dir = tempfile::tempdir().unwrap();
+    let run = tempfile::tempdir().unwrap();
+    let d = dataset(data_dir.path());
+    let report = train_skills(run.path(), &d, &tiny(240), 0, Device::Cpu, None).unwrap();
+    let val = report.validation();
+    // The Gaussian NLL minus its constant is half the mean squared error.
+    let mse = |nll: f64| 2.0 * (nll - HALF_LOG_2PI);
+    let (first, last) = (
+        mse(val[0].reconstruction),
+        mse(val.last().unwrap().reconstruction),
+    );
+    assert!(last < 0.7 * first, "validation MSE {first} → {last}");
+    let (p0, p1) = (val[0].prior_nll, val.last().unwrap().prior_nll);
+    assert!(p1 < p0, "prior NLL {p0} → {p1}");
+    for f in [
+        "metrics.csv",
+        "plots/losses.png",
+        "plots/losses.svg",
+        "skills.safetensors",
+        "checkpoints/latest.safetensors",
+    ] {
+        assert!(run.path().join(f).exists(), "{f} missing");
+    }
+}
+
+#[test]
+fn artefact_round_trip_is_identical_and_the_decoder_deterministic() {
+    let data_dir = tempfile::tempdir().unwrap();
+    let run = tempfile::tempdir().unwrap();
+    let d = dataset(data_dir.path());
+    let config = tiny(40);
+    train_skills(run.path(), &d, &config, 1, Device::Cpu, None).unwrap();
+    let frozen = FrozenSkills::load(&run.path().join("skills.safetensors"), Device::Cpu).unwrap();
+    assert_eq!(
+        (
+            frozen.sizes.horizon,
+            frozen.sizes.z_dim,
+            frozen.sizes.state_dim,
+            frozen.sizes.action_dim
+        ),
+        (10, 10, 4, 2)
+    );
+    let states = Tensor::randn([16, 4], (Kind::Float, Device::Cpu));
+    let z = Tensor::randn([16, 10], (Kind::Float, Device::Cpu));
+    let a1 = frozen.decode(&states, &z);
+    let a2 = frozen.decode(&states, &z);
+    assert!(a1.equal(&a2), "decoder is deterministic");
+    // A single row decodes the same alone as in a batch (BatchNorm in inference mode).
+    assert!(
+        frozen
+            .decode(&states.narrow(0, 0, 1), &z.narrow(0, 0, 1))
+            .allclose(&a1.narrow(0, 0, 1), 1e-6, 1e-6, false)
+    );
+    let again = FrozenSkills::load(&run.path().join("skills.safetensors"), Device::Cpu).unwrap();
+    assert!(again.decode(&states, &z).equal(&a1));
+    assert!(again.prior(&states).mean.equal(&frozen.prior(&states).mean));
+    // Loading a training checkpoint as an artefact is refused with the reason.
+    let err = FrozenSkills::load(
+        &run.path().join("checkpoints/latest.safetensors"),
+        Device::Cpu,
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("simpl-skills/1"), "{err}");
+    // Prior rollouts run in the MuJoCo maze.
+    let eval = SkillEvalConfig {
+        episodes: 2,
+        horizon: 60,
+        ..SkillEvalConfig::default()
+    };
+    let r = maze_arm(Some(&frozen), Arm::Prior, &eval, 0).unwrap();
+    assert!(r.cells_visited >= 1 && r.coverage <= 1.0);
+    let _ = SkillModel::new(config, 4, 2, Device::Cpu);
+}
+
+#[test]
+fn resuming_continues_the_loss_curve_exactly() {
+    let data_dir = tempfile::tempdir().unwrap();
+    let d = dataset(data_dir.path());
+    let config = tiny(60);
+    let whole = tempfile::tempdir().unwrap();
+    let uninterrupted = train_skills(whole.path(), &d, &config, 7, Device::Cpu, None).unwrap();
+    let split = tempfile::tempdir().unwrap();
+    // "Killed" after step 40 (the last checkpoint), then restarted in the same directory.
+    let first = train_skills(split.path(), &d, &config, 7, Device::Cpu, Some(40)).unwrap();
+    assert_eq!(first.resumed_from, None);
+    let resumed = train_skills(split.path(), &d, &config, 7, Device::Cpu, None).unwrap();
+    assert_eq!(resumed.resumed_from, Some(40));
+    assert_eq!(resumed.metrics, uninterrupted.metrics);
+    let a = FrozenSkills::load(&whole.path().join("skills.safetensors"), Device::Cpu).unwrap();
+    let b = FrozenSkills::load(&split.path().join("skills.safetensors"), Device::Cpu).unwrap();
+    let s = Tensor::randn([8, 4], (Kind::Float, Device::Cpu));
+    let z = Tensor::randn([8, 10], (Kind::Float, Device::Cpu));
+    assert!(a.decode(&s, &z).equal(&b.decode(&s, &z)));
+    // Another seed in the same directory is refused instead of mixing runs.
+    let err = train_skills(split.path(), &d, &config, 8, Device::Cpu, None)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("another config or seed"), "{err}");
+}
