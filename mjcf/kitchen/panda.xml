@@ -56,24 +56,24 @@
   </default>
 
   <worldbody>
+    <!-- §1.3 pedestal: cylinder radius 0.12, half-height 0.90 at base-local (-0.04, 0, -0.90); class
+         panda_viz in the reference: no collision, no mass. Written as a world-body geom at
+         base (0,0,1.8) + yaw(1.57)·(-0.04,0,-0.9) = (-0.00003,-0.04,0.9): MuJoCo 2.2.2 builds a body's
+         broad-phase box from ALL its geoms, visual ones included, and the 1.8 m pedestal on link0
+         would pair link0 with half the kitchen. -->
+    <geom name="panda0_pedestal" class="panda_visual" type="cylinder" size="0.12 0.9" pos="-0.00003 -0.04 0.9"
+          quat="0.70738827 0 0 0.70682518" rgba="0.4 0.4 0.4 1"/>
     <!-- §1.3: arm base at world (0, 0, 1.8), euler (0 0 1.57) = yaw +1.57 rad (the reference value,
          kept rather than pi/2), facing +y toward the kitchen. quat = (cos 0.785, 0, 0, sin 0.785).
          The reference puts panda0_link0 at the origin of a separate base body; here link0 is that
          body (same frame, one body fewer). -->
-    <body name="panda0_pedestal" childclass="panda" pos="0 0 1.8" quat="0.70738827 0 0 0.70682518">
-        <!-- §1.3 pedestal: cylinder radius 0.12, half-height 0.90 at local (-0.04, 0, -0.90);
-             class panda_viz in the reference: no collision, no mass. It is a separate body (same frame
-             as link0): MuJoCo 2.2.2 builds a body's broad-phase box from ALL its geoms, visual ones
-             included, and the 1.8 m pedestal on link0 would pair link0 with half the kitchen. -->
-        <geom name="panda0_pedestal" class="panda_visual" type="cylinder" size="0.12 0.9" pos="-0.04 0 -0.9"
-              rgba="0.4 0.4 0.4 1"/>
-    </body>
     <body name="panda0_link0" childclass="panda" pos="0 0 1.8" quat="0.70738827 0 0 0.70682518">
       <!-- §1.3 compiled table: link0 2.91242 kg, COM (-0.02919,-0.00088,0.0566). Static (no joint),
            so it does not enter the dynamics. -->
       <inertial pos="-0.02919 -0.00088 0.0566" mass="2.91242" diaginertia="0.012253 0.011364 0.008278"/>
-      <!-- Base housing (approximation of collision/link0.stl). -->
-      <geom name="panda0_link0_col" class="panda_col" fromto="-0.06 0 0.065  0 0 0.065" size="0.08"/>
+      <!-- No collision geom on link0: it is fixed to the world, sits above the oven top
+           (z >= 1.785 > 1.618) and nothing static is near it; a static geom here would only add
+           broad-phase pairs with the static kitchen every step. -->
 
       <!-- §1.3: link1 at (0,0,0.333), identity; joint1 range [-2.8973, 2.8973], damping 100. -->
       <body name="panda0_link1" pos="0 0 0.333">

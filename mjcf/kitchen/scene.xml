@@ -26,15 +26,17 @@
     kitchen_support               ct 0  ca 3   robot and the kettle body box: horizontal support
                                                surfaces the kettle stands on (oven top, counter top)
     kitchen_robotonly             ct 0  ca 1   robot only: vertical faces below the work surface
-    kitchen_far                   ct 0  ca 2   kettle body only: floor tiles (below the arm's reach)
+    kitchen_far                   ct 0  ca 2   kettle body only: floor tile (below the arm's reach)
     visual geoms                  ct 0  ca 0
   Kitchen geoms have contype 0, so no kitchen-kitchen pair is ever tested (as §1.4).
-  Speed: MuJoCo 2.2.2 prunes with per-body AABBs and per-geom bounding spheres only, so large
-  static boxes are tested against everything near them. The big boxes of §1.4 (oven body,
-  counters, hood, walls) are therefore written as their exposed faces, tiled into bodies of
-  at most ~0.45 m bounding radius; hidden volume (inside counters, behind walls) is left out.
-  Measured effect: 119 -> 3 narrow-phase pairs per step at the init pose. The walls are visual
-  only (beyond reach, see walls.xml).
+  Speed (MuJoCo 2.2.2, measured): the broad phase uses per-body boxes built from per-geom
+  bounding spheres, does not drop static-static or bitmask-incompatible body pairs, and costs
+  ~75 ns per collidable body and ~25 ns per geom each step; a collidable plane pairs with every
+  body. Hence: the big boxes of §1.4 (oven body, counters) are written as their exposed faces,
+  tiled into one-geom static bodies of <= 0.43 m bounding radius, hidden volume is left out,
+  carcasses are single boxes, the walls and the floor plane are visual only (a floor tile catches
+  a dropped kettle), and visual geoms are few. Narrow-phase pairs per step at the init pose:
+  119 in the first draft -> 3 (kettle box vs two oven-top tiles and one counter tile).
 -->
 <mujoco model="simpl_franka_kitchen">
   <!-- §1.2: angle radian, inertiafromgeom auto, inertiagrouprange 3 5 (collision groups carry the
@@ -43,17 +45,23 @@
   <compiler angle="radian" autolimits="true" inertiafromgeom="auto" inertiagrouprange="3 5"/>
 
   <!-- §1.2: timestep 0.002 s; all other options MuJoCo defaults (written out): Euler, Newton,
-       100 iterations, tolerance 1e-8, pyramidal cone, auto Jacobian, gravity -9.81 m/s^2, no noslip.
+       100 iterations, tolerance 1e-8, pyramidal cone, gravity -9.81 m/s^2, no noslip.
        (MuJoCo 2.2.2 has no ls_iterations option.) -->
+  <!-- DEVIATION (numerics only): jacobian="sparse" instead of the default "auto" (= dense for
+       nv < 60). Same constraint model and solver, only the storage of the constraint Jacobian and of
+       the Newton Hessian factor differs (results agree to round-off); measured 33 -> 28 us per step,
+       since the 29-dof system is block diagonal (arm, 14 one-dof objects, kettle). -->
   <option timestep="0.002" integrator="Euler" solver="Newton" iterations="100" tolerance="1e-8"
-          cone="pyramidal" jacobian="auto" gravity="0 0 -9.81" noslip_iterations="0"/>
+          cone="pyramidal" jacobian="sparse" gravity="0 0 -9.81" noslip_iterations="0"/>
 
   <!-- §1.2: D4RL uses njmax 1000 / nconmax 1000. In MuJoCo 2.2.2 these are fixed preallocations
-       in mjData (no dynamic arena): njmax rows of the constraint Jacobian (efc_AR is njmax x njmax
-       doubles, so 1000 costs ~12 MB per mjData) and nconmax contacts. Exceeding either gives
-       warning mjWARN_CNSTRFULL / mjWARN_CONTACTFULL and drops constraints. This model has ~30
-       rows at rest; a worst case (every finger/kettle geom touching) stays well below 300 rows.
-       500 / 100 keeps mjData at ~3.4 MB, which matters for many parallel envs. -->
+       in mjData (no dynamic arena): njmax rows of the constraint arrays (efc_AR alone is
+       njmax x njmax doubles) and nconmax contacts; exceeding either raises mjWARN_CNSTRFULL /
+       mjWARN_CONTACTFULL and drops constraints. The default stack (nstack) also grows with njmax.
+       Measured: njmax 1000 / nconmax 1000 -> 13.4 MB buffer + 42.8 MB stack per mjData;
+       njmax 500 / nconmax 100 -> 3.5 MB + 11.4 MB. Use at rest: 37-40 rows, 4 contacts; peak over
+       20000 steps of random arm motion: 78 rows, 14 contacts, 5070 stack doubles. So 500 / 100 keeps
+       a >6x margin. -->
   <size njmax="500" nconmax="100"/>
 
   <!-- Kitchen classes (§1.4). The arm classes live in panda.xml. -->
@@ -118,20 +126,17 @@
   <worldbody>
     <light name="sun" directional="true" pos="0 0 4" dir="0.2 0.4 -1" diffuse="0.7 0.7 0.7"/>
     <!-- §1.4: floor plane at z = 0, condim 3. Here the plane is VISUAL ONLY and a dropped kettle is
-         caught by the floor tiles below (same surface z = 0). Reason: in MuJoCo 2.2.2 a collidable
-         plane pairs with every body in the broad phase (measured +1 us per step); the tiles' bounding
-         boxes stay below z 0.8, far from everything but a falling kettle. The arm cannot reach
+         caught by the floor tile below (same surface z = 0). Reason: in MuJoCo 2.2.2 a collidable
+         plane pairs with every body in the broad phase (measured +1 us per step). The arm cannot reach
          below z ~1.3, so only the kettle body box needs the floor (class kitchen_far). -->
     <geom name="floor" type="plane" size="4 4 0.1" pos="0 0 0" contype="0" conaffinity="0" group="0"
           rgba="0.45 0.45 0.5 1"/>
-    <body name="floor_tiles" childclass="kitchen" pos="0 0 -0.05">
-      <!-- 3 x 2 boxes, half (0.6, 0.6, 0.05), top at z 0, covering x -1.8..1.8, y -1.0..1.4 -->
-      <geom name="floor_tile0" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="-1.2 -0.4 0" condim="3"/>
-      <geom name="floor_tile1" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="0 -0.4 0" condim="3"/>
-      <geom name="floor_tile2" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="1.2 -0.4 0" condim="3"/>
-      <geom name="floor_tile3" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="-1.2 0.8 0" condim="3"/>
-      <geom name="floor_tile4" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="0 0.8 0" condim="3"/>
-      <geom name="floor_tile5" class="kitchen_far" type="box" size="0.6 0.6 0.05" pos="1.2 0.8 0" condim="3"/>
+    <!-- One box, half (1.2, 0.6, 0.05), top at z 0, covering x -1.2..1.2, y -1.05..0.15: where a kettle
+         knocked off the oven top or dropped by the arm lands (in front of the oven and counters;
+         off the sides it lands on the counter top or in the sink). Its bounding box stays below
+         z 1.3, away from the arm. -->
+    <body name="floor_tile" childclass="kitchen" pos="0 -0.45 -0.05">
+      <geom name="floor_tile" class="kitchen_far" type="box" size="1.2 0.6 0.05" condim="3" rgba="0.45 0.45 0.5 1"/>
     </body>
   </worldbody>
 

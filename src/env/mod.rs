@@ -5,6 +5,7 @@
 //! trait, so any policy runs on either and their fidelity can be compared.
 
 mod episode;
+pub mod kitchen;
 pub mod light;
 pub mod maze;
 mod space;
@@ -34,6 +35,8 @@ pub struct Info {
     pub truncation: Option<Truncation>,
     /// Low-level steps taken in this episode so far.
     pub elapsed_steps: usize,
+    /// Subtasks completed so far, with the step each completed at (kitchen).
+    pub completed: Vec<(&'static str, usize)>,
 }
 
 /// The result of one `step`.
@@ -68,6 +71,8 @@ pub enum EnvError {
         #[source]
         source: MujocoError,
     },
+    #[error("the state became non-finite at step {step} without a MuJoCo warning")]
+    NonFiniteState { step: usize },
     #[error(transparent)]
     Mujoco(#[from] MujocoError),
     #[error("invalid environment configuration: {0}")]

@@ -1,3 +1,4 @@
 //! Expert planners that drive the environments to generate data.
 
+pub mod kinematics;
 pub mod waypoint;

@@ -8,7 +8,7 @@
   half (0.304, 0.606, 0.71) at local (0.907, -0.045, 0.71) (world x 0.503..1.111, y 0.099..1.311,
   top z 1.42), plus sink rim boxes and faucet capsules/cylinders (sizes not given).
 
-  Written as exposed faces in compact static bodies (speed, see scene.xml header):
+  Written as exposed faces, one compact static body per tile (speed, see scene.xml header):
     left top slab: tiled 2 (x) x 3 (y), class kitchen_support (robot + kettle body box);
     left block: only its +x face in front of the oven (world y -0.82..0.113), z 1.2..1.54, robot
       only (the rest is hidden under the slab / beside the oven / beyond reach);
@@ -20,15 +20,15 @@
     <body name="counters" childclass="kitchen" pos="-0.1 0.75 0">
       <!-- left top slab tiled 2 (x) x 3 (y): half (0.2315, 0.36, 0.03) at local x -1.0915 / -0.6285,
            y -1.22 / -0.5 / 0.22, z 1.57 (world x -1.423..-0.96..-0.497, y -0.83..-0.11..0.61..1.33) -->
-      <geom name="counter_top0" class="kitchen_support" type="box" size="0.2315 0.36 0.03" pos="-1.0915 -1.22 1.57" rgba="0.6 0.55 0.5 1"/>
-      <geom name="counter_top1" class="kitchen_support" type="box" size="0.2315 0.36 0.03" pos="-0.6285 -1.22 1.57" rgba="0.6 0.55 0.5 1"/>
-      <geom name="counter_top2" class="kitchen_support" type="box" size="0.2315 0.36 0.03" pos="-1.0915 -0.5 1.57" rgba="0.6 0.55 0.5 1"/>
-      <geom name="counter_top3" class="kitchen_support" type="box" size="0.2315 0.36 0.03" pos="-0.6285 -0.5 1.57" rgba="0.6 0.55 0.5 1"/>
-      <geom name="counter_top4" class="kitchen_support" type="box" size="0.2315 0.36 0.03" pos="-1.0915 0.22 1.57" rgba="0.6 0.55 0.5 1"/>
-      <geom name="counter_top5" class="kitchen_support" type="box" size="0.2315 0.36 0.03" pos="-0.6285 0.22 1.57" rgba="0.6 0.55 0.5 1"/>
+      <body name="counter_top0" pos="-1.0915 -1.22 1.57"><geom name="counter_top0" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top1" pos="-0.6285 -1.22 1.57"><geom name="counter_top1" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top2" pos="-1.0915 -0.5 1.57"><geom name="counter_top2" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top3" pos="-0.6285 -0.5 1.57"><geom name="counter_top3" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top4" pos="-1.0915 0.22 1.57"><geom name="counter_top4" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top5" pos="-0.6285 0.22 1.57"><geom name="counter_top5" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
       <!-- left block +x face skin: world x -0.55..-0.5 (half 0.025 at x -0.525), y -0.82..0.113,
            z 1.2..1.54, robot only -->
-      <geom name="counter_side" class="kitchen_robotonly" type="box" size="0.025 0.4665 0.17" pos="-0.425 -1.1035 1.37"/>
+      <body name="counter_side" pos="-0.425 -1.1035 1.37"><geom name="counter_side" class="kitchen_robotonly" type="box" size="0.025 0.4665 0.17"/></body>
 
       <!-- sink (assumed layout inside the §1.4 sink block footprint; world x 0.503..1.111,
            y 0.099..1.311): front face + front rim (z 1.2..1.6), left rim up to z 1.6, basin floor at

@@ -17,21 +17,23 @@
     <body name="ovenroot" childclass="kitchen" pos="0.015 0.458 0.983">
       <!-- §1.4: main collision box half (0.5, 0.625, 0.81) at local (-0.017, 0.28, -0.175), mass 5:
            world x -0.502..0.498, y 0.113..1.363, z -0.002..1.618 (top at 1.618: the kettle rests
-           on it). Written as its exposed faces (speed, see scene.xml header), as geoms of ovenroot:
+           on it). Written as its exposed faces (speed, see scene.xml header), one static body each:
              top slab, world z 1.538..1.618, tiled 2 x 2 (half 0.25 x 0.3125 x 0.04), class
                kitchen_support (robot + kettle body box);
              front face, world y 0.113..0.193, z 1.2..1.538, 2 tiles, robot only (the arm reaches
                down to z ~1.3).
            Tiles keep each geom's bounding sphere small (0.4 m) so that the arm's base links and the
-           kettle are not narrow-phase tested against the whole slab every step. The hidden volume
+           kettle are not narrow-phase tested against the whole slab every step, and one body per
+           tile keeps MuJoCo 2.2.2's per-body-pair geom loop short (both measured faster than one
+           body holding all tiles). The hidden volume
            below/inside is left out; the 5 kg (static, irrelevant to the dynamics) is put on the
            top tiles. -->
-      <geom name="oven_top_fl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="-0.267 -0.0325 0.595" mass="1.25"/>
-      <geom name="oven_top_fr"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="0.233 -0.0325 0.595" mass="1.25"/>
-      <geom name="oven_top_bl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="-0.267 0.5925 0.595" mass="1.25"/>
-      <geom name="oven_top_br"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" pos="0.233 0.5925 0.595" mass="1.25"/>
-      <geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169" pos="-0.267 -0.305 0.386"/>
-      <geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169" pos="0.233 -0.305 0.386"/>
+      <body name="oven_top_fl" pos="-0.267 -0.0325 0.595"><geom name="oven_top_fl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_fr" pos="0.233 -0.0325 0.595"><geom name="oven_top_fr"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_bl" pos="-0.267 0.5925 0.595"><geom name="oven_top_bl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_br" pos="0.233 0.5925 0.595"><geom name="oven_top_br"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_front_l" pos="-0.267 -0.305 0.386"><geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
+      <body name="oven_front_r" pos="0.233 -0.305 0.386"><geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
       <!-- §1.4 lists 6 oven handle cylinders but not where; they are left out (front of the oven,
            below the working area). -->
 

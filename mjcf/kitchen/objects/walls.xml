@@ -1,8 +1,9 @@
 <!--
   simpl Franka Kitchen: walls (static, VISUAL ONLY). Source: shared/reference/environments.md §1.4.
-  Units: m, rad. Included by scene.xml. No joints. One static body `walls` at the world origin
-  (not world-body geoms: MuJoCo 2.2.2 pairs every geom of the world body, which holds the floor
-  plane, with every other body in the broad phase).
+  Units: m, rad. Included by scene.xml. No joints, no body: visual geoms of the world body (a
+  static body holding only massless visual geoms fails MuJoCo 2.2.2's save/reload round trip,
+  mujoco-testxml: "body mass is too small"; world-body geoms that cannot collide add no
+  broad-phase pairs).
 
   §1.4: back wall `wallroot` at world (-0.041, 1.334, 1.587), boxes half (1.26, 0.07, 0.6) and
   (1.26, 0.08, 0.145); side wall `wall2` at world (-1.405, 0.204, 1.587), yaw 1.57, boxes half
@@ -18,14 +19,10 @@
 -->
 <mujoco model="kitchen_walls">
   <worldbody>
-    <body name="walls" childclass="kitchen" pos="0 0 0">
-      <geom name="wall_back"     class="kitchen_visual" type="box" size="1.26 0.07 0.6"   pos="-0.041 1.334 1.587" rgba="0.85 0.85 0.8 1"/>
-      <geom name="wall_back_top" class="kitchen_visual" type="box" size="1.26 0.08 0.145" pos="-0.041 1.334 2.332" rgba="0.85 0.85 0.8 1"/>
-      <!-- yaw 1.57: quat (cos 0.785, 0, 0, sin 0.785) -->
-      <geom name="wall_side"     class="kitchen_visual" type="box" size="1.079 0.07 0.6"   pos="-1.405 0.204 1.587"
-            quat="0.70738827 0 0 0.70682518" rgba="0.85 0.85 0.8 1"/>
-      <geom name="wall_side_top" class="kitchen_visual" type="box" size="1.079 0.08 0.145" pos="-1.405 0.204 2.332"
-            quat="0.70738827 0 0 0.70682518" rgba="0.85 0.85 0.8 1"/>
-    </body>
+    <!-- back wall, both boxes as one visual box: x -1.301..1.219, y 1.264..1.404, z 0.987..2.477 -->
+    <geom name="wall_back" class="kitchen_visual" type="box" size="1.26 0.07 0.745" pos="-0.041 1.334 1.732" rgba="0.85 0.85 0.8 1"/>
+    <!-- side wall (yaw 1.57: quat (cos 0.785, 0, 0, sin 0.785)), same z band -->
+    <geom name="wall_side" class="kitchen_visual" type="box" size="1.079 0.07 0.745" pos="-1.405 0.204 1.732"
+          quat="0.70738827 0 0 0.70682518" rgba="0.85 0.85 0.8 1"/>
   </worldbody>
 </mujoco>

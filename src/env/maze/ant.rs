@@ -238,6 +238,7 @@ impl AntMazeEnv {
             goal_distance: Some(distance),
             truncation: None,
             elapsed_steps: self.clock.steps(),
+            completed: Vec::new(),
         }
     }
 }

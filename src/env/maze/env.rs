@@ -136,6 +136,7 @@ impl<P: PointMassPhysics> MazeEnv<P> {
             goal_distance: Some(distance),
             truncation: None,
             elapsed_steps: self.clock.steps(),
+            completed: Vec::new(),
         }
     }
 }

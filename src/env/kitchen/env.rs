@@ -1,0 +1,295 @@
+//! The kitchen environment with D4RL's control law and observation, and SiMPL's task
+//! semantics.
+
+use std::sync::Arc;
+
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+
+use super::scene::{KitchenScene, QPOS_DIM, ROBOT_DOFS, kitchen_model};
+use super::tasks::{Crediting, KitchenTask, Progress};
+use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
+use crate::mujoco::Model;
+use crate::rng::{self, Rng};
+
+/// Physics steps per env step: 40 × 0.002 s = 0.08 s (12.5 Hz).
+pub const FRAME_SKIP: usize = 40;
+pub const CONTROL_DT: f64 = 0.08;
+/// Actions in [−1, 1] map to joint velocities in ±2 rad/s (m/s for the fingers).
+pub const ACTION_SCALE: f64 = 2.0;
+pub const OBS_DIM: usize = 60;
+
+/// franka_config.xml's position bounds for the velocity-to-position-target law.
+pub const POS_BOUND: [[f64; 2]; 9] = [
+    [-2.9, 2.9],
+    [-1.8, 1.8],
+    [-2.9, 2.9],
+    [-3.1, 0.0],
+    [-2.9, 2.9],
+    [0.0, 3.8],
+    [-2.9, 2.9],
+    [0.0, 0.04],
+    [0.0, 0.04],
+];
+
+/// Per-dof observation noise amplitudes (franka_config.xml, entries 0-29).
+pub fn noise_amplitude(dof: usize) -> f64 {
+    match dof {
+        0..=8 => 0.1,
+        9..=10 => 0.005,
+        11..=16 => 0.0005,
+        17..=19 => 0.005,
+        20..=22 => 0.1,
+        23..=25 => 0.005,
+        26..=28 => 0.1,
+        _ => 0.005,
+    }
+}
+
+/// What the 30-d goal half of the observation shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GoalVector {
+    /// Always kitchen-mixed's goals (SiMPL: the observation does not reveal the task).
+    #[default]
+    KitchenMixed,
+    /// The current task's subtask goals (D4RL).
+    Task,
+    /// Zeros.
+    Zeros,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct KitchenConfig {
+    /// D4RL's uniform observation noise (ratio × per-dof amplitude).
+    pub observation_noise: bool,
+    pub noise_ratio: f64,
+    pub goal_vector: GoalVector,
+    pub crediting: Crediting,
+    pub horizon: usize,
+}
+
+impl Default for KitchenConfig {
+    fn default() -> Self {
+        KitchenConfig {
+            observation_noise: true,
+            noise_ratio: 0.1,
+            goal_vector: GoalVector::KitchenMixed,
+            crediting: Crediting::Ordered,
+            horizon: 280,
+        }
+    }
+}
+
+fn goal_vector(kind: GoalVector, task: &KitchenTask) -> [f64; QPOS_DIM] {
+    let mut g = [0.0; QPOS_DIM];
+    let shown = match kind {
+        GoalVector::KitchenMixed => KitchenTask::mixed(),
+        GoalVector::Task => task.clone(),
+        GoalVector::Zeros => KitchenTask(Vec::new()),
+    };
+    for s in shown.0 {
+        for (&i, &v) in s.qpos_indices().iter().zip(s.goal()) {
+            g[i] = v;
+        }
+    }
+    g
+}
+
+pub struct KitchenEnv {
+    scene: KitchenScene,
+    config: KitchenConfig,
+    task: KitchenTask,
+    progress: Progress,
+    goal: [f64; QPOS_DIM],
+    /// The last observed (noisy) robot qpos: D4RL integrates velocity actions from it.
+    observed_robot: [f64; ROBOT_DOFS],
+    ctrl_range: [[f64; 2]; ROBOT_DOFS],
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+    rng: Rng,
+    clock: EpisodeClock,
+}
+
+impl KitchenEnv {
+    pub fn new(task: KitchenTask, config: KitchenConfig) -> Result<Self, EnvError> {
+        Self::with_model(kitchen_model()?, task, config)
+    }
+
+    pub fn with_model(
+        model: Arc<Model>,
+        task: KitchenTask,
+        config: KitchenConfig,
+    ) -> Result<Self, EnvError> {
+        if task.0.is_empty() {
+            return Err(EnvError::Config(
+                "a kitchen task needs at least one subtask".into(),
+            ));
+        }
+        if !(config.noise_ratio.is_finite() && config.noise_ratio >= 0.0) {
+            return Err(EnvError::Config(format!(
+                "kitchen noise_ratio must be finite and ≥ 0, got {}",
+                config.noise_ratio
+            )));
+        }
+        let mut ctrl_range = [[0.0; 2]; ROBOT_DOFS];
+        ctrl_range.copy_from_slice(&model.actuator_ctrlrange()[..ROBOT_DOFS]);
+        let scene = KitchenScene::new(model)?;
+        Ok(KitchenEnv {
+            progress: Progress::new(&task, config.crediting),
+            goal: goal_vector(config.goal_vector, &task),
+            observed_robot: [0.0; ROBOT_DOFS],
+            ctrl_range,
+            observation_space: BoxSpace::uniform(OBS_DIM, -8.0, 8.0),
+            action_space: BoxSpace::uniform(ROBOT_DOFS, -1.0, 1.0),
+            rng: rng::stream(0, "kitchen-noise", 0),
+            clock: EpisodeClock::new(config.horizon)?,
+            scene,
+            config,
+            task,
+        })
+    }
+
+    pub fn scene(&self) -> &KitchenScene {
+        &self.scene
+    }
+
+    pub fn task(&self) -> &KitchenTask {
+        &self.task
+    }
+
+    pub fn set_task(&mut self, task: KitchenTask) -> Result<(), EnvError> {
+        if task.0.is_empty() {
+            return Err(EnvError::Config(
+                "a kitchen task needs at least one subtask".into(),
+            ));
+        }
+        self.goal = goal_vector(self.config.goal_vector, &task);
+        self.task = task;
+        self.clock.invalidate();
+        Ok(())
+    }
+
+    /// Subtasks completed so far this episode, with the step each completed at.
+    pub fn completed(&self) -> &[(&'static str, usize)] {
+        self.progress.completed()
+    }
+
+    /// Starts an episode from a given 30-d qpos (zero velocity) instead of D4RL's init state,
+    /// e.g. to replay or probe a recorded state.
+    pub fn reset_to(&mut self, qpos: &[f64]) -> Result<(Vec<f64>, Info), EnvError> {
+        if qpos.len() != QPOS_DIM || qpos.iter().any(|v| !v.is_finite()) {
+            return Err(EnvError::Config(format!(
+                "reset_to needs {QPOS_DIM} finite qpos values, got {}",
+                qpos.len()
+            )));
+        }
+        let nv = self.scene.data.qvel().len();
+        self.scene.data.set_state(qpos, &vec![0.0; nv])?;
+        self.progress = Progress::new(&self.task, self.config.crediting);
+        self.clock.begin();
+        let obs = self.observe();
+        Ok((obs, self.info()))
+    }
+
+    /// [robot qpos, object qpos] with D4RL's noise, then the goal vector.
+    fn observe(&mut self) -> Vec<f64> {
+        let mut obs = Vec::with_capacity(OBS_DIM);
+        let ratio = if self.config.observation_noise {
+            self.config.noise_ratio
+        } else {
+            0.0
+        };
+        for (i, &q) in self.scene.qpos().iter().enumerate() {
+            let noise = if ratio > 0.0 {
+                self.rng.random_range(-1.0..=1.0) * ratio * noise_amplitude(i)
+            } else {
+                0.0
+            };
+            obs.push(q + noise);
+        }
+        self.observed_robot.copy_from_slice(&obs[..ROBOT_DOFS]);
+        obs.extend_from_slice(&self.goal);
+        obs
+    }
+
+    fn info(&self) -> Info {
+        Info {
+            success: self.progress.all_done(),
+            goal_distance: None,
+            truncation: None,
+            elapsed_steps: self.clock.steps(),
+            completed: self.progress.completed().to_vec(),
+        }
+    }
+}
+
+impl Env for KitchenEnv {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.observation_space
+    }
+
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Result<(Vec<f64>, Info), EnvError> {
+        if let Some(seed) = seed {
+            self.rng = rng::stream(seed, "kitchen-noise", 0);
+        }
+        self.scene.reset()?;
+        self.progress = Progress::new(&self.task, self.config.crediting);
+        self.clock.begin();
+        let obs = self.observe();
+        Ok((obs, self.info()))
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        self.clock.check_running()?;
+        check_action(&self.action_space, action)?;
+        // D4RL's velocity interface: target = last observed qpos + 2·a·dt, clipped to the
+        // position bounds and the servo ctrl range.
+        for i in 0..ROBOT_DOFS {
+            let velocity = action[i].clamp(-1.0, 1.0) * ACTION_SCALE;
+            let [lo, hi] = POS_BOUND[i];
+            let [clo, chi] = self.ctrl_range[i];
+            let target = (self.observed_robot[i] + velocity * CONTROL_DT)
+                .clamp(lo, hi)
+                .clamp(clo, chi);
+            self.scene.data.ctrl_mut()[i] = target;
+        }
+        let mut physics = None;
+        for _ in 0..FRAME_SKIP {
+            physics = self.clock.physics(self.scene.data.step())?;
+            if physics.is_some() {
+                break;
+            }
+        }
+        if physics.is_none()
+            && self
+                .scene
+                .qpos()
+                .iter()
+                .chain(self.scene.data.qvel())
+                .any(|v| !v.is_finite())
+        {
+            return Err(EnvError::NonFiniteState {
+                step: self.clock.steps(),
+            });
+        }
+        let step_index = self.clock.steps();
+        let reward = self.progress.update(self.scene.qpos(), step_index) as f64;
+        let outcome = self.clock.finish(self.progress.all_done(), physics);
+        let obs = self.observe();
+        let mut info = self.info();
+        info.truncation = outcome.truncation;
+        Ok(Step {
+            obs,
+            reward,
+            terminated: outcome.terminated,
+            truncated: outcome.truncated,
+            info,
+        })
+    }
+}

@@ -1,0 +1,16 @@
+//! The Franka kitchen on MuJoCo: our own MJCF of D4RL's kitchen, D4RL's control law and
+//! observation, and SiMPL's task semantics.
+
+mod env;
+mod scene;
+mod tasks;
+
+pub use env::{
+    ACTION_SCALE, CONTROL_DT, FRAME_SKIP, GoalVector, KitchenConfig, KitchenEnv, OBS_DIM,
+    POS_BOUND, noise_amplitude,
+};
+pub use scene::{
+    KitchenIds, KitchenScene, OBJECT_JOINTS, QPOS_DIM, ROBOT_DOFS, ROBOT_JOINTS, kitchen_model,
+    kitchen_xml_path,
+};
+pub use tasks::{BONUS_THRESH, Crediting, KitchenTask, Progress, Subtask, TaskList};

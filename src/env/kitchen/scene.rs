@@ -1,0 +1,140 @@
+//! The kitchen physics: our MJCF (`mjcf/kitchen/scene.xml`) with named access to the arm,
+//! the objects and the sites a planner approaches.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use super::tasks::Subtask;
+use crate::mujoco::{Data, Model, MujocoError, ObjKind};
+
+/// 9 robot dofs (7 arm joints, 2 fingers) then 21 object dofs, as D4RL.
+pub const ROBOT_DOFS: usize = 9;
+pub const QPOS_DIM: usize = 30;
+pub const ROBOT_JOINTS: [&str; 9] = [
+    "panda0_joint1",
+    "panda0_joint2",
+    "panda0_joint3",
+    "panda0_joint4",
+    "panda0_joint5",
+    "panda0_joint6",
+    "panda0_joint7",
+    "panda0_finger_joint1",
+    "panda0_finger_joint2",
+];
+/// Object joints in D4RL's qpos order (the kettle's free joint last).
+pub const OBJECT_JOINTS: [&str; 15] = [
+    "knob_Joint_1",
+    "burner_Joint_1",
+    "knob_Joint_2",
+    "burner_Joint_2",
+    "knob_Joint_3",
+    "burner_Joint_3",
+    "knob_Joint_4",
+    "burner_Joint_4",
+    "lightswitch_joint",
+    "light_joint",
+    "slidedoor_joint",
+    "leftdoorhinge",
+    "rightdoorhinge",
+    "microjoint",
+    "kettle_root",
+];
+
+/// Where the kitchen MJCF lives: `SIMPL_MJCF_DIR/kitchen/scene.xml` if set, else the crate's
+/// `mjcf/kitchen/scene.xml`.
+pub fn kitchen_xml_path() -> PathBuf {
+    let base = std::env::var_os("SIMPL_MJCF_DIR").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("mjcf"),
+        PathBuf::from,
+    );
+    base.join("kitchen").join("scene.xml")
+}
+
+/// Compiles the kitchen once; share the result across workers.
+pub fn kitchen_model() -> Result<Arc<Model>, MujocoError> {
+    Model::from_xml_path(kitchen_xml_path()).map(Arc::new)
+}
+
+/// Ids resolved once at load, with a check that the qpos layout is D4RL's.
+#[derive(Debug, Clone)]
+pub struct KitchenIds {
+    pub end_effector: usize,
+    pub arm_base: usize,
+    pub approach_sites: [(Subtask, usize); 7],
+    pub init_key: usize,
+}
+
+pub struct KitchenScene {
+    pub data: Data,
+    pub ids: KitchenIds,
+}
+
+impl KitchenScene {
+    pub fn new(model: Arc<Model>) -> Result<Self, MujocoError> {
+        if model.nq() != QPOS_DIM || model.nu() != ROBOT_DOFS {
+            return Err(MujocoError::Length {
+                what: "kitchen qpos (nq)",
+                expected: QPOS_DIM,
+                found: model.nq(),
+            });
+        }
+        // The D4RL layout is an invariant the tasks rely on: check it by name.
+        let mut expected = 0;
+        for name in ROBOT_JOINTS.iter().chain(OBJECT_JOINTS.iter()) {
+            let adr = model.jnt_qposadr()[model.id(ObjKind::Joint, name)?] as usize;
+            if adr != expected {
+                return Err(MujocoError::Length {
+                    what: "qpos address of a kitchen joint (D4RL layout)",
+                    expected,
+                    found: adr,
+                });
+            }
+            expected += if *name == "kettle_root" { 7 } else { 1 };
+        }
+        let site = |n: &str| model.id(ObjKind::Site, n);
+        let approach_sites = Subtask::ALL.map(|s| (s, 0));
+        let mut ids = KitchenIds {
+            end_effector: site("end_effector")?,
+            arm_base: model.id(ObjKind::Body, "panda0_link0")?,
+            approach_sites,
+            init_key: model.id(ObjKind::Key, "init")?,
+        };
+        for entry in &mut ids.approach_sites {
+            entry.1 = site(entry.0.approach_site())?;
+        }
+        let mut data = Data::new(model)?;
+        data.reset_keyframe(ids.init_key)?;
+        data.forward()?;
+        Ok(KitchenScene { data, ids })
+    }
+
+    /// Back to D4RL's init state (keyframe `init`, zero velocity).
+    pub fn reset(&mut self) -> Result<(), MujocoError> {
+        self.data.reset_keyframe(self.ids.init_key)?;
+        self.data.qvel_mut().fill(0.0);
+        self.data.forward()
+    }
+
+    pub fn qpos(&self) -> &[f64] {
+        self.data.qpos()
+    }
+
+    pub fn robot_qpos(&self) -> &[f64] {
+        &self.data.qpos()[..ROBOT_DOFS]
+    }
+
+    pub fn end_effector(&self) -> [f64; 3] {
+        self.data.site_xpos()[self.ids.end_effector]
+    }
+
+    /// World position of a subtask's approach site.
+    pub fn approach_site(&self, subtask: Subtask) -> [f64; 3] {
+        let id = self.ids.approach_sites[subtask as usize].1;
+        self.data.site_xpos()[id]
+    }
+
+    /// World position of a site by name (resolved on each call: not for hot loops).
+    pub fn site(&self, name: &str) -> Result<[f64; 3], MujocoError> {
+        Ok(self.data.site_xpos()[self.data.model().id(ObjKind::Site, name)?])
+    }
+}
