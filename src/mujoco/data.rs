@@ -170,6 +170,10 @@ impl Data {
     pub fn nefc(&self) -> usize {
         self.raw().nefc as usize
     }
+    /// Constraint-solver iterations used by the last step.
+    pub fn solver_iterations(&self) -> usize {
+        self.raw().solver_iter as usize
+    }
 
     /// Active contacts after the last forward pass or step.
     pub fn contacts(&self) -> impl Iterator<Item = Contact> + '_ {
