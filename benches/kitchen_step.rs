@@ -31,8 +31,8 @@ impl Bare {
         for _ in 0..n {
             let a = &self.actions[self.cursor % self.actions.len()];
             self.cursor += 1;
-            for i in 0..9 {
-                let target = self.data.qpos()[i] + 2.0 * a[i] * CONTROL_DT;
+            for (i, ai) in a.iter().enumerate() {
+                let target = self.data.qpos()[i] + 2.0 * ai * CONTROL_DT;
                 self.data.ctrl_mut()[i] = target;
             }
             for _ in 0..FRAME_SKIP {

@@ -9,5 +9,7 @@ pub mod experiment;
 pub mod mujoco;
 pub mod nn;
 pub mod planner;
+pub mod rl;
 pub mod rng;
+pub mod rollout;
 pub mod skill;

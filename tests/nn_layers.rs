@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 
 use simpl::nn::checkpoint::{CheckpointError, load_var_store, save_var_store};
-use simpl::nn::{DiagGaussian, LstmEncoder, RAdam, ReluMlp, SpirlMlp, TanhGaussian};
+use simpl::nn::{Adam, DiagGaussian, LstmEncoder, ReluMlp, SpirlMlp, TanhGaussian};
 use tch::nn::{self, Module, ModuleT};
 use tch::{Device, Kind, Tensor};
 
@@ -229,7 +229,7 @@ fn radam_minimises_a_quadratic_and_its_state_round_trips() {
     let vs = nn::VarStore::new(Device::Cpu);
     let w = vs.root().var("w", &[3], nn::Init::Const(2.0));
     let target = Tensor::from_slice(&[1.0f32, -1.0, 0.5]);
-    let mut opt = RAdam::new(&vs, 0.05);
+    let mut opt = Adam::radam(&vs, 0.05);
     for _ in 0..400 {
         opt.zero_grad();
         (&w - &target).square().sum(Kind::Float).backward();
@@ -238,7 +238,7 @@ fn radam_minimises_a_quadratic_and_its_state_round_trips() {
     let err = (&w - &target).abs().max().double_value(&[]);
     assert!(err < 1e-2, "RAdam did not converge: {err}");
     let state: BTreeMap<String, Tensor> = opt.state().into_iter().collect();
-    let mut fresh = RAdam::new(&vs, 0.05);
+    let mut fresh = Adam::radam(&vs, 0.05);
     fresh.load_state(&state).unwrap();
     assert_eq!(fresh.steps(), 400);
 }

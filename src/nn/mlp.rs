@@ -99,3 +99,17 @@ impl Module for ReluMlp {
             })
     }
 }
+
+impl ReluMlp {
+    /// Zeroes the output layer, so the network starts out as the constant 0 (a residual on
+    /// top of something else then starts as exactly that something).
+    pub fn zero_output(&mut self) {
+        let last = self.layers.last_mut().expect("at least one layer");
+        tch::no_grad(|| {
+            let _ = last.ws.zero_();
+            if let Some(b) = last.bs.as_mut() {
+                let _ = b.zero_();
+            }
+        });
+    }
+}

@@ -8,11 +8,11 @@ mod device;
 pub mod gaussian;
 pub mod lstm;
 pub mod mlp;
-pub mod radam;
+pub mod optim;
 pub mod seeding;
 
 pub use device::{Backend, DevicePreference, select_device};
 pub use gaussian::{DiagGaussian, TanhGaussian};
 pub use lstm::LstmEncoder;
 pub use mlp::{ReluMlp, SpirlMlp};
-pub use radam::RAdam;
+pub use optim::Adam;

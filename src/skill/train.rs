@@ -16,7 +16,7 @@ use super::frozen::{FrozenError, export_artefact};
 use super::model::{SkillConfig, SkillModel};
 use crate::data::{Dataset, WindowBatch, Windows};
 use crate::experiment::plot::{PlotError, Series, line_chart};
-use crate::nn::RAdam;
+use crate::nn::Adam;
 use crate::nn::checkpoint::{CheckpointError, load_into_var_store, load_tensors, save_tensors};
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::rng;
@@ -145,7 +145,7 @@ pub fn train_skills(
     let model = seeded(seed, || {
         SkillModel::new(config.clone(), layout.obs_dim, layout.action_dim, device)
     });
-    let mut opt = RAdam::new(&model.vs, config.lr);
+    let mut opt = Adam::radam(&model.vs, config.lr);
     let ckpt = dir.join("checkpoints").join("latest.safetensors");
     let metrics_path = dir.join("metrics.csv");
     let mut metrics = Vec::new();
@@ -279,7 +279,7 @@ type LogWindow = ([f64; 4], usize);
 
 fn save_checkpoint(
     model: &SkillModel,
-    opt: &RAdam,
+    opt: &Adam,
     path: &Path,
     config: &str,
     seed: u64,

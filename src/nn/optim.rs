@@ -1,12 +1,17 @@
-//! RAdam (Liu et al. 2020), SPiRL's optimiser for the skill model. libtorch's C++ API has no
-//! RAdam, so it is written here over the store's tensors; its state is checkpointable.
+//! Adam and RAdam (Liu et al. 2020) over a variable store's tensors.
+//!
+//! libtorch's C++ API has no RAdam (SPiRL's optimiser for the skill model), and tch does not
+//! expose Adam's moment estimates, which a resumable run must checkpoint. Both are written
+//! here, with their state as named tensors.
 
 use std::collections::BTreeMap;
 
 use tch::nn::VarStore;
 use tch::{Kind, Tensor};
 
-pub struct RAdam {
+pub struct Adam {
+    /// RAdam's variance rectification (false: plain Adam).
+    rectified: bool,
     params: Vec<(String, Tensor)>,
     m: Vec<Tensor>,
     v: Vec<Tensor>,
@@ -17,9 +22,18 @@ pub struct RAdam {
     pub eps: f64,
 }
 
-impl RAdam {
-    /// Optimises every trainable variable of `vs` (in name order, so runs are reproducible).
-    pub fn new(vs: &VarStore, lr: f64) -> Self {
+impl Adam {
+    /// RAdam over every trainable variable of `vs` (in name order, so runs are reproducible).
+    pub fn radam(vs: &VarStore, lr: f64) -> Self {
+        Self::build(vs, lr, true)
+    }
+
+    /// Adam over every trainable variable of `vs`.
+    pub fn plain(vs: &VarStore, lr: f64) -> Self {
+        Self::build(vs, lr, false)
+    }
+
+    fn build(vs: &VarStore, lr: f64, rectified: bool) -> Self {
         let mut params: Vec<(String, Tensor)> = vs
             .variables()
             .into_iter()
@@ -28,7 +42,8 @@ impl RAdam {
         params.sort_by(|a, b| a.0.cmp(&b.0));
         let m = params.iter().map(|(_, p)| p.zeros_like()).collect();
         let v = params.iter().map(|(_, p)| p.zeros_like()).collect();
-        RAdam {
+        Adam {
+            rectified,
             params,
             m,
             v,
@@ -48,6 +63,16 @@ impl RAdam {
         for (_, p) in &mut self.params {
             p.zero_grad();
         }
+    }
+
+    /// Zeroes gradients, backpropagates `loss`, optionally clips, and steps.
+    pub fn backward_step(&mut self, loss: &Tensor, clip: Option<f64>) {
+        self.zero_grad();
+        loss.backward();
+        if let Some(max) = clip {
+            self.clip_grad_norm(max);
+        }
+        self.step();
     }
 
     /// The global gradient norm, scaled down to `max` if larger (torch's clip_grad_norm_).
@@ -95,13 +120,15 @@ impl RAdam {
                     .g_mul_scalar_(b2)
                     .g_add_(&(g.square() * (1.0 - b2)));
                 let m_hat = &self.m[i] / bias1;
-                let update = if rho_t > 5.0 {
+                let adaptive = || (&self.v[i] / (1.0 - b2t)).sqrt() + self.eps;
+                let update = if !self.rectified {
+                    m_hat / adaptive()
+                } else if rho_t > 5.0 {
                     // Variance is tractable: rectified adaptive step.
                     let r = ((rho_t - 4.0) * (rho_t - 2.0) * rho_inf
                         / ((rho_inf - 4.0) * (rho_inf - 2.0) * rho_t))
                         .sqrt();
-                    let v_hat = (&self.v[i] / (1.0 - b2t)).sqrt() + self.eps;
-                    m_hat / v_hat * r
+                    m_hat / adaptive() * r
                 } else {
                     m_hat
                 };
@@ -110,30 +137,43 @@ impl RAdam {
         });
     }
 
-    /// Optimiser state as named tensors, for checkpoints.
-    pub fn state(&self) -> Vec<(String, Tensor)> {
+    /// Optimiser state as named tensors under `prefix`, for checkpoints.
+    pub fn state_with_prefix(&self, prefix: &str) -> Vec<(String, Tensor)> {
         let mut out = vec![(
-            "optim/step".to_string(),
+            format!("{prefix}/step"),
             Tensor::from_slice(&[self.step as f64]),
         )];
         for (i, (name, _)) in self.params.iter().enumerate() {
-            out.push((format!("optim/m/{name}"), self.m[i].shallow_clone()));
-            out.push((format!("optim/v/{name}"), self.v[i].shallow_clone()));
+            out.push((format!("{prefix}/m/{name}"), self.m[i].shallow_clone()));
+            out.push((format!("{prefix}/v/{name}"), self.v[i].shallow_clone()));
         }
         out
     }
 
-    /// Restores the state written by `state`.
+    pub fn state(&self) -> Vec<(String, Tensor)> {
+        self.state_with_prefix("optim")
+    }
+
     pub fn load_state(&mut self, tensors: &BTreeMap<String, Tensor>) -> Result<(), String> {
+        self.load_state_with_prefix(tensors, "optim")
+    }
+
+    /// Restores the state written by `state_with_prefix`.
+    pub fn load_state_with_prefix(
+        &mut self,
+        tensors: &BTreeMap<String, Tensor>,
+        prefix: &str,
+    ) -> Result<(), String> {
+        let key = format!("{prefix}/step");
         let step = tensors
-            .get("optim/step")
-            .ok_or("checkpoint has no optim/step")?;
+            .get(&key)
+            .ok_or_else(|| format!("checkpoint has no {key}"))?;
         self.step = step.double_value(&[0]) as i64;
         tch::no_grad(|| {
             for (i, (name, p)) in self.params.iter().enumerate() {
                 for (slot, key) in [
-                    (&mut self.m[i], format!("optim/m/{name}")),
-                    (&mut self.v[i], format!("optim/v/{name}")),
+                    (&mut self.m[i], format!("{prefix}/m/{name}")),
+                    (&mut self.v[i], format!("{prefix}/v/{name}")),
                 ] {
                     let t = tensors
                         .get(&key)

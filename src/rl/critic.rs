@@ -1,0 +1,109 @@
+//! Twin Q-functions with Polyak-averaged targets (clipped double-Q).
+
+use tch::nn::{self, Module};
+use tch::{Device, Tensor};
+
+use crate::nn::ReluMlp;
+
+pub struct TwinCritic {
+    pub vs: nn::VarStore,
+    target_vs: nn::VarStore,
+    q: [ReluMlp; 2],
+    target: [ReluMlp; 2],
+}
+
+impl TwinCritic {
+    /// Two MLPs on [s, a] with the given hidden widths, and target copies.
+    pub fn new(input: i64, hidden: &[i64], device: Device) -> Self {
+        let vs = nn::VarStore::new(device);
+        let mut target_vs = nn::VarStore::new(device);
+        let build = |vs: &nn::VarStore| {
+            [
+                ReluMlp::new(&(vs.root() / "q1"), input, hidden, 1),
+                ReluMlp::new(&(vs.root() / "q2"), input, hidden, 1),
+            ]
+        };
+        let q = build(&vs);
+        let target = build(&target_vs);
+        target_vs.copy(&vs).expect("same architecture");
+        target_vs.freeze();
+        TwinCritic {
+            vs,
+            target_vs,
+            q,
+            target,
+        }
+    }
+
+    /// Q₁ and Q₂ of x = [s, a]: each [B, 1].
+    pub fn both(&self, x: &Tensor) -> (Tensor, Tensor) {
+        (self.q[0].forward(x), self.q[1].forward(x))
+    }
+
+    /// min(Q₁, Q₂).
+    pub fn min(&self, x: &Tensor) -> Tensor {
+        let (a, b) = self.both(x);
+        a.minimum(&b)
+    }
+
+    /// min of the target networks (no gradient).
+    pub fn target_min(&self, x: &Tensor) -> Tensor {
+        tch::no_grad(|| {
+            self.target[0]
+                .forward(x)
+                .minimum(&self.target[1].forward(x))
+        })
+    }
+
+    /// target ← τ·online + (1 − τ)·target.
+    pub fn polyak(&mut self, tau: f64) {
+        let online = self.vs.variables();
+        tch::no_grad(|| {
+            for (name, mut t) in self.target_vs.variables() {
+                let o = &online[&name];
+                t.copy_(&(&t * (1.0 - tau) + o * tau));
+            }
+        });
+    }
+
+    /// Online and target weights as named tensors, for checkpoints.
+    pub fn state(&self, prefix: &str) -> Vec<(String, Tensor)> {
+        let mut out: Vec<(String, Tensor)> = self
+            .vs
+            .variables()
+            .into_iter()
+            .map(|(k, v)| (format!("{prefix}/online/{k}"), v))
+            .collect();
+        out.extend(
+            self.target_vs
+                .variables()
+                .into_iter()
+                .map(|(k, v)| (format!("{prefix}/target/{k}"), v)),
+        );
+        out
+    }
+
+    pub fn load_state(
+        &mut self,
+        tensors: &std::collections::BTreeMap<String, Tensor>,
+        prefix: &str,
+    ) -> Result<(), String> {
+        for (vs, part) in [(&self.vs, "online"), (&self.target_vs, "target")] {
+            for (name, mut var) in vs.variables() {
+                let key = format!("{prefix}/{part}/{name}");
+                let t = tensors
+                    .get(&key)
+                    .ok_or_else(|| format!("checkpoint has no {key}"))?;
+                if t.size() != var.size() {
+                    return Err(format!(
+                        "{key}: shape {:?}, network {:?}",
+                        t.size(),
+                        var.size()
+                    ));
+                }
+                tch::no_grad(|| var.copy_(&t.to_kind(var.kind()).to_device(var.device())));
+            }
+        }
+        Ok(())
+    }
+}

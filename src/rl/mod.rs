@@ -1,0 +1,16 @@
+//! Reinforcement learning: replay, twin critics, auto-tuned coefficients, SAC and
+//! prior-regularised SAC over skills.
+
+pub mod coef;
+pub mod critic;
+pub mod policy;
+pub mod prior_sac;
+pub mod replay;
+pub mod sac;
+
+pub use coef::AutoCoef;
+pub use critic::TwinCritic;
+pub use policy::{PriorResidualPolicy, TanhGaussianPolicy};
+pub use prior_sac::{PriorSac, PriorSacConfig, UpdateStats};
+pub use replay::{Batch, ReplayBuffer, Transition};
+pub use sac::{Sac, SacConfig};

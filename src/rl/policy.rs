@@ -1,0 +1,93 @@
+//! The policies RL optimises: SiMPL's residual policy over skills on top of the frozen skill
+//! prior, and SAC's tanh-Gaussian policy over raw actions.
+
+use std::sync::Arc;
+
+use tch::nn::{self, Module};
+use tch::{Device, Tensor};
+
+use crate::nn::{DiagGaussian, ReluMlp, TanhGaussian};
+use crate::skill::FrozenSkills;
+
+/// π(z | s, e) = N(μ_p + Δμ, 0.001 + softplus(softplus⁻¹(σ_p) + Δρ)), with (μ_p, σ_p) from
+/// the frozen prior p(z | s) and (Δμ, Δρ) from an MLP on [s, e] (SiMPL's
+/// `PriorResidualNormalMLPPolicy`; with no e it is SPiRL's policy as run inside SiMPL).
+/// The MLP's output layer starts at zero, so π starts exactly at the prior.
+pub struct PriorResidualPolicy {
+    pub vs: nn::VarStore,
+    mlp: ReluMlp,
+    prior: Arc<FrozenSkills>,
+    state_dim: i64,
+    pub z_dim: i64,
+}
+
+impl PriorResidualPolicy {
+    /// `extra` is the width appended to the state (the task embedding e; 0 for SPiRL).
+    pub fn new(prior: Arc<FrozenSkills>, extra: usize, hidden: &[i64], device: Device) -> Self {
+        let vs = nn::VarStore::new(device);
+        let (s, z) = (prior.sizes.state_dim as i64, prior.sizes.z_dim as i64);
+        let mut mlp = ReluMlp::new(&(vs.root() / "residual"), s + extra as i64, hidden, 2 * z);
+        mlp.zero_output();
+        PriorResidualPolicy {
+            vs,
+            mlp,
+            prior,
+            state_dim: s,
+            z_dim: z,
+        }
+    }
+
+    /// The prior p(z | s) for inputs [B, S + E] (only the state part is seen).
+    pub fn prior(&self, x: &Tensor) -> DiagGaussian {
+        self.prior.prior(&x.narrow(1, 0, self.state_dim))
+    }
+
+    pub fn dist(&self, x: &Tensor) -> DiagGaussian {
+        let p = self.prior(x);
+        let out = self.mlp.forward(x);
+        let parts = out.chunk(2, -1);
+        let mean = &p.mean + &parts[0];
+        let std = (p.std().expm1().log() + &parts[1]).softplus() + 0.001;
+        DiagGaussian::new(mean, &std)
+    }
+
+    /// z = μ + σ·eps, without gradients (for rollouts).
+    pub fn act(&self, x: &Tensor, eps: &Tensor) -> Tensor {
+        tch::no_grad(|| self.dist(x).sample_with(eps))
+    }
+}
+
+/// SAC's policy: tanh(N(μ(s), σ(s))) with log σ clamped to [−10, 2].
+pub struct TanhGaussianPolicy {
+    pub vs: nn::VarStore,
+    mlp: ReluMlp,
+    pub action_dim: i64,
+}
+
+impl TanhGaussianPolicy {
+    pub fn new(state_dim: usize, action_dim: usize, hidden: &[i64], device: Device) -> Self {
+        let vs = nn::VarStore::new(device);
+        let mlp = ReluMlp::new(
+            &(vs.root() / "policy"),
+            state_dim as i64,
+            hidden,
+            2 * action_dim as i64,
+        );
+        TanhGaussianPolicy {
+            vs,
+            mlp,
+            action_dim: action_dim as i64,
+        }
+    }
+
+    pub fn dist(&self, s: &Tensor) -> TanhGaussian {
+        TanhGaussian {
+            base: DiagGaussian::from_params(&self.mlp.forward(s)),
+        }
+    }
+
+    /// tanh(μ + σ·eps), without gradients.
+    pub fn act(&self, s: &Tensor, eps: &Tensor) -> Tensor {
+        tch::no_grad(|| self.dist(s).base.sample_with(eps).tanh())
+    }
+}

@@ -1,0 +1,196 @@
+//! Prior-regularised SAC over skills: SPiRL's objective as SiMPL's ConstrainedSAC runs it.
+//!
+//! Q target: y = r + (1 − d)·γ·(min Q̄(s', z') − α·min(KL(π(·|s') ‖ p(·|s')), kl_clip)),
+//! critic loss: mean squared TD error of each critic, policy loss: −min Q(s, z) + α·KL
+//! (analytic, not clipped), α = softplus(·) tuned toward a target KL.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor};
+
+use super::coef::AutoCoef;
+use super::critic::TwinCritic;
+use super::policy::PriorResidualPolicy;
+use super::replay::Batch;
+use crate::nn::Adam;
+use crate::nn::seeding::standard_normal;
+use crate::rng::Rng;
+use crate::skill::FrozenSkills;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PriorSacConfig {
+    pub gamma: f64,
+    pub tau: f64,
+    pub lr: f64,
+    pub alpha_init: f64,
+    pub alpha_lr: f64,
+    pub target_kl: f64,
+    pub kl_clip: f64,
+    pub only_increase: bool,
+    pub batch: usize,
+    /// Hidden widths of the policy's residual MLP and of each critic.
+    pub hidden: Vec<i64>,
+}
+
+impl Default for PriorSacConfig {
+    /// SPiRL as run inside SiMPL on the maze (algorithms.md §B.4).
+    fn default() -> Self {
+        PriorSacConfig {
+            gamma: 0.99,
+            tau: 0.005,
+            lr: 3e-4,
+            alpha_init: 0.05,
+            alpha_lr: 3e-4,
+            target_kl: 1.0,
+            kl_clip: 10.0,
+            only_increase: false,
+            batch: 256,
+            hidden: vec![256, 256, 256],
+        }
+    }
+}
+
+/// Statistics of one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct UpdateStats {
+    pub critic_loss: f64,
+    pub policy_loss: f64,
+    /// KL(π ‖ p) for prior-regularised SAC; mean log π for SAC.
+    pub kl: f64,
+    pub alpha: f64,
+    pub q: f64,
+}
+
+pub struct PriorSac {
+    pub policy: PriorResidualPolicy,
+    pub critic: TwinCritic,
+    policy_opt: Adam,
+    critic_opt: Adam,
+    pub alpha: AutoCoef,
+    pub config: PriorSacConfig,
+    device: Device,
+}
+
+fn mean(t: &Tensor) -> f64 {
+    t.mean(Kind::Float).double_value(&[])
+}
+
+impl PriorSac {
+    /// `extra` is the width of anything appended to the state (SiMPL's task embedding).
+    pub fn new(
+        skills: Arc<FrozenSkills>,
+        extra: usize,
+        config: PriorSacConfig,
+        device: Device,
+    ) -> Self {
+        let (s, z) = (skills.sizes.state_dim, skills.sizes.z_dim);
+        let policy = PriorResidualPolicy::new(skills, extra, &config.hidden, device);
+        let critic = TwinCritic::new((s + extra + z) as i64, &config.hidden, device);
+        let policy_opt = Adam::plain(&policy.vs, config.lr);
+        let critic_opt = Adam::plain(&critic.vs, config.lr);
+        let alpha = AutoCoef::new(
+            config.alpha_init,
+            config.target_kl,
+            config.alpha_lr,
+            config.only_increase,
+        );
+        PriorSac {
+            policy,
+            critic,
+            policy_opt,
+            critic_opt,
+            alpha,
+            config,
+            device,
+        }
+    }
+
+    pub fn z_dim(&self) -> i64 {
+        self.policy.z_dim
+    }
+
+    /// One critic step then one policy step (the policy sees the updated critics), then the α
+    /// step and the Polyak update.
+    pub fn update(&mut self, b: &Batch, rng: &mut Rng) -> UpdateStats {
+        let (n, z) = (b.s.size()[0], self.z_dim());
+        let alpha = self.alpha.value();
+        let eps_next = standard_normal(&[n, z], rng, self.device);
+        let y = tch::no_grad(|| {
+            let d2 = self.policy.dist(&b.s2);
+            let z2 = d2.sample_with(&eps_next);
+            let kl2 = d2
+                .kl(&self.policy.prior(&b.s2))
+                .clamp_max(self.config.kl_clip)
+                .unsqueeze(-1);
+            let q2 = self.critic.target_min(&Tensor::cat(&[&b.s2, &z2], -1));
+            &b.r + (1.0 - &b.done) * self.config.gamma * (q2 - kl2 * alpha)
+        });
+        let (q1, q2) = self.critic.both(&Tensor::cat(&[&b.s, &b.a], -1));
+        let critic_loss =
+            ((&q1 - &y).square().mean(Kind::Float) + (&q2 - &y).square().mean(Kind::Float)) * 0.5;
+        self.critic_opt.backward_step(&critic_loss, None);
+
+        let eps = standard_normal(&[n, z], rng, self.device);
+        let dist = self.policy.dist(&b.s);
+        let zs = dist.sample_with(&eps);
+        let kl = dist.kl(&self.policy.prior(&b.s));
+        let q = self.critic.min(&Tensor::cat(&[&b.s, &zs], -1));
+        let policy_loss = -q.mean(Kind::Float) + kl.mean(Kind::Float) * alpha;
+        self.policy_opt.backward_step(&policy_loss, None);
+        // The policy step also left gradients on the critics: clear them before their next step.
+        self.critic_opt.zero_grad();
+
+        let kl_mean = mean(&kl.detach());
+        self.alpha.update(kl_mean);
+        self.critic.polyak(self.config.tau);
+        UpdateStats {
+            critic_loss: mean(&critic_loss.detach()),
+            policy_loss: mean(&policy_loss.detach()),
+            kl: kl_mean,
+            alpha,
+            q: mean(&q.detach()),
+        }
+    }
+
+    /// Weights, optimiser moments and α, for a resumable checkpoint.
+    pub fn state(&self) -> (Vec<(String, Tensor)>, BTreeMap<String, String>) {
+        let mut t: Vec<(String, Tensor)> = self
+            .policy
+            .vs
+            .variables()
+            .into_iter()
+            .map(|(k, v)| (format!("policy/{k}"), v))
+            .collect();
+        t.extend(self.critic.state("critic"));
+        t.extend(self.policy_opt.state_with_prefix("policy_opt"));
+        t.extend(self.critic_opt.state_with_prefix("critic_opt"));
+        let meta = BTreeMap::from([(
+            "alpha".to_string(),
+            serde_json::to_string(&self.alpha).expect("alpha serialises"),
+        )]);
+        (t, meta)
+    }
+
+    pub fn load_state(
+        &mut self,
+        t: &BTreeMap<String, Tensor>,
+        meta: &BTreeMap<String, String>,
+    ) -> Result<(), String> {
+        for (name, mut var) in self.policy.vs.variables() {
+            let key = format!("policy/{name}");
+            let v = t
+                .get(&key)
+                .ok_or_else(|| format!("checkpoint has no {key}"))?;
+            tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
+        }
+        self.critic.load_state(t, "critic")?;
+        self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
+        self.critic_opt.load_state_with_prefix(t, "critic_opt")?;
+        let a = meta.get("alpha").ok_or("checkpoint has no alpha")?;
+        self.alpha = serde_json::from_str(a).map_err(|e| format!("alpha: {e}"))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,154 @@
+//! Hierarchical rollouts with SiMPL's bookkeeping: a high-level transition is
+//! (s_t, z, Σ of the K rewards, done, s_{t+K}); the last partial segment is a transition too;
+//! `done` comes from the last low-level step of the segment and is false at time-limit cuts.
+
+use rayon::prelude::*;
+use tch::{Kind, Tensor};
+
+use crate::env::{Env, EnvError, Step};
+use crate::rl::Transition;
+use crate::skill::FrozenSkills;
+
+/// One episode at the skill level.
+#[derive(Debug, Clone, Default)]
+pub struct HlEpisode {
+    pub transitions: Vec<Transition>,
+    /// Sum of the low-level rewards.
+    pub ret: f64,
+    pub success: bool,
+    pub steps: usize,
+    pub subtasks_completed: usize,
+    pub truncated: bool,
+}
+
+struct Slot {
+    obs: Vec<f64>,
+    seg_start: Vec<f32>,
+    z: Vec<f32>,
+    reward: f64,
+    k: usize,
+    active: bool,
+    episode: HlEpisode,
+}
+
+fn f32s(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&x| x as f32).collect()
+}
+
+/// Runs one episode in each environment (reset with `seeds[i]`) to its end. `select` gets the
+/// states [M, S] of the environments starting a skill and their indices, and returns their
+/// skills [M, Z]; it is called on the calling thread, in a fixed order, so any randomness it
+/// draws keeps the rollout deterministic whatever the thread count.
+pub fn hierarchical_episodes<E: Env>(
+    envs: &mut [E],
+    skills: &FrozenSkills,
+    seeds: &[u64],
+    select: &mut dyn FnMut(&Tensor, &[usize]) -> Tensor,
+) -> Result<Vec<HlEpisode>, EnvError> {
+    assert_eq!(envs.len(), seeds.len(), "one seed per environment");
+    let (k_max, s_dim, z_dim) = (
+        skills.sizes.horizon,
+        skills.sizes.state_dim,
+        skills.sizes.z_dim,
+    );
+    let device = skills.device();
+    let resets: Vec<Result<Vec<f64>, EnvError>> = envs
+        .par_iter_mut()
+        .zip(seeds)
+        .map(|(e, &s)| e.reset(Some(s)).map(|(o, _)| o))
+        .collect();
+    let mut slots = Vec::with_capacity(envs.len());
+    for r in resets {
+        let obs = r?;
+        if obs.len() != s_dim {
+            return Err(EnvError::Config(format!(
+                "observation has {} values, the skill model expects {s_dim}",
+                obs.len()
+            )));
+        }
+        slots.push(Slot {
+            obs,
+            seg_start: Vec::new(),
+            z: Vec::new(),
+            reward: 0.0,
+            k: 0,
+            active: true,
+            episode: HlEpisode::default(),
+        });
+    }
+    while slots.iter().any(|s| s.active) {
+        // New skills for the environments at a segment boundary.
+        let starting: Vec<usize> = (0..slots.len())
+            .filter(|&i| slots[i].active && slots[i].k == 0)
+            .collect();
+        if !starting.is_empty() {
+            let states: Vec<f32> = starting.iter().flat_map(|&i| f32s(&slots[i].obs)).collect();
+            let states = Tensor::from_slice(&states)
+                .reshape([starting.len() as i64, s_dim as i64])
+                .to_device(device);
+            let z = select(&states, &starting)
+                .to_kind(Kind::Float)
+                .to_device(tch::Device::Cpu);
+            let z = Vec::<f32>::try_from(z.flatten(0, -1)).expect("f32 skills");
+            for (row, &i) in starting.iter().enumerate() {
+                slots[i].z = z[row * z_dim..(row + 1) * z_dim].to_vec();
+                slots[i].seg_start = f32s(&slots[i].obs);
+            }
+        }
+        // One decoded low-level step for every active environment, batched.
+        let active: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].active).collect();
+        let states: Vec<f32> = active.iter().flat_map(|&i| f32s(&slots[i].obs)).collect();
+        let zs: Vec<f32> = active.iter().flat_map(|&i| slots[i].z.clone()).collect();
+        let n = active.len() as i64;
+        let actions = skills.decode(
+            &Tensor::from_slice(&states)
+                .reshape([n, s_dim as i64])
+                .to_device(device),
+            &Tensor::from_slice(&zs)
+                .reshape([n, z_dim as i64])
+                .to_device(device),
+        );
+        let actions = Vec::<f32>::try_from(actions.to_device(tch::Device::Cpu).flatten(0, -1))
+            .expect("f32 actions");
+        let a_dim = actions.len() / active.len();
+        let mut targets: Vec<(&mut E, Vec<f64>)> = Vec::with_capacity(active.len());
+        let mut env_refs: Vec<Option<&mut E>> = envs.iter_mut().map(Some).collect();
+        for (row, &i) in active.iter().enumerate() {
+            let a = actions[row * a_dim..(row + 1) * a_dim]
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect();
+            targets.push((env_refs[i].take().expect("each env once"), a));
+        }
+        let steps: Vec<Result<Step, EnvError>> =
+            targets.into_par_iter().map(|(e, a)| e.step(&a)).collect();
+        for (&i, step) in active.iter().zip(steps) {
+            let step = step?;
+            let slot = &mut slots[i];
+            slot.reward += step.reward;
+            slot.k += 1;
+            slot.episode.ret += step.reward;
+            slot.episode.steps += 1;
+            slot.episode.success |= step.info.success;
+            slot.episode.subtasks_completed = step.info.completed.len();
+            let end = step.done();
+            if end || slot.k == k_max {
+                slot.episode.transitions.push(Transition {
+                    s: std::mem::take(&mut slot.seg_start),
+                    a: slot.z.clone(),
+                    r: slot.reward as f32,
+                    done: step.terminated,
+                    s2: f32s(&step.obs),
+                });
+                slot.reward = 0.0;
+                slot.k = 0;
+            }
+            if end {
+                slot.active = false;
+                slot.episode.truncated = step.truncated;
+            }
+            slot.obs = step.obs;
+        }
+    }
+    Ok(slots.into_iter().map(|s| s.episode).collect())
+}

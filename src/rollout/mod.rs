@@ -1,0 +1,9 @@
+//! Rollouts: hierarchical (a skill every K steps, decoded by the frozen skill decoder) over
+//! many environments in lockstep, with network inference batched across them and the
+//! environments stepped in parallel; and flat rollouts for the raw-action baseline.
+
+mod flat;
+mod hierarchical;
+
+pub use flat::flat_episode;
+pub use hierarchical::{HlEpisode, hierarchical_episodes};
