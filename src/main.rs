@@ -10,6 +10,7 @@ use simpl::data::{Dataset, Target, export_npz, generate};
 use simpl::env::maze::GoalSet;
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
 use simpl::experiment::skills::evaluate_skills;
+use simpl::experiment::target::{EnvKind, Method, TargetConfig, run_target};
 use simpl::experiment::{ExpertStage, Preset, run_expert_stage, run_pipeline};
 use simpl::nn::{Backend, DevicePreference, select_device};
 use simpl::skill::{FrozenSkills, train_skills};
@@ -75,6 +76,30 @@ enum Command {
     Skills {
         #[command(subcommand)]
         command: SkillsCommand,
+    },
+    /// Train SAC or SPiRL on one target task (resumes from the run directory's checkpoint).
+    Train {
+        #[arg(long, default_value = "spirl")]
+        method: Method,
+        #[arg(long, default_value = "maze")]
+        env: EnvKind,
+        /// Index into the SiMPL target list.
+        #[arg(long, default_value_t = 0)]
+        task: usize,
+        /// The skills artefact (SPiRL).
+        #[arg(long)]
+        skills: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        episodes: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Low-level horizon (0: the task's).
+        #[arg(long, default_value_t = 0)]
+        horizon: usize,
+        #[arg(long, default_value = "auto")]
+        device: DevicePreference,
     },
     /// Generate, inspect or export offline datasets.
     Data {
@@ -330,6 +355,40 @@ fn main() -> Result<()> {
             println!("results in {}", out.display());
         }
         Command::Data { command } => run_data(command)?,
+        Command::Train {
+            method,
+            env,
+            task,
+            skills,
+            out,
+            episodes,
+            seed,
+            horizon,
+            device,
+        } => {
+            let device = select_device(device, 0)?;
+            let mut config = TargetConfig {
+                task,
+                seed,
+                horizon,
+                ..TargetConfig::paper(method, env)
+            };
+            if let Some(n) = episodes {
+                config.episodes = n;
+            }
+            let start = std::time::Instant::now();
+            let rows = run_target(&out, &config, skills.as_deref(), device, None)?;
+            let last = &rows[rows.len().saturating_sub(20)..];
+            let rate = last.iter().filter(|r| r.success).count() as f64 / last.len().max(1) as f64;
+            println!(
+                "{} episodes in {:.0} s; success over the last {}: {:.0}% → {}",
+                rows.len(),
+                start.elapsed().as_secs_f64(),
+                last.len(),
+                100.0 * rate,
+                out.display()
+            );
+        }
         Command::Skills { command } => run_skills(command)?,
         Command::Info { device } => {
             println!("MuJoCo {}", simpl::mujoco::version());

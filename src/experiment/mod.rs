@@ -7,6 +7,7 @@ pub mod plot;
 pub mod preset;
 pub mod run_dir;
 pub mod skills;
+pub mod target;
 
 pub use expert::{ExpertEpisode, ExpertReport, run_expert_stage};
 pub use pipeline::run_pipeline;

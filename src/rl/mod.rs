@@ -7,6 +7,7 @@ pub mod policy;
 pub mod prior_sac;
 pub mod replay;
 pub mod sac;
+mod state;
 
 pub use coef::AutoCoef;
 pub use critic::TwinCritic;

@@ -1,7 +1,7 @@
 //! The policies RL optimises: SiMPL's residual policy over skills on top of the frozen skill
 //! prior, and SAC's tanh-Gaussian policy over raw actions.
 
-use std::sync::Arc;
+use std::rc::Rc;
 
 use tch::nn::{self, Module};
 use tch::{Device, Tensor};
@@ -16,14 +16,14 @@ use crate::skill::FrozenSkills;
 pub struct PriorResidualPolicy {
     pub vs: nn::VarStore,
     mlp: ReluMlp,
-    prior: Arc<FrozenSkills>,
+    prior: Rc<FrozenSkills>,
     state_dim: i64,
     pub z_dim: i64,
 }
 
 impl PriorResidualPolicy {
     /// `extra` is the width appended to the state (the task embedding e; 0 for SPiRL).
-    pub fn new(prior: Arc<FrozenSkills>, extra: usize, hidden: &[i64], device: Device) -> Self {
+    pub fn new(prior: Rc<FrozenSkills>, extra: usize, hidden: &[i64], device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let (s, z) = (prior.sizes.state_dim as i64, prior.sizes.z_dim as i64);
         let mut mlp = ReluMlp::new(&(vs.root() / "residual"), s + extra as i64, hidden, 2 * z);

@@ -5,7 +5,7 @@
 //! (analytic, not clipped), α = softplus(·) tuned toward a target KL.
 
 use std::collections::BTreeMap;
-use std::sync::Arc;
+use std::rc::Rc;
 
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
@@ -14,6 +14,7 @@ use super::coef::AutoCoef;
 use super::critic::TwinCritic;
 use super::policy::PriorResidualPolicy;
 use super::replay::Batch;
+use super::state::{AgentParts, AgentState};
 use crate::nn::Adam;
 use crate::nn::seeding::standard_normal;
 use crate::rng::Rng;
@@ -81,7 +82,7 @@ fn mean(t: &Tensor) -> f64 {
 impl PriorSac {
     /// `extra` is the width of anything appended to the state (SiMPL's task embedding).
     pub fn new(
-        skills: Arc<FrozenSkills>,
+        skills: Rc<FrozenSkills>,
         extra: usize,
         config: PriorSacConfig,
         device: Device,
@@ -155,23 +156,19 @@ impl PriorSac {
         }
     }
 
+    fn parts(&mut self) -> AgentParts<'_> {
+        AgentParts {
+            policy: &self.policy.vs,
+            critic: &mut self.critic,
+            policy_opt: &mut self.policy_opt,
+            critic_opt: &mut self.critic_opt,
+            alpha: &mut self.alpha,
+        }
+    }
+
     /// Weights, optimiser moments and α, for a resumable checkpoint.
-    pub fn state(&self) -> (Vec<(String, Tensor)>, BTreeMap<String, String>) {
-        let mut t: Vec<(String, Tensor)> = self
-            .policy
-            .vs
-            .variables()
-            .into_iter()
-            .map(|(k, v)| (format!("policy/{k}"), v))
-            .collect();
-        t.extend(self.critic.state("critic"));
-        t.extend(self.policy_opt.state_with_prefix("policy_opt"));
-        t.extend(self.critic_opt.state_with_prefix("critic_opt"));
-        let meta = BTreeMap::from([(
-            "alpha".to_string(),
-            serde_json::to_string(&self.alpha).expect("alpha serialises"),
-        )]);
-        (t, meta)
+    pub fn state(&mut self) -> AgentState {
+        self.parts().save()
     }
 
     pub fn load_state(
@@ -179,18 +176,6 @@ impl PriorSac {
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
     ) -> Result<(), String> {
-        for (name, mut var) in self.policy.vs.variables() {
-            let key = format!("policy/{name}");
-            let v = t
-                .get(&key)
-                .ok_or_else(|| format!("checkpoint has no {key}"))?;
-            tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
-        }
-        self.critic.load_state(t, "critic")?;
-        self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
-        self.critic_opt.load_state_with_prefix(t, "critic_opt")?;
-        let a = meta.get("alpha").ok_or("checkpoint has no alpha")?;
-        self.alpha = serde_json::from_str(a).map_err(|e| format!("alpha: {e}"))?;
-        Ok(())
+        self.parts().load(t, meta)
     }
 }

@@ -11,6 +11,7 @@ use super::critic::TwinCritic;
 use super::policy::TanhGaussianPolicy;
 use super::prior_sac::UpdateStats;
 use super::replay::Batch;
+use super::state::{AgentParts, AgentState};
 use crate::nn::Adam;
 use crate::nn::seeding::standard_normal;
 use crate::rng::Rng;
@@ -110,21 +111,26 @@ impl Sac {
         }
     }
 
-    pub fn state(&self) -> (Vec<(String, Tensor)>, BTreeMap<String, String>) {
-        let mut t: Vec<(String, Tensor)> = self
-            .policy
-            .vs
-            .variables()
-            .into_iter()
-            .map(|(k, v)| (format!("policy/{k}"), v))
-            .collect();
-        t.extend(self.critic.state("critic"));
-        t.extend(self.policy_opt.state_with_prefix("policy_opt"));
-        t.extend(self.critic_opt.state_with_prefix("critic_opt"));
-        let meta = BTreeMap::from([(
-            "alpha".to_string(),
-            serde_json::to_string(&self.alpha).expect("alpha serialises"),
-        )]);
-        (t, meta)
+    fn parts(&mut self) -> AgentParts<'_> {
+        AgentParts {
+            policy: &self.policy.vs,
+            critic: &mut self.critic,
+            policy_opt: &mut self.policy_opt,
+            critic_opt: &mut self.critic_opt,
+            alpha: &mut self.alpha,
+        }
+    }
+
+    /// Weights, optimiser moments and α, for a resumable checkpoint.
+    pub fn state(&mut self) -> AgentState {
+        self.parts().save()
+    }
+
+    pub fn load_state(
+        &mut self,
+        t: &BTreeMap<String, Tensor>,
+        meta: &BTreeMap<String, String>,
+    ) -> Result<(), String> {
+        self.parts().load(t, meta)
     }
 }

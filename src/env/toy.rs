@@ -1,0 +1,65 @@
+//! A 1-D point that must reach a goal: the smallest continuous-control task on which an RL
+//! algorithm can be shown to learn in seconds (used by the SAC tests).
+
+use super::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
+
+/// x ∈ [−1, 1] starts at 0; an action a ∈ [−1, 1] moves it by 0.1·a; reward −|x − goal|;
+/// success within 0.05 of the goal (the episode runs to its horizon).
+pub struct PointLine {
+    pub goal: f64,
+    x: f64,
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+    clock: EpisodeClock,
+}
+
+impl PointLine {
+    pub fn new(goal: f64, horizon: usize) -> Result<Self, EnvError> {
+        Ok(PointLine {
+            goal,
+            x: 0.0,
+            observation_space: BoxSpace::uniform(1, -1.0, 1.0),
+            action_space: BoxSpace::uniform(1, -1.0, 1.0),
+            clock: EpisodeClock::new(horizon)?,
+        })
+    }
+
+    fn info(&self) -> Info {
+        let d = (self.x - self.goal).abs();
+        Info {
+            success: d < 0.05,
+            goal_distance: Some(d),
+            elapsed_steps: self.clock.steps(),
+            ..Info::default()
+        }
+    }
+}
+
+impl Env for PointLine {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.observation_space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+    fn reset(&mut self, _seed: Option<u64>) -> Result<(Vec<f64>, Info), EnvError> {
+        self.x = 0.0;
+        self.clock.begin();
+        Ok((vec![self.x], self.info()))
+    }
+    fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        self.clock.check_running()?;
+        check_action(&self.action_space, action)?;
+        self.x = (self.x + 0.1 * action[0].clamp(-1.0, 1.0)).clamp(-1.0, 1.0);
+        let outcome = self.clock.finish(false, None);
+        let mut info = self.info();
+        info.truncation = outcome.truncation;
+        Ok(Step {
+            obs: vec![self.x],
+            reward: -(self.x - self.goal).abs(),
+            terminated: false,
+            truncated: outcome.truncated,
+            info,
+        })
+    }
+}

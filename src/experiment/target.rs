@@ -1,0 +1,509 @@
+//! Target-task runs (`simpl train`): one method on one target task, episode by episode, with
+//! metrics per episode, a success plot, and checkpoints (weights, optimiser moments,
+//! coefficients and replay buffer) from which a killed run resumes exactly.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+use std::sync::Arc;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use tch::{Device, Tensor};
+
+use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
+use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
+use crate::env::{Env, EnvError};
+use crate::experiment::plot::{PlotError, Series, line_chart};
+use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
+use crate::nn::seeding::{seeded, standard_normal};
+use crate::rl::{PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, UpdateStats};
+use crate::rng;
+use crate::rollout::{HlEpisode, flat_episode, hierarchical_episodes};
+use crate::skill::{FrozenError, FrozenSkills};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Flat SAC on raw actions.
+    Sac,
+    /// SPiRL: prior-regularised SAC over the learned skills.
+    Spirl,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum EnvKind {
+    Maze,
+    Kitchen,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TargetConfig {
+    pub method: Method,
+    pub env: EnvKind,
+    /// Index into the SiMPL target list (maze goals or kitchen tasks).
+    pub task: usize,
+    pub seed: u64,
+    pub episodes: usize,
+    /// Replay capacity in transitions (high-level for SPiRL).
+    pub buffer: usize,
+    /// Gradient steps per collected transition (SiMPL: reuse 256 / batch 256 = 1).
+    pub updates_per_transition: f64,
+    pub checkpoint_every: usize,
+    /// Low-level horizon; 0 keeps the task's (maze 2000, kitchen 280).
+    pub horizon: usize,
+    pub prior_sac: PriorSacConfig,
+    pub sac: SacConfig,
+}
+
+impl Default for TargetConfig {
+    fn default() -> Self {
+        TargetConfig {
+            method: Method::Spirl,
+            env: EnvKind::Maze,
+            task: 0,
+            seed: 0,
+            episodes: 500,
+            buffer: 20_000,
+            updates_per_transition: 1.0,
+            checkpoint_every: 10,
+            horizon: 0,
+            prior_sac: PriorSacConfig::default(),
+            sac: SacConfig::default(),
+        }
+    }
+}
+
+impl TargetConfig {
+    /// The paper's setups (algorithms.md §B.4): SPiRL maze 3×256, target KL 1, KL clip 10,
+    /// α₀ 0.05; kitchen 5×128, target KL 5, KL clip 10, α₀ 1, α lr 3e-3.
+    pub fn paper(method: Method, env: EnvKind) -> Self {
+        let prior_sac = match env {
+            EnvKind::Maze => PriorSacConfig::default(),
+            EnvKind::Kitchen => PriorSacConfig {
+                alpha_init: 1.0,
+                alpha_lr: 3e-3,
+                target_kl: 5.0,
+                kl_clip: 10.0,
+                hidden: vec![128; 5],
+                ..PriorSacConfig::default()
+            },
+        };
+        let sac = SacConfig {
+            hidden: if env == EnvKind::Kitchen {
+                vec![128; 5]
+            } else {
+                vec![256; 3]
+            },
+            ..SacConfig::default()
+        };
+        TargetConfig {
+            method,
+            env,
+            episodes: if env == EnvKind::Maze && method == Method::Spirl {
+                500
+            } else {
+                1000
+            },
+            prior_sac,
+            sac,
+            ..Default::default()
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TargetError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Frozen(#[from] FrozenError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("target run: {0}")]
+    Config(String),
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path} belongs to a run with another config; use another directory")]
+    Mismatch { path: PathBuf },
+}
+
+/// One row of metrics.csv.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRow {
+    pub episode: usize,
+    pub ret: f64,
+    pub success: bool,
+    pub subtasks: usize,
+    pub steps: usize,
+    pub updates: usize,
+    pub alpha: f64,
+    pub kl: f64,
+    pub critic_loss: f64,
+    pub policy_loss: f64,
+}
+
+enum Agent {
+    Spirl(Box<PriorSac>),
+    Sac(Box<Sac>),
+}
+
+enum AnyEnv {
+    Maze(Box<PointMazeEnv>),
+    Kitchen(Box<KitchenEnv>),
+}
+
+fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
+    match config.env {
+        EnvKind::Maze => {
+            let goals = GoalSet::Target.goals();
+            let goal = *goals.get(config.task).ok_or_else(|| {
+                TargetError::Config(format!(
+                    "maze target task {} of {}",
+                    config.task,
+                    goals.len()
+                ))
+            })?;
+            let layout = Arc::new(Layout::simpl());
+            let mut task = MazeTask::simpl(goal);
+            if config.horizon > 0 {
+                task.horizon = config.horizon;
+            }
+            Ok(AnyEnv::Maze(Box::new(PointMazeEnv::with_model(
+                point_maze_model(&layout).map_err(EnvError::from)?,
+                layout,
+                task,
+            )?)))
+        }
+        EnvKind::Kitchen => {
+            let tasks = TaskList::Target.tasks();
+            let task = tasks.get(config.task).cloned().ok_or_else(|| {
+                TargetError::Config(format!(
+                    "kitchen target task {} of {}",
+                    config.task,
+                    tasks.len()
+                ))
+            })?;
+            let mut kc = KitchenConfig::default();
+            if config.horizon > 0 {
+                kc.horizon = config.horizon;
+            }
+            Ok(AnyEnv::Kitchen(Box::new(KitchenEnv::with_model(
+                kitchen_model().map_err(EnvError::from)?,
+                task,
+                kc,
+            )?)))
+        }
+    }
+}
+
+fn collect(
+    agent: &Agent,
+    env: &mut AnyEnv,
+    skills: Option<&FrozenSkills>,
+    seed: u64,
+    episode: usize,
+) -> Result<HlEpisode, EnvError> {
+    let mut noise = rng::stream(seed, "target-rollout", episode as u64);
+    let env_seed = rng::stream(seed, "target-reset", episode as u64).next_u64_compat();
+    match (agent, env) {
+        (Agent::Spirl(a), env) => {
+            let skills = skills.expect("SPiRL has skills");
+            let z = a.z_dim();
+            let mut select = |s: &Tensor, _: &[usize]| {
+                a.policy.act(
+                    s,
+                    &standard_normal(&[s.size()[0], z], &mut noise, s.device()),
+                )
+            };
+            let mut eps = match env {
+                AnyEnv::Maze(e) => hierarchical_episodes(
+                    std::slice::from_mut(e.as_mut()),
+                    skills,
+                    &[env_seed],
+                    &mut select,
+                )?,
+                AnyEnv::Kitchen(e) => hierarchical_episodes(
+                    std::slice::from_mut(e.as_mut()),
+                    skills,
+                    &[env_seed],
+                    &mut select,
+                )?,
+            };
+            Ok(eps.remove(0))
+        }
+        (Agent::Sac(a), env) => {
+            let dim = a.policy.action_dim;
+            let mut act = |obs: &[f64]| {
+                let s = Tensor::from_slice(&obs.iter().map(|&v| v as f32).collect::<Vec<_>>())
+                    .reshape([1, -1]);
+                let out = a
+                    .policy
+                    .act(&s, &standard_normal(&[1, dim], &mut noise, Device::Cpu));
+                Vec::<f32>::try_from(out.flatten(0, -1))
+                    .expect("f32")
+                    .iter()
+                    .map(|&v| f64::from(v))
+                    .collect()
+            };
+            match env {
+                AnyEnv::Maze(e) => flat_episode(e.as_mut(), env_seed, &mut act),
+                AnyEnv::Kitchen(e) => flat_episode(e.as_mut(), env_seed, &mut act),
+            }
+        }
+    }
+}
+
+/// A u64 from a stream without importing the RNG trait at every call site.
+trait NextU64 {
+    fn next_u64_compat(&mut self) -> u64;
+}
+
+impl NextU64 for rng::Rng {
+    fn next_u64_compat(&mut self) -> u64 {
+        rand::RngCore::next_u64(self)
+    }
+}
+
+/// Runs (or resumes) a target-task run in `dir`. `skills` is required for SPiRL.
+pub fn run_target(
+    dir: &Path,
+    config: &TargetConfig,
+    skills_path: Option<&Path>,
+    device: Device,
+    stop_after: Option<usize>,
+) -> Result<Vec<EpisodeRow>, TargetError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| TargetError::Io {
+            path: path.clone(),
+            source,
+        }
+    };
+    std::fs::create_dir_all(dir.join("checkpoints")).map_err(io(dir))?;
+    let config_json = serde_json::to_string_pretty(config).expect("config serialises");
+    std::fs::write(dir.join("config.json"), &config_json).map_err(io(&dir.join("config.json")))?;
+    let mut env = make_env(config)?;
+    let (state_dim, action_dim) = match &env {
+        AnyEnv::Maze(e) => (e.observation_space().dim(), e.action_space().dim()),
+        AnyEnv::Kitchen(e) => (e.observation_space().dim(), e.action_space().dim()),
+    };
+    let skills = match config.method {
+        Method::Spirl => {
+            let p = skills_path
+                .ok_or_else(|| TargetError::Config("SPiRL needs a skills artefact".into()))?;
+            Some(Rc::new(FrozenSkills::load(p, device)?))
+        }
+        Method::Sac => None,
+    };
+    let (mut agent, batch, mut replay) = seeded(config.seed, || match (config.method, &skills) {
+        (Method::Spirl, Some(s)) => {
+            let z = s.sizes.z_dim;
+            (
+                Agent::Spirl(Box::new(PriorSac::new(
+                    s.clone(),
+                    0,
+                    config.prior_sac.clone(),
+                    device,
+                ))),
+                config.prior_sac.batch,
+                ReplayBuffer::new(config.buffer, state_dim, z),
+            )
+        }
+        _ => (
+            Agent::Sac(Box::new(Sac::new(
+                state_dim,
+                action_dim,
+                config.sac.clone(),
+                device,
+            ))),
+            config.sac.batch,
+            ReplayBuffer::new(config.buffer, state_dim, action_dim),
+        ),
+    });
+    if let Some(s) = &skills
+        && s.sizes.state_dim != state_dim
+    {
+        return Err(TargetError::Config(format!(
+            "skills expect {}-d states, the env gives {state_dim}",
+            s.sizes.state_dim
+        )));
+    }
+
+    let ckpt = dir.join("checkpoints").join("latest.safetensors");
+    let metrics_path = dir.join("metrics.csv");
+    let mut rows: Vec<EpisodeRow> = Vec::new();
+    let mut start = 0;
+    if ckpt.exists() {
+        let (t, meta) = load_tensors(&ckpt)?;
+        if meta.get("config") != Some(&config_json) {
+            return Err(TargetError::Mismatch { path: ckpt });
+        }
+        let bad = |e: String| TargetError::Config(format!("{}: {e}", ckpt.display()));
+        match &mut agent {
+            Agent::Spirl(a) => a.load_state(&t, &meta),
+            Agent::Sac(a) => a.load_state(&t, &meta),
+        }
+        .map_err(bad)?;
+        replay.load_tensors(&t, "replay").map_err(bad)?;
+        rows = serde_json::from_str(meta.get("rows").map_or("[]", String::as_str))
+            .map_err(|e| bad(format!("rows: {e}")))?;
+        start = rows.len();
+    }
+    let end = stop_after.map_or(config.episodes, |s| s.min(config.episodes));
+    let bar = ProgressBar::new(config.episodes as u64).with_style(
+        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} episodes eta {eta}")
+            .expect("static template"),
+    );
+    bar.set_message(format!(
+        "{:?} {:?} task {}",
+        config.method, config.env, config.task
+    ));
+    bar.set_position(start as u64);
+    for episode in start..end {
+        let ep = collect(&agent, &mut env, skills.as_deref(), config.seed, episode)?;
+        let n_transitions = ep.transitions.len();
+        let row_base = EpisodeRow {
+            episode,
+            ret: ep.ret,
+            success: ep.success,
+            subtasks: ep.subtasks_completed,
+            steps: ep.steps,
+            updates: 0,
+            alpha: 0.0,
+            kl: 0.0,
+            critic_loss: 0.0,
+            policy_loss: 0.0,
+        };
+        replay.push_episode(ep.transitions);
+        let mut last = UpdateStats::default();
+        let mut updates = 0;
+        if replay.len() >= batch {
+            updates = ((n_transitions as f64) * config.updates_per_transition)
+                .round()
+                .max(1.0) as usize;
+            let mut urng = rng::stream(config.seed, "target-update", episode as u64);
+            for _ in 0..updates {
+                let b = replay.sample(batch, &mut urng, device);
+                last = match &mut agent {
+                    Agent::Spirl(a) => a.update(&b, &mut urng),
+                    Agent::Sac(a) => a.update(&b, &mut urng),
+                };
+            }
+        }
+        let alpha = match &agent {
+            Agent::Spirl(a) => a.alpha.value(),
+            Agent::Sac(a) => a.alpha.value(),
+        };
+        rows.push(EpisodeRow {
+            updates,
+            alpha,
+            kl: last.kl,
+            critic_loss: last.critic_loss,
+            policy_loss: last.policy_loss,
+            ..row_base
+        });
+        bar.inc(1);
+        let done = episode + 1;
+        if done % config.checkpoint_every == 0 || done == end {
+            let (mut t, mut meta) = match &mut agent {
+                Agent::Spirl(a) => a.state(),
+                Agent::Sac(a) => a.state(),
+            };
+            t.extend(replay.to_tensors("replay"));
+            meta.insert("config".into(), config_json.clone());
+            meta.insert(
+                "rows".into(),
+                serde_json::to_string(&rows).expect("rows serialise"),
+            );
+            save_tensors(&ckpt, &t, &meta)?;
+            write_rows(&metrics_path, &rows).map_err(io(&metrics_path))?;
+        }
+    }
+    bar.finish_and_clear();
+    write_rows(&metrics_path, &rows).map_err(io(&metrics_path))?;
+    let series = vec![Series {
+        name: format!("{:?} success (rolling 10)", config.method),
+        points: rolling(&rows, 10),
+    }];
+    line_chart(
+        &dir.join("success"),
+        &format!(
+            "{:?} on {:?} target task {}",
+            config.method, config.env, config.task
+        ),
+        "episode",
+        "success",
+        &series,
+    )?;
+    Ok(rows)
+}
+
+/// Success (maze) or completed subtasks (kitchen), averaged over a trailing window.
+fn rolling(rows: &[EpisodeRow], w: usize) -> Vec<(f64, f64)> {
+    let score = |r: &EpisodeRow| {
+        if r.subtasks > 0 {
+            r.subtasks as f64
+        } else {
+            f64::from(u8::from(r.success))
+        }
+    };
+    (0..rows.len())
+        .map(|i| {
+            let lo = i.saturating_sub(w - 1);
+            let v = rows[lo..=i].iter().map(score).sum::<f64>() / (i + 1 - lo) as f64;
+            (i as f64, v)
+        })
+        .collect()
+}
+
+fn write_rows(path: &Path, rows: &[EpisodeRow]) -> std::io::Result<()> {
+    let mut csv = String::from(
+        "episode,return,success,subtasks,steps,updates,alpha,kl,critic_loss,policy_loss\n",
+    );
+    for r in rows {
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.episode,
+            r.ret,
+            u8::from(r.success),
+            r.subtasks,
+            r.steps,
+            r.updates,
+            r.alpha,
+            r.kl,
+            r.critic_loss,
+            r.policy_loss
+        )
+        .expect("String write");
+    }
+    std::fs::write(path, csv)
+}
+
+/// Reads the rows back (for aggregation across runs).
+pub fn read_rows(path: &Path) -> Option<Vec<BTreeMap<String, f64>>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next()?.split(',').collect();
+    Some(
+        lines
+            .map(|l| {
+                header
+                    .iter()
+                    .zip(l.split(','))
+                    .filter_map(|(h, v)| Some((h.to_string(), v.parse().ok()?)))
+                    .collect()
+            })
+            .collect(),
+    )
+}

@@ -1,0 +1,68 @@
+//! Checkpoint state shared by the SAC variants: policy weights, both critics (online and
+//! target), both optimisers' moments, and the α coefficient.
+
+use std::collections::BTreeMap;
+
+use tch::Tensor;
+use tch::nn::VarStore;
+
+use super::coef::AutoCoef;
+use super::critic::TwinCritic;
+use crate::nn::Adam;
+
+/// The parts of an actor-critic agent that a checkpoint holds.
+pub struct AgentParts<'a> {
+    pub policy: &'a VarStore,
+    pub critic: &'a mut TwinCritic,
+    pub policy_opt: &'a mut Adam,
+    pub critic_opt: &'a mut Adam,
+    pub alpha: &'a mut AutoCoef,
+}
+
+pub type AgentState = (Vec<(String, Tensor)>, BTreeMap<String, String>);
+
+impl AgentParts<'_> {
+    pub fn save(&self) -> AgentState {
+        let mut t: Vec<(String, Tensor)> = self
+            .policy
+            .variables()
+            .into_iter()
+            .map(|(k, v)| (format!("policy/{k}"), v))
+            .collect();
+        t.extend(self.critic.state("critic"));
+        t.extend(self.policy_opt.state_with_prefix("policy_opt"));
+        t.extend(self.critic_opt.state_with_prefix("critic_opt"));
+        let meta = BTreeMap::from([(
+            "alpha".to_string(),
+            serde_json::to_string(&*self.alpha).expect("alpha serialises"),
+        )]);
+        (t, meta)
+    }
+
+    pub fn load(
+        &mut self,
+        t: &BTreeMap<String, Tensor>,
+        meta: &BTreeMap<String, String>,
+    ) -> Result<(), String> {
+        for (name, mut var) in self.policy.variables() {
+            let key = format!("policy/{name}");
+            let v = t
+                .get(&key)
+                .ok_or_else(|| format!("checkpoint has no {key}"))?;
+            if v.size() != var.size() {
+                return Err(format!(
+                    "{key}: shape {:?}, network {:?}",
+                    v.size(),
+                    var.size()
+                ));
+            }
+            tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
+        }
+        self.critic.load_state(t, "critic")?;
+        self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
+        self.critic_opt.load_state_with_prefix(t, "critic_opt")?;
+        let a = meta.get("alpha").ok_or("checkpoint has no alpha")?;
+        *self.alpha = serde_json::from_str(a).map_err(|e| format!("alpha: {e}"))?;
+        Ok(())
+    }
+}

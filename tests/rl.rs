@@ -1,0 +1,330 @@
+//! RL over skills: SAC learns, prior-regularised SAC respects α, hierarchical bookkeeping,
+//! and resumable target-task runs.
+
+use std::path::Path;
+use std::rc::Rc;
+use std::sync::Arc;
+
+use simpl::data::maze::{MazeDataConfig, MazeSource};
+use simpl::data::{Dataset, Target, generate};
+use simpl::env::maze::{Layout, MazeTask, PointMazeEnv, Reward};
+use simpl::env::toy::PointLine;
+use simpl::env::{BoxSpace, Env, EnvError, Info, Step};
+use simpl::experiment::target::{EnvKind, Method, TargetConfig, run_target};
+use simpl::nn::seeding::standard_normal;
+use simpl::rl::{PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig};
+use simpl::rollout::{flat_episode, hierarchical_episodes};
+use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, export_artefact, train_skills};
+use tch::{Device, Tensor};
+
+fn rng(i: u64) -> simpl::rng::Rng {
+    simpl::rng::stream(11, "rl-test", i)
+}
+
+#[test]
+fn sac_solves_the_one_dimensional_point() {
+    let mut env = PointLine::new(0.5, 20).unwrap();
+    let config = SacConfig {
+        hidden: vec![64, 64],
+        batch: 64,
+        lr: 1e-3,
+        ..SacConfig::default()
+    };
+    let mut sac = simpl::nn::seeding::seeded(0, || Sac::new(1, 1, config, Device::Cpu));
+    let mut replay = ReplayBuffer::new(10_000, 1, 1);
+    let mut returns = Vec::new();
+    for episode in 0..60u64 {
+        let mut noise = rng(episode);
+        let ep = flat_episode(&mut env, episode, &mut |obs| {
+            let s = Tensor::from_slice(&[obs[0] as f32]).reshape([1, 1]);
+            let a = sac
+                .policy
+                .act(&s, &standard_normal(&[1, 1], &mut noise, Device::Cpu));
+            vec![a.double_value(&[0, 0])]
+        })
+        .unwrap();
+        returns.push(ep.ret);
+        let n = ep.transitions.len();
+        replay.push_episode(ep.transitions);
+        if replay.len() >= 64 {
+            let mut u = rng(1000 + episode);
+            for _ in 0..n {
+                let b = replay.sample(64, &mut u, Device::Cpu);
+                sac.update(&b, &mut u);
+            }
+        }
+    }
+    // Deterministic evaluation: the mean action drives x to the goal and holds it there.
+    let (mut obs, _) = env.reset(None).unwrap();
+    let mut final_distance = 1.0;
+    for _ in 0..20 {
+        let s = Tensor::from_slice(&[obs[0] as f32]).reshape([1, 1]);
+        let a = tch::no_grad(|| sac.policy.dist(&s).mode()).double_value(&[0, 0]);
+        let step = env.step(&[a]).unwrap();
+        final_distance = step.info.goal_distance.unwrap();
+        obs = step.obs;
+    }
+    let early: f64 = returns[..5].iter().sum::<f64>() / 5.0;
+    let late: f64 = returns[55..].iter().sum::<f64>() / 5.0;
+    assert!(
+        final_distance < 0.1,
+        "final distance {final_distance}; returns {early:.2} → {late:.2}"
+    );
+    assert!(late > early, "returns {early:.2} → {late:.2}");
+}
+
+fn maze_skills(dir: &Path) -> Rc<FrozenSkills> {
+    let data = dir.join("data");
+    let source = MazeSource::new(MazeDataConfig {
+        seed: 2,
+        transitions: 10_000,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    generate(
+        &data,
+        &source,
+        Target {
+            transitions: Some(10_000),
+            episodes: None,
+            shard_size: 32,
+            max_indices: 10_000,
+        },
+    )
+    .unwrap();
+    let d = Dataset::load(&data).unwrap();
+    let config = SkillConfig {
+        lstm_embed: 32,
+        lstm_hidden: 32,
+        encoder_out: 32,
+        hidden: 64,
+        decoder_layers: 3,
+        prior_layers: 3,
+        batch: 64,
+        steps: 300,
+        validation_fraction: 0.2,
+        validate_every: 100,
+        checkpoint_every: 300,
+        threads: 1,
+        ..SkillConfig::default()
+    };
+    train_skills(&dir.join("skills"), &d, &config, 0, Device::Cpu, None).unwrap();
+    Rc::new(FrozenSkills::load(&dir.join("skills/skills.safetensors"), Device::Cpu).unwrap())
+}
+
+/// Episodes of prior-regularised SAC on the maze near the start; returns per-episode returns
+/// and the last update's KL.
+fn prior_sac_run(
+    skills: Rc<FrozenSkills>,
+    alpha: f64,
+    goal: [f64; 2],
+    episodes: u64,
+) -> (Vec<f64>, f64) {
+    let layout = Arc::new(Layout::simpl());
+    let task = MazeTask {
+        horizon: 200,
+        reward: Reward::Dense,
+        terminate_on_success: false,
+        ..MazeTask::simpl(goal)
+    };
+    let mut env = PointMazeEnv::new(layout, task).unwrap();
+    let config = PriorSacConfig {
+        alpha_init: alpha,
+        alpha_lr: 0.0,
+        hidden: vec![64, 64],
+        batch: 64,
+        lr: 1e-3,
+        ..PriorSacConfig::default()
+    };
+    let mut agent =
+        simpl::nn::seeding::seeded(1, || PriorSac::new(skills.clone(), 0, config, Device::Cpu));
+    let mut replay = ReplayBuffer::new(5_000, 4, 10);
+    let (mut returns, mut kl) = (Vec::new(), 0.0);
+    for episode in 0..episodes {
+        let mut noise = rng(episode);
+        let mut select = |s: &Tensor, _: &[usize]| {
+            agent.policy.act(
+                s,
+                &standard_normal(&[s.size()[0], 10], &mut noise, Device::Cpu),
+            )
+        };
+        let ep = hierarchical_episodes(
+            std::slice::from_mut(&mut env),
+            &skills,
+            &[episode],
+            &mut select,
+        )
+        .unwrap()
+        .remove(0);
+        returns.push(ep.ret);
+        replay.push_episode(ep.transitions);
+        if replay.len() >= 64 {
+            let mut u = rng(500 + episode);
+            for _ in 0..40 {
+                let b = replay.sample(64, &mut u, Device::Cpu);
+                kl = agent.update(&b, &mut u).kl;
+            }
+        }
+    }
+    (returns, kl)
+}
+
+#[test]
+fn prior_regularised_sac_follows_alpha() {
+    let dir = tempfile::tempdir().unwrap();
+    let skills = maze_skills(dir.path());
+    // A large α pins the policy to the prior: its KL stays below the target of 1.
+    let (_, kl_large) = prior_sac_run(skills.clone(), 100.0, [12.0, 7.0], 6);
+    assert!(kl_large < 1.0, "KL with α = 100: {kl_large}");
+    // A small α lets it improve the (dense) return toward an easy goal beside the start.
+    let (returns, kl_small) = prior_sac_run(skills, 1e-3, [10.0, 12.0], 30);
+    let early: f64 = returns[..6].iter().sum::<f64>() / 6.0;
+    let late: f64 = returns[24..].iter().sum::<f64>() / 6.0;
+    assert!(late > early * 1.1, "dense return {early:.1} → {late:.1}");
+    assert!(kl_small > kl_large, "{kl_small} vs {kl_large}");
+}
+
+/// +1 per step, terminates after `end` steps (or truncates at `horizon`).
+struct Counter {
+    t: usize,
+    end: usize,
+    horizon: usize,
+    space: BoxSpace,
+}
+
+impl Env for Counter {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn reset(&mut self, _: Option<u64>) -> Result<(Vec<f64>, Info), EnvError> {
+        self.t = 0;
+        Ok((vec![0.0], Info::default()))
+    }
+    fn step(&mut self, _: &[f64]) -> Result<Step, EnvError> {
+        self.t += 1;
+        let terminated = self.t == self.end;
+        let truncated = !terminated && self.t == self.horizon;
+        Ok(Step {
+            obs: vec![self.t as f64],
+            reward: 1.0,
+            terminated,
+            truncated,
+            info: Info::default(),
+        })
+    }
+}
+
+#[test]
+fn hierarchical_bookkeeping_sums_rewards_and_keeps_the_partial_segment() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = SkillConfig {
+        hidden: 16,
+        decoder_layers: 1,
+        prior_layers: 1,
+        lstm_embed: 8,
+        lstm_hidden: 8,
+        encoder_out: 8,
+        ..SkillConfig::default()
+    };
+    let model = SkillModel::new(config, 1, 1, Device::Cpu);
+    export_artefact(&model, &dir.path().join("s.safetensors")).unwrap();
+    let skills = FrozenSkills::load(&dir.path().join("s.safetensors"), Device::Cpu).unwrap();
+    let space = BoxSpace::uniform(1, -1e9, 1e9);
+    let mut envs = vec![
+        Counter {
+            t: 0,
+            end: 23,
+            horizon: 100,
+            space: space.clone(),
+        },
+        Counter {
+            t: 0,
+            end: 1000,
+            horizon: 25,
+            space: space.clone(),
+        },
+        Counter {
+            t: 0,
+            end: 20,
+            horizon: 100,
+            space,
+        },
+    ];
+    let mut calls = Vec::new();
+    let mut select = |s: &Tensor, idx: &[usize]| {
+        calls.push(idx.to_vec());
+        Tensor::zeros([s.size()[0], 10], (tch::Kind::Float, Device::Cpu))
+    };
+    let eps = hierarchical_episodes(&mut envs, &skills, &[0, 1, 2], &mut select).unwrap();
+    let summary = |e: &simpl::rollout::HlEpisode| {
+        e.transitions
+            .iter()
+            .map(|t| (t.r, t.done, t.s[0], t.s2[0]))
+            .collect::<Vec<_>>()
+    };
+    // Terminates at 23: two full segments and a partial one of 3, done on the last.
+    assert_eq!(
+        summary(&eps[0]),
+        vec![
+            (10.0, false, 0.0, 10.0),
+            (10.0, false, 10.0, 20.0),
+            (3.0, true, 20.0, 23.0)
+        ]
+    );
+    // Truncated at 25: the partial segment is stored as not done.
+    assert_eq!(
+        summary(&eps[1]),
+        vec![
+            (10.0, false, 0.0, 10.0),
+            (10.0, false, 10.0, 20.0),
+            (5.0, false, 20.0, 25.0)
+        ]
+    );
+    assert!(eps[1].truncated && !eps[0].truncated);
+    // Terminates exactly on a boundary: done comes from the segment's own last step.
+    assert_eq!(
+        summary(&eps[2]),
+        vec![(10.0, false, 0.0, 10.0), (10.0, true, 10.0, 20.0)]
+    );
+    assert_eq!((eps[0].steps, eps[1].steps, eps[2].steps), (23, 25, 20));
+    // Skills are requested in one batch per boundary, only for live environments.
+    assert_eq!(calls, vec![vec![0, 1, 2], vec![0, 1, 2], vec![0, 1]]);
+}
+
+#[test]
+fn a_killed_target_run_resumes_the_same_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let skills = dir.path().join("skills/skills.safetensors");
+    let _ = maze_skills(dir.path());
+    let config = TargetConfig {
+        method: Method::Spirl,
+        env: EnvKind::Maze,
+        task: 0,
+        episodes: 6,
+        horizon: 150,
+        checkpoint_every: 2,
+        prior_sac: PriorSacConfig {
+            hidden: vec![32, 32],
+            batch: 32,
+            ..PriorSacConfig::default()
+        },
+        ..TargetConfig::default()
+    };
+    let whole = run_target(
+        &dir.path().join("whole"),
+        &config,
+        Some(&skills),
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    let killed = dir.path().join("killed");
+    let first = run_target(&killed, &config, Some(&skills), Device::Cpu, Some(4)).unwrap();
+    assert_eq!(first.len(), 4);
+    let resumed = run_target(&killed, &config, Some(&skills), Device::Cpu, None).unwrap();
+    assert_eq!(resumed, whole);
+    assert!(killed.join("success.png").exists() && killed.join("metrics.csv").exists());
+}
