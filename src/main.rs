@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
 use simpl::env::maze::GoalSet;
@@ -132,6 +133,19 @@ enum DataCommand {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+    /// The kitchen dataset: IK-planned, teleop-style trajectories of 4 subtasks in the 24
+    /// recorded orders (resumable). Writes stats.json with per-subtask and per-order success.
+    Kitchen {
+        #[arg(long, default_value = "datasets/generated/kitchen")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 600)]
+        episodes: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// 0 = every core.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
     /// Validate a dataset and print its counts.
     Info { dataset: PathBuf },
     /// Export a dataset as a D4RL-style .npz.
@@ -238,6 +252,26 @@ fn run_data(command: DataCommand) -> Result<()> {
                 summary.shards,
                 summary.resumed_shards,
                 start.elapsed().as_secs_f64(),
+                out.display()
+            );
+        }
+        DataCommand::Kitchen {
+            out,
+            episodes,
+            seed,
+            threads,
+        } => {
+            let config = KitchenDataConfig {
+                seed,
+                episodes,
+                ..KitchenDataConfig::default()
+            };
+            let summary = generate_kitchen(&out, config, (threads > 0).then_some(threads))?;
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            println!(
+                "{} trajectories in {:.0} s → {}",
+                summary.generate.episodes,
+                summary.seconds,
                 out.display()
             );
         }

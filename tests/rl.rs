@@ -153,6 +153,7 @@ fn prior_sac_run(
             &skills,
             &[episode],
             &mut select,
+            None,
         )
         .unwrap()
         .remove(0);
@@ -258,7 +259,7 @@ fn hierarchical_bookkeeping_sums_rewards_and_keeps_the_partial_segment() {
         calls.push(idx.to_vec());
         Tensor::zeros([s.size()[0], 10], (tch::Kind::Float, Device::Cpu))
     };
-    let eps = hierarchical_episodes(&mut envs, &skills, &[0, 1, 2], &mut select).unwrap();
+    let eps = hierarchical_episodes(&mut envs, &skills, &[0, 1, 2], &mut select, None).unwrap();
     let summary = |e: &simpl::rollout::HlEpisode| {
         e.transitions
             .iter()

@@ -5,6 +5,7 @@ mod dataset;
 mod episode;
 mod export;
 mod generate;
+pub mod kitchen;
 pub mod maze;
 mod schema;
 mod store;

@@ -8,6 +8,7 @@ pub mod preset;
 pub mod run_dir;
 pub mod skills;
 pub mod target;
+pub mod targets;
 
 pub use expert::{ExpertEpisode, ExpertReport, run_expert_stage};
 pub use pipeline::run_pipeline;

@@ -10,6 +10,8 @@ use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_skills};
+use super::target::Method;
+use super::targets::{PAPER_MAZE_SAC, PAPER_MAZE_SPIRL, run_targets, write_curves};
 use crate::data::maze::{MazeDataConfig, MazeSource};
 use crate::data::{Dataset, Target, generate};
 use crate::skill::{FrozenSkills, train_skills};
@@ -32,6 +34,10 @@ pub enum PipelineError {
     Frozen(#[from] crate::skill::FrozenError),
     #[error(transparent)]
     SkillEval(#[from] super::skills::SkillEvalError),
+    #[error(transparent)]
+    Target(#[from] super::target::TargetError),
+    #[error(transparent)]
+    Curves(#[from] super::targets::CurveError),
     #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
@@ -62,6 +68,8 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
     );
     let data_dir = dataset_dir(&preset.data);
     let skills_dir = run.path().join("skills");
+    let targets_dir = run.path().join("targets");
+    let mut curves = Vec::new();
     for stage in &preset.stages {
         let start = std::time::Instant::now();
         match stage {
@@ -116,6 +124,21 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                 )
                 .expect("String write");
             }
+            Stage::Spirl | Stage::Sac => {
+                let method = if *stage == Stage::Spirl {
+                    Method::Spirl
+                } else {
+                    Method::Sac
+                };
+                let skills = skills_dir.join("skills.safetensors");
+                curves.push(run_targets(
+                    &targets_dir,
+                    method,
+                    &preset.target,
+                    Some(&skills),
+                    device,
+                )?);
+            }
             Stage::SkillEval => {
                 let frozen = FrozenSkills::load(&skills_dir.join("skills.safetensors"), device)?;
                 let arms = evaluate_skills(
@@ -134,6 +157,20 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
             "stage {stage:?} done in {:.1} s",
             start.elapsed().as_secs_f64()
         );
+    }
+    if !curves.is_empty() {
+        let marks = [0, 20, 30, 60, 100, 200];
+        let paper: [(Method, &[(usize, f64)]); 2] = [
+            (Method::Spirl, PAPER_MAZE_SPIRL),
+            (Method::Sac, PAPER_MAZE_SAC),
+        ];
+        let table = write_curves(&targets_dir, &curves, preset.target.env, &marks, &paper)?;
+        writeln!(
+            report,
+            "## Target tasks\n\nTasks {:?}, seeds {:?}, {} episodes each; mean ± std over runs of the per-episode success (stochastic policy, as the paper logs it).\n\n{table}\n![curves](targets/curves.png)\n",
+            preset.target.tasks, preset.target.seeds, preset.target.episodes
+        )
+        .expect("String write");
     }
     let path = run.path().join("report.md");
     std::fs::write(&path, &report).map_err(|source| PipelineError::Io { path, source })?;

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::targets::TargetStage;
 use crate::data::maze::MazeDataConfig;
 use crate::env::maze::GoalSet;
 use crate::planner::waypoint::WaypointConfig;
@@ -70,6 +71,10 @@ pub enum Stage {
     Skills,
     /// Phase 1 evaluation: prior rollouts against N(0, I) skills and random actions.
     SkillEval,
+    /// SPiRL (prior-regularised SAC over the skills) on the target tasks.
+    Spirl,
+    /// Flat SAC on the target tasks.
+    Sac,
 }
 
 fn all_stages() -> Vec<Stage> {
@@ -93,6 +98,9 @@ pub struct Preset {
     pub skills: SkillConfig,
     #[serde(default)]
     pub skill_eval: SkillEvalConfig,
+    /// Target tasks and seeds for the SPiRL and SAC stages.
+    #[serde(default)]
+    pub target: TargetStage,
 }
 
 /// Where named presets live: `presets/` of the crate.
@@ -170,6 +178,19 @@ impl Preset {
             return Err(bad(
                 "skill_eval",
                 "episodes and horizon must be at least 1".into(),
+            ));
+        }
+        if self.target.tasks.is_empty() || self.target.seeds.is_empty() || self.target.episodes == 0
+        {
+            return Err(bad(
+                "target",
+                "tasks, seeds and episodes must not be empty".into(),
+            ));
+        }
+        if let Some(t) = self.target.tasks.iter().find(|&&t| t >= 10) {
+            return Err(bad(
+                "target.tasks",
+                format!("task {t} does not exist: SiMPL has 10 target tasks (0-9)"),
             ));
         }
         if self.expert.episodes_per_goal == 0 {

@@ -231,12 +231,14 @@ fn collect(
                     skills,
                     &[env_seed],
                     &mut select,
+                    None,
                 )?,
                 AnyEnv::Kitchen(e) => hierarchical_episodes(
                     std::slice::from_mut(e.as_mut()),
                     skills,
                     &[env_seed],
                     &mut select,
+                    None,
                 )?,
             };
             Ok(eps.remove(0))

@@ -1,4 +1,6 @@
 //! Expert planners that drive the environments to generate data.
 
+pub mod ik;
 pub mod kinematics;
+pub mod kitchen;
 pub mod waypoint;

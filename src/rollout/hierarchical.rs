@@ -31,6 +31,13 @@ struct Slot {
     episode: HlEpisode,
 }
 
+fn in_pool<R: Send>(pool: Option<&rayon::ThreadPool>, work: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(p) => p.install(work),
+        None => work(),
+    }
+}
+
 fn f32s(v: &[f64]) -> Vec<f32> {
     v.iter().map(|&x| x as f32).collect()
 }
@@ -38,12 +45,14 @@ fn f32s(v: &[f64]) -> Vec<f32> {
 /// Runs one episode in each environment (reset with `seeds[i]`) to its end. `select` gets the
 /// states [M, S] of the environments starting a skill and their indices, and returns their
 /// skills [M, Z]; it is called on the calling thread, in a fixed order, so any randomness it
-/// draws keeps the rollout deterministic whatever the thread count.
+/// draws keeps the rollout deterministic whatever the thread count. Environments are stepped
+/// in parallel on `pool` (rayon's global pool if `None`).
 pub fn hierarchical_episodes<E: Env>(
     envs: &mut [E],
     skills: &FrozenSkills,
     seeds: &[u64],
     select: &mut dyn FnMut(&Tensor, &[usize]) -> Tensor,
+    pool: Option<&rayon::ThreadPool>,
 ) -> Result<Vec<HlEpisode>, EnvError> {
     assert_eq!(envs.len(), seeds.len(), "one seed per environment");
     let (k_max, s_dim, z_dim) = (
@@ -52,11 +61,12 @@ pub fn hierarchical_episodes<E: Env>(
         skills.sizes.z_dim,
     );
     let device = skills.device();
-    let resets: Vec<Result<Vec<f64>, EnvError>> = envs
-        .par_iter_mut()
-        .zip(seeds)
-        .map(|(e, &s)| e.reset(Some(s)).map(|(o, _)| o))
-        .collect();
+    let resets: Vec<Result<Vec<f64>, EnvError>> = in_pool(pool, || {
+        envs.par_iter_mut()
+            .zip(seeds)
+            .map(|(e, &s)| e.reset(Some(s)).map(|(o, _)| o))
+            .collect()
+    });
     let mut slots = Vec::with_capacity(envs.len());
     for r in resets {
         let obs = r?;
@@ -120,8 +130,9 @@ pub fn hierarchical_episodes<E: Env>(
                 .collect();
             targets.push((env_refs[i].take().expect("each env once"), a));
         }
-        let steps: Vec<Result<Step, EnvError>> =
-            targets.into_par_iter().map(|(e, a)| e.step(&a)).collect();
+        let steps: Vec<Result<Step, EnvError>> = in_pool(pool, || {
+            targets.into_par_iter().map(|(e, a)| e.step(&a)).collect()
+        });
         for (&i, step) in active.iter().zip(steps) {
             let step = step?;
             let slot = &mut slots[i];

@@ -1,0 +1,96 @@
+//! Network updates: one SAC update at batch 256 and 1024 (4 × 256 MLPs, kitchen-sized
+//! 60-d states and 9-d actions), one prior-regularised SAC update (maze, 3 × 256), and one
+//! skill-model training step at batch 128 (the SPiRL architecture on 60-d kitchen states).
+
+use std::rc::Rc;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::SeedableRng;
+use simpl::nn::Adam;
+use simpl::nn::seeding::standard_normal;
+use simpl::rl::{PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, Transition};
+use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, export_artefact};
+use tch::{Device, Kind, Tensor};
+
+fn filled(state: usize, action: usize, n: usize) -> ReplayBuffer {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut b = ReplayBuffer::new(n, state, action);
+    let mut v = |d: usize| -> Vec<f32> {
+        (0..d)
+            .map(|_| rand::Rng::random_range(&mut rng, -1.0..1.0))
+            .collect()
+    };
+    let ep: Vec<Transition> = (0..n)
+        .map(|_| Transition {
+            s: v(state),
+            a: v(action),
+            r: 0.5,
+            done: false,
+            s2: v(state),
+        })
+        .collect();
+    b.push_episode(ep);
+    b
+}
+
+fn bench(c: &mut Criterion) {
+    tch::set_num_threads(1);
+    let mut rng = simpl::rng::stream(0, "bench", 0);
+    let mut group = c.benchmark_group("updates");
+    group.sample_size(20);
+    for batch in [256usize, 1024] {
+        let replay = filled(60, 9, 4096);
+        let mut sac = Sac::new(
+            60,
+            9,
+            SacConfig {
+                batch,
+                hidden: vec![256; 4],
+                ..SacConfig::default()
+            },
+            Device::Cpu,
+        );
+        group.bench_function(format!("sac_update_batch{batch}_4x256"), |b| {
+            b.iter(|| {
+                let batch = replay.sample(batch, &mut rng, Device::Cpu);
+                sac.update(&batch, &mut rng)
+            })
+        });
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let model = SkillModel::new(SkillConfig::default(), 4, 2, Device::Cpu);
+    export_artefact(&model, &dir.path().join("skills.safetensors")).unwrap();
+    let skills =
+        Rc::new(FrozenSkills::load(&dir.path().join("skills.safetensors"), Device::Cpu).unwrap());
+    let mut agent = PriorSac::new(skills, 0, PriorSacConfig::default(), Device::Cpu);
+    let replay = filled(4, 10, 4096);
+    group.bench_function("prior_sac_update_batch256_3x256_maze", |b| {
+        b.iter(|| {
+            let batch = replay.sample(256, &mut rng, Device::Cpu);
+            agent.update(&batch, &mut rng)
+        })
+    });
+    let skill = SkillModel::new(
+        SkillConfig {
+            beta: 5e-4,
+            ..SkillConfig::default()
+        },
+        60,
+        9,
+        Device::Cpu,
+    );
+    let mut opt = Adam::radam(&skill.vs, 1e-3);
+    let obs = Tensor::randn([128, 10, 60], (Kind::Float, Device::Cpu));
+    let actions = Tensor::randn([128, 10, 9], (Kind::Float, Device::Cpu));
+    group.bench_function("skill_model_step_batch128_kitchen", |b| {
+        b.iter(|| {
+            let eps = standard_normal(&[128, 10], &mut rng, Device::Cpu);
+            let losses = skill.losses(&obs, &actions, true, Some(&eps));
+            opt.backward_step(&losses.total, None);
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,76 @@
+//! Hierarchical maze rollouts (32 environments in lockstep, batched skill inference, rayon
+//! over environments): low-level steps/s with 1 and 2 threads. Target scaling ≥ 1.8×.
+
+mod common;
+
+use std::cell::RefCell;
+use std::sync::Arc;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use simpl::env::maze::{Layout, MazeTask, PointMazeEnv, point_maze_model};
+use simpl::nn::seeding::standard_normal;
+use simpl::rollout::hierarchical_episodes;
+use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, export_artefact};
+use tch::Device;
+
+const ENVS: usize = 32;
+
+fn bench(c: &mut Criterion) {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let model = SkillModel::new(SkillConfig::default(), 4, 2, Device::Cpu);
+    export_artefact(&model, &dir.path().join("skills.safetensors")).unwrap();
+    let skills = FrozenSkills::load(&dir.path().join("skills.safetensors"), Device::Cpu).unwrap();
+    let layout = Arc::new(Layout::simpl());
+    let physics = point_maze_model(&layout).unwrap();
+    let task = MazeTask {
+        horizon: 200,
+        terminate_on_success: false,
+        ..MazeTask::simpl([1.0, 19.0])
+    };
+    let mut envs: Vec<PointMazeEnv> = (0..ENVS)
+        .map(|_| PointMazeEnv::with_model(physics.clone(), layout.clone(), task.clone()).unwrap())
+        .collect();
+    let pools = [1, 2].map(|n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    });
+    let mut rng = simpl::rng::stream(0, "bench-rollout", 0);
+    let seeds: Vec<u64> = (0..ENVS as u64).collect();
+    let mut run = |threads: usize| {
+        let mut select = |s: &tch::Tensor, _: &[usize]| {
+            standard_normal(&[s.size()[0], 10], &mut rng, Device::Cpu)
+        };
+        let eps = hierarchical_episodes(
+            &mut envs,
+            &skills,
+            &seeds,
+            &mut select,
+            Some(&pools[threads - 1]),
+        )
+        .unwrap();
+        eps.iter().map(|e| e.steps as u64).sum::<u64>()
+    };
+    let run = RefCell::new(&mut run);
+    common::paired(
+        "hierarchical maze rollout, 32 envs",
+        "1 thread",
+        || (run.borrow_mut())(1),
+        "2 threads",
+        || (run.borrow_mut())(2),
+    );
+    let mut group = c.benchmark_group("rollout");
+    group.sample_size(10);
+    group.bench_function("hierarchical_32_envs_200_steps_1_thread", |b| {
+        b.iter(|| (run.borrow_mut())(1))
+    });
+    group.bench_function("hierarchical_32_envs_200_steps_2_threads", |b| {
+        b.iter(|| (run.borrow_mut())(2))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

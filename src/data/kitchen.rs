@@ -1,0 +1,503 @@
+//! The kitchen dataset, made like the Relay Policy Learning teleop recordings but by the
+//! IK-planned simulated operator: every trajectory performs four subtasks in one of the 24
+//! recorded orders (weighted by how many recordings each order has), is executed in the
+//! MuJoCo kitchen, and is kept only if all four subtasks are credited in order.
+//!
+//! An index that fails is retried with fresh operator randomness (up to `max_attempts`), so
+//! the kept orders follow the recording counts instead of favouring the easy orders. Every
+//! attempt's outcome is kept for the success statistics: failed attempts before a success
+//! ride in the kept episode's metadata, and indices whose attempts all failed are replayed
+//! (deterministically) when the statistics are assembled after a resumed run.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use rand::Rng as _;
+use rand::seq::SliceRandom as _;
+use serde::{Deserialize, Serialize};
+
+use super::dataset::{DataError, Dataset};
+use super::episode::{Episode, EpisodeMeta, StepLayout};
+use super::generate::{EpisodeSource, GenerateError, GenerateSummary, Target, generate};
+use crate::env::Env;
+use crate::env::kitchen::{
+    KitchenConfig, KitchenEnv, KitchenTask, OBS_DIM, POS_BOUND, QPOS_DIM, Subtask, kitchen_model,
+    kitchen_xml_path,
+};
+use crate::mujoco::Model;
+use crate::planner::ik::{DiffIk, IkConfig, IkStep};
+use crate::planner::kinematics::Chain;
+use crate::planner::kitchen::{KitchenTeleop, TeleopStyle};
+use crate::rng;
+
+use Subtask::{
+    BottomBurner as B, HingeCabinet as H, Kettle as K, LightSwitch as L, Microwave as M,
+    SlideCabinet as S, TopBurner as T,
+};
+
+/// The 24 subtask orders of the teleop recordings (environments.md §1.7) with their .mjl
+/// counts; `microwave_bottomknob_switch_slide` merges the friday (28) and postcorl (20)
+/// folders, and `friday_microwave_bottomknob_hinge_slide`, whose files are not visible in the
+/// index, is given the typical 25.
+pub const TELEOP_ORDERS: [([Subtask; 4], usize); 24] = [
+    ([K, B, H, S], 26),
+    ([K, B, L, S], 27),
+    ([K, L, H, S], 20),
+    ([K, T, B, S], 24),
+    ([K, T, L, S], 19),
+    ([M, B, H, S], 25),
+    ([M, B, L, S], 48),
+    ([M, K, B, H], 20),
+    ([M, K, B, S], 29),
+    ([M, K, H, S], 24),
+    ([M, K, L, S], 19),
+    ([M, K, T, H], 20),
+    ([M, K, T, L], 22),
+    ([M, T, B, H], 30),
+    ([M, T, B, S], 21),
+    ([T, B, H, S], 30),
+    ([T, B, L, S], 27),
+    ([K, B, L, H], 22),
+    ([K, T, B, H], 20),
+    ([K, T, B, L], 20),
+    ([M, K, L, H], 20),
+    ([M, L, H, S], 21),
+    ([M, T, B, L], 22),
+    ([M, T, L, H], 21),
+];
+
+#[derive(Debug, thiserror::Error)]
+pub enum KitchenDataError {
+    #[error(transparent)]
+    Generate(#[from] GenerateError),
+    #[error(transparent)]
+    Data(#[from] DataError),
+    #[error("kitchen data setup: {0}")]
+    Setup(String),
+    #[error("cannot write {path}: {message}")]
+    Write { path: String, message: String },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct KitchenDataConfig {
+    pub seed: u64,
+    /// Trajectories to keep.
+    pub episodes: usize,
+    /// Attempts per index before it is rejected.
+    pub max_attempts: u32,
+    pub shard_size: u64,
+    /// The env as the data is recorded (horizon long enough for four subtasks, like
+    /// Minari's 450 for kitchen-mixed).
+    pub env: KitchenConfig,
+    pub teleop: TeleopStyle,
+}
+
+impl Default for KitchenDataConfig {
+    fn default() -> Self {
+        KitchenDataConfig {
+            seed: 0,
+            episodes: 600,
+            max_attempts: 4,
+            shard_size: 20,
+            env: KitchenConfig {
+                horizon: 450,
+                ..KitchenConfig::default()
+            },
+            teleop: TeleopStyle::default(),
+        }
+    }
+}
+
+/// The result of one attempt at an index.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AttemptOutcome {
+    /// Row of [`TELEOP_ORDERS`].
+    pub order: usize,
+    /// Subtasks credited, in order, before the attempt ended.
+    pub completed: usize,
+    pub steps: usize,
+    pub success: bool,
+    /// Why a failed attempt stopped.
+    pub reason: String,
+}
+
+/// One executed attempt with its per-step IK solutions (for auditing the limits).
+pub struct Rollout {
+    pub episode: Episode,
+    pub ik_steps: Vec<IkStep>,
+    pub outcome: AttemptOutcome,
+}
+
+/// Produces kitchen trajectories by index.
+pub struct KitchenSource {
+    config: KitchenDataConfig,
+    model: Arc<Model>,
+    ik: DiffIk,
+    /// Order row per index (cycled): the recording counts, shuffled by the seed.
+    schedule: Vec<usize>,
+    /// Outcomes of rejected indices seen by this process.
+    rejected: Mutex<BTreeMap<u64, Vec<AttemptOutcome>>>,
+}
+
+const LAYOUT: StepLayout = StepLayout {
+    obs_dim: OBS_DIM,
+    action_dim: 9,
+    nq: QPOS_DIM,
+    nv: QPOS_DIM - 1,
+};
+
+impl KitchenSource {
+    pub fn new(config: KitchenDataConfig) -> Result<Self, KitchenDataError> {
+        if config.max_attempts == 0 || config.shard_size == 0 {
+            return Err(KitchenDataError::Setup(
+                "max_attempts and shard_size must be at least 1".into(),
+            ));
+        }
+        let model = kitchen_model().map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+        let urdf = kitchen_xml_path().with_file_name("panda.urdf");
+        let mut chain = Chain::from_urdf(&urdf, "panda0_link0", "end_effector")
+            .map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+        // Place the chain where MuJoCo puts the arm base.
+        let env = KitchenEnv::with_model(model.clone(), KitchenTask::mixed(), config.env.clone())
+            .map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+        let scene = env.scene();
+        let base = scene.ids.arm_base;
+        let [x, y, z] = scene.data.xpos()[base];
+        let [w, qx, qy, qz] = scene.data.xquat()[base];
+        chain.base = nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(x, y, z),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, qx, qy, qz)),
+        );
+        let mut ik = DiffIk::new(chain, IkConfig::default());
+        // The env clips position targets to franka_config's bounds: plan inside them too.
+        for (b, [lo, hi]) in ik.bounds.iter_mut().zip(POS_BOUND) {
+            b.lower = b.lower.max(lo);
+            b.upper = b.upper.min(hi);
+        }
+        let mut schedule: Vec<usize> = TELEOP_ORDERS
+            .iter()
+            .enumerate()
+            .flat_map(|(i, (_, n))| std::iter::repeat_n(i, *n))
+            .collect();
+        schedule.shuffle(&mut rng::stream(config.seed, "kitchen-data-orders", 0));
+        Ok(KitchenSource {
+            config,
+            model,
+            ik,
+            schedule,
+            rejected: Mutex::new(BTreeMap::new()),
+        })
+    }
+
+    pub fn order_row(&self, index: u64) -> usize {
+        self.schedule[(index % self.schedule.len() as u64) as usize]
+    }
+
+    pub fn ik(&self) -> &DiffIk {
+        &self.ik
+    }
+
+    /// Executes attempt `attempt` at `index` in the MuJoCo kitchen.
+    pub fn rollout(&self, index: u64, attempt: u32) -> Result<Rollout, String> {
+        let cfg = &self.config;
+        let row = self.order_row(index);
+        let order = TELEOP_ORDERS[row].0.to_vec();
+        let task = KitchenTask(order.clone());
+        let stream = index * 64 + attempt as u64;
+        let mut rng = rng::stream(cfg.seed, "kitchen-data", stream);
+        let mut env = KitchenEnv::with_model(self.model.clone(), task.clone(), cfg.env.clone())
+            .map_err(|e| e.to_string())?;
+        let mut teleop = KitchenTeleop::new(
+            &self.ik,
+            order,
+            cfg.teleop.clone(),
+            rng::stream(cfg.seed, "kitchen-data-teleop", stream),
+        );
+        let (mut obs, _) = env.reset(Some(rng.random())).map_err(|e| e.to_string())?;
+        let meta = EpisodeMeta {
+            index,
+            env: "kitchen".into(),
+            task: task.label(),
+            seed: cfg.seed,
+            generator: self.generator_name().into(),
+            steps: 0,
+            subtask_completions: Vec::new(),
+            extra: BTreeMap::new(),
+        };
+        let mut episode = Episode::new(meta, LAYOUT);
+        let mut ik_steps = Vec::new();
+        let mut reason = String::new();
+        let mut success = false;
+        loop {
+            let ts = match teleop.act(env.scene(), &obs[..9]) {
+                Ok(Some(ts)) => ts,
+                Ok(None) => {
+                    reason = "script ended before the last subtask was credited".into();
+                    break;
+                }
+                Err(e) => {
+                    reason = e.to_string();
+                    break;
+                }
+            };
+            let qpos = env.scene().qpos().to_vec();
+            let qvel = env.scene().data.qvel().to_vec();
+            let step = match env.step(&ts.action) {
+                Ok(s) => s,
+                Err(e) => {
+                    reason = e.to_string();
+                    break;
+                }
+            };
+            episode.push(
+                &obs,
+                &ts.action,
+                step.reward,
+                step.terminated,
+                step.truncated,
+                &qpos,
+                &qvel,
+            );
+            ik_steps.push(ts.ik);
+            if step.terminated {
+                success = true;
+                break;
+            }
+            if step.truncated {
+                reason = "horizon reached".into();
+                break;
+            }
+            if ts.script_end && env.completed().len() <= ts.subtask {
+                reason = format!(
+                    "{} not credited at the end of its script",
+                    task.0[ts.subtask].name()
+                );
+                break;
+            }
+            obs = step.obs;
+        }
+        let completed = env.completed().len();
+        episode.meta.steps = episode.len();
+        episode.meta.subtask_completions = env
+            .completed()
+            .iter()
+            .map(|(n, t)| (n.to_string(), *t))
+            .collect();
+        episode
+            .meta
+            .extra
+            .insert("order_row".into(), row.to_string());
+        episode
+            .meta
+            .extra
+            .insert("attempt".into(), attempt.to_string());
+        episode
+            .meta
+            .extra
+            .insert("speed".into(), format!("{:.4}", teleop.speed()));
+        Ok(Rollout {
+            outcome: AttemptOutcome {
+                order: row,
+                completed,
+                steps: episode.len(),
+                success,
+                reason,
+            },
+            episode,
+            ik_steps,
+        })
+    }
+
+    /// All attempts at `index` up to the first success.
+    fn attempts(&self, index: u64) -> Result<(Vec<AttemptOutcome>, Option<Episode>), String> {
+        let mut outcomes = Vec::new();
+        for attempt in 0..self.config.max_attempts {
+            let r = self.rollout(index, attempt)?;
+            outcomes.push(r.outcome.clone());
+            if r.outcome.success {
+                let mut ep = r.episode;
+                let failed = serde_json::to_string(&outcomes[..outcomes.len() - 1])
+                    .expect("outcomes serialise");
+                ep.meta.extra.insert("failed_attempts".into(), failed);
+                return Ok((outcomes, Some(ep)));
+            }
+        }
+        Ok((outcomes, None))
+    }
+}
+
+impl EpisodeSource for KitchenSource {
+    type Config = KitchenDataConfig;
+
+    fn env_name(&self) -> &str {
+        "kitchen"
+    }
+    fn generator_name(&self) -> &str {
+        "ik-teleop"
+    }
+    fn config(&self) -> &KitchenDataConfig {
+        &self.config
+    }
+    fn layout(&self) -> StepLayout {
+        LAYOUT
+    }
+
+    fn episode(&self, index: u64) -> Result<Option<Episode>, String> {
+        let (outcomes, episode) = self.attempts(index)?;
+        if episode.is_none() {
+            self.rejected
+                .lock()
+                .expect("no panics while holding the lock")
+                .insert(index, outcomes);
+        }
+        Ok(episode)
+    }
+}
+
+/// Success counts for one group (a subtask or an order).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Rate {
+    pub attempts: usize,
+    pub successes: usize,
+    pub rate: f64,
+}
+
+impl Rate {
+    fn add(&mut self, success: bool) {
+        self.attempts += 1;
+        self.successes += success as usize;
+        self.rate = self.successes as f64 / self.attempts as f64;
+    }
+}
+
+/// What a kitchen generation produced and how reliable the planner was.
+#[derive(Debug, Clone, Serialize)]
+pub struct KitchenSummary {
+    pub generate: GenerateSummary,
+    /// Over all attempts: whole trajectories (four subtasks in order).
+    pub trajectory: Rate,
+    /// Per subtask: attempts that reached it, and how many of those completed it.
+    pub per_subtask: BTreeMap<String, Rate>,
+    /// Per order (label): attempts and successes, and trajectories kept.
+    pub per_order: BTreeMap<String, Rate>,
+    pub kept_per_order: BTreeMap<String, usize>,
+    pub mean_length: f64,
+    /// Wall time of this call (not written to stats.json, which must not depend on it).
+    #[serde(skip)]
+    pub seconds: f64,
+}
+
+fn order_label(row: usize) -> String {
+    KitchenTask(TELEOP_ORDERS[row].0.to_vec()).label()
+}
+
+/// Generates (or resumes) the kitchen dataset in `dir` on `threads` worker threads (None:
+/// rayon's default), then writes `stats.json` beside the manifest.
+pub fn generate_kitchen(
+    dir: &Path,
+    config: KitchenDataConfig,
+    threads: Option<usize>,
+) -> Result<KitchenSummary, KitchenDataError> {
+    let start = std::time::Instant::now();
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        pool = pool.num_threads(n);
+    }
+    let pool = pool
+        .build()
+        .map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+    let episodes = config.episodes;
+    let source = KitchenSource::new(config)?;
+    let target = Target {
+        transitions: None,
+        episodes: Some(episodes),
+        shard_size: source.config.shard_size,
+        max_indices: (episodes as u64).saturating_mul(4).max(16),
+    };
+    let summary = pool.install(|| generate(dir, &source, target))?;
+    let dataset = Dataset::load(dir)?;
+    // Every attempt at every index below the end: from the kept episodes' metadata, from
+    // this run's rejections, and by replaying rejections an earlier (killed) run made.
+    let mut by_index: BTreeMap<u64, Vec<AttemptOutcome>> = BTreeMap::new();
+    for ep in &dataset.episodes {
+        let mut v: Vec<AttemptOutcome> = ep
+            .meta
+            .extra
+            .get("failed_attempts")
+            .and_then(|s| serde_json::from_str(s).ok())
+            .unwrap_or_default();
+        let row = ep
+            .meta
+            .extra
+            .get("order_row")
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+        v.push(AttemptOutcome {
+            order: row,
+            completed: 4,
+            steps: ep.len(),
+            success: true,
+            reason: String::new(),
+        });
+        by_index.insert(ep.meta.index, v);
+    }
+    let rejected = std::mem::take(&mut *source.rejected.lock().expect("no poisoned lock"));
+    let missing: Vec<u64> = (0..summary.indices)
+        .filter(|i| !by_index.contains_key(i) && !rejected.contains_key(i))
+        .collect();
+    let replayed: Vec<(u64, Vec<AttemptOutcome>)> = pool
+        .install(|| {
+            use rayon::prelude::*;
+            missing
+                .par_iter()
+                .map(|&i| source.attempts(i).map(|(o, _)| (i, o)))
+                .collect::<Result<_, String>>()
+        })
+        .map_err(KitchenDataError::Setup)?;
+    by_index.extend(rejected.into_iter().filter(|(i, _)| *i < summary.indices));
+    by_index.extend(replayed);
+
+    let mut trajectory = Rate::default();
+    let mut per_subtask: BTreeMap<String, Rate> = BTreeMap::new();
+    let mut per_order: BTreeMap<String, Rate> = BTreeMap::new();
+    for o in by_index.values().flatten() {
+        trajectory.add(o.success);
+        per_order
+            .entry(order_label(o.order))
+            .or_default()
+            .add(o.success);
+        for (k, s) in TELEOP_ORDERS[o.order]
+            .0
+            .iter()
+            .enumerate()
+            .take(o.completed + 1)
+        {
+            per_subtask
+                .entry(s.name().to_string())
+                .or_default()
+                .add(k < o.completed);
+        }
+    }
+    let mut kept_per_order = BTreeMap::new();
+    for ep in &dataset.episodes {
+        *kept_per_order.entry(ep.meta.task.clone()).or_insert(0) += 1;
+    }
+    let result = KitchenSummary {
+        mean_length: summary.transitions as f64 / summary.episodes.max(1) as f64,
+        generate: summary,
+        trajectory,
+        per_subtask,
+        per_order,
+        kept_per_order,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    let path = dir.join("stats.json");
+    let text = serde_json::to_string_pretty(&result).expect("summary serialises");
+    std::fs::write(&path, text).map_err(|e| KitchenDataError::Write {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    Ok(result)
+}

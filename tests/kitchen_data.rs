@@ -1,0 +1,183 @@
+//! Kitchen dataset generation: the IK-planned operator completes its subtasks in the MuJoCo
+//! kitchen, the QP's plan stays within the limits, and the data is thread-count independent.
+
+use simpl::data::Dataset;
+use simpl::data::kitchen::{KitchenDataConfig, KitchenSource, generate_kitchen};
+use simpl::env::Env;
+use simpl::env::kitchen::{KitchenConfig, KitchenEnv, KitchenTask, Subtask};
+use simpl::planner::kitchen::{KitchenTeleop, TeleopStyle};
+
+/// Per-subtask probe for tuning: each subtask alone from the init state.
+#[test]
+#[ignore]
+fn probe_single_subtasks() {
+    let source = KitchenSource::new(KitchenDataConfig::default()).unwrap();
+    let only: Option<usize> = std::env::var("PROBE").ok().and_then(|s| s.parse().ok());
+    for s in Subtask::ALL {
+        if only.is_some_and(|o| o != s as usize) {
+            continue;
+        }
+        let mut ok = 0;
+        for seed in 0..4u64 {
+            let mut env = KitchenEnv::new(
+                KitchenTask(vec![s]),
+                KitchenConfig {
+                    horizon: 300,
+                    ..KitchenConfig::default()
+                },
+            )
+            .unwrap();
+            let mut teleop = KitchenTeleop::new(
+                source.ik(),
+                vec![s],
+                TeleopStyle::default(),
+                simpl::rng::stream(seed, "probe", 0),
+            );
+            let (mut obs, _) = env.reset(Some(seed)).unwrap();
+            let mut steps = 0;
+            let mut done = false;
+            let mut worst = 0.0f64;
+            while let Some(ts) = teleop.act(env.scene(), &obs[..9]).unwrap() {
+                let plan = ts.ik.q_next();
+                let err: f64 = plan
+                    .iter()
+                    .zip(env.scene().qpos())
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                worst = worst.max(err);
+                let st = env.step(&ts.action).unwrap();
+                steps += 1;
+                obs = st.obs;
+                if st.terminated {
+                    done = true;
+                    break;
+                }
+                if std::env::var("TRACE").is_ok() {
+                    let q = env.scene().qpos();
+                    let idx = s.qpos_indices();
+                    println!(
+                        "  t{steps} err {err:.3} sub{} ee {:?} obj {:?} a {:?}",
+                        ts.subtask,
+                        env.scene()
+                            .end_effector()
+                            .map(|v| (v * 1000.0).round() / 1000.0),
+                        idx.iter()
+                            .map(|&i| (q[i] * 1000.0).round() / 1000.0)
+                            .collect::<Vec<_>>(),
+                        ts.action.map(|v| (v * 100.0).round() / 100.0)
+                    );
+                }
+            }
+            ok += done as usize;
+            let q = env.scene().qpos();
+            println!(
+                "{:>14} seed {seed}: done {done} steps {steps} dist {:.3} obj {:?} max plan err {worst:.3}",
+                s.name(),
+                s.distance(q),
+                s.qpos_indices()
+                    .iter()
+                    .map(|&i| (q[i] * 1000.0).round() / 1000.0)
+                    .collect::<Vec<_>>()
+            );
+        }
+        println!("== {} {ok}/4", s.name());
+    }
+}
+
+fn small(episodes: usize) -> KitchenDataConfig {
+    KitchenDataConfig {
+        seed: 3,
+        episodes,
+        shard_size: 2,
+        ..KitchenDataConfig::default()
+    }
+}
+
+#[test]
+fn three_trajectories_complete_their_four_subtasks() {
+    let dir = tempfile::tempdir().unwrap();
+    let summary = generate_kitchen(dir.path(), small(3), None).unwrap();
+    assert_eq!(summary.generate.episodes, 3);
+    let data = Dataset::load(dir.path()).unwrap();
+    for ep in &data.episodes {
+        assert_eq!(ep.meta.subtask_completions.len(), 4, "{}", ep.meta.task);
+        let labels: Vec<&str> = ep.meta.task.split(" → ").collect();
+        let done: Vec<&str> = ep
+            .meta
+            .subtask_completions
+            .iter()
+            .map(|(n, _)| n.as_str())
+            .collect();
+        assert_eq!(labels, done, "completed in the recorded order");
+        assert!(*ep.terminals.last().unwrap());
+        assert!(ep.actions.iter().all(|a| (-1.0..=1.0).contains(a)));
+        assert_eq!(ep.rewards.iter().sum::<f64>(), 4.0);
+    }
+    assert!(dir.path().join("stats.json").exists());
+}
+
+#[test]
+fn qp_respects_velocity_and_joint_limits_on_every_step() {
+    let source = KitchenSource::new(small(1)).unwrap();
+    let ik = source.ik();
+    let fraction = small(1).teleop.velocity_fraction;
+    let mut steps = 0;
+    for index in 0..3 {
+        let rollout = source.rollout(index, 0).unwrap();
+        assert_eq!(rollout.ik_steps.len(), rollout.episode.len());
+        for s in &rollout.ik_steps {
+            let next = s.q_next();
+            for (j, b) in ik.bounds.iter().enumerate() {
+                assert!(
+                    s.qdot[j].abs() <= b.velocity * fraction + 1e-9,
+                    "joint {j}: {}",
+                    s.qdot[j]
+                );
+                assert!(s.qdot[j] >= s.qdot_lower[j] && s.qdot[j] <= s.qdot_upper[j]);
+                assert!(
+                    next[j] >= b.lower && next[j] <= b.upper,
+                    "joint {j} at {}",
+                    next[j]
+                );
+            }
+            steps += 1;
+        }
+    }
+    assert!(steps > 30);
+    // The Panda limits themselves (2.175 / 2.61 rad/s) bound what the QP may use.
+    let v: Vec<f64> = ik.bounds.iter().map(|b| b.velocity).collect();
+    assert_eq!(v, vec![2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]);
+}
+
+#[test]
+fn same_seed_gives_identical_data_with_one_and_two_threads() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    generate_kitchen(a.path(), small(2), Some(1)).unwrap();
+    generate_kitchen(b.path(), small(2), Some(2)).unwrap();
+    let (da, db) = (
+        Dataset::load(a.path()).unwrap(),
+        Dataset::load(b.path()).unwrap(),
+    );
+    assert_eq!(da.episodes, db.episodes);
+    let stats = |d: &std::path::Path| std::fs::read_to_string(d.join("stats.json")).unwrap();
+    assert_eq!(stats(a.path()), stats(b.path()));
+}
+
+/// Measurement run: `KITCHEN_EPISODES=n KITCHEN_DIR=dir cargo test --release --test
+/// kitchen_data -- --ignored measure --nocapture` prints the summary (stats.json).
+#[test]
+#[ignore]
+fn measure() {
+    let n = std::env::var("KITCHEN_EPISODES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    let dir = std::env::var("KITCHEN_DIR").unwrap_or_else(|_| "/tmp/kitchen-measure".into());
+    let config = KitchenDataConfig {
+        episodes: n,
+        ..KitchenDataConfig::default()
+    };
+    let s = generate_kitchen(std::path::Path::new(&dir), config, None).unwrap();
+    println!("{}", serde_json::to_string_pretty(&s).unwrap());
+    println!("seconds {:.1}", s.seconds);
+}
