@@ -147,3 +147,41 @@ fn resuming_continues_the_loss_curve_exactly() {
         .unwrap();
     assert!(err.to_string().contains("another config or seed"), "{err}");
 }
+
+#[test]
+fn the_kitchen_skill_model_trains_on_generated_kitchen_data() {
+    use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
+    let data = tempfile::tempdir().unwrap();
+    let config = KitchenDataConfig {
+        seed: 3,
+        episodes: 3,
+        ..KitchenDataConfig::default()
+    };
+    generate_kitchen(data.path(), config, Some(2)).unwrap();
+    let d = Dataset::load(data.path()).unwrap();
+    assert_eq!(
+        (d.manifest.layout.obs_dim, d.manifest.layout.action_dim),
+        (60, 9)
+    );
+    let run = tempfile::tempdir().unwrap();
+    let skill = SkillConfig {
+        beta: 5e-4,
+        validation_fraction: 0.34,
+        ..tiny(200)
+    };
+    let report = train_skills(run.path(), &d, &skill, 0, Device::Cpu, None).unwrap();
+    // Two training episodes: the fit to them (not generalisation) is what this checks.
+    let train: Vec<_> = report
+        .metrics
+        .iter()
+        .filter(|m| m.split == "train")
+        .collect();
+    let mse = |nll: f64| 2.0 * (nll - HALF_LOG_2PI);
+    let (first, last) = (
+        mse(train[0].reconstruction),
+        mse(train.last().unwrap().reconstruction),
+    );
+    assert!(last < 0.8 * first, "train MSE {first} → {last}");
+    let frozen = FrozenSkills::load(&report.artefact, Device::Cpu).unwrap();
+    assert_eq!((frozen.sizes.state_dim, frozen.sizes.action_dim), (60, 9));
+}

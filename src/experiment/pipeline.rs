@@ -7,11 +7,13 @@ use std::path::{Path, PathBuf};
 use tch::Device;
 
 use super::expert::run_expert_stage;
+use super::preset::DatasetKind;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
-use super::skills::{eval_markdown, evaluate_skills};
+use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
 use super::target::Method;
 use super::targets::{PAPER_MAZE_SAC, PAPER_MAZE_SPIRL, run_targets, write_curves};
+use crate::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use crate::data::maze::{MazeDataConfig, MazeSource};
 use crate::data::{Dataset, Target, generate};
 use crate::skill::{FrozenSkills, train_skills};
@@ -46,6 +48,12 @@ pub enum PipelineError {
     },
 }
 
+/// Where a preset's kitchen dataset lives.
+pub fn kitchen_dataset_dir(config: &KitchenDataConfig) -> PathBuf {
+    PathBuf::from("datasets/generated")
+        .join(format!("kitchen-{}-s{}", config.episodes, config.seed))
+}
+
 /// Where a preset's maze dataset lives: one folder per generator config, shared by runs.
 pub fn dataset_dir(config: &MazeDataConfig) -> PathBuf {
     let noise = if config.action_noise > 0.0 {
@@ -66,7 +74,10 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         "# Run {}\n\nSeed {}; stages {:?}.\n\n",
         preset.name, preset.seed, preset.stages
     );
-    let data_dir = dataset_dir(&preset.data);
+    let data_dir = match preset.dataset {
+        DatasetKind::Maze => dataset_dir(&preset.data),
+        DatasetKind::Kitchen => kitchen_dataset_dir(&preset.kitchen_data),
+    };
     let skills_dir = run.path().join("skills");
     let targets_dir = run.path().join("targets");
     let mut curves = Vec::new();
@@ -77,6 +88,21 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                 let r = run_expert_stage(&preset.expert, preset.seed)?;
                 run.write_expert(&r)?;
                 report.push_str(&expert_markdown(&r).replacen("# ", "## ", 1));
+            }
+            Stage::Data if preset.dataset == DatasetKind::Kitchen => {
+                let s = generate_kitchen(&data_dir, preset.kitchen_data.clone(), None)
+                    .map_err(|e| PipelineError::Data(e.to_string()))?;
+                writeln!(
+                    report,
+                    "## Kitchen dataset\n\n{} trajectories, {} transitions (mean length {:.0}) in `{}`; planner success {}/{} attempts.\n",
+                    s.generate.episodes,
+                    s.generate.transitions,
+                    s.mean_length,
+                    data_dir.display(),
+                    s.trajectory.successes,
+                    s.trajectory.attempts
+                )
+                .expect("String write");
             }
             Stage::Data => {
                 let source = MazeSource::new(preset.data.clone()).map_err(PipelineError::Data)?;
@@ -138,6 +164,17 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                     Some(&skills),
                     device,
                 )?);
+            }
+            Stage::SkillEval if preset.dataset == DatasetKind::Kitchen => {
+                let frozen = FrozenSkills::load(&skills_dir.join("skills.safetensors"), device)?;
+                let (_, md) = evaluate_kitchen_skills(
+                    &frozen,
+                    preset.skill_eval.episodes,
+                    280,
+                    preset.seed,
+                    &skills_dir.join("eval"),
+                )?;
+                report.push_str(&md);
             }
             Stage::SkillEval => {
                 let frozen = FrozenSkills::load(&skills_dir.join("skills.safetensors"), device)?;

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::targets::TargetStage;
+use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::MazeDataConfig;
 use crate::env::maze::GoalSet;
 use crate::planner::waypoint::WaypointConfig;
@@ -59,6 +60,17 @@ impl Default for ExpertStage {
     }
 }
 
+/// Which offline dataset phase 1 learns from (and where skills are evaluated).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DatasetKind {
+    /// The waypoint-expert maze data (`[data]`).
+    #[default]
+    Maze,
+    /// The IK-planned kitchen data (`[kitchen_data]`).
+    Kitchen,
+}
+
 /// The pipeline stages, in the order they run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -93,7 +105,11 @@ pub struct Preset {
     #[serde(default)]
     pub expert: ExpertStage,
     #[serde(default)]
+    pub dataset: DatasetKind,
+    #[serde(default)]
     pub data: MazeDataConfig,
+    #[serde(default)]
+    pub kitchen_data: KitchenDataConfig,
     #[serde(default)]
     pub skills: SkillConfig,
     #[serde(default)]

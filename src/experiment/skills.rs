@@ -3,10 +3,15 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::env::EnvError;
 use crate::env::maze::Layout;
+use crate::env::{Env, EnvError};
 use crate::experiment::plot::{PlotError, visitation_map};
 use crate::skill::FrozenSkills;
+use rand::Rng as _;
+use serde::Serialize;
+use tch::Tensor;
+
+use crate::nn::seeding::standard_normal;
 use crate::skill::eval::{Arm, ArmResult, SkillEvalConfig, maze_arm};
 
 #[derive(Debug, thiserror::Error)]
@@ -81,4 +86,123 @@ pub fn eval_markdown(arms: &[ArmResult], config: &SkillEvalConfig) -> String {
     }
     md.push_str("\n![prior](visits-prior.png) ![N(0, I)](visits-standard-normal.png) ![random](visits-random-actions.png)\n");
     md
+}
+
+/// Kitchen arm result: subtasks completed by chance (any order, all seven subtasks count).
+#[derive(Debug, Clone, Serialize)]
+pub struct KitchenArmResult {
+    pub arm: Arm,
+    pub episodes: usize,
+    pub mean_subtasks: f64,
+    pub max_subtasks: usize,
+    /// How often each subtask was completed, over all episodes.
+    pub per_subtask: std::collections::BTreeMap<String, usize>,
+}
+
+/// Prior / N(0, I) / random-action rollouts in the MuJoCo kitchen from D4RL's init state.
+pub fn kitchen_arm(
+    skills: &FrozenSkills,
+    arm: Arm,
+    episodes: usize,
+    horizon: usize,
+    seed: u64,
+) -> Result<KitchenArmResult, EnvError> {
+    use crate::env::kitchen::{
+        Crediting, KitchenConfig, KitchenEnv, KitchenTask, Subtask, kitchen_model,
+    };
+    let model = kitchen_model()?;
+    let config = KitchenConfig {
+        crediting: Crediting::AnyOrder,
+        horizon,
+        ..KitchenConfig::default()
+    };
+    let all = KitchenTask(Subtask::ALL.to_vec());
+    let mut envs = (0..episodes)
+        .map(|_| KitchenEnv::with_model(model.clone(), all.clone(), config.clone()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let seeds: Vec<u64> = (0..episodes as u64)
+        .map(|i| crate::rng::stream(seed, "skill-eval-kitchen", i).random())
+        .collect();
+    let mut rng = crate::rng::stream(seed, "skill-eval-kitchen-arm", arm as u64);
+    let z_dim = skills.sizes.z_dim as i64;
+    let completed: Vec<Vec<(&'static str, usize)>> = match arm {
+        Arm::RandomActions => {
+            let mut out = Vec::new();
+            for (env, &s) in envs.iter_mut().zip(&seeds) {
+                let (_, _) = env.reset(Some(s))?;
+                loop {
+                    let a: Vec<f64> = (0..9).map(|_| rng.random_range(-1.0..1.0)).collect();
+                    if env.step(&a)?.done() {
+                        break;
+                    }
+                }
+                out.push(env.completed().to_vec());
+            }
+            out
+        }
+        _ => {
+            let mut select = |s: &Tensor, _: &[usize]| {
+                let eps = standard_normal(&[s.size()[0], z_dim], &mut rng, s.device());
+                if arm == Arm::Prior {
+                    skills.prior(s).sample_with(&eps)
+                } else {
+                    eps
+                }
+            };
+            crate::rollout::hierarchical_episodes(&mut envs, skills, &seeds, &mut select, None)?;
+            envs.iter().map(|e| e.completed().to_vec()).collect()
+        }
+    };
+    let mut per_subtask = std::collections::BTreeMap::new();
+    for c in completed.iter().flatten() {
+        *per_subtask.entry(c.0.to_string()).or_insert(0) += 1;
+    }
+    Ok(KitchenArmResult {
+        arm,
+        episodes,
+        mean_subtasks: completed.iter().map(Vec::len).sum::<usize>() as f64
+            / episodes.max(1) as f64,
+        max_subtasks: completed.iter().map(Vec::len).max().unwrap_or(0),
+        per_subtask,
+    })
+}
+
+/// Runs the three arms in the kitchen and writes `eval-kitchen.json` and `eval.md` into `out`.
+pub fn evaluate_kitchen_skills(
+    skills: &FrozenSkills,
+    episodes: usize,
+    horizon: usize,
+    seed: u64,
+    out: &Path,
+) -> Result<(Vec<KitchenArmResult>, String), SkillEvalError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| SkillEvalError::Io {
+            path: path.clone(),
+            source,
+        }
+    };
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let arms = [Arm::Prior, Arm::StandardNormal, Arm::RandomActions]
+        .into_iter()
+        .map(|arm| kitchen_arm(skills, arm, episodes, horizon, seed))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut md = format!(
+        "## Skill-space exploration in the kitchen ({episodes} episodes of {horizon} steps from D4RL's init state)\n\n| arm | mean subtasks completed | max | per subtask |\n|---|---|---|---|\n"
+    );
+    for a in &arms {
+        writeln!(
+            md,
+            "| {:?} | {:.2} | {} | {:?} |",
+            a.arm, a.mean_subtasks, a.max_subtasks, a.per_subtask
+        )
+        .expect("String write");
+    }
+    std::fs::write(
+        out.join("eval-kitchen.json"),
+        serde_json::to_string_pretty(&arms).expect("serialises"),
+    )
+    .map_err(io(&out.join("eval-kitchen.json")))?;
+    std::fs::write(out.join("eval.md"), &md).map_err(io(&out.join("eval.md")))?;
+    Ok((arms, md))
 }
