@@ -1,5 +1,5 @@
-//! Hierarchical maze rollouts (32 environments in lockstep, batched skill inference, rayon
-//! over environments): low-level steps/s with 1 and 2 threads. Target scaling ≥ 1.8×.
+//! Hierarchical maze rollouts (32 environments in two lockstep chunks of 16, batched skill
+//! inference per chunk, one worker per thread): low-level steps/s with 1 and 2 threads. Target scaling ≥ 1.8×.
 
 mod common;
 
@@ -9,11 +9,28 @@ use std::sync::Arc;
 use criterion::{Criterion, criterion_group, criterion_main};
 use simpl::env::maze::{Layout, MazeTask, PointMazeEnv, point_maze_model};
 use simpl::nn::seeding::standard_normal;
-use simpl::rollout::hierarchical_episodes;
+use simpl::rng::{Rng, stream};
+use simpl::rollout::{RolloutWorker, parallel_hierarchical_episodes};
 use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, export_artefact};
-use tch::Device;
+use tch::{Device, Tensor};
 
 const ENVS: usize = 32;
+
+/// Per-environment noise streams, so results do not depend on how environments are split.
+fn selector() -> impl FnMut(&Tensor, &[usize]) -> Tensor + Send {
+    let mut rngs: Vec<Rng> = (0..ENVS as u64)
+        .map(|i| stream(0, "bench-rollout", i))
+        .collect();
+    move |s: &Tensor, idx: &[usize]| {
+        let rows: Vec<Tensor> = idx
+            .iter()
+            .map(|&i| standard_normal(&[1, 10], &mut rngs[i], Device::Cpu))
+            .collect();
+        let z = Tensor::cat(&rows, 0);
+        assert_eq!(z.size()[0], s.size()[0]);
+        z
+    }
+}
 
 fn bench(c: &mut Criterion) {
     tch::set_num_threads(1);
@@ -37,18 +54,22 @@ fn bench(c: &mut Criterion) {
             .build()
             .unwrap()
     });
-    let mut rng = simpl::rng::stream(0, "bench-rollout", 0);
+    let mut workers: [Vec<_>; 2] = [1, 2].map(|n| {
+        (0..n)
+            .map(|_| RolloutWorker {
+                skills: skills.duplicate(),
+                select: selector(),
+            })
+            .collect()
+    });
     let seeds: Vec<u64> = (0..ENVS as u64).collect();
     let mut run = |threads: usize| {
-        let mut select = |s: &tch::Tensor, _: &[usize]| {
-            standard_normal(&[s.size()[0], 10], &mut rng, Device::Cpu)
-        };
-        let eps = hierarchical_episodes(
+        let eps = parallel_hierarchical_episodes(
             &mut envs,
-            &skills,
+            ENVS / 2,
+            &mut workers[threads - 1],
             &seeds,
-            &mut select,
-            Some(&pools[threads - 1]),
+            &pools[threads - 1],
         )
         .unwrap();
         eps.iter().map(|e| e.steps as u64).sum::<u64>()

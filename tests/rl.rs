@@ -329,3 +329,58 @@ fn a_killed_target_run_resumes_the_same_curve() {
     assert_eq!(resumed, whole);
     assert!(killed.join("success.png").exists() && killed.join("metrics.csv").exists());
 }
+
+#[test]
+fn parallel_workers_give_the_same_episodes_as_one() {
+    use simpl::rollout::{RolloutWorker, parallel_hierarchical_episodes};
+    let dir = tempfile::tempdir().unwrap();
+    let model = SkillModel::new(
+        SkillConfig {
+            hidden: 32,
+            decoder_layers: 2,
+            prior_layers: 2,
+            ..SkillConfig::default()
+        },
+        4,
+        2,
+        Device::Cpu,
+    );
+    export_artefact(&model, &dir.path().join("s.safetensors")).unwrap();
+    let skills = FrozenSkills::load(&dir.path().join("s.safetensors"), Device::Cpu).unwrap();
+    let layout = Arc::new(Layout::simpl());
+    let task = MazeTask {
+        horizon: 60,
+        ..MazeTask::simpl([1.0, 19.0])
+    };
+    let run = |workers: usize| {
+        let mut envs: Vec<PointMazeEnv> = (0..5)
+            .map(|_| PointMazeEnv::new(layout.clone(), task.clone()).unwrap())
+            .collect();
+        let mut ws: Vec<_> = (0..workers)
+            .map(|_| {
+                let mut rngs: Vec<_> = (0..5).map(rng).collect();
+                RolloutWorker {
+                    skills: skills.duplicate(),
+                    select: move |s: &Tensor, idx: &[usize]| {
+                        let rows: Vec<Tensor> = idx
+                            .iter()
+                            .map(|&i| standard_normal(&[1, 10], &mut rngs[i], Device::Cpu))
+                            .collect();
+                        assert_eq!(rows.len() as i64, s.size()[0]);
+                        Tensor::cat(&rows, 0)
+                    },
+                }
+            })
+            .collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .build()
+            .unwrap();
+        let eps =
+            parallel_hierarchical_episodes(&mut envs, 2, &mut ws, &[1, 2, 3, 4, 5], &pool).unwrap();
+        eps.into_iter().map(|e| e.transitions).collect::<Vec<_>>()
+    };
+    let one = run(1);
+    assert_eq!(one.len(), 5);
+    assert_eq!(one, run(2));
+}

@@ -163,3 +163,73 @@ pub fn hierarchical_episodes<E: Env>(
     }
     Ok(slots.into_iter().map(|s| s.episode).collect())
 }
+
+/// A rollout worker: its own copy of the skill networks and its own skill selector, so
+/// workers run their environments' inference in parallel (libtorch modules are not shared
+/// between threads).
+pub struct RolloutWorker<S> {
+    pub skills: FrozenSkills,
+    pub select: S,
+}
+
+/// Like `hierarchical_episodes`, with the environments cut into fixed chunks of `chunk`
+/// (the last may be shorter); each chunk runs in lockstep as one inference batch, and chunk
+/// `c` goes to worker `c mod workers`, the workers running in parallel on `pool`. The chunks,
+/// and so every batch and every result, are the same whatever the number of workers (BLAS
+/// results can depend on the batch composition, so this is what keeps runs identical). The
+/// selectors receive global environment indices: give them per-environment random streams.
+pub fn parallel_hierarchical_episodes<E, S>(
+    envs: &mut [E],
+    chunk: usize,
+    workers: &mut [RolloutWorker<S>],
+    seeds: &[u64],
+    pool: &rayon::ThreadPool,
+) -> Result<Vec<HlEpisode>, EnvError>
+where
+    E: Env,
+    S: FnMut(&Tensor, &[usize]) -> Tensor + Send,
+{
+    assert_eq!(envs.len(), seeds.len(), "one seed per environment");
+    assert!(
+        chunk > 0 && !workers.is_empty(),
+        "chunks and workers must be non-empty"
+    );
+    let w = workers.len();
+    let mut per_worker: Vec<Vec<(usize, &mut [E])>> = (0..w).map(|_| Vec::new()).collect();
+    for (c, part) in envs.chunks_mut(chunk).enumerate() {
+        per_worker[c % w].push((c, part));
+    }
+    let results: Vec<Result<Vec<(usize, Vec<HlEpisode>)>, EnvError>> = pool.install(|| {
+        per_worker
+            .into_par_iter()
+            .zip(workers.par_iter_mut())
+            .map(|(parts, worker)| {
+                let mut out = Vec::new();
+                for (c, part) in parts {
+                    let offset = c * chunk;
+                    let select = &mut worker.select;
+                    let mut global = |s: &Tensor, idx: &[usize]| {
+                        let g: Vec<usize> = idx.iter().map(|i| i + offset).collect();
+                        select(s, &g)
+                    };
+                    let n = part.len();
+                    let eps = hierarchical_episodes(
+                        part,
+                        &worker.skills,
+                        &seeds[offset..offset + n],
+                        &mut global,
+                        None,
+                    )?;
+                    out.push((c, eps));
+                }
+                Ok(out)
+            })
+            .collect()
+    });
+    let mut by_chunk = Vec::new();
+    for r in results {
+        by_chunk.extend(r?);
+    }
+    by_chunk.sort_by_key(|(c, _)| *c);
+    Ok(by_chunk.into_iter().flat_map(|(_, eps)| eps).collect())
+}

@@ -6,4 +6,6 @@ mod flat;
 mod hierarchical;
 
 pub use flat::flat_episode;
-pub use hierarchical::{HlEpisode, hierarchical_episodes};
+pub use hierarchical::{
+    HlEpisode, RolloutWorker, hierarchical_episodes, parallel_hierarchical_episodes,
+};

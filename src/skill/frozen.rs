@@ -104,7 +104,7 @@ pub fn export_artefact(model: &SkillModel, path: &Path) -> Result<(), FrozenErro
 
 /// The frozen decoder and prior.
 pub struct FrozenSkills {
-    _vs: nn::VarStore,
+    vs: nn::VarStore,
     pub sizes: SkillSizes,
     decoder: SpirlMlp,
     prior: SpirlMlp,
@@ -115,7 +115,15 @@ impl FrozenSkills {
     pub fn load(path: &Path, device: Device) -> Result<Self, FrozenError> {
         let (tensors, meta) = load_tensors(path)?;
         let sizes = SkillSizes::from_metadata(&meta, path)?;
-        let mut vs = nn::VarStore::new(device);
+        let mut skills = Self::empty(sizes, device);
+        load_into_var_store(&skills.vs, &tensors, path)?;
+        skills.vs.freeze();
+        Ok(skills)
+    }
+
+    /// The networks of `sizes` with untrained weights (filled by `load` or `duplicate`).
+    fn empty(sizes: SkillSizes, device: Device) -> Self {
+        let vs = nn::VarStore::new(device);
         let root = vs.root();
         let (s, a, z, h) = (
             sizes.state_dim as i64,
@@ -125,15 +133,22 @@ impl FrozenSkills {
         );
         let decoder = SpirlMlp::new(&(&root / "decoder"), s + z, h, sizes.decoder_layers, a);
         let prior = SpirlMlp::new(&(&root / "prior"), s, h, sizes.prior_layers, 2 * z);
-        load_into_var_store(&vs, &tensors, path)?;
-        vs.freeze();
-        Ok(FrozenSkills {
-            _vs: vs,
+        FrozenSkills {
+            vs,
             sizes,
             decoder,
             prior,
             device,
-        })
+        }
+    }
+
+    /// An independent copy with the same weights: libtorch modules are not shared between
+    /// threads, so each rollout worker owns one.
+    pub fn duplicate(&self) -> Self {
+        let mut copy = Self::empty(self.sizes, self.device);
+        copy.vs.copy(&self.vs).expect("same architecture");
+        copy.vs.freeze();
+        copy
     }
 
     pub fn device(&self) -> Device {
