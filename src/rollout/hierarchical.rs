@@ -172,6 +172,9 @@ pub struct RolloutWorker<S> {
     pub select: S,
 }
 
+/// Episodes of the chunks one worker ran, by chunk index.
+type ChunkEpisodes = Vec<(usize, Vec<HlEpisode>)>;
+
 /// Like `hierarchical_episodes`, with the environments cut into fixed chunks of `chunk`
 /// (the last may be shorter); each chunk runs in lockstep as one inference batch, and chunk
 /// `c` goes to worker `c mod workers`, the workers running in parallel on `pool`. The chunks,
@@ -199,7 +202,7 @@ where
     for (c, part) in envs.chunks_mut(chunk).enumerate() {
         per_worker[c % w].push((c, part));
     }
-    let results: Vec<Result<Vec<(usize, Vec<HlEpisode>)>, EnvError>> = pool.install(|| {
+    let results: Vec<Result<ChunkEpisodes, EnvError>> = pool.install(|| {
         per_worker
             .into_par_iter()
             .zip(workers.par_iter_mut())
