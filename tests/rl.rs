@@ -384,3 +384,64 @@ fn parallel_workers_give_the_same_episodes_as_one() {
     assert_eq!(one.len(), 5);
     assert_eq!(one, run(2));
 }
+
+#[test]
+fn spirl_and_sac_run_on_a_kitchen_target_task() {
+    use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    generate_kitchen(
+        &data,
+        KitchenDataConfig {
+            seed: 5,
+            episodes: 2,
+            ..KitchenDataConfig::default()
+        },
+        Some(2),
+    )
+    .unwrap();
+    let d = Dataset::load(&data).unwrap();
+    let skill = SkillConfig {
+        hidden: 32,
+        decoder_layers: 2,
+        prior_layers: 2,
+        lstm_embed: 16,
+        lstm_hidden: 16,
+        encoder_out: 16,
+        batch: 32,
+        steps: 20,
+        validation_fraction: 0.5,
+        validate_every: 10,
+        checkpoint_every: 20,
+        threads: 1,
+        ..SkillConfig::default()
+    };
+    let report =
+        train_skills(&dir.path().join("skills"), &d, &skill, 0, Device::Cpu, None).unwrap();
+    for method in [Method::Spirl, Method::Sac] {
+        let mut config = TargetConfig {
+            task: 5,
+            episodes: 2,
+            horizon: 60,
+            ..TargetConfig::paper(method, EnvKind::Kitchen)
+        };
+        config.prior_sac.batch = 4;
+        config.sac.batch = 16;
+        config.prior_sac.hidden = vec![32];
+        config.sac.hidden = vec![32];
+        let rows = run_target(
+            &dir.path().join(format!("{method:?}")),
+            &config,
+            Some(&report.artefact),
+            Device::Cpu,
+            None,
+        )
+        .unwrap();
+        assert_eq!(rows.len(), 2);
+        assert!(rows.iter().all(|r| r.steps == 60 && r.subtasks <= 4));
+        assert!(
+            rows[1].updates > 0,
+            "{method:?} updated after its first episode"
+        );
+    }
+}
