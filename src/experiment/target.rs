@@ -18,7 +18,9 @@ use crate::env::{Env, EnvError};
 use crate::experiment::plot::{PlotError, Series, line_chart};
 use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
 use crate::nn::seeding::{seeded, standard_normal};
-use crate::rl::{PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, UpdateStats};
+use crate::rl::{
+    Checkpointed, PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, UpdateStats,
+};
 use crate::rng;
 use crate::rollout::{HlEpisode, flat_episode, hierarchical_episodes};
 use crate::skill::{FrozenError, FrozenSkills};

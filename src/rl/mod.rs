@@ -7,7 +7,7 @@ pub mod policy;
 pub mod prior_sac;
 pub mod replay;
 pub mod sac;
-mod state;
+pub mod state;
 
 pub use coef::AutoCoef;
 pub use critic::TwinCritic;
@@ -15,3 +15,4 @@ pub use policy::{PriorResidualPolicy, TanhGaussianPolicy};
 pub use prior_sac::{PriorSac, PriorSacConfig, UpdateStats};
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use sac::{Sac, SacConfig};
+pub use state::{AgentParts, AgentState, Checkpointed};

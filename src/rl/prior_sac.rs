@@ -4,7 +4,6 @@
 //! critic loss: mean squared TD error of each critic, policy loss: −min Q(s, z) + α·KL
 //! (analytic, not clipped), α = softplus(·) tuned toward a target KL.
 
-use std::collections::BTreeMap;
 use std::rc::Rc;
 
 use serde::{Deserialize, Serialize};
@@ -14,7 +13,7 @@ use super::coef::AutoCoef;
 use super::critic::TwinCritic;
 use super::policy::PriorResidualPolicy;
 use super::replay::Batch;
-use super::state::{AgentParts, AgentState};
+use super::state::{AgentParts, Checkpointed};
 use crate::nn::Adam;
 use crate::nn::seeding::standard_normal;
 use crate::rng::Rng;
@@ -155,7 +154,9 @@ impl PriorSac {
             q: mean(&q.detach()),
         }
     }
+}
 
+impl Checkpointed for PriorSac {
     fn parts(&mut self) -> AgentParts<'_> {
         AgentParts {
             policy: &self.policy.vs,
@@ -164,18 +165,5 @@ impl PriorSac {
             critic_opt: &mut self.critic_opt,
             alpha: &mut self.alpha,
         }
-    }
-
-    /// Weights, optimiser moments and α, for a resumable checkpoint.
-    pub fn state(&mut self) -> AgentState {
-        self.parts().save()
-    }
-
-    pub fn load_state(
-        &mut self,
-        t: &BTreeMap<String, Tensor>,
-        meta: &BTreeMap<String, String>,
-    ) -> Result<(), String> {
-        self.parts().load(t, meta)
     }
 }

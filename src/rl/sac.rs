@@ -1,8 +1,6 @@
 //! SAC over raw actions (the flat baseline): tanh-Gaussian policy, entropy target −dim A,
 //! α tuned in both directions from α₀ = 0.1.
 
-use std::collections::BTreeMap;
-
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
@@ -11,7 +9,7 @@ use super::critic::TwinCritic;
 use super::policy::TanhGaussianPolicy;
 use super::prior_sac::UpdateStats;
 use super::replay::Batch;
-use super::state::{AgentParts, AgentState};
+use super::state::{AgentParts, Checkpointed};
 use crate::nn::Adam;
 use crate::nn::seeding::standard_normal;
 use crate::rng::Rng;
@@ -110,7 +108,9 @@ impl Sac {
             q: q.mean(Kind::Float).double_value(&[]),
         }
     }
+}
 
+impl Checkpointed for Sac {
     fn parts(&mut self) -> AgentParts<'_> {
         AgentParts {
             policy: &self.policy.vs,
@@ -119,18 +119,5 @@ impl Sac {
             critic_opt: &mut self.critic_opt,
             alpha: &mut self.alpha,
         }
-    }
-
-    /// Weights, optimiser moments and α, for a resumable checkpoint.
-    pub fn state(&mut self) -> AgentState {
-        self.parts().save()
-    }
-
-    pub fn load_state(
-        &mut self,
-        t: &BTreeMap<String, Tensor>,
-        meta: &BTreeMap<String, String>,
-    ) -> Result<(), String> {
-        self.parts().load(t, meta)
     }
 }

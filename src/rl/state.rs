@@ -66,3 +66,21 @@ impl AgentParts<'_> {
         Ok(())
     }
 }
+
+/// An agent whose learning state a checkpoint holds: it only has to expose its parts.
+pub trait Checkpointed {
+    fn parts(&mut self) -> AgentParts<'_>;
+
+    /// Weights, optimiser moments and α, for a resumable checkpoint.
+    fn state(&mut self) -> AgentState {
+        self.parts().save()
+    }
+
+    fn load_state(
+        &mut self,
+        t: &BTreeMap<String, Tensor>,
+        meta: &BTreeMap<String, String>,
+    ) -> Result<(), String> {
+        self.parts().load(t, meta)
+    }
+}
