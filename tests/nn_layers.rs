@@ -242,3 +242,52 @@ fn radam_minimises_a_quadratic_and_its_state_round_trips() {
     fresh.load_state(&state).unwrap();
     assert_eq!(fresh.steps(), 400);
 }
+
+#[test]
+fn set_transformer_is_permutation_invariant_and_takes_any_set_size() {
+    tch::manual_seed(5);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let enc = simpl::nn::SetTransformer::new(&vs.root(), 20, 5);
+    let set = Tensor::randn([2, 37, 20], (Kind::Float, Device::Cpu));
+    let q = enc.encode(&set);
+    assert_eq!(q.mean.size(), vec![2, 5]);
+    assert!(
+        Vec::<f32>::try_from(q.std().flatten(0, -1))
+            .unwrap()
+            .iter()
+            .all(|&s| s > 0.001)
+    );
+    // Shuffling the elements of each set changes nothing.
+    let perm = Tensor::randperm(37, (Kind::Int64, Device::Cpu));
+    let shuffled = enc.encode(&set.index_select(1, &perm));
+    assert!(q.mean.allclose(&shuffled.mean, 1e-5, 1e-5, false));
+    assert!(q.log_std.allclose(&shuffled.log_std, 1e-5, 1e-5, false));
+    // Sets of one, a handful and thousands of elements all encode; the sets are independent.
+    for n in [1, 7, 2048] {
+        let s = Tensor::randn([3, n, 20], (Kind::Float, Device::Cpu));
+        let out = enc.encode(&s);
+        assert_eq!(out.mean.size(), vec![3, 5]);
+        let alone = enc.encode(&s.narrow(0, 1, 1));
+        assert!(
+            alone
+                .mean
+                .allclose(&out.mean.narrow(0, 1, 1), 1e-5, 1e-5, false)
+        );
+    }
+    // Different contexts give different posteriors.
+    let other = enc.encode(&(set.shallow_clone() * 3.0 + 1.0));
+    assert!(!other.mean.allclose(&q.mean, 1e-3, 1e-3, false));
+}
+
+#[test]
+fn set_transformer_gradients_match_finite_differences() {
+    tch::manual_seed(6);
+    let mut vs = double_store();
+    let enc = simpl::nn::SetTransformer::with_sizes(&vs.root(), 3, 2, 8, 2, 4);
+    vs.double();
+    let set = Tensor::randn([2, 5, 3], (Kind::Double, Device::Cpu));
+    gradient_check(&vs, &set, &|x| {
+        let q = enc.encode(x);
+        Tensor::cat(&[&q.mean, &q.log_std], -1)
+    });
+}

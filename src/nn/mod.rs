@@ -10,9 +10,11 @@ pub mod lstm;
 pub mod mlp;
 pub mod optim;
 pub mod seeding;
+pub mod set_transformer;
 
 pub use device::{Backend, DevicePreference, select_device};
 pub use gaussian::{DiagGaussian, TanhGaussian};
 pub use lstm::LstmEncoder;
 pub use mlp::{ReluMlp, SpirlMlp};
 pub use optim::Adam;
+pub use set_transformer::SetTransformer;
