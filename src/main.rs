@@ -107,6 +107,13 @@ enum Command {
         #[command(subcommand)]
         command: DataCommand,
     },
+    /// MuJoCo's per-stage timers over random-action env steps (where the physics time goes).
+    Profile {
+        #[arg(long, default_value = "kitchen")]
+        env: EnvKind,
+        #[arg(long, default_value_t = 250)]
+        steps: usize,
+    },
     /// Print the linked MuJoCo and libtorch versions and check that both run.
     Info {
         #[arg(long, default_value = "auto")]
@@ -325,6 +332,55 @@ fn print_eval(arms: &[simpl::skill::eval::ArmResult]) {
     }
 }
 
+fn profile(env: EnvKind, steps: usize) -> Result<()> {
+    use rand::{Rng, SeedableRng};
+    use simpl::env::Env;
+    simpl::mujoco::enable_timers();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let start = std::time::Instant::now();
+    let timers = match env {
+        EnvKind::Kitchen => {
+            let mut e = simpl::env::kitchen::KitchenEnv::new(
+                simpl::env::kitchen::KitchenTask::mixed(),
+                Default::default(),
+            )?;
+            e.reset(Some(0))?;
+            for _ in 0..steps {
+                let a: Vec<f64> = (0..9).map(|_| rng.random_range(-1.0..1.0)).collect();
+                if e.step(&a)?.done() {
+                    e.reset(None)?;
+                }
+            }
+            e.scene().data.timers()
+        }
+        EnvKind::Maze => {
+            let layout = std::sync::Arc::new(simpl::env::maze::Layout::simpl());
+            let mut e = simpl::env::maze::PointMazeEnv::new(
+                layout,
+                simpl::env::maze::MazeTask::simpl([1.0, 19.0]),
+            )?;
+            e.reset(Some(0))?;
+            for _ in 0..steps {
+                if e.step(&[rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)])?
+                    .done()
+                {
+                    e.reset(None)?;
+                }
+            }
+            e.scene().data().timers()
+        }
+    };
+    println!(
+        "{steps} env steps in {:.2} s",
+        start.elapsed().as_secs_f64()
+    );
+    println!("| stage | µs per call | calls |\n|---|---|---|");
+    for (name, us, n) in timers {
+        println!("| {name} | {us:.2} | {n} |");
+    }
+    Ok(())
+}
+
 fn print_expert(report: &simpl::experiment::ExpertReport) {
     println!("{}", simpl::experiment::run_dir::expert_markdown(report));
 }
@@ -424,6 +480,7 @@ fn main() -> Result<()> {
             );
         }
         Command::Skills { command } => run_skills(command)?,
+        Command::Profile { env, steps } => profile(env, steps)?,
         Command::Info { device } => {
             println!("MuJoCo {}", simpl::mujoco::version());
             let device = select_device(device, 0)?;

@@ -66,6 +66,10 @@ impl Data {
         &self.model
     }
 
+    pub(super) fn raw_timers(&self) -> &[ffi::mjTimerStat] {
+        &self.raw().timer
+    }
+
     fn raw(&self) -> &ffi::mjData {
         // SAFETY: valid for the lifetime of self.
         unsafe { self.ptr.as_ref() }

@@ -8,10 +8,12 @@ mod data;
 mod error;
 mod ffi;
 mod model;
+mod profile;
 
 pub use data::{Contact, Data};
 pub use error::{MujocoError, Warning};
 pub use model::{GeomType, Integrator, JointType, Model, ObjKind};
+pub use profile::{TIMER_NAMES, enable_timers};
 
 /// The linked library's version (e.g. 222 for 2.2.2).
 pub fn version() -> i32 {
