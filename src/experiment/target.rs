@@ -216,7 +216,7 @@ fn collect(
     episode: usize,
 ) -> Result<HlEpisode, EnvError> {
     let mut noise = rng::stream(seed, "target-rollout", episode as u64);
-    let env_seed = rng::stream(seed, "target-reset", episode as u64).next_u64_compat();
+    let env_seed = rand::RngCore::next_u64(&mut rng::stream(seed, "target-reset", episode as u64));
     match (agent, env) {
         (Agent::Spirl(a), env) => {
             let skills = skills.expect("SPiRL has skills");
@@ -264,17 +264,6 @@ fn collect(
                 AnyEnv::Kitchen(e) => flat_episode(e.as_mut(), env_seed, &mut act),
             }
         }
-    }
-}
-
-/// A u64 from a stream without importing the RNG trait at every call site.
-trait NextU64 {
-    fn next_u64_compat(&mut self) -> u64;
-}
-
-impl NextU64 for rng::Rng {
-    fn next_u64_compat(&mut self) -> u64 {
-        rand::RngCore::next_u64(self)
     }
 }
 
