@@ -2,7 +2,7 @@
 //! physics warning ends an episode.
 
 use super::{EnvError, Truncation};
-use crate::mujoco::MujocoError;
+use crate::mujoco::{Data, MujocoError};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -86,6 +86,21 @@ impl EpisodeClock {
                 })
             }
         }
+    }
+
+    /// Runs `frame_skip` physics steps of one env step, stopping early at the first warning
+    /// that truncates (an instability ends it with an error, as in `physics`).
+    pub fn substeps(
+        &mut self,
+        frame_skip: usize,
+        data: &mut Data,
+    ) -> Result<Option<Truncation>, EnvError> {
+        for _ in 0..frame_skip {
+            if let Some(reason) = self.physics(data.step())? {
+                return Ok(Some(reason));
+            }
+        }
+        Ok(None)
     }
 
     /// Counts the step and decides termination and truncation; a goal reached on the last

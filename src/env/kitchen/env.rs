@@ -259,13 +259,7 @@ impl Env for KitchenEnv {
                 .clamp(clo, chi);
             self.scene.data.ctrl_mut()[i] = target;
         }
-        let mut physics = None;
-        for _ in 0..FRAME_SKIP {
-            physics = self.clock.physics(self.scene.data.step())?;
-            if physics.is_some() {
-                break;
-            }
-        }
+        let physics = self.clock.substeps(FRAME_SKIP, &mut self.scene.data)?;
         if physics.is_none()
             && self
                 .scene

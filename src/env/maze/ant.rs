@@ -283,13 +283,7 @@ impl Env for AntMazeEnv {
         for (u, a) in self.data.ctrl_mut().iter_mut().zip(action) {
             *u = a.clamp(-1.0, 1.0) * ANT_TORQUE;
         }
-        let mut physics = None;
-        for _ in 0..ANT_FRAME_SKIP {
-            physics = self.clock.physics(self.data.step())?;
-            if physics.is_some() {
-                break;
-            }
-        }
+        let physics = self.clock.substeps(ANT_FRAME_SKIP, &mut self.data)?;
         let distance = self.xy_distance();
         let success = distance <= self.task.success_radius;
         let outcome = self
