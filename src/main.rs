@@ -10,7 +10,8 @@ use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
 use simpl::env::maze::GoalSet;
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
-use simpl::experiment::skills::evaluate_skills;
+use simpl::experiment::preset::DatasetKind;
+use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
 use simpl::experiment::target::{EnvKind, Method, TargetConfig, run_target};
 use simpl::experiment::{ExpertStage, Preset, run_expert_stage, run_pipeline};
 use simpl::nn::{Backend, DevicePreference, select_device};
@@ -213,8 +214,19 @@ fn run_skills(command: SkillsCommand) -> Result<()> {
             let preset = Preset::load(&preset)?;
             let device = select_device(device, preset.skills.threads)?;
             let frozen = FrozenSkills::load(&skills, device)?;
-            let results = evaluate_skills(&frozen, &preset.skill_eval, preset.seed, &out)?;
-            print_eval(&results);
+            if preset.dataset == DatasetKind::Kitchen {
+                let (_, md) = evaluate_kitchen_skills(
+                    &frozen,
+                    preset.skill_eval.episodes,
+                    280,
+                    preset.seed,
+                    &out,
+                )?;
+                println!("{md}");
+            } else {
+                let results = evaluate_skills(&frozen, &preset.skill_eval, preset.seed, &out)?;
+                print_eval(&results);
+            }
         }
     }
     Ok(())
