@@ -13,23 +13,33 @@ use simpl::planner::kitchen::{KitchenTeleop, TeleopStyle};
 fn probe_single_subtasks() {
     let source = KitchenSource::new(KitchenDataConfig::default()).unwrap();
     let only: Option<usize> = std::env::var("PROBE").ok().and_then(|s| s.parse().ok());
+    let seeds: u64 = std::env::var("PROBE_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(4);
     for s in Subtask::ALL {
         if only.is_some_and(|o| o != s as usize) {
             continue;
         }
         let mut ok = 0;
-        for seed in 0..4u64 {
+        for seed in 0..seeds {
+            // PROBE_FIRST=k: do subtask k first, to probe `s` from where k leaves the arm.
+            let order: Vec<Subtask> = std::env::var("PROBE_FIRST")
+                .ok()
+                .and_then(|f| f.parse::<usize>().ok())
+                .map(|f| vec![Subtask::ALL[f], s])
+                .unwrap_or_else(|| vec![s]);
             let mut env = KitchenEnv::new(
-                KitchenTask(vec![s]),
+                KitchenTask(order.clone()),
                 KitchenConfig {
-                    horizon: 300,
+                    horizon: 450,
                     ..KitchenConfig::default()
                 },
             )
             .unwrap();
             let mut teleop = KitchenTeleop::new(
                 source.ik(),
-                vec![s],
+                order.clone(),
                 TeleopStyle::default(),
                 simpl::rng::stream(seed, "probe", 0),
             );
@@ -52,8 +62,43 @@ fn probe_single_subtasks() {
                     done = true;
                     break;
                 }
+                if st.truncated {
+                    break;
+                }
                 if std::env::var("TRACE").is_ok() {
                     let q = env.scene().qpos();
+                    let data = &env.scene().data;
+                    let model = data.model();
+                    let name = |g: usize| {
+                        model
+                            .name(simpl::mujoco::ObjKind::Geom, g)
+                            .unwrap_or_default()
+                    };
+                    let contacts: Vec<String> = data
+                        .contacts()
+                        .filter(|c| {
+                            name(c.geom1).starts_with("panda") || name(c.geom2).starts_with("panda")
+                        })
+                        .map(|c| format!("{}-{}", name(c.geom1), name(c.geom2)))
+                        .collect();
+                    let site = env.scene().approach_site(s);
+                    let ee = env.scene().end_effector();
+                    let d = ((site[0] - ee[0]).powi(2)
+                        + (site[1] - ee[1]).powi(2)
+                        + (site[2] - ee[2]).powi(2))
+                    .sqrt();
+                    let jerr: Vec<f64> = plan
+                        .iter()
+                        .zip(q)
+                        .map(|(a, b)| ((a - b) * 100.0).round() / 100.0)
+                        .collect();
+                    println!(
+                        "  t{steps} d {d:.3} q {:?} jerr {jerr:?} c {contacts:?}",
+                        q[..9]
+                            .iter()
+                            .map(|v| (v * 100.0).round() / 100.0)
+                            .collect::<Vec<_>>()
+                    );
                     let idx = s.qpos_indices();
                     println!(
                         "  t{steps} err {err:.3} sub{} ee {:?} obj {:?} a {:?}",
@@ -80,7 +125,7 @@ fn probe_single_subtasks() {
                     .collect::<Vec<_>>()
             );
         }
-        println!("== {} {ok}/4", s.name());
+        println!("== {} {ok}/{seeds}", s.name());
     }
 }
 
@@ -180,4 +225,31 @@ fn measure() {
     let s = generate_kitchen(std::path::Path::new(&dir), config, None).unwrap();
     println!("{}", serde_json::to_string_pretty(&s).unwrap());
     println!("seconds {:.1}", s.seconds);
+}
+
+/// Rollout probe for tuning: `PROBE_INDICES=n cargo test --release --test kitchen_data --
+/// --ignored probe_rollouts --nocapture` prints each attempt's outcome (first attempt at
+/// each index), to see where and why whole trajectories fail.
+#[test]
+#[ignore]
+fn probe_rollouts() {
+    let n: u64 = std::env::var("PROBE_INDICES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let source = KitchenSource::new(KitchenDataConfig::default()).unwrap();
+    for index in 0..n {
+        let r = source.rollout(index, 0).unwrap();
+        let done: Vec<String> = r
+            .episode
+            .meta
+            .subtask_completions
+            .iter()
+            .map(|(s, t)| format!("{s}@{t}"))
+            .collect();
+        println!(
+            "{index:>3} {:<48} steps {:>3} {:?} {}",
+            r.episode.meta.task, r.outcome.steps, done, r.outcome.reason
+        );
+    }
 }

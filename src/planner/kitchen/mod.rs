@@ -1,0 +1,393 @@
+//! Teleop-style kitchen scripts: per subtask, task-space waypoints for the end effector
+//! (approach, engage, move along the object's path, release, retreat), timed with
+//! minimum-jerk profiles and perturbed the way a human operator varies: per-trajectory speed,
+//! randomised grasp offsets and approach directions, short pauses, occasional overshoot and
+//! correction, and band-limited tremor. The differential IK turns each step's desired pose
+//! into a joint-velocity plan, and the plan into D4RL velocity actions.
+
+mod contact;
+mod doors;
+mod kettle;
+mod motion;
+
+use std::f64::consts::TAU;
+
+use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+
+use super::ik::{DiffIk, IkError, IkStep};
+use crate::env::kitchen::{ACTION_SCALE, CONTROL_DT, KitchenScene, ROBOT_DOFS, Subtask};
+use crate::mujoco::ObjKind;
+use crate::rng::Rng;
+use motion::{Builder, Move, Path, Wrist};
+
+const ARM: usize = 7;
+const OPEN: f64 = 0.04;
+/// A door move counts as finished once its door is within this of the nominal end (rad).
+const DOOR_TOLERANCE: f64 = 0.08;
+/// Most steps one move waits for the arm before the script goes on regardless.
+const MAX_WAIT: usize = 8;
+/// Wrist-roll room kept from joint 7's limits when a script plans a roll (rad).
+const WRIST_MARGIN: f64 = 0.15;
+
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error(transparent)]
+    Ik(#[from] IkError),
+    #[error("kitchen model lacks {0}")]
+    Model(String),
+}
+
+/// How the simulated operator varies; every range is sampled per trajectory or per move.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TeleopStyle {
+    /// Per-trajectory speed factor range (multiplies the nominal speeds).
+    pub speed: [f64; 2],
+    /// Nominal mean end-effector speed of a free move (m/s) and rotation speed (rad/s).
+    pub linear_speed: f64,
+    pub angular_speed: f64,
+    /// Tremor amplitude per axis (m), from a few sinusoids in `tremor_band` (Hz).
+    pub tremor: f64,
+    pub tremor_band: [f64; 2],
+    /// Probability of an overshoot-and-correct on an approach, and its size (m).
+    pub correction_probability: f64,
+    pub correction_size: f64,
+    /// Longest pause (steps) after engaging, releasing and between subtasks.
+    pub max_pause: usize,
+    /// Fraction of the servo tracking error added back to the command: the servos lag and
+    /// sag under gravity, and an operator watching the arm compensates.
+    pub lag_compensation: f64,
+    /// Integral gain (per step) on the real end effector's position error, and the largest
+    /// correction it may build up (m): removes the steady gravity sag a joint-space plan
+    /// cannot see, as an operator's eye does.
+    pub integral_gain: f64,
+    pub integral_limit: f64,
+    /// Fraction of the Panda velocity limits the plan may use (an operator is not a robot
+    /// at full speed; the env's action scale is also only 2 rad/s).
+    pub velocity_fraction: f64,
+    /// Largest joint lag (rad) of the real arm behind the plan, in a careful move (engaging,
+    /// carrying, pulling a door), before the operator waits: the script's clock stops until
+    /// the arm catches up, so the hand reaches the handle where the plan thinks it is and a
+    /// servo lagging under load does not pull the plan off it. Free moves lag more,
+    /// harmlessly, and are not held; their lag is waited out when the next careful move
+    /// begins.
+    pub wait_lag: f64,
+}
+
+impl Default for TeleopStyle {
+    fn default() -> Self {
+        TeleopStyle {
+            speed: [0.8, 1.25],
+            linear_speed: 0.25,
+            angular_speed: 0.9,
+            tremor: 0.0015,
+            tremor_band: [0.7, 3.0],
+            correction_probability: 0.3,
+            correction_size: 0.02,
+            max_pause: 3,
+            lag_compensation: 0.3,
+            integral_gain: 0.3,
+            integral_limit: 0.06,
+            velocity_fraction: 0.7,
+            wait_lag: 0.2,
+        }
+    }
+}
+
+/// Where the objects are now (sites, hinge anchors, door orientations).
+struct Geometry<'a> {
+    scene: &'a KitchenScene,
+}
+
+impl Geometry<'_> {
+    fn site(&self, s: Subtask) -> Vector3<f64> {
+        Vector3::from(self.scene.approach_site(s))
+    }
+    fn qpos(&self, index: usize) -> f64 {
+        self.scene.qpos()[index]
+    }
+    fn body(&self, name: &str) -> Result<(Vector3<f64>, UnitQuaternion<f64>), PlanError> {
+        let id = self
+            .scene
+            .data
+            .model()
+            .id(ObjKind::Body, name)
+            .map_err(|_| PlanError::Model(format!("body {name}")))?;
+        let [w, x, y, z] = self.scene.data.xquat()[id];
+        Ok((
+            Vector3::from(self.scene.data.xpos()[id]),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+        ))
+    }
+}
+
+/// The waypoints of one stage of a subtask from the current pose; returns whether another
+/// stage follows (planned from the state the arm and the object are in when this one ends).
+fn subtask_script(
+    subtask: Subtask,
+    stage: usize,
+    geo: &Geometry,
+    b: &mut Builder,
+) -> Result<bool, PlanError> {
+    match subtask {
+        Subtask::BottomBurner | Subtask::TopBurner => contact::knob(subtask, geo, b),
+        Subtask::LightSwitch => contact::light_switch(geo, b)?,
+        Subtask::SlideCabinet => contact::slide(geo, b),
+        Subtask::HingeCabinet => return doors::hinge(stage, geo, b),
+        Subtask::Microwave => doors::microwave(geo, b)?,
+        Subtask::Kettle => kettle::kettle(geo, b)?,
+    }
+    Ok(false)
+}
+
+/// One step of the teleop: the env action and the IK step that produced it.
+#[derive(Debug, Clone)]
+pub struct TeleopStep {
+    pub action: [f64; ROBOT_DOFS],
+    pub ik: IkStep,
+    /// Index (in the order) of the subtask being worked on.
+    pub subtask: usize,
+    /// True on the last step of that subtask's script.
+    pub script_end: bool,
+}
+
+/// A simulated operator working through an order of subtasks.
+pub struct KitchenTeleop<'a> {
+    ik: &'a DiffIk,
+    style: TeleopStyle,
+    order: Vec<Subtask>,
+    rng: Rng,
+    speed: f64,
+    tremor: Vec<[f64; 3]>,
+    plan: Option<[f64; ARM]>,
+    posture: [f64; ARM],
+    moves: Vec<Move>,
+    move_index: usize,
+    move_step: usize,
+    /// Steps the current move has been held at its end waiting on its door.
+    held: usize,
+    /// Steps the current move has waited for the arm to catch up with the plan.
+    waited: usize,
+    subtask: usize,
+    /// Stage of the current subtask's script, and whether another stage follows it.
+    stage: usize,
+    more_stages: bool,
+    clock: usize,
+    last_target: Option<Vector3<f64>>,
+    correction: Vector3<f64>,
+}
+
+impl<'a> KitchenTeleop<'a> {
+    pub fn new(ik: &'a DiffIk, order: Vec<Subtask>, style: TeleopStyle, mut rng: Rng) -> Self {
+        let speed = rng.random_range(style.speed[0]..=style.speed[1]);
+        // Per axis, three sinusoids: (frequency, phase, amplitude) rows.
+        let tremor = (0..9)
+            .map(|_| {
+                [
+                    rng.random_range(style.tremor_band[0]..=style.tremor_band[1]),
+                    rng.random_range(0.0..TAU),
+                    style.tremor * rng.random_range(0.3..1.0) / 3f64.sqrt(),
+                ]
+            })
+            .collect();
+        KitchenTeleop {
+            ik,
+            style,
+            order,
+            rng,
+            speed,
+            tremor,
+            plan: None,
+            posture: [0.0; ARM],
+            moves: Vec::new(),
+            move_index: 0,
+            move_step: 0,
+            held: 0,
+            waited: 0,
+            subtask: 0,
+            stage: 0,
+            more_stages: false,
+            clock: 0,
+            last_target: None,
+            correction: Vector3::zeros(),
+        }
+    }
+
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+
+    fn tremor_at(&self, t: f64) -> Vector3<f64> {
+        let mut v = Vector3::zeros();
+        for (k, [f, phase, a]) in self.tremor.iter().enumerate() {
+            v[k / 3] += a * (TAU * f * t + phase).sin();
+        }
+        v
+    }
+
+    fn build_script(
+        &mut self,
+        scene: &KitchenScene,
+        pose: (Vector3<f64>, UnitQuaternion<f64>),
+    ) -> Result<(), PlanError> {
+        let style = self.style.clone();
+        let q = self.plan.unwrap_or(self.posture);
+        let wrist = q[ARM - 1];
+        let home = self.ik.chain.fk_world(&self.posture);
+        let mut b = Builder {
+            moves: Vec::new(),
+            pos: pose.0,
+            rot: pose.1,
+            gripper: self.moves.last().map_or(OPEN, |m| m.gripper),
+            speed: self.speed,
+            style: &style,
+            rng: &mut self.rng,
+            q,
+            home: (self.posture, home.translation.vector, home.rotation),
+            wrist: Wrist {
+                q: wrist,
+                lower: self.ik.bounds[ARM - 1].lower + WRIST_MARGIN,
+                upper: self.ik.bounds[ARM - 1].upper - WRIST_MARGIN,
+            },
+        };
+        if self.subtask > 0 && self.stage == 0 {
+            b.random_pause(0);
+        }
+        self.more_stages = subtask_script(
+            self.order[self.subtask],
+            self.stage,
+            &Geometry { scene },
+            &mut b,
+        )?;
+        self.moves = b.moves;
+        self.move_index = 0;
+        self.move_step = 0;
+        self.held = 0;
+        Ok(())
+    }
+
+    /// The next action, or `None` once every subtask's script has run.
+    pub fn act(
+        &mut self,
+        scene: &KitchenScene,
+        observed: &[f64],
+    ) -> Result<Option<TeleopStep>, PlanError> {
+        let q_plan = *self.plan.get_or_insert_with(|| {
+            let mut q = [0.0; ARM];
+            q.copy_from_slice(&scene.robot_qpos()[..ARM]);
+            q
+        });
+        if self.clock == 0 {
+            self.posture = q_plan;
+        }
+        if self.subtask >= self.order.len() {
+            return Ok(None);
+        }
+        if self.moves.is_empty() {
+            let pose = self.ik.chain.fk_world(&q_plan);
+            self.build_script(scene, (pose.translation.vector, pose.rotation))?;
+        }
+        let m = &self.moves[self.move_index];
+        let tau = (self.move_step + 1) as f64 / m.steps as f64;
+        let (pos, rot, posture) = match &m.path {
+            Path::Joint { from, to, .. } => {
+                let s = motion::min_jerk(tau);
+                let mut q = [0.0; ARM];
+                for i in 0..ARM {
+                    q[i] = from[i] + (to[i] - from[i]) * s;
+                }
+                let pose = self.ik.chain.fk_world(&q);
+                (pose.translation.vector, pose.rotation, q)
+            }
+            _ => {
+                let (p, r) = m.at(tau, scene.qpos());
+                (p, r, self.posture)
+            }
+        };
+        let gripper = m.gripper;
+        if let Some(last) = self.last_target {
+            let error = last - Vector3::from(scene.end_effector());
+            self.correction += error * self.style.integral_gain;
+            let n = self.correction.norm();
+            if n > self.style.integral_limit {
+                self.correction *= self.style.integral_limit / n;
+            }
+        }
+        let target = pos + self.tremor_at((self.clock + 1) as f64 * CONTROL_DT);
+        self.last_target = Some(target);
+        let target = target + self.correction;
+        let now = self.ik.chain.fk_world(&q_plan);
+        let lin = (target - now.translation.vector) / CONTROL_DT;
+        let ang = (rot * now.rotation.inverse()).scaled_axis() / CONTROL_DT;
+        let twist = Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z);
+        let step = self.ik.solve(
+            &q_plan,
+            &twist,
+            CONTROL_DT,
+            Some(&posture),
+            self.style.velocity_fraction,
+        )?;
+        let next = step.q_next();
+        let mut action = [0.0; ROBOT_DOFS];
+        let c = self.style.lag_compensation;
+        for i in 0..ARM {
+            let cmd = next[i] + c * (q_plan[i] - observed[i]);
+            action[i] = ((cmd - observed[i]) / (ACTION_SCALE * CONTROL_DT)).clamp(-1.0, 1.0);
+        }
+        for (i, a) in action.iter_mut().enumerate().skip(ARM) {
+            *a = ((gripper - observed[i]) / (ACTION_SCALE * CONTROL_DT)).clamp(-1.0, 1.0);
+        }
+        let mut planned = [0.0; ARM];
+        planned.copy_from_slice(&next);
+        self.plan = Some(planned);
+        self.clock += 1;
+        let subtask = self.subtask;
+        let mut script_end = false;
+        let current = &self.moves[self.move_index];
+        let lag = (0..ARM)
+            .map(|i| (q_plan[i] - observed[i]).abs())
+            .fold(0.0, f64::max);
+        if current.patient && lag > self.style.wait_lag && self.waited < MAX_WAIT {
+            self.waited += 1;
+        } else if self.move_step + 1 >= current.steps
+            && self.held < current.settle
+            && current.door_lags(scene.qpos(), DOOR_TOLERANCE)
+        {
+            // The door is behind: keep pulling at the end of the arc a little longer.
+            self.held += 1;
+        } else {
+            self.move_step += 1;
+        }
+        if self.move_step >= self.moves[self.move_index].steps {
+            self.move_step = 0;
+            self.held = 0;
+            self.waited = 0;
+            self.move_index += 1;
+            if self.move_index >= self.moves.len() {
+                // Keep the last move so the next script starts with its gripper state.
+                let last = self.moves.pop();
+                self.moves.clear();
+                if self.more_stages {
+                    self.stage += 1;
+                } else {
+                    script_end = true;
+                    self.subtask += 1;
+                    self.stage = 0;
+                }
+                if self.subtask < self.order.len() {
+                    let pose = self.ik.chain.fk_world(&planned);
+                    self.moves.extend(last);
+                    self.build_script(scene, (pose.translation.vector, pose.rotation))?;
+                }
+            }
+        }
+        Ok(Some(TeleopStep {
+            action,
+            ik: step,
+            subtask,
+            script_end,
+        }))
+    }
+}
