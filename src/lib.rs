@@ -1,7 +1,9 @@
 //! simpl: Skill-based Meta-Reinforcement Learning (SiMPL) on full MuJoCo physics.
 //!
-//! Layers, each importing only those before it: `mujoco` (the one unsafe boundary) →
-//! `env` → `planner` → `experiment`.
+//! Layers, each importing only those before it: `mujoco` (the FFI boundary, the one module
+//! allowed `unsafe_code`) → `env` → `planner` → `data` → `nn` → `skill` → `rl` → `rollout` →
+//! `experiment`.
+#![deny(unsafe_code)]
 
 pub mod data;
 pub mod env;

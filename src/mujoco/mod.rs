@@ -3,6 +3,7 @@
 //! A `Model` is compiled once and shared read-only (`Arc<Model>`); each worker owns a `Data`.
 //! MuJoCo's error hook unwinds back into Rust (see `error`), so the engine never calls
 //! `exit()`, and every step checks the warning counters.
+#![allow(unsafe_code)]
 
 mod data;
 mod error;
