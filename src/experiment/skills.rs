@@ -28,6 +28,13 @@ pub enum SkillEvalError {
     },
 }
 
+/// The three ways of choosing skills (or actions) the evaluation compares.
+const ARMS: [Arm; 3] = [Arm::Prior, Arm::StandardNormal, Arm::RandomActions];
+
+fn write(path: PathBuf, text: &str) -> Result<(), SkillEvalError> {
+    std::fs::write(&path, text).map_err(|source| SkillEvalError::Io { path, source })
+}
+
 /// Runs prior, N(0, I) and random-action rollouts and writes `eval.json`, `eval.md` and one
 /// visitation map per arm into `out`.
 pub fn evaluate_skills(
@@ -36,15 +43,11 @@ pub fn evaluate_skills(
     seed: u64,
     out: &Path,
 ) -> Result<Vec<ArmResult>, SkillEvalError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| SkillEvalError::Io {
-            path: path.clone(),
-            source,
-        }
-    };
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let arms = [Arm::Prior, Arm::StandardNormal, Arm::RandomActions]
+    std::fs::create_dir_all(out).map_err(|source| SkillEvalError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let arms = ARMS
         .into_iter()
         .map(|arm| maze_arm(Some(skills), arm, config, seed))
         .collect::<Result<Vec<_>, _>>()?;
@@ -60,9 +63,8 @@ pub fn evaluate_skills(
         )?;
     }
     let json = serde_json::to_string_pretty(&arms).expect("results serialise");
-    std::fs::write(out.join("eval.json"), json).map_err(io(&out.join("eval.json")))?;
-    std::fs::write(out.join("eval.md"), eval_markdown(&arms, config))
-        .map_err(io(&out.join("eval.md")))?;
+    write(out.join("eval.json"), &json)?;
+    write(out.join("eval.md"), &eval_markdown(&arms, config))?;
     Ok(arms)
 }
 
@@ -175,15 +177,11 @@ pub fn evaluate_kitchen_skills(
     seed: u64,
     out: &Path,
 ) -> Result<(Vec<KitchenArmResult>, String), SkillEvalError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| SkillEvalError::Io {
-            path: path.clone(),
-            source,
-        }
-    };
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let arms = [Arm::Prior, Arm::StandardNormal, Arm::RandomActions]
+    std::fs::create_dir_all(out).map_err(|source| SkillEvalError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let arms = ARMS
         .into_iter()
         .map(|arm| kitchen_arm(skills, arm, episodes, horizon, seed))
         .collect::<Result<Vec<_>, _>>()?;
@@ -198,11 +196,10 @@ pub fn evaluate_kitchen_skills(
         )
         .expect("String write");
     }
-    std::fs::write(
+    write(
         out.join("eval-kitchen.json"),
-        serde_json::to_string_pretty(&arms).expect("serialises"),
-    )
-    .map_err(io(&out.join("eval-kitchen.json")))?;
-    std::fs::write(out.join("eval.md"), &md).map_err(io(&out.join("eval.md")))?;
+        &serde_json::to_string_pretty(&arms).expect("serialises"),
+    )?;
+    write(out.join("eval.md"), &md)?;
     Ok((arms, md))
 }
