@@ -8,6 +8,7 @@
 pub mod data;
 pub mod env;
 pub mod experiment;
+pub mod meta;
 pub mod mujoco;
 pub mod nn;
 pub mod planner;

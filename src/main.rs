@@ -12,7 +12,9 @@ use simpl::env::maze::GoalSet;
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
 use simpl::experiment::preset::DatasetKind;
 use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
-use simpl::experiment::target::{EnvKind, Method, TargetConfig, run_target};
+use simpl::experiment::target::{
+    Artefacts, EnvKind, Method, TargetConfig, run_target, run_target_with,
+};
 use simpl::experiment::{ExpertStage, Preset, run_expert_stage, run_pipeline};
 use simpl::nn::{Backend, DevicePreference, select_device};
 use simpl::skill::{FrozenSkills, train_skills};
@@ -100,6 +102,49 @@ enum Command {
         /// Low-level horizon (0: the task's).
         #[arg(long, default_value_t = 0)]
         horizon: usize,
+        #[arg(long, default_value = "auto")]
+        device: DevicePreference,
+    },
+    /// Phase 2: SiMPL meta-training on the training tasks (resumes from `--out`'s checkpoint).
+    MetaTrain {
+        /// A preset whose `[meta]` table to use (name in presets/ or a TOML path).
+        #[arg(long, default_value = "maze-quick")]
+        preset: String,
+        /// The phase-1 skills artefact.
+        #[arg(long)]
+        skills: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Overrides the preset's epochs.
+        #[arg(long)]
+        epochs: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value = "auto")]
+        device: DevicePreference,
+    },
+    /// Phase 3: SiMPL on one target task: conditioning episodes, then fine-tuning.
+    Adapt {
+        #[arg(long, default_value = "maze")]
+        env: EnvKind,
+        /// Index into the SiMPL target list.
+        #[arg(long, default_value_t = 0)]
+        task: usize,
+        /// The phase-1 skills artefact.
+        #[arg(long)]
+        skills: PathBuf,
+        /// The phase-2 artefact (`meta.safetensors`).
+        #[arg(long)]
+        meta: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Total episodes, the conditioning episodes included.
+        #[arg(long)]
+        episodes: Option<usize>,
+        #[arg(long, default_value_t = 20)]
+        conditioning: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         #[arg(long, default_value = "auto")]
         device: DevicePreference,
     },
@@ -487,6 +532,67 @@ fn main() -> Result<()> {
                 rows.len(),
                 start.elapsed().as_secs_f64(),
                 last.len(),
+                100.0 * rate,
+                out.display()
+            );
+        }
+        Command::MetaTrain {
+            preset,
+            skills,
+            out,
+            epochs,
+            seed,
+            device,
+        } => {
+            let device = select_device(device, 0)?;
+            let mut config = Preset::load(&preset)?.meta;
+            if let Some(n) = epochs {
+                config.epochs = n;
+            }
+            let r = simpl::meta::run_meta(&out, &config, &skills, seed, device, None)?;
+            let last = r.rows.last();
+            println!(
+                "{} epochs ({} warm-up episodes) in {:.0} s; last posterior-episode return {:.2} → {}",
+                r.rows.len(),
+                r.warmup_episodes,
+                r.seconds,
+                last.map_or(f64::NAN, |l| l.post_return),
+                r.artefact.display()
+            );
+        }
+        Command::Adapt {
+            env,
+            task,
+            skills,
+            meta,
+            out,
+            episodes,
+            conditioning,
+            seed,
+            device,
+        } => {
+            let device = select_device(device, 0)?;
+            let mut config = TargetConfig {
+                task,
+                seed,
+                conditioning_episodes: conditioning,
+                ..TargetConfig::paper(Method::Simpl, env)
+            };
+            if let Some(n) = episodes {
+                config.episodes = n;
+            }
+            let artefacts = Artefacts {
+                skills: Some(&skills),
+                meta: Some(&meta),
+            };
+            let rows = run_target_with(&out, &config, artefacts, device, None)?;
+            let tuned: Vec<_> = rows.iter().filter(|r| !r.conditioning).collect();
+            let rate =
+                tuned.iter().filter(|r| r.success).count() as f64 / tuned.len().max(1) as f64;
+            println!(
+                "{} episodes ({} conditioning); success over the fine-tuning episodes {:.0}% → {}",
+                rows.len(),
+                rows.len() - tuned.len(),
                 100.0 * rate,
                 out.display()
             );

@@ -1,12 +1,10 @@
 //! RL over skills: SAC learns, prior-regularised SAC respects α, hierarchical bookkeeping,
 //! and resumable target-task runs.
 
-use std::path::Path;
 use std::rc::Rc;
 use std::sync::Arc;
 
-use simpl::data::maze::{MazeDataConfig, MazeSource};
-use simpl::data::{Dataset, Target, generate};
+use simpl::data::Dataset;
 use simpl::env::maze::{Layout, MazeTask, PointMazeEnv, Reward};
 use simpl::env::toy::PointLine;
 use simpl::env::{BoxSpace, Env, EnvError, Info, Step};
@@ -16,6 +14,9 @@ use simpl::rl::{PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig};
 use simpl::rollout::{flat_episode, hierarchical_episodes};
 use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, export_artefact, train_skills};
 use tch::{Device, Tensor};
+
+mod common;
+use common::maze_skills;
 
 fn rng(i: u64) -> simpl::rng::Rng {
     simpl::rng::stream(11, "rl-test", i)
@@ -71,45 +72,6 @@ fn sac_solves_the_one_dimensional_point() {
         "final distance {final_distance}; returns {early:.2} → {late:.2}"
     );
     assert!(late > early, "returns {early:.2} → {late:.2}");
-}
-
-fn maze_skills(dir: &Path) -> Rc<FrozenSkills> {
-    let data = dir.join("data");
-    let source = MazeSource::new(MazeDataConfig {
-        seed: 2,
-        transitions: 10_000,
-        ..MazeDataConfig::default()
-    })
-    .unwrap();
-    generate(
-        &data,
-        &source,
-        Target {
-            transitions: Some(10_000),
-            episodes: None,
-            shard_size: 32,
-            max_indices: 10_000,
-        },
-    )
-    .unwrap();
-    let d = Dataset::load(&data).unwrap();
-    let config = SkillConfig {
-        lstm_embed: 32,
-        lstm_hidden: 32,
-        encoder_out: 32,
-        hidden: 64,
-        decoder_layers: 3,
-        prior_layers: 3,
-        batch: 64,
-        steps: 300,
-        validation_fraction: 0.2,
-        validate_every: 100,
-        checkpoint_every: 300,
-        threads: 1,
-        ..SkillConfig::default()
-    };
-    train_skills(&dir.join("skills"), &d, &config, 0, Device::Cpu, None).unwrap();
-    Rc::new(FrozenSkills::load(&dir.join("skills/skills.safetensors"), Device::Cpu).unwrap())
 }
 
 /// Episodes of prior-regularised SAC on the maze near the start; returns per-episode returns
@@ -444,4 +406,59 @@ fn spirl_and_sac_run_on_a_kitchen_target_task() {
             "{method:?} updated after its first episode"
         );
     }
+
+    // SiMPL on the kitchen: one meta-training epoch on two training tasks, then one
+    // conditioning episode and one fine-tuning episode on the target task.
+    use simpl::env::kitchen::{KitchenConfig, KitchenEnv, TaskList};
+    use simpl::meta::{MetaConfig, SimplConfig, meta_train};
+    let kc = KitchenConfig {
+        horizon: 40,
+        ..KitchenConfig::default()
+    };
+    let mut envs: Vec<KitchenEnv> = TaskList::Train.tasks()[..2]
+        .iter()
+        .map(|t| KitchenEnv::new(t.clone(), kc.clone()).unwrap())
+        .collect();
+    let meta = MetaConfig {
+        epochs: 1,
+        enc_buffer: 64,
+        buffer: 64,
+        reuse_rate: 8.0,
+        threads: 1,
+        simpl: SimplConfig {
+            hidden: vec![32],
+            batch: 8,
+            n_prior_batch: 1,
+            n_post_batch: 2,
+            post_context: 8,
+            ..SimplConfig::kitchen()
+        },
+        ..MetaConfig::paper(EnvKind::Kitchen)
+    };
+    let skills = Rc::new(FrozenSkills::load(&report.artefact, Device::Cpu).unwrap());
+    let m = meta_train(&dir.path().join("meta"), &mut envs, skills, &meta, 0, None).unwrap();
+    assert_eq!(m.rows.len(), 1);
+    assert!(m.rows[0].gradient_steps >= 1 && m.rows[0].transitions == 2 * 2 * 4);
+    let mut config = TargetConfig {
+        task: 5,
+        episodes: 2,
+        horizon: 60,
+        conditioning_episodes: 1,
+        ..TargetConfig::paper(Method::Simpl, EnvKind::Kitchen)
+    };
+    config.prior_sac.batch = 4;
+    let artefacts = simpl::experiment::target::Artefacts {
+        skills: Some(&report.artefact),
+        meta: Some(&m.artefact),
+    };
+    let rows = simpl::experiment::target::run_target_with(
+        &dir.path().join("simpl"),
+        &config,
+        artefacts,
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    assert!(rows[0].conditioning && !rows[1].conditioning);
+    assert!(rows[1].updates > 0 && rows[1].buffer == 6);
 }

@@ -37,6 +37,21 @@
   carcasses are single boxes, the walls and the floor plane are visual only (a floor tile catches
   a dropped kettle), and visual geoms are few. Narrow-phase pairs per step at the init pose:
   119 in the first draft -> 3 (kettle box vs two oven-top tiles and one counter tile).
+  The broad phase ignores the bitmasks: it reports every overlapping body pair (~52 a step in the
+  benchmark, e.g. doors vs their carcasses, knobs vs the hood, arm links vs each other), and each
+  geom pair of those costs a call before the bitmask rejects it. excludes.xml lists every body pair
+  that has no bitmask-compatible geom pair, so those are skipped before the geom loop (no contact
+  changes). Measured per mj_step over the benchmark loop (callgrind, MuJoCo 2.2.2): collision
+  136k -> 118k instructions, mj_step 381k -> 352k (-7.7%) with the excludes, the split sink and
+  the flattened static frames `counters` / `ovenroot` (counters.xml, oven.xml) and the unlimited
+  burner / light slides (oven.xml, lightswitch.xml); constraint rows 39.4 -> 34.4 per step,
+  contacts unchanged (3.70). What is left in collision is mostly the broad phase itself (~75k:
+  two qsorts and an eigen-decomposition per step, set by the collidable body count) and the
+  kettle box-box and hand capsule-box narrow phase.
+  Tried and rejected (measured slower): static geoms on the world body (the world pairs with every
+  body), merging the tiles of the oven top or of the counter into one body each, one floor+far
+  counter body, collision="predefined" with explicit pairs (757 compatible geom pairs, ~550 after a
+  reach analysis; ~165 instructions a pair), the CG and PGS solvers.
 -->
 <mujoco model="simpl_franka_kitchen">
   <!-- §1.2: angle radian, inertiafromgeom auto, inertiagrouprange 3 5 (collision groups carry the
@@ -150,6 +165,8 @@
   <include file="objects/kettle.xml"/>
   <include file="objects/counters.xml"/>
   <include file="objects/walls.xml"/>
+  <!-- Body pairs that cannot collide under the bitmasks above, skipped before the geom loop. -->
+  <include file="excludes.xml"/>
 
   <!-- §1.6 "Initial state": the D4RL/gymnasium init_qpos (30 values, qvel 0). The kettle quaternion
        is unnormalised (w = 1.00618764) exactly as given; MuJoCo normalises quaternions on use.

@@ -81,6 +81,16 @@ pub enum EnvError {
 }
 
 /// A gymnasium-style environment.
+/// The environment families a run can learn on (the SiMPL point maze or the kitchen).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum EnvKind {
+    Maze,
+    Kitchen,
+}
+
 pub trait Env: Send {
     fn observation_space(&self) -> &BoxSpace;
     fn action_space(&self) -> &BoxSpace;

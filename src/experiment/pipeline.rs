@@ -11,11 +11,17 @@ use super::preset::DatasetKind;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
+use super::target::Artefacts;
 use super::target::Method;
-use super::targets::{PAPER_MAZE_SAC, PAPER_MAZE_SPIRL, run_targets, write_curves};
+use super::target::EnvKind;
+use super::targets::{
+    PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL, PAPER_KITCHEN_SPIRL, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL,
+    PAPER_MAZE_SPIRL, run_targets, write_curves,
+};
 use crate::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use crate::data::maze::{MazeDataConfig, MazeSource};
 use crate::data::{Dataset, Target, generate};
+use crate::meta::{MetaConfig, MetaReport, run_meta};
 use crate::skill::{FrozenSkills, train_skills};
 
 #[derive(Debug, thiserror::Error)]
@@ -40,12 +46,70 @@ pub enum PipelineError {
     Target(#[from] super::target::TargetError),
     #[error(transparent)]
     Curves(#[from] super::targets::CurveError),
+    #[error("meta-training stage: {0}")]
+    Meta(#[from] crate::meta::MetaError),
     #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
+}
+
+/// The phase-2 section of the report: returns over the epochs, coefficients, wall time.
+fn meta_markdown(r: &MetaReport, config: &MetaConfig) -> String {
+    let mut md = String::from("## Meta-training (phase 2)\n\n");
+    let (Some(first), Some(last)) = (r.rows.first(), r.rows.last()) else {
+        md.push_str("No epochs ran.\n");
+        return md;
+    };
+    let window = |rows: &[crate::meta::MetaRow]| {
+        rows.iter().map(|x| x.post_success).sum::<f64>() / rows.len().max(1) as f64
+    };
+    let k = (r.rows.len() / 10).max(1);
+    writeln!(
+        md,
+        "{} training tasks ({:?}), {} epochs after {} warm-up episodes, {:.0} s in total{}. Posterior-episode success (mean over tasks) {:.2} over the first {k} epochs → {:.2} over the last {k}; return {:.2} → {:.2}. Coefficients at the end: encoder prior {:.3e}, encoder posterior (mean) {:.3e}, policy prior {:.3e}, policy posterior {:.3e}.\n\n![returns](meta/returns.png) ![coefficients](meta/coefficients.png)\n",
+        r.rows.first().map_or(0, |_| config_tasks(config)),
+        config.goals,
+        r.rows.len(),
+        r.warmup_episodes,
+        last.seconds,
+        r.resumed_from.map_or(String::new(), |e| format!(" (resumed at epoch {e})")),
+        window(&r.rows[..k]),
+        window(&r.rows[r.rows.len() - k..]),
+        first.post_return,
+        last.post_return,
+        last.coefficients[0],
+        last.coefficients[1],
+        last.coefficients[2],
+        last.coefficients[3],
+    )
+    .expect("String write");
+    md
+}
+
+fn config_tasks(config: &MetaConfig) -> usize {
+    match config.env {
+        EnvKind::Maze => config.goals.goals().len(),
+        EnvKind::Kitchen => crate::env::kitchen::TaskList::Train.tasks().len(),
+    }
+}
+
+/// The paper's curves for the table (algorithms.md §D, read off the published figures).
+fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]); 3] {
+    match env {
+        EnvKind::Maze => [
+            (Method::Simpl, PAPER_MAZE_SIMPL),
+            (Method::Spirl, PAPER_MAZE_SPIRL),
+            (Method::Sac, PAPER_MAZE_SAC),
+        ],
+        EnvKind::Kitchen => [
+            (Method::Simpl, PAPER_KITCHEN_SIMPL),
+            (Method::Spirl, PAPER_KITCHEN_SPIRL),
+            (Method::Sac, PAPER_KITCHEN_SAC),
+        ],
+    }
 }
 
 /// Where a preset's kitchen dataset lives.
@@ -80,7 +144,9 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
     };
     let skills_dir = run.path().join("skills");
     let targets_dir = run.path().join("targets");
+    let meta_dir = run.path().join("meta");
     let mut curves = Vec::new();
+    let mut timings = Vec::new();
     for stage in &preset.stages {
         let start = std::time::Instant::now();
         match stage {
@@ -157,11 +223,41 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                     Method::Sac
                 };
                 let skills = skills_dir.join("skills.safetensors");
+                let artefacts = Artefacts {
+                    skills: Some(&skills),
+                    meta: None,
+                };
                 curves.push(run_targets(
                     &targets_dir,
                     method,
                     &preset.target,
-                    Some(&skills),
+                    artefacts,
+                    device,
+                )?);
+            }
+            Stage::Meta => {
+                let r = run_meta(
+                    &meta_dir,
+                    &preset.meta,
+                    &skills_dir.join("skills.safetensors"),
+                    preset.seed,
+                    device,
+                    None,
+                )?;
+                report.push_str(&meta_markdown(&r, &preset.meta));
+            }
+            Stage::Simpl => {
+                let skills = skills_dir.join("skills.safetensors");
+                let meta = meta_dir.join("meta.safetensors");
+                let artefacts = Artefacts {
+                    skills: Some(&skills),
+                    meta: Some(&meta),
+                };
+                curves.push(run_targets(
+                    &targets_dir,
+                    Method::Simpl,
+                    &preset.target,
+                    artefacts,
                     device,
                 )?);
             }
@@ -190,25 +286,43 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                 );
             }
         }
-        tracing::info!(
-            "stage {stage:?} done in {:.1} s",
-            start.elapsed().as_secs_f64()
-        );
+        let seconds = start.elapsed().as_secs_f64();
+        tracing::info!("stage {stage:?} done in {seconds:.1} s");
+        timings.push((*stage, seconds));
     }
     if !curves.is_empty() {
         let marks = [0, 20, 30, 60, 100, 200];
-        let paper: [(Method, &[(usize, f64)]); 2] = [
-            (Method::Spirl, PAPER_MAZE_SPIRL),
-            (Method::Sac, PAPER_MAZE_SAC),
-        ];
+        let paper = paper_numbers(preset.target.env);
         let table = write_curves(&targets_dir, &curves, preset.target.env, &marks, &paper)?;
         writeln!(
             report,
-            "## Target tasks\n\nTasks {:?}, seeds {:?}, {} episodes each; mean ± std over runs of the per-episode success (stochastic policy, as the paper logs it).\n\n{table}\n![curves](targets/curves.png)\n",
-            preset.target.tasks, preset.target.seeds, preset.target.episodes
+            "## Target tasks\n\nTasks {:?}, seeds {:?}, {} episodes each; mean ± std over runs of the per-episode {} (stochastic policy, as the paper logs it; SiMPL's first {} episodes are its conditioning episodes).\n\n{table}\n![curves](targets/curves.png)\n",
+            preset.target.tasks,
+            preset.target.seeds,
+            preset.target.episodes,
+            if preset.target.env == EnvKind::Maze { "success" } else { "number of completed subtasks" },
+            preset.target.conditioning_episodes
         )
         .expect("String write");
+        report.push_str("| method | mean over episodes 20–60 |\n|---|---|\n");
+        for c in &curves {
+            let window: Vec<f64> = c.mean.iter().skip(20).take(41).copied().collect();
+            if window.is_empty() {
+                continue;
+            }
+            let m = window.iter().sum::<f64>() / window.len() as f64;
+            writeln!(report, "| {:?} | {m:.3} (episodes 20–{}) |", c.method, 19 + window.len())
+                .expect("String write");
+        }
+        report.push('\n');
     }
+    report.push_str(
+        "## Wall-clock time of this invocation\n\n| stage | seconds |\n|---|---|\n",
+    );
+    for (stage, seconds) in &timings {
+        writeln!(report, "| {stage:?} | {seconds:.0} |").expect("String write");
+    }
+    report.push_str("\nA stage resumed from an earlier invocation shows only the time spent in this one.\n");
     let path = run.path().join("report.md");
     std::fs::write(&path, &report).map_err(|source| PipelineError::Io { path, source })?;
     Ok(report)

@@ -4,10 +4,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::target::EnvKind;
 use super::targets::TargetStage;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::MazeDataConfig;
 use crate::env::maze::GoalSet;
+use crate::meta::MetaConfig;
 use crate::planner::waypoint::WaypointConfig;
 use crate::skill::SkillConfig;
 use crate::skill::eval::SkillEvalConfig;
@@ -87,6 +89,10 @@ pub enum Stage {
     Spirl,
     /// Flat SAC on the target tasks.
     Sac,
+    /// Phase 2: SiMPL meta-training on the training tasks.
+    Meta,
+    /// Phase 3: SiMPL target-task learning (conditioning, then fine-tuning).
+    Simpl,
 }
 
 fn all_stages() -> Vec<Stage> {
@@ -114,7 +120,10 @@ pub struct Preset {
     pub skills: SkillConfig,
     #[serde(default)]
     pub skill_eval: SkillEvalConfig,
-    /// Target tasks and seeds for the SPiRL and SAC stages.
+    /// Phase 2 (meta-training).
+    #[serde(default)]
+    pub meta: MetaConfig,
+    /// Target tasks and seeds for the SiMPL, SPiRL and SAC stages.
     #[serde(default)]
     pub target: TargetStage,
 }
@@ -209,6 +218,34 @@ impl Preset {
                 format!("task {t} does not exist: SiMPL has 10 target tasks (0-9)"),
             ));
         }
+        if let Err(problem) = self.meta.validate() {
+            return Err(bad("meta", problem));
+        }
+        let kitchen = self.dataset == DatasetKind::Kitchen;
+        for (field, env) in [("meta.env", self.meta.env), ("target.env", self.target.env)] {
+            if (env == EnvKind::Kitchen) != kitchen
+                && self
+                    .stages
+                    .iter()
+                    .any(|s| matches!(s, Stage::Meta | Stage::Simpl | Stage::Spirl))
+            {
+                return Err(bad(
+                    field,
+                    format!(
+                        "is {env:?} but the skills come from the {:?} dataset",
+                        self.dataset
+                    ),
+                ));
+            }
+        }
+        if let Some(i) = self.stages.iter().position(|s| *s == Stage::Simpl)
+            && !self.stages[..i].contains(&Stage::Meta)
+        {
+            return Err(bad(
+                "stages",
+                "\"simpl\" (phase 3) needs \"meta\" (phase 2) before it".into(),
+            ));
+        }
         if self.expert.episodes_per_goal == 0 {
             return Err(bad("expert.episodes_per_goal", "must be at least 1".into()));
         }
@@ -264,6 +301,46 @@ mod tests {
             Preset::load(&name).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
         assert!(available_presets().contains(&"maze-quick".to_string()));
+        // Every issue preset runs the three phases and both baselines.
+        for name in ["maze-quick", "maze-paper", "kitchen-quick", "kitchen-paper"] {
+            let p = Preset::load(name).unwrap();
+            for stage in [
+                Stage::Skills,
+                Stage::Meta,
+                Stage::Simpl,
+                Stage::Spirl,
+                Stage::Sac,
+            ] {
+                assert!(p.stages.contains(&stage), "{name} lacks {stage:?}");
+            }
+        }
+        // The paper presets hold the reference's phase-2 values exactly.
+        assert_eq!(
+            Preset::load("maze-paper").unwrap().meta,
+            MetaConfig::paper(EnvKind::Maze)
+        );
+        assert_eq!(
+            Preset::load("kitchen-paper").unwrap().meta,
+            MetaConfig::paper(EnvKind::Kitchen)
+        );
+    }
+
+    #[test]
+    fn bad_phase_settings_name_the_problem() {
+        let p = Path::new("x.toml");
+        let zero = Preset::parse("name = \"a\"\n[meta.simpl]\npost_context = 0\n", p).unwrap_err();
+        assert!(zero.to_string().contains("post_context"), "{zero}");
+        let small = Preset::parse("name = \"a\"\n[meta]\nenc_buffer = 10\n", p).unwrap_err();
+        assert!(small.to_string().contains("enc_buffer"), "{small}");
+        let order =
+            Preset::parse("name = \"a\"\nstages = [\"skills\", \"simpl\"]\n", p).unwrap_err();
+        assert!(order.to_string().contains("\"meta\""), "{order}");
+        let env = Preset::parse(
+            "name = \"a\"\nstages = [\"skills\", \"meta\"]\n[meta]\nenv = \"kitchen\"\n",
+            p,
+        )
+        .unwrap_err();
+        assert!(env.to_string().contains("meta.env"), "{env}");
     }
 
     #[test]

@@ -16,10 +16,13 @@ use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
 use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use crate::env::{Env, EnvError};
 use crate::experiment::plot::{PlotError, Series, line_chart};
+use crate::meta::{
+    SimplAgent, fine_tune_agent, load_meta_artefact, task_embedding, with_embedding,
+};
 use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::rl::{
-    Checkpointed, PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, UpdateStats,
+    Checkpointed, PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, Transition, UpdateStats,
 };
 use crate::rng;
 use crate::rollout::{HlEpisode, flat_episode, hierarchical_episodes};
@@ -32,14 +35,12 @@ pub enum Method {
     Sac,
     /// SPiRL: prior-regularised SAC over the learned skills.
     Spirl,
+    /// SiMPL phase 3: conditioning episodes with the meta-trained agent under e ~ p(e), then
+    /// prior-regularised SAC from the meta-trained networks with e* frozen.
+    Simpl,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum EnvKind {
-    Maze,
-    Kitchen,
-}
+pub use crate::env::EnvKind;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -57,6 +58,8 @@ pub struct TargetConfig {
     pub checkpoint_every: usize,
     /// Low-level horizon; 0 keeps the task's (maze 2000, kitchen 280).
     pub horizon: usize,
+    /// SiMPL's conditioning episodes (counted in `episodes`, never in the replay buffer).
+    pub conditioning_episodes: usize,
     pub prior_sac: PriorSacConfig,
     pub sac: SacConfig,
 }
@@ -73,6 +76,7 @@ impl Default for TargetConfig {
             updates_per_transition: 1.0,
             checkpoint_every: 10,
             horizon: 0,
+            conditioning_episodes: 20,
             prior_sac: PriorSacConfig::default(),
             sac: SacConfig::default(),
         }
@@ -82,10 +86,24 @@ impl Default for TargetConfig {
 impl TargetConfig {
     /// The paper's setups (algorithms.md §B.4): SPiRL maze 3×256, target KL 1, KL clip 10,
     /// α₀ 0.05; kitchen 5×128, target KL 5, KL clip 10, α₀ 1, α lr 3e-3.
+    /// SiMPL fine-tuning (§B.3): target KL 1 and KL clip 5 on the maze, 5 and 20 on the
+    /// kitchen, α only increasing (its start comes from meta-training).
     pub fn paper(method: Method, env: EnvKind) -> Self {
-        let prior_sac = match env {
-            EnvKind::Maze => PriorSacConfig::default(),
-            EnvKind::Kitchen => PriorSacConfig {
+        let prior_sac = match (method, env) {
+            (Method::Simpl, EnvKind::Maze) => PriorSacConfig {
+                kl_clip: 5.0,
+                only_increase: true,
+                ..PriorSacConfig::default()
+            },
+            (Method::Simpl, EnvKind::Kitchen) => PriorSacConfig {
+                target_kl: 5.0,
+                kl_clip: 20.0,
+                only_increase: true,
+                hidden: vec![128; 5],
+                ..PriorSacConfig::default()
+            },
+            (_, EnvKind::Maze) => PriorSacConfig::default(),
+            (_, EnvKind::Kitchen) => PriorSacConfig {
                 alpha_init: 1.0,
                 alpha_lr: 3e-3,
                 target_kl: 5.0,
@@ -143,6 +161,12 @@ pub enum TargetError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeRow {
     pub episode: usize,
+    /// A SiMPL conditioning episode (no updates, not stored for fine-tuning).
+    #[serde(default)]
+    pub conditioning: bool,
+    /// Replay-buffer size after the episode.
+    #[serde(default)]
+    pub buffer: usize,
     pub ret: f64,
     pub success: bool,
     pub subtasks: usize,
@@ -157,6 +181,20 @@ pub struct EpisodeRow {
 enum Agent {
     Spirl(Box<PriorSac>),
     Sac(Box<Sac>),
+    /// SiMPL before e* is known: the meta-trained agent.
+    Conditioning(Box<SimplAgent>),
+    /// SiMPL fine-tuning with e* frozen (appended to every state).
+    Simpl(Box<PriorSac>, Vec<f32>),
+}
+
+impl Agent {
+    fn sac_parts(&mut self) -> Option<&mut dyn Checkpointed> {
+        match self {
+            Agent::Spirl(a) | Agent::Simpl(a, _) => Some(a.as_mut()),
+            Agent::Sac(a) => Some(a.as_mut()),
+            Agent::Conditioning(_) => None,
+        }
+    }
 }
 
 enum AnyEnv {
@@ -217,16 +255,45 @@ fn collect(
 ) -> Result<HlEpisode, EnvError> {
     let mut noise = rng::stream(seed, "target-rollout", episode as u64);
     let env_seed = rand::RngCore::next_u64(&mut rng::stream(seed, "target-reset", episode as u64));
-    match (agent, env) {
-        (Agent::Spirl(a), env) => {
-            let skills = skills.expect("SPiRL has skills");
+    let skill_policy: Option<SkillSelect> = match agent {
+        Agent::Spirl(a) => {
             let z = a.z_dim();
-            let mut select = |s: &Tensor, _: &[usize]| {
-                a.policy.act(
+            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
+                a.policy
+                    .act(s, &standard_normal(&[s.size()[0], z], noise, s.device()))
+            }))
+        }
+        Agent::Simpl(a, e) => {
+            let z = a.z_dim();
+            let e = Tensor::from_slice(e).reshape([1, -1]);
+            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
+                let m = s.size()[0];
+                let x = Tensor::cat(&[s, &e.to_device(s.device()).expand([m, -1], false)], -1);
+                a.policy
+                    .act(&x, &standard_normal(&[m, z], noise, s.device()))
+            }))
+        }
+        Agent::Conditioning(m) => {
+            // A fresh e ~ p(e) for each conditioning episode.
+            let mut er = rng::stream(seed, "simpl-condition-e", episode as u64);
+            let e = standard_normal(&[1, m.e_dim()], &mut er, m.device());
+            let z = m.z_dim();
+            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
+                let n = s.size()[0];
+                m.act(
                     s,
-                    &standard_normal(&[s.size()[0], z], &mut noise, s.device()),
+                    &e.expand([n, -1], false),
+                    &standard_normal(&[n, z], noise, s.device()),
                 )
-            };
+            }))
+        }
+        Agent::Sac(_) => None,
+    };
+    match (agent, env) {
+        (_, env) if skill_policy.is_some() => {
+            let skills = skills.expect("skill methods have skills");
+            let mut policy = skill_policy.expect("checked");
+            let mut select = |s: &Tensor, _: &[usize]| policy(s, &mut noise);
             let mut eps = match env {
                 AnyEnv::Maze(e) => hierarchical_episodes(
                     std::slice::from_mut(e.as_mut()),
@@ -264,7 +331,20 @@ fn collect(
                 AnyEnv::Kitchen(e) => flat_episode(e.as_mut(), env_seed, &mut act),
             }
         }
+        _ => unreachable!("every skill method has a skill policy"),
     }
+}
+
+/// A skill selector: states [M, S] and the rollout's noise stream → skills [M, Z].
+type SkillSelect<'a> = Box<dyn FnMut(&Tensor, &mut rng::Rng) -> Tensor + 'a>;
+
+/// The trained artefacts a target run starts from.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Artefacts<'a> {
+    /// `skills.safetensors` of phase 1 (SPiRL and SiMPL).
+    pub skills: Option<&'a Path>,
+    /// `meta.safetensors` of phase 2 (SiMPL).
+    pub meta: Option<&'a Path>,
 }
 
 /// Runs (or resumes) a target-task run in `dir`. `skills` is required for SPiRL.
@@ -272,6 +352,23 @@ pub fn run_target(
     dir: &Path,
     config: &TargetConfig,
     skills_path: Option<&Path>,
+    device: Device,
+    stop_after: Option<usize>,
+) -> Result<Vec<EpisodeRow>, TargetError> {
+    let artefacts = Artefacts {
+        skills: skills_path,
+        meta: None,
+    };
+    run_target_with(dir, config, artefacts, device, stop_after)
+}
+
+/// Runs (or resumes) a target-task run in `dir` from the given artefacts (skills for SPiRL,
+/// skills and the meta-trained agent for SiMPL). `stop_after` ends the call after that many
+/// episodes in total (for resumption tests).
+pub fn run_target_with(
+    dir: &Path,
+    config: &TargetConfig,
+    artefacts: Artefacts<'_>,
     device: Device,
     stop_after: Option<usize>,
 ) -> Result<Vec<EpisodeRow>, TargetError> {
@@ -291,13 +388,35 @@ pub fn run_target(
         AnyEnv::Kitchen(e) => (e.observation_space().dim(), e.action_space().dim()),
     };
     let skills = match config.method {
-        Method::Spirl => {
-            let p = skills_path
-                .ok_or_else(|| TargetError::Config("SPiRL needs a skills artefact".into()))?;
+        Method::Spirl | Method::Simpl => {
+            let p = artefacts.skills.ok_or_else(|| {
+                TargetError::Config(format!("{:?} needs a skills artefact", config.method))
+            })?;
             Some(Rc::new(FrozenSkills::load(p, device)?))
         }
         Method::Sac => None,
     };
+    if let Some(s) = &skills
+        && s.sizes.state_dim != state_dim
+    {
+        return Err(TargetError::Config(format!(
+            "skills expect {}-d states, the env gives {state_dim}",
+            s.sizes.state_dim
+        )));
+    }
+    let meta_agent = match (config.method, &skills) {
+        (Method::Simpl, Some(s)) => {
+            let p = artefacts.meta.ok_or_else(|| {
+                TargetError::Config("SiMPL needs a meta-trained artefact (meta.safetensors)".into())
+            })?;
+            Some(
+                load_meta_artefact(p, s.clone(), device)
+                    .map_err(|e| TargetError::Config(e.to_string()))?,
+            )
+        }
+        _ => None,
+    };
+    let e_dim = meta_agent.as_ref().map_or(0, |m| m.config.e_dim);
     let (mut agent, batch, mut replay) = seeded(config.seed, || match (config.method, &skills) {
         (Method::Spirl, Some(s)) => {
             let z = s.sizes.z_dim;
@@ -312,6 +431,11 @@ pub fn run_target(
                 ReplayBuffer::new(config.buffer, state_dim, z),
             )
         }
+        (Method::Simpl, Some(s)) => (
+            Agent::Conditioning(Box::new(meta_agent.expect("loaded above"))),
+            config.prior_sac.batch,
+            ReplayBuffer::new(config.buffer, state_dim + e_dim, s.sizes.z_dim),
+        ),
         _ => (
             Agent::Sac(Box::new(Sac::new(
                 state_dim,
@@ -323,13 +447,28 @@ pub fn run_target(
             ReplayBuffer::new(config.buffer, state_dim, action_dim),
         ),
     });
-    if let Some(s) = &skills
-        && s.sizes.state_dim != state_dim
-    {
-        return Err(TargetError::Config(format!(
-            "skills expect {}-d states, the env gives {state_dim}",
-            s.sizes.state_dim
-        )));
+    // SiMPL's conditioning transitions: only the encoder sees them.
+    let z_dim = skills.as_ref().map_or(0, |s| s.sizes.z_dim);
+    let mut context = ReplayBuffer::new(usize::MAX, state_dim, z_dim);
+    let finish_conditioning =
+        |agent: &mut Agent, context: &ReplayBuffer| -> Result<(), TargetError> {
+            if let Agent::Conditioning(m) = agent {
+                let ts: Vec<&Transition> = context.transitions().collect();
+                let e = task_embedding(m, &ts);
+                let tuned = seeded(config.seed, || {
+                    fine_tune_agent(
+                        m,
+                        skills.clone().expect("SiMPL has skills"),
+                        &config.prior_sac,
+                    )
+                })
+                .map_err(TargetError::Config)?;
+                *agent = Agent::Simpl(Box::new(tuned), e);
+            }
+            Ok(())
+        };
+    if config.conditioning_episodes == 0 {
+        finish_conditioning(&mut agent, &context)?;
     }
 
     let ckpt = dir.join("checkpoints").join("latest.safetensors");
@@ -342,15 +481,22 @@ pub fn run_target(
             return Err(TargetError::Mismatch { path: ckpt });
         }
         let bad = |e: String| TargetError::Config(format!("{}: {e}", ckpt.display()));
-        match &mut agent {
-            Agent::Spirl(a) => a.load_state(&t, &meta),
-            Agent::Sac(a) => a.load_state(&t, &meta),
-        }
-        .map_err(bad)?;
-        replay.load_tensors(&t, "replay").map_err(bad)?;
         rows = serde_json::from_str(meta.get("rows").map_or("[]", String::as_str))
             .map_err(|e| bad(format!("rows: {e}")))?;
         start = rows.len();
+        if let Agent::Conditioning(_) = agent {
+            context.load_tensors(&t, "context").map_err(bad)?;
+            if start >= config.conditioning_episodes {
+                finish_conditioning(&mut agent, &context)?;
+            }
+        }
+        if let Some(a) = agent.sac_parts() {
+            a.load_state(&t, &meta).map_err(bad)?;
+            replay.load_tensors(&t, "replay").map_err(bad)?;
+        }
+        if let (Agent::Simpl(_, e), Some(stored)) = (&mut agent, meta.get("e_star")) {
+            *e = serde_json::from_str(stored).map_err(|err| bad(format!("e_star: {err}")))?;
+        }
     }
     let end = stop_after.map_or(config.episodes, |s| s.min(config.episodes));
     let bar = ProgressBar::new(config.episodes as u64).with_style(
@@ -367,6 +513,8 @@ pub fn run_target(
         let n_transitions = ep.transitions.len();
         let row_base = EpisodeRow {
             episode,
+            conditioning: matches!(agent, Agent::Conditioning(_)),
+            buffer: 0,
             ret: ep.ret,
             success: ep.success,
             subtasks: ep.subtasks_completed,
@@ -377,10 +525,22 @@ pub fn run_target(
             critic_loss: 0.0,
             policy_loss: 0.0,
         };
-        replay.push_episode(ep.transitions);
         let mut last = UpdateStats::default();
         let mut updates = 0;
-        if replay.len() >= batch {
+        match &mut agent {
+            Agent::Conditioning(_) => context.push_episode(ep.transitions),
+            Agent::Simpl(_, e) => {
+                let e = e.clone();
+                replay.push_episode(
+                    ep.transitions
+                        .into_iter()
+                        .map(|t| with_embedding(t, &e))
+                        .collect(),
+                );
+            }
+            _ => replay.push_episode(ep.transitions),
+        }
+        if !row_base.conditioning && replay.len() >= batch {
             updates = ((n_transitions as f64) * config.updates_per_transition)
                 .round()
                 .max(1.0) as usize;
@@ -388,16 +548,19 @@ pub fn run_target(
             for _ in 0..updates {
                 let b = replay.sample(batch, &mut urng, device);
                 last = match &mut agent {
-                    Agent::Spirl(a) => a.update(&b, &mut urng),
+                    Agent::Spirl(a) | Agent::Simpl(a, _) => a.update(&b, &mut urng),
                     Agent::Sac(a) => a.update(&b, &mut urng),
+                    Agent::Conditioning(_) => unreachable!("no updates while conditioning"),
                 };
             }
         }
         let alpha = match &agent {
-            Agent::Spirl(a) => a.alpha.value(),
+            Agent::Spirl(a) | Agent::Simpl(a, _) => a.alpha.value(),
             Agent::Sac(a) => a.alpha.value(),
+            Agent::Conditioning(m) => m.policy_post_reg.value(),
         };
         rows.push(EpisodeRow {
+            buffer: replay.len(),
             updates,
             alpha,
             kl: last.kl,
@@ -407,12 +570,25 @@ pub fn run_target(
         });
         bar.inc(1);
         let done = episode + 1;
+        if done == config.conditioning_episodes {
+            finish_conditioning(&mut agent, &context)?;
+        }
         if done % config.checkpoint_every == 0 || done == end {
-            let (mut t, mut meta) = match &mut agent {
-                Agent::Spirl(a) => a.state(),
-                Agent::Sac(a) => a.state(),
+            let (mut t, mut meta) = match agent.sac_parts() {
+                Some(a) => a.state(),
+                None => (Vec::new(), BTreeMap::new()),
             };
-            t.extend(replay.to_tensors("replay"));
+            if config.method == Method::Simpl {
+                // The conditioning episodes stay in every SiMPL checkpoint: e* is recomputed
+                // from them on resumption, bit for bit.
+                t.extend(context.to_tensors("context"));
+            }
+            if let Agent::Simpl(_, e) = &agent {
+                meta.insert("e_star".into(), serde_json::to_string(e).expect("e*"));
+            }
+            if agent.sac_parts().is_some() {
+                t.extend(replay.to_tensors("replay"));
+            }
             meta.insert("config".into(), config_json.clone());
             meta.insert(
                 "rows".into(),
@@ -461,13 +637,15 @@ fn rolling(rows: &[EpisodeRow], w: usize) -> Vec<(f64, f64)> {
 
 fn write_rows(path: &Path, rows: &[EpisodeRow]) -> std::io::Result<()> {
     let mut csv = String::from(
-        "episode,return,success,subtasks,steps,updates,alpha,kl,critic_loss,policy_loss\n",
+        "episode,conditioning,buffer,return,success,subtasks,steps,updates,alpha,kl,critic_loss,policy_loss\n",
     );
     for r in rows {
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             r.episode,
+            u8::from(r.conditioning),
+            r.buffer,
             r.ret,
             u8::from(r.success),
             r.subtasks,

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 use tch::Device;
 
 use super::plot::{PlotError, Series, line_chart};
-use super::target::{EnvKind, EpisodeRow, Method, TargetConfig, TargetError, run_target};
+use super::target::{
+    Artefacts, EnvKind, EpisodeRow, Method, TargetConfig, TargetError, run_target_with,
+};
 
 /// Which target tasks and seeds a preset runs for each method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -23,6 +25,11 @@ pub struct TargetStage {
     pub horizon: usize,
     /// Runs in parallel; 0 uses every core.
     pub threads: usize,
+    /// Flat SAC's gradient steps per low-level transition (the paper's 1 costs 2000 updates
+    /// per maze episode; quick presets lower it).
+    pub sac_updates_per_transition: f64,
+    /// SiMPL's conditioning episodes (the paper's 20).
+    pub conditioning_episodes: usize,
 }
 
 impl Default for TargetStage {
@@ -34,6 +41,8 @@ impl Default for TargetStage {
             episodes: 200,
             horizon: 0,
             threads: 0,
+            sac_updates_per_transition: 1.0,
+            conditioning_episodes: 20,
         }
     }
 }
@@ -44,6 +53,8 @@ impl Default for TargetStage {
 pub struct Curve {
     pub method: Method,
     pub runs: usize,
+    /// Leading episodes that were SiMPL conditioning episodes (0 for the baselines).
+    pub conditioning: usize,
     pub mean: Vec<f64>,
     pub std: Vec<f64>,
 }
@@ -66,7 +77,7 @@ pub fn run_targets(
     dir: &Path,
     method: Method,
     stage: &TargetStage,
-    skills: Option<&Path>,
+    artefacts: Artefacts<'_>,
     device: Device,
 ) -> Result<Curve, TargetError> {
     let jobs: Vec<(usize, u64)> = stage
@@ -91,14 +102,18 @@ pub fn run_targets(
     let results: Vec<Vec<EpisodeRow>> = pool.install(|| {
         jobs.par_iter()
             .map(|&(t, s)| {
-                let config = TargetConfig {
+                let mut config = TargetConfig {
                     task: t,
                     seed: s,
                     episodes: stage.episodes,
                     horizon: stage.horizon,
+                    conditioning_episodes: stage.conditioning_episodes,
                     ..TargetConfig::paper(method, stage.env)
                 };
-                run_target(&name(t, s), &config, skills, device, None)
+                if method == Method::Sac {
+                    config.updates_per_transition = stage.sac_updates_per_transition;
+                }
+                run_target_with(&name(t, s), &config, artefacts, device, None)
             })
             .collect::<Result<_, _>>()
     })?;
@@ -113,6 +128,9 @@ pub fn run_targets(
     Ok(Curve {
         method,
         runs: results.len(),
+        conditioning: results
+            .first()
+            .map_or(0, |r| r.iter().take_while(|row| row.conditioning).count()),
         mean,
         std,
     })
@@ -174,6 +192,15 @@ pub fn write_curves(
     } else {
         "completed subtasks"
     };
+    if let Some(c) = curves.iter().find(|c| c.method == Method::Simpl) {
+        // SiMPL's first episodes only condition the task encoder: mark where fine-tuning starts.
+        let top = if env == EnvKind::Maze { 1.0 } else { 4.0 };
+        let at = c.conditioning as f64;
+        series.push(Series {
+            name: format!("SiMPL: {} conditioning episodes end", c.conditioning),
+            points: vec![(at, 0.0), (at, top)],
+        });
+    }
     line_chart(
         &dir.join("curves"),
         &format!("Target-task learning ({env:?})"),
@@ -225,4 +252,11 @@ pub enum CurveError {
 
 /// The paper's maze numbers (algorithms.md §D, read off the published figure).
 pub const PAPER_MAZE_SPIRL: &[(usize, f64)] = &[(0, 0.22), (100, 0.58), (200, 0.78)];
+pub const PAPER_MAZE_SIMPL: &[(usize, f64)] =
+    &[(20, 0.43), (30, 0.75), (60, 0.90), (100, 0.93), (200, 0.95)];
 pub const PAPER_MAZE_SAC: &[(usize, f64)] = &[(0, 0.10), (200, 0.04)];
+
+/// The paper's kitchen numbers (completed subtasks; algorithms.md §D).
+pub const PAPER_KITCHEN_SIMPL: &[(usize, f64)] = &[(20, 1.7), (60, 2.45), (100, 2.6), (200, 2.65)];
+pub const PAPER_KITCHEN_SPIRL: &[(usize, f64)] = &[(0, 0.6), (20, 1.0), (100, 2.0), (200, 2.3)];
+pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];

@@ -11,6 +11,24 @@ use tch::nn::{self, Module};
 
 use super::gaussian::DiagGaussian;
 
+/// A linear layer with PyTorch's default initialisation, U(±1/√fan_in) for weights and
+/// bias (tch's default Kaiming bound is √6 times larger; through five residual attention
+/// blocks that makes the untrained encoder's output hundreds of units from the prior).
+fn linear(path: nn::Path, input: i64, output: i64) -> nn::Linear {
+    let b = 1.0 / (input as f64).sqrt();
+    let init = nn::Init::Uniform { lo: -b, up: b };
+    nn::linear(
+        path,
+        input,
+        output,
+        nn::LinearConfig {
+            ws_init: init,
+            bs_init: Some(init),
+            bias: true,
+        },
+    )
+}
+
 /// Multihead attention block: O = Q' + softmax(Q'K'ᵀ/√d) V' per head, then O + ReLU(W_o O).
 #[derive(Debug)]
 struct Mab {
@@ -26,10 +44,10 @@ impl Mab {
     fn new(path: &nn::Path, dim_q: i64, dim_k: i64, dim: i64, heads: i64) -> Self {
         assert_eq!(dim % heads, 0, "width must split evenly into heads");
         Mab {
-            q: nn::linear(path / "q", dim_q, dim, Default::default()),
-            k: nn::linear(path / "k", dim_k, dim, Default::default()),
-            v: nn::linear(path / "v", dim_k, dim, Default::default()),
-            o: nn::linear(path / "o", dim, dim, Default::default()),
+            q: linear(path / "q", dim_q, dim),
+            k: linear(path / "k", dim_k, dim),
+            v: linear(path / "v", dim_k, dim),
+            o: linear(path / "o", dim, dim),
             heads,
             dim,
         }
@@ -125,8 +143,8 @@ impl SetTransformer {
                 },
             ),
             pool: Mab::new(&(path / "pma"), hidden, hidden, hidden, heads),
-            head1: nn::linear(path / "head1", hidden, hidden, Default::default()),
-            head2: nn::linear(path / "head2", hidden, 2 * latent, Default::default()),
+            head1: linear(path / "head1", hidden, hidden),
+            head2: linear(path / "head2", hidden, 2 * latent),
             latent,
         }
     }
@@ -143,5 +161,24 @@ impl SetTransformer {
         let parts = out.chunk(2, -1);
         let std = (&parts[1] + INV_SOFTPLUS_ONE).softplus() + 0.001;
         DiagGaussian::new(parts[0].shallow_clone(), &std)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::{Device, Kind};
+
+    /// With the encoder KL coefficients starting near 1e-5, nothing pulls q(e | c) back
+    /// early in meta-training: it has to start near N(0, I) on maze-sized inputs.
+    #[test]
+    fn an_untrained_encoder_starts_near_the_prior() {
+        tch::manual_seed(0);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let st = SetTransformer::new(&vs.root(), 20, 5);
+        let x = Tensor::rand([8, 1024, 20], (Kind::Float, Device::Cpu)) * 20.0;
+        let q = st.encode(&x);
+        let kl = Vec::<f32>::try_from(q.kl(&DiagGaussian::standard(&q.mean))).unwrap();
+        assert!(kl.iter().all(|&k| k < 10.0), "initial KL {kl:?}");
     }
 }

@@ -55,6 +55,13 @@ impl TwinCritic {
         })
     }
 
+    /// Starts from another critic's online weights (SiMPL's fine-tuning copies the
+    /// meta-trained Q-functions); the targets restart equal to them.
+    pub fn copy_from(&mut self, other: &TwinCritic) -> Result<(), String> {
+        self.vs.copy(&other.vs).map_err(|e| e.to_string())?;
+        self.target_vs.copy(&self.vs).map_err(|e| e.to_string())
+    }
+
     /// target ← τ·online + (1 − τ)·target.
     pub fn polyak(&mut self, tau: f64) {
         let online = self.vs.variables();

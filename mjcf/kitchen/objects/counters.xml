@@ -12,33 +12,36 @@
     left top slab: tiled 2 (x) x 3 (y), class kitchen_support (robot + kettle body box);
     left block: only its +x face in front of the oven (world y -0.82..0.113), z 1.2..1.54, robot
       only (the rest is hidden under the slab / beside the oven / beyond reach);
-    sink: front face, left rim up to z 1.6, basin floor (sizes assumed).
-  Positions below are local to `counters`; world = local + (-0.1, 0.75, 0).
+    sink: front face, left rim up to z 1.6, basin floor (sizes assumed), one body each.
+  `counters` is not written as a body (a static frame without geoms; flattened for speed like
+  ovenroot, see oven.xml): the positions below are world = the §1.4 local value (quoted in the
+  comments) + (-0.1, 0.75, 0).
 -->
 <mujoco model="kitchen_counters">
   <worldbody>
-    <body name="counters" childclass="kitchen" pos="-0.1 0.75 0">
       <!-- left top slab tiled 2 (x) x 3 (y): half (0.2315, 0.36, 0.03) at local x -1.0915 / -0.6285,
            y -1.22 / -0.5 / 0.22, z 1.57 (world x -1.423..-0.96..-0.497, y -0.83..-0.11..0.61..1.33) -->
-      <body name="counter_top0" pos="-1.0915 -1.22 1.57"><geom name="counter_top0" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
-      <body name="counter_top1" pos="-0.6285 -1.22 1.57"><geom name="counter_top1" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
-      <body name="counter_top2" pos="-1.0915 -0.5 1.57"><geom name="counter_top2" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
-      <body name="counter_top3" pos="-0.6285 -0.5 1.57"><geom name="counter_top3" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
-      <body name="counter_top4" pos="-1.0915 0.22 1.57"><geom name="counter_top4" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
-      <body name="counter_top5" pos="-0.6285 0.22 1.57"><geom name="counter_top5" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top0" childclass="kitchen" pos="-1.1915 -0.47 1.57"><geom name="counter_top0" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top1" childclass="kitchen" pos="-0.7285 -0.47 1.57"><geom name="counter_top1" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top2" childclass="kitchen" pos="-1.1915 0.25 1.57"><geom name="counter_top2" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top3" childclass="kitchen" pos="-0.7285 0.25 1.57"><geom name="counter_top3" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top4" childclass="kitchen" pos="-1.1915 0.97 1.57"><geom name="counter_top4" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
+      <body name="counter_top5" childclass="kitchen" pos="-0.7285 0.97 1.57"><geom name="counter_top5" class="kitchen_support" type="box" size="0.2315 0.36 0.03" rgba="0.6 0.55 0.5 1"/></body>
       <!-- left block +x face skin: world x -0.55..-0.5 (half 0.025 at x -0.525), y -0.82..0.113,
            z 1.2..1.54, robot only -->
-      <body name="counter_side" pos="-0.425 -1.1035 1.37"><geom name="counter_side" class="kitchen_robotonly" type="box" size="0.025 0.4665 0.17"/></body>
+      <body name="counter_side" childclass="kitchen" pos="-0.525 -0.3535 1.37"><geom name="counter_side" class="kitchen_robotonly" type="box" size="0.025 0.4665 0.17"/></body>
 
       <!-- sink (assumed layout inside the §1.4 sink block footprint; world x 0.503..1.111,
            y 0.099..1.311): front face + front rim (z 1.2..1.6), left rim up to z 1.6, basin floor at
            the block top (z 1.42). The right and back rims and the faucet are beyond the arm's reach
            (> 1.02 m from joint 2) and are left out. -->
-      <body name="sink" pos="0.907 -0.045 0">
-        <geom name="sink_front"    class="kitchen_col" type="box" size="0.304 0.04 0.2"    pos="0 -0.566 1.4"/>
-        <geom name="sink_rim_left" class="kitchen_col" type="box" size="0.04 0.566 0.09"   pos="-0.264 0.04 1.51"/>
-        <geom name="sink_basin"    class="kitchen_col" type="box" size="0.264 0.566 0.025" pos="0.04 0.04 1.395"/>
-      </body>
-    </body>
+      <!-- One static body per sink box (world = the block origin (0.807, 0.705, 0) + the box offset), like the
+           tiles: MuJoCo 2.2.2 builds a body's broad-phase box around all its geoms, and the three boxes
+           in one body (the basin alone has a 0.63 m bounding radius) paired the sink with the kettle
+           and the arm base every step (measured -1.4k instructions per mj_step split, trajectories bit-identical). -->
+      <body name="sink_front" childclass="kitchen" pos="0.807 0.139 1.4"><geom name="sink_front" class="kitchen_col" type="box" size="0.304 0.04 0.2"/></body>
+      <body name="sink_rim_left" childclass="kitchen" pos="0.543 0.745 1.51"><geom name="sink_rim_left" class="kitchen_col" type="box" size="0.04 0.566 0.09"/></body>
+      <body name="sink_basin" childclass="kitchen" pos="0.847 0.745 1.395"><geom name="sink_basin" class="kitchen_col" type="box" size="0.264 0.566 0.025"/></body>
+    
   </worldbody>
 </mujoco>

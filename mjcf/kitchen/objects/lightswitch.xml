@@ -22,10 +22,13 @@
     </body>
     <!-- §1.4: light_joint (lightblock_hinge body) anchor world (-0.004, 0.638, 2.194), slide axis
          (0,0,-1), range [-0.05, 0] m, frictionloss 1; 0.01 kg, visual box only. The box size is not
-         given; a 0.16 x 0.02 x 0.02 m bar is used. Inertia diag 1e-5 (only the mass matters for a slide). -->
+         given; a 0.16 x 0.02 x 0.02 m bar is used. Inertia diag 1e-5 (only the mass matters for a slide).
+         DEVIATION: limited="false" (range kept as data): the switch limit [-0.7, 0] and the 14:1
+         equality already hold the light inside [-0.05, 0] (0.7 / 14), and the redundant limit was an
+         always-active constraint row at rest (see the burners in oven.xml). -->
     <body name="lightblock_hinge" childclass="kitchen" pos="-0.004 0.638 2.194">
       <inertial pos="0 0 0" mass="0.01" diaginertia="1e-05 1e-05 1e-05"/>
-      <joint name="light_joint" class="oven_joint" type="slide" axis="0 0 -1" range="-0.05 0" frictionloss="1"/>
+      <joint name="light_joint" class="oven_joint" type="slide" axis="0 0 -1" range="-0.05 0" limited="false" frictionloss="1"/>
       <geom name="light_block" class="kitchen_visual" type="box" size="0.08 0.01 0.01" rgba="1 0.9 0.5 1"/>
     </body>
   </worldbody>

@@ -13,8 +13,11 @@
 -->
 <mujoco model="kitchen_oven">
   <worldbody>
-    <!-- §1.4: ovenroot at world (0.015, 0.458, 0.983). Static. -->
-    <body name="ovenroot" childclass="kitchen" pos="0.015 0.458 0.983">
+    <!-- §1.4: ovenroot at world (0.015, 0.458, 0.983), unrotated, static. It is NOT written as a
+         body: every body below is a child of the world at world = ovenroot + the §1.4 local
+         position quoted in its comment (a static frame body with no geoms still costs kinematics,
+         com and rne work every step: flattening it and the counters frame measured -5.8k of 357k
+         instructions per mj_step, trajectories identical to 1e-14). -->
       <!-- §1.4: main collision box half (0.5, 0.625, 0.81) at local (-0.017, 0.28, -0.175), mass 5:
            world x -0.502..0.498, y 0.113..1.363, z -0.002..1.618 (top at 1.618: the kettle rests
            on it). Written as its exposed faces (speed, see scene.xml header), one static body each:
@@ -28,12 +31,12 @@
            body holding all tiles). The hidden volume
            below/inside is left out; the 5 kg (static, irrelevant to the dynamics) is put on the
            top tiles. -->
-      <body name="oven_top_fl" pos="-0.267 -0.0325 0.595"><geom name="oven_top_fl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_fr" pos="0.233 -0.0325 0.595"><geom name="oven_top_fr"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_bl" pos="-0.267 0.5925 0.595"><geom name="oven_top_bl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_br" pos="0.233 0.5925 0.595"><geom name="oven_top_br"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_front_l" pos="-0.267 -0.305 0.386"><geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
-      <body name="oven_front_r" pos="0.233 -0.305 0.386"><geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
+      <body name="oven_top_fl" childclass="kitchen" pos="-0.252 0.4255 1.578"><geom name="oven_top_fl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_fr" childclass="kitchen" pos="0.248 0.4255 1.578"><geom name="oven_top_fr"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_bl" childclass="kitchen" pos="-0.252 1.0505 1.578"><geom name="oven_top_bl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_top_br" childclass="kitchen" pos="0.248 1.0505 1.578"><geom name="oven_top_br"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
+      <body name="oven_front_l" childclass="kitchen" pos="-0.252 0.153 1.369"><geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
+      <body name="oven_front_r" childclass="kitchen" pos="0.248 0.153 1.369"><geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
       <!-- §1.4 lists 6 oven handle cylinders but not where; they are left out (front of the oven,
            below the working area). -->
 
@@ -43,7 +46,7 @@
            r 0.05 half-length 0.008 at z 0.013 (0.01 kg); site at local (0, 0, 0.038).
            Here only the box (the tab a finger pushes), carrying both masses (0.02 kg); the flat
            base disk, flush with the hood face, is left out (speed). -->
-      <body name="knob1" pos="-0.148 0.22 1.243" quat="0.70738827 0.70682518 0 0">
+      <body name="knob1" childclass="kitchen" pos="-0.133 0.678 2.226" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_1" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
         <geom name="knob1_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <site name="knob1_site" pos="0 0 0.038" size="0.01" group="2"/>
@@ -51,44 +54,48 @@
       <!-- §1.4: burner bodies at the slide anchors (world (0.221, 0.339, 1.593) etc.), slide along
            world (0,0,-1), range [-0.009, 0] m; explicit inertial 0.01 kg, diag 0.001; stiffness 0 on
            burner 1, 1 on burners 2-4 (as in the joint table). No geoms (the reference has a
-           visual plate only; left out to keep the geom count low). -->
-      <body name="burner1" pos="0.206 -0.119 0.61">
+           visual plate only; left out to keep the geom count low).
+           DEVIATION: the burner slides are written limited="false" (the range is kept as data). The
+           knob limit [-1.57, 0] and the 174:1 equality already hold a burner inside [-0.009, 0]
+           (1.57 / 174 = 0.009), and at rest both the knob and its burner sit at the 0 end, so the
+           reference's redundant burner limits added 3-4 always-active constraint rows (measured
+           37.5 -> 33.2 rows per step with the light below, -7.9k of ~365k instructions per mj_step). -->
+      <body name="burner1" childclass="kitchen" pos="0.221 0.339 1.593">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
-        <joint name="burner_Joint_1" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="0"/>
+        <joint name="burner_Joint_1" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" limited="false" stiffness="0"/>
       </body>
 
-      <body name="knob2" pos="-0.271 0.22 1.243" quat="0.70738827 0.70682518 0 0">
+      <body name="knob2" childclass="kitchen" pos="-0.256 0.678 2.226" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_2" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
         <geom name="knob2_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <!-- §1.4: knob2_site world (-0.256, 0.640, 2.226); approach site of "bottom burner". -->
         <site name="knob2_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
-      <body name="burner2" pos="-0.240 -0.119 0.61">
+      <body name="burner2" childclass="kitchen" pos="-0.225 0.339 1.593">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
-        <joint name="burner_Joint_2" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
+        <joint name="burner_Joint_2" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" limited="false" stiffness="1"/>
       </body>
 
-      <body name="knob3" pos="-0.148 0.22 1.357" quat="0.70738827 0.70682518 0 0">
+      <body name="knob3" childclass="kitchen" pos="-0.133 0.678 2.34" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_3" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
         <geom name="knob3_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <site name="knob3_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
-      <body name="burner3" pos="0.204 0.322 0.61">
+      <body name="burner3" childclass="kitchen" pos="0.219 0.78 1.593">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
-        <joint name="burner_Joint_3" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
+        <joint name="burner_Joint_3" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" limited="false" stiffness="1"/>
       </body>
 
-      <body name="knob4" pos="-0.271 0.22 1.357" quat="0.70738827 0.70682518 0 0">
+      <body name="knob4" childclass="kitchen" pos="-0.256 0.678 2.34" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_4" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
         <geom name="knob4_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
         <!-- §1.4: knob4_site world (-0.256, 0.640, 2.340); approach site of "top burner". -->
         <site name="knob4_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
-      <body name="burner4" pos="-0.237 0.322 0.61">
+      <body name="burner4" childclass="kitchen" pos="-0.222 0.78 1.593">
         <inertial pos="0 0 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
-        <joint name="burner_Joint_4" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" stiffness="1"/>
+        <joint name="burner_Joint_4" class="oven_joint" type="slide" axis="0 0 -1" range="-0.009 0" limited="false" stiffness="1"/>
       </body>
-    </body>
 
     <!-- §1.4: hoodroot at world (0.0, 0.938, 2.33); collision box half (0.502, 0.336, 0.12) at local
          (0, 0.073, -0.046), mass 2: world x -0.502..0.502, y 0.675..1.347, z 2.164..2.404. Static.

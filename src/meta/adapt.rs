@@ -1,0 +1,53 @@
+//! Phase 3, target-task learning (`simpl adapt`): conditioning episodes under e ~ p(e), the
+//! task embedding e* = the posterior mean over all their high-level transitions, then
+//! prior-regularised SAC with e* frozen, starting from the meta-trained policy and critics.
+
+use std::rc::Rc;
+
+use tch::Device;
+
+use super::agent::SimplAgent;
+use super::context::transitions_set;
+use crate::rl::{PriorSac, PriorSacConfig, Transition};
+use crate::skill::FrozenSkills;
+
+/// e* = E[q(e | c)] with c every given transition pooled into one set. The mean, not a
+/// sample: the embedding is frozen for the rest of the run.
+pub fn task_embedding(agent: &SimplAgent, transitions: &[&Transition]) -> Vec<f32> {
+    if transitions.is_empty() {
+        // q(e | ∅) is the prior, whose mean is 0.
+        return vec![0.0; agent.e_dim() as usize];
+    }
+    let q = agent.posterior(&transitions_set(transitions, agent.device()));
+    Vec::<f32>::try_from(q.mean.flatten(0, -1).to_device(Device::Cpu)).expect("f32 embedding")
+}
+
+/// The fine-tuning agent: policy and critics copied from the meta-trained ones (their input
+/// is [s, e*]), α starting at the meta-trained posterior policy coefficient. The widths come
+/// from the meta-trained agent, whatever `config.hidden` says.
+pub fn fine_tune_agent(
+    meta: &SimplAgent,
+    skills: Rc<FrozenSkills>,
+    config: &PriorSacConfig,
+) -> Result<PriorSac, String> {
+    let config = PriorSacConfig {
+        hidden: meta.config.hidden.clone(),
+        alpha_init: meta.policy_post_reg.value(),
+        ..config.clone()
+    };
+    let mut agent = PriorSac::new(skills, meta.config.e_dim, config, meta.device());
+    agent
+        .policy
+        .vs
+        .copy(&meta.policy.vs)
+        .map_err(|e| format!("policy: {e}"))?;
+    agent.critic.copy_from(&meta.critic)?;
+    Ok(agent)
+}
+
+/// A transition with e* appended to both states, as the fine-tuning buffer stores them.
+pub fn with_embedding(mut t: Transition, e: &[f32]) -> Transition {
+    t.s.extend_from_slice(e);
+    t.s2.extend_from_slice(e);
+    t
+}

@@ -1,0 +1,540 @@
+//! The meta-trained SiMPL agent: task encoder q(e | c), the residual skill policy
+//! π(z | s, e) over the frozen skill prior, twin critics Q(s, e, z), and SiMPL's four
+//! auto-tuned, only-increasing KL coefficients.
+//!
+//! One update (SiMPL's `Simpl.step`): contexts of two sizes (small "prior" contexts, so the
+//! agent learns to act from little evidence, and large "posterior" ones) are encoded; e is
+//! drawn per RL transition with the reparameterisation trick, so the critic's TD error
+//! trains the encoder; the encoder is pulled toward N(0, I) by per-context-type (and, for
+//! posterior contexts, per-task) coefficients; then the policy steps against the updated
+//! critics on detached [s, e].
+
+use std::collections::BTreeMap;
+use std::rc::Rc;
+
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+use super::context::{TaskBuffers, element_dim};
+use crate::nn::seeding::standard_normal;
+use crate::nn::{Adam, DiagGaussian, SetTransformer};
+use crate::rl::{AutoCoef, PriorResidualPolicy, TwinCritic};
+use crate::rng::Rng;
+use crate::skill::FrozenSkills;
+
+/// An auto-tuned coefficient's start and target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoefSpec {
+    pub init: f64,
+    pub target: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimplConfig {
+    /// Task-embedding width E.
+    pub e_dim: usize,
+    /// Hidden widths of the policy's residual MLP and of each critic.
+    pub hidden: Vec<i64>,
+    pub gamma: f64,
+    pub tau: f64,
+    pub lr: f64,
+    pub coef_lr: f64,
+    /// Clip of the policy-prior KL inside the TD target.
+    pub kl_clip: f64,
+    /// RL transitions per sampled task in one update.
+    pub batch: usize,
+    /// Tasks per update with a prior-sized context, and with a posterior-sized one.
+    pub n_prior_batch: usize,
+    pub n_post_batch: usize,
+    pub prior_context: usize,
+    pub post_context: usize,
+    pub enc_prior_reg: CoefSpec,
+    pub enc_post_reg: CoefSpec,
+    pub policy_prior_reg: CoefSpec,
+    pub policy_post_reg: CoefSpec,
+}
+
+impl Default for SimplConfig {
+    fn default() -> Self {
+        SimplConfig::maze()
+    }
+}
+
+impl SimplConfig {
+    /// SiMPL's maze values (algorithms.md §B.2).
+    pub fn maze() -> Self {
+        SimplConfig {
+            e_dim: 5,
+            hidden: vec![256; 3],
+            gamma: 0.99,
+            tau: 0.005,
+            lr: 3e-4,
+            coef_lr: 3e-4,
+            kl_clip: 5.0,
+            batch: 1024,
+            n_prior_batch: 4,
+            n_post_batch: 26,
+            prior_context: 4,
+            post_context: 8192,
+            enc_prior_reg: CoefSpec {
+                init: 1e-5,
+                target: 1.0,
+            },
+            enc_post_reg: CoefSpec {
+                init: 3e-6,
+                target: 10.0,
+            },
+            policy_prior_reg: CoefSpec {
+                init: 3e-3,
+                target: 0.5,
+            },
+            policy_post_reg: CoefSpec {
+                init: 1e-3,
+                target: 1.0,
+            },
+        }
+    }
+
+    /// SiMPL's kitchen values (algorithms.md §B.2).
+    pub fn kitchen() -> Self {
+        SimplConfig {
+            e_dim: 6,
+            hidden: vec![128; 5],
+            kl_clip: 6.0,
+            batch: 256,
+            n_prior_batch: 3,
+            n_post_batch: 27,
+            prior_context: 2,
+            post_context: 1024,
+            enc_prior_reg: CoefSpec {
+                init: 1e-3,
+                target: 2.0,
+            },
+            enc_post_reg: CoefSpec {
+                init: 1e-4,
+                target: 10.0,
+            },
+            policy_prior_reg: CoefSpec {
+                init: 0.05,
+                target: 0.1,
+            },
+            policy_post_reg: CoefSpec {
+                init: 0.03,
+                target: 4.0,
+            },
+            ..SimplConfig::maze()
+        }
+    }
+
+    /// Rejects values the update cannot run with, naming the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("e_dim", self.e_dim),
+            ("batch", self.batch),
+            ("n_post_batch", self.n_post_batch),
+            ("prior_context", self.prior_context),
+            ("post_context", self.post_context),
+        ];
+        for (field, v) in positive {
+            if v == 0 {
+                return Err(format!("`{field}` must be at least 1"));
+            }
+        }
+        for (field, c) in [
+            ("enc_prior_reg", self.enc_prior_reg),
+            ("enc_post_reg", self.enc_post_reg),
+            ("policy_prior_reg", self.policy_prior_reg),
+            ("policy_post_reg", self.policy_post_reg),
+        ] {
+            if !(c.init > 0.0 && c.init.is_finite() && c.target.is_finite()) {
+                return Err(format!(
+                    "`{field}` needs a positive finite init, got {}",
+                    c.init
+                ));
+            }
+        }
+        if self.hidden.is_empty() || self.hidden.iter().any(|&h| h < 1) {
+            return Err(format!(
+                "`hidden` must list positive widths, got {:?}",
+                self.hidden
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Statistics of one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct MetaUpdateStats {
+    pub critic_loss: f64,
+    pub policy_loss: f64,
+    /// KL(q(e | c) ‖ p(e)) averaged over the prior-sized and over the posterior-sized contexts.
+    pub enc_prior_kl: f64,
+    pub enc_post_kl: f64,
+    /// KL(π ‖ p) over the rows of prior-context tasks and of posterior-context tasks.
+    pub policy_prior_kl: f64,
+    pub policy_post_kl: f64,
+    pub q: f64,
+}
+
+pub struct SimplAgent {
+    pub policy: PriorResidualPolicy,
+    pub critic: TwinCritic,
+    pub encoder_vs: VarStore,
+    pub encoder: SetTransformer,
+    policy_opt: Adam,
+    critic_opt: Adam,
+    encoder_opt: Adam,
+    pub enc_prior_reg: AutoCoef,
+    /// One per training task.
+    pub enc_post_reg: Vec<AutoCoef>,
+    pub policy_prior_reg: AutoCoef,
+    pub policy_post_reg: AutoCoef,
+    pub config: SimplConfig,
+    state_dim: usize,
+    device: Device,
+}
+
+fn mean(t: &Tensor) -> f64 {
+    t.mean(Kind::Float).double_value(&[])
+}
+
+impl SimplAgent {
+    /// A fresh agent for `tasks` training tasks. Build it under `nn::seeding::seeded`.
+    pub fn new(
+        skills: Rc<FrozenSkills>,
+        tasks: usize,
+        config: SimplConfig,
+        device: Device,
+    ) -> Self {
+        let (s, z) = (skills.sizes.state_dim, skills.sizes.z_dim);
+        let e = config.e_dim;
+        let policy = PriorResidualPolicy::new(skills, e, &config.hidden, device);
+        let critic = TwinCritic::new((s + e + z) as i64, &config.hidden, device);
+        let encoder_vs = VarStore::new(device);
+        let encoder = SetTransformer::new(
+            &(encoder_vs.root() / "encoder"),
+            element_dim(s, z) as i64,
+            e as i64,
+        );
+        let coef = |c: CoefSpec| AutoCoef::new(c.init, c.target, config.coef_lr, true);
+        SimplAgent {
+            policy_opt: Adam::plain(&policy.vs, config.lr),
+            critic_opt: Adam::plain(&critic.vs, config.lr),
+            encoder_opt: Adam::plain(&encoder_vs, config.lr),
+            policy,
+            critic,
+            encoder_vs,
+            encoder,
+            enc_prior_reg: coef(config.enc_prior_reg),
+            enc_post_reg: (0..tasks).map(|_| coef(config.enc_post_reg)).collect(),
+            policy_prior_reg: coef(config.policy_prior_reg),
+            policy_post_reg: coef(config.policy_post_reg),
+            state_dim: s,
+            config,
+            device,
+        }
+    }
+
+    pub fn z_dim(&self) -> i64 {
+        self.policy.z_dim
+    }
+
+    pub fn e_dim(&self) -> i64 {
+        self.config.e_dim as i64
+    }
+
+    pub fn device(&self) -> Device {
+        self.device
+    }
+
+    /// q(e | c) for sets [B, N, D], without gradients.
+    pub fn posterior(&self, sets: &Tensor) -> DiagGaussian {
+        tch::no_grad(|| self.encoder.encode(&sets.to_device(self.device)))
+    }
+
+    /// z ~ π(· | s, e) for states [M, S] and embeddings [M, E], without gradients.
+    pub fn act(&self, s: &Tensor, e: &Tensor, eps: &Tensor) -> Tensor {
+        self.policy.act(&Tensor::cat(&[s, e], -1), eps)
+    }
+
+    /// One SiMPL update over the training tasks' buffers.
+    pub fn update(&mut self, buffers: &[TaskBuffers], rng: &mut Rng) -> MetaUpdateStats {
+        let c = &self.config;
+        let (np, nq, batch) = (c.n_prior_batch, c.n_post_batch, c.batch);
+        let tasks: Vec<usize> = (0..np + nq)
+            .map(|_| rng.random_range(0..buffers.len()))
+            .collect();
+        let dev = self.device;
+        let sets = |ids: &[usize], n: usize, rng: &mut Rng| {
+            let cs: Vec<Tensor> = ids
+                .iter()
+                .map(|&t| buffers[t].context(n, rng, dev))
+                .collect();
+            Tensor::stack(&cs, 0)
+        };
+        let prior_sets = (np > 0).then(|| sets(&tasks[..np], c.prior_context, rng));
+        let post_sets = sets(&tasks[np..], c.post_context, rng);
+        let mut qs = Vec::new();
+        if let Some(p) = &prior_sets {
+            qs.push(self.encoder.encode(p));
+        }
+        qs.push(self.encoder.encode(&post_sets));
+        let loc = Tensor::cat(
+            &qs.iter()
+                .map(|q| q.mean.shallow_clone())
+                .collect::<Vec<_>>(),
+            0,
+        );
+        let log_std = Tensor::cat(
+            &qs.iter()
+                .map(|q| q.log_std.shallow_clone())
+                .collect::<Vec<_>>(),
+            0,
+        );
+        let q_all = DiagGaussian { mean: loc, log_std };
+        let enc_kl = q_all.kl(&DiagGaussian::standard(&q_all.mean)); // [np + nq]
+        let enc_kl_values =
+            Vec::<f32>::try_from(enc_kl.detach().to_device(Device::Cpu)).expect("f32 KL");
+        let regs: Vec<f32> = tasks
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                if i < np {
+                    self.enc_prior_reg.value() as f32
+                } else {
+                    self.enc_post_reg[t].value() as f32
+                }
+            })
+            .collect();
+        let enc_loss = (Tensor::from_slice(&regs).to_device(dev) * &enc_kl).mean(Kind::Float);
+
+        // RL rows, task by task; one e per row, reparameterised.
+        let rows: Vec<_> = tasks
+            .iter()
+            .map(|&t| buffers[t].rl.sample(batch, rng, dev))
+            .collect();
+        let cat = |f: &dyn Fn(&crate::rl::Batch) -> &Tensor| {
+            Tensor::cat(&rows.iter().map(f).collect::<Vec<_>>(), 0)
+        };
+        let (s, a, r, done, s2) = (
+            cat(&|b| &b.s),
+            cat(&|b| &b.a),
+            cat(&|b| &b.r),
+            cat(&|b| &b.done),
+            cat(&|b| &b.s2),
+        );
+        let n = ((np + nq) * batch) as i64;
+        let e_dim = self.e_dim();
+        let eps_e = standard_normal(&[n, e_dim], rng, dev);
+        let reps = batch as i64;
+        let e = q_all.mean.repeat_interleave_self_int(reps, 0, None)
+            + q_all.std().repeat_interleave_self_int(reps, 0, None) * eps_e;
+        let se = Tensor::cat(&[&s, &e], -1);
+        let s2e = Tensor::cat(&[&s2, &e], -1);
+        let n_prior_rows = (np * batch) as i64;
+        let beta: Vec<f32> = (0..n)
+            .map(|i| {
+                if i < n_prior_rows {
+                    self.policy_prior_reg.value() as f32
+                } else {
+                    self.policy_post_reg.value() as f32
+                }
+            })
+            .collect();
+        let beta = Tensor::from_slice(&beta).to_device(dev);
+
+        let z = self.z_dim();
+        let eps_next = standard_normal(&[n, z], rng, dev);
+        let y = tch::no_grad(|| {
+            let s2e = s2e.detach();
+            let d2 = self.policy.dist(&s2e);
+            let z2 = d2.sample_with(&eps_next);
+            let kl2 = d2.kl(&self.policy.prior(&s2e)).clamp_max(c.kl_clip);
+            let q2 = self.critic.target_min(&Tensor::cat(&[&s2e, &z2], -1));
+            &r + (1.0 - &done) * c.gamma * (q2 - (kl2 * &beta).unsqueeze(-1))
+        });
+        let (q1, q2) = self.critic.both(&Tensor::cat(&[&se, &a], -1));
+        let critic_loss =
+            ((&q1 - &y).square().mean(Kind::Float) + (&q2 - &y).square().mean(Kind::Float)) * 0.5;
+        self.critic_opt.zero_grad();
+        self.encoder_opt.zero_grad();
+        (&critic_loss + &enc_loss).backward();
+        self.critic_opt.step();
+        self.encoder_opt.step();
+
+        // Encoder coefficients: the prior one from every prior-sized context, each task's
+        // posterior one from its own contexts.
+        let (mut prior_kl, mut post_kl) = (0.0, 0.0);
+        if np > 0 {
+            prior_kl = enc_kl_values[..np]
+                .iter()
+                .map(|&v| f64::from(v))
+                .sum::<f64>()
+                / np as f64;
+            self.enc_prior_reg.update(prior_kl);
+        }
+        let mut per_task: BTreeMap<usize, (f64, usize)> = BTreeMap::new();
+        for (i, &t) in tasks.iter().enumerate().skip(np) {
+            let e = per_task.entry(t).or_default();
+            e.0 += f64::from(enc_kl_values[i]);
+            e.1 += 1;
+            post_kl += f64::from(enc_kl_values[i]) / nq as f64;
+        }
+        for (t, (sum, count)) in per_task {
+            self.enc_post_reg[t].update(sum / count as f64);
+        }
+
+        let se = se.detach();
+        let eps = standard_normal(&[n, z], rng, dev);
+        let dist = self.policy.dist(&se);
+        let zs = dist.sample_with(&eps);
+        let kl = dist.kl(&self.policy.prior(&se));
+        let qv = self.critic.min(&Tensor::cat(&[&se, &zs], -1));
+        let policy_loss = -qv.mean(Kind::Float) + (&kl * &beta).mean(Kind::Float);
+        self.policy_opt.backward_step(&policy_loss, None);
+        self.critic_opt.zero_grad();
+        let kl = kl.detach();
+        let pkl = if np > 0 {
+            mean(&kl.narrow(0, 0, n_prior_rows))
+        } else {
+            f64::NAN
+        };
+        let qkl = mean(&kl.narrow(0, n_prior_rows, n - n_prior_rows));
+        if np > 0 {
+            self.policy_prior_reg.update(pkl);
+        }
+        self.policy_post_reg.update(qkl);
+        self.critic.polyak(c.tau);
+        MetaUpdateStats {
+            critic_loss: mean(&critic_loss.detach()),
+            policy_loss: mean(&policy_loss.detach()),
+            enc_prior_kl: if np > 0 { prior_kl } else { f64::NAN },
+            enc_post_kl: post_kl,
+            policy_prior_kl: pkl,
+            policy_post_kl: qkl,
+            q: mean(&qv.detach()),
+        }
+    }
+
+    /// Every learning state (weights, optimiser moments, coefficients) as named tensors and
+    /// metadata, for checkpoints and the phase-2 artefact.
+    pub fn state(&self) -> (Vec<(String, Tensor)>, BTreeMap<String, String>) {
+        let vars = |vs: &VarStore, prefix: &str| -> Vec<(String, Tensor)> {
+            vs.variables()
+                .into_iter()
+                .map(|(k, v)| (format!("{prefix}/{k}"), v))
+                .collect()
+        };
+        let mut t = vars(&self.policy.vs, "policy");
+        t.extend(vars(&self.encoder_vs, "encoder"));
+        t.extend(self.critic.state("critic"));
+        t.extend(self.policy_opt.state_with_prefix("policy_opt"));
+        t.extend(self.critic_opt.state_with_prefix("critic_opt"));
+        t.extend(self.encoder_opt.state_with_prefix("encoder_opt"));
+        let coefs = serde_json::json!({
+            "enc_prior_reg": self.enc_prior_reg,
+            "enc_post_reg": self.enc_post_reg,
+            "policy_prior_reg": self.policy_prior_reg,
+            "policy_post_reg": self.policy_post_reg,
+        });
+        let meta = BTreeMap::from([
+            ("coefficients".to_string(), coefs.to_string()),
+            (
+                "simpl_config".to_string(),
+                serde_json::to_string(&self.config).expect("config serialises"),
+            ),
+            ("tasks".to_string(), self.enc_post_reg.len().to_string()),
+            ("state_dim".to_string(), self.state_dim.to_string()),
+        ]);
+        (t, meta)
+    }
+
+    /// Restores `state`; every tensor and field must be present and of the right shape.
+    pub fn load_state(
+        &mut self,
+        t: &BTreeMap<String, Tensor>,
+        meta: &BTreeMap<String, String>,
+    ) -> Result<(), String> {
+        for (vs, prefix) in [(&self.policy.vs, "policy"), (&self.encoder_vs, "encoder")] {
+            for (name, mut var) in vs.variables() {
+                let key = format!("{prefix}/{name}");
+                let v = t.get(&key).ok_or_else(|| format!("no tensor {key}"))?;
+                if v.size() != var.size() {
+                    return Err(format!(
+                        "{key}: shape {:?}, network {:?}",
+                        v.size(),
+                        var.size()
+                    ));
+                }
+                tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
+            }
+        }
+        self.critic.load_state(t, "critic")?;
+        self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
+        self.critic_opt.load_state_with_prefix(t, "critic_opt")?;
+        self.encoder_opt.load_state_with_prefix(t, "encoder_opt")?;
+        let coefs: serde_json::Value =
+            serde_json::from_str(meta.get("coefficients").ok_or("no coefficients")?)
+                .map_err(|e| format!("coefficients: {e}"))?;
+        let field = |k: &str| {
+            coefs
+                .get(k)
+                .cloned()
+                .ok_or(format!("coefficients lack {k}"))
+        };
+        let enc_post: Vec<AutoCoef> =
+            serde_json::from_value(field("enc_post_reg")?).map_err(|e| e.to_string())?;
+        if enc_post.len() != self.enc_post_reg.len() {
+            return Err(format!(
+                "{} per-task coefficients stored, the agent has {} tasks",
+                enc_post.len(),
+                self.enc_post_reg.len()
+            ));
+        }
+        self.enc_post_reg = enc_post;
+        self.enc_prior_reg =
+            serde_json::from_value(field("enc_prior_reg")?).map_err(|e| e.to_string())?;
+        self.policy_prior_reg =
+            serde_json::from_value(field("policy_prior_reg")?).map_err(|e| e.to_string())?;
+        self.policy_post_reg =
+            serde_json::from_value(field("policy_post_reg")?).map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    /// The current coefficient values: encoder prior, mean encoder posterior over tasks,
+    /// policy prior, policy posterior.
+    pub fn coefficients(&self) -> [f64; 4] {
+        let post = self.enc_post_reg.iter().map(AutoCoef::value).sum::<f64>()
+            / self.enc_post_reg.len().max(1) as f64;
+        [
+            self.enc_prior_reg.value(),
+            post,
+            self.policy_prior_reg.value(),
+            self.policy_post_reg.value(),
+        ]
+    }
+
+    /// Rebuilds a meta-trained agent from its artefact (`state` written to safetensors).
+    pub fn from_artefact(
+        skills: Rc<FrozenSkills>,
+        t: &BTreeMap<String, Tensor>,
+        meta: &BTreeMap<String, String>,
+        device: Device,
+    ) -> Result<Self, String> {
+        let config: SimplConfig =
+            serde_json::from_str(meta.get("simpl_config").ok_or("no simpl_config")?)
+                .map_err(|e| format!("simpl_config: {e}"))?;
+        let tasks: usize = meta
+            .get("tasks")
+            .and_then(|v| v.parse().ok())
+            .ok_or("no task count")?;
+        let mut agent = SimplAgent::new(skills, tasks, config, device);
+        agent.load_state(t, meta)?;
+        Ok(agent)
+    }
+}

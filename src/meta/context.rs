@@ -1,0 +1,86 @@
+//! Task contexts: sets of high-level transitions [s, z, r, done, s'] drawn from a task's
+//! encoder buffer, the input of the task encoder.
+
+use tch::{Device, Tensor};
+
+use crate::rl::{Batch, ReplayBuffer, Transition};
+use crate::rng::Rng;
+
+/// The width of one context element for states of `state_dim` and skills of `z_dim`.
+pub fn element_dim(state_dim: usize, z_dim: usize) -> usize {
+    2 * state_dim + z_dim + 2
+}
+
+/// A batch's rows as context elements [B, 2S + Z + 2].
+pub fn context_tensor(b: &Batch) -> Tensor {
+    Tensor::cat(&[&b.s, &b.a, &b.r, &b.done, &b.s2], -1)
+}
+
+/// Every transition given, as one set [1, N, 2S + Z + 2] (phase 3 pools all conditioning
+/// episodes into one context).
+pub fn transitions_set(ts: &[&Transition], device: Device) -> Tensor {
+    let rows: Vec<f32> = ts
+        .iter()
+        .flat_map(|t| {
+            t.s.iter()
+                .chain(&t.a)
+                .copied()
+                .chain([t.r, f32::from(u8::from(t.done))])
+                .chain(t.s2.iter().copied())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let width = rows.len() / ts.len().max(1);
+    Tensor::from_slice(&rows)
+        .reshape([1, ts.len() as i64, width as i64])
+        .to_device(device)
+}
+
+/// One training task's two buffers: the encoder buffer (episodes collected with e ~ p(e)
+/// only, so contexts never depend on the current posterior) and the RL buffer (every
+/// episode of the task).
+#[derive(Debug, Clone)]
+pub struct TaskBuffers {
+    pub enc: ReplayBuffer,
+    pub rl: ReplayBuffer,
+}
+
+impl TaskBuffers {
+    pub fn new(enc: usize, rl: usize, state_dim: usize, z_dim: usize) -> Self {
+        TaskBuffers {
+            enc: ReplayBuffer::new(enc, state_dim, z_dim),
+            rl: ReplayBuffer::new(rl, state_dim, z_dim),
+        }
+    }
+
+    /// A context of `n` transitions sampled uniformly with replacement from the encoder
+    /// buffer: [n, 2S + Z + 2].
+    pub fn context(&self, n: usize, rng: &mut Rng, device: Device) -> Tensor {
+        context_tensor(&self.enc.sample(n, rng, device))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn elements_are_s_z_r_done_s2() {
+        let t = Transition {
+            s: vec![1.0, 2.0],
+            a: vec![3.0],
+            r: 4.0,
+            done: true,
+            s2: vec![5.0, 6.0],
+        };
+        let set = transitions_set(&[&t, &t], Device::Cpu);
+        assert_eq!(set.size(), vec![1, 2, element_dim(2, 1) as i64]);
+        let v: Vec<f32> = Vec::try_from(set.get(0).get(0)).unwrap();
+        assert_eq!(v, vec![1.0, 2.0, 3.0, 4.0, 1.0, 5.0, 6.0]);
+        let mut b = TaskBuffers::new(10, 10, 2, 1);
+        b.enc.push_episode(vec![t.clone()]);
+        let c = b.context(3, &mut crate::rng::stream(0, "t", 0), Device::Cpu);
+        let row: Vec<f32> = Vec::try_from(c.get(2)).unwrap();
+        assert_eq!(row, v);
+    }
+}

@@ -1,0 +1,608 @@
+//! Phase 2, skill-based meta-training (`simpl meta-train`): SiMPL's loop over the training
+//! tasks, resumable at the epoch where a run stopped.
+//!
+//! Warm-up fills every task's encoder buffer with episodes run under e ~ p(e) until it can
+//! give a posterior-sized context, then every RL buffer with episodes under e ~ q(e | c)
+//! until it can give a batch. Each epoch then runs, for every task, one episode under
+//! e ~ p(e) (into both buffers) and one under e ~ q(e | context from the encoder buffer)
+//! (into the RL buffer only), and takes SiMPL's reuse-rate number of gradient steps.
+//! Episodes of all tasks run in lockstep: one batched policy call per skill boundary, the
+//! environments stepped in parallel.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+use std::sync::Arc;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use tch::{Device, Tensor};
+
+use super::agent::{MetaUpdateStats, SimplAgent, SimplConfig};
+use super::context::TaskBuffers;
+use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
+use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
+use crate::env::{Env, EnvError, EnvKind};
+use crate::experiment::plot::{PlotError, Series, line_chart};
+use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
+use crate::nn::seeding::{seeded, standard_normal};
+use crate::rng;
+use crate::rollout::{HlEpisode, hierarchical_episodes};
+use crate::skill::{FrozenError, FrozenSkills};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MetaConfig {
+    pub env: EnvKind,
+    /// The maze's training goals (the kitchen always uses its 23 training tasks).
+    pub goals: GoalSet,
+    /// Low-level time limit per episode; 0 keeps the task's (maze 2000, kitchen 280).
+    pub horizon: usize,
+    pub epochs: usize,
+    /// Per-task capacities, in high-level transitions.
+    pub enc_buffer: usize,
+    pub buffer: usize,
+    /// Each collected transition is used this many times by the updates (on average).
+    pub reuse_rate: f64,
+    pub checkpoint_every: usize,
+    /// Threads stepping the environments; 0 uses every core.
+    pub threads: usize,
+    pub simpl: SimplConfig,
+}
+
+impl Default for MetaConfig {
+    fn default() -> Self {
+        MetaConfig::paper(EnvKind::Maze)
+    }
+}
+
+impl MetaConfig {
+    /// SiMPL's settings (algorithms.md §B.2).
+    pub fn paper(env: EnvKind) -> Self {
+        match env {
+            EnvKind::Maze => MetaConfig {
+                env,
+                goals: GoalSet::Train40,
+                horizon: 0,
+                epochs: 1000,
+                enc_buffer: 20_000,
+                buffer: 20_000,
+                reuse_rate: 256.0,
+                checkpoint_every: 10,
+                threads: 0,
+                simpl: SimplConfig::maze(),
+            },
+            EnvKind::Kitchen => MetaConfig {
+                env,
+                goals: GoalSet::Train40,
+                horizon: 0,
+                epochs: 500,
+                enc_buffer: 3000,
+                buffer: 3000,
+                reuse_rate: 256.0,
+                checkpoint_every: 10,
+                threads: 0,
+                simpl: SimplConfig::kitchen(),
+            },
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        self.simpl.validate()?;
+        // The warm-up fills the buffers until they hold a context and a batch.
+        if self.enc_buffer < self.simpl.post_context {
+            return Err(format!(
+                "`enc_buffer` ({}) must hold a posterior context (`post_context` = {})",
+                self.enc_buffer, self.simpl.post_context
+            ));
+        }
+        if self.buffer < self.simpl.batch {
+            return Err(format!(
+                "`buffer` ({}) must hold a batch (`batch` = {})",
+                self.buffer, self.simpl.batch
+            ));
+        }
+        if !(self.reuse_rate > 0.0 && self.reuse_rate.is_finite()) {
+            return Err(format!(
+                "`reuse_rate` must be positive, got {}",
+                self.reuse_rate
+            ));
+        }
+        if self.checkpoint_every == 0 {
+            return Err("`checkpoint_every` must be at least 1".into());
+        }
+        Ok(())
+    }
+
+    /// Gradient steps after an epoch that collected `transitions` high-level transitions
+    /// (SiMPL's formula: the reuse rate spread over the transitions one update consumes).
+    pub fn gradient_steps(&self, transitions: usize) -> usize {
+        let per_update = (self.simpl.n_prior_batch + self.simpl.n_post_batch) * self.simpl.batch;
+        ((self.reuse_rate * transitions as f64 / per_update as f64) as usize).max(1)
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum MetaError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Frozen(#[from] FrozenError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("meta-training config: {0}")]
+    Config(String),
+    #[error("{path}: {message}")]
+    Corrupt { path: PathBuf, message: String },
+    #[error("{path} belongs to a run with another config; use another directory")]
+    Mismatch { path: PathBuf },
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// One epoch's metrics (a row of metrics.csv).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetaRow {
+    pub epoch: usize,
+    /// Mean return of the episodes under e ~ p(e), and under e ~ q(e | c) (SiMPL's
+    /// `avg_tr_return`).
+    pub prior_return: f64,
+    pub post_return: f64,
+    pub post_success: f64,
+    pub transitions: usize,
+    pub gradient_steps: usize,
+    pub stats: MetaUpdateStats,
+    /// Encoder prior, mean encoder posterior, policy prior, policy posterior coefficients.
+    pub coefficients: [f64; 4],
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct MetaReport {
+    pub rows: Vec<MetaRow>,
+    pub warmup_episodes: usize,
+    pub artefact: PathBuf,
+    pub resumed_from: Option<usize>,
+    /// Wall-clock seconds this invocation spent.
+    pub seconds: f64,
+}
+
+/// The environments of the training tasks, one per task.
+pub enum TrainingEnvs {
+    Maze(Vec<PointMazeEnv>),
+    Kitchen(Vec<KitchenEnv>),
+}
+
+impl TrainingEnvs {
+    pub fn build(config: &MetaConfig) -> Result<Self, EnvError> {
+        match config.env {
+            EnvKind::Maze => {
+                let layout = Arc::new(Layout::simpl());
+                let model = point_maze_model(&layout)?;
+                config
+                    .goals
+                    .goals()
+                    .into_iter()
+                    .map(|g| {
+                        let mut task = MazeTask::simpl(g);
+                        if config.horizon > 0 {
+                            task.horizon = config.horizon;
+                        }
+                        PointMazeEnv::with_model(model.clone(), layout.clone(), task)
+                    })
+                    .collect::<Result<_, _>>()
+                    .map(TrainingEnvs::Maze)
+            }
+            EnvKind::Kitchen => {
+                let model = kitchen_model()?;
+                let mut kc = KitchenConfig::default();
+                if config.horizon > 0 {
+                    kc.horizon = config.horizon;
+                }
+                TaskList::Train
+                    .tasks()
+                    .into_iter()
+                    .map(|t| KitchenEnv::with_model(model.clone(), t, kc.clone()))
+                    .collect::<Result<_, _>>()
+                    .map(TrainingEnvs::Kitchen)
+            }
+        }
+    }
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> MetaError + '_ {
+    move |source| MetaError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Runs (or resumes) meta-training of `config` in `dir`, on the preset's training tasks.
+pub fn run_meta(
+    dir: &Path,
+    config: &MetaConfig,
+    skills_path: &Path,
+    seed: u64,
+    device: Device,
+    stop_after: Option<usize>,
+) -> Result<MetaReport, MetaError> {
+    let skills = Rc::new(FrozenSkills::load(skills_path, device)?);
+    match TrainingEnvs::build(config)? {
+        TrainingEnvs::Maze(mut envs) => {
+            meta_train(dir, &mut envs, skills, config, seed, stop_after)
+        }
+        TrainingEnvs::Kitchen(mut envs) => {
+            meta_train(dir, &mut envs, skills, config, seed, stop_after)
+        }
+    }
+}
+
+/// One episode per environment, all in lockstep, task t acting with embedding `es[t]`.
+fn rollout<E: Env>(
+    envs: &mut [E],
+    skills: &FrozenSkills,
+    agent: &SimplAgent,
+    es: &Tensor,
+    seeds: &[u64],
+    noise: &mut rng::Rng,
+    pool: &rayon::ThreadPool,
+) -> Result<Vec<HlEpisode>, EnvError> {
+    let z = agent.z_dim();
+    let dev = agent.device();
+    let mut select = |s: &Tensor, idx: &[usize]| {
+        let rows =
+            Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>()).to_device(dev);
+        let e = es.index_select(0, &rows);
+        agent.act(s, &e, &standard_normal(&[s.size()[0], z], noise, dev))
+    };
+    // The policy and decoder batches here are a few dozen rows: libtorch's worker threads
+    // only add barrier spinning that fights rayon's env-stepping threads for the cores.
+    let threads = tch::get_num_threads();
+    tch::set_num_threads(1);
+    let episodes = hierarchical_episodes(envs, skills, seeds, &mut select, Some(pool));
+    tch::set_num_threads(threads);
+    episodes
+}
+
+fn episode_seeds(seed: u64, purpose: &str, round: usize, n: usize) -> Vec<u64> {
+    let mut r = rng::stream(seed, purpose, round as u64);
+    (0..n).map(|_| rand::RngCore::next_u64(&mut r)).collect()
+}
+
+/// e ~ p(e) = N(0, I) for each of `n` tasks.
+fn prior_embeddings(agent: &SimplAgent, n: usize, r: &mut rng::Rng) -> Tensor {
+    standard_normal(&[n as i64, agent.e_dim()], r, agent.device())
+}
+
+/// e ~ q(e | c_t) with c_t a posterior-sized context from task t's encoder buffer.
+fn posterior_embeddings(agent: &SimplAgent, buffers: &[TaskBuffers], r: &mut rng::Rng) -> Tensor {
+    let n = agent.config.post_context;
+    let dev = agent.device();
+    let sets: Vec<Tensor> = buffers.iter().map(|b| b.context(n, r, dev)).collect();
+    let q = agent.posterior(&Tensor::stack(&sets, 0));
+    let eps = standard_normal(&[buffers.len() as i64, agent.e_dim()], r, dev);
+    q.sample_with(&eps)
+}
+
+fn mean_of(eps: &[HlEpisode], f: impl Fn(&HlEpisode) -> f64) -> f64 {
+    eps.iter().map(f).sum::<f64>() / eps.len().max(1) as f64
+}
+
+/// Meta-trains on `envs` (one per training task) in `dir`, resuming from its checkpoint.
+/// `stop_after` ends the call after that many epochs in total (for resumption tests).
+pub fn meta_train<E: Env>(
+    dir: &Path,
+    envs: &mut [E],
+    skills: Rc<FrozenSkills>,
+    config: &MetaConfig,
+    seed: u64,
+    stop_after: Option<usize>,
+) -> Result<MetaReport, MetaError> {
+    config.validate().map_err(MetaError::Config)?;
+    if envs.is_empty() {
+        return Err(MetaError::Config("no training tasks".into()));
+    }
+    let started = Instant::now();
+    let device = skills.device();
+    let tasks = envs.len();
+    let (s_dim, z_dim) = (skills.sizes.state_dim, skills.sizes.z_dim);
+    let obs_dim = envs[0].observation_space().dim();
+    if obs_dim != s_dim {
+        return Err(MetaError::Config(format!(
+            "the skills expect {s_dim}-d states, the training env gives {obs_dim}"
+        )));
+    }
+    std::fs::create_dir_all(dir.join("checkpoints")).map_err(io(dir))?;
+    let config_json = serde_json::to_string_pretty(config).expect("config serialises");
+    std::fs::write(dir.join("config.json"), &config_json).map_err(io(&dir.join("config.json")))?;
+    // A checkpoint fits any config that differs only in the number of epochs, so a run can be
+    // extended (or stopped early) without losing it.
+    let fingerprint = serde_json::to_string(&MetaConfig {
+        epochs: 0,
+        ..config.clone()
+    })
+    .expect("config serialises");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.threads)
+        .build()
+        .map_err(|e| MetaError::Config(format!("thread pool: {e}")))?;
+
+    let mut agent = seeded(seed, || {
+        SimplAgent::new(skills.clone(), tasks, config.simpl.clone(), device)
+    });
+    let mut buffers: Vec<TaskBuffers> = (0..tasks)
+        .map(|_| TaskBuffers::new(config.enc_buffer, config.buffer, s_dim, z_dim))
+        .collect();
+    let ckpt = dir.join("checkpoints").join("latest.safetensors");
+    let mut rows: Vec<MetaRow> = Vec::new();
+    let mut warmup_episodes = 0;
+    let mut resumed_from = None;
+    if ckpt.exists() {
+        let (t, meta) = load_tensors(&ckpt)?;
+        if meta.get("fingerprint") != Some(&fingerprint)
+            || meta.get("seed") != Some(&seed.to_string())
+        {
+            return Err(MetaError::Mismatch { path: ckpt });
+        }
+        let bad = |message: String| MetaError::Corrupt {
+            path: ckpt.clone(),
+            message,
+        };
+        agent.load_state(&t, &meta).map_err(bad)?;
+        for (i, b) in buffers.iter_mut().enumerate() {
+            b.enc.load_tensors(&t, &format!("enc{i}")).map_err(bad)?;
+            b.rl.load_tensors(&t, &format!("rl{i}")).map_err(bad)?;
+        }
+        rows = serde_json::from_str(meta.get("rows").map_or("[]", String::as_str))
+            .map_err(|e| bad(format!("rows: {e}")))?;
+        warmup_episodes = meta
+            .get("warmup_episodes")
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| bad("no warmup_episodes".into()))?;
+        resumed_from = Some(rows.len());
+    }
+    let save = |agent: &SimplAgent,
+                buffers: &[TaskBuffers],
+                rows: &[MetaRow],
+                warmup: usize|
+     -> Result<(), MetaError> {
+        let (mut t, mut meta) = agent.state();
+        for (i, b) in buffers.iter().enumerate() {
+            t.extend(b.enc.to_tensors(&format!("enc{i}")));
+            t.extend(b.rl.to_tensors(&format!("rl{i}")));
+        }
+        meta.insert("fingerprint".into(), fingerprint.clone());
+        meta.insert("seed".into(), seed.to_string());
+        meta.insert("warmup_episodes".into(), warmup.to_string());
+        meta.insert(
+            "rows".into(),
+            serde_json::to_string(rows).expect("rows serialise"),
+        );
+        save_tensors(&ckpt, &t, &meta)?;
+        Ok(())
+    };
+
+    if resumed_from.is_none() {
+        // Warm-up (a): prior-embedding episodes into the encoder buffers.
+        let mut round = 0;
+        while buffers
+            .iter()
+            .any(|b| b.enc.len() < config.simpl.post_context)
+        {
+            let es = prior_embeddings(&agent, tasks, &mut rng::stream(seed, "warmup-e", round));
+            let eps = rollout(
+                envs,
+                &skills,
+                &agent,
+                &es,
+                &episode_seeds(seed, "warmup-reset", round as usize, tasks),
+                &mut rng::stream(seed, "warmup-noise", round),
+                &pool,
+            )?;
+            for (b, ep) in buffers.iter_mut().zip(eps) {
+                b.enc.push_episode(ep.transitions);
+            }
+            warmup_episodes += tasks;
+            round += 1;
+        }
+        // Warm-up (b): posterior-embedding episodes into the RL buffers.
+        while buffers.iter().any(|b| b.rl.len() < config.simpl.batch) {
+            let mut r = rng::stream(seed, "warmup-post-e", round);
+            let es = posterior_embeddings(&agent, &buffers, &mut r);
+            let eps = rollout(
+                envs,
+                &skills,
+                &agent,
+                &es,
+                &episode_seeds(seed, "warmup-reset", round as usize, tasks),
+                &mut rng::stream(seed, "warmup-noise", round),
+                &pool,
+            )?;
+            for (b, ep) in buffers.iter_mut().zip(eps) {
+                b.rl.push_episode(ep.transitions);
+            }
+            warmup_episodes += tasks;
+            round += 1;
+        }
+        save(&agent, &buffers, &rows, warmup_episodes)?;
+    }
+
+    let end = stop_after.map_or(config.epochs, |s| s.min(config.epochs));
+    let bar = ProgressBar::new(config.epochs as u64).with_style(
+        ProgressStyle::with_template("meta-train {bar:30} {pos}/{len} epochs {msg} eta {eta}")
+            .expect("static template"),
+    );
+    bar.set_position(rows.len() as u64);
+    let elapsed_before = rows.last().map_or(0.0, |r| r.seconds);
+    for epoch in rows.len()..end {
+        let es = prior_embeddings(
+            &agent,
+            tasks,
+            &mut rng::stream(seed, "prior-e", epoch as u64),
+        );
+        let prior_eps = rollout(
+            envs,
+            &skills,
+            &agent,
+            &es,
+            &episode_seeds(seed, "prior-reset", epoch, tasks),
+            &mut rng::stream(seed, "prior-noise", epoch as u64),
+            &pool,
+        )?;
+        let es = posterior_embeddings(
+            &agent,
+            &buffers,
+            &mut rng::stream(seed, "post-e", epoch as u64),
+        );
+        let post_eps = rollout(
+            envs,
+            &skills,
+            &agent,
+            &es,
+            &episode_seeds(seed, "post-reset", epoch, tasks),
+            &mut rng::stream(seed, "post-noise", epoch as u64),
+            &pool,
+        )?;
+        let prior_return = mean_of(&prior_eps, |e| e.ret);
+        let post_return = mean_of(&post_eps, |e| e.ret);
+        let post_success = mean_of(&post_eps, |e| f64::from(u8::from(e.success)));
+        let mut transitions = 0;
+        for (b, ep) in buffers.iter_mut().zip(prior_eps) {
+            transitions += ep.transitions.len();
+            b.enc.push_episode(ep.transitions.clone());
+            b.rl.push_episode(ep.transitions);
+        }
+        for (b, ep) in buffers.iter_mut().zip(post_eps) {
+            transitions += ep.transitions.len();
+            b.rl.push_episode(ep.transitions);
+        }
+        let steps = config.gradient_steps(transitions);
+        let mut urng = rng::stream(seed, "meta-update", epoch as u64);
+        let mut stats = MetaUpdateStats::default();
+        for _ in 0..steps {
+            stats = agent.update(&buffers, &mut urng);
+        }
+        rows.push(MetaRow {
+            epoch,
+            prior_return,
+            post_return,
+            post_success,
+            transitions,
+            gradient_steps: steps,
+            stats,
+            coefficients: agent.coefficients(),
+            seconds: elapsed_before + started.elapsed().as_secs_f64(),
+        });
+        bar.set_message(format!("post return {post_return:.2}"));
+        bar.inc(1);
+        let done = epoch + 1;
+        if done % config.checkpoint_every == 0 || done == end {
+            save(&agent, &buffers, &rows, warmup_episodes)?;
+            write_outputs(dir, &rows)?;
+        }
+    }
+    bar.finish_and_clear();
+    write_outputs(dir, &rows)?;
+    let artefact = dir.join("meta.safetensors");
+    if rows.len() >= config.epochs {
+        let (t, mut meta) = agent.state();
+        meta.insert("config".into(), config_json.clone());
+        save_tensors(&artefact, &t, &meta)?;
+    }
+    Ok(MetaReport {
+        rows,
+        warmup_episodes,
+        artefact,
+        resumed_from,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// metrics.csv, and plots of the returns and of the four coefficients.
+fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
+    let mut csv = String::from(
+        "epoch,prior_return,post_return,post_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,seconds\n",
+    );
+    for r in rows {
+        let s = &r.stats;
+        let c = &r.coefficients;
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.1}",
+            r.epoch,
+            r.prior_return,
+            r.post_return,
+            r.post_success,
+            r.transitions,
+            r.gradient_steps,
+            s.critic_loss,
+            s.policy_loss,
+            s.enc_prior_kl,
+            s.enc_post_kl,
+            s.policy_prior_kl,
+            s.policy_post_kl,
+            s.q,
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            r.seconds
+        )
+        .expect("String write");
+    }
+    let path = dir.join("metrics.csv");
+    std::fs::write(&path, csv).map_err(io(&path))?;
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let series = |name: &str, f: &dyn Fn(&MetaRow) -> f64| Series {
+        name: name.to_string(),
+        points: rows.iter().map(|r| (r.epoch as f64, f(r))).collect(),
+    };
+    line_chart(
+        &dir.join("returns"),
+        "Meta-training returns (mean over training tasks)",
+        "epoch",
+        "return",
+        &[
+            series("e ~ q(e | c) (posterior)", &|r| r.post_return),
+            series("e ~ p(e) (prior)", &|r| r.prior_return),
+        ],
+    )?;
+    line_chart(
+        &dir.join("coefficients"),
+        "KL coefficients (log10; only increasing)",
+        "epoch",
+        "log10 coefficient",
+        &[
+            series("encoder, prior context", &|r| r.coefficients[0].log10()),
+            series("encoder, posterior context (mean)", &|r| {
+                r.coefficients[1].log10()
+            }),
+            series("policy, prior context", &|r| r.coefficients[2].log10()),
+            series("policy, posterior context", &|r| r.coefficients[3].log10()),
+        ],
+    )?;
+    Ok(())
+}
+
+/// Reads an artefact written at the end of meta-training.
+pub fn load_meta_artefact(
+    path: &Path,
+    skills: Rc<FrozenSkills>,
+    device: Device,
+) -> Result<SimplAgent, MetaError> {
+    let (t, meta): (BTreeMap<String, Tensor>, BTreeMap<String, String>) = load_tensors(path)?;
+    SimplAgent::from_artefact(skills, &t, &meta, device).map_err(|message| MetaError::Corrupt {
+        path: path.to_path_buf(),
+        message,
+    })
+}

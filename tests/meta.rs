@@ -1,0 +1,263 @@
+//! SiMPL phases 2 and 3 on tiny settings: meta-training improves the posterior episodes,
+//! its coefficients never decrease, a killed run resumes identically, the encoder tells
+//! goals apart, and target-task learning conditions on exactly its conditioning episodes.
+
+mod common;
+
+use std::path::Path;
+use std::rc::Rc;
+use std::sync::Arc;
+
+use simpl::env::maze::{Layout, MazeTask, PointMazeEnv, Reward};
+use simpl::experiment::target::{Artefacts, EnvKind, Method, TargetConfig, run_target_with};
+use simpl::meta::{
+    CoefSpec, MetaConfig, MetaRow, SimplConfig, load_meta_artefact, meta_train, task_embedding,
+};
+use simpl::nn::seeding::standard_normal;
+use simpl::rl::{PriorSacConfig, Transition};
+use simpl::rollout::hierarchical_episodes;
+use simpl::skill::FrozenSkills;
+use tch::{Device, Tensor};
+
+/// Three goals two to three units from SiMPL's start (10, 10), in different directions.
+const GOALS: [[f64; 2]; 3] = [[10.0, 13.0], [8.0, 10.0], [10.0, 8.0]];
+
+fn goal_env(goal: [f64; 2]) -> PointMazeEnv {
+    let layout = Arc::new(Layout::simpl());
+    let (r, c) = (goal[0].round() as i64, goal[1].round() as i64);
+    assert!(layout.is_free(r, c), "goal {goal:?} is in a wall");
+    let task = MazeTask {
+        horizon: 150,
+        reward: Reward::Dense,
+        terminate_on_success: false,
+        ..MazeTask::simpl(goal)
+    };
+    PointMazeEnv::new(layout, task).unwrap()
+}
+
+fn tiny_config(epochs: usize) -> MetaConfig {
+    MetaConfig {
+        env: EnvKind::Maze,
+        epochs,
+        enc_buffer: 2_000,
+        buffer: 2_000,
+        reuse_rate: 96.0,
+        checkpoint_every: 3,
+        threads: 1,
+        simpl: SimplConfig {
+            e_dim: 3,
+            hidden: vec![64, 64],
+            lr: 1e-3,
+            coef_lr: 3e-3,
+            batch: 64,
+            n_prior_batch: 1,
+            n_post_batch: 3,
+            prior_context: 4,
+            post_context: 64,
+            policy_prior_reg: CoefSpec {
+                init: 0.05,
+                target: 0.5,
+            },
+            policy_post_reg: CoefSpec {
+                init: 0.05,
+                target: 1.0,
+            },
+            ..SimplConfig::maze()
+        },
+        ..MetaConfig::default()
+    }
+}
+
+fn train(
+    dir: &Path,
+    skills: &Rc<FrozenSkills>,
+    epochs: usize,
+    stop: Option<usize>,
+) -> Vec<MetaRow> {
+    let mut envs: Vec<PointMazeEnv> = GOALS.iter().map(|&g| goal_env(g)).collect();
+    meta_train(
+        dir,
+        &mut envs,
+        skills.clone(),
+        &tiny_config(epochs),
+        3,
+        stop,
+    )
+    .unwrap()
+    .rows
+}
+
+/// Rows without their wall-clock column, for exact comparisons.
+fn timeless(rows: &[MetaRow]) -> Vec<MetaRow> {
+    rows.iter()
+        .map(|r| MetaRow {
+            seconds: 0.0,
+            ..r.clone()
+        })
+        .collect()
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// High-level transitions of one episode on `goal` under e ~ p(e) (phase 3's conditioning).
+fn prior_episode(
+    agent: &simpl::meta::SimplAgent,
+    skills: &FrozenSkills,
+    goal: [f64; 2],
+    seed: u64,
+) -> Vec<Transition> {
+    let mut env = goal_env(goal);
+    let mut noise = simpl::rng::stream(seed, "meta-test", 0);
+    let e = standard_normal(&[1, agent.e_dim()], &mut noise, Device::Cpu);
+    let mut select = |s: &Tensor, _: &[usize]| {
+        let eps = standard_normal(&[s.size()[0], agent.z_dim()], &mut noise, Device::Cpu);
+        agent.act(s, &e, &eps)
+    };
+    hierarchical_episodes(
+        std::slice::from_mut(&mut env),
+        skills,
+        &[seed],
+        &mut select,
+        None,
+    )
+    .unwrap()
+    .remove(0)
+    .transitions
+}
+
+#[test]
+fn meta_training_learns_resumes_and_tells_goals_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let skills = common::maze_skills(dir.path());
+    let epochs = 30;
+    let whole = train(&dir.path().join("whole"), &skills, epochs, None);
+    assert_eq!(whole.len(), epochs);
+
+    // Learning: the posterior episodes' (dense) return rises over the first epochs.
+    let returns: Vec<f64> = whole.iter().map(|r| r.post_return).collect();
+    let (early, late) = (mean(&returns[..5]), mean(&returns[epochs - 5..]));
+    assert!(
+        late > early * 1.1,
+        "posterior return {early:.2} → {late:.2}: {returns:.2?}"
+    );
+
+    // The four coefficients only ever increase.
+    for pair in whole.windows(2) {
+        for k in 0..4 {
+            assert!(
+                pair[1].coefficients[k] >= pair[0].coefficients[k],
+                "coefficient {k} fell at epoch {}: {:?} → {:?}",
+                pair[1].epoch,
+                pair[0].coefficients,
+                pair[1].coefficients
+            );
+        }
+    }
+    // SiMPL's reuse formula: 96 × transitions / (4 tasks × 64 rows).
+    for r in &whole {
+        assert_eq!(r.gradient_steps, (96 * r.transitions / 256).max(1));
+    }
+
+    // A run killed after 7 epochs resumes to exactly the same epochs.
+    let killed = dir.path().join("killed");
+    assert_eq!(train(&killed, &skills, epochs, Some(7)).len(), 7);
+    let resumed = train(&killed, &skills, epochs, None);
+    assert_eq!(timeless(&resumed), timeless(&whole));
+    for f in [
+        "metrics.csv",
+        "returns.png",
+        "coefficients.svg",
+        "meta.safetensors",
+    ] {
+        assert!(killed.join(f).exists(), "{f} missing");
+    }
+
+    // The encoder: the posterior moves with the context, and two goals' posteriors differ
+    // more than two contexts of the same goal.
+    let agent = load_meta_artefact(
+        &dir.path().join("whole/meta.safetensors"),
+        skills.clone(),
+        Device::Cpu,
+    )
+    .unwrap();
+    let embed = |goal: [f64; 2], seed: u64| {
+        let mut ts = prior_episode(&agent, &skills, goal, seed);
+        ts.extend(prior_episode(&agent, &skills, goal, seed + 100));
+        task_embedding(&agent, &ts.iter().collect::<Vec<_>>())
+    };
+    let dist = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f32>()
+            .sqrt()
+    };
+    let (a1, a2, b) = (embed(GOALS[0], 1), embed(GOALS[0], 2), embed(GOALS[2], 1));
+    assert!(dist(&a1, &b) > 0.0, "the posterior ignores the context");
+    assert!(
+        dist(&a1, &b) > dist(&a1, &a2),
+        "same goal {:.3} vs other goal {:.3}",
+        dist(&a1, &a2),
+        dist(&a1, &b)
+    );
+}
+
+#[test]
+fn target_learning_conditions_on_exactly_twenty_episodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let skills = common::maze_skills(dir.path());
+    train(&dir.path().join("meta"), &skills, 2, None);
+    let skills_path = dir.path().join("skills/skills.safetensors");
+    let meta_path = dir.path().join("meta/meta.safetensors");
+    let meta = load_meta_artefact(&meta_path, skills.clone(), Device::Cpu).unwrap();
+    let config = TargetConfig {
+        method: Method::Simpl,
+        env: EnvKind::Maze,
+        task: 0,
+        episodes: 24,
+        horizon: 100,
+        checkpoint_every: 3,
+        prior_sac: PriorSacConfig {
+            batch: 8,
+            ..TargetConfig::paper(Method::Simpl, EnvKind::Maze).prior_sac
+        },
+        ..TargetConfig::paper(Method::Simpl, EnvKind::Maze)
+    };
+    assert_eq!(config.conditioning_episodes, 20);
+    let artefacts = Artefacts {
+        skills: Some(&skills_path),
+        meta: Some(&meta_path),
+    };
+    let rows =
+        run_target_with(&dir.path().join("t"), &config, artefacts, Device::Cpu, None).unwrap();
+    assert_eq!(rows.len(), 24);
+    assert_eq!(rows.iter().filter(|r| r.conditioning).count(), 20);
+    assert!(
+        rows[..20]
+            .iter()
+            .all(|r| r.conditioning && r.updates == 0 && r.buffer == 0)
+    );
+    // Fine-tuning's buffer holds its own episodes only: ⌈steps / K⌉ transitions each.
+    let mut held = 0;
+    for r in &rows[20..] {
+        held += r.steps.div_ceil(skills.sizes.horizon);
+        assert_eq!(r.buffer, held, "episode {}", r.episode);
+        assert_eq!(r.updates > 0, r.buffer >= 8, "episode {}", r.episode);
+    }
+    assert!(rows[23].updates > 0, "fine-tuning never updated");
+    // α starts from the meta-trained posterior coefficient and never falls.
+    let alpha0 = meta.policy_post_reg.value();
+    assert!(rows[19].alpha == alpha0 && rows[20].alpha >= alpha0 && rows[20].alpha < 1.05 * alpha0);
+    assert!(rows[20..].windows(2).all(|w| w[1].alpha >= w[0].alpha));
+
+    // Killed during conditioning, then during fine-tuning: the same episodes.
+    let killed = dir.path().join("killed");
+    for stop in [Some(10), Some(22), None] {
+        let r = run_target_with(&killed, &config, artefacts, Device::Cpu, stop).unwrap();
+        assert_eq!(r.len(), stop.unwrap_or(24));
+    }
+    let resumed = run_target_with(&killed, &config, artefacts, Device::Cpu, None).unwrap();
+    assert_eq!(resumed, rows);
+}
