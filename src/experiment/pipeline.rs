@@ -12,8 +12,8 @@ use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
 use super::target::Artefacts;
-use super::target::Method;
 use super::target::EnvKind;
+use super::target::Method;
 use super::targets::{
     PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL, PAPER_KITCHEN_SPIRL, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL,
     PAPER_MAZE_SPIRL, run_targets, write_curves,
@@ -311,18 +311,23 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                 continue;
             }
             let m = window.iter().sum::<f64>() / window.len() as f64;
-            writeln!(report, "| {:?} | {m:.3} (episodes 20–{}) |", c.method, 19 + window.len())
-                .expect("String write");
+            writeln!(
+                report,
+                "| {:?} | {m:.3} (episodes 20–{}) |",
+                c.method,
+                19 + window.len()
+            )
+            .expect("String write");
         }
         report.push('\n');
     }
-    report.push_str(
-        "## Wall-clock time of this invocation\n\n| stage | seconds |\n|---|---|\n",
-    );
+    report.push_str("## Wall-clock time of this invocation\n\n| stage | seconds |\n|---|---|\n");
     for (stage, seconds) in &timings {
         writeln!(report, "| {stage:?} | {seconds:.0} |").expect("String write");
     }
-    report.push_str("\nA stage resumed from an earlier invocation shows only the time spent in this one.\n");
+    report.push_str(
+        "\nA stage resumed from an earlier invocation shows only the time spent in this one.\n",
+    );
     let path = run.path().join("report.md");
     std::fs::write(&path, &report).map_err(|source| PipelineError::Io { path, source })?;
     Ok(report)
