@@ -263,13 +263,7 @@ fn rollout<E: Env>(
         let e = es.index_select(0, &rows);
         agent.act(s, &e, &standard_normal(&[s.size()[0], z], noise, dev))
     };
-    // The policy and decoder batches here are a few dozen rows: libtorch's worker threads
-    // only add barrier spinning that fights rayon's env-stepping threads for the cores.
-    let threads = tch::get_num_threads();
-    tch::set_num_threads(1);
-    let episodes = hierarchical_episodes(envs, skills, seeds, &mut select, Some(pool));
-    tch::set_num_threads(threads);
-    episodes
+    hierarchical_episodes(envs, skills, seeds, &mut select, Some(pool))
 }
 
 fn episode_seeds(seed: u64, purpose: &str, round: usize, n: usize) -> Vec<u64> {
@@ -311,6 +305,26 @@ pub fn meta_train<E: Env>(
         return Err(MetaError::Config("no training tasks".into()));
     }
     let started = Instant::now();
+    // One libtorch thread. A maze-quick update takes 77 ms on two threads and 83 ms on one,
+    // but two threads stall at OpenMP barriers whenever anything else holds a core (epochs of
+    // 9 s took 126–235 s while a build ran), and the rollouts' batches of a few dozen rows
+    // gain nothing from them while rayon steps the environments.
+    let torch_threads = tch::get_num_threads();
+    tch::set_num_threads(1);
+    let result = meta_train_inner(dir, envs, skills, config, seed, stop_after, started);
+    tch::set_num_threads(torch_threads);
+    result
+}
+
+fn meta_train_inner<E: Env>(
+    dir: &Path,
+    envs: &mut [E],
+    skills: Rc<FrozenSkills>,
+    config: &MetaConfig,
+    seed: u64,
+    stop_after: Option<usize>,
+    started: Instant,
+) -> Result<MetaReport, MetaError> {
     let device = skills.device();
     let tasks = envs.len();
     let (s_dim, z_dim) = (skills.sizes.state_dim, skills.sizes.z_dim);
