@@ -2,7 +2,7 @@
 //! kitchen, the QP's plan stays within the limits, and the data is thread-count independent.
 
 use simpl::data::Dataset;
-use simpl::data::kitchen::{KitchenDataConfig, KitchenSource, generate_kitchen};
+use simpl::data::kitchen::{KitchenDataConfig, KitchenSource, TELEOP_ORDERS, generate_kitchen};
 use simpl::env::Env;
 use simpl::env::kitchen::{KitchenConfig, KitchenEnv, KitchenTask, Subtask};
 use simpl::planner::kitchen::{KitchenTeleop, TeleopStyle};
@@ -159,6 +159,48 @@ fn three_trajectories_complete_their_four_subtasks() {
         assert_eq!(ep.rewards.iter().sum::<f64>(), 4.0);
     }
     assert!(dir.path().join("stats.json").exists());
+    // Every index is kept (retried until it succeeds), and every attempt is counted.
+    assert_eq!(summary.generate.indices, 3);
+    assert_eq!(summary.trajectory.successes, 3);
+    assert!(summary.trajectory.attempts >= 3);
+    assert!(summary.mean_steps.values().all(|m| m["total"] > 0.0));
+}
+
+#[test]
+fn every_block_of_24_indices_holds_each_order_once() {
+    let source = KitchenSource::new(small(1)).unwrap();
+    let n = TELEOP_ORDERS.len() as u64;
+    for block in 0..3 {
+        let mut rows: Vec<usize> = (block * n..(block + 1) * n)
+            .map(|i| source.order_row(i))
+            .collect();
+        rows.sort();
+        assert_eq!(rows, (0..TELEOP_ORDERS.len()).collect::<Vec<_>>());
+    }
+    // Shuffled per block, not one fixed cycle.
+    let first: Vec<usize> = (0..n).map(|i| source.order_row(i)).collect();
+    let second: Vec<usize> = (n..2 * n).map(|i| source.order_row(i)).collect();
+    assert_ne!(first, second);
+}
+
+#[test]
+fn an_index_that_never_succeeds_is_an_error_naming_its_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = small(1);
+    config.max_attempts = 2;
+    config.env.horizon = 5;
+    let label = KitchenTask(
+        TELEOP_ORDERS[KitchenSource::new(config.clone()).unwrap().order_row(0)]
+            .0
+            .to_vec(),
+    )
+    .label();
+    let err = generate_kitchen(dir.path(), config, Some(1))
+        .expect_err("no attempt can finish four subtasks in 5 steps")
+        .to_string();
+    assert!(err.contains(&label), "{err}");
+    assert!(err.contains("failed all 2 attempts"), "{err}");
+    assert!(err.contains("horizon reached"), "{err}");
 }
 
 #[test]

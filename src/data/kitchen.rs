@@ -1,17 +1,19 @@
 //! The kitchen dataset, made like the Relay Policy Learning teleop recordings but by the
 //! IK-planned simulated operator: every trajectory performs four subtasks in one of the 24
-//! recorded orders (weighted by how many recordings each order has), is executed in the
-//! MuJoCo kitchen, and is kept only if all four subtasks are credited in order.
+//! recorded orders, is executed in the MuJoCo kitchen, and is kept only if all four subtasks
+//! are credited in order.
 //!
-//! An index that fails is retried with fresh operator randomness (up to `max_attempts`), so
-//! the kept orders follow the recording counts instead of favouring the easy orders. Every
-//! attempt's outcome is kept for the success statistics: failed attempts before a success
-//! ride in the kept episode's metadata, and indices whose attempts all failed are replayed
-//! (deterministically) when the statistics are assembled after a resumed run.
+//! The order is a function of the trajectory index: indices come in blocks of 24 that hold
+//! every order once (shuffled per block by the seed), so 600 trajectories have 25 of each
+//! order, as the recordings have about 25 each. An index is retried with fresh operator
+//! randomness until it succeeds, so the quota holds however hard the order is; an index
+//! that fails `max_attempts` times is an error naming its order. Every attempt's outcome
+//! rides in the kept episode's metadata, so the success statistics are rebuilt from the
+//! dataset alone (also after a resumed run) and do not depend on the thread count.
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use rand::Rng as _;
 use rand::seq::SliceRandom as _;
@@ -37,7 +39,7 @@ use Subtask::{
 };
 
 /// The 24 subtask orders of the teleop recordings (environments.md §1.7) with their .mjl
-/// counts; `microwave_bottomknob_switch_slide` merges the friday (28) and postcorl (20)
+/// counts (for reference: the generator gives every order the same quota); `microwave_bottomknob_switch_slide` merges the friday (28) and postcorl (20)
 /// folders, and `friday_microwave_bottomknob_hinge_slide`, whose files are not visible in the
 /// index, is given the typical 25.
 pub const TELEOP_ORDERS: [([Subtask; 4], usize); 24] = [
@@ -85,7 +87,8 @@ pub struct KitchenDataConfig {
     pub seed: u64,
     /// Trajectories to keep.
     pub episodes: usize,
-    /// Attempts per index before it is rejected.
+    /// Attempts per index before the generator gives up with an error naming the order
+    /// (every index must succeed, to keep the per-order quota).
     pub max_attempts: u32,
     pub shard_size: u64,
     /// The env as the data is recorded (horizon long enough for four subtasks, like
@@ -99,7 +102,7 @@ impl Default for KitchenDataConfig {
         KitchenDataConfig {
             seed: 0,
             episodes: 600,
-            max_attempts: 4,
+            max_attempts: 400,
             shard_size: 20,
             env: KitchenConfig {
                 horizon: 450,
@@ -135,11 +138,10 @@ pub struct KitchenSource {
     config: KitchenDataConfig,
     model: Arc<Model>,
     ik: DiffIk,
-    /// Order row per index (cycled): the recording counts, shuffled by the seed.
-    schedule: Vec<usize>,
-    /// Outcomes of rejected indices seen by this process.
-    rejected: Mutex<BTreeMap<u64, Vec<AttemptOutcome>>>,
 }
+
+/// Attempt streams per index: attempt `a` at index `i` draws from stream `i · STREAMS + a`.
+const STREAMS: u64 = 1 << 16;
 
 const LAYOUT: StepLayout = StepLayout {
     obs_dim: OBS_DIM,
@@ -150,10 +152,14 @@ const LAYOUT: StepLayout = StepLayout {
 
 impl KitchenSource {
     pub fn new(config: KitchenDataConfig) -> Result<Self, KitchenDataError> {
-        if config.max_attempts == 0 || config.shard_size == 0 {
-            return Err(KitchenDataError::Setup(
-                "max_attempts and shard_size must be at least 1".into(),
-            ));
+        if config.max_attempts == 0
+            || config.max_attempts as u64 > STREAMS
+            || config.shard_size == 0
+        {
+            return Err(KitchenDataError::Setup(format!(
+                "max_attempts must be in 1..={STREAMS} and shard_size at least 1 (found {} and {})",
+                config.max_attempts, config.shard_size
+            )));
         }
         let model = kitchen_model().map_err(|e| KitchenDataError::Setup(e.to_string()))?;
         let urdf = kitchen_xml_path().with_file_name("panda.urdf");
@@ -176,23 +182,20 @@ impl KitchenSource {
             b.lower = b.lower.max(lo);
             b.upper = b.upper.min(hi);
         }
-        let mut schedule: Vec<usize> = TELEOP_ORDERS
-            .iter()
-            .enumerate()
-            .flat_map(|(i, (_, n))| std::iter::repeat_n(i, *n))
-            .collect();
-        schedule.shuffle(&mut rng::stream(config.seed, "kitchen-data-orders", 0));
-        Ok(KitchenSource {
-            config,
-            model,
-            ik,
-            schedule,
-            rejected: Mutex::new(BTreeMap::new()),
-        })
+        Ok(KitchenSource { config, model, ik })
     }
 
+    /// Row of [`TELEOP_ORDERS`] for `index`: each block of 24 consecutive indices holds
+    /// every order once, shuffled per block by the seed.
     pub fn order_row(&self, index: u64) -> usize {
-        self.schedule[(index % self.schedule.len() as u64) as usize]
+        let n = TELEOP_ORDERS.len() as u64;
+        let mut block: Vec<usize> = (0..TELEOP_ORDERS.len()).collect();
+        block.shuffle(&mut rng::stream(
+            self.config.seed,
+            "kitchen-data-orders",
+            index / n,
+        ));
+        block[(index % n) as usize]
     }
 
     pub fn ik(&self) -> &DiffIk {
@@ -205,7 +208,7 @@ impl KitchenSource {
         let row = self.order_row(index);
         let order = TELEOP_ORDERS[row].0.to_vec();
         let task = KitchenTask(order.clone());
-        let stream = index * 64 + attempt as u64;
+        let stream = index * STREAMS + attempt as u64;
         let mut rng = rng::stream(cfg.seed, "kitchen-data", stream);
         let mut env = KitchenEnv::with_model(self.model.clone(), task.clone(), cfg.env.clone())
             .map_err(|e| e.to_string())?;
@@ -297,6 +300,18 @@ impl KitchenSource {
             .meta
             .extra
             .insert("speed".into(), format!("{:.4}", teleop.speed()));
+        let mut budget: TimeBudget = BTreeMap::new();
+        for ((s, kind), n) in teleop.time_budget() {
+            *budget
+                .entry(s.name().to_string())
+                .or_default()
+                .entry(kind.to_string())
+                .or_default() += n;
+        }
+        episode.meta.extra.insert(
+            "time_budget".into(),
+            serde_json::to_string(&budget).expect("budget serialises"),
+        );
         Ok(Rollout {
             outcome: AttemptOutcome {
                 order: row,
@@ -310,23 +325,35 @@ impl KitchenSource {
         })
     }
 
-    /// All attempts at `index` up to the first success.
-    fn attempts(&self, index: u64) -> Result<(Vec<AttemptOutcome>, Option<Episode>), String> {
-        let mut outcomes = Vec::new();
+    /// Attempts at `index` up to the first success (the failed ones ride in its metadata);
+    /// an error naming the order if all `max_attempts` fail.
+    fn attempts(&self, index: u64) -> Result<Episode, String> {
+        let mut failed = Vec::new();
         for attempt in 0..self.config.max_attempts {
             let r = self.rollout(index, attempt)?;
-            outcomes.push(r.outcome.clone());
             if r.outcome.success {
                 let mut ep = r.episode;
-                let failed = serde_json::to_string(&outcomes[..outcomes.len() - 1])
-                    .expect("outcomes serialise");
-                ep.meta.extra.insert("failed_attempts".into(), failed);
-                return Ok((outcomes, Some(ep)));
+                let text = serde_json::to_string(&failed).expect("outcomes serialise");
+                ep.meta.extra.insert("failed_attempts".into(), text);
+                return Ok(ep);
             }
+            failed.push(r.outcome);
         }
-        Ok((outcomes, None))
+        let row = self.order_row(index);
+        let mut reasons: BTreeMap<&str, usize> = BTreeMap::new();
+        for o in &failed {
+            *reasons.entry(o.reason.as_str()).or_default() += 1;
+        }
+        Err(format!(
+            "order {} (row {row}) failed all {} attempts; reasons: {reasons:?}",
+            order_label(row),
+            self.config.max_attempts
+        ))
     }
 }
+
+/// Steps per subtask and kind of move (see [`KitchenTeleop::time_budget`]).
+pub type TimeBudget = BTreeMap<String, BTreeMap<String, usize>>;
 
 impl EpisodeSource for KitchenSource {
     type Config = KitchenDataConfig;
@@ -345,14 +372,7 @@ impl EpisodeSource for KitchenSource {
     }
 
     fn episode(&self, index: u64) -> Result<Option<Episode>, String> {
-        let (outcomes, episode) = self.attempts(index)?;
-        if episode.is_none() {
-            self.rejected
-                .lock()
-                .expect("no panics while holding the lock")
-                .insert(index, outcomes);
-        }
-        Ok(episode)
+        self.attempts(index).map(Some)
     }
 }
 
@@ -384,6 +404,11 @@ pub struct KitchenSummary {
     pub per_order: BTreeMap<String, Rate>,
     pub kept_per_order: BTreeMap<String, usize>,
     pub mean_length: f64,
+    /// Most attempts any kept index needed.
+    pub max_attempts_used: usize,
+    /// Mean steps per kept trajectory, per subtask (over the trajectories that contain it)
+    /// and kind of move: where the time goes.
+    pub mean_steps: BTreeMap<String, BTreeMap<String, f64>>,
     /// Wall time of this call (not written to stats.json, which must not depend on it).
     #[serde(skip)]
     pub seconds: f64,
@@ -414,13 +439,14 @@ pub fn generate_kitchen(
         transitions: None,
         episodes: Some(episodes),
         shard_size: source.config.shard_size,
-        max_indices: (episodes as u64).saturating_mul(4).max(16),
+        // Every index succeeds or is an error.
+        max_indices: episodes as u64,
     };
     let summary = pool.install(|| generate(dir, &source, target))?;
     let dataset = Dataset::load(dir)?;
-    // Every attempt at every index below the end: from the kept episodes' metadata, from
-    // this run's rejections, and by replaying rejections an earlier (killed) run made.
+    // Every attempt at every index, from the kept episodes' metadata.
     let mut by_index: BTreeMap<u64, Vec<AttemptOutcome>> = BTreeMap::new();
+    let mut budgets: BTreeMap<String, (usize, BTreeMap<String, usize>)> = BTreeMap::new();
     for ep in &dataset.episodes {
         let mut v: Vec<AttemptOutcome> = ep
             .meta
@@ -442,22 +468,33 @@ pub fn generate_kitchen(
             reason: String::new(),
         });
         by_index.insert(ep.meta.index, v);
+        let budget: TimeBudget = ep
+            .meta
+            .extra
+            .get("time_budget")
+            .and_then(|s| serde_json::from_str(s).ok())
+            .unwrap_or_default();
+        for (subtask, kinds) in budget {
+            let entry = budgets.entry(subtask).or_default();
+            entry.0 += 1;
+            for (kind, n) in kinds {
+                *entry.1.entry(kind).or_default() += n;
+            }
+        }
     }
-    let rejected = std::mem::take(&mut *source.rejected.lock().expect("no poisoned lock"));
-    let missing: Vec<u64> = (0..summary.indices)
-        .filter(|i| !by_index.contains_key(i) && !rejected.contains_key(i))
-        .collect();
-    let replayed: Vec<(u64, Vec<AttemptOutcome>)> = pool
-        .install(|| {
-            use rayon::prelude::*;
-            missing
-                .par_iter()
-                .map(|&i| source.attempts(i).map(|(o, _)| (i, o)))
-                .collect::<Result<_, String>>()
+    let mean_steps = budgets
+        .into_iter()
+        .map(|(subtask, (count, kinds))| {
+            let total: usize = kinds.values().sum();
+            let mut means: BTreeMap<String, f64> = kinds
+                .into_iter()
+                .map(|(k, n)| (k, n as f64 / count as f64))
+                .collect();
+            means.insert("total".into(), total as f64 / count as f64);
+            (subtask, means)
         })
-        .map_err(KitchenDataError::Setup)?;
-    by_index.extend(rejected.into_iter().filter(|(i, _)| *i < summary.indices));
-    by_index.extend(replayed);
+        .collect();
+    let max_attempts_used = by_index.values().map(Vec::len).max().unwrap_or(0);
 
     let mut trajectory = Rate::default();
     let mut per_subtask: BTreeMap<String, Rate> = BTreeMap::new();
@@ -491,6 +528,8 @@ pub fn generate_kitchen(
         per_subtask,
         per_order,
         kept_per_order,
+        max_attempts_used,
+        mean_steps,
         seconds: start.elapsed().as_secs_f64(),
     };
     let path = dir.join("stats.json");

@@ -26,11 +26,11 @@ pub(super) fn knob(subtask: Subtask, geo: &Geometry, b: &mut Builder) {
             jit(b.rng, 0.02),
         );
     b.approach(pre, engage, rot, 0.035);
-    b.pause(5, 0.0);
+    b.pause(4, 0.0);
     let angle = b.rng.random_range(1.3..1.45);
-    b.arc(engage, y, angle, 1.0, 1.8);
+    b.arc(engage, y, angle, 1.0, 1.5);
     b.random_pause(0);
-    b.pause(4, 0.035);
+    b.pause(3, 0.035);
     let back = b.pos - y * b.rng.random_range(0.08..0.12);
     let r = b.rot;
     b.line(back, r, 0.035);

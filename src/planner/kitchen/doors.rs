@@ -15,6 +15,11 @@ const RIGHT_DOOR: usize = 21;
 /// directly (measured: 9/10 from the start posture, 0/10 after a burner knob without the
 /// reset).
 const HOME_BEYOND: f64 = 0.8;
+/// Joint 7's turn per radian of door (and hand) roll while the arm swings round with the
+/// door: the shoulder and elbow turn too, and the wrist makes up more than the roll
+/// (measured about 1.6 after the kettle, where the unflipped wrist ran into its limit at a
+/// door angle of 0.9-1.0 rad and the hand jammed against the door).
+const WRIST_GAIN: f64 = 1.6;
 
 /// The right hinge-cabinet door, in stages; returns whether a stage follows.
 ///
@@ -66,10 +71,12 @@ pub(super) fn hinge(stage: usize, geo: &Geometry, b: &mut Builder) -> Result<boo
             let approach = b.rot * z;
             let follow = 1.0;
             let now = geo.qpos(RIGHT_DOOR);
-            let target = b.rng.random_range(1.36..1.48);
+            // Past the goal (1.45; credited from 1.15), short of the stop (1.57): a pull
+            // that ends a little early still credits.
+            let target = b.rng.random_range(1.42..1.54);
             let roll = (target - now) * follow;
             let w = b.wrist;
-            if w.q + roll > w.upper && w.q - PI >= w.lower {
+            if w.q + roll * WRIST_GAIN > w.upper && w.q - PI >= w.lower {
                 // Half a turn the other way round, in two quarter turns so the direction
                 // is not left to the interpolation.
                 for _ in 0..2 {
@@ -100,7 +107,7 @@ pub(super) fn hinge(stage: usize, geo: &Geometry, b: &mut Builder) -> Result<boo
             Ok(true)
         }
         _ => {
-            b.pause(4, OPEN);
+            b.pause(3, OPEN);
             let out = b.rot * z;
             let back = b.pos - out * b.rng.random_range(0.09..0.12);
             let r = b.rot;
@@ -136,7 +143,7 @@ pub(super) fn microwave(geo: &Geometry, b: &mut Builder) -> Result<(), PlanError
         2.2,
     );
     b.random_pause(0);
-    b.pause(5, OPEN);
+    b.pause(4, OPEN);
     let out = b.rot * z;
     let back = b.pos - out * b.rng.random_range(0.08..0.12);
     let r = b.rot;

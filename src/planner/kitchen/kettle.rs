@@ -29,7 +29,7 @@ pub(super) fn kettle(geo: &Geometry, b: &mut Builder) -> Result<(), PlanError> {
     let place = engage + (goal - body);
     b.careful(place + lift, rot, 0.0, 1.4);
     b.careful(place + z * 0.01, rot, 0.0, 1.6);
-    b.pause(6, OPEN);
+    b.pause(5, OPEN);
     let up = b.pos - approach * b.rng.random_range(0.10..0.13);
     b.line(up, rot, OPEN);
     Ok(())

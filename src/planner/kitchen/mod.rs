@@ -10,6 +10,7 @@ mod doors;
 mod kettle;
 mod motion;
 
+use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
@@ -45,9 +46,12 @@ pub enum PlanError {
 pub struct TeleopStyle {
     /// Per-trajectory speed factor range (multiplies the nominal speeds).
     pub speed: [f64; 2],
-    /// Nominal mean end-effector speed of a free move (m/s) and rotation speed (rad/s).
+    /// Nominal mean end-effector speed (m/s) and rotation speed (rad/s) of a move near
+    /// contact; free moves (to the pre-approach point, retreats, back to the start
+    /// posture), far from contact, are `free_speed` times faster.
     pub linear_speed: f64,
     pub angular_speed: f64,
+    pub free_speed: f64,
     /// Tremor amplitude per axis (m), from a few sinusoids in `tremor_band` (Hz).
     pub tremor: f64,
     pub tremor_band: [f64; 2],
@@ -74,6 +78,12 @@ pub struct TeleopStyle {
     /// harmlessly, and are not held; their lag is waited out when the next careful move
     /// begins.
     pub wait_lag: f64,
+    /// Largest joint lag (rad) with which a careful move that follows a free move may begin
+    /// (held up to the same 8 steps): a fast free move ends
+    /// with the real arm behind the plan, and an engage that starts then sweeps the hand
+    /// sideways into the handle or lever (the light switch after a knob was pushed the
+    /// wrong way so).
+    pub settle_lag: f64,
 }
 
 impl Default for TeleopStyle {
@@ -82,16 +92,18 @@ impl Default for TeleopStyle {
             speed: [0.8, 1.25],
             linear_speed: 0.25,
             angular_speed: 0.9,
+            free_speed: 1.5,
             tremor: 0.0015,
             tremor_band: [0.7, 3.0],
-            correction_probability: 0.3,
+            correction_probability: 0.2,
             correction_size: 0.02,
-            max_pause: 3,
+            max_pause: 2,
             lag_compensation: 0.3,
             integral_gain: 0.3,
             integral_limit: 0.06,
             velocity_fraction: 0.7,
             wait_lag: 0.2,
+            settle_lag: 0.05,
         }
     }
 }
@@ -177,6 +189,11 @@ pub struct KitchenTeleop<'a> {
     clock: usize,
     last_target: Option<Vector3<f64>>,
     correction: Vector3<f64>,
+    /// Steps spent per (subtask, kind of move; `wait` for the lagging arm, `hold` for a
+    /// lagging door).
+    budget: BTreeMap<(Subtask, &'static str), usize>,
+    /// Kind of the move that ended last (across scripts).
+    previous_kind: &'static str,
 }
 
 impl<'a> KitchenTeleop<'a> {
@@ -212,11 +229,19 @@ impl<'a> KitchenTeleop<'a> {
             clock: 0,
             last_target: None,
             correction: Vector3::zeros(),
+            budget: BTreeMap::new(),
+            previous_kind: "pause",
         }
     }
 
     pub fn speed(&self) -> f64 {
         self.speed
+    }
+
+    /// Steps spent so far per subtask and kind of move (`free`, `careful`, `arc`, `door`,
+    /// `home`, `pause`, plus `wait` for the lagging arm and `hold` for a lagging door).
+    pub fn time_budget(&self) -> &BTreeMap<(Subtask, &'static str), usize> {
+        &self.budget
     }
 
     fn tremor_at(&self, t: f64) -> Vector3<f64> {
@@ -349,18 +374,28 @@ impl<'a> KitchenTeleop<'a> {
         let lag = (0..ARM)
             .map(|i| (q_plan[i] - observed[i]).abs())
             .fold(0.0, f64::max);
-        if current.patient && lag > self.style.wait_lag && self.waited < MAX_WAIT {
+        let allowed = if self.move_step == 0 && self.previous_kind == "free" {
+            self.style.settle_lag
+        } else {
+            self.style.wait_lag
+        };
+        let kind = if current.patient && lag > allowed && self.waited < MAX_WAIT {
             self.waited += 1;
+            "wait"
         } else if self.move_step + 1 >= current.steps
             && self.held < current.settle
             && current.door_lags(scene.qpos(), DOOR_TOLERANCE)
         {
             // The door is behind: keep pulling at the end of the arc a little longer.
             self.held += 1;
+            "hold"
         } else {
             self.move_step += 1;
-        }
+            current.kind
+        };
+        *self.budget.entry((self.order[subtask], kind)).or_insert(0) += 1;
         if self.move_step >= self.moves[self.move_index].steps {
+            self.previous_kind = self.moves[self.move_index].kind;
             self.move_step = 0;
             self.held = 0;
             self.waited = 0;

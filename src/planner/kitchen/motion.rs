@@ -58,6 +58,8 @@ pub(super) struct Move {
     /// Whether the operator waits for a lagging arm during this move (engaging, carrying,
     /// pulling: where the hand must be where the plan thinks it is).
     pub(super) patient: bool,
+    /// What the move is, for the time budget (free, careful, arc, door, home, pause).
+    pub(super) kind: &'static str,
 }
 
 /// Minimum-jerk time scaling: zero velocity and acceleration at both ends, like a human
@@ -191,10 +193,21 @@ pub(super) struct Wrist {
 }
 
 impl Builder<'_> {
+    fn kind(&mut self, kind: &'static str) {
+        if let Some(m) = self.moves.last_mut() {
+            m.kind = kind;
+        }
+    }
+
     pub(super) fn steps_for(&mut self, distance: f64, angle: f64) -> usize {
+        self.steps_at(distance, angle, 1.0)
+    }
+
+    /// Steps for a move at `factor` times the nominal speeds.
+    fn steps_at(&mut self, distance: f64, angle: f64, factor: f64) -> usize {
         let jitter = self.rng.random_range(0.9..1.1);
-        let v = self.style.linear_speed * self.speed * jitter;
-        let w = self.style.angular_speed * self.speed * jitter;
+        let v = self.style.linear_speed * self.speed * jitter * factor;
+        let w = self.style.angular_speed * self.speed * jitter * factor;
         let t = (distance / v).max(angle / w);
         ((t / CONTROL_DT).ceil() as usize).max(3)
     }
@@ -214,14 +227,17 @@ impl Builder<'_> {
             gripper,
             settle: 0,
             patient: false,
+            kind: "free",
         };
         (self.pos, self.rot) = m.end();
         self.gripper = gripper;
         self.moves.push(m);
     }
 
+    /// A free move (far from contact), at `free_speed` times the nominal speeds.
     pub(super) fn line(&mut self, to: Vector3<f64>, rot: UnitQuaternion<f64>, gripper: f64) {
-        let steps = self.steps_for((to - self.pos).norm(), self.rot.angle_to(&rot));
+        let free = self.style.free_speed;
+        let steps = self.steps_at((to - self.pos).norm(), self.rot.angle_to(&rot), free);
         self.push(Path::Line(self.pos, to), rot, steps, gripper);
     }
 
@@ -238,6 +254,7 @@ impl Builder<'_> {
         self.push(Path::Line(self.pos, to), rot, steps, gripper);
         if let Some(m) = self.moves.last_mut() {
             m.patient = true;
+            m.kind = "careful";
         }
     }
 
@@ -264,6 +281,7 @@ impl Builder<'_> {
         };
         let gripper = self.gripper;
         self.push(path, rot_to, steps, gripper);
+        self.kind("arc");
     }
 
     /// The joint-space move back to the start posture, at `rate` (rad/s, scaled by the
@@ -276,13 +294,15 @@ impl Builder<'_> {
             .zip(&to)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        let steps = ((far / (rate * self.speed) / CONTROL_DT).ceil() as usize).max(3);
+        let rate = rate * self.speed * self.style.free_speed;
+        let steps = ((far / rate / CONTROL_DT).ceil() as usize).max(3);
         let path = Path::Joint {
             from: self.q,
             to,
             end: (pos, rot),
         };
         self.push(path, rot, steps, gripper);
+        self.kind("home");
         self.q = to;
     }
 
@@ -319,6 +339,7 @@ impl Builder<'_> {
         if let Some(m) = self.moves.last_mut() {
             m.settle = settle;
             m.patient = true;
+            m.kind = "door";
         }
     }
 
@@ -326,6 +347,7 @@ impl Builder<'_> {
         if steps > 0 {
             let (pos, rot) = (self.pos, self.rot);
             self.push(Path::Line(pos, pos), rot, steps, gripper);
+            self.kind("pause");
         }
     }
 
