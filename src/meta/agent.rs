@@ -20,6 +20,7 @@ use tch::{Device, Kind, Tensor};
 use super::context::{TaskBuffers, element_dim};
 use crate::nn::seeding::standard_normal;
 use crate::nn::{Adam, DiagGaussian, SetTransformer};
+use crate::rl::state::load_prefixed;
 use crate::rl::{AutoCoef, PriorResidualPolicy, TwinCritic};
 use crate::rng::Rng;
 use crate::skill::FrozenSkills;
@@ -460,20 +461,8 @@ impl SimplAgent {
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
     ) -> Result<(), String> {
-        for (vs, prefix) in [(&self.policy.vs, "policy"), (&self.encoder_vs, "encoder")] {
-            for (name, mut var) in vs.variables() {
-                let key = format!("{prefix}/{name}");
-                let v = t.get(&key).ok_or_else(|| format!("no tensor {key}"))?;
-                if v.size() != var.size() {
-                    return Err(format!(
-                        "{key}: shape {:?}, network {:?}",
-                        v.size(),
-                        var.size()
-                    ));
-                }
-                tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
-            }
-        }
+        load_prefixed(&self.policy.vs, t, "policy")?;
+        load_prefixed(&self.encoder_vs, t, "encoder")?;
         self.critic.load_state(t, "critic")?;
         self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
         self.critic_opt.load_state_with_prefix(t, "critic_opt")?;

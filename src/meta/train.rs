@@ -405,46 +405,44 @@ fn meta_train_inner<E: Env>(
     };
 
     if resumed_from.is_none() {
-        // Warm-up (a): prior-embedding episodes into the encoder buffers.
+        // Warm-up (a): prior-embedding episodes into the encoder buffers, then (b)
+        // posterior-embedding episodes into the RL buffers.
         let mut round = 0;
-        while buffers
-            .iter()
-            .any(|b| b.enc.len() < config.simpl.post_context)
-        {
-            let es = prior_embeddings(&agent, tasks, &mut rng::stream(seed, "warmup-e", round));
-            let eps = rollout(
-                envs,
-                &skills,
-                &agent,
-                &es,
-                &episode_seeds(seed, "warmup-reset", round as usize, tasks),
-                &mut rng::stream(seed, "warmup-noise", round),
-                &pool,
-            )?;
-            for (b, ep) in buffers.iter_mut().zip(eps) {
-                b.enc.push_episode(ep.transitions);
+        for into_rl in [false, true] {
+            let short = |b: &TaskBuffers| {
+                if into_rl {
+                    b.rl.len() < config.simpl.batch
+                } else {
+                    b.enc.len() < config.simpl.post_context
+                }
+            };
+            while buffers.iter().any(short) {
+                let purpose = if into_rl { "warmup-post-e" } else { "warmup-e" };
+                let mut r = rng::stream(seed, purpose, round);
+                let es = if into_rl {
+                    posterior_embeddings(&agent, &buffers, &mut r)
+                } else {
+                    prior_embeddings(&agent, tasks, &mut r)
+                };
+                let eps = rollout(
+                    envs,
+                    &skills,
+                    &agent,
+                    &es,
+                    &episode_seeds(seed, "warmup-reset", round as usize, tasks),
+                    &mut rng::stream(seed, "warmup-noise", round),
+                    &pool,
+                )?;
+                for (b, ep) in buffers.iter_mut().zip(eps) {
+                    if into_rl {
+                        b.rl.push_episode(ep.transitions);
+                    } else {
+                        b.enc.push_episode(ep.transitions);
+                    }
+                }
+                warmup_episodes += tasks;
+                round += 1;
             }
-            warmup_episodes += tasks;
-            round += 1;
-        }
-        // Warm-up (b): posterior-embedding episodes into the RL buffers.
-        while buffers.iter().any(|b| b.rl.len() < config.simpl.batch) {
-            let mut r = rng::stream(seed, "warmup-post-e", round);
-            let es = posterior_embeddings(&agent, &buffers, &mut r);
-            let eps = rollout(
-                envs,
-                &skills,
-                &agent,
-                &es,
-                &episode_seeds(seed, "warmup-reset", round as usize, tasks),
-                &mut rng::stream(seed, "warmup-noise", round),
-                &pool,
-            )?;
-            for (b, ep) in buffers.iter_mut().zip(eps) {
-                b.rl.push_episode(ep.transitions);
-            }
-            warmup_episodes += tasks;
-            round += 1;
         }
         save(&agent, &buffers, &rows, warmup_episodes)?;
     }

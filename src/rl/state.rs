@@ -44,20 +44,7 @@ impl AgentParts<'_> {
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
     ) -> Result<(), String> {
-        for (name, mut var) in self.policy.variables() {
-            let key = format!("policy/{name}");
-            let v = t
-                .get(&key)
-                .ok_or_else(|| format!("checkpoint has no {key}"))?;
-            if v.size() != var.size() {
-                return Err(format!(
-                    "{key}: shape {:?}, network {:?}",
-                    v.size(),
-                    var.size()
-                ));
-            }
-            tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
-        }
+        load_prefixed(self.policy, t, "policy")?;
         self.critic.load_state(t, "critic")?;
         self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
         self.critic_opt.load_state_with_prefix(t, "critic_opt")?;
@@ -65,6 +52,30 @@ impl AgentParts<'_> {
         *self.alpha = serde_json::from_str(a).map_err(|e| format!("alpha: {e}"))?;
         Ok(())
     }
+}
+
+/// Copies the tensors named `<prefix>/<variable>` into the store's variables; every variable
+/// must be present with its shape.
+pub fn load_prefixed(
+    vs: &VarStore,
+    t: &BTreeMap<String, Tensor>,
+    prefix: &str,
+) -> Result<(), String> {
+    for (name, mut var) in vs.variables() {
+        let key = format!("{prefix}/{name}");
+        let v = t
+            .get(&key)
+            .ok_or_else(|| format!("checkpoint has no {key}"))?;
+        if v.size() != var.size() {
+            return Err(format!(
+                "{key}: shape {:?}, network {:?}",
+                v.size(),
+                var.size()
+            ));
+        }
+        tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
+    }
+    Ok(())
 }
 
 /// An agent whose learning state a checkpoint holds: it only has to expose its parts.
