@@ -154,6 +154,122 @@ fn draw_lines<'a, DB: DrawingBackend + 'a>(
         .map_err(|e| e.to_string())
 }
 
+/// A mean curve with a shaded band around it (mean ± std).
+pub struct Band {
+    pub name: String,
+    pub mean: Vec<(f64, f64)>,
+    pub lower: Vec<(f64, f64)>,
+    pub upper: Vec<(f64, f64)>,
+}
+
+struct BandChart<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    bands: &'a [Band],
+    y_range: (f64, f64),
+    markers: &'a [(f64, String)],
+}
+
+impl Figure for BandChart<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let x1 = self
+            .bands
+            .iter()
+            .flat_map(|b| b.mean.iter().map(|p| p.0))
+            .fold(1.0_f64, f64::max);
+        let (y0, y1) = self.y_range;
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..x1, y0..y1)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_label)
+            .y_desc(self.y_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let clamp = |(x, y): (f64, f64)| (x, y.clamp(y0, y1));
+        for (i, b) in self.bands.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let outline: Vec<(f64, f64)> = b
+                .upper
+                .iter()
+                .copied()
+                .chain(b.lower.iter().rev().copied())
+                .map(clamp)
+                .collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    colour.mix(0.18).filled(),
+                )))
+                .map_err(|e| e.to_string())?;
+            chart
+                .draw_series(LineSeries::new(
+                    b.mean.iter().copied().map(clamp),
+                    colour.stroke_width(3),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(b.name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3))
+                });
+        }
+        for (x, label) in self.markers {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(*x, y0), (*x, y1)],
+                    6,
+                    4,
+                    BLACK.mix(0.6).stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], BLACK.mix(0.6).stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Mean curves with shaded ± std bands on a fixed y range, and labelled vertical markers
+/// (e.g. where SiMPL's conditioning episodes end): `<stem>.png` and `<stem>.svg`.
+pub fn band_chart(
+    stem: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    bands: &[Band],
+    y_range: (f64, f64),
+    markers: &[(f64, String)],
+) -> Result<(), PlotError> {
+    both(
+        stem,
+        &BandChart {
+            title,
+            x_label,
+            y_label,
+            bands,
+            y_range,
+            markers,
+        },
+    )
+}
+
 /// A line chart of several series.
 pub fn line_chart(
     stem: &Path,

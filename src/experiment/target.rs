@@ -135,6 +135,18 @@ impl TargetConfig {
     }
 }
 
+impl TargetConfig {
+    /// The config without its episode count: a checkpoint fits any config with the same
+    /// fingerprint, so a finished run can be extended.
+    pub fn fingerprint(&self) -> String {
+        serde_json::to_string(&TargetConfig {
+            episodes: 0,
+            ..self.clone()
+        })
+        .expect("config serialises")
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum TargetError {
     #[error(transparent)]
@@ -477,7 +489,13 @@ pub fn run_target_with(
     let mut start = 0;
     if ckpt.exists() {
         let (t, meta) = load_tensors(&ckpt)?;
-        if meta.get("config") != Some(&config_json) {
+        // Checkpoints written before fingerprints existed hold the whole config.
+        let stored = meta.get("fingerprint").cloned().or_else(|| {
+            meta.get("config")
+                .and_then(|j| serde_json::from_str::<TargetConfig>(j).ok())
+                .map(|c| c.fingerprint())
+        });
+        if stored != Some(config.fingerprint()) {
             return Err(TargetError::Mismatch { path: ckpt });
         }
         let bad = |e: String| TargetError::Config(format!("{}: {e}", ckpt.display()));
@@ -590,6 +608,7 @@ pub fn run_target_with(
                 t.extend(replay.to_tensors("replay"));
             }
             meta.insert("config".into(), config_json.clone());
+            meta.insert("fingerprint".into(), config.fingerprint());
             meta.insert(
                 "rows".into(),
                 serde_json::to_string(&rows).expect("rows serialise"),

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tch::Device;
 
-use super::plot::{PlotError, Series, line_chart};
+use super::plot::{Band, PlotError, band_chart};
 use super::target::{
     Artefacts, EnvKind, EpisodeRow, Method, TargetConfig, TargetError, run_target_with,
 };
@@ -169,44 +169,44 @@ pub fn write_curves(
     }
     let path = dir.join("curves.csv");
     std::fs::write(&path, csv).map_err(|source| CurveError::Io { path, source })?;
-    let mut series = Vec::new();
-    for c in curves {
-        let w = 10;
-        series.push(Series {
-            name: format!("{:?} mean (n = {}, smoothed over {w})", c.method, c.runs),
-            points: smooth(&c.mean, w),
-        });
-        let upper: Vec<f64> = c.mean.iter().zip(&c.std).map(|(m, s)| m + s).collect();
-        let lower: Vec<f64> = c.mean.iter().zip(&c.std).map(|(m, s)| m - s).collect();
-        series.push(Series {
-            name: format!("{:?} + std", c.method),
-            points: smooth(&upper, w),
-        });
-        series.push(Series {
-            name: format!("{:?} − std", c.method),
-            points: smooth(&lower, w),
-        });
-    }
-    let y = if env == EnvKind::Maze {
-        "success rate"
+    let w = 10;
+    let bands: Vec<Band> = curves
+        .iter()
+        .map(|c| {
+            let upper: Vec<f64> = c.mean.iter().zip(&c.std).map(|(m, s)| m + s).collect();
+            let lower: Vec<f64> = c.mean.iter().zip(&c.std).map(|(m, s)| m - s).collect();
+            Band {
+                name: format!("{:?} (mean ± std over {} runs)", c.method, c.runs),
+                mean: smooth(&c.mean, w),
+                lower: smooth(&lower, w),
+                upper: smooth(&upper, w),
+            }
+        })
+        .collect();
+    let (y, top) = if env == EnvKind::Maze {
+        ("success rate", 1.0)
     } else {
-        "completed subtasks"
+        ("completed subtasks", 4.0)
     };
-    if let Some(c) = curves.iter().find(|c| c.method == Method::Simpl) {
-        // SiMPL's first episodes only condition the task encoder: mark where fine-tuning starts.
-        let top = if env == EnvKind::Maze { 1.0 } else { 4.0 };
-        let at = c.conditioning as f64;
-        series.push(Series {
-            name: format!("SiMPL: {} conditioning episodes end", c.conditioning),
-            points: vec![(at, 0.0), (at, top)],
-        });
-    }
-    line_chart(
+    // SiMPL's first episodes only condition the task encoder: mark where fine-tuning starts.
+    let markers: Vec<(f64, String)> = curves
+        .iter()
+        .filter(|c| c.method == Method::Simpl && c.conditioning > 0)
+        .map(|c| {
+            (
+                c.conditioning as f64,
+                format!("SiMPL: end of its {} conditioning episodes", c.conditioning),
+            )
+        })
+        .collect();
+    band_chart(
         &dir.join("curves"),
-        &format!("Target-task learning ({env:?})"),
+        &format!("Target-task learning ({env:?}), smoothed over {w} episodes"),
         "target-task episode",
         y,
-        &series,
+        &bands,
+        (0.0, top),
+        &markers,
     )?;
     let mut md = String::from("| method | runs |");
     for m in marks {
