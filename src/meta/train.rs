@@ -455,34 +455,28 @@ fn meta_train_inner<E: Env>(
     bar.set_position(rows.len() as u64);
     let elapsed_before = rows.last().map_or(0.0, |r| r.seconds);
     for epoch in rows.len()..end {
-        let es = prior_embeddings(
-            &agent,
-            tasks,
-            &mut rng::stream(seed, "prior-e", epoch as u64),
-        );
-        let prior_eps = rollout(
-            envs,
-            &skills,
-            &agent,
-            &es,
-            &episode_seeds(seed, "prior-reset", epoch, tasks),
-            &mut rng::stream(seed, "prior-noise", epoch as u64),
-            &pool,
-        )?;
-        let es = posterior_embeddings(
-            &agent,
-            &buffers,
-            &mut rng::stream(seed, "post-e", epoch as u64),
-        );
-        let post_eps = rollout(
-            envs,
-            &skills,
-            &agent,
-            &es,
-            &episode_seeds(seed, "post-reset", epoch, tasks),
-            &mut rng::stream(seed, "post-noise", epoch as u64),
-            &pool,
-        )?;
+        // The posterior embeddings come from the encoder buffers as they were before this
+        // epoch's prior episodes.
+        let mut run = |prior: bool| -> Result<Vec<HlEpisode>, MetaError> {
+            let (e, reset, noise) = if prior {
+                ("prior-e", "prior-reset", "prior-noise")
+            } else {
+                ("post-e", "post-reset", "post-noise")
+            };
+            let mut r = rng::stream(seed, e, epoch as u64);
+            let es = if prior {
+                prior_embeddings(&agent, tasks, &mut r)
+            } else {
+                posterior_embeddings(&agent, &buffers, &mut r)
+            };
+            let seeds = episode_seeds(seed, reset, epoch, tasks);
+            let mut noise = rng::stream(seed, noise, epoch as u64);
+            Ok(rollout(
+                envs, &skills, &agent, &es, &seeds, &mut noise, &pool,
+            )?)
+        };
+        let prior_eps = run(true)?;
+        let post_eps = run(false)?;
         let prior_return = mean_of(&prior_eps, |e| e.ret);
         let post_return = mean_of(&post_eps, |e| e.ret);
         let post_success = mean_of(&post_eps, |e| f64::from(u8::from(e.success)));

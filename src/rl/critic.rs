@@ -3,6 +3,7 @@
 use tch::nn::{self, Module};
 use tch::{Device, Tensor};
 
+use super::state::load_prefixed;
 use crate::nn::ReluMlp;
 
 pub struct TwinCritic {
@@ -96,20 +97,7 @@ impl TwinCritic {
         prefix: &str,
     ) -> Result<(), String> {
         for (vs, part) in [(&self.vs, "online"), (&self.target_vs, "target")] {
-            for (name, mut var) in vs.variables() {
-                let key = format!("{prefix}/{part}/{name}");
-                let t = tensors
-                    .get(&key)
-                    .ok_or_else(|| format!("checkpoint has no {key}"))?;
-                if t.size() != var.size() {
-                    return Err(format!(
-                        "{key}: shape {:?}, network {:?}",
-                        t.size(),
-                        var.size()
-                    ));
-                }
-                tch::no_grad(|| var.copy_(&t.to_kind(var.kind()).to_device(var.device())));
-            }
+            load_prefixed(vs, tensors, &format!("{prefix}/{part}"))?;
         }
         Ok(())
     }
