@@ -1,5 +1,6 @@
 //! Runs: presets, the pipeline stages, run directories and reports.
 
+pub mod episode_rows;
 pub mod expert;
 pub mod fidelity;
 pub mod pipeline;
@@ -8,6 +9,7 @@ pub mod preset;
 pub mod run_dir;
 pub mod skills;
 pub mod target;
+mod target_env;
 pub mod targets;
 
 pub use expert::{ExpertEpisode, ExpertReport, run_expert_stage};

@@ -3,17 +3,13 @@
 //! coefficients and replay buffer) from which a killed run resumes exactly.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
-use std::sync::Arc;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
-use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
-use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use crate::env::{Env, EnvError};
 use crate::experiment::plot::{PlotError, Series, line_chart};
 use crate::meta::{
@@ -40,6 +36,9 @@ pub enum Method {
     Simpl,
 }
 
+pub use super::episode_rows::{EpisodeRow, read_rows};
+use super::episode_rows::{rolling, write_rows};
+use super::target_env::{AnyEnv, make_env};
 pub use crate::env::EnvKind;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -169,27 +168,6 @@ pub enum TargetError {
     Mismatch { path: PathBuf },
 }
 
-/// One row of metrics.csv.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpisodeRow {
-    pub episode: usize,
-    /// A SiMPL conditioning episode (no updates, not stored for fine-tuning).
-    #[serde(default)]
-    pub conditioning: bool,
-    /// Replay-buffer size after the episode.
-    #[serde(default)]
-    pub buffer: usize,
-    pub ret: f64,
-    pub success: bool,
-    pub subtasks: usize,
-    pub steps: usize,
-    pub updates: usize,
-    pub alpha: f64,
-    pub kl: f64,
-    pub critic_loss: f64,
-    pub policy_loss: f64,
-}
-
 enum Agent {
     Spirl(Box<PriorSac>),
     Sac(Box<Sac>),
@@ -205,55 +183,6 @@ impl Agent {
             Agent::Spirl(a) | Agent::Simpl(a, _) => Some(a.as_mut()),
             Agent::Sac(a) => Some(a.as_mut()),
             Agent::Conditioning(_) => None,
-        }
-    }
-}
-
-enum AnyEnv {
-    Maze(Box<PointMazeEnv>),
-    Kitchen(Box<KitchenEnv>),
-}
-
-fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
-    match config.env {
-        EnvKind::Maze => {
-            let goals = GoalSet::Target.goals();
-            let goal = *goals.get(config.task).ok_or_else(|| {
-                TargetError::Config(format!(
-                    "maze target task {} of {}",
-                    config.task,
-                    goals.len()
-                ))
-            })?;
-            let layout = Arc::new(Layout::simpl());
-            let mut task = MazeTask::simpl(goal);
-            if config.horizon > 0 {
-                task.horizon = config.horizon;
-            }
-            Ok(AnyEnv::Maze(Box::new(PointMazeEnv::with_model(
-                point_maze_model(&layout).map_err(EnvError::from)?,
-                layout,
-                task,
-            )?)))
-        }
-        EnvKind::Kitchen => {
-            let tasks = TaskList::Target.tasks();
-            let task = tasks.get(config.task).cloned().ok_or_else(|| {
-                TargetError::Config(format!(
-                    "kitchen target task {} of {}",
-                    config.task,
-                    tasks.len()
-                ))
-            })?;
-            let mut kc = KitchenConfig::default();
-            if config.horizon > 0 {
-                kc.horizon = config.horizon;
-            }
-            Ok(AnyEnv::Kitchen(Box::new(KitchenEnv::with_model(
-                kitchen_model().map_err(EnvError::from)?,
-                task,
-                kc,
-            )?)))
         }
     }
 }
@@ -634,66 +563,4 @@ pub fn run_target_with(
         &series,
     )?;
     Ok(rows)
-}
-
-/// Success (maze) or completed subtasks (kitchen), averaged over a trailing window.
-fn rolling(rows: &[EpisodeRow], w: usize) -> Vec<(f64, f64)> {
-    let score = |r: &EpisodeRow| {
-        if r.subtasks > 0 {
-            r.subtasks as f64
-        } else {
-            f64::from(u8::from(r.success))
-        }
-    };
-    (0..rows.len())
-        .map(|i| {
-            let lo = i.saturating_sub(w - 1);
-            let v = rows[lo..=i].iter().map(score).sum::<f64>() / (i + 1 - lo) as f64;
-            (i as f64, v)
-        })
-        .collect()
-}
-
-fn write_rows(path: &Path, rows: &[EpisodeRow]) -> std::io::Result<()> {
-    let mut csv = String::from(
-        "episode,conditioning,buffer,return,success,subtasks,steps,updates,alpha,kl,critic_loss,policy_loss\n",
-    );
-    for r in rows {
-        writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.episode,
-            u8::from(r.conditioning),
-            r.buffer,
-            r.ret,
-            u8::from(r.success),
-            r.subtasks,
-            r.steps,
-            r.updates,
-            r.alpha,
-            r.kl,
-            r.critic_loss,
-            r.policy_loss
-        )
-        .expect("String write");
-    }
-    std::fs::write(path, csv)
-}
-
-/// Reads the rows back (for aggregation across runs).
-pub fn read_rows(path: &Path) -> Option<Vec<BTreeMap<String, f64>>> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next()?.split(',').collect();
-    Some(
-        lines
-            .map(|l| {
-                header
-                    .iter()
-                    .zip(l.split(','))
-                    .filter_map(|(h, v)| Some((h.to_string(), v.parse().ok()?)))
-                    .collect()
-            })
-            .collect(),
-    )
 }
