@@ -16,6 +16,7 @@ use crate::meta::{
     SimplAgent, fine_tune_agent, load_meta_artefact, task_embedding, with_embedding,
 };
 use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
+use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::rl::{
     Checkpointed, PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, Transition, UpdateStats,
@@ -320,6 +321,7 @@ pub fn run_target_with(
             source,
         }
     };
+    one_torch_thread();
     std::fs::create_dir_all(dir.join("checkpoints")).map_err(io(dir))?;
     let config_json = serde_json::to_string_pretty(config).expect("config serialises");
     std::fs::write(dir.join("config.json"), &config_json).map_err(io(&dir.join("config.json")))?;

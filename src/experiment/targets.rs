@@ -89,10 +89,6 @@ pub fn run_targets(
         .num_threads(stage.threads)
         .build()
         .map_err(|e| TargetError::Config(format!("thread pool: {e}")))?;
-    if pool.current_num_threads() > 1 {
-        // Parallel runs, one libtorch thread each, so they do not oversubscribe the cores.
-        tch::set_num_threads(1);
-    }
     let name = |t: usize, s: u64| {
         dir.join(format!(
             "{}-task{t}-seed{s}",

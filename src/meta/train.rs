@@ -27,6 +27,7 @@ use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model
 use crate::env::{Env, EnvError, EnvKind};
 use crate::experiment::plot::{PlotError, Series, line_chart};
 use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
+use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::rng;
 use crate::rollout::{HlEpisode, hierarchical_episodes};
@@ -305,26 +306,7 @@ pub fn meta_train<E: Env>(
         return Err(MetaError::Config("no training tasks".into()));
     }
     let started = Instant::now();
-    // One libtorch thread. A maze-quick update takes 77 ms on two threads and 83 ms on one,
-    // but two threads stall at OpenMP barriers whenever anything else holds a core (epochs of
-    // 9 s took 126–235 s while a build ran), and the rollouts' batches of a few dozen rows
-    // gain nothing from them while rayon steps the environments.
-    let torch_threads = tch::get_num_threads();
-    tch::set_num_threads(1);
-    let result = meta_train_inner(dir, envs, skills, config, seed, stop_after, started);
-    tch::set_num_threads(torch_threads);
-    result
-}
-
-fn meta_train_inner<E: Env>(
-    dir: &Path,
-    envs: &mut [E],
-    skills: Rc<FrozenSkills>,
-    config: &MetaConfig,
-    seed: u64,
-    stop_after: Option<usize>,
-    started: Instant,
-) -> Result<MetaReport, MetaError> {
+    one_torch_thread();
     let device = skills.device();
     let tasks = envs.len();
     let (s_dim, z_dim) = (skills.sizes.state_dim, skills.sizes.z_dim);

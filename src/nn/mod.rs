@@ -12,7 +12,7 @@ pub mod optim;
 pub mod seeding;
 pub mod set_transformer;
 
-pub use device::{Backend, DevicePreference, select_device};
+pub use device::{Backend, DevicePreference, one_torch_thread, select_device};
 pub use gaussian::{DiagGaussian, TanhGaussian};
 pub use lstm::LstmEncoder;
 pub use mlp::{ReluMlp, SpirlMlp};
