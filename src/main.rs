@@ -191,10 +191,16 @@ enum DataCommand {
     Kitchen {
         #[arg(long, default_value = "datasets/generated/kitchen")]
         out: PathBuf,
-        #[arg(long, default_value_t = 600)]
-        episodes: usize,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// A TOML `KitchenDataConfig` (teleop style, env, attempts); fields left out keep
+        /// their defaults.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Trajectories to keep [default: 600, or the config's].
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// [default: 0, or the config's]
+        #[arg(long)]
+        seed: Option<u64>,
         /// 0 = every core.
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -321,15 +327,17 @@ fn run_data(command: DataCommand) -> Result<()> {
         }
         DataCommand::Kitchen {
             out,
+            config,
             episodes,
             seed,
             threads,
         } => {
-            let config = KitchenDataConfig {
-                seed,
-                episodes,
-                ..KitchenDataConfig::default()
+            let mut config = match config {
+                Some(path) => KitchenDataConfig::from_toml_file(&path)?,
+                None => KitchenDataConfig::default(),
             };
+            config.episodes = episodes.unwrap_or(config.episodes);
+            config.seed = seed.unwrap_or(config.seed);
             let summary = generate_kitchen(&out, config, (threads > 0).then_some(threads))?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             println!(

@@ -167,6 +167,71 @@ fn three_trajectories_complete_their_four_subtasks() {
 }
 
 #[test]
+fn the_operator_lets_go_of_a_stroke_once_its_subtask_is_done() {
+    let config = small(1);
+    let most = config.teleop.follow_through[1];
+    let source = KitchenSource::new(config).unwrap();
+    let (mut checked, mut cut) = (0, 0);
+    'index: for index in 0..6 {
+        for attempt in 0..6 {
+            let r = source.rollout(index, attempt).unwrap();
+            if !r.outcome.success {
+                continue;
+            }
+            let completions = &r.episode.meta.subtask_completions;
+            // The last subtask ends the episode when credited; the kettle is set down whole.
+            for (name, step) in &completions[..completions.len() - 1] {
+                if name == Subtask::Kettle.name() {
+                    continue;
+                }
+                // Stroke steps after the credit, up to the next subtask's first stroke.
+                let after = r.strokes[*step..]
+                    .iter()
+                    .take_while(|(stroke, _)| *stroke)
+                    .count();
+                assert!(
+                    after <= most + 2,
+                    "{name} credited at {step}, stroke went on {after} steps"
+                );
+                cut += r.strokes[*step..*step + after]
+                    .iter()
+                    .filter(|(_, l)| *l)
+                    .count();
+                checked += 1;
+            }
+            continue 'index;
+        }
+    }
+    assert!(
+        checked >= 3 && cut >= 1,
+        "{checked} strokes checked, {cut} cut"
+    );
+}
+
+#[test]
+fn a_bad_config_file_is_named_with_its_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("kitchen.toml");
+    std::fs::write(&path, "[teleop]\nspeed = [1.2, 0.9]\n").unwrap();
+    let err = KitchenDataConfig::from_toml_file(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("kitchen.toml") && err.contains("teleop.speed"),
+        "{err}"
+    );
+    std::fs::write(&path, "[teleop]\nfree_sped = 2.0\n").unwrap();
+    let err = KitchenDataConfig::from_toml_file(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("free_sped"), "{err}");
+    std::fs::write(&path, "episodes = 12\n[teleop]\nfree_speed = 2.0\n").unwrap();
+    let c = KitchenDataConfig::from_toml_file(&path).unwrap();
+    assert_eq!((c.episodes, c.teleop.free_speed), (12, 2.0));
+    assert_eq!(c.teleop.speed, TeleopStyle::default().speed);
+}
+
+#[test]
 fn every_block_of_24_indices_holds_each_order_once() {
     let source = KitchenSource::new(small(1)).unwrap();
     let n = TELEOP_ORDERS.len() as u64;

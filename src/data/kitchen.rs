@@ -77,6 +77,8 @@ pub enum KitchenDataError {
     Data(#[from] DataError),
     #[error("kitchen data setup: {0}")]
     Setup(String),
+    #[error("kitchen data config {path}: {message}")]
+    Config { path: String, message: String },
     #[error("cannot write {path}: {message}")]
     Write { path: String, message: String },
 }
@@ -113,6 +115,38 @@ impl Default for KitchenDataConfig {
     }
 }
 
+impl KitchenDataConfig {
+    /// Reads a TOML config (any field left out keeps its default) and checks its values;
+    /// errors name the file and the field.
+    pub fn from_toml_file(path: &Path) -> Result<Self, KitchenDataError> {
+        let bad = |message: String| KitchenDataError::Config {
+            path: path.display().to_string(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+        let config: KitchenDataConfig = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        config.validate().map_err(bad)?;
+        Ok(config)
+    }
+
+    /// The first out-of-range field, named.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.max_attempts == 0 || self.max_attempts as u64 > STREAMS {
+            return Err(format!(
+                "max_attempts must be in 1..={STREAMS} (found {})",
+                self.max_attempts
+            ));
+        }
+        if self.shard_size == 0 {
+            return Err("shard_size must be at least 1".into());
+        }
+        if self.episodes == 0 {
+            return Err("episodes must be at least 1".into());
+        }
+        self.teleop.validate().map_err(|e| format!("teleop.{e}"))
+    }
+}
+
 /// The result of one attempt at an index.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AttemptOutcome {
@@ -130,6 +164,9 @@ pub struct AttemptOutcome {
 pub struct Rollout {
     pub episode: Episode,
     pub ik_steps: Vec<IkStep>,
+    /// Per step: whether it belongs to a subtask's stroke, and whether the operator let go
+    /// of the stroke there (see [`TeleopStyle::follow_through`]).
+    pub strokes: Vec<(bool, bool)>,
     pub outcome: AttemptOutcome,
 }
 
@@ -152,15 +189,7 @@ const LAYOUT: StepLayout = StepLayout {
 
 impl KitchenSource {
     pub fn new(config: KitchenDataConfig) -> Result<Self, KitchenDataError> {
-        if config.max_attempts == 0
-            || config.max_attempts as u64 > STREAMS
-            || config.shard_size == 0
-        {
-            return Err(KitchenDataError::Setup(format!(
-                "max_attempts must be in 1..={STREAMS} and shard_size at least 1 (found {} and {})",
-                config.max_attempts, config.shard_size
-            )));
-        }
+        config.validate().map_err(KitchenDataError::Setup)?;
         let model = kitchen_model().map_err(|e| KitchenDataError::Setup(e.to_string()))?;
         let urdf = kitchen_xml_path().with_file_name("panda.urdf");
         let mut chain = Chain::from_urdf(&urdf, "panda0_link0", "end_effector")
@@ -231,6 +260,7 @@ impl KitchenSource {
         };
         let mut episode = Episode::new(meta, LAYOUT);
         let mut ik_steps = Vec::new();
+        let mut strokes = Vec::new();
         let mut reason = String::new();
         let mut success = false;
         loop {
@@ -263,6 +293,7 @@ impl KitchenSource {
                 &qpos,
                 &qvel,
             );
+            strokes.push((ts.stroke, ts.let_go));
             ik_steps.push(ts.ik);
             if step.terminated {
                 success = true;
@@ -322,6 +353,7 @@ impl KitchenSource {
             },
             episode,
             ik_steps,
+            strokes,
         })
     }
 

@@ -29,6 +29,7 @@ pub(super) fn knob(subtask: Subtask, geo: &Geometry, b: &mut Builder) {
     b.pause(4, 0.0);
     let angle = b.rng.random_range(1.3..1.45);
     b.arc(engage, y, angle, 1.0, 1.5);
+    b.until_done();
     b.random_pause(0);
     b.pause(3, 0.035);
     let back = b.pos - y * b.rng.random_range(0.08..0.12);
@@ -61,6 +62,7 @@ pub(super) fn light_switch(geo: &Geometry, b: &mut Builder) -> Result<(), PlanEr
         0.0,
         1.5,
     );
+    b.until_done();
     b.random_pause(0);
     let back = b.pos - y * b.rng.random_range(0.08..0.12);
     b.line(back, rot, 0.0);
@@ -83,6 +85,7 @@ pub(super) fn slide(geo: &Geometry, b: &mut Builder) {
     b.random_pause(0);
     let to = contact + x * b.rng.random_range(0.28..0.34);
     b.careful(to, rot, 0.0, 1.5);
+    b.until_done();
     b.random_pause(0);
     let back = b.pos - y * b.rng.random_range(0.08..0.12);
     b.line(back, rot, 0.0);

@@ -85,6 +85,7 @@ pub(super) fn hinge(stage: usize, geo: &Geometry, b: &mut Builder) -> Result<boo
                             * b.rot;
                     let p = b.pos;
                     b.line(p, r, OPEN);
+                    b.kind("flip");
                 }
             }
             let grasp = below
@@ -103,6 +104,7 @@ pub(super) fn hinge(stage: usize, geo: &Geometry, b: &mut Builder) -> Result<boo
                 1.8,
                 25,
             );
+            b.until_done();
             b.random_pause(0);
             Ok(true)
         }
@@ -142,6 +144,7 @@ pub(super) fn microwave(geo: &Geometry, b: &mut Builder) -> Result<(), PlanError
         follow,
         2.2,
     );
+    b.until_done();
     b.random_pause(0);
     b.pause(4, OPEN);
     let out = b.rot * z;

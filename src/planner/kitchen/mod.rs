@@ -13,7 +13,7 @@ mod motion;
 use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
-use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
@@ -84,6 +84,10 @@ pub struct TeleopStyle {
     /// sideways into the handle or lever (the light switch after a knob was pushed the
     /// wrong way so).
     pub settle_lag: f64,
+    /// Steps (range, sampled per script) the operator keeps turning, pulling or pushing
+    /// after the subtask is done before letting go (a reaction time of 0.16-0.4 s at
+    /// 12.5 Hz); the rest of that stroke is skipped.
+    pub follow_through: [usize; 2],
 }
 
 impl Default for TeleopStyle {
@@ -92,19 +96,79 @@ impl Default for TeleopStyle {
             speed: [0.8, 1.25],
             linear_speed: 0.25,
             angular_speed: 0.9,
-            free_speed: 1.5,
+            free_speed: 1.8,
             tremor: 0.0015,
             tremor_band: [0.7, 3.0],
             correction_probability: 0.2,
             correction_size: 0.02,
-            max_pause: 2,
-            lag_compensation: 0.3,
+            max_pause: 1,
+            lag_compensation: 0.7,
             integral_gain: 0.3,
             integral_limit: 0.06,
             velocity_fraction: 0.7,
             wait_lag: 0.2,
             settle_lag: 0.05,
+            follow_through: [2, 5],
         }
+    }
+}
+
+impl TeleopStyle {
+    /// The first field out of range, named (`speed: ...`).
+    pub fn validate(&self) -> Result<(), String> {
+        let range = |name: &str, [lo, hi]: [f64; 2]| {
+            if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi {
+                Ok(())
+            } else {
+                Err(format!("{name}: need 0 < low <= high, found [{lo}, {hi}]"))
+            }
+        };
+        range("speed", self.speed)?;
+        range("tremor_band", self.tremor_band)?;
+        let positive = [
+            ("linear_speed", self.linear_speed),
+            ("angular_speed", self.angular_speed),
+            ("free_speed", self.free_speed),
+            ("velocity_fraction", self.velocity_fraction),
+            ("wait_lag", self.wait_lag),
+            ("settle_lag", self.settle_lag),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name}: must be positive, found {v}"));
+            }
+        }
+        let non_negative = [
+            ("tremor", self.tremor),
+            ("correction_size", self.correction_size),
+            ("lag_compensation", self.lag_compensation),
+            ("integral_gain", self.integral_gain),
+            ("integral_limit", self.integral_limit),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name}: must be finite and >= 0, found {v}"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.correction_probability) {
+            return Err(format!(
+                "correction_probability: must be in [0, 1], found {}",
+                self.correction_probability
+            ));
+        }
+        if self.velocity_fraction > 1.0 {
+            return Err(format!(
+                "velocity_fraction: must be at most 1 (the Panda limits), found {}",
+                self.velocity_fraction
+            ));
+        }
+        let [lo, hi] = self.follow_through;
+        if lo > hi {
+            return Err(format!(
+                "follow_through: need low <= high, found [{lo}, {hi}]"
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -163,6 +227,11 @@ pub struct TeleopStep {
     pub subtask: usize,
     /// True on the last step of that subtask's script.
     pub script_end: bool,
+    /// True on the steps of the stroke that does the subtask (the knob turn, the door
+    /// pull, the push), and on the step the operator, seeing the subtask done, let go of
+    /// the stroke early.
+    pub stroke: bool,
+    pub let_go: bool,
 }
 
 /// A simulated operator working through an order of subtasks.
@@ -182,6 +251,10 @@ pub struct KitchenTeleop<'a> {
     held: usize,
     /// Steps the current move has waited for the arm to catch up with the plan.
     waited: usize,
+    /// Steps the current move has gone on since its subtask was seen done, and how many it
+    /// may (sampled per script).
+    done_for: usize,
+    follow_through: usize,
     subtask: usize,
     /// Stage of the current subtask's script, and whether another stage follows it.
     stage: usize,
@@ -223,6 +296,8 @@ impl<'a> KitchenTeleop<'a> {
             move_step: 0,
             held: 0,
             waited: 0,
+            done_for: 0,
+            follow_through: 0,
             subtask: 0,
             stage: 0,
             more_stages: false,
@@ -239,7 +314,7 @@ impl<'a> KitchenTeleop<'a> {
     }
 
     /// Steps spent so far per subtask and kind of move (`free`, `careful`, `arc`, `door`,
-    /// `home`, `pause`, plus `wait` for the lagging arm and `hold` for a lagging door).
+    /// `home`, `flip`, `pause`, plus `wait` for the lagging arm and `hold` for a lagging door).
     pub fn time_budget(&self) -> &BTreeMap<(Subtask, &'static str), usize> {
         &self.budget
     }
@@ -286,11 +361,27 @@ impl<'a> KitchenTeleop<'a> {
             &Geometry { scene },
             &mut b,
         )?;
+        let [lo, hi] = style.follow_through;
+        self.follow_through = b.rng.random_range(lo..=hi);
         self.moves = b.moves;
         self.move_index = 0;
         self.move_step = 0;
         self.held = 0;
+        self.done_for = 0;
         Ok(())
+    }
+
+    /// Ends the current move where its path is now (`pos`, `rot`), and carries the rest of
+    /// the script (release, retreat) rigidly from the move's nominal end to there.
+    fn let_go(&mut self, pos: Vector3<f64>, rot: UnitQuaternion<f64>) {
+        let current = &self.moves[self.move_index];
+        let (end_pos, end_rot) = current.end();
+        let turn = rot * end_rot.inverse();
+        let iso = Isometry3::from_parts(Translation3::from(pos - turn * end_pos), turn);
+        self.move_step = current.steps;
+        for m in &mut self.moves[self.move_index + 1..] {
+            m.transform(&iso);
+        }
     }
 
     /// The next action, or `None` once every subtask's script has run.
@@ -374,7 +465,7 @@ impl<'a> KitchenTeleop<'a> {
         let lag = (0..ARM)
             .map(|i| (q_plan[i] - observed[i]).abs())
             .fold(0.0, f64::max);
-        let allowed = if self.move_step == 0 && self.previous_kind == "free" {
+        let allowed = if self.move_step == 0 && matches!(self.previous_kind, "free" | "flip") {
             self.style.settle_lag
         } else {
             self.style.wait_lag
@@ -394,11 +485,21 @@ impl<'a> KitchenTeleop<'a> {
             current.kind
         };
         *self.budget.entry((self.order[subtask], kind)).or_insert(0) += 1;
+        let mut let_go = false;
+        let stroke = current.until_done;
+        if current.until_done && self.order[subtask].is_done(scene.qpos()) {
+            self.done_for += 1;
+            if self.done_for > self.follow_through && self.move_step < current.steps {
+                self.let_go(pos, rot);
+                let_go = true;
+            }
+        }
         if self.move_step >= self.moves[self.move_index].steps {
             self.previous_kind = self.moves[self.move_index].kind;
             self.move_step = 0;
             self.held = 0;
             self.waited = 0;
+            self.done_for = 0;
             self.move_index += 1;
             if self.move_index >= self.moves.len() {
                 // Keep the last move so the next script starts with its gripper state.
@@ -423,6 +524,8 @@ impl<'a> KitchenTeleop<'a> {
             ik: step,
             subtask,
             script_end,
+            stroke,
+            let_go,
         }))
     }
 }

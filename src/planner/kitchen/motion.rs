@@ -2,7 +2,7 @@
 //! arcs, arcs that follow a door's measured angle, and the builder that chains them into a
 //! subtask script with teleop-style timing variation.
 
-use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
 use rand::Rng as _;
 
 use super::TeleopStyle;
@@ -60,6 +60,10 @@ pub(super) struct Move {
     pub(super) patient: bool,
     /// What the move is, for the time budget (free, careful, arc, door, home, pause).
     pub(super) kind: &'static str,
+    /// The move that does the subtask (turns the knob, pulls the door, pushes the slide):
+    /// an operator who sees the subtask done lets go instead of finishing the nominal
+    /// stroke.
+    pub(super) until_done: bool,
 }
 
 /// Minimum-jerk time scaling: zero velocity and acceleration at both ends, like a human
@@ -122,8 +126,30 @@ impl Move {
         }
     }
 
+    /// The same move carried rigidly by `iso` (a script planned from one end pose, replayed
+    /// from another). Joint-space moves end at an absolute posture and stay as they are.
+    pub(super) fn transform(&mut self, iso: &Isometry3<f64>) {
+        let r = iso.rotation;
+        let p = |v: &Vector3<f64>| iso.transform_point(&(*v).into()).coords;
+        match &mut self.path {
+            Path::Line(a, b) => (*a, *b) = (p(a), p(b)),
+            Path::Arc {
+                center, axis, from, ..
+            }
+            | Path::Door {
+                center, axis, from, ..
+            } => {
+                (*center, *from) = (p(center), p(from));
+                *axis = r * *axis;
+            }
+            Path::Joint { .. } => return,
+        }
+        self.rot_from = r * self.rot_from;
+        self.rot_to = r * self.rot_to;
+    }
+
     /// The nominal end pose (a door move assumes its door followed).
-    fn end(&self) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    pub(super) fn end(&self) -> (Vector3<f64>, UnitQuaternion<f64>) {
         match &self.path {
             Path::Door {
                 center,
@@ -193,7 +219,8 @@ pub(super) struct Wrist {
 }
 
 impl Builder<'_> {
-    fn kind(&mut self, kind: &'static str) {
+    /// Relabels the last move for the time budget.
+    pub(super) fn kind(&mut self, kind: &'static str) {
         if let Some(m) = self.moves.last_mut() {
             m.kind = kind;
         }
@@ -228,6 +255,7 @@ impl Builder<'_> {
             settle: 0,
             patient: false,
             kind: "free",
+            until_done: false,
         };
         (self.pos, self.rot) = m.end();
         self.gripper = gripper;
@@ -343,6 +371,13 @@ impl Builder<'_> {
         }
     }
 
+    /// Marks the last move as the one that does the subtask (see [`Move::until_done`]).
+    pub(super) fn until_done(&mut self) {
+        if let Some(m) = self.moves.last_mut() {
+            m.until_done = true;
+        }
+    }
+
     pub(super) fn pause(&mut self, steps: usize, gripper: f64) {
         if steps > 0 {
             let (pos, rot) = (self.pos, self.rot);
@@ -377,5 +412,55 @@ impl Builder<'_> {
             self.random_pause(1);
         }
         self.careful(engage, rot, gripper, 1.6);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Translation3;
+
+    fn moved(path: Path) -> Move {
+        Move {
+            path,
+            rot_from: UnitQuaternion::from_euler_angles(0.1, -0.4, 0.7),
+            rot_to: UnitQuaternion::from_euler_angles(-0.3, 0.2, 1.1),
+            steps: 10,
+            gripper: 0.0,
+            settle: 0,
+            patient: false,
+            kind: "arc",
+            until_done: true,
+        }
+    }
+
+    /// A script carried by an isometry passes through the carried poses at every phase.
+    #[test]
+    fn a_transformed_move_is_the_move_carried_rigidly() {
+        let iso = Isometry3::from_parts(
+            Translation3::new(0.2, -0.1, 0.05),
+            UnitQuaternion::from_euler_angles(0.3, 0.1, -0.8),
+        );
+        let a = Vector3::new(0.3, 0.5, 1.7);
+        let paths = [
+            Path::Line(a, Vector3::new(0.1, 0.6, 1.9)),
+            Path::Arc {
+                center: Vector3::new(0.0, 0.4, 1.6),
+                axis: Vector3::y_axis(),
+                from: a,
+                angle: 1.2,
+            },
+        ];
+        for path in paths {
+            let m = moved(path);
+            let mut t = m.clone();
+            t.transform(&iso);
+            for tau in [0.0, 0.3, 0.7, 1.0] {
+                let (p, r) = m.at(tau, &[]);
+                let (tp, tr) = t.at(tau, &[]);
+                assert!((iso.transform_point(&p.into()).coords - tp).norm() < 1e-12);
+                assert!((iso.rotation * r).angle_to(&tr) < 1e-12);
+            }
+        }
     }
 }
