@@ -96,7 +96,7 @@
     <exclude body1="hingeleftdoor" body2="hingerightdoor"/>
     <exclude body1="hingeleftdoor" body2="microdoorroot"/>
     <exclude body1="hingerightdoor" body2="microdoorroot"/>
-    <!-- moving kitchen part - static kitchen body (contype 0 on both sides): 189 pairs -->
+    <!-- moving kitchen part - static kitchen body (contype 0 on both sides): 144 pairs -->
     <exclude body1="floor_tile" body2="knob1"/>
     <exclude body1="floor_tile" body2="knob2"/>
     <exclude body1="floor_tile" body2="knob3"/>
@@ -106,60 +106,24 @@
     <exclude body1="floor_tile" body2="hingeleftdoor"/>
     <exclude body1="floor_tile" body2="hingerightdoor"/>
     <exclude body1="floor_tile" body2="microdoorroot"/>
-    <exclude body1="oven_top_fl" body2="knob1"/>
-    <exclude body1="oven_top_fl" body2="knob2"/>
-    <exclude body1="oven_top_fl" body2="knob3"/>
-    <exclude body1="oven_top_fl" body2="knob4"/>
-    <exclude body1="oven_top_fl" body2="lightswitchroot"/>
-    <exclude body1="oven_top_fl" body2="slidelink"/>
-    <exclude body1="oven_top_fl" body2="hingeleftdoor"/>
-    <exclude body1="oven_top_fl" body2="hingerightdoor"/>
-    <exclude body1="oven_top_fl" body2="microdoorroot"/>
-    <exclude body1="oven_top_fr" body2="knob1"/>
-    <exclude body1="oven_top_fr" body2="knob2"/>
-    <exclude body1="oven_top_fr" body2="knob3"/>
-    <exclude body1="oven_top_fr" body2="knob4"/>
-    <exclude body1="oven_top_fr" body2="lightswitchroot"/>
-    <exclude body1="oven_top_fr" body2="slidelink"/>
-    <exclude body1="oven_top_fr" body2="hingeleftdoor"/>
-    <exclude body1="oven_top_fr" body2="hingerightdoor"/>
-    <exclude body1="oven_top_fr" body2="microdoorroot"/>
-    <exclude body1="oven_top_bl" body2="knob1"/>
-    <exclude body1="oven_top_bl" body2="knob2"/>
-    <exclude body1="oven_top_bl" body2="knob3"/>
-    <exclude body1="oven_top_bl" body2="knob4"/>
-    <exclude body1="oven_top_bl" body2="lightswitchroot"/>
-    <exclude body1="oven_top_bl" body2="slidelink"/>
-    <exclude body1="oven_top_bl" body2="hingeleftdoor"/>
-    <exclude body1="oven_top_bl" body2="hingerightdoor"/>
-    <exclude body1="oven_top_bl" body2="microdoorroot"/>
-    <exclude body1="oven_top_br" body2="knob1"/>
-    <exclude body1="oven_top_br" body2="knob2"/>
-    <exclude body1="oven_top_br" body2="knob3"/>
-    <exclude body1="oven_top_br" body2="knob4"/>
-    <exclude body1="oven_top_br" body2="lightswitchroot"/>
-    <exclude body1="oven_top_br" body2="slidelink"/>
-    <exclude body1="oven_top_br" body2="hingeleftdoor"/>
-    <exclude body1="oven_top_br" body2="hingerightdoor"/>
-    <exclude body1="oven_top_br" body2="microdoorroot"/>
-    <exclude body1="oven_front_l" body2="knob1"/>
-    <exclude body1="oven_front_l" body2="knob2"/>
-    <exclude body1="oven_front_l" body2="knob3"/>
-    <exclude body1="oven_front_l" body2="knob4"/>
-    <exclude body1="oven_front_l" body2="lightswitchroot"/>
-    <exclude body1="oven_front_l" body2="slidelink"/>
-    <exclude body1="oven_front_l" body2="hingeleftdoor"/>
-    <exclude body1="oven_front_l" body2="hingerightdoor"/>
-    <exclude body1="oven_front_l" body2="microdoorroot"/>
-    <exclude body1="oven_front_r" body2="knob1"/>
-    <exclude body1="oven_front_r" body2="knob2"/>
-    <exclude body1="oven_front_r" body2="knob3"/>
-    <exclude body1="oven_front_r" body2="knob4"/>
-    <exclude body1="oven_front_r" body2="lightswitchroot"/>
-    <exclude body1="oven_front_r" body2="slidelink"/>
-    <exclude body1="oven_front_r" body2="hingeleftdoor"/>
-    <exclude body1="oven_front_r" body2="hingerightdoor"/>
-    <exclude body1="oven_front_r" body2="microdoorroot"/>
+    <exclude body1="oven_top_l" body2="knob1"/>
+    <exclude body1="oven_top_l" body2="knob2"/>
+    <exclude body1="oven_top_l" body2="knob3"/>
+    <exclude body1="oven_top_l" body2="knob4"/>
+    <exclude body1="oven_top_l" body2="lightswitchroot"/>
+    <exclude body1="oven_top_l" body2="slidelink"/>
+    <exclude body1="oven_top_l" body2="hingeleftdoor"/>
+    <exclude body1="oven_top_l" body2="hingerightdoor"/>
+    <exclude body1="oven_top_l" body2="microdoorroot"/>
+    <exclude body1="oven_top_r" body2="knob1"/>
+    <exclude body1="oven_top_r" body2="knob2"/>
+    <exclude body1="oven_top_r" body2="knob3"/>
+    <exclude body1="oven_top_r" body2="knob4"/>
+    <exclude body1="oven_top_r" body2="lightswitchroot"/>
+    <exclude body1="oven_top_r" body2="slidelink"/>
+    <exclude body1="oven_top_r" body2="hingeleftdoor"/>
+    <exclude body1="oven_top_r" body2="hingerightdoor"/>
+    <exclude body1="oven_top_r" body2="microdoorroot"/>
     <exclude body1="knob1" body2="hoodroot"/>
     <exclude body1="knob1" body2="slide"/>
     <exclude body1="knob1" body2="hingecab"/>
@@ -170,7 +134,6 @@
     <exclude body1="knob1" body2="counter_top3"/>
     <exclude body1="knob1" body2="counter_top4"/>
     <exclude body1="knob1" body2="counter_top5"/>
-    <exclude body1="knob1" body2="counter_side"/>
     <exclude body1="knob1" body2="sink_front"/>
     <exclude body1="knob1" body2="sink_rim_left"/>
     <exclude body1="knob1" body2="sink_basin"/>
@@ -184,7 +147,6 @@
     <exclude body1="knob2" body2="counter_top3"/>
     <exclude body1="knob2" body2="counter_top4"/>
     <exclude body1="knob2" body2="counter_top5"/>
-    <exclude body1="knob2" body2="counter_side"/>
     <exclude body1="knob2" body2="sink_front"/>
     <exclude body1="knob2" body2="sink_rim_left"/>
     <exclude body1="knob2" body2="sink_basin"/>
@@ -198,7 +160,6 @@
     <exclude body1="knob3" body2="counter_top3"/>
     <exclude body1="knob3" body2="counter_top4"/>
     <exclude body1="knob3" body2="counter_top5"/>
-    <exclude body1="knob3" body2="counter_side"/>
     <exclude body1="knob3" body2="sink_front"/>
     <exclude body1="knob3" body2="sink_rim_left"/>
     <exclude body1="knob3" body2="sink_basin"/>
@@ -212,7 +173,6 @@
     <exclude body1="knob4" body2="counter_top3"/>
     <exclude body1="knob4" body2="counter_top4"/>
     <exclude body1="knob4" body2="counter_top5"/>
-    <exclude body1="knob4" body2="counter_side"/>
     <exclude body1="knob4" body2="sink_front"/>
     <exclude body1="knob4" body2="sink_rim_left"/>
     <exclude body1="knob4" body2="sink_basin"/>
@@ -230,7 +190,6 @@
     <exclude body1="lightswitchroot" body2="counter_top3"/>
     <exclude body1="lightswitchroot" body2="counter_top4"/>
     <exclude body1="lightswitchroot" body2="counter_top5"/>
-    <exclude body1="lightswitchroot" body2="counter_side"/>
     <exclude body1="lightswitchroot" body2="sink_front"/>
     <exclude body1="lightswitchroot" body2="sink_rim_left"/>
     <exclude body1="lightswitchroot" body2="sink_basin"/>
@@ -246,7 +205,6 @@
     <exclude body1="slidelink" body2="counter_top3"/>
     <exclude body1="slidelink" body2="counter_top4"/>
     <exclude body1="slidelink" body2="counter_top5"/>
-    <exclude body1="slidelink" body2="counter_side"/>
     <exclude body1="slidelink" body2="sink_front"/>
     <exclude body1="slidelink" body2="sink_rim_left"/>
     <exclude body1="slidelink" body2="sink_basin"/>
@@ -260,7 +218,6 @@
     <exclude body1="hingeleftdoor" body2="counter_top3"/>
     <exclude body1="hingeleftdoor" body2="counter_top4"/>
     <exclude body1="hingeleftdoor" body2="counter_top5"/>
-    <exclude body1="hingeleftdoor" body2="counter_side"/>
     <exclude body1="hingeleftdoor" body2="sink_front"/>
     <exclude body1="hingeleftdoor" body2="sink_rim_left"/>
     <exclude body1="hingeleftdoor" body2="sink_basin"/>
@@ -271,7 +228,6 @@
     <exclude body1="hingerightdoor" body2="counter_top3"/>
     <exclude body1="hingerightdoor" body2="counter_top4"/>
     <exclude body1="hingerightdoor" body2="counter_top5"/>
-    <exclude body1="hingerightdoor" body2="counter_side"/>
     <exclude body1="hingerightdoor" body2="sink_front"/>
     <exclude body1="hingerightdoor" body2="sink_rim_left"/>
     <exclude body1="hingerightdoor" body2="sink_basin"/>
@@ -282,7 +238,6 @@
     <exclude body1="microdoorroot" body2="counter_top3"/>
     <exclude body1="microdoorroot" body2="counter_top4"/>
     <exclude body1="microdoorroot" body2="counter_top5"/>
-    <exclude body1="microdoorroot" body2="counter_side"/>
     <exclude body1="microdoorroot" body2="sink_front"/>
     <exclude body1="microdoorroot" body2="sink_rim_left"/>
     <exclude body1="microdoorroot" body2="sink_basin"/>
@@ -296,9 +251,5 @@
     <exclude body1="floor_tile" body2="panda0_link7"/>
     <exclude body1="floor_tile" body2="panda0_leftfinger"/>
     <exclude body1="floor_tile" body2="panda0_rightfinger"/>
-    <!-- kettle - robot-only faces (class kitchen_robotonly: conaffinity 1; kettle contype 6 / 4): 3 pairs -->
-    <exclude body1="oven_front_l" body2="kettle"/>
-    <exclude body1="oven_front_r" body2="kettle"/>
-    <exclude body1="kettle" body2="counter_side"/>
   </contact>
 </mujoco>

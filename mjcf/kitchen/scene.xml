@@ -23,20 +23,24 @@
     kettle handle/posts/spout     ct 4  ca 1   hits the robot and class kitchen_col only
     kitchen_col (+ _soft)         ct 0  ca 7   robot and the whole kettle (doors, knobs, handles,
                                                carcasses, hood, sink)
-    kitchen_support               ct 0  ca 3   robot and the kettle body box: horizontal support
-                                               surfaces the kettle stands on (oven top, counter top)
-    kitchen_robotonly             ct 0  ca 1   robot only: vertical faces below the work surface
+    kitchen_support               ct 0  ca 3   robot and the kettle body box: the support surfaces
+                                               the kettle stands on (oven top, counter top) and the
+                                               faces below them
     kitchen_far                   ct 0  ca 2   kettle body only: floor tile (below the arm's reach)
     visual geoms                  ct 0  ca 0
   Kitchen geoms have contype 0, so no kitchen-kitchen pair is ever tested (as §1.4).
   Speed (MuJoCo 2.2.2, measured): the broad phase uses per-body boxes built from per-geom
   bounding spheres, does not drop static-static or bitmask-incompatible body pairs, and costs
   ~75 ns per collidable body and ~25 ns per geom each step; a collidable plane pairs with every
-  body. Hence: the big boxes of §1.4 (oven body, counters) are written as their exposed faces,
-  tiled into one-geom static bodies of <= 0.43 m bounding radius, hidden volume is left out,
+  body. A geom pair whose bounding spheres (radius = half diagonal) overlap goes to the narrow
+  phase, and capsule-box there costs ~3.4k instructions even when it finds nothing, so a thin slab,
+  whose sphere bulges far above its top face, is expensive where the hand works. Hence: the big
+  boxes of §1.4 (oven body, counters) are written as one-geom static bodies covering their exposed
+  faces (the oven as two solid columns, the counter top as 2 x 3 tiles, the two next to the oven
+  solid down to z 1.2; see oven.xml, counters.xml), hidden volume below z 1.2 is left out,
   carcasses are single boxes, the walls and the floor plane are visual only (a floor tile catches
   a dropped kettle), and visual geoms are few. Narrow-phase pairs per step at the init pose:
-  119 in the first draft -> 3 (kettle box vs two oven-top tiles and one counter tile).
+  119 in the first draft -> 3 (kettle box vs the two oven columns and one counter tile).
   The broad phase ignores the bitmasks: it reports every overlapping body pair (~52 a step in the
   benchmark, e.g. doors vs their carcasses, knobs vs the hood, arm links vs each other), and each
   geom pair of those costs a call before the bitmask rejects it. excludes.xml lists every body pair
@@ -52,6 +56,17 @@
   body), merging the tiles of the oven top or of the counter into one body each, one floor+far
   counter body, collision="predefined" with explicit pairs (757 compatible geom pairs, ~550 after a
   reach analysis; ~165 instructions a pair), the CG and PGS solvers.
+  Solid columns / tiles instead of thin face tiles (oven.xml, counters.xml; collidable bodies
+  40 -> 35), callgrind over `simpl profile --env kitchen --steps 100` (4000 mj_steps), per
+  mj_step: mj_step 389.3k -> 332.6k instructions (-14.6%), mj_collision 151k -> 101k,
+  narrow-phase calls 16.1 -> 5.4 (capsule-box 11.3 -> 2.1); over 560 Env steps 418k -> 340k
+  (-18.6%). Contacts and constraint rows at rest unchanged; the physics changes are listed in the
+  DEVIATION notes of those files (round-off, one seam, a 3 mm face shift).
+  Also measured and rejected in that round: one solid oven box as in §1.4 (z 0..1.618; as fast over
+  100 Env steps, 4% slower over 560), merging the arm-unreachable counter tiles into one
+  kettle-only body (no gain: its broad-phase box pairs it with the kettle), solid tiles reaching
+  z 0.8 instead of 1.2, shifting the oven column seam to keep the kettle's sphere off the right
+  column.
 -->
 <mujoco model="simpl_franka_kitchen">
   <!-- §1.2: angle radian, inertiafromgeom auto, inertiagrouprange 3 5 (collision groups carry the
@@ -101,10 +116,6 @@
         <!-- Support surfaces (oven top, counter top): robot + kettle body box only. -->
         <default class="kitchen_support">
           <geom conaffinity="3"/>
-        </default>
-        <!-- Faces below the work surface that only the arm can reach. -->
-        <default class="kitchen_robotonly">
-          <geom conaffinity="1"/>
         </default>
         <!-- Beyond the arm's reach (floor): kettle body box only. -->
         <default class="kitchen_far">

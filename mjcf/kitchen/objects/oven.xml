@@ -20,23 +20,33 @@
          instructions per mj_step, trajectories identical to 1e-14). -->
       <!-- §1.4: main collision box half (0.5, 0.625, 0.81) at local (-0.017, 0.28, -0.175), mass 5:
            world x -0.502..0.498, y 0.113..1.363, z -0.002..1.618 (top at 1.618: the kettle rests
-           on it). Written as its exposed faces (speed, see scene.xml header), one static body each:
-             top slab, world z 1.538..1.618, tiled 2 x 2 (half 0.25 x 0.3125 x 0.04), class
-               kitchen_support (robot + kettle body box);
-             front face, world y 0.113..0.193, z 1.2..1.538, 2 tiles, robot only (the arm reaches
-               down to z ~1.3).
-           Tiles keep each geom's bounding sphere small (0.4 m) so that the arm's base links and the
-           kettle are not narrow-phase tested against the whole slab every step, and one body per
-           tile keeps MuJoCo 2.2.2's per-body-pair geom loop short (both measured faster than one
-           body holding all tiles). The hidden volume
-           below/inside is left out; the 5 kg (static, irrelevant to the dynamics) is put on the
-           top tiles. -->
-      <body name="oven_top_fl" childclass="kitchen" pos="-0.252 0.4255 1.578"><geom name="oven_top_fl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_fr" childclass="kitchen" pos="0.248 0.4255 1.578"><geom name="oven_top_fr"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_bl" childclass="kitchen" pos="-0.252 1.0505 1.578"><geom name="oven_top_bl"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_top_br" childclass="kitchen" pos="0.248 1.0505 1.578"><geom name="oven_top_br"  class="kitchen_support" type="box" size="0.25 0.3125 0.04" mass="1.25"/></body>
-      <body name="oven_front_l" childclass="kitchen" pos="-0.252 0.153 1.369"><geom name="oven_front_l" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
-      <body name="oven_front_r" childclass="kitchen" pos="0.248 0.153 1.369"><geom name="oven_front_r" class="kitchen_robotonly" type="box" size="0.25 0.04 0.169"/></body>
+           on it). Written as two solid columns, the left and the right half (x -0.502..-0.002 and
+           -0.002..0.498), each the whole depth (y 0.113..1.363) and z 1.2..1.618, one static body
+           each, class kitchen_support (robot + kettle body box). Exposed are the top (z 1.618) and
+           the front face (y 0.113) down to z 1.2 (the arm reaches down to z ~1.3); the volume below
+           z 1.2 is left out; the 5 kg (static, irrelevant to the dynamics) is split over the columns.
+           Why columns (speed, MuJoCo 2.2.2, measured): each geom's broad-phase box and narrow-phase
+           bounding sphere is a sphere of radius = its half diagonal around its centre. The former
+           2 x 2 top slab tiles (half 0.25 x 0.3125 x 0.04) and 2 front-face tiles were thin, so
+           their spheres bulged ~0.36 m above the work surface, where the hand and fingers hover:
+           3.6 capsule-box (~3.4k instructions each) + 0.6 box-box arm narrow-phase calls per
+           mj_step in the benchmark loop, almost never a contact. Boxes that reach down into the hidden volume put the
+           centre low and absorb the front faces, so 6 bodies become 2 (each collidable static body
+           costs ~2-4k instructions per mj_step in the broad phase and kinematics).
+           DEVIATION (exposed faces unchanged): (1) contacts with the oven are computed in other box
+           frames, so they agree only to round-off (from the first step, on the resting kettle:
+           1e-14 after 7000 mj_steps); (2) at the front top edge a finger used to touch both the top
+           tile and the front tile (two contact pairs across the seam, a stiffer edge); it now
+           touches one box: this is where random-action rollouts part (together with the
+           counters.xml change: max |qpos| difference 4e-4 and 3e-3 over 1000 Env steps for seeds
+           0 and 1, 2e-15 for seed 2; 3e-2 over the bench's 3000-step bare loop); (3) the kettle body box also collides with the front face
+           (it was robot-only: a falling kettle now meets the oven front instead of passing into
+           it); (4) the kettle on burner 4 (the goal) stands on one column instead of straddling the
+           old front / back seam.
+           Measured with the counter change (counters.xml), callgrind over `simpl profile --env
+           kitchen --steps 100` (4000 mj_steps): 389.3k -> 332.6k instructions per mj_step. -->
+      <body name="oven_top_l" childclass="kitchen" pos="-0.252 0.738 1.409"><geom name="oven_top_l" class="kitchen_support" type="box" size="0.25 0.625 0.209" mass="2.5"/></body>
+      <body name="oven_top_r" childclass="kitchen" pos="0.248 0.738 1.409"><geom name="oven_top_r" class="kitchen_support" type="box" size="0.25 0.625 0.209" mass="2.5"/></body>
       <!-- §1.4 lists 6 oven handle cylinders but not where; they are left out (front of the oven,
            below the working area). -->
 
