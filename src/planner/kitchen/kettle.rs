@@ -24,11 +24,11 @@ pub(super) fn kettle(geo: &Geometry, b: &mut Builder) -> Result<(), PlanError> {
     b.approach(pre, engage, rot, OPEN);
     b.pause(7, 0.0);
     let lift = z * b.rng.random_range(0.07..0.10);
-    b.careful(engage + lift, rot, 0.0, 1.5);
+    b.careful(engage + lift, rot, 0.0, 1.2);
     let goal = Vector3::new(-0.23 + jit(b.rng, 0.02), 0.70 + jit(b.rng, 0.03), body.z);
     let place = engage + (goal - body);
-    b.careful(place + lift, rot, 0.0, 1.4);
-    b.careful(place + z * 0.01, rot, 0.0, 1.6);
+    b.careful(place + lift, rot, 0.0, 1.1);
+    b.careful(place + z * 0.01, rot, 0.0, 1.3);
     b.pause(5, OPEN);
     let up = b.pos - approach * b.rng.random_range(0.10..0.13);
     b.line(up, rot, OPEN);

@@ -27,8 +27,6 @@ const ARM: usize = 7;
 const OPEN: f64 = 0.04;
 /// A door move counts as finished once its door is within this of the nominal end (rad).
 const DOOR_TOLERANCE: f64 = 0.08;
-/// Most steps one move waits for the arm before the script goes on regardless.
-const MAX_WAIT: usize = 8;
 /// Wrist-roll room kept from joint 7's limits when a script plans a roll (rad).
 const WRIST_MARGIN: f64 = 0.15;
 
@@ -52,6 +50,9 @@ pub struct TeleopStyle {
     pub linear_speed: f64,
     pub angular_speed: f64,
     pub free_speed: f64,
+    /// Speed factor of the moves near or in contact (engaging, carrying, turning, pulling),
+    /// on top of each move's own slow-down.
+    pub contact_speed: f64,
     /// Tremor amplitude per axis (m), from a few sinusoids in `tremor_band` (Hz).
     pub tremor: f64,
     pub tremor_band: [f64; 2],
@@ -79,11 +80,14 @@ pub struct TeleopStyle {
     /// begins.
     pub wait_lag: f64,
     /// Largest joint lag (rad) with which a careful move that follows a free move may begin
-    /// (held up to the same 8 steps): a fast free move ends
+    /// (held up to `max_wait` steps too): a fast free move ends
     /// with the real arm behind the plan, and an engage that starts then sweeps the hand
     /// sideways into the handle or lever (the light switch after a knob was pushed the
     /// wrong way so).
     pub settle_lag: f64,
+    /// Most steps one move waits for the arm (either lag above) before the script goes on
+    /// regardless.
+    pub max_wait: usize,
     /// Steps (range, sampled per script) the operator keeps turning, pulling or pushing
     /// after the subtask is done before letting go (a reaction time of 0.16-0.4 s at
     /// 12.5 Hz); the rest of that stroke is skipped.
@@ -97,6 +101,7 @@ impl Default for TeleopStyle {
             linear_speed: 0.25,
             angular_speed: 0.9,
             free_speed: 1.8,
+            contact_speed: 1.0,
             tremor: 0.0015,
             tremor_band: [0.7, 3.0],
             correction_probability: 0.2,
@@ -108,6 +113,7 @@ impl Default for TeleopStyle {
             velocity_fraction: 0.7,
             wait_lag: 0.2,
             settle_lag: 0.05,
+            max_wait: 8,
             follow_through: [2, 5],
         }
     }
@@ -129,6 +135,7 @@ impl TeleopStyle {
             ("linear_speed", self.linear_speed),
             ("angular_speed", self.angular_speed),
             ("free_speed", self.free_speed),
+            ("contact_speed", self.contact_speed),
             ("velocity_fraction", self.velocity_fraction),
             ("wait_lag", self.wait_lag),
             ("settle_lag", self.settle_lag),
@@ -470,7 +477,7 @@ impl<'a> KitchenTeleop<'a> {
         } else {
             self.style.wait_lag
         };
-        let kind = if current.patient && lag > allowed && self.waited < MAX_WAIT {
+        let kind = if current.patient && lag > allowed && self.waited < self.style.max_wait {
             self.waited += 1;
             "wait"
         } else if self.move_step + 1 >= current.steps

@@ -239,6 +239,11 @@ impl Builder<'_> {
         ((t / CONTROL_DT).ceil() as usize).max(3)
     }
 
+    /// A contact move's steps: `slow` times the nominal, over the style's contact speed.
+    fn slowed(&self, steps: usize, slow: f64) -> usize {
+        ((steps as f64 * slow / self.style.contact_speed).ceil() as usize).max(3)
+    }
+
     pub(super) fn push(
         &mut self,
         path: Path,
@@ -278,7 +283,7 @@ impl Builder<'_> {
         slow: f64,
     ) {
         let steps = self.steps_for((to - self.pos).norm(), self.rot.angle_to(&rot));
-        let steps = (steps as f64 * slow).ceil() as usize;
+        let steps = self.slowed(steps, slow);
         self.push(Path::Line(self.pos, to), rot, steps, gripper);
         if let Some(m) = self.moves.last_mut() {
             m.patient = true;
@@ -300,7 +305,7 @@ impl Builder<'_> {
         let radius = (self.pos - center).cross(&axis).norm();
         let rot_to = UnitQuaternion::from_axis_angle(&axis, angle * follow) * self.rot;
         let steps = self.steps_for(radius * angle.abs(), (angle * follow).abs());
-        let steps = (steps as f64 * slow).ceil() as usize;
+        let steps = self.slowed(steps, slow);
         let path = Path::Arc {
             center,
             axis,
@@ -350,7 +355,7 @@ impl Builder<'_> {
         let axis = Vector3::z_axis();
         let radius = (self.pos - center).cross(&axis).norm();
         let steps = self.steps_for(radius * angle.abs(), (angle * follow).abs());
-        let steps = (steps as f64 * slow).ceil() as usize;
+        let steps = self.slowed(steps, slow);
         let path = Path::Door {
             center,
             axis,
