@@ -32,7 +32,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a preset's pipeline (for now: the waypoint expert on the SiMPL maze goals).
+    /// Run a preset's pipeline: expert check, dataset, skills, meta-training, SiMPL and the
+    /// baselines on the target tasks, and the report (resumes where it stopped).
     Run {
         /// A preset name in presets/ or a path to a TOML file.
         #[arg(long, default_value = "maze-quick")]

@@ -1,6 +1,7 @@
 //! Teleop-style kitchen scripts: per subtask, task-space waypoints for the end effector
 //! (approach, engage, move along the object's path, release, retreat), timed with
-//! minimum-jerk profiles and perturbed the way a human operator varies: per-trajectory speed,
+//! minimum-jerk profiles near contact and speed-up/cruise/slow-down ones in free space, and
+//! perturbed the way a human operator varies: per-trajectory speed,
 //! randomised grasp offsets and approach directions, short pauses, occasional overshoot and
 //! correction, and band-limited tremor. The differential IK turns each step's desired pose
 //! into a joint-velocity plan, and the plan into D4RL velocity actions.
@@ -50,6 +51,10 @@ pub struct TeleopStyle {
     pub linear_speed: f64,
     pub angular_speed: f64,
     pub free_speed: f64,
+    /// Free moves speed up over this fraction of their time, cruise, and slow down over as
+    /// much, at the peak speed a minimum-jerk move of the same mean speed would reach (0:
+    /// minimum jerk instead; at most 0.5).
+    pub free_ramp: f64,
     /// Speed factor of the moves near or in contact (engaging, carrying, turning, pulling),
     /// on top of each move's own slow-down.
     pub contact_speed: f64,
@@ -101,6 +106,7 @@ impl Default for TeleopStyle {
             linear_speed: 0.25,
             angular_speed: 0.9,
             free_speed: 1.8,
+            free_ramp: 0.3,
             contact_speed: 1.0,
             tremor: 0.0015,
             tremor_band: [0.7, 3.0],
@@ -167,6 +173,12 @@ impl TeleopStyle {
             return Err(format!(
                 "velocity_fraction: must be at most 1 (the Panda limits), found {}",
                 self.velocity_fraction
+            ));
+        }
+        if !(0.0..=0.5).contains(&self.free_ramp) {
+            return Err(format!(
+                "free_ramp: must be in [0, 0.5] (0: minimum jerk), found {}",
+                self.free_ramp
             ));
         }
         let [lo, hi] = self.follow_through;
@@ -416,7 +428,7 @@ impl<'a> KitchenTeleop<'a> {
         let tau = (self.move_step + 1) as f64 / m.steps as f64;
         let (pos, rot, posture) = match &m.path {
             Path::Joint { from, to, .. } => {
-                let s = motion::min_jerk(tau);
+                let s = m.phase(tau);
                 let mut q = [0.0; ARM];
                 for i in 0..ARM {
                     q[i] = from[i] + (to[i] - from[i]) * s;

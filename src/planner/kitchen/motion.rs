@@ -64,6 +64,9 @@ pub(super) struct Move {
     /// an operator who sees the subtask done lets go instead of finishing the nominal
     /// stroke.
     pub(super) until_done: bool,
+    /// Fraction of the move spent speeding up (and as much slowing down) with a cruise in
+    /// between (see [`cruise`]); `None`: minimum jerk.
+    pub(super) ramp: Option<f64>,
 }
 
 /// Minimum-jerk time scaling: zero velocity and acceleration at both ends, like a human
@@ -73,10 +76,41 @@ pub(super) fn min_jerk(tau: f64) -> f64 {
     t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
 }
 
+/// Smooth speed-up, cruise, smooth slow-down: the speed rises as a smoothstep over the first
+/// `ramp` of the move, holds, and falls likewise over the last `ramp` (zero speed and
+/// acceleration at both ends). For the same peak speed it covers a distance in
+/// `1 / ((1 - ramp) · 1.875)` of a minimum-jerk move's time: how an operator crosses free
+/// space, briskly, while the peak speed (and so the servos' lag) stays that of a minimum-jerk
+/// move.
+pub(super) fn cruise(tau: f64, ramp: f64) -> f64 {
+    let t = tau.clamp(0.0, 1.0);
+    let peak = 1.0 / (1.0 - ramp);
+    // Distance covered over a ramp's first x (in ramp units) at unit peak speed.
+    let ramped = |x: f64| ramp * (x * x * x - 0.5 * x * x * x * x);
+    if t < ramp {
+        peak * ramped(t / ramp)
+    } else if t <= 1.0 - ramp {
+        peak * (0.5 * ramp + (t - ramp))
+    } else {
+        1.0 - peak * ramped((1.0 - t) / ramp)
+    }
+}
+
+/// Peak over mean speed of a minimum-jerk move.
+pub(super) const MIN_JERK_PEAK: f64 = 1.875;
+
 impl Move {
+    /// The path's phase at time fraction `tau`.
+    pub(super) fn phase(&self, tau: f64) -> f64 {
+        match self.ramp {
+            Some(r) => cruise(tau, r),
+            None => min_jerk(tau),
+        }
+    }
+
     /// The pose at phase `tau` given the object state `qpos` (only door moves read it).
     pub(super) fn at(&self, tau: f64, qpos: &[f64]) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        let s = min_jerk(tau);
+        let s = self.phase(tau);
         match &self.path {
             Path::Line(a, b) => (a + (b - a) * s, self.rot_from.slerp(&self.rot_to, s)),
             Path::Joint { end, .. } => *end,
@@ -239,6 +273,24 @@ impl Builder<'_> {
         ((t / CONTROL_DT).ceil() as usize).max(3)
     }
 
+    /// A free move's steps at the same peak speed as the minimum-jerk move of `steps`.
+    fn cruising(&self, steps: usize) -> usize {
+        let r = self.style.free_ramp;
+        if r > 0.0 {
+            let factor = 1.0 / ((1.0 - r) * MIN_JERK_PEAK);
+            ((steps as f64 * factor).ceil() as usize).max(3)
+        } else {
+            steps
+        }
+    }
+
+    fn cruise_last(&mut self) {
+        let r = self.style.free_ramp;
+        if let Some(m) = self.moves.last_mut() {
+            m.ramp = (r > 0.0).then_some(r);
+        }
+    }
+
     /// A contact move's steps: `slow` times the nominal, over the style's contact speed.
     fn slowed(&self, steps: usize, slow: f64) -> usize {
         ((steps as f64 * slow / self.style.contact_speed).ceil() as usize).max(3)
@@ -261,6 +313,7 @@ impl Builder<'_> {
             patient: false,
             kind: "free",
             until_done: false,
+            ramp: None,
         };
         (self.pos, self.rot) = m.end();
         self.gripper = gripper;
@@ -271,7 +324,9 @@ impl Builder<'_> {
     pub(super) fn line(&mut self, to: Vector3<f64>, rot: UnitQuaternion<f64>, gripper: f64) {
         let free = self.style.free_speed;
         let steps = self.steps_at((to - self.pos).norm(), self.rot.angle_to(&rot), free);
+        let steps = self.cruising(steps);
         self.push(Path::Line(self.pos, to), rot, steps, gripper);
+        self.cruise_last();
     }
 
     /// A line slowed by `slow` (engaging, carrying: an operator is careful there).
@@ -329,12 +384,14 @@ impl Builder<'_> {
             .fold(0.0, f64::max);
         let rate = rate * self.speed * self.style.free_speed;
         let steps = ((far / rate / CONTROL_DT).ceil() as usize).max(3);
+        let steps = self.cruising(steps);
         let path = Path::Joint {
             from: self.q,
             to,
             end: (pos, rot),
         };
         self.push(path, rot, steps, gripper);
+        self.cruise_last();
         self.kind("home");
         self.q = to;
     }
@@ -436,6 +493,28 @@ mod tests {
             patient: false,
             kind: "arc",
             until_done: true,
+            ramp: None,
+        }
+    }
+
+    /// The cruise profile starts and ends at rest, is monotone, and peaks at 1 / (1 - ramp).
+    #[test]
+    fn cruise_runs_from_rest_to_rest_at_its_peak_speed() {
+        for ramp in [0.1, 0.3, 0.5] {
+            assert_eq!(cruise(0.0, ramp), 0.0);
+            assert!((cruise(1.0, ramp) - 1.0).abs() < 1e-12);
+            let h = 1e-6;
+            assert!(cruise(h, ramp) / h < 1e-3 && (1.0 - cruise(1.0 - h, ramp)) / h < 1e-3);
+            let mut last = 0.0;
+            let mut peak: f64 = 0.0;
+            for k in 1..=1000 {
+                let t = k as f64 / 1000.0;
+                let s = cruise(t, ramp);
+                assert!(s >= last - 1e-15);
+                peak = peak.max((s - last) * 1000.0);
+                last = s;
+            }
+            assert!((peak - 1.0 / (1.0 - ramp)).abs() < 1e-2, "{ramp}: {peak}");
         }
     }
 
