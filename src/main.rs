@@ -5,9 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
-use simpl::data::maze::{MazeDataConfig, MazeSource};
-use simpl::data::{Dataset, Target, export_npz, generate};
+use simpl::data::Dataset;
 use simpl::env::maze::GoalSet;
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
 use simpl::experiment::preset::DatasetKind;
@@ -18,6 +16,8 @@ use simpl::experiment::target::{
 use simpl::experiment::{ExpertStage, Preset, run_expert_stage, run_pipeline};
 use simpl::nn::{Backend, DevicePreference, select_device};
 use simpl::skill::{FrozenSkills, train_skills};
+
+mod cli;
 
 #[derive(Parser)]
 #[command(
@@ -152,7 +152,7 @@ enum Command {
     /// Generate, inspect or export offline datasets.
     Data {
         #[command(subcommand)]
-        command: DataCommand,
+        command: cli::data::DataCommand,
     },
     /// MuJoCo's per-stage timers over random-action env steps (where the physics time goes).
     Profile {
@@ -165,54 +165,6 @@ enum Command {
     Info {
         #[arg(long, default_value = "auto")]
         device: DevicePreference,
-    },
-}
-
-#[derive(Subcommand)]
-enum DataCommand {
-    /// The maze dataset: the waypoint expert between random reachable cells (resumable).
-    Maze {
-        #[arg(long, default_value = "datasets/generated/maze")]
-        out: PathBuf,
-        #[arg(long, default_value_t = 1_000_000)]
-        transitions: usize,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Gaussian action noise σ (D4RL's noisy variant: 0.5).
-        #[arg(long, default_value_t = 0.0)]
-        noise: f64,
-        #[arg(long, default_value = "simpl-seed0")]
-        layout: String,
-        /// 0 = every core.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-    },
-    /// The kitchen dataset: IK-planned, teleop-style trajectories of 4 subtasks in the 24
-    /// recorded orders (resumable). Writes stats.json with per-subtask and per-order success.
-    Kitchen {
-        #[arg(long, default_value = "datasets/generated/kitchen")]
-        out: PathBuf,
-        /// A TOML `KitchenDataConfig` (teleop style, env, attempts); fields left out keep
-        /// their defaults.
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Trajectories to keep [default: 600, or the config's].
-        #[arg(long)]
-        episodes: Option<usize>,
-        /// [default: 0, or the config's]
-        #[arg(long)]
-        seed: Option<u64>,
-        /// 0 = every core.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-    },
-    /// Validate a dataset and print its counts.
-    Info { dataset: PathBuf },
-    /// Export a dataset as a D4RL-style .npz.
-    Export {
-        dataset: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
     },
 }
 
@@ -279,93 +231,6 @@ fn run_skills(command: SkillsCommand) -> Result<()> {
                 let results = evaluate_skills(&frozen, &preset.skill_eval, preset.seed, &out)?;
                 print_eval(&results);
             }
-        }
-    }
-    Ok(())
-}
-
-fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
-    Ok(rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?)
-}
-
-fn run_data(command: DataCommand) -> Result<()> {
-    match command {
-        DataCommand::Maze {
-            out,
-            transitions,
-            seed,
-            noise,
-            layout,
-            threads,
-        } => {
-            let config = MazeDataConfig {
-                layout,
-                seed,
-                transitions,
-                action_noise: noise,
-                ..MazeDataConfig::default()
-            };
-            let source = MazeSource::new(config).map_err(anyhow::Error::msg)?;
-            let target = Target {
-                transitions: Some(transitions),
-                episodes: None,
-                shard_size: 256,
-                max_indices: u64::MAX,
-            };
-            let start = std::time::Instant::now();
-            let summary = thread_pool(threads)?.install(|| generate(&out, &source, target))?;
-            println!(
-                "{} episodes, {} transitions in {} shards ({} resumed) in {:.1} s → {}",
-                summary.episodes,
-                summary.transitions,
-                summary.shards,
-                summary.resumed_shards,
-                start.elapsed().as_secs_f64(),
-                out.display()
-            );
-        }
-        DataCommand::Kitchen {
-            out,
-            config,
-            episodes,
-            seed,
-            threads,
-        } => {
-            let mut config = match config {
-                Some(path) => KitchenDataConfig::from_toml_file(&path)?,
-                None => KitchenDataConfig::default(),
-            };
-            config.episodes = episodes.unwrap_or(config.episodes);
-            config.seed = seed.unwrap_or(config.seed);
-            let summary = generate_kitchen(&out, config, (threads > 0).then_some(threads))?;
-            println!("{}", serde_json::to_string_pretty(&summary)?);
-            println!(
-                "{} trajectories in {:.0} s → {}",
-                summary.generate.episodes,
-                summary.seconds,
-                out.display()
-            );
-        }
-        DataCommand::Info { dataset } => {
-            let d = Dataset::load(&dataset)?;
-            let lengths: Vec<usize> = d.episodes.iter().map(|e| e.len()).collect();
-            let mean = lengths.iter().sum::<usize>() as f64 / lengths.len().max(1) as f64;
-            println!(
-                "{}: env {}, generator {}, {} episodes, {} transitions (mean length {mean:.1}), layout {:?}",
-                dataset.display(),
-                d.manifest.env,
-                d.manifest.generator,
-                d.episodes.len(),
-                d.transitions(),
-                d.manifest.layout
-            );
-        }
-        DataCommand::Export { dataset, out } => {
-            let d = Dataset::load(&dataset)?;
-            export_npz(&d, &out)?;
-            println!("{} transitions → {}", d.transitions(), out.display());
         }
     }
     Ok(())
@@ -510,7 +375,7 @@ fn main() -> Result<()> {
             println!("{}", std::fs::read_to_string(out.join("report.md"))?);
             println!("results in {}", out.display());
         }
-        Command::Data { command } => run_data(command)?,
+        Command::Data { command } => cli::data::run(command)?,
         Command::Train {
             method,
             env,

@@ -315,25 +315,6 @@ fn same_seed_gives_identical_data_with_one_and_two_threads() {
     assert_eq!(stats(a.path()), stats(b.path()));
 }
 
-/// Measurement run: `KITCHEN_EPISODES=n KITCHEN_DIR=dir cargo test --release --test
-/// kitchen_data -- --ignored measure --nocapture` prints the summary (stats.json).
-#[test]
-#[ignore]
-fn measure() {
-    let n = std::env::var("KITCHEN_EPISODES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(20);
-    let dir = std::env::var("KITCHEN_DIR").unwrap_or_else(|_| "/tmp/kitchen-measure".into());
-    let config = KitchenDataConfig {
-        episodes: n,
-        ..KitchenDataConfig::default()
-    };
-    let s = generate_kitchen(std::path::Path::new(&dir), config, None).unwrap();
-    println!("{}", serde_json::to_string_pretty(&s).unwrap());
-    println!("seconds {:.1}", s.seconds);
-}
-
 /// Rollout probe for tuning: `PROBE_INDICES=n cargo test --release --test kitchen_data --
 /// --ignored probe_rollouts --nocapture` prints each attempt's outcome (first attempt at
 /// each index), to see where and why whole trajectories fail.
