@@ -137,30 +137,29 @@ impl TeleopStyle {
         };
         range("speed", self.speed)?;
         range("tremor_band", self.tremor_band)?;
-        let positive = [
-            ("linear_speed", self.linear_speed),
-            ("angular_speed", self.angular_speed),
-            ("free_speed", self.free_speed),
-            ("contact_speed", self.contact_speed),
-            ("velocity_fraction", self.velocity_fraction),
-            ("wait_lag", self.wait_lag),
-            ("settle_lag", self.settle_lag),
+        // (field, value, whether it must be above zero rather than at least zero)
+        let bounded = [
+            ("linear_speed", self.linear_speed, true),
+            ("angular_speed", self.angular_speed, true),
+            ("free_speed", self.free_speed, true),
+            ("contact_speed", self.contact_speed, true),
+            ("velocity_fraction", self.velocity_fraction, true),
+            ("wait_lag", self.wait_lag, true),
+            ("settle_lag", self.settle_lag, true),
+            ("tremor", self.tremor, false),
+            ("correction_size", self.correction_size, false),
+            ("lag_compensation", self.lag_compensation, false),
+            ("integral_gain", self.integral_gain, false),
+            ("integral_limit", self.integral_limit, false),
         ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name}: must be positive, found {v}"));
-            }
-        }
-        let non_negative = [
-            ("tremor", self.tremor),
-            ("correction_size", self.correction_size),
-            ("lag_compensation", self.lag_compensation),
-            ("integral_gain", self.integral_gain),
-            ("integral_limit", self.integral_limit),
-        ];
-        for (name, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{name}: must be finite and >= 0, found {v}"));
+        for (name, v, strict) in bounded {
+            if !v.is_finite() || v < 0.0 || (strict && v == 0.0) {
+                let need = if strict {
+                    "positive"
+                } else {
+                    "finite and >= 0"
+                };
+                return Err(format!("{name}: must be {need}, found {v}"));
             }
         }
         if !(0.0..=1.0).contains(&self.correction_probability) {

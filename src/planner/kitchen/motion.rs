@@ -273,19 +273,16 @@ impl Builder<'_> {
         ((t / CONTROL_DT).ceil() as usize).max(3)
     }
 
-    /// A free move's steps at the same peak speed as the minimum-jerk move of `steps`.
-    fn cruising(&self, steps: usize) -> usize {
+    /// Pushes a free move timed by the style's cruise profile: `steps` is the minimum-jerk
+    /// duration, and the cruise keeps its peak speed (see [`cruise`]).
+    fn push_free(&mut self, path: Path, rot_to: UnitQuaternion<f64>, steps: usize, gripper: f64) {
         let r = self.style.free_ramp;
-        if r > 0.0 {
-            let factor = 1.0 / ((1.0 - r) * MIN_JERK_PEAK);
-            ((steps as f64 * factor).ceil() as usize).max(3)
+        let steps = if r > 0.0 {
+            ((steps as f64 / ((1.0 - r) * MIN_JERK_PEAK)).ceil() as usize).max(3)
         } else {
             steps
-        }
-    }
-
-    fn cruise_last(&mut self) {
-        let r = self.style.free_ramp;
+        };
+        self.push(path, rot_to, steps, gripper);
         if let Some(m) = self.moves.last_mut() {
             m.ramp = (r > 0.0).then_some(r);
         }
@@ -324,9 +321,7 @@ impl Builder<'_> {
     pub(super) fn line(&mut self, to: Vector3<f64>, rot: UnitQuaternion<f64>, gripper: f64) {
         let free = self.style.free_speed;
         let steps = self.steps_at((to - self.pos).norm(), self.rot.angle_to(&rot), free);
-        let steps = self.cruising(steps);
-        self.push(Path::Line(self.pos, to), rot, steps, gripper);
-        self.cruise_last();
+        self.push_free(Path::Line(self.pos, to), rot, steps, gripper);
     }
 
     /// A line slowed by `slow` (engaging, carrying: an operator is careful there).
@@ -384,14 +379,12 @@ impl Builder<'_> {
             .fold(0.0, f64::max);
         let rate = rate * self.speed * self.style.free_speed;
         let steps = ((far / rate / CONTROL_DT).ceil() as usize).max(3);
-        let steps = self.cruising(steps);
         let path = Path::Joint {
             from: self.q,
             to,
             end: (pos, rot),
         };
-        self.push(path, rot, steps, gripper);
-        self.cruise_last();
+        self.push_free(path, rot, steps, gripper);
         self.kind("home");
         self.q = to;
     }
