@@ -1,11 +1,16 @@
 //! Network updates: one SAC update at batch 256 and 1024 (4 × 256 MLPs, kitchen-sized
 //! 60-d states and 9-d actions), one prior-regularised SAC update (maze, 3 × 256), and one
-//! skill-model training step at batch 128 (the SPiRL architecture on 60-d kitchen states).
+//! skill-model training step at batch 128 (the SPiRL architecture on 60-d kitchen states), and
+//! one SiMPL meta-update at the maze presets' sizes (2 prior + 4 posterior contexts of 1024 or
+//! 2048 transitions, 256 RL rows per task, 3 × 128 or 3 × 256 networks): the three sizes
+//! separate the encoder's share (context size) from the networks' (width), so a preset's
+//! update budget can be set from them.
 
 use std::rc::Rc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
+use simpl::meta::{SimplAgent, SimplConfig, TaskBuffers};
 use simpl::nn::Adam;
 use simpl::nn::seeding::standard_normal;
 use simpl::rl::{PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, Transition};
@@ -89,6 +94,47 @@ fn bench(c: &mut Criterion) {
             opt.backward_step(&losses.total, None);
         })
     });
+    // SiMPL's meta-update on 8 maze tasks with filled buffers (one reward per 500 transitions).
+    let buffers: Vec<TaskBuffers> = (0..8)
+        .map(|_| {
+            let mut b = TaskBuffers::new(4096, 4096, 4, 10);
+            let mut enc = filled(4, 10, 4096);
+            let ep: Vec<Transition> = enc
+                .transitions()
+                .enumerate()
+                .map(|(i, t)| Transition {
+                    r: if i % 500 == 0 { 1.0 } else { 0.0 },
+                    ..t.clone()
+                })
+                .collect();
+            enc = ReplayBuffer::new(4096, 4, 10);
+            enc.push_episode(ep);
+            b.enc = enc;
+            b.rl = filled(4, 10, 4096);
+            b
+        })
+        .collect();
+    for (hidden, context) in [(128, 1024), (128, 2048), (256, 1024)] {
+        let dir = tempfile::tempdir().unwrap();
+        let model = SkillModel::new(SkillConfig::default(), 4, 2, Device::Cpu);
+        export_artefact(&model, &dir.path().join("skills.safetensors")).unwrap();
+        let skills = Rc::new(
+            FrozenSkills::load(&dir.path().join("skills.safetensors"), Device::Cpu).unwrap(),
+        );
+        let config = SimplConfig {
+            hidden: vec![hidden; 3],
+            batch: 256,
+            n_prior_batch: 2,
+            n_post_batch: 4,
+            post_context: context,
+            ..SimplConfig::maze()
+        };
+        let mut agent = SimplAgent::new(skills, buffers.len(), config, Device::Cpu);
+        group.bench_function(
+            format!("simpl_meta_update_3x{hidden}_2x4+4x{context}_rows6x256"),
+            |b| b.iter(|| agent.update(&buffers, &mut rng)),
+        );
+    }
     group.finish();
 }
 

@@ -15,7 +15,7 @@ const BLOCK: usize = 1000;
 
 fn bench(c: &mut Criterion) {
     let layout = Arc::new(Layout::simpl());
-    let task = MazeTask::simpl(GoalSet::Target.goals()[8]);
+    let task = MazeTask::simpl(GoalSet::Target.goals().unwrap()[8]);
     let mujoco = PointMazeEnv::new(layout.clone(), task.clone()).unwrap();
     let light = LightMazeEnv::light(layout, task, LightParams::default()).unwrap();
     let mujoco = RefCell::new(EnvDriver::new(mujoco, 0));

@@ -15,7 +15,7 @@ const BLOCK: usize = 1000;
 fn bench(c: &mut Criterion) {
     let layout = Arc::new(Layout::simpl());
     let model = point_maze_model(&layout).unwrap();
-    let goal = GoalSet::Target.goals()[8];
+    let goal = GoalSet::Target.goals().unwrap()[8];
     let env = PointMazeEnv::with_model(model.clone(), layout, MazeTask::simpl(goal)).unwrap();
     let env = RefCell::new(EnvDriver::new(env, 0));
     let start = |d: &mut simpl::mujoco::Data| d.qpos_mut().copy_from_slice(&[10.0, 10.0]);

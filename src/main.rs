@@ -13,6 +13,7 @@ use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
 use simpl::experiment::target::{
     Artefacts, EnvKind, Method, TargetConfig, run_target, run_target_with,
 };
+use simpl::experiment::targets::with_goals;
 use simpl::experiment::{ExpertStage, Preset, run_expert_stage, run_pipeline};
 use simpl::nn::{Backend, DevicePreference, select_device};
 use simpl::skill::{FrozenSkills, train_skills};
@@ -47,8 +48,9 @@ enum Command {
         #[arg(long, default_value = "auto")]
         device: DevicePreference,
     },
-    /// Roll out the D4RL waypoint expert on a SiMPL goal list and print success and steps/s.
+    /// Roll out the D4RL waypoint expert on a goal list and print success and steps/s.
     Expert {
+        /// A bundled goal list (train40, train20, train10, target, narrow-...) or a CSV file.
         #[arg(long, default_value = "target")]
         goals: GoalSet,
         #[arg(long, default_value = "simpl-seed0")]
@@ -88,9 +90,13 @@ enum Command {
         method: Method,
         #[arg(long, default_value = "maze")]
         env: EnvKind,
-        /// Index into the SiMPL target list.
+        /// Index into the goal list (maze) or into SiMPL's kitchen target tasks.
         #[arg(long, default_value_t = 0)]
         task: usize,
+        /// The maze's goal list: `target` (SiMPL's 10), another bundled name, or a CSV file
+        /// (`x,y` header, one goal per line).
+        #[arg(long, default_value = "target")]
+        goals: GoalSet,
         /// The skills artefact (SPiRL).
         #[arg(long)]
         skills: Option<PathBuf>,
@@ -128,9 +134,13 @@ enum Command {
     Adapt {
         #[arg(long, default_value = "maze")]
         env: EnvKind,
-        /// Index into the SiMPL target list.
+        /// Index into the goal list (maze) or into SiMPL's kitchen target tasks.
         #[arg(long, default_value_t = 0)]
         task: usize,
+        /// The maze's goal list: `target` (SiMPL's 10), another bundled name, or a CSV file
+        /// (`x,y` header, one goal per line).
+        #[arg(long, default_value = "target")]
+        goals: GoalSet,
         /// The phase-1 skills artefact.
         #[arg(long)]
         skills: PathBuf,
@@ -253,12 +263,13 @@ fn print_skill_report(report: &simpl::skill::SkillTrainReport) {
 fn print_eval(arms: &[simpl::skill::eval::ArmResult]) {
     for a in arms {
         println!(
-            "{:?}: coverage {:.1}% ({}/{}), target goals touched {:.0}%",
+            "{:?}: coverage {:.1}% ({}/{}), target goals touched {:.0}%, success on the target tasks {:.3}",
             a.arm,
             100.0 * a.coverage,
             a.cells_visited,
             a.cells_reachable,
-            100.0 * a.target_goals_touched
+            100.0 * a.target_goals_touched,
+            a.target_success.iter().sum::<f64>() / a.target_success.len().max(1) as f64
         );
     }
 }
@@ -380,6 +391,7 @@ fn main() -> Result<()> {
             method,
             env,
             task,
+            goals,
             skills,
             out,
             episodes,
@@ -388,12 +400,15 @@ fn main() -> Result<()> {
             device,
         } => {
             let device = select_device(device, 0)?;
-            let mut config = TargetConfig {
-                task,
-                seed,
-                horizon,
-                ..TargetConfig::paper(method, env)
-            };
+            let mut config = with_goals(
+                TargetConfig {
+                    task,
+                    seed,
+                    horizon,
+                    ..TargetConfig::paper(method, env)
+                },
+                &goals,
+            )?;
             if let Some(n) = episodes {
                 config.episodes = n;
             }
@@ -437,6 +452,7 @@ fn main() -> Result<()> {
         Command::Adapt {
             env,
             task,
+            goals,
             skills,
             meta,
             out,
@@ -446,12 +462,15 @@ fn main() -> Result<()> {
             device,
         } => {
             let device = select_device(device, 0)?;
-            let mut config = TargetConfig {
-                task,
-                seed,
-                conditioning_episodes: conditioning,
-                ..TargetConfig::paper(Method::Simpl, env)
-            };
+            let mut config = with_goals(
+                TargetConfig {
+                    task,
+                    seed,
+                    conditioning_episodes: conditioning,
+                    ..TargetConfig::paper(Method::Simpl, env)
+                },
+                &goals,
+            )?;
             if let Some(n) = episodes {
                 config.episodes = n;
             }

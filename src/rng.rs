@@ -18,6 +18,16 @@ pub fn stream(seed: u64, purpose: &str, index: u64) -> Rng {
     rng
 }
 
+/// The seed of one (seed, task) run: every stream and network seed of a target-task run is
+/// derived from it, so two tasks of one seed share no exploration noise, reset noise or initial
+/// weights. SplitMix64's finaliser over the pair; task 0 does not map to the bare seed.
+pub fn task_seed(seed: u64, task: u64) -> u64 {
+    let mut z = seed ^ fnv1a("task").wrapping_add(task.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -32,5 +42,20 @@ mod tests {
         assert_eq!(a, b);
         assert_ne!(a, c);
         assert_ne!(a, d);
+    }
+
+    #[test]
+    fn task_seeds_differ_across_tasks_and_seeds() {
+        let mut seen = std::collections::BTreeSet::new();
+        for seed in 0..5 {
+            for task in 0..10 {
+                assert!(
+                    seen.insert(task_seed(seed, task)),
+                    "({seed}, {task}) collides"
+                );
+            }
+        }
+        assert_ne!(task_seed(0, 0), 0);
+        assert_eq!(task_seed(3, 4), task_seed(3, 4));
     }
 }

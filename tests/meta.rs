@@ -92,6 +92,8 @@ fn timeless(rows: &[MetaRow]) -> Vec<MetaRow> {
     rows.iter()
         .map(|r| MetaRow {
             seconds: 0.0,
+            rollout_seconds: 0.0,
+            update_seconds: 0.0,
             ..r.clone()
         })
         .collect()
@@ -155,6 +157,17 @@ fn meta_training_learns_resumes_and_tells_goals_apart() {
             );
         }
     }
+    // Dense rewards: no context is ever reward-free; the diagnostics are in metrics.csv.
+    assert!(
+        whole
+            .iter()
+            .all(|r| r.stats.post_empty == 0.0 && r.stats.prior_empty == 0.0)
+    );
+    assert!(
+        whole
+            .iter()
+            .all(|r| r.stats.q_abs.is_finite() && r.stats.q_abs > 0.0)
+    );
     // SiMPL's reuse formula: 96 × transitions / (4 tasks × 64 rows).
     for r in &whole {
         assert_eq!(r.gradient_steps, (96 * r.transitions / 256).max(1));
@@ -165,8 +178,27 @@ fn meta_training_learns_resumes_and_tells_goals_apart() {
     assert_eq!(train(&killed, &skills, epochs, Some(7)).len(), 7);
     let resumed = train(&killed, &skills, epochs, None);
     assert_eq!(timeless(&resumed), timeless(&whole));
+    let header = std::fs::read_to_string(killed.join("metrics.csv")).unwrap();
+    let header = header.lines().next().unwrap();
+    for column in [
+        "prior_success",
+        "post_success",
+        "q_abs",
+        "policy_prior_kl",
+        "policy_post_kl",
+        "post_empty_context",
+        "enc_prior_reg",
+        "policy_post_reg",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == column),
+            "no column {column}: {header}"
+        );
+    }
     for f in [
         "metrics.csv",
+        "diagnostics.png",
+        "success.png",
         "returns.png",
         "coefficients.svg",
         "meta.safetensors",
@@ -260,4 +292,90 @@ fn target_learning_conditions_on_exactly_twenty_episodes() {
     }
     let resumed = run_target_with(&killed, &config, artefacts, Device::Cpu, None).unwrap();
     assert_eq!(resumed, rows);
+}
+
+#[test]
+fn two_target_tasks_of_one_seed_share_no_random_stream() {
+    // Tasks 0 and 1 of seed 0 with a 30-step horizon: neither goal is reachable, every reward
+    // is 0 and both start at (10, 10), so the runs differ only if their noise, reset draws and
+    // initial weights do (the symptom: identical metric rows on different tasks).
+    let dir = tempfile::tempdir().unwrap();
+    let _ = common::maze_skills(dir.path());
+    let skills_path = dir.path().join("skills/skills.safetensors");
+    let run = |task: usize, seed: u64, name: &str| {
+        let config = TargetConfig {
+            method: Method::Spirl,
+            env: EnvKind::Maze,
+            task,
+            seed,
+            episodes: 4,
+            horizon: 30,
+            prior_sac: PriorSacConfig {
+                batch: 4,
+                hidden: vec![32, 32],
+                ..PriorSacConfig::default()
+            },
+            ..TargetConfig::paper(Method::Spirl, EnvKind::Maze)
+        };
+        let out = dir.path().join(format!("{name}-t{task}-s{seed}"));
+        let artefacts = Artefacts {
+            skills: Some(&skills_path),
+            meta: None,
+        };
+        run_target_with(&out, &config, artefacts, Device::Cpu, None).unwrap()
+    };
+    let (a, b) = (run(0, 0, "a"), run(1, 0, "a"));
+    assert!(a.iter().chain(&b).all(|r| r.ret == 0.0 && r.steps == 30));
+    assert!(a[3].updates > 0 && b[3].updates > 0);
+    assert_ne!(a[3].critic_loss, b[3].critic_loss);
+    assert_ne!(a[3].kl, b[3].kl);
+    // The same (seed, task) reproduces exactly; another seed of task 0 differs.
+    let again = run(0, 0, "again");
+    assert_eq!(a, again);
+    assert_ne!(run(0, 1, "a")[3].critic_loss, a[3].critic_loss);
+}
+
+#[test]
+fn maze_presets_start_the_coefficients_where_the_reference_does() {
+    // algorithms.md §B.2: the maze's four starts, their targets and the Adam lr 3e-4.
+    let reference = SimplConfig::maze();
+    for name in ["maze-quick", "maze-long", "maze-paper"] {
+        let preset = simpl::experiment::preset::Preset::load(name).unwrap();
+        let c = &preset.meta.simpl;
+        assert_eq!(c.coef_lr, 3e-4, "{name}");
+        for (got, want, what) in [
+            (c.enc_prior_reg, reference.enc_prior_reg, "enc_prior_reg"),
+            (c.enc_post_reg, reference.enc_post_reg, "enc_post_reg"),
+            (
+                c.policy_prior_reg,
+                reference.policy_prior_reg,
+                "policy_prior_reg",
+            ),
+            (
+                c.policy_post_reg,
+                reference.policy_post_reg,
+                "policy_post_reg",
+            ),
+        ] {
+            assert_eq!(got, want, "{name}: {what}");
+        }
+        assert_eq!(
+            preset.meta.goals,
+            simpl::env::maze::GoalSet::Train40,
+            "{name}"
+        );
+    }
+    // A fresh agent of the quick preset starts at exactly those values.
+    let dir = tempfile::tempdir().unwrap();
+    let skills = common::maze_skills(dir.path());
+    let preset = simpl::experiment::preset::Preset::load("maze-quick").unwrap();
+    let agent = simpl::meta::SimplAgent::new(skills, 40, preset.meta.simpl.clone(), Device::Cpu);
+    let got = agent.coefficients();
+    let want = [1e-5, 3e-6, 3e-3, 1e-3];
+    for k in 0..4 {
+        assert!(
+            (got[k] / want[k] - 1.0).abs() < 1e-9,
+            "coefficient {k}: {got:?}"
+        );
+    }
 }

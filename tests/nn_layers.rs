@@ -291,3 +291,127 @@ fn set_transformer_gradients_match_finite_differences() {
         Tensor::cat(&[&q.mean, &q.log_std], -1)
     });
 }
+
+/// Every variable of a var store, checked against the initialisation its layer type must have
+/// (PyTorch's `nn.Linear` / `nn.LSTMCell` bound, SPiRL's Xavier normal, BatchNorm's 1 and 0).
+fn check_init(vs: &nn::VarStore, rule: &dyn Fn(&str) -> Init) {
+    let vars = vs.variables();
+    assert!(!vars.is_empty());
+    for (name, t) in vars {
+        let t = t.to_kind(Kind::Double);
+        let max = t.abs().max().double_value(&[]);
+        match rule(&name) {
+            Init::TorchUniform(fan_in) => {
+                let bound = 1.0 / (fan_in as f64).sqrt();
+                assert!(
+                    max <= bound + 1e-7,
+                    "{name}: max |w| {max} above PyTorch's {bound}"
+                );
+                if t.numel() >= 256 {
+                    assert!(
+                        max > 0.9 * bound,
+                        "{name}: max |w| {max}, PyTorch's bound {bound}"
+                    );
+                }
+            }
+            Init::XavierNormal(fan_in, fan_out) => {
+                let want = (2.0 / (fan_in + fan_out) as f64).sqrt();
+                let std = t.std(true).double_value(&[]);
+                assert!(
+                    (std / want - 1.0).abs() < 0.1,
+                    "{name}: std {std}, Xavier {want}"
+                );
+            }
+            Init::Const(c) => assert!(
+                (t - c).abs().max().double_value(&[]) == 0.0,
+                "{name}: not the constant {c}"
+            ),
+            Init::Skip => {}
+        }
+    }
+}
+
+enum Init {
+    TorchUniform(i64),
+    XavierNormal(i64, i64),
+    Const(f64),
+    Skip,
+}
+
+/// A weight's fan-in is its second dimension; a bias's is the matching weight's.
+fn fan_in_of(vs: &nn::VarStore, name: &str) -> i64 {
+    let w = name.replace(".bias", ".weight");
+    vs.variables()[&w].size()[1]
+}
+
+#[test]
+fn every_layer_starts_as_the_reference_initialises_it() {
+    tch::manual_seed(11);
+    // SiMPL's MLP (policies, critics): PyTorch's nn.Linear everywhere.
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _mlp = ReluMlp::new(&vs.root(), 4, &[256, 256, 256], 20);
+    check_init(&vs, &|n| Init::TorchUniform(fan_in_of(&vs, n)));
+
+    // The skill model: LSTM embedding/output/head and cell as PyTorch; decoder and prior as
+    // SPiRL's Predictor (Xavier normal, zero bias, BatchNorm scale 1).
+    let model = simpl::skill::SkillModel::new(Default::default(), 4, 2, Device::Cpu);
+    let vs = &model.vs;
+    check_init(vs, &|n| {
+        if n.contains("running_mean") || n.ends_with(".bias") && n.contains("norm") {
+            Init::Const(0.0)
+        } else if n.contains("running_var") || n.contains("norm.weight") {
+            Init::Const(1.0)
+        } else if n.starts_with("encoder.cell") {
+            if n.ends_with("b_ih") || n.ends_with("b_hh") {
+                Init::Skip // the forget slice is 1 (lstm_forget_bias_is_one_in_both_biases)
+            } else {
+                Init::TorchUniform(128)
+            }
+        } else if n.starts_with("encoder.") {
+            Init::TorchUniform(fan_in_of(vs, n))
+        } else if n.ends_with(".bias") {
+            Init::Const(0.0)
+        } else if n.ends_with(".weight") {
+            let s = vs.variables()[n].size();
+            Init::XavierNormal(s[1], s[0])
+        } else {
+            Init::Skip
+        }
+    });
+    // The cell biases outside the forget slice are PyTorch's too.
+    let cell = vs.variables();
+    for b in ["encoder.cell.b_ih", "encoder.cell.b_hh"] {
+        let t = &cell[b];
+        let bound = 1.0 / 128f64.sqrt();
+        for gate in [0, 2, 3] {
+            let m = t.narrow(0, gate * 128, 128).abs().max().double_value(&[]);
+            assert!(m <= bound + 1e-7 && m > 0.8 * bound, "{b} gate {gate}: {m}");
+        }
+    }
+
+    // The Set Transformer: PyTorch's nn.Linear, Xavier-uniform inducing points and seeds.
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _enc = simpl::nn::SetTransformer::new(&vs.root(), 20, 5);
+    check_init(&vs, &|n| {
+        if n.ends_with(".weight") || n.ends_with(".bias") {
+            Init::TorchUniform(fan_in_of(&vs, n))
+        } else {
+            Init::Skip
+        }
+    });
+    // Inducing points [1, 32, 128] and the PMA seed [1, 1, 128]: PyTorch's xavier_uniform_
+    // (fan_in = 32·128, fan_out = 128; and 128, 128).
+    for (name, bound) in [
+        ("isab1.inducing", (6.0f64 / 4224.0).sqrt()),
+        ("isab2.inducing", (6.0f64 / 4224.0).sqrt()),
+        ("pma_seed", (6.0f64 / 256.0).sqrt()),
+    ] {
+        let t = &vs.variables()[name];
+        let m = t.abs().max().double_value(&[]);
+        let floor = if t.numel() > 1000 { 0.95 } else { 0.7 };
+        assert!(
+            m <= bound + 1e-7 && m > floor * bound,
+            "{name}: max {m}, bound {bound}"
+        );
+    }
+}

@@ -290,7 +290,7 @@ fn contact_buffer_overflow_truncates_with_the_reason() {
 #[test]
 fn waypoint_expert_reaches_every_target_goal() {
     let layout = Layout::simpl();
-    for (i, goal) in GoalSet::Target.goals().into_iter().enumerate() {
+    for (i, goal) in GoalSet::Target.goals().unwrap().into_iter().enumerate() {
         let mut env = simpl_env(goal);
         let mut expert = WaypointExpert::new(layout.clone(), WaypointConfig::default(), i as u64);
         let (mut obs, _) = env.reset(Some(i as u64)).unwrap();

@@ -123,7 +123,7 @@ fn prior_sac_run(
         replay.push_episode(ep.transitions);
         if replay.len() >= 64 {
             let mut u = rng(500 + episode);
-            for _ in 0..40 {
+            for _ in 0..120 {
                 let b = replay.sample(64, &mut u, Device::Cpu);
                 kl = agent.update(&b, &mut u).kl;
             }
@@ -139,8 +139,11 @@ fn prior_regularised_sac_follows_alpha() {
     // A large α pins the policy to the prior: its KL stays below the target of 1.
     let (_, kl_large) = prior_sac_run(skills.clone(), 100.0, [12.0, 7.0], 6);
     assert!(kl_large < 1.0, "KL with α = 100: {kl_large}");
-    // A small α lets it improve the (dense) return toward an easy goal beside the start.
-    let (returns, kl_small) = prior_sac_run(skills, 1e-3, [10.0, 12.0], 30);
+    // SPiRL's maze α₀ (0.05) lets it improve the (dense) return toward an easy goal beside
+    // the start.
+    // (With PyTorch's initialisation the critic starts near 0 and needs its first few hundred
+    // updates to reach returns of tens.)
+    let (returns, kl_small) = prior_sac_run(skills, 0.05, [10.0, 12.0], 30);
     let early: f64 = returns[..6].iter().sum::<f64>() / 6.0;
     let late: f64 = returns[24..].iter().sum::<f64>() / 6.0;
     assert!(late > early * 1.1, "dense return {early:.1} → {late:.1}");

@@ -10,7 +10,9 @@ pub mod run_dir;
 pub mod skills;
 pub mod target;
 mod target_env;
+pub mod target_report;
 pub mod targets;
+pub mod timing;
 
 pub use expert::{ExpertEpisode, ExpertReport, run_expert_stage};
 pub use pipeline::run_pipeline;

@@ -212,14 +212,20 @@ impl Preset {
                 "tasks, seeds and episodes must not be empty".into(),
             ));
         }
-        if let Some(t) = self.target.tasks.iter().find(|&&t| t >= 10) {
-            return Err(bad(
-                "target.tasks",
-                format!("task {t} does not exist: SiMPL has 10 target tasks (0-9)"),
-            ));
+        if let Err((field, problem)) = self.target.validate() {
+            return Err(bad(field, problem));
         }
         if let Err(problem) = self.meta.validate() {
             return Err(bad("meta", problem));
+        }
+        // Goal files are read and checked here, before any stage runs.
+        if self.meta.env == EnvKind::Maze
+            && let Err(e) = self.meta.goals.goals()
+        {
+            return Err(bad("meta.goals", e.to_string()));
+        }
+        if let Err(e) = self.expert.goals.goals() {
+            return Err(bad("expert.goals", e.to_string()));
         }
         let kitchen = self.dataset == DatasetKind::Kitchen;
         for (field, env) in [("meta.env", self.meta.env), ("target.env", self.target.env)] {
@@ -301,16 +307,15 @@ mod tests {
             Preset::load(&name).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
         assert!(available_presets().contains(&"maze-quick".to_string()));
-        // Every issue preset runs the three phases and both baselines.
+        // Every issue preset runs the three phases and SPiRL; the paper presets SAC too (at
+        // the few updates a quick preset affords, flat SAC tells nothing: issue 13).
         for name in ["maze-quick", "maze-paper", "kitchen-quick", "kitchen-paper"] {
             let p = Preset::load(name).unwrap();
-            for stage in [
-                Stage::Skills,
-                Stage::Meta,
-                Stage::Simpl,
-                Stage::Spirl,
-                Stage::Sac,
-            ] {
+            let sac = name.ends_with("-paper").then_some(Stage::Sac);
+            for stage in [Stage::Skills, Stage::Meta, Stage::Simpl, Stage::Spirl]
+                .into_iter()
+                .chain(sac)
+            {
                 assert!(p.stages.contains(&stage), "{name} lacks {stage:?}");
             }
         }
@@ -341,6 +346,70 @@ mod tests {
         )
         .unwrap_err();
         assert!(env.to_string().contains("meta.env"), "{env}");
+    }
+
+    #[test]
+    fn goal_files_are_checked_when_the_preset_loads() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = dir.path().join("good.csv");
+        std::fs::write(&good, "x,y\n12,7\n1,19\n").unwrap();
+        let bad = dir.path().join("bad.csv");
+        std::fs::write(&bad, "x,y\n12,7\n13,16\n").unwrap();
+        let p = Path::new("x.toml");
+        let with = |table: &str, file: &Path| {
+            Preset::parse(
+                &format!(
+                    "name = \"a\"\n[{table}]\ngoals = {:?}\n",
+                    file.display().to_string()
+                ),
+                p,
+            )
+        };
+        let preset = with("meta", &good).unwrap();
+        assert_eq!(preset.meta.goals, GoalSet::File(good.clone()));
+        assert_eq!(preset.meta.goals.goals().unwrap().len(), 2);
+        let e = with("meta", &bad).unwrap_err().to_string();
+        assert!(e.contains("meta.goals"), "{e}");
+        assert!(
+            e.contains("bad.csv line 3") && e.contains("cell (13, 16)"),
+            "{e}"
+        );
+        let e = with("expert", &dir.path().join("missing.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("expert.goals") && e.contains("missing.csv"),
+            "{e}"
+        );
+        let target = |tasks: &str| {
+            Preset::parse(
+                &format!(
+                    "name = \"a\"\n[target]\ngoals = {:?}\ntasks = {tasks}\n",
+                    good.display().to_string()
+                ),
+                p,
+            )
+        };
+        let preset = target("[0, 1]").unwrap();
+        assert_eq!(preset.target.goals, GoalSet::File(good.clone()));
+        let e = target("[0, 2]").unwrap_err().to_string();
+        assert!(
+            e.contains("target.tasks") && e.contains("has 2 tasks"),
+            "{e}"
+        );
+        let e = with("target", &bad).unwrap_err().to_string();
+        assert!(
+            e.contains("target.goals") && e.contains("cell (13, 16)"),
+            "{e}"
+        );
+        let e = Preset::parse("name = \"a\"\n[target]\ntasks = [10]\n", p).unwrap_err();
+        let e = e.to_string();
+        assert!(
+            e.contains("target.tasks") && e.contains("has 10 tasks"),
+            "{e}"
+        );
+        let e = Preset::parse("name = \"a\"\n[meta]\ngoals = \"train30\"\n", p).unwrap_err();
+        assert!(e.to_string().contains("train40"), "{e}");
     }
 
     #[test]

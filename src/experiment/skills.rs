@@ -68,23 +68,43 @@ pub fn evaluate_skills(
     Ok(arms)
 }
 
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
 pub fn eval_markdown(arms: &[ArmResult], config: &SkillEvalConfig) -> String {
     let mut md = format!(
-        "## Skill-space coverage ({} episodes of {} steps from (10, 10))\n\n| arm | cells visited | coverage | target goals touched | mean path length |\n|---|---|---|---|---|\n",
+        "## Skill-space coverage ({} episodes of {} steps from (10, 10))\n\n| arm | cells visited | coverage | target goals touched | success on the target tasks (mean) | mean path length |\n|---|---|---|---|---|---|\n",
         config.episodes, config.horizon
     );
     for a in arms {
         writeln!(
             md,
-            "| {:?} | {}/{} | {:.1}% | {:.0}% | {:.1} |",
+            "| {:?} | {}/{} | {:.1}% | {:.0}% | {:.3} | {:.1} |",
             a.arm,
             a.cells_visited,
             a.cells_reachable,
             100.0 * a.coverage,
             100.0 * a.target_goals_touched,
+            mean(&a.target_success),
             a.mean_path_length
         )
         .expect("String write");
+    }
+    md.push_str("\nSuccess per target task (share of episodes that reach the goal within the horizon; the prior's is SPiRL's episode-0 success, the paper's ≈0.22):\n\n| arm |");
+    let goals = arms.first().map_or(0, |a| a.target_success.len());
+    for g in 0..goals {
+        write!(md, " {g} |").expect("String write");
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|".repeat(goals));
+    md.push('\n');
+    for a in arms {
+        write!(md, "| {:?} |", a.arm).expect("String write");
+        for v in &a.target_success {
+            write!(md, " {v:.2} |").expect("String write");
+        }
+        md.push('\n');
     }
     md.push_str("\n![prior](visits-prior.png) ![N(0, I)](visits-standard-normal.png) ![random](visits-random-actions.png)\n");
     md

@@ -47,8 +47,13 @@ pub use crate::env::EnvKind;
 pub struct TargetConfig {
     pub method: Method,
     pub env: EnvKind,
-    /// Index into the SiMPL target list (maze goals or kitchen tasks).
+    /// Index into the SiMPL target list (maze goals or kitchen tasks), or into the goal list
+    /// `goal` came from.
     pub task: usize,
+    /// A maze goal other than SiMPL's target `task` (from a goals file); absent for SiMPL's own
+    /// list, so the fingerprints of runs on it stay what they were.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal: Option<[f64; 2]>,
     pub seed: u64,
     pub episodes: usize,
     /// Replay capacity in transitions (high-level for SPiRL).
@@ -70,6 +75,7 @@ impl Default for TargetConfig {
             method: Method::Spirl,
             env: EnvKind::Maze,
             task: 0,
+            goal: None,
             seed: 0,
             episodes: 500,
             buffer: 20_000,
@@ -145,6 +151,12 @@ impl TargetConfig {
         })
         .expect("config serialises")
     }
+
+    /// The seed every random stream and network initialisation of this run derives from:
+    /// keyed by the task as well as the seed (`rng::task_seed`).
+    pub fn run_seed(&self) -> u64 {
+        rng::task_seed(self.seed, self.task as u64)
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -188,6 +200,7 @@ impl Agent {
     }
 }
 
+/// One episode of `agent`; `seed` is the run's (seed, task) seed.
 fn collect(
     agent: &Agent,
     env: &mut AnyEnv,
@@ -360,7 +373,8 @@ pub fn run_target_with(
         _ => None,
     };
     let e_dim = meta_agent.as_ref().map_or(0, |m| m.config.e_dim);
-    let (mut agent, batch, mut replay) = seeded(config.seed, || match (config.method, &skills) {
+    let run_seed = config.run_seed();
+    let (mut agent, batch, mut replay) = seeded(run_seed, || match (config.method, &skills) {
         (Method::Spirl, Some(s)) => {
             let z = s.sizes.z_dim;
             (
@@ -398,7 +412,7 @@ pub fn run_target_with(
             if let Agent::Conditioning(m) = agent {
                 let ts: Vec<&Transition> = context.transitions().collect();
                 let e = task_embedding(m, &ts);
-                let tuned = seeded(config.seed, || {
+                let tuned = seeded(run_seed, || {
                     fine_tune_agent(
                         m,
                         skills.clone().expect("SiMPL has skills"),
@@ -458,7 +472,7 @@ pub fn run_target_with(
     ));
     bar.set_position(start as u64);
     for episode in start..end {
-        let ep = collect(&agent, &mut env, skills.as_deref(), config.seed, episode)?;
+        let ep = collect(&agent, &mut env, skills.as_deref(), run_seed, episode)?;
         let n_transitions = ep.transitions.len();
         let row_base = EpisodeRow {
             episode,
@@ -493,7 +507,7 @@ pub fn run_target_with(
             updates = ((n_transitions as f64) * config.updates_per_transition)
                 .round()
                 .max(1.0) as usize;
-            let mut urng = rng::stream(config.seed, "target-update", episode as u64);
+            let mut urng = rng::stream(run_seed, "target-update", episode as u64);
             for _ in 0..updates {
                 let b = replay.sample(batch, &mut urng, device);
                 last = match &mut agent {

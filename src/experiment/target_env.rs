@@ -16,14 +16,21 @@ pub(super) enum AnyEnv {
 pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
     match config.env {
         EnvKind::Maze => {
-            let goals = GoalSet::Target.goals();
-            let goal = *goals.get(config.task).ok_or_else(|| {
-                TargetError::Config(format!(
-                    "maze target task {} of {}",
-                    config.task,
-                    goals.len()
-                ))
-            })?;
+            let goal = match config.goal {
+                Some(g) => g,
+                None => {
+                    let goals = GoalSet::Target
+                        .goals()
+                        .map_err(|e| TargetError::Config(e.to_string()))?;
+                    *goals.get(config.task).ok_or_else(|| {
+                        TargetError::Config(format!(
+                            "maze target task {} of {}",
+                            config.task,
+                            goals.len()
+                        ))
+                    })?
+                }
+            };
             let layout = Arc::new(Layout::simpl());
             let mut task = MazeTask::simpl(goal);
             if config.horizon > 0 {

@@ -1,8 +1,9 @@
-//! Several target-task runs (tasks × seeds) in parallel, aggregated into mean ± std curves,
-//! a table at fixed episodes, and a figure.
+//! Several target-task runs (tasks × seeds), in parallel or one at a time, kept run by run so
+//! that the report can give means with standard errors, per-task tables and a figure.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -12,12 +13,17 @@ use super::plot::{Band, PlotError, band_chart};
 use super::target::{
     Artefacts, EnvKind, EpisodeRow, Method, TargetConfig, TargetError, run_target_with,
 };
+use crate::env::kitchen::TaskList;
+use crate::env::maze::GoalSet;
 
 /// Which target tasks and seeds a preset runs for each method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TargetStage {
     pub env: EnvKind,
+    /// The maze's target goals: SiMPL's 10 (`target`) or a CSV file (see `GoalSet`).
+    pub goals: GoalSet,
+    /// Indices into the goal list (maze) or into SiMPL's kitchen target tasks.
     pub tasks: Vec<usize>,
     pub seeds: Vec<u64>,
     pub episodes: usize,
@@ -30,12 +36,17 @@ pub struct TargetStage {
     pub sac_updates_per_transition: f64,
     /// SiMPL's conditioning episodes (the paper's 20).
     pub conditioning_episodes: usize,
+    /// Hidden widths of the baselines' networks (SPiRL's residual policy and critics, SAC's
+    /// policy and critics); empty keeps the paper's (maze 3 × 256, kitchen 5 × 128). SiMPL's
+    /// widths are always its meta-trained networks'.
+    pub baseline_hidden: Vec<i64>,
 }
 
 impl Default for TargetStage {
     fn default() -> Self {
         TargetStage {
             env: EnvKind::Maze,
+            goals: GoalSet::Target,
             tasks: (0..10).collect(),
             seeds: vec![0],
             episodes: 200,
@@ -43,25 +54,173 @@ impl Default for TargetStage {
             threads: 0,
             sac_updates_per_transition: 1.0,
             conditioning_episodes: 20,
+            baseline_hidden: Vec::new(),
         }
     }
 }
 
-/// The mean and standard deviation over runs of the per-episode score (maze success,
-/// kitchen completed subtasks).
+impl TargetStage {
+    /// The maze goals of the stage's list (None for the kitchen).
+    pub fn goal_list(&self) -> Result<Option<Vec<[f64; 2]>>, TargetError> {
+        match self.env {
+            EnvKind::Maze => self
+                .goals
+                .goals()
+                .map(Some)
+                .map_err(|e| TargetError::Config(e.to_string())),
+            EnvKind::Kitchen => Ok(None),
+        }
+    }
+
+    /// Checks the goal list and that every task indexes into it; an error names the field.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if self.baseline_hidden.iter().any(|&h| h < 1) {
+            return Err((
+                "target.baseline_hidden",
+                format!("must list positive widths, got {:?}", self.baseline_hidden),
+            ));
+        }
+        let goals_err = |e: TargetError| ("target.goals", e.to_string());
+        let n = match self.env {
+            EnvKind::Maze => {
+                let goals = self.goal_list().map_err(goals_err)?;
+                goals.map_or(0, |g| g.len())
+            }
+            EnvKind::Kitchen if self.goals != GoalSet::Target => {
+                return Err((
+                    "target.goals",
+                    format!(
+                        "`goals` ({}) applies to the maze; the kitchen's target tasks are fixed",
+                        self.goals
+                    ),
+                ));
+            }
+            EnvKind::Kitchen => TaskList::Target.tasks().len(),
+        };
+        if let Some(t) = self.tasks.iter().find(|&&t| t >= n) {
+            let list = match self.env {
+                EnvKind::Maze => format!("goal list {}", self.goals),
+                EnvKind::Kitchen => "kitchen target list".into(),
+            };
+            return Err((
+                "target.tasks",
+                format!(
+                    "task {t} does not exist: the {list} has {n} tasks (0-{})",
+                    n.saturating_sub(1)
+                ),
+            ));
+        }
+        // Whether the runs can take this list at all (one task stands for all).
+        if let Some(&task) = self.tasks.first() {
+            let config = TargetConfig {
+                task,
+                ..TargetConfig::paper(Method::Spirl, self.env)
+            };
+            with_goals(config, &self.goals).map_err(goals_err)?;
+        }
+        Ok(())
+    }
+}
+
+/// `config` set to learn target task `config.task` of `goals` (the maze's goal list).
+///
+/// A run of SiMPL's own target list keeps its config as it was, so checkpoints of earlier runs
+/// still fit. Another list puts the goal itself into the run's config, and so into its
+/// checkpoint fingerprint: a run directory resumed with another goal is refused.
+pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig, TargetError> {
+    if *goals == GoalSet::Target {
+        return Ok(config);
+    }
+    if config.env == EnvKind::Kitchen {
+        return Err(TargetError::Config(format!(
+            "goals {goals}: a goal list applies to the maze, not the kitchen"
+        )));
+    }
+    let list = goals
+        .goals()
+        .map_err(|e| TargetError::Config(e.to_string()))?;
+    if config.task >= list.len() {
+        return Err(TargetError::Config(format!(
+            "task {} does not exist: {goals} has {} goals",
+            config.task,
+            list.len()
+        )));
+    }
+    Ok(TargetConfig {
+        goal: Some(list[config.task]),
+        ..config
+    })
+}
+
+/// One run's per-episode scores (maze success as 0/1, kitchen completed subtasks).
+#[derive(Debug, Clone, Serialize)]
+pub struct RunScores {
+    pub task: usize,
+    pub seed: u64,
+    pub scores: Vec<f64>,
+}
+
+/// Every run of one method on the target tasks.
 #[derive(Debug, Clone, Serialize)]
 pub struct Curve {
     pub method: Method,
-    pub runs: usize,
     /// Leading episodes that were SiMPL conditioning episodes (0 for the baselines).
     pub conditioning: usize,
-    pub mean: Vec<f64>,
-    pub std: Vec<f64>,
+    pub runs: Vec<RunScores>,
+}
+
+/// Mean, sample standard deviation and standard error of the mean (NaN for the last two
+/// with fewer than two values).
+pub fn mean_std_se(v: &[f64]) -> (f64, f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    if v.len() < 2 {
+        return (mean, f64::NAN, f64::NAN);
+    }
+    let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (mean, std, std / n.sqrt())
 }
 
 impl Curve {
-    pub fn at(&self, episode: usize) -> Option<(f64, f64)> {
-        Some((*self.mean.get(episode)?, *self.std.get(episode)?))
+    /// Episodes every run has.
+    pub fn episodes(&self) -> usize {
+        self.runs.iter().map(|r| r.scores.len()).min().unwrap_or(0)
+    }
+
+    /// Mean, std and standard error over runs at `episode`.
+    pub fn at(&self, episode: usize) -> Option<(f64, f64, f64)> {
+        (episode < self.episodes() && !self.runs.is_empty()).then(|| {
+            let v: Vec<f64> = self.runs.iter().map(|r| r.scores[episode]).collect();
+            mean_std_se(&v)
+        })
+    }
+
+    /// Each run's mean score over episodes `first..=last` (as many of them as it has), with
+    /// the last episode that every run reached; None if some run stops before `first`.
+    pub fn window(&self, first: usize, last: usize) -> Option<(Vec<f64>, usize)> {
+        let n = self.episodes();
+        if n <= first || self.runs.is_empty() {
+            return None;
+        }
+        let end = last.min(n - 1);
+        let means = self
+            .runs
+            .iter()
+            .map(|r| {
+                let w = &r.scores[first..=end];
+                w.iter().sum::<f64>() / w.len() as f64
+            })
+            .collect();
+        Some((means, end))
+    }
+}
+
+/// The methods' names as the paper writes them.
+pub fn method_name(method: Method) -> &'static str {
+    match method {
+        Method::Sac => "SAC",
+        Method::Spirl => "SPiRL",
+        Method::Simpl => "SiMPL",
     }
 }
 
@@ -72,7 +231,74 @@ fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
     }
 }
 
-/// Runs every (task, seed) of `stage` with `method`, each in `dir/<method>-task<t>-seed<s>`.
+fn jobs(stage: &TargetStage) -> Vec<(usize, u64)> {
+    stage
+        .tasks
+        .iter()
+        .flat_map(|&t| stage.seeds.iter().map(move |&s| (t, s)))
+        .collect()
+}
+
+/// One (task, seed) run in `dir/<method>-task<t>-seed<s>`.
+fn run_job(
+    dir: &Path,
+    method: Method,
+    stage: &TargetStage,
+    artefacts: Artefacts<'_>,
+    device: Device,
+    (task, seed): (usize, u64),
+) -> Result<Vec<EpisodeRow>, TargetError> {
+    let mut config = TargetConfig {
+        task,
+        seed,
+        episodes: stage.episodes,
+        horizon: stage.horizon,
+        conditioning_episodes: stage.conditioning_episodes,
+        ..TargetConfig::paper(method, stage.env)
+    };
+    if method == Method::Sac {
+        config.updates_per_transition = stage.sac_updates_per_transition;
+    }
+    if !stage.baseline_hidden.is_empty() && method != Method::Simpl {
+        config.prior_sac.hidden = stage.baseline_hidden.clone();
+        config.sac.hidden = stage.baseline_hidden.clone();
+    }
+    let config = with_goals(config, &stage.goals)?;
+    let run = dir.join(format!(
+        "{}-task{task}-seed{seed}",
+        format!("{method:?}").to_lowercase()
+    ));
+    run_target_with(&run, &config, artefacts, device, None)
+}
+
+fn curve(
+    method: Method,
+    stage: &TargetStage,
+    jobs: &[(usize, u64)],
+    results: Vec<Vec<EpisodeRow>>,
+) -> Curve {
+    let conditioning = results
+        .first()
+        .map_or(0, |r| r.iter().take_while(|row| row.conditioning).count());
+    let runs = jobs
+        .iter()
+        .zip(results)
+        .map(|(&(task, seed), rows)| RunScores {
+            task,
+            seed,
+            scores: rows.iter().map(|r| score(r, stage.env)).collect(),
+        })
+        .collect();
+    Curve {
+        method,
+        conditioning,
+        runs,
+    }
+}
+
+/// Runs every (task, seed) of `stage` with `method` on `stage.threads` workers, each run in
+/// `dir/<method>-task<t>-seed<s>`. Each run draws from its own seeded streams, so its
+/// results do not depend on the number of workers.
 pub fn run_targets(
     dir: &Path,
     method: Method,
@@ -80,56 +306,39 @@ pub fn run_targets(
     artefacts: Artefacts<'_>,
     device: Device,
 ) -> Result<Curve, TargetError> {
-    let jobs: Vec<(usize, u64)> = stage
-        .tasks
-        .iter()
-        .flat_map(|&t| stage.seeds.iter().map(move |&s| (t, s)))
-        .collect();
+    let jobs = jobs(stage);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(stage.threads)
         .build()
         .map_err(|e| TargetError::Config(format!("thread pool: {e}")))?;
-    let name = |t: usize, s: u64| {
-        dir.join(format!(
-            "{}-task{t}-seed{s}",
-            format!("{method:?}").to_lowercase()
-        ))
-    };
     let results: Vec<Vec<EpisodeRow>> = pool.install(|| {
         jobs.par_iter()
-            .map(|&(t, s)| {
-                let mut config = TargetConfig {
-                    task: t,
-                    seed: s,
-                    episodes: stage.episodes,
-                    horizon: stage.horizon,
-                    conditioning_episodes: stage.conditioning_episodes,
-                    ..TargetConfig::paper(method, stage.env)
-                };
-                if method == Method::Sac {
-                    config.updates_per_transition = stage.sac_updates_per_transition;
-                }
-                run_target_with(&name(t, s), &config, artefacts, device, None)
-            })
+            .map(|&job| run_job(dir, method, stage, artefacts, device, job))
             .collect::<Result<_, _>>()
     })?;
-    let n = results.iter().map(Vec::len).min().unwrap_or(0);
-    let (mut mean, mut std) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for e in 0..n {
-        let v: Vec<f64> = results.iter().map(|r| score(&r[e], stage.env)).collect();
-        let m = v.iter().sum::<f64>() / v.len() as f64;
-        mean.push(m);
-        std.push((v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt());
+    Ok(curve(method, stage, &jobs, results))
+}
+
+/// As `run_targets`, but one run at a time on the calling thread (for running beside another
+/// stage that has the other core), checking `stop` before each run: `Ok(None)` when it was
+/// set. A stopped stage loses nothing: its finished runs are done, the others resume later.
+pub fn run_targets_one_by_one(
+    dir: &Path,
+    method: Method,
+    stage: &TargetStage,
+    artefacts: Artefacts<'_>,
+    device: Device,
+    stop: &AtomicBool,
+) -> Result<Option<Curve>, TargetError> {
+    let jobs = jobs(stage);
+    let mut results = Vec::with_capacity(jobs.len());
+    for &job in &jobs {
+        if stop.load(Ordering::SeqCst) {
+            return Ok(None);
+        }
+        results.push(run_job(dir, method, stage, artefacts, device, job)?);
     }
-    Ok(Curve {
-        method,
-        runs: results.len(),
-        conditioning: results
-            .first()
-            .map_or(0, |r| r.iter().take_while(|row| row.conditioning).count()),
-        mean,
-        std,
-    })
+    Ok(Some(curve(method, stage, &jobs, results)))
 }
 
 /// Trailing-window smoothing for the figure (the table uses the raw means).
@@ -145,22 +354,27 @@ fn smooth(v: &[f64], w: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Writes `curves.csv`, `curves.{png,svg}` and returns the markdown table at `episodes`.
-pub fn write_curves(
-    dir: &Path,
-    curves: &[Curve],
-    env: EnvKind,
-    marks: &[usize],
-    paper: &[(Method, &[(usize, f64)])],
-) -> Result<String, CurveError> {
+/// Writes `curves.csv` (per method and episode: mean, std and standard error over runs) and
+/// the figure `curves.{png,svg}`: mean lines with ± 1 std bands, both smoothed.
+pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), CurveError> {
     std::fs::create_dir_all(dir).map_err(|source| CurveError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
-    let mut csv = String::from("method,episode,mean,std,runs\n");
-    for c in curves {
-        for (e, (m, s)) in c.mean.iter().zip(&c.std).enumerate() {
-            writeln!(csv, "{:?},{e},{m},{s},{}", c.method, c.runs).expect("String write");
+    let mut csv = String::from("method,episode,mean,std,se,runs\n");
+    let stats: Vec<Vec<(f64, f64, f64)>> = curves
+        .iter()
+        .map(|c| (0..c.episodes()).filter_map(|e| c.at(e)).collect())
+        .collect();
+    for (c, stats) in curves.iter().zip(&stats) {
+        for (e, (m, s, se)) in stats.iter().enumerate() {
+            writeln!(
+                csv,
+                "{},{e},{m},{s},{se},{}",
+                method_name(c.method),
+                c.runs.len()
+            )
+            .expect("String write");
         }
     }
     let path = dir.join("curves.csv");
@@ -168,12 +382,20 @@ pub fn write_curves(
     let w = 10;
     let bands: Vec<Band> = curves
         .iter()
-        .map(|c| {
-            let upper: Vec<f64> = c.mean.iter().zip(&c.std).map(|(m, s)| m + s).collect();
-            let lower: Vec<f64> = c.mean.iter().zip(&c.std).map(|(m, s)| m - s).collect();
+        .zip(&stats)
+        .map(|(c, stats)| {
+            // One run has no spread: its band is the line itself.
+            let spread = |s: f64| if s.is_nan() { 0.0 } else { s };
+            let mean: Vec<f64> = stats.iter().map(|x| x.0).collect();
+            let upper: Vec<f64> = stats.iter().map(|x| x.0 + spread(x.1)).collect();
+            let lower: Vec<f64> = stats.iter().map(|x| x.0 - spread(x.1)).collect();
             Band {
-                name: format!("{:?} (mean ± std over {} runs)", c.method, c.runs),
-                mean: smooth(&c.mean, w),
+                name: format!(
+                    "{}: mean of {} runs, band ± 1 std across runs",
+                    method_name(c.method),
+                    c.runs.len()
+                ),
+                mean: smooth(&mean, w),
                 lower: smooth(&lower, w),
                 upper: smooth(&upper, w),
             }
@@ -197,41 +419,14 @@ pub fn write_curves(
         .collect();
     band_chart(
         &dir.join("curves"),
-        &format!("Target-task learning ({env:?}), smoothed over {w} episodes"),
+        &format!("Target-task learning ({env:?}); lines and bands smoothed over {w} episodes"),
         "target-task episode",
         y,
         &bands,
         (0.0, top),
         &markers,
     )?;
-    let mut md = String::from("| method | runs |");
-    for m in marks {
-        write!(md, " ep {m} |").expect("String write");
-    }
-    md.push_str("\n|---|---|");
-    md.push_str(&"---|".repeat(marks.len()));
-    md.push('\n');
-    for c in curves {
-        write!(md, "| {:?} (measured) | {} |", c.method, c.runs).expect("String write");
-        for &m in marks {
-            match c.at(m) {
-                Some((mean, std)) => write!(md, " {mean:.2} ± {std:.2} |",).expect("String write"),
-                None => md.push_str(" – |"),
-            }
-        }
-        md.push('\n');
-        if let Some((_, values)) = paper.iter().find(|(pm, _)| *pm == c.method) {
-            write!(md, "| {:?} (paper, read off its figure) | |", c.method).expect("String write");
-            for m in marks {
-                match values.iter().find(|(e, _)| e == m) {
-                    Some((_, v)) => write!(md, " ≈{v:.2} |").expect("String write"),
-                    None => md.push_str(" – |"),
-                }
-            }
-            md.push('\n');
-        }
-    }
-    Ok(md)
+    Ok(())
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -256,3 +451,27 @@ pub const PAPER_MAZE_SAC: &[(usize, f64)] = &[(0, 0.10), (200, 0.04)];
 pub const PAPER_KITCHEN_SIMPL: &[(usize, f64)] = &[(20, 1.7), (60, 2.45), (100, 2.6), (200, 2.65)];
 pub const PAPER_KITCHEN_SPIRL: &[(usize, f64)] = &[(0, 0.6), (20, 1.0), (100, 2.0), (200, 2.3)];
 pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_custom_goal_list_puts_the_goal_into_the_config() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("goals.csv");
+        std::fs::write(&file, "x,y\n12,7\n1,19\n").unwrap();
+        let base = TargetConfig {
+            task: 1,
+            ..TargetConfig::paper(Method::Spirl, EnvKind::Maze)
+        };
+        let same = with_goals(base.clone(), &GoalSet::Target).unwrap();
+        assert_eq!(same.fingerprint(), base.fingerprint());
+        let custom = with_goals(base.clone(), &GoalSet::File(file.clone())).unwrap();
+        assert_eq!(custom.goal, Some([1.0, 19.0]));
+        assert_ne!(custom.fingerprint(), base.fingerprint());
+        let missing = TargetConfig { task: 2, ..base };
+        let e = with_goals(missing, &GoalSet::File(file)).unwrap_err();
+        assert!(e.to_string().contains("task 2"), "{e}");
+    }
+}

@@ -17,8 +17,8 @@ use serde::{Deserialize, Serialize};
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
-use super::context::{TaskBuffers, element_dim};
-use crate::nn::seeding::standard_normal;
+use super::context::{TaskBuffers, element_dim, reward_free_share};
+use crate::nn::seeding::{seeded, standard_normal};
 use crate::nn::{Adam, DiagGaussian, SetTransformer};
 use crate::rl::state::load_prefixed;
 use crate::rl::{AutoCoef, PriorResidualPolicy, TwinCritic};
@@ -179,7 +179,34 @@ pub struct MetaUpdateStats {
     /// KL(π ‖ p) over the rows of prior-context tasks and of posterior-context tasks.
     pub policy_prior_kl: f64,
     pub policy_post_kl: f64,
+    /// Mean min(Q₁, Q₂) of the policy's skills, and the mean of |Q₁| and |Q₂| on the batch.
     pub q: f64,
+    pub q_abs: f64,
+    /// Share of the prior-sized and of the posterior-sized contexts that hold no reward at all
+    /// (the reference's `n_empty_batch` over the batch's contexts).
+    pub prior_empty: f64,
+    pub post_empty: f64,
+}
+
+impl MetaUpdateStats {
+    /// The field-wise mean of several updates' statistics (an epoch's row); NaN fields (no
+    /// prior-sized contexts) stay NaN.
+    pub fn mean(all: &[MetaUpdateStats]) -> MetaUpdateStats {
+        let n = all.len().max(1) as f64;
+        let m = |f: fn(&MetaUpdateStats) -> f64| all.iter().map(f).sum::<f64>() / n;
+        MetaUpdateStats {
+            critic_loss: m(|s| s.critic_loss),
+            policy_loss: m(|s| s.policy_loss),
+            enc_prior_kl: m(|s| s.enc_prior_kl),
+            enc_post_kl: m(|s| s.enc_post_kl),
+            policy_prior_kl: m(|s| s.policy_prior_kl),
+            policy_post_kl: m(|s| s.policy_post_kl),
+            q: m(|s| s.q),
+            q_abs: m(|s| s.q_abs),
+            prior_empty: m(|s| s.prior_empty),
+            post_empty: m(|s| s.post_empty),
+        }
+    }
 }
 
 pub struct SimplAgent {
@@ -280,6 +307,11 @@ impl SimplAgent {
         };
         let prior_sets = (np > 0).then(|| sets(&tasks[..np], c.prior_context, rng));
         let post_sets = sets(&tasks[np..], c.post_context, rng);
+        let z_width = self.z_dim() as usize;
+        let prior_empty = prior_sets
+            .as_ref()
+            .map_or(f64::NAN, |p| reward_free_share(p, self.state_dim, z_width));
+        let post_empty = reward_free_share(&post_sets, self.state_dim, z_width);
         let mut qs = Vec::new();
         if let Some(p) = &prior_sets {
             qs.push(self.encoder.encode(p));
@@ -353,9 +385,9 @@ impl SimplAgent {
         let eps_next = standard_normal(&[n, z], rng, dev);
         let y = tch::no_grad(|| {
             let s2e = s2e.detach();
-            let d2 = self.policy.dist(&s2e);
+            let (d2, p2) = self.policy.dist_and_prior(&s2e);
             let z2 = d2.sample_with(&eps_next);
-            let kl2 = d2.kl(&self.policy.prior(&s2e)).clamp_max(c.kl_clip);
+            let kl2 = d2.kl(&p2).clamp_max(c.kl_clip);
             let q2 = self.critic.target_min(&Tensor::cat(&[&s2e, &z2], -1));
             &r + (1.0 - &done) * c.gamma * (q2 - (kl2 * &beta).unsqueeze(-1))
         });
@@ -392,9 +424,9 @@ impl SimplAgent {
 
         let se = se.detach();
         let eps = standard_normal(&[n, z], rng, dev);
-        let dist = self.policy.dist(&se);
+        let (dist, prior) = self.policy.dist_and_prior(&se);
         let zs = dist.sample_with(&eps);
-        let kl = dist.kl(&self.policy.prior(&se));
+        let kl = dist.kl(&prior);
         let qv = self.critic.min(&Tensor::cat(&[&se, &zs], -1));
         let policy_loss = -qv.mean(Kind::Float) + (&kl * &beta).mean(Kind::Float);
         self.policy_opt.backward_step(&policy_loss, None);
@@ -419,6 +451,9 @@ impl SimplAgent {
             policy_prior_kl: pkl,
             policy_post_kl: qkl,
             q: mean(&qv.detach()),
+            q_abs: (mean(&q1.detach().abs()) + mean(&q2.detach().abs())) / 2.0,
+            prior_empty,
+            post_empty,
         }
     }
 
@@ -522,7 +557,10 @@ impl SimplAgent {
             .get("tasks")
             .and_then(|v| v.parse().ok())
             .ok_or("no task count")?;
-        let mut agent = SimplAgent::new(skills, tasks, config, device);
+        // The fresh weights are overwritten below, but their draws come from libtorch's
+        // process-wide generator: made under `seeded`'s lock so they never land between the
+        // draws of a network another thread is initialising (runs side by side).
+        let mut agent = seeded(0, || SimplAgent::new(skills, tasks, config, device));
         agent.load_state(t, meta)?;
         Ok(agent)
     }

@@ -36,6 +36,22 @@ pub fn transitions_set(ts: &[&Transition], device: Device) -> Tensor {
         .to_device(device)
 }
 
+/// The share of sets in `sets` [B, N, 2S + Z + 2] whose elements all have reward 0: a context
+/// without a single rewarding transition cannot tell a sparse-reward task from any other.
+pub fn reward_free_share(sets: &Tensor, state_dim: usize, z_dim: usize) -> f64 {
+    let rewards = sets.narrow(2, (state_dim + z_dim) as i64, 1);
+    let any = rewards
+        .abs()
+        .sum_dim_intlist(&[1i64, 2][..], false, tch::Kind::Float)
+        .gt(0.0);
+    let b = sets.size()[0].max(1) as f64;
+    1.0 - any
+        .to_kind(tch::Kind::Float)
+        .sum(tch::Kind::Float)
+        .double_value(&[])
+        / b
+}
+
 /// One training task's two buffers: the encoder buffer (episodes collected with e ~ p(e)
 /// only, so contexts never depend on the current posterior) and the RL buffer (every
 /// episode of the task).
@@ -82,5 +98,37 @@ mod tests {
         let c = b.context(3, &mut crate::rng::stream(0, "t", 0), Device::Cpu);
         let row: Vec<f32> = Vec::try_from(c.get(2)).unwrap();
         assert_eq!(row, v);
+    }
+
+    #[test]
+    fn reward_free_share_counts_contexts_without_any_reward() {
+        let step = |r: f32| Transition {
+            s: vec![0.5, 0.5],
+            a: vec![0.1],
+            r,
+            done: false,
+            s2: vec![0.6, 0.6],
+        };
+        // Task 0's encoder buffer holds one rewarding transition in 100, task 1's none.
+        let mut rewarded = TaskBuffers::new(100, 10, 2, 1);
+        let mut ep: Vec<Transition> = (0..99).map(|_| step(0.0)).collect();
+        ep.push(step(1.0));
+        rewarded.enc.push_episode(ep);
+        let mut dry = TaskBuffers::new(100, 10, 2, 1);
+        dry.enc.push_episode((0..100).map(|_| step(0.0)).collect());
+        let mut rng = crate::rng::stream(0, "t", 1);
+        // Contexts of the whole buffer size: a draw of 100 with replacement misses the one
+        // reward with probability 0.99^100 = 0.37.
+        let n = 400;
+        let sets: Vec<Tensor> = (0..n)
+            .map(|_| rewarded.context(100, &mut rng, Device::Cpu))
+            .collect();
+        let share = reward_free_share(&Tensor::stack(&sets, 0), 2, 1);
+        assert!((share - 0.366).abs() < 0.07, "share {share}");
+        let dry_sets = Tensor::stack(&[dry.context(50, &mut rng, Device::Cpu)], 0);
+        assert_eq!(reward_free_share(&dry_sets, 2, 1), 1.0);
+        // A context of one rewarding transition only.
+        let one = transitions_set(&[&step(1.0)], Device::Cpu);
+        assert_eq!(reward_free_share(&one, 2, 1), 0.0);
     }
 }

@@ -157,12 +157,18 @@ pub struct MetaRow {
     /// `avg_tr_return`).
     pub prior_return: f64,
     pub post_return: f64,
+    /// Success share of the episodes under e ~ p(e) and under e ~ q(e | c): the posterior's
+    /// margin over the prior is what the encoder contributes.
+    pub prior_success: f64,
     pub post_success: f64,
     pub transitions: usize,
     pub gradient_steps: usize,
     pub stats: MetaUpdateStats,
     /// Encoder prior, mean encoder posterior, policy prior, policy posterior coefficients.
     pub coefficients: [f64; 4],
+    /// Wall clock of this epoch's rollouts and of its gradient steps.
+    pub rollout_seconds: f64,
+    pub update_seconds: f64,
     pub seconds: f64,
 }
 
@@ -191,6 +197,7 @@ impl TrainingEnvs {
                 config
                     .goals
                     .goals()
+                    .map_err(|e| EnvError::Config(e.to_string()))?
                     .into_iter()
                     .map(|g| {
                         let mut task = MazeTask::simpl(g);
@@ -437,9 +444,9 @@ pub fn meta_train<E: Env>(
     bar.set_position(rows.len() as u64);
     let elapsed_before = rows.last().map_or(0.0, |r| r.seconds);
     for epoch in rows.len()..end {
-        // The posterior embeddings come from the encoder buffers as they were before this
-        // epoch's prior episodes.
-        let mut run = |prior: bool| -> Result<Vec<HlEpisode>, MetaError> {
+        // As in the reference, the posterior episodes' contexts are drawn from the encoder
+        // buffers after this epoch's prior episodes entered them.
+        let mut run = |prior: bool, buffers: &[TaskBuffers]| -> Result<Vec<HlEpisode>, MetaError> {
             let (e, reset, noise) = if prior {
                 ("prior-e", "prior-reset", "prior-noise")
             } else {
@@ -449,7 +456,7 @@ pub fn meta_train<E: Env>(
             let es = if prior {
                 prior_embeddings(&agent, tasks, &mut r)
             } else {
-                posterior_embeddings(&agent, &buffers, &mut r)
+                posterior_embeddings(&agent, buffers, &mut r)
             };
             let seeds = episode_seeds(seed, reset, epoch, tasks);
             let mut noise = rng::stream(seed, noise, epoch as u64);
@@ -457,36 +464,44 @@ pub fn meta_train<E: Env>(
                 envs, &skills, &agent, &es, &seeds, &mut noise, &pool,
             )?)
         };
-        let prior_eps = run(true)?;
-        let post_eps = run(false)?;
+        let rollout_started = Instant::now();
+        let prior_eps = run(true, &buffers)?;
         let prior_return = mean_of(&prior_eps, |e| e.ret);
-        let post_return = mean_of(&post_eps, |e| e.ret);
-        let post_success = mean_of(&post_eps, |e| f64::from(u8::from(e.success)));
+        let prior_success = mean_of(&prior_eps, |e| f64::from(u8::from(e.success)));
         let mut transitions = 0;
         for (b, ep) in buffers.iter_mut().zip(prior_eps) {
             transitions += ep.transitions.len();
             b.enc.push_episode(ep.transitions.clone());
             b.rl.push_episode(ep.transitions);
         }
+        let post_eps = run(false, &buffers)?;
+        let post_return = mean_of(&post_eps, |e| e.ret);
+        let post_success = mean_of(&post_eps, |e| f64::from(u8::from(e.success)));
         for (b, ep) in buffers.iter_mut().zip(post_eps) {
             transitions += ep.transitions.len();
             b.rl.push_episode(ep.transitions);
         }
+        let rollout_seconds = rollout_started.elapsed().as_secs_f64();
+        let update_started = Instant::now();
         let steps = config.gradient_steps(transitions);
         let mut urng = rng::stream(seed, "meta-update", epoch as u64);
-        let mut stats = MetaUpdateStats::default();
-        for _ in 0..steps {
-            stats = agent.update(&buffers, &mut urng);
-        }
+        let all: Vec<MetaUpdateStats> = (0..steps)
+            .map(|_| agent.update(&buffers, &mut urng))
+            .collect();
+        let stats = MetaUpdateStats::mean(&all);
+        let update_seconds = update_started.elapsed().as_secs_f64();
         rows.push(MetaRow {
             epoch,
             prior_return,
             post_return,
+            prior_success,
             post_success,
             transitions,
             gradient_steps: steps,
             stats,
             coefficients: agent.coefficients(),
+            rollout_seconds,
+            update_seconds,
             seconds: elapsed_before + started.elapsed().as_secs_f64(),
         });
         bar.set_message(format!("post return {post_return:.2}"));
@@ -517,17 +532,18 @@ pub fn meta_train<E: Env>(
 /// metrics.csv, and plots of the returns and of the four coefficients.
 fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
     let mut csv = String::from(
-        "epoch,prior_return,post_return,post_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,seconds\n",
+        "epoch,prior_return,post_return,prior_success,post_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds\n",
     );
     for r in rows {
         let s = &r.stats;
         let c = &r.coefficients;
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.1}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{:.1}",
             r.epoch,
             r.prior_return,
             r.post_return,
+            r.prior_success,
             r.post_success,
             r.transitions,
             r.gradient_steps,
@@ -538,10 +554,15 @@ fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
             s.policy_prior_kl,
             s.policy_post_kl,
             s.q,
+            s.q_abs,
+            s.prior_empty,
+            s.post_empty,
             c[0],
             c[1],
             c[2],
             c[3],
+            r.rollout_seconds,
+            r.update_seconds,
             r.seconds
         )
         .expect("String write");
@@ -577,6 +598,37 @@ fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
             }),
             series("policy, prior context", &|r| r.coefficients[2].log10()),
             series("policy, posterior context", &|r| r.coefficients[3].log10()),
+        ],
+    )?;
+    line_chart(
+        &dir.join("success"),
+        "Meta-training success (mean over training tasks)",
+        "epoch",
+        "success",
+        &[
+            series("e ~ q(e | c) (posterior)", &|r| r.post_success),
+            series("e ~ p(e) (prior)", &|r| r.prior_success),
+            series("reward-free posterior contexts (share)", &|r| {
+                r.stats.post_empty
+            }),
+        ],
+    )?;
+    line_chart(
+        &dir.join("diagnostics"),
+        "Critic and KL diagnostics (mean over each epoch's updates; log10)",
+        "epoch",
+        "log10 value",
+        &[
+            series("|Q|", &|r| r.stats.q_abs.max(1e-6).log10()),
+            series("KL(π ‖ p), prior contexts", &|r| {
+                r.stats.policy_prior_kl.max(1e-6).log10()
+            }),
+            series("KL(π ‖ p), posterior contexts", &|r| {
+                r.stats.policy_post_kl.max(1e-6).log10()
+            }),
+            series("KL(q(e|c) ‖ p(e)), posterior contexts", &|r| {
+                r.stats.enc_post_kl.max(1e-6).log10()
+            }),
         ],
     )?;
     Ok(())

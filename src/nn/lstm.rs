@@ -4,6 +4,8 @@
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
+use super::init::{torch_bound, torch_linear};
+
 #[derive(Debug)]
 pub struct LstmEncoder {
     embed: nn::Linear,
@@ -16,9 +18,10 @@ pub struct LstmEncoder {
 }
 
 impl LstmEncoder {
-    /// `input` → Linear(embed) → LSTMCell(embed → hidden) → Linear(hidden → output) per step.
+    /// `input` → Linear(embed) → LSTMCell(embed → hidden) → Linear(hidden → output) per step;
+    /// every weight and bias starts as PyTorch's `nn.Linear` / `nn.LSTMCell` would.
     pub fn new(path: &nn::Path, input: i64, embed: i64, hidden: i64, output: i64) -> Self {
-        let bound = 1.0 / (hidden as f64).sqrt();
+        let bound = torch_bound(hidden);
         let u = nn::Init::Uniform {
             lo: -bound,
             up: bound,
@@ -34,12 +37,12 @@ impl LstmEncoder {
             }
         });
         LstmEncoder {
-            embed: nn::linear(path / "embed", input, embed, Default::default()),
+            embed: torch_linear(path / "embed", input, embed),
             w_ih: cell.var("w_ih", &[4 * hidden, embed], u),
             w_hh: cell.var("w_hh", &[4 * hidden, hidden], u),
             b_ih,
             b_hh,
-            output: nn::linear(path / "output", hidden, output, Default::default()),
+            output: torch_linear(path / "output", hidden, output),
             hidden,
         }
     }

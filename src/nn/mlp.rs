@@ -4,20 +4,7 @@
 use tch::Tensor;
 use tch::nn::{self, Module, ModuleT};
 
-/// Xavier-normal weights and zero biases, as SPiRL initialises every layer.
-fn xavier_linear(path: nn::Path, input: i64, output: i64, bias: bool) -> nn::Linear {
-    let stdev = (2.0 / (input + output) as f64).sqrt();
-    nn::linear(
-        path,
-        input,
-        output,
-        nn::LinearConfig {
-            ws_init: nn::Init::Randn { mean: 0.0, stdev },
-            bs_init: bias.then_some(nn::Init::Const(0.0)),
-            bias,
-        },
-    )
-}
+use super::init::{batch_norm1d, torch_linear, xavier_linear};
 
 /// LeakyReLU with SPiRL's slope 0.2.
 pub fn leaky_relu_02(x: &Tensor) -> Tensor {
@@ -43,7 +30,7 @@ impl SpirlMlp {
                     let p = path / format!("block{i}");
                     (
                         xavier_linear(&p / "linear", hidden, hidden, false),
-                        nn::batch_norm1d(&p / "norm", hidden, Default::default()),
+                        batch_norm1d(&p / "norm", hidden),
                     )
                 })
                 .collect(),
@@ -63,7 +50,8 @@ impl ModuleT for SpirlMlp {
     }
 }
 
-/// Linear layers with ReLU between them (PyTorch's default initialisation).
+/// Linear layers with ReLU between them, each initialised as PyTorch's `nn.Linear`
+/// (SiMPL's `MLP`).
 #[derive(Debug)]
 pub struct ReluMlp {
     layers: Vec<nn::Linear>,
@@ -79,9 +67,7 @@ impl ReluMlp {
             layers: dims
                 .windows(2)
                 .enumerate()
-                .map(|(i, w)| {
-                    nn::linear(path / format!("layer{i}"), w[0], w[1], Default::default())
-                })
+                .map(|(i, w)| torch_linear(path / format!("layer{i}"), w[0], w[1]))
                 .collect(),
         }
     }

@@ -6,6 +6,7 @@
 pub mod checkpoint;
 mod device;
 pub mod gaussian;
+pub mod init;
 pub mod lstm;
 pub mod mlp;
 pub mod optim;

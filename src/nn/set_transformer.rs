@@ -10,24 +10,7 @@ use tch::Tensor;
 use tch::nn::{self, Module};
 
 use super::gaussian::DiagGaussian;
-
-/// A linear layer with PyTorch's default initialisation, U(±1/√fan_in) for weights and
-/// bias (tch's default Kaiming bound is √6 times larger; through five residual attention
-/// blocks that makes the untrained encoder's output hundreds of units from the prior).
-fn linear(path: nn::Path, input: i64, output: i64) -> nn::Linear {
-    let b = 1.0 / (input as f64).sqrt();
-    let init = nn::Init::Uniform { lo: -b, up: b };
-    nn::linear(
-        path,
-        input,
-        output,
-        nn::LinearConfig {
-            ws_init: init,
-            bs_init: Some(init),
-            bias: true,
-        },
-    )
-}
+use super::init::{torch_linear as linear, xavier_uniform_bound};
 
 /// Multihead attention block: O = Q' + softmax(Q'K'ᵀ/√d) V' per head, then O + ReLU(W_o O).
 #[derive(Debug)]
@@ -78,7 +61,7 @@ struct Isab {
 
 impl Isab {
     fn new(path: &nn::Path, dim_in: i64, dim: i64, heads: i64, points: i64) -> Self {
-        let bound = (6.0 / (points + dim) as f64).sqrt();
+        let bound = xavier_uniform_bound(&[1, points, dim]);
         Isab {
             inducing: path.var(
                 "inducing",
@@ -130,7 +113,7 @@ impl SetTransformer {
         heads: i64,
         points: i64,
     ) -> Self {
-        let bound = (6.0 / (1 + hidden) as f64).sqrt();
+        let bound = xavier_uniform_bound(&[1, 1, hidden]);
         SetTransformer {
             isab1: Isab::new(&(path / "isab1"), input, hidden, heads, points),
             isab2: Isab::new(&(path / "isab2"), hidden, hidden, heads, points),

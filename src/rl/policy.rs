@@ -43,12 +43,18 @@ impl PriorResidualPolicy {
     }
 
     pub fn dist(&self, x: &Tensor) -> DiagGaussian {
+        self.dist_and_prior(x).0
+    }
+
+    /// π(· | x) and the prior p(· | s) it sits on, from one evaluation of the prior network
+    /// (an update needs both for its KL; the prior is the deepest network of the update).
+    pub fn dist_and_prior(&self, x: &Tensor) -> (DiagGaussian, DiagGaussian) {
         let p = self.prior(x);
         let out = self.mlp.forward(x);
         let parts = out.chunk(2, -1);
         let mean = &p.mean + &parts[0];
         let std = (p.std().expm1().log() + &parts[1]).softplus() + 0.001;
-        DiagGaussian::new(mean, &std)
+        (DiagGaussian::new(mean, &std), p)
     }
 
     /// z = μ + σ·eps, without gradients (for rollouts).

@@ -119,12 +119,9 @@ impl PriorSac {
         let alpha = self.alpha.value();
         let eps_next = standard_normal(&[n, z], rng, self.device);
         let y = tch::no_grad(|| {
-            let d2 = self.policy.dist(&b.s2);
+            let (d2, p2) = self.policy.dist_and_prior(&b.s2);
             let z2 = d2.sample_with(&eps_next);
-            let kl2 = d2
-                .kl(&self.policy.prior(&b.s2))
-                .clamp_max(self.config.kl_clip)
-                .unsqueeze(-1);
+            let kl2 = d2.kl(&p2).clamp_max(self.config.kl_clip).unsqueeze(-1);
             let q2 = self.critic.target_min(&Tensor::cat(&[&b.s2, &z2], -1));
             &b.r + (1.0 - &b.done) * self.config.gamma * (q2 - kl2 * alpha)
         });
@@ -134,9 +131,9 @@ impl PriorSac {
         self.critic_opt.backward_step(&critic_loss, None);
 
         let eps = standard_normal(&[n, z], rng, self.device);
-        let dist = self.policy.dist(&b.s);
+        let (dist, prior) = self.policy.dist_and_prior(&b.s);
         let zs = dist.sample_with(&eps);
-        let kl = dist.kl(&self.policy.prior(&b.s));
+        let kl = dist.kl(&prior);
         let q = self.critic.min(&Tensor::cat(&[&b.s, &zs], -1));
         let policy_loss = -q.mean(Kind::Float) + kl.mean(Kind::Float) * alpha;
         self.policy_opt.backward_step(&policy_loss, None);

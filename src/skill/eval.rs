@@ -57,6 +57,10 @@ pub struct ArmResult {
     pub cells_reachable: usize,
     /// Fraction of the 10 SiMPL target goals that some episode came within 1.0 of.
     pub target_goals_touched: f64,
+    /// Per target goal, the share of episodes that came within 1.0 of it: the success this
+    /// arm would have on that target task (its episode ends at the first touch), SPiRL's
+    /// episode-0 success when the arm is the prior.
+    pub target_success: Vec<f64>,
     /// Mean distance travelled per episode (path length).
     pub mean_path_length: f64,
     #[serde(skip)]
@@ -94,8 +98,10 @@ pub fn maze_arm(
         .collect::<Result<_, _>>()?;
     let (rows, cols) = (layout.rows(), layout.cols());
     let mut visits = vec![0u64; rows * cols];
-    let targets = GoalSet::Target.goals();
-    let mut touched = vec![false; targets.len()];
+    let targets = GoalSet::Target
+        .goals()
+        .expect("the bundled target list is valid (goals tests)");
+    let mut touched = vec![vec![false; targets.len()]; n];
     let mut path = 0.0;
     let mut rng = rng::stream(seed, "skill-eval", arm as u64);
     let k = skills.map_or(1, |s| s.sizes.horizon);
@@ -138,7 +144,7 @@ pub fn maze_arm(
                 visits[r as usize * cols + c as usize] += 1;
             }
             for (g, goal) in targets.iter().enumerate() {
-                touched[g] |= (x - goal[0]).hypot(y - goal[1]) <= 1.0;
+                touched[i][g] |= (x - goal[0]).hypot(y - goal[1]) <= 1.0;
             }
             obs[i] = step.obs;
         }
@@ -148,13 +154,20 @@ pub fn maze_arm(
         .iter()
         .filter(|&&(r, c)| visits[r * cols + c] > 0)
         .count();
+    let target_success: Vec<f64> = (0..targets.len())
+        .map(|g| touched.iter().filter(|ep| ep[g]).count() as f64 / n.max(1) as f64)
+        .collect();
+    let any = (0..targets.len())
+        .filter(|&g| touched.iter().any(|ep| ep[g]))
+        .count();
     Ok(ArmResult {
         arm,
         episodes: n,
         coverage: cells_visited as f64 / reachable.len() as f64,
         cells_visited,
         cells_reachable: reachable.len(),
-        target_goals_touched: touched.iter().filter(|&&b| b).count() as f64 / targets.len() as f64,
+        target_goals_touched: any as f64 / targets.len() as f64,
+        target_success,
         mean_path_length: path / n as f64,
         visits,
     })

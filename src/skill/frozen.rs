@@ -10,6 +10,7 @@ use tch::{Device, Tensor};
 
 use super::model::SkillModel;
 use crate::nn::checkpoint::{CheckpointError, load_into_var_store, load_tensors, save_tensors};
+use crate::nn::seeding::seeded;
 use crate::nn::{DiagGaussian, SpirlMlp};
 
 pub const ARTEFACT_KIND: &str = "simpl-skills/1";
@@ -122,7 +123,17 @@ impl FrozenSkills {
     }
 
     /// The networks of `sizes` with untrained weights (filled by `load` or `duplicate`).
+    ///
+    /// Building them draws from libtorch's one process-wide generator. The draws are thrown
+    /// away, but made outside the lock of `seeded` they would land between the draws of a
+    /// network another thread is initialising under it (a target run loading its skills while
+    /// the one beside it builds its critics), and that network's weights would depend on the
+    /// scheduling. So they are made under the lock too; the seed is arbitrary.
     fn empty(sizes: SkillSizes, device: Device) -> Self {
+        seeded(0, || Self::untrained(sizes, device))
+    }
+
+    fn untrained(sizes: SkillSizes, device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let root = vs.root();
         let (s, a, z, h) = (

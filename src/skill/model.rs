@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, ModuleT};
 use tch::{Device, Kind, Tensor};
 
+use crate::nn::init::torch_linear;
 use crate::nn::{DiagGaussian, LstmEncoder, SpirlMlp};
 
 /// Sizes and training settings; defaults are SPiRL's closed-loop kitchen / SkiLD maze
@@ -103,12 +104,8 @@ impl SkillModel {
             config.lstm_hidden as i64,
             config.encoder_out as i64,
         );
-        let encoder_head = nn::linear(
-            &root / "encoder" / "head",
-            config.encoder_out as i64,
-            2 * z,
-            Default::default(),
-        );
+        let encoder_head =
+            torch_linear(&root / "encoder" / "head", config.encoder_out as i64, 2 * z);
         let decoder = SpirlMlp::new(&(&root / "decoder"), s + z, h, config.decoder_layers, a);
         let prior = SpirlMlp::new(&(&root / "prior"), s, h, config.prior_layers, 2 * z);
         SkillModel {

@@ -1,10 +1,22 @@
-//! SiMPL's maze goal lists (`simpl/env/maze/asset/*.csv`), embedded in the crate.
+//! Maze goal lists: SiMPL's (`simpl/env/maze/asset/*.csv`, embedded in the crate) and custom
+//! CSV files. Every list, bundled or not, goes through one parser that checks each goal
+//! against the SiMPL maze, so a goal no episode could reach is an error before any training.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-/// The goal lists of the SiMPL maze experiments.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+use super::layout::Layout;
+use super::task::SIMPL_START;
+
+/// A goal list of the SiMPL maze: one of the paper's, or a CSV file (`x,y` header, one goal
+/// per line, qpos coordinates). Written in presets and on the command line as the bundled
+/// name (`train20`) or as a path (`goals/mine.csv`; relative paths are relative to the
+/// working directory).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
 pub enum GoalSet {
     /// The 40 meta-training goals.
     Train40,
@@ -17,11 +29,97 @@ pub enum GoalSet {
     NarrowTrain,
     NarrowTopTarget,
     NarrowBottomTarget,
+    /// A custom CSV file.
+    File(PathBuf),
+}
+
+/// The bundled lists' names, as presets and the command line spell them.
+pub const GOAL_SET_NAMES: [&str; 7] = [
+    "train40",
+    "train20",
+    "train10",
+    "target",
+    "narrow-train",
+    "narrow-top-target",
+    "narrow-bottom-target",
+];
+
+/// Why a goal cannot be one of the SiMPL maze's.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum GoalProblem {
+    Wall,
+    OutsideMaze {
+        rows: usize,
+        cols: usize,
+    },
+    /// A free cell with no path from the start cell.
+    Unreachable {
+        start: (i64, i64),
+    },
+}
+
+impl fmt::Display for GoalProblem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GoalProblem::Wall => write!(f, "a wall"),
+            GoalProblem::OutsideMaze { rows, cols } => {
+                write!(f, "outside the {rows} × {cols} maze")
+            }
+            GoalProblem::Unreachable { start } => write!(
+                f,
+                "a free cell that the start cell ({}, {}) has no path to",
+                start.0, start.1
+            ),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum GoalsError {
+    #[error(
+        "unknown goal list {0:?}: expected one of {known} or a path to a `.csv` file",
+        known = GOAL_SET_NAMES.join(", ")
+    )]
+    UnknownName(String),
+    #[error("cannot read goals file {file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file} line {line}: expected the header `x,y`, found {found:?}")]
+    Header {
+        file: String,
+        line: usize,
+        found: String,
+    },
+    #[error("{file} line {line}: expected `x,y` (two finite numbers), found {text:?}")]
+    Malformed {
+        file: String,
+        line: usize,
+        text: String,
+    },
+    #[error(
+        "{file} line {line} (goal {index}): ({x}, {y}) lies in cell ({}, {}), {problem}",
+        cell.0, cell.1
+    )]
+    Unusable {
+        file: String,
+        line: usize,
+        /// The goal's index in the list (its target-task number).
+        index: usize,
+        x: f64,
+        y: f64,
+        cell: (i64, i64),
+        problem: GoalProblem,
+    },
+    #[error("{file}: holds no goals (a header `x,y`, then one goal per line)")]
+    Empty { file: String },
 }
 
 impl GoalSet {
-    fn csv(self) -> &'static str {
-        match self {
+    fn bundled_csv(&self) -> Option<&'static str> {
+        Some(match self {
             GoalSet::Train40 => include_str!("data/maze_flat_40t_train_goals.csv"),
             GoalSet::Train20 => include_str!("data/maze_flat_20t_train_goals.csv"),
             GoalSet::Train10 => include_str!("data/maze_flat_10t_train_goals.csv"),
@@ -31,39 +129,322 @@ impl GoalSet {
             GoalSet::NarrowBottomTarget => {
                 include_str!("data/maze_narrow_bottom_target_goals.csv")
             }
-        }
+            GoalSet::File(_) => return None,
+        })
     }
 
-    /// The goals in file order, as (x, y) in qpos/grid coordinates.
-    pub fn goals(self) -> Vec<[f64; 2]> {
-        self.csv()
-            .lines()
-            .skip(1)
-            .filter(|l| !l.trim().is_empty())
-            .map(|line| {
-                let mut it = line.split(',').map(|v| {
-                    v.trim()
-                        .parse::<f64>()
-                        .expect("embedded goal CSVs hold numbers")
-                });
-                [it.next().expect("x"), it.next().expect("y")]
-            })
-            .collect()
+    /// The bundled list of this name (see `GOAL_SET_NAMES`).
+    pub fn bundled(name: &str) -> Option<Self> {
+        Some(match name {
+            "train40" => GoalSet::Train40,
+            "train20" => GoalSet::Train20,
+            "train10" => GoalSet::Train10,
+            "target" => GoalSet::Target,
+            "narrow-train" => GoalSet::NarrowTrain,
+            "narrow-top-target" => GoalSet::NarrowTopTarget,
+            "narrow-bottom-target" => GoalSet::NarrowBottomTarget,
+            _ => return None,
+        })
     }
+
+    /// The goals in list order, as (x, y) in qpos/grid coordinates, each checked against the
+    /// SiMPL maze (`parse_goals`). A file is read on every call: callers keep the result.
+    pub fn goals(&self) -> Result<Vec<[f64; 2]>, GoalsError> {
+        match self {
+            GoalSet::File(path) => {
+                let file = path.display().to_string();
+                let text = std::fs::read_to_string(path).map_err(|source| GoalsError::Io {
+                    file: file.clone(),
+                    source,
+                })?;
+                parse_goals(&file, &text)
+            }
+            bundled => {
+                let csv = bundled
+                    .bundled_csv()
+                    .expect("every list but a file is bundled");
+                parse_goals(&format!("bundled goal list {bundled}"), csv)
+            }
+        }
+    }
+}
+
+impl fmt::Display for GoalSet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GoalSet::File(path) => write!(f, "{}", path.display()),
+            bundled => {
+                let name = GOAL_SET_NAMES
+                    .iter()
+                    .find(|n| GoalSet::bundled(n).as_ref() == Some(bundled))
+                    .expect("every bundled list has a name");
+                f.write_str(name)
+            }
+        }
+    }
+}
+
+impl FromStr for GoalSet {
+    type Err = GoalsError;
+
+    /// A bundled name, else a path. A path must look like one (a `.csv` name or a directory
+    /// part), so that a misspelt bundled name is an error here rather than a missing file.
+    fn from_str(s: &str) -> Result<Self, GoalsError> {
+        if let Some(set) = GoalSet::bundled(s) {
+            return Ok(set);
+        }
+        let path = Path::new(s);
+        let csv = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        if csv || s.contains(['/', '\\']) {
+            Ok(GoalSet::File(path.to_path_buf()))
+        } else {
+            Err(GoalsError::UnknownName(s.into()))
+        }
+    }
+}
+
+impl TryFrom<String> for GoalSet {
+    type Error = GoalsError;
+    fn try_from(s: String) -> Result<Self, GoalsError> {
+        s.parse()
+    }
+}
+
+impl From<GoalSet> for String {
+    fn from(set: GoalSet) -> String {
+        set.to_string()
+    }
+}
+
+/// Parses a goals CSV (`file` names it in errors): the header `x,y`, then one `x,y` per line
+/// (blank lines are skipped). Each goal's cell is its coordinates rounded (qpos ≈ grid
+/// index); it must be a free cell of the SiMPL maze that a path connects to the start cell
+/// (10, 10), since SiMPL's tasks all start there.
+pub fn parse_goals(file: &str, text: &str) -> Result<Vec<[f64; 2]>, GoalsError> {
+    let layout = Layout::simpl();
+    let start = (SIMPL_START[0] as usize, SIMPL_START[1] as usize);
+    let dist = layout.bfs_distances(start);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty());
+    match lines.next() {
+        Some((_, header)) if header.replace(' ', "").eq_ignore_ascii_case("x,y") => {}
+        Some((line, found)) => {
+            return Err(GoalsError::Header {
+                file: file.into(),
+                line,
+                found: found.into(),
+            });
+        }
+        None => return Err(GoalsError::Empty { file: file.into() }),
+    }
+    let mut goals = Vec::new();
+    for (line, text) in lines {
+        let malformed = || GoalsError::Malformed {
+            file: file.into(),
+            line,
+            text: text.into(),
+        };
+        let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+        let [x, y] = fields[..] else {
+            return Err(malformed());
+        };
+        let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) else {
+            return Err(malformed());
+        };
+        if !(x.is_finite() && y.is_finite()) {
+            return Err(malformed());
+        }
+        let cell = (x.round() as i64, y.round() as i64);
+        let (rows, cols) = (layout.rows(), layout.cols());
+        let inside = (0..rows as i64).contains(&cell.0) && (0..cols as i64).contains(&cell.1);
+        let problem = if !inside {
+            Some(GoalProblem::OutsideMaze { rows, cols })
+        } else if !layout.is_free(cell.0, cell.1) {
+            Some(GoalProblem::Wall)
+        } else if dist[cell.0 as usize * cols + cell.1 as usize].is_none() {
+            Some(GoalProblem::Unreachable {
+                start: (start.0 as i64, start.1 as i64),
+            })
+        } else {
+            None
+        };
+        if let Some(problem) = problem {
+            return Err(GoalsError::Unusable {
+                file: file.into(),
+                line,
+                index: goals.len(),
+                x,
+                y,
+                cell,
+                problem,
+            });
+        }
+        goals.push([x, y]);
+    }
+    if goals.is_empty() {
+        return Err(GoalsError::Empty { file: file.into() });
+    }
+    Ok(goals)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn bundled(set: GoalSet) -> Vec<[f64; 2]> {
+        set.goals().unwrap()
+    }
+
     #[test]
     fn goal_lists_match_reference() {
-        assert_eq!(GoalSet::Train40.goals().len(), 40);
-        assert_eq!(GoalSet::Train20.goals()[..10], GoalSet::Train10.goals()[..]);
-        let target = GoalSet::Target.goals();
+        assert_eq!(bundled(GoalSet::Train40).len(), 40);
+        assert_eq!(
+            bundled(GoalSet::Train20)[..10],
+            bundled(GoalSet::Train10)[..]
+        );
+        let target = bundled(GoalSet::Target);
         assert_eq!(target.len(), 10);
         assert_eq!(target[0], [12.0, 7.0]);
         assert_eq!(target[9], [20.0, 16.0]);
-        assert_eq!(GoalSet::NarrowBottomTarget.goals()[5], [1.0, 1.0]);
+        assert_eq!(bundled(GoalSet::NarrowBottomTarget)[5], [1.0, 1.0]);
+    }
+
+    #[test]
+    fn names_round_trip_and_paths_are_files() {
+        for name in GOAL_SET_NAMES {
+            let set: GoalSet = name.parse().unwrap();
+            assert_eq!(set.to_string(), name);
+            assert!(set.goals().is_ok(), "{name}");
+        }
+        assert_eq!(
+            "my goals.csv".parse::<GoalSet>().unwrap(),
+            GoalSet::File("my goals.csv".into())
+        );
+        assert_eq!(
+            "dir/goals".parse::<GoalSet>().unwrap(),
+            GoalSet::File("dir/goals".into())
+        );
+        let typo = "train30".parse::<GoalSet>().unwrap_err();
+        assert!(typo.to_string().contains("train40"), "{typo}");
+        // Through serde as presets spell them.
+        #[derive(Deserialize, Serialize)]
+        struct T {
+            goals: GoalSet,
+        }
+        let t: T = toml::from_str("goals = \"narrow-train\"").unwrap();
+        assert_eq!(t.goals, GoalSet::NarrowTrain);
+        let t: T = toml::from_str("goals = \"goals/a.csv\"").unwrap();
+        assert_eq!(t.goals, GoalSet::File("goals/a.csv".into()));
+        assert_eq!(
+            toml::to_string(&t).unwrap().trim(),
+            "goals = \"goals/a.csv\""
+        );
+        assert!(toml::from_str::<T>("goals = \"trian20\"").is_err());
+    }
+
+    #[test]
+    fn a_goals_file_parses() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("goals.csv");
+        std::fs::write(&path, "x,y\r\n12,7\n\n 1.5 , 19 \n20,16\n").unwrap();
+        let goals = GoalSet::File(path).goals().unwrap();
+        assert_eq!(goals, vec![[12.0, 7.0], [1.5, 19.0], [20.0, 16.0]]);
+        let missing = GoalSet::File(dir.path().join("none.csv"))
+            .goals()
+            .unwrap_err();
+        assert!(matches!(missing, GoalsError::Io { .. }), "{missing}");
+        assert!(missing.to_string().contains("none.csv"), "{missing}");
+    }
+
+    /// The message of parsing `body` after the header, as file `g.csv`.
+    fn error(body: &str) -> (GoalsError, String) {
+        let e = parse_goals("g.csv", &format!("x,y\n12,7\n{body}\n")).unwrap_err();
+        let msg = e.to_string();
+        (e, msg)
+    }
+
+    #[test]
+    fn unreachable_goals_are_errors_naming_line_and_cell() {
+        // (13, 16) is free but walled off from the start (layout test: unreachable cells).
+        let (e, msg) = error("13,16");
+        assert!(matches!(
+            e,
+            GoalsError::Unusable {
+                line: 3,
+                index: 1,
+                cell: (13, 16),
+                problem: GoalProblem::Unreachable { .. },
+                ..
+            }
+        ));
+        assert!(msg.starts_with("g.csv line 3 (goal 1)"), "{msg}");
+        assert!(msg.contains("cell (13, 16)"), "{msg}");
+        assert!(msg.contains("no path"), "{msg}");
+        // Rounding puts (15.2, 16.8) in the unreachable cell (15, 17).
+        let (_, msg) = error("15.2,16.8");
+        assert!(msg.contains("cell (15, 17)"), "{msg}");
+    }
+
+    #[test]
+    fn wall_and_outside_goals_are_errors_naming_line_and_cell() {
+        let (e, msg) = error("0,5");
+        assert!(
+            matches!(
+                e,
+                GoalsError::Unusable {
+                    problem: GoalProblem::Wall,
+                    ..
+                }
+            ),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("line 3") && msg.contains("cell (0, 5), a wall"),
+            "{msg}"
+        );
+        let (e, msg) = error("30,-2");
+        assert!(
+            matches!(
+                e,
+                GoalsError::Unusable {
+                    problem: GoalProblem::OutsideMaze { .. },
+                    ..
+                }
+            ),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("line 3") && msg.contains("cell (30, -2)"),
+            "{msg}"
+        );
+        assert!(msg.contains("outside the 22 × 22 maze"), "{msg}");
+    }
+
+    #[test]
+    fn malformed_lines_are_errors_naming_line_and_text() {
+        for bad in ["3;4", "3", "3,4,5", "x,4", "nan,4", "inf,2"] {
+            let (e, msg) = error(bad);
+            assert!(matches!(e, GoalsError::Malformed { line: 3, .. }), "{msg}");
+            assert!(
+                msg.starts_with("g.csv line 3") && msg.contains(bad),
+                "{msg}"
+            );
+        }
+        let header = parse_goals("g.csv", "\n12,7\n").unwrap_err();
+        assert!(
+            header
+                .to_string()
+                .starts_with("g.csv line 2: expected the header"),
+            "{header}"
+        );
+        assert!(matches!(
+            parse_goals("g.csv", "x,y\n\n"),
+            Err(GoalsError::Empty { .. })
+        ));
     }
 }

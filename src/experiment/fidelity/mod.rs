@@ -352,7 +352,10 @@ fn run_all(config: &FidelityConfig, bench: &Bench) -> Result<FidelityReport, Fid
     }
     let mut closed_jobs: Vec<Job> = Vec::new();
     for set in &config.goal_sets {
-        for (g, goal) in set.goals().into_iter().enumerate() {
+        let goals = set
+            .goals()
+            .map_err(|e| FidelityError::Config(e.to_string()))?;
+        for (g, goal) in goals.into_iter().enumerate() {
             let task = MazeTask {
                 start_noise: 0.0,
                 velocity_noise: 0.0,
@@ -380,7 +383,7 @@ fn run_all(config: &FidelityConfig, bench: &Bench) -> Result<FidelityReport, Fid
                 .filter(|c| c.name.starts_with(&label))
                 .collect();
             Agreement {
-                goals: *set,
+                goals: set.clone(),
                 n: cases.len(),
                 success_mujoco: cases.iter().filter(|c| c.success_mujoco).count(),
                 success_light: cases.iter().filter(|c| c.success_light).count(),

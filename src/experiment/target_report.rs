@@ -1,0 +1,309 @@
+//! The target-task tables of a run's report. Every number is over runs (tasks × seeds) and
+//! comes with its standard error, since the question a report answers is whether SiMPL's
+//! margin over SPiRL is larger than the spread between runs.
+
+use std::fmt::Write as _;
+
+use super::target::Method;
+use super::targets::{Curve, mean_std_se, method_name};
+
+/// SiMPL's (or any method's) margin over another over an episode window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Margin {
+    pub difference: f64,
+    /// √(SE_a² + SE_b²): the runs treated as independent samples.
+    pub se: f64,
+    /// The same difference over the runs both methods have (same task and seed), with the
+    /// standard error of those paired differences; None if fewer than two pairs.
+    pub paired: Option<(usize, f64)>,
+}
+
+impl Margin {
+    pub fn in_se(&self) -> f64 {
+        self.difference / self.se
+    }
+}
+
+/// `a` − `b` over episodes `first..=last` (each run's mean over the window).
+pub fn margin(a: &Curve, b: &Curve, first: usize, last: usize) -> Option<Margin> {
+    let (wa, _) = a.window(first, last)?;
+    let (wb, _) = b.window(first, last)?;
+    let (ma, _, sa) = mean_std_se(&wa);
+    let (mb, _, sb) = mean_std_se(&wb);
+    let diffs: Vec<f64> = a
+        .runs
+        .iter()
+        .zip(&wa)
+        .filter_map(|(ra, va)| {
+            let j = b
+                .runs
+                .iter()
+                .position(|rb| (rb.task, rb.seed) == (ra.task, ra.seed))?;
+            Some(va - wb[j])
+        })
+        .collect();
+    let paired = (diffs.len() >= 2).then(|| {
+        let (_, _, se) = mean_std_se(&diffs);
+        (diffs.len(), se)
+    });
+    Some(Margin {
+        difference: ma - mb,
+        se: (sa * sa + sb * sb).sqrt(),
+        paired,
+    })
+}
+
+fn pm(mean: f64, se: f64) -> String {
+    if se.is_nan() {
+        format!("{mean:.2}")
+    } else {
+        format!("{mean:.2} ± {se:.2}")
+    }
+}
+
+/// Mean ± standard error over runs at each of `marks`, with the paper's values beneath.
+pub fn marks_table(
+    curves: &[Curve],
+    marks: &[usize],
+    paper: &[(Method, &[(usize, f64)])],
+) -> String {
+    let mut md = String::from("| method | runs |");
+    for m in marks {
+        write!(md, " ep {m} |").expect("String write");
+    }
+    md.push_str("\n|---|---|");
+    md.push_str(&"---|".repeat(marks.len()));
+    md.push('\n');
+    for c in curves {
+        let name = method_name(c.method);
+        write!(md, "| {name} (measured) | {} |", c.runs.len()).expect("String write");
+        for &m in marks {
+            match c.at(m) {
+                Some((mean, _, se)) => write!(md, " {} |", pm(mean, se)).expect("String write"),
+                None => md.push_str(" – |"),
+            }
+        }
+        md.push('\n');
+        if let Some((_, values)) = paper.iter().find(|(pm, _)| *pm == c.method) {
+            write!(md, "| {name} (paper, read off its figure) | |").expect("String write");
+            for m in marks {
+                match values.iter().find(|(e, _)| e == m) {
+                    Some((_, v)) => write!(md, " ≈{v:.2} |").expect("String write"),
+                    None => md.push_str(" – |"),
+                }
+            }
+            md.push('\n');
+        }
+    }
+    md
+}
+
+/// Per method, the mean over episodes `first..=last` with its spread across runs, then
+/// SiMPL − SPiRL in standard errors when both ran.
+pub fn window_table(curves: &[Curve], first: usize, last: usize) -> String {
+    if curves.iter().all(|c| c.window(first, last).is_none()) {
+        return format!("No method has runs that reached episode {first}.\n");
+    }
+    let mut md = format!(
+        "| method | runs | mean over episodes {first}–{last} | std across runs | standard error |\n|---|---|---|---|---|\n"
+    );
+    for c in curves {
+        let Some((w, end)) = c.window(first, last) else {
+            continue;
+        };
+        let (m, s, se) = mean_std_se(&w);
+        let dash = |v: f64| {
+            if v.is_nan() {
+                "–".to_string()
+            } else {
+                format!("{v:.3}")
+            }
+        };
+        let upto = if end < last {
+            format!(" (episodes {first}–{end})")
+        } else {
+            String::new()
+        };
+        writeln!(
+            md,
+            "| {} | {} | {m:.3}{upto} | {} | {} |",
+            method_name(c.method),
+            c.runs.len(),
+            dash(s),
+            dash(se)
+        )
+        .expect("String write");
+    }
+    let find = |m: Method| curves.iter().find(|c| c.method == m);
+    if let (Some(simpl), Some(spirl)) = (find(Method::Simpl), find(Method::Spirl))
+        && let Some(d) = margin(simpl, spirl, first, last)
+    {
+        write!(
+            md,
+            "\nSiMPL − SPiRL over episodes {first}–{last}: {:+.3} = {:+.1} standard errors (√(SE²_SiMPL + SE²_SPiRL) = {:.3})",
+            d.difference,
+            d.in_se(),
+            d.se
+        )
+        .expect("String write");
+        if let Some((n, se)) = d.paired {
+            write!(
+                md,
+                "; paired by task and seed over {n} runs: {:+.1} standard errors ({se:.3})",
+                d.difference / se
+            )
+            .expect("String write");
+        }
+        md.push_str(".\n");
+    }
+    md
+}
+
+/// Per task and method: the mean over seeds of each run's mean over episodes `first..=last`
+/// (± the standard error over seeds when there are several).
+pub fn per_task_table(
+    curves: &[Curve],
+    first: usize,
+    last: usize,
+    goals: Option<&[[f64; 2]]>,
+) -> String {
+    let mut tasks: Vec<usize> = curves
+        .iter()
+        .flat_map(|c| c.runs.iter().map(|r| r.task))
+        .collect();
+    tasks.sort_unstable();
+    tasks.dedup();
+    let windows: Vec<_> = curves.iter().map(|c| c.window(first, last)).collect();
+    let mut md = String::from(if goals.is_some() {
+        "| task | goal (x, y) |"
+    } else {
+        "| task |"
+    });
+    for c in curves {
+        write!(md, " {} |", method_name(c.method)).expect("String write");
+    }
+    md.push_str(if goals.is_some() {
+        "\n|---|---|"
+    } else {
+        "\n|---|"
+    });
+    md.push_str(&"---|".repeat(curves.len()));
+    md.push('\n');
+    for t in tasks {
+        write!(md, "| {t} |").expect("String write");
+        if let Some(goals) = goals {
+            match goals.get(t) {
+                Some([x, y]) => write!(md, " ({x}, {y}) |").expect("String write"),
+                None => md.push_str(" – |"),
+            }
+        }
+        for (c, w) in curves.iter().zip(&windows) {
+            let values: Vec<f64> = w.as_ref().map_or(Vec::new(), |(w, _)| {
+                c.runs
+                    .iter()
+                    .zip(w)
+                    .filter(|(r, _)| r.task == t)
+                    .map(|(_, v)| *v)
+                    .collect()
+            });
+            if values.is_empty() {
+                md.push_str(" – |");
+            } else {
+                let (m, _, se) = mean_std_se(&values);
+                write!(md, " {} |", pm(m, se)).expect("String write");
+            }
+        }
+        md.push('\n');
+    }
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::targets::RunScores;
+
+    fn curve(method: Method, runs: &[(usize, u64, f64)]) -> Curve {
+        Curve {
+            method,
+            conditioning: 0,
+            runs: runs
+                .iter()
+                .map(|&(task, seed, v)| RunScores {
+                    task,
+                    seed,
+                    // Episodes 0-19 score 0, episodes 20-60 score v.
+                    scores: (0..61).map(|e| if e < 20 { 0.0 } else { v }).collect(),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn standard_errors_and_margin_are_over_runs() {
+        let simpl = curve(
+            Method::Simpl,
+            &[(0, 0, 0.9), (0, 1, 0.7), (1, 0, 0.5), (1, 1, 0.7)],
+        );
+        let spirl = curve(
+            Method::Spirl,
+            &[(0, 0, 0.4), (0, 1, 0.3), (1, 0, 0.3), (1, 1, 0.2)],
+        );
+        let (m, s, se) = simpl.at(30).unwrap();
+        assert!((m - 0.7).abs() < 1e-12);
+        // Sample std of (0.9, 0.7, 0.5, 0.7) = √(0.08 / 3).
+        assert!((s - (0.08f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert!((se - s / 2.0).abs() < 1e-12);
+        let d = margin(&simpl, &spirl, 20, 60).unwrap();
+        assert!((d.difference - 0.4).abs() < 1e-12);
+        let (_, _, se_b) = spirl.at(30).unwrap();
+        assert!((d.se - (se * se + se_b * se_b).sqrt()).abs() < 1e-12);
+        // Paired differences (0.5, 0.4, 0.2, 0.5).
+        let (_, _, se_pair) = mean_std_se(&[0.5, 0.4, 0.2, 0.5]);
+        assert_eq!(d.paired.map(|p| p.0), Some(4));
+        assert!((d.paired.unwrap().1 - se_pair).abs() < 1e-12);
+
+        let md = window_table(&[simpl.clone(), spirl.clone()], 20, 60);
+        assert!(md.contains("| SiMPL | 4 | 0.700 |"), "{md}");
+        assert!(md.contains("| SPiRL | 4 | 0.300 |"), "{md}");
+        assert!(
+            md.contains("SiMPL − SPiRL over episodes 20–60: +0.400"),
+            "{md}"
+        );
+        assert!(!md.contains("Simpl"), "{md}");
+
+        let table = per_task_table(&[simpl.clone(), spirl], 20, 60, Some(&[[12.0, 7.0]]));
+        assert!(
+            table.contains("| 0 | (12, 7) | 0.80 ± 0.10 | 0.35 ± 0.05 |"),
+            "{table}"
+        );
+        assert!(
+            table.contains("| 1 | – | 0.60 ± 0.10 | 0.25 ± 0.05 |"),
+            "{table}"
+        );
+
+        let marks = marks_table(&[simpl], &[0, 20, 100], &[(Method::Simpl, &[(20, 0.43)])]);
+        assert!(
+            marks.contains("| SiMPL (measured) | 4 | 0.00 ± 0.00 | 0.70 ± 0.08 | – |"),
+            "{marks}"
+        );
+        assert!(marks.contains("≈0.43"), "{marks}");
+    }
+
+    #[test]
+    fn one_run_has_no_standard_error() {
+        let one = curve(Method::Sac, &[(3, 0, 0.25)]);
+        let md = window_table(std::slice::from_ref(&one), 20, 60);
+        assert!(md.contains("| SAC | 1 | 0.250 | – | – |"), "{md}");
+        let short = Curve {
+            runs: vec![RunScores {
+                task: 0,
+                seed: 0,
+                scores: vec![1.0; 30],
+            }],
+            ..one
+        };
+        let md = window_table(&[short], 20, 60);
+        assert!(md.contains("1.000 (episodes 20–29)"), "{md}");
+    }
+}
