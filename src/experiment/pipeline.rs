@@ -87,6 +87,12 @@ fn diagnostic_rows(rows: &[MetaRow]) -> Vec<&MetaRow> {
     picked
 }
 
+/// The mean squared action error behind a unit-variance Gaussian NLL per action dimension
+/// (NLL = ½·MSE + ½·log 2π, SPiRL's reconstruction loss).
+fn reconstruction_mse(nll: f64) -> f64 {
+    2.0 * (nll - 0.5 * (2.0 * std::f64::consts::PI).ln())
+}
+
 /// The phase-2 section of the report: success and returns over the epochs, the diagnostics
 /// table, the plots.
 fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageTiming) -> String {
@@ -335,13 +341,15 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             let val = r.validation();
             let (first, last) = (val.first(), val.last());
             md(format!(
-                "## Skill model (phase 1)\n\n{} steps at batch {}{}. Validation reconstruction NLL {:.4} → {:.4}, prior NLL {:.3} → {:.3}.\n\n![losses](skills/plots/losses.png)\n\n",
+                "## Skill model (phase 1)\n\n{} steps at batch {}{}. Validation reconstruction NLL {:.4} → {:.4} (mean squared action error {:.4} → {:.4}), prior NLL {:.3} → {:.3}.\n\n![losses](skills/plots/losses.png)\n\n",
                 preset.skills.steps,
                 preset.skills.batch,
                 r.resumed_from
                     .map_or(String::new(), |s| format!(" (resumed at step {s})")),
                 first.map_or(f64::NAN, |m| m.reconstruction),
                 last.map_or(f64::NAN, |m| m.reconstruction),
+                first.map_or(f64::NAN, |m| reconstruction_mse(m.reconstruction)),
+                last.map_or(f64::NAN, |m| reconstruction_mse(m.reconstruction)),
                 first.map_or(f64::NAN, |m| m.prior_nll),
                 last.map_or(f64::NAN, |m| m.prior_nll),
             ))
@@ -682,6 +690,12 @@ fn timing_markdown(rows: &[TimingRow], whole: &StageTiming) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reconstruction_nll_converts_to_mean_squared_error() {
+        assert!(reconstruction_mse(0.5 * (2.0 * std::f64::consts::PI).ln()).abs() < 1e-12);
+        assert!((reconstruction_mse(0.9584) - 0.0790).abs() < 1e-3);
+    }
 
     #[test]
     fn a_panic_or_failure_beside_is_reported() {
