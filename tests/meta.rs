@@ -168,6 +168,11 @@ fn meta_training_learns_resumes_and_tells_goals_apart() {
             .iter()
             .all(|r| r.stats.q_abs.is_finite() && r.stats.q_abs > 0.0)
     );
+    // Every context holds a reward, so the informed episodes are all the posterior ones and
+    // are compared with all the prior ones.
+    assert!(whole.iter().all(|r| r.informed_share == 1.0
+        && r.informed_success == r.post_success
+        && r.informed_prior_success == r.prior_success));
     // SiMPL's reuse formula: 96 × transitions / (4 tasks × 64 rows).
     for r in &whole {
         assert_eq!(r.gradient_steps, (96 * r.transitions / 256).max(1));
@@ -183,6 +188,8 @@ fn meta_training_learns_resumes_and_tells_goals_apart() {
     for column in [
         "prior_success",
         "post_success",
+        "informed_success",
+        "informed_prior_success",
         "q_abs",
         "policy_prior_kl",
         "policy_post_kl",
@@ -377,5 +384,34 @@ fn maze_presets_start_the_coefficients_where_the_reference_does() {
             (got[k] / want[k] - 1.0).abs() < 1e-9,
             "coefficient {k}: {got:?}"
         );
+    }
+}
+
+#[test]
+fn the_encoder_width_is_configurable_and_must_split_into_heads() {
+    let odd = SimplConfig {
+        encoder_hidden: 30,
+        ..SimplConfig::maze()
+    };
+    assert!(odd.validate().unwrap_err().contains("encoder_hidden"));
+    let dir = tempfile::tempdir().unwrap();
+    let skills = common::maze_skills(dir.path());
+    for width in [64, 128] {
+        let config = SimplConfig {
+            encoder_hidden: width,
+            ..SimplConfig::maze()
+        };
+        config.validate().unwrap();
+        let agent = simpl::meta::SimplAgent::new(skills.clone(), 2, config, Device::Cpu);
+        let vars = agent.encoder_vs.variables();
+        let points = vars
+            .iter()
+            .find(|(k, _)| k.ends_with("isab1.inducing") || k.ends_with("isab1/inducing"))
+            .map(|(_, v)| v)
+            .unwrap_or_else(|| panic!("no inducing points in {:?}", vars.keys()));
+        assert_eq!(points.size(), vec![1, 32, width]);
+        // A context still encodes to a posterior over e of the configured size.
+        let set = Tensor::zeros([1, 16, 20], (tch::Kind::Float, Device::Cpu));
+        assert_eq!(agent.posterior(&set).mean.size(), vec![1, 5]);
     }
 }

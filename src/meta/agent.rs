@@ -40,6 +40,9 @@ pub struct SimplConfig {
     pub e_dim: usize,
     /// Hidden widths of the policy's residual MLP and of each critic.
     pub hidden: Vec<i64>,
+    /// Width of the Set Transformer encoder (SiMPL: 128); its cost per context element
+    /// grows with the square of it.
+    pub encoder_hidden: i64,
     pub gamma: f64,
     pub tau: f64,
     pub lr: f64,
@@ -71,6 +74,7 @@ impl SimplConfig {
         SimplConfig {
             e_dim: 5,
             hidden: vec![256; 3],
+            encoder_hidden: 128,
             gamma: 0.99,
             tau: 0.005,
             lr: 3e-4,
@@ -135,6 +139,7 @@ impl SimplConfig {
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
             ("e_dim", self.e_dim),
+            ("encoder_hidden", self.encoder_hidden.max(0) as usize),
             ("batch", self.batch),
             ("n_post_batch", self.n_post_batch),
             ("prior_context", self.prior_context),
@@ -157,6 +162,12 @@ impl SimplConfig {
                     c.init
                 ));
             }
+        }
+        if self.encoder_hidden % 4 != 0 {
+            return Err(format!(
+                "`encoder_hidden` must split into the encoder's 4 attention heads, got {}",
+                self.encoder_hidden
+            ));
         }
         if self.hidden.is_empty() || self.hidden.iter().any(|&h| h < 1) {
             return Err(format!(
@@ -244,10 +255,13 @@ impl SimplAgent {
         let policy = PriorResidualPolicy::new(skills, e, &config.hidden, device);
         let critic = TwinCritic::new((s + e + z) as i64, &config.hidden, device);
         let encoder_vs = VarStore::new(device);
-        let encoder = SetTransformer::new(
+        let encoder = SetTransformer::with_sizes(
             &(encoder_vs.root() / "encoder"),
             element_dim(s, z) as i64,
             e as i64,
+            config.encoder_hidden,
+            4,
+            32,
         );
         let coef = |c: CoefSpec| AutoCoef::new(c.init, c.target, config.coef_lr, true);
         SimplAgent {
@@ -270,6 +284,10 @@ impl SimplAgent {
 
     pub fn z_dim(&self) -> i64 {
         self.policy.z_dim
+    }
+
+    pub fn state_dim(&self) -> usize {
+        self.state_dim
     }
 
     pub fn e_dim(&self) -> i64 {
@@ -427,10 +445,9 @@ impl SimplAgent {
         let (dist, prior) = self.policy.dist_and_prior(&se);
         let zs = dist.sample_with(&eps);
         let kl = dist.kl(&prior);
-        let qv = self.critic.min(&Tensor::cat(&[&se, &zs], -1));
+        let qv = self.critic.min_for_policy(&Tensor::cat(&[&se, &zs], -1));
         let policy_loss = -qv.mean(Kind::Float) + (&kl * &beta).mean(Kind::Float);
         self.policy_opt.backward_step(&policy_loss, None);
-        self.critic_opt.zero_grad();
         let kl = kl.detach();
         let pkl = if np > 0 {
             mean(&kl.narrow(0, 0, n_prior_rows))

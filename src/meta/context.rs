@@ -36,20 +36,25 @@ pub fn transitions_set(ts: &[&Transition], device: Device) -> Tensor {
         .to_device(device)
 }
 
-/// The share of sets in `sets` [B, N, 2S + Z + 2] whose elements all have reward 0: a context
-/// without a single rewarding transition cannot tell a sparse-reward task from any other.
-pub fn reward_free_share(sets: &Tensor, state_dim: usize, z_dim: usize) -> f64 {
+/// For each set in `sets` [B, N, 2S + Z + 2], whether any of its elements has a nonzero
+/// reward: a context without a single rewarding transition cannot tell a sparse-reward task
+/// from any other.
+pub fn holds_reward(sets: &Tensor, state_dim: usize, z_dim: usize) -> Vec<bool> {
     let rewards = sets.narrow(2, (state_dim + z_dim) as i64, 1);
     let any = rewards
         .abs()
         .sum_dim_intlist(&[1i64, 2][..], false, tch::Kind::Float)
-        .gt(0.0);
-    let b = sets.size()[0].max(1) as f64;
-    1.0 - any
-        .to_kind(tch::Kind::Float)
-        .sum(tch::Kind::Float)
-        .double_value(&[])
-        / b
+        .gt(0.0)
+        .to_device(Device::Cpu);
+    Vec::<bool>::try_from(any).expect("bool mask")
+}
+
+/// The share of sets in `sets` whose elements all have reward 0 (the reference's
+/// `n_empty_batch` over a batch's contexts).
+pub fn reward_free_share(sets: &Tensor, state_dim: usize, z_dim: usize) -> f64 {
+    let held = holds_reward(sets, state_dim, z_dim);
+    let b = held.len().max(1) as f64;
+    held.iter().filter(|&&h| !h).count() as f64 / b
 }
 
 /// One training task's two buffers: the encoder buffer (episodes collected with e ~ p(e)
@@ -130,5 +135,13 @@ mod tests {
         // A context of one rewarding transition only.
         let one = transitions_set(&[&step(1.0)], Device::Cpu);
         assert_eq!(reward_free_share(&one, 2, 1), 0.0);
+        let mixed = Tensor::stack(
+            &[
+                transitions_set(&[&step(0.0), &step(0.0)], Device::Cpu).squeeze_dim(0),
+                transitions_set(&[&step(0.0), &step(1.0)], Device::Cpu).squeeze_dim(0),
+            ],
+            0,
+        );
+        assert_eq!(holds_reward(&mixed, 2, 1), vec![false, true]);
     }
 }

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
 use super::agent::{MetaUpdateStats, SimplAgent, SimplConfig};
-use super::context::TaskBuffers;
+use super::context::{TaskBuffers, holds_reward};
 use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
 use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use crate::env::{Env, EnvError, EnvKind};
@@ -161,6 +161,16 @@ pub struct MetaRow {
     /// margin over the prior is what the encoder contributes.
     pub prior_success: f64,
     pub post_success: f64,
+    /// Share of the tasks whose posterior context held a reward; on those tasks, the success
+    /// of the posterior episode and of the same epoch's prior episode (NaN when none held one).
+    /// Tasks whose buffer holds rewards are the easier ones, so the posterior's margin over
+    /// the prior is read on the same tasks.
+    #[serde(default)]
+    pub informed_share: f64,
+    #[serde(default)]
+    pub informed_success: f64,
+    #[serde(default)]
+    pub informed_prior_success: f64,
     pub transitions: usize,
     pub gradient_steps: usize,
     pub stats: MetaUpdateStats,
@@ -284,14 +294,40 @@ fn prior_embeddings(agent: &SimplAgent, n: usize, r: &mut rng::Rng) -> Tensor {
     standard_normal(&[n as i64, agent.e_dim()], r, agent.device())
 }
 
-/// e ~ q(e | c_t) with c_t a posterior-sized context from task t's encoder buffer.
-fn posterior_embeddings(agent: &SimplAgent, buffers: &[TaskBuffers], r: &mut rng::Rng) -> Tensor {
+/// e ~ q(e | c_t) with c_t a posterior-sized context from task t's encoder buffer, and
+/// whether c_t held a reward.
+fn posterior_embeddings(
+    agent: &SimplAgent,
+    buffers: &[TaskBuffers],
+    r: &mut rng::Rng,
+) -> (Tensor, Vec<bool>) {
     let n = agent.config.post_context;
     let dev = agent.device();
-    let sets: Vec<Tensor> = buffers.iter().map(|b| b.context(n, r, dev)).collect();
-    let q = agent.posterior(&Tensor::stack(&sets, 0));
+    let sets = Tensor::stack(
+        &buffers
+            .iter()
+            .map(|b| b.context(n, r, dev))
+            .collect::<Vec<_>>(),
+        0,
+    );
+    let informed = holds_reward(&sets, agent.state_dim(), agent.z_dim() as usize);
+    let q = agent.posterior(&sets);
     let eps = standard_normal(&[buffers.len() as i64, agent.e_dim()], r, dev);
-    q.sample_with(&eps)
+    (q.sample_with(&eps), informed)
+}
+
+/// On the tasks whose posterior context held a reward: the posterior episodes' success, the
+/// prior episodes' success, and those tasks' share.
+fn informed_margin(prior: &[bool], post: &[HlEpisode], informed: &[bool]) -> (f64, f64, f64) {
+    let tasks: Vec<usize> = (0..post.len()).filter(|&t| informed[t]).collect();
+    let share = tasks.len() as f64 / post.len().max(1) as f64;
+    if tasks.is_empty() {
+        return (f64::NAN, f64::NAN, share);
+    }
+    let rate = |ok: &dyn Fn(usize) -> bool| {
+        tasks.iter().filter(|&&t| ok(t)).count() as f64 / tasks.len() as f64
+    };
+    (rate(&|t| post[t].success), rate(&|t| prior[t]), share)
 }
 
 fn mean_of(eps: &[HlEpisode], f: impl Fn(&HlEpisode) -> f64) -> f64 {
@@ -409,7 +445,7 @@ pub fn meta_train<E: Env>(
                 let purpose = if into_rl { "warmup-post-e" } else { "warmup-e" };
                 let mut r = rng::stream(seed, purpose, round);
                 let es = if into_rl {
-                    posterior_embeddings(&agent, &buffers, &mut r)
+                    posterior_embeddings(&agent, &buffers, &mut r).0
                 } else {
                     prior_embeddings(&agent, tasks, &mut r)
                 };
@@ -446,6 +482,7 @@ pub fn meta_train<E: Env>(
     for epoch in rows.len()..end {
         // As in the reference, the posterior episodes' contexts are drawn from the encoder
         // buffers after this epoch's prior episodes entered them.
+        let mut informed = Vec::new();
         let mut run = |prior: bool, buffers: &[TaskBuffers]| -> Result<Vec<HlEpisode>, MetaError> {
             let (e, reset, noise) = if prior {
                 ("prior-e", "prior-reset", "prior-noise")
@@ -456,7 +493,9 @@ pub fn meta_train<E: Env>(
             let es = if prior {
                 prior_embeddings(&agent, tasks, &mut r)
             } else {
-                posterior_embeddings(&agent, buffers, &mut r)
+                let (es, held) = posterior_embeddings(&agent, buffers, &mut r);
+                informed = held;
+                es
             };
             let seeds = episode_seeds(seed, reset, epoch, tasks);
             let mut noise = rng::stream(seed, noise, epoch as u64);
@@ -468,6 +507,7 @@ pub fn meta_train<E: Env>(
         let prior_eps = run(true, &buffers)?;
         let prior_return = mean_of(&prior_eps, |e| e.ret);
         let prior_success = mean_of(&prior_eps, |e| f64::from(u8::from(e.success)));
+        let prior_outcomes: Vec<bool> = prior_eps.iter().map(|e| e.success).collect();
         let mut transitions = 0;
         for (b, ep) in buffers.iter_mut().zip(prior_eps) {
             transitions += ep.transitions.len();
@@ -477,6 +517,8 @@ pub fn meta_train<E: Env>(
         let post_eps = run(false, &buffers)?;
         let post_return = mean_of(&post_eps, |e| e.ret);
         let post_success = mean_of(&post_eps, |e| f64::from(u8::from(e.success)));
+        let (informed_success, informed_prior_success, informed_share) =
+            informed_margin(&prior_outcomes, &post_eps, &informed);
         for (b, ep) in buffers.iter_mut().zip(post_eps) {
             transitions += ep.transitions.len();
             b.rl.push_episode(ep.transitions);
@@ -496,6 +538,9 @@ pub fn meta_train<E: Env>(
             post_return,
             prior_success,
             post_success,
+            informed_share,
+            informed_success,
+            informed_prior_success,
             transitions,
             gradient_steps: steps,
             stats,
@@ -532,19 +577,22 @@ pub fn meta_train<E: Env>(
 /// metrics.csv, and plots of the returns and of the four coefficients.
 fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
     let mut csv = String::from(
-        "epoch,prior_return,post_return,prior_success,post_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds\n",
+        "epoch,prior_return,post_return,prior_success,post_success,informed_share,informed_success,informed_prior_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds\n",
     );
     for r in rows {
         let s = &r.stats;
         let c = &r.coefficients;
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{:.1}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{:.1}",
             r.epoch,
             r.prior_return,
             r.post_return,
             r.prior_success,
             r.post_success,
+            r.informed_share,
+            r.informed_success,
+            r.informed_prior_success,
             r.transitions,
             r.gradient_steps,
             s.critic_loss,
@@ -608,6 +656,10 @@ fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
         &[
             series("e ~ q(e | c) (posterior)", &|r| r.post_success),
             series("e ~ p(e) (prior)", &|r| r.prior_success),
+            series("e ~ q(e | c) on tasks whose c holds a reward", &|r| {
+                r.informed_success
+            }),
+            series("e ~ p(e) on those tasks", &|r| r.informed_prior_success),
             series("reward-free posterior contexts (share)", &|r| {
                 r.stats.post_empty
             }),
@@ -645,4 +697,30 @@ pub fn load_meta_artefact(
         path: path.to_path_buf(),
         message,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_informed_margin_compares_prior_and_posterior_on_the_same_tasks() {
+        let episode = |success: bool| HlEpisode {
+            transitions: Vec::new(),
+            ret: f64::from(u8::from(success)),
+            success,
+            steps: 1,
+            subtasks_completed: 0,
+            truncated: false,
+        };
+        // Four tasks; the contexts of tasks 1 and 2 held a reward.
+        let post = [false, true, false, true].map(episode);
+        let prior = [true, false, true, true];
+        let informed = [false, true, true, false];
+        let (post_rate, prior_rate, share) = informed_margin(&prior, &post, &informed);
+        assert_eq!((post_rate, prior_rate, share), (0.5, 0.5, 0.5));
+        let (post_rate, prior_rate, share) = informed_margin(&prior, &post, &[false; 4]);
+        assert!(post_rate.is_nan() && prior_rate.is_nan());
+        assert_eq!(share, 0.0);
+    }
 }

@@ -47,6 +47,16 @@ impl TwinCritic {
         a.minimum(&b)
     }
 
+    /// min(Q₁, Q₂) for a policy loss: the graph reaches the input (the policy's skills or
+    /// actions) but not the critics' weights, whose gradients the policy step would only
+    /// discard (a third of the critics' backward pass saved, same policy gradient).
+    pub fn min_for_policy(&mut self, x: &Tensor) -> Tensor {
+        self.vs.freeze();
+        let q = self.min(x);
+        self.vs.unfreeze();
+        q
+    }
+
     /// min of the target networks (no gradient).
     pub fn target_min(&self, x: &Tensor) -> Tensor {
         tch::no_grad(|| {

@@ -134,11 +134,9 @@ impl PriorSac {
         let (dist, prior) = self.policy.dist_and_prior(&b.s);
         let zs = dist.sample_with(&eps);
         let kl = dist.kl(&prior);
-        let q = self.critic.min(&Tensor::cat(&[&b.s, &zs], -1));
+        let q = self.critic.min_for_policy(&Tensor::cat(&[&b.s, &zs], -1));
         let policy_loss = -q.mean(Kind::Float) + kl.mean(Kind::Float) * alpha;
         self.policy_opt.backward_step(&policy_loss, None);
-        // The policy step also left gradients on the critics: clear them before their next step.
-        self.critic_opt.zero_grad();
 
         let kl_mean = mean(&kl.detach());
         self.alpha.update(kl_mean);

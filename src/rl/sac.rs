@@ -91,10 +91,11 @@ impl Sac {
         let d = self.policy.dist(&b.s);
         let u = d.base.sample_with(&eps);
         let logp = d.log_prob(&u);
-        let q = self.critic.min(&Tensor::cat(&[&b.s, &u.tanh()], -1));
+        let q = self
+            .critic
+            .min_for_policy(&Tensor::cat(&[&b.s, &u.tanh()], -1));
         let policy_loss = (logp.shallow_clone() * alpha).mean(Kind::Float) - q.mean(Kind::Float);
         self.policy_opt.backward_step(&policy_loss, None);
-        self.critic_opt.zero_grad();
         // SAC's α loss −α·(log π + H̄) with H̄ = −dim A is α·(target − measured) with
         // measured = E[log π] and target = dim A: α rises when the entropy falls below −dim A.
         let log_pi = logp.detach().mean(Kind::Float).double_value(&[]);
