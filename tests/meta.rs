@@ -173,6 +173,13 @@ fn meta_training_learns_resumes_and_tells_goals_apart() {
     assert!(whole.iter().all(|r| r.informed_share == 1.0
         && r.informed_success == r.post_success
         && r.informed_prior_success == r.prior_success));
+    // Three posterior contexts per update, of different goals most of the time: the live
+    // encoder answers them differently.
+    assert!(
+        whole
+            .iter()
+            .all(|r| r.stats.enc_spread.is_finite() && r.stats.enc_spread > 0.0)
+    );
     // SiMPL's reuse formula: 96 × transitions / (4 tasks × 64 rows).
     for r in &whole {
         assert_eq!(r.gradient_steps, (96 * r.transitions / 256).max(1));
@@ -194,6 +201,7 @@ fn meta_training_learns_resumes_and_tells_goals_apart() {
         "policy_prior_kl",
         "policy_post_kl",
         "post_empty_context",
+        "enc_spread",
         "enc_prior_reg",
         "policy_post_reg",
     ] {

@@ -18,6 +18,7 @@ use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
 use super::context::{TaskBuffers, element_dim, reward_free_share};
+use crate::nn::checkpoint::nan_as_null;
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::nn::{Adam, DiagGaussian, SetTransformer};
 use crate::rl::state::load_prefixed;
@@ -182,21 +183,36 @@ impl SimplConfig {
 /// Statistics of one update.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct MetaUpdateStats {
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub critic_loss: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub policy_loss: f64,
     /// KL(q(e | c) ‖ p(e)) averaged over the prior-sized and over the posterior-sized contexts.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub enc_prior_kl: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub enc_post_kl: f64,
     /// KL(π ‖ p) over the rows of prior-context tasks and of posterior-context tasks.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub policy_prior_kl: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub policy_post_kl: f64,
     /// Mean min(Q₁, Q₂) of the policy's skills, and the mean of |Q₁| and |Q₂| on the batch.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub q: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub q_abs: f64,
     /// Share of the prior-sized and of the posterior-sized contexts that hold no reward at all
     /// (the reference's `n_empty_batch` over the batch's contexts).
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub prior_empty: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub post_empty: f64,
+    /// Spread of the posterior means across the update's posterior-sized contexts (standard
+    /// deviation over contexts, averaged over e's dimensions): 0 once the encoder answers
+    /// every context alike, as it does when its head's ReLUs have all died.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub enc_spread: f64,
 }
 
 impl MetaUpdateStats {
@@ -216,6 +232,7 @@ impl MetaUpdateStats {
             q_abs: m(|s| s.q_abs),
             prior_empty: m(|s| s.prior_empty),
             post_empty: m(|s| s.post_empty),
+            enc_spread: m(|s| s.enc_spread),
         }
     }
 }
@@ -349,6 +366,12 @@ impl SimplAgent {
         );
         let q_all = DiagGaussian { mean: loc, log_std };
         let enc_kl = q_all.kl(&DiagGaussian::standard(&q_all.mean)); // [np + nq]
+        let enc_spread = if nq > 1 {
+            let post_means = q_all.mean.narrow(0, np as i64, nq as i64).detach();
+            mean(&post_means.std_dim(&[0i64][..], true, false))
+        } else {
+            f64::NAN
+        };
         let enc_kl_values =
             Vec::<f32>::try_from(enc_kl.detach().to_device(Device::Cpu)).expect("f32 KL");
         let regs: Vec<f32> = tasks
@@ -471,6 +494,7 @@ impl SimplAgent {
             q_abs: (mean(&q1.detach().abs()) + mean(&q2.detach().abs())) / 2.0,
             prior_empty,
             post_empty,
+            enc_spread,
         }
     }
 

@@ -26,6 +26,7 @@ use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
 use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use crate::env::{Env, EnvError, EnvKind};
 use crate::experiment::plot::{PlotError, Series, line_chart};
+use crate::nn::checkpoint::nan_as_null;
 use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
@@ -155,21 +156,25 @@ pub struct MetaRow {
     pub epoch: usize,
     /// Mean return of the episodes under e ~ p(e), and under e ~ q(e | c) (SiMPL's
     /// `avg_tr_return`).
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub prior_return: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub post_return: f64,
     /// Success share of the episodes under e ~ p(e) and under e ~ q(e | c): the posterior's
     /// margin over the prior is what the encoder contributes.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub prior_success: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub post_success: f64,
     /// Share of the tasks whose posterior context held a reward; on those tasks, the success
     /// of the posterior episode and of the same epoch's prior episode (NaN when none held one).
     /// Tasks whose buffer holds rewards are the easier ones, so the posterior's margin over
     /// the prior is read on the same tasks.
-    #[serde(default)]
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub informed_share: f64,
-    #[serde(default)]
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub informed_success: f64,
-    #[serde(default)]
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub informed_prior_success: f64,
     pub transitions: usize,
     pub gradient_steps: usize,
@@ -177,8 +182,11 @@ pub struct MetaRow {
     /// Encoder prior, mean encoder posterior, policy prior, policy posterior coefficients.
     pub coefficients: [f64; 4],
     /// Wall clock of this epoch's rollouts and of its gradient steps.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub rollout_seconds: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub update_seconds: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub seconds: f64,
 }
 
@@ -577,14 +585,14 @@ pub fn meta_train<E: Env>(
 /// metrics.csv, and plots of the returns and of the four coefficients.
 fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
     let mut csv = String::from(
-        "epoch,prior_return,post_return,prior_success,post_success,informed_share,informed_success,informed_prior_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds\n",
+        "epoch,prior_return,post_return,prior_success,post_success,informed_share,informed_success,informed_prior_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_spread,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds\n",
     );
     for r in rows {
         let s = &r.stats;
         let c = &r.coefficients;
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{:.1}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{:.1}",
             r.epoch,
             r.prior_return,
             r.post_return,
@@ -605,6 +613,7 @@ fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
             s.q_abs,
             s.prior_empty,
             s.post_empty,
+            s.enc_spread,
             c[0],
             c[1],
             c[2],
@@ -681,6 +690,9 @@ fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
             series("KL(q(e|c) ‖ p(e)), posterior contexts", &|r| {
                 r.stats.enc_post_kl.max(1e-6).log10()
             }),
+            series("spread of E[q(e|c)] across contexts", &|r| {
+                r.stats.enc_spread.max(1e-6).log10()
+            }),
         ],
     )?;
     Ok(())
@@ -702,6 +714,42 @@ pub fn load_meta_artefact(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_with_unmeasured_fields_survive_the_checkpoint() {
+        // JSON has no NaN: an epoch with no informed task (or no prior-sized context) is
+        // written as null and must read back as NaN, or the run could not resume.
+        let row = MetaRow {
+            epoch: 3,
+            prior_return: 0.25,
+            post_return: 0.5,
+            prior_success: 0.25,
+            post_success: 0.5,
+            informed_share: 0.0,
+            informed_success: f64::NAN,
+            informed_prior_success: f64::NAN,
+            transitions: 10,
+            gradient_steps: 2,
+            stats: MetaUpdateStats {
+                enc_prior_kl: f64::NAN,
+                enc_spread: 0.5,
+                ..MetaUpdateStats::default()
+            },
+            coefficients: [1e-5, 3e-6, 3e-3, 1e-3],
+            rollout_seconds: 1.0,
+            update_seconds: 2.0,
+            seconds: 3.0,
+        };
+        let json = serde_json::to_string(std::slice::from_ref(&row)).unwrap();
+        let back: Vec<MetaRow> = serde_json::from_str(&json).unwrap();
+        assert!(back[0].informed_success.is_nan() && back[0].stats.enc_prior_kl.is_nan());
+        assert_eq!(back[0].stats.enc_spread, 0.5);
+        assert_eq!(back[0].epoch, row.epoch);
+        // A row written before a field existed reads it as NaN (not measured then).
+        let old = json.replace("\"informed_prior_success\":null,", "");
+        let back: Vec<MetaRow> = serde_json::from_str(&old).unwrap();
+        assert!(back[0].informed_prior_success.is_nan());
+    }
 
     #[test]
     fn the_informed_margin_compares_prior_and_posterior_on_the_same_tasks() {

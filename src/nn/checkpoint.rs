@@ -213,3 +213,26 @@ pub fn load_var_store(
     load_into_var_store(vs, &tensors, path)?;
     Ok(metadata)
 }
+
+/// Serde for an `f64` that may be NaN ("not measured this epoch"): JSON has no NaN, so it is
+/// written as `null` and read back as NaN; a field missing from an older checkpoint reads as
+/// NaN too (`#[serde(default = "nan_as_null::nan", with = "nan_as_null")]`).
+pub mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn nan() -> f64 {
+        f64::NAN
+    }
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_nan() {
+            s.serialize_none()
+        } else {
+            s.serialize_f64(*v)
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
