@@ -125,14 +125,14 @@ fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageTiming) -> S
     )
     .expect("String write");
     md.push_str(
-        "Diagnostics (means over each epoch's updates): success of the episodes under e ~ p(e) and under e ~ q(e | c); mean |Q|; KL(π ‖ p) on the prior-context and posterior-context tasks; the four KL coefficients (encoder prior, encoder posterior (mean), policy prior, policy posterior); the share of posterior contexts without any reward.\n\n| epoch | success prior / posterior | mean \\|Q\\| | KL(π ‖ p) prior / posterior ctx | enc prior coef | enc post coef | policy prior coef | policy post coef | reward-free posterior contexts |\n|---|---|---|---|---|---|---|---|---|\n",
+        "Diagnostics (means over each epoch's updates): success of the episodes under e ~ p(e) and under e ~ q(e | c); mean |Q|; KL(π ‖ p) on the prior-context and posterior-context tasks; the four KL coefficients (encoder prior, encoder posterior (mean), policy prior, policy posterior); the share of posterior contexts without any reward; KL(q(e | c) ‖ p(e)) on posterior contexts and the spread of E[q(e | c)] across them (0: the encoder answers every context alike).\n\n| epoch | success prior / posterior | mean \\|Q\\| | KL(π ‖ p) prior / posterior ctx | enc prior coef | enc post coef | policy prior coef | policy post coef | reward-free posterior contexts | KL(q ‖ p) posterior ctx | spread of E[q] |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for row in diagnostic_rows(&r.rows) {
         let s = &row.stats;
         let c = &row.coefficients;
         writeln!(
             md,
-            "| {} | {:.2} / {:.2} | {:.3} | {:.3} / {:.3} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.1} % |",
+            "| {} | {:.2} / {:.2} | {:.3} | {:.3} / {:.3} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.1} % | {:.2} | {:.3} |",
             row.epoch,
             row.prior_success,
             row.post_success,
@@ -143,13 +143,65 @@ fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageTiming) -> S
             c[1],
             c[2],
             c[3],
-            100.0 * s.post_empty
+            100.0 * s.post_empty,
+            s.enc_post_kl,
+            s.enc_spread
         )
         .expect("String write");
     }
+    md.push_str(&success_blocks(&r.rows));
     md.push_str(
         "\n![success](meta/success.png) ![diagnostics](meta/diagnostics.png)\n\n![returns](meta/returns.png) ![coefficients](meta/coefficients.png)\n\n",
     );
+    md
+}
+
+/// Success by blocks of epochs (one epoch's 40 episodes are too few to read): the prior and
+/// posterior episodes, and on the tasks whose posterior context held a reward, the posterior
+/// beside the same tasks' prior episodes.
+fn success_blocks(rows: &[MetaRow]) -> String {
+    let block = (rows.len() / 12).max(10);
+    let mut md = format!(
+        "\nSuccess by blocks of {block} epochs (mean over the block's episodes; the informed tasks are those whose posterior context held a reward):\n\n| epochs | prior | posterior | informed: posterior / prior | informed share |\n|---|---|---|---|---|\n"
+    );
+    for chunk in rows.chunks(block) {
+        let n = chunk.len() as f64;
+        let mean = |f: fn(&MetaRow) -> f64| chunk.iter().map(f).sum::<f64>() / n;
+        // Informed rates weighted by each epoch's informed share (NaN epochs had none).
+        let weight: f64 = chunk
+            .iter()
+            .filter(|r| !r.informed_success.is_nan())
+            .map(|r| r.informed_share)
+            .sum();
+        let weighted = |f: fn(&MetaRow) -> f64| {
+            chunk
+                .iter()
+                .filter(|r| !r.informed_success.is_nan())
+                .map(|r| r.informed_share * f(r))
+                .sum::<f64>()
+                / weight
+        };
+        let informed = if weight > 0.0 {
+            format!(
+                "{:.3} / {:.3}",
+                weighted(|r| r.informed_success),
+                weighted(|r| r.informed_prior_success)
+            )
+        } else {
+            "—".to_string()
+        };
+        writeln!(
+            md,
+            "| {}–{} | {:.3} | {:.3} | {} | {:.2} |",
+            chunk[0].epoch,
+            chunk[chunk.len() - 1].epoch,
+            mean(|r| r.prior_success),
+            mean(|r| r.post_success),
+            informed,
+            mean(|r| r.informed_share)
+        )
+        .expect("String write");
+    }
     md
 }
 
@@ -690,6 +742,60 @@ fn timing_markdown(rows: &[TimingRow], whole: &StageTiming) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn row(epoch: usize, prior: f64, post: f64, informed: (f64, f64, f64)) -> MetaRow {
+        MetaRow {
+            epoch,
+            prior_return: prior,
+            post_return: post,
+            prior_success: prior,
+            post_success: post,
+            informed_share: informed.0,
+            informed_success: informed.1,
+            informed_prior_success: informed.2,
+            transitions: 100,
+            gradient_steps: 1,
+            stats: Default::default(),
+            coefficients: [1e-5, 3e-6, 3e-3, 1e-3],
+            rollout_seconds: 0.0,
+            update_seconds: 0.0,
+            seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn success_blocks_weight_the_informed_tasks_by_their_share() {
+        // 20 epochs, two blocks of 10. Block 1: half the epochs had no informed task.
+        let rows: Vec<MetaRow> = (0..20)
+            .map(|e| {
+                if e < 10 {
+                    if e % 2 == 0 {
+                        row(e, 0.2, 0.3, (0.5, 0.6, 0.4))
+                    } else {
+                        row(e, 0.2, 0.3, (0.0, f64::NAN, f64::NAN))
+                    }
+                } else if e % 2 == 0 {
+                    row(e, 0.25, 0.5, (0.25, 1.0, 0.0))
+                } else {
+                    row(e, 0.25, 0.5, (0.75, 0.0, 1.0))
+                }
+            })
+            .collect();
+        let md = success_blocks(&rows);
+        assert!(
+            md.contains("| 0–9 | 0.200 | 0.300 | 0.600 / 0.400 | 0.25 |"),
+            "{md}"
+        );
+        // Weighted by share: (0.25·1 + 0.75·0) / 1 and (0.25·0 + 0.75·1) / 1.
+        assert!(
+            md.contains("| 10–19 | 0.250 | 0.500 | 0.250 / 0.750 | 0.50 |"),
+            "{md}"
+        );
+        let none: Vec<MetaRow> = (0..3)
+            .map(|e| row(e, 0.1, 0.1, (0.0, f64::NAN, f64::NAN)))
+            .collect();
+        assert!(success_blocks(&none).contains("| 0–2 | 0.100 | 0.100 | — | 0.00 |"));
+    }
 
     #[test]
     fn reconstruction_nll_converts_to_mean_squared_error() {
