@@ -48,6 +48,7 @@ fn tiny_config(epochs: usize) -> MetaConfig {
             e_dim: 3,
             hidden: vec![64, 64],
             lr: 1e-3,
+            encoder_lr: 1e-3,
             coef_lr: 3e-3,
             batch: 64,
             n_prior_batch: 1,
@@ -421,5 +422,62 @@ fn the_encoder_width_is_configurable_and_must_split_into_heads() {
         // A context still encodes to a posterior over e of the configured size.
         let set = Tensor::zeros([1, 16, 20], (tch::Kind::Float, Device::Cpu));
         assert_eq!(agent.posterior(&set).mean.size(), vec![1, 5]);
+    }
+}
+
+#[test]
+fn the_encoder_learns_at_its_own_rate() {
+    // Two tasks' buffers of random transitions with rewards; one update with the encoder's
+    // learning rate at 0 leaves the encoder as it was and still moves the critics.
+    let step = |i: usize| Transition {
+        s: vec![(i % 7) as f32, (i % 5) as f32, 0.1, -0.1],
+        a: vec![0.01 * (i % 11) as f32; 10],
+        r: if i % 9 == 0 { 1.0 } else { 0.0 },
+        done: false,
+        s2: vec![(i % 7) as f32 + 0.5, (i % 5) as f32, 0.1, -0.1],
+    };
+    let buffers: Vec<simpl::meta::TaskBuffers> = (0..2)
+        .map(|t| {
+            let mut b = simpl::meta::TaskBuffers::new(200, 200, 4, 10);
+            b.enc.push_episode((0..100).map(|i| step(i + t)).collect());
+            b.rl.push_episode((0..100).map(|i| step(i + 2 * t)).collect());
+            b
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let skills = common::maze_skills(dir.path());
+    let snapshot = |vs: &tch::nn::VarStore| -> Vec<Tensor> {
+        let mut v: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0));
+        v.into_iter().map(|(_, t)| t.copy()).collect()
+    };
+    for (encoder_lr, encoder_moves) in [(0.0, false), (1e-3, true)] {
+        let config = SimplConfig {
+            hidden: vec![32, 32],
+            encoder_hidden: 32,
+            encoder_lr,
+            batch: 16,
+            n_prior_batch: 1,
+            n_post_batch: 2,
+            post_context: 32,
+            ..SimplConfig::maze()
+        };
+        let mut agent = simpl::nn::seeding::seeded(0, || {
+            simpl::meta::SimplAgent::new(skills.clone(), 2, config, Device::Cpu)
+        });
+        let (enc0, critic0) = (snapshot(&agent.encoder_vs), snapshot(&agent.critic.vs));
+        agent.update(&buffers, &mut simpl::rng::stream(0, "test", 0));
+        let moved = |before: &[Tensor], vs: &tch::nn::VarStore| {
+            before.iter().zip(snapshot(vs)).any(|(a, b)| !a.equal(&b))
+        };
+        assert_eq!(
+            moved(&enc0, &agent.encoder_vs),
+            encoder_moves,
+            "lr {encoder_lr}"
+        );
+        assert!(
+            moved(&critic0, &agent.critic.vs),
+            "lr {encoder_lr}: critics"
+        );
     }
 }

@@ -46,7 +46,12 @@ pub struct SimplConfig {
     pub encoder_hidden: i64,
     pub gamma: f64,
     pub tau: f64,
+    /// Adam learning rate of the policy and the critics.
     pub lr: f64,
+    /// Adam learning rate of the task encoder (SiMPL: the same 3e-4). Adam moves a weight by
+    /// at most about this much a step, and the encoder must grow its weight on the reward
+    /// feature against raw positions up to 20 before it can find the rewarding transition.
+    pub encoder_lr: f64,
     pub coef_lr: f64,
     /// Clip of the policy-prior KL inside the TD target.
     pub kl_clip: f64,
@@ -79,6 +84,7 @@ impl SimplConfig {
             gamma: 0.99,
             tau: 0.005,
             lr: 3e-4,
+            encoder_lr: 3e-4,
             coef_lr: 3e-4,
             kl_clip: 5.0,
             batch: 1024,
@@ -284,7 +290,7 @@ impl SimplAgent {
         SimplAgent {
             policy_opt: Adam::plain(&policy.vs, config.lr),
             critic_opt: Adam::plain(&critic.vs, config.lr),
-            encoder_opt: Adam::plain(&encoder_vs, config.lr),
+            encoder_opt: Adam::plain(&encoder_vs, config.encoder_lr),
             policy,
             critic,
             encoder_vs,
