@@ -432,7 +432,7 @@ fn the_encoder_learns_at_its_own_rate() {
     let step = |i: usize| Transition {
         s: vec![(i % 7) as f32, (i % 5) as f32, 0.1, -0.1],
         a: vec![0.01 * (i % 11) as f32; 10],
-        r: if i % 9 == 0 { 1.0 } else { 0.0 },
+        r: if i.is_multiple_of(9) { 1.0 } else { 0.0 },
         done: false,
         s2: vec![(i % 7) as f32 + 0.5, (i % 5) as f32, 0.1, -0.1],
     };
