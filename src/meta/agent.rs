@@ -44,6 +44,9 @@ pub struct SimplConfig {
     /// Width of the Set Transformer encoder (SiMPL: 128); its cost per context element
     /// grows with the square of it.
     pub encoder_hidden: i64,
+    /// Negative slope of the encoder head's activation (SiMPL: 0, a ReLU, which can die:
+    /// docs/maze-reproduction.md).
+    pub encoder_head_slope: f64,
     pub gamma: f64,
     pub tau: f64,
     /// Adam learning rate of the policy and the critics.
@@ -81,6 +84,7 @@ impl SimplConfig {
             e_dim: 5,
             hidden: vec![256; 3],
             encoder_hidden: 128,
+            encoder_head_slope: 0.0,
             gamma: 0.99,
             tau: 0.005,
             lr: 3e-4,
@@ -169,6 +173,12 @@ impl SimplConfig {
                     c.init
                 ));
             }
+        }
+        if !(0.0..1.0).contains(&self.encoder_head_slope) {
+            return Err(format!(
+                "`encoder_head_slope` must be in [0, 1), got {}",
+                self.encoder_head_slope
+            ));
         }
         if self.encoder_hidden % 4 != 0 {
             return Err(format!(
@@ -285,7 +295,8 @@ impl SimplAgent {
             config.encoder_hidden,
             4,
             32,
-        );
+        )
+        .with_head_slope(config.encoder_head_slope);
         let coef = |c: CoefSpec| AutoCoef::new(c.init, c.target, config.coef_lr, true);
         SimplAgent {
             policy_opt: Adam::plain(&policy.vs, config.lr),

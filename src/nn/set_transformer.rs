@@ -93,6 +93,8 @@ pub struct SetTransformer {
     pool: Mab,
     head1: nn::Linear,
     head2: nn::Linear,
+    /// Negative slope of the head's activation: 0 is SiMPL's ReLU.
+    head_slope: f64,
     pub latent: i64,
 }
 
@@ -128,8 +130,16 @@ impl SetTransformer {
             pool: Mab::new(&(path / "pma"), hidden, hidden, hidden, heads),
             head1: linear(path / "head1", hidden, hidden),
             head2: linear(path / "head2", hidden, 2 * latent),
+            head_slope: 0.0,
             latent,
         }
+    }
+
+    /// A leaky head: a ReLU head whose units all turn negative answers every context alike
+    /// and passes no gradient back, for good; a small negative slope keeps it trainable.
+    pub fn with_head_slope(mut self, slope: f64) -> Self {
+        self.head_slope = slope;
+        self
     }
 
     /// q(e | c) for a batch of sets [B, N, input] (all of one size N ≥ 1): a Gaussian [B, E].
@@ -140,7 +150,13 @@ impl SetTransformer {
             .pool
             .forward(&self.seed.expand([b, -1, -1], false), &h)
             .squeeze_dim(1);
-        let out = self.head2.forward(&self.head1.forward(&pooled).relu());
+        let pre = self.head1.forward(&pooled);
+        let hidden = if self.head_slope == 0.0 {
+            pre.relu()
+        } else {
+            pre.maximum(&(&pre * self.head_slope))
+        };
+        let out = self.head2.forward(&hidden);
         let parts = out.chunk(2, -1);
         let std = (&parts[1] + INV_SOFTPLUS_ONE).softplus() + 0.001;
         DiagGaussian::new(parts[0].shallow_clone(), &std)
@@ -163,5 +179,25 @@ mod tests {
         let q = st.encode(&x);
         let kl = Vec::<f32>::try_from(q.kl(&DiagGaussian::standard(&q.mean))).unwrap();
         assert!(kl.iter().all(|&k| k < 10.0), "initial KL {kl:?}");
+    }
+
+    /// A head whose units are all negative (dead): with SiMPL's ReLU no gradient reaches the
+    /// layers below; with a leaky head it does.
+    #[test]
+    fn a_dead_relu_head_blocks_the_gradient_and_a_leaky_one_does_not() {
+        for (slope, flows) in [(0.0, false), (0.1, true)] {
+            tch::manual_seed(0);
+            let vs = nn::VarStore::new(Device::Cpu);
+            let st = SetTransformer::with_sizes(&vs.root(), 20, 5, 32, 4, 8).with_head_slope(slope);
+            tch::no_grad(|| {
+                st.head1.bs.as_ref().unwrap().shallow_clone().fill_(-1e3);
+            });
+            let x = Tensor::rand([2, 16, 20], (Kind::Float, Device::Cpu));
+            let q = st.encode(&x);
+            (q.mean.sum(Kind::Float) + q.log_std.sum(Kind::Float)).backward();
+            let g = st.isab1.to_inducing.k.ws.grad();
+            let reached = g.defined() && g.abs().sum(Kind::Float).double_value(&[]) > 0.0;
+            assert_eq!(reached, flows, "slope {slope}");
+        }
     }
 }
