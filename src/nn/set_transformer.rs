@@ -190,7 +190,7 @@ mod tests {
             let vs = nn::VarStore::new(Device::Cpu);
             let st = SetTransformer::with_sizes(&vs.root(), 20, 5, 32, 4, 8).with_head_slope(slope);
             tch::no_grad(|| {
-                st.head1.bs.as_ref().unwrap().shallow_clone().fill_(-1e3);
+                let _ = st.head1.bs.as_ref().unwrap().shallow_clone().fill_(-1e3);
             });
             let x = Tensor::rand([2, 16, 20], (Kind::Float, Device::Cpu));
             let q = st.encode(&x);
