@@ -150,7 +150,6 @@ impl SimplConfig {
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
             ("e_dim", self.e_dim),
-            ("encoder_hidden", self.encoder_hidden.max(0) as usize),
             ("batch", self.batch),
             ("n_post_batch", self.n_post_batch),
             ("prior_context", self.prior_context),
@@ -180,7 +179,7 @@ impl SimplConfig {
                 self.encoder_head_slope
             ));
         }
-        if self.encoder_hidden % 4 != 0 {
+        if self.encoder_hidden < 4 || self.encoder_hidden % 4 != 0 {
             return Err(format!(
                 "`encoder_hidden` must split into the encoder's 4 attention heads, got {}",
                 self.encoder_hidden
