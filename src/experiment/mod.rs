@@ -4,7 +4,6 @@ pub mod episode_rows;
 pub mod expert;
 pub mod fidelity;
 pub mod pipeline;
-pub mod plot;
 pub mod preset;
 pub mod run_dir;
 pub mod skills;

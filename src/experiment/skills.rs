@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::env::maze::Layout;
 use crate::env::{Env, EnvError};
-use crate::experiment::plot::{PlotError, visitation_map};
+use crate::plot::{PlotError, visitation_map};
 use crate::skill::FrozenSkills;
 use rand::Rng as _;
 use serde::Serialize;

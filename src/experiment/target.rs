@@ -11,13 +11,13 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
 use crate::env::{Env, EnvError};
-use crate::experiment::plot::{PlotError, Series, line_chart};
 use crate::meta::{
     SimplAgent, fine_tune_agent, load_meta_artefact, task_embedding, with_embedding,
 };
 use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
+use crate::plot::{PlotError, Series, line_chart};
 use crate::rl::{
     Checkpointed, PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, Transition, UpdateStats,
 };

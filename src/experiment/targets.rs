@@ -9,12 +9,12 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tch::Device;
 
-use super::plot::{Band, PlotError, band_chart};
 use super::target::{
     Artefacts, EnvKind, EpisodeRow, Method, TargetConfig, TargetError, run_target_with,
 };
 use crate::env::kitchen::TaskList;
 use crate::env::maze::GoalSet;
+use crate::plot::{Band, PlotError, band_chart};
 
 /// Which target tasks and seeds a preset runs for each method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -15,10 +15,10 @@ use tch::{Device, Tensor};
 use super::frozen::{FrozenError, export_artefact};
 use super::model::{SkillConfig, SkillModel};
 use crate::data::{Dataset, WindowBatch, Windows};
-use crate::experiment::plot::{PlotError, Series, line_chart};
 use crate::nn::Adam;
 use crate::nn::checkpoint::{CheckpointError, load_into_var_store, load_tensors, save_tensors};
 use crate::nn::seeding::{seeded, standard_normal};
+use crate::plot::{PlotError, Series, line_chart};
 use crate::rng;
 
 #[derive(Debug, thiserror::Error)]

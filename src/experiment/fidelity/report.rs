@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::FidelityReport;
 use crate::env::maze::{Layout, PARTICLE_OFFSET};
-use crate::experiment::plot::{PlotError, Series, line_chart, maze_paths};
+use crate::plot::{PlotError, Series, line_chart, maze_paths};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {

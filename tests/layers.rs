@@ -1,0 +1,115 @@
+//! The crate's layering, checked on its source: each top-level module imports only the modules
+//! listed before it in `src/lib.rs`'s layer order, so a lower floor never reaches an upper one.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// Bottom to top, as `src/lib.rs` documents it.
+const LAYERS: &[&str] = &[
+    "rng",
+    "mujoco",
+    "env",
+    "planner",
+    "data",
+    "plot",
+    "nn",
+    "skill",
+    "rl",
+    "rollout",
+    "meta",
+    "experiment",
+];
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            rust_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The source files of one top-level module: `src/<m>.rs` or everything under `src/<m>/`.
+fn module_files(module: &str) -> Vec<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    let dir = src.join(module);
+    if dir.is_dir() {
+        rust_files(&dir, &mut files);
+    }
+    let file = src.join(format!("{module}.rs"));
+    if file.is_file() {
+        files.push(file);
+    }
+    files
+}
+
+/// The top-level modules a source text names as `crate::<m>`.
+fn crate_references(text: &str) -> Vec<&'static str> {
+    LAYERS
+        .iter()
+        .copied()
+        .filter(|m| {
+            let needle = format!("crate::{m}");
+            text.match_indices(&needle).any(|(i, _)| {
+                let next = text[i + needle.len()..].chars().next();
+                !next.is_some_and(|c| c.is_alphanumeric() || c == '_')
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn every_module_imports_only_the_layers_below_it() {
+    let mut upward = Vec::new();
+    for (level, module) in LAYERS.iter().enumerate() {
+        let files = module_files(module);
+        assert!(!files.is_empty(), "no source for layer `{module}`");
+        for file in files {
+            let text = fs::read_to_string(&file).unwrap();
+            for used in crate_references(&text) {
+                let used_level = LAYERS.iter().position(|m| *m == used).unwrap();
+                if used_level > level {
+                    upward.push(format!("{} imports `{used}`", file.display()));
+                }
+            }
+        }
+    }
+    assert!(upward.is_empty(), "upward imports:\n{}", upward.join("\n"));
+}
+
+#[test]
+fn the_layer_list_names_every_module_of_the_crate() {
+    let lib = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
+    let declared: Vec<&str> = lib
+        .lines()
+        .filter_map(|l| l.strip_prefix("pub mod "))
+        .map(|l| l.trim_end_matches(';'))
+        .collect();
+    let mut sorted_layers: Vec<&str> = LAYERS.to_vec();
+    sorted_layers.sort_unstable();
+    let mut sorted_declared = declared.clone();
+    sorted_declared.sort_unstable();
+    assert_eq!(sorted_declared, sorted_layers);
+    for module in LAYERS {
+        assert!(
+            lib.contains(&format!("`{module}`")),
+            "src/lib.rs's layer doc omits `{module}`"
+        );
+    }
+}
+
+#[test]
+fn the_checker_sees_an_upward_import() {
+    assert_eq!(
+        crate_references("use crate::experiment::plot::Series;"),
+        ["experiment"]
+    );
+    assert_eq!(
+        crate_references("crate::rl::sac and crate::rollout"),
+        ["rl", "rollout"]
+    );
+    assert!(crate_references("crate::rngs").is_empty());
+}
