@@ -18,27 +18,35 @@ const FONT_PATHS: [&str; 2] = [
 ];
 const SIZE: (u32, u32) = (900, 560);
 
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum PlotError {
-    #[error("no font for plot text: looked for {0}; install Debian's fonts-dejavu-core")]
+    #[error("no font for plot text: {0}; install Debian's fonts-dejavu-core")]
     Font(String),
-    #[error("cannot draw {path}: {message}")]
-    Draw { path: PathBuf, message: String },
+    #[error("cannot draw {path}: {source}")]
+    Draw {
+        path: PathBuf,
+        #[source]
+        source: DrawError,
+    },
 }
 
 fn ensure_font() -> Result<(), PlotError> {
-    static FONT: OnceLock<Result<(), PlotError>> = OnceLock::new();
-    FONT.get_or_init(|| {
-        let bytes = FONT_PATHS
-            .iter()
-            .find_map(|p| std::fs::read(p).ok())
-            .ok_or_else(|| PlotError::Font(FONT_PATHS.join(", ")))?;
+    // What went wrong registering the font, once per process.
+    static PROBLEM: OnceLock<Option<String>> = OnceLock::new();
+    let problem = PROBLEM.get_or_init(|| {
+        let Some(bytes) = FONT_PATHS.iter().find_map(|p| std::fs::read(p).ok()) else {
+            return Some(format!("looked for {}", FONT_PATHS.join(", ")));
+        };
         // The renderer keeps the font for the life of the process.
         let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-            .map_err(|_| PlotError::Font("DejaVuSans.ttf did not parse".into()))
-    })
-    .clone()
+            .err()
+            .map(|_| "DejaVuSans.ttf did not parse".to_string())
+    });
+    match problem {
+        Some(p) => Err(PlotError::Font(p.clone())),
+        None => Ok(()),
+    }
 }
 
 /// A named polyline.
@@ -47,16 +55,23 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
-fn draw_err(path: &Path, e: impl std::fmt::Display) -> PlotError {
-    PlotError::Draw {
+fn draw_err(path: &Path) -> impl FnOnce(DrawError) -> PlotError + '_ {
+    move |source| PlotError::Draw {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source,
     }
 }
 
+/// A backend's drawing error, its type erased: the PNG and SVG backends differ.
+type DrawError = Box<dyn std::error::Error + Send + Sync>;
+
+/// A plotters backend whose errors can be kept as a [`DrawError`].
+trait Backend: DrawingBackend<ErrorType: 'static> {}
+impl<DB: DrawingBackend<ErrorType: 'static>> Backend for DB {}
+
 /// Something drawable on any plotters backend.
 trait Figure {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError>;
 }
 
 /// Draws a figure on a PNG and an SVG canvas: `<stem>.png` and `<stem>.svg`.
@@ -66,12 +81,12 @@ fn both(stem: &Path, figure: &impl Figure) -> Result<(), PlotError> {
     let svg = stem.with_extension("svg");
     {
         let root = BitMapBackend::new(&png, SIZE).into_drawing_area();
-        figure.draw(&root).map_err(|e| draw_err(&png, e))?;
-        root.present().map_err(|e| draw_err(&png, e))?;
+        figure.draw(&root).map_err(draw_err(&png))?;
+        root.present().map_err(|e| draw_err(&png)(e.into()))?;
     }
     let root = SVGBackend::new(&svg, SIZE).into_drawing_area();
-    figure.draw(&root).map_err(|e| draw_err(&svg, e))?;
-    root.present().map_err(|e| draw_err(&svg, e))
+    figure.draw(&root).map_err(draw_err(&svg))?;
+    root.present().map_err(|e| draw_err(&svg)(e.into()))
 }
 
 fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
@@ -103,7 +118,7 @@ struct LineChart<'a> {
 }
 
 impl Figure for LineChart<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
         let ((x0, x1), (y0, y1)) = bounds(self.series);
         let mut chart = axes(
             root,
@@ -120,46 +135,43 @@ impl Figure for LineChart<'_> {
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A white canvas with a title and labelled axes over the given ranges.
-fn axes<'a, DB: DrawingBackend + 'a>(
+fn axes<'a, DB: Backend + 'a>(
     root: &'a DrawingArea<DB, Shift>,
     title: &str,
     x_label: &str,
     y_label: &str,
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
-) -> Result<Chart<'a, DB>, String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+) -> Result<Chart<'a, DB>, DrawError> {
+    root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(42)
         .y_label_area_size(64)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
+        .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| e.to_string())?;
+        .draw()?;
     Ok(chart)
 }
 
 /// Each series as a coloured polyline, with a legend.
-fn draw_lines<'a, DB: DrawingBackend + 'a>(
+fn draw_lines<'a, DB: Backend + 'a>(
     chart: &mut Chart<'a, DB>,
     series: &[Series],
     font: u32,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     for (i, s) in series.iter().enumerate() {
         let colour = Palette99::pick(i).to_rgba();
         chart
             .draw_series(LineSeries::new(
                 s.points.iter().copied(),
                 colour.stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?
+            ))?
             .label(s.name.as_str())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
@@ -170,8 +182,8 @@ fn draw_lines<'a, DB: DrawingBackend + 'a>(
         .label_font(("sans-serif", font))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .draw()
-        .map_err(|e| e.to_string())
+        .draw()?;
+    Ok(())
 }
 
 /// A mean curve with a shaded band around it (mean ± std).
@@ -192,7 +204,7 @@ struct BandChart<'a> {
 }
 
 impl Figure for BandChart<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
         let x1 = self
             .bands
             .iter()
@@ -217,18 +229,15 @@ impl Figure for BandChart<'_> {
                 .chain(b.lower.iter().rev().copied())
                 .map(clamp)
                 .collect();
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    outline,
-                    colour.mix(0.18).filled(),
-                )))
-                .map_err(|e| e.to_string())?;
+            chart.draw_series(std::iter::once(Polygon::new(
+                outline,
+                colour.mix(0.18).filled(),
+            )))?;
             chart
                 .draw_series(LineSeries::new(
                     b.mean.iter().copied().map(clamp),
                     colour.stroke_width(3),
-                ))
-                .map_err(|e| e.to_string())?
+                ))?
                 .label(b.name.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3))
@@ -241,8 +250,7 @@ impl Figure for BandChart<'_> {
                     6,
                     4,
                     BLACK.mix(0.6).stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?
+                ))?
                 .label(label.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], BLACK.mix(0.6).stroke_width(2))
@@ -254,8 +262,8 @@ impl Figure for BandChart<'_> {
             .label_font(("sans-serif", 14))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())
+            .draw()?;
+        Ok(())
     }
 }
 
@@ -309,25 +317,23 @@ struct MazeChart<'a> {
 }
 
 impl Figure for MazeChart<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
         let (rows, cols) = (self.layout.rows() as f64, self.layout.cols() as f64);
         let o = self.wall_offset;
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(root)
             .caption(self.title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(36)
             .y_label_area_size(44)
-            .build_cartesian_2d((o - 0.5)..(rows + o - 0.5), (o - 0.5)..(cols + o - 0.5))
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d((o - 0.5)..(rows + o - 0.5), (o - 0.5)..(cols + o - 0.5))?;
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc("x (row)")
             .y_desc("y (column)")
             .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         let walls = self.layout.walls().map(|(r, c)| {
             let (x, y) = (r as f64 + o, c as f64 + o);
             Rectangle::new(
@@ -335,7 +341,7 @@ impl Figure for MazeChart<'_> {
                 RGBColor(90, 90, 100).filled(),
             )
         });
-        chart.draw_series(walls).map_err(|e| e.to_string())?;
+        chart.draw_series(walls)?;
         draw_lines(&mut chart, self.paths, 13)
     }
 }
@@ -365,24 +371,22 @@ struct Heatmap<'a> {
 }
 
 impl Figure for Heatmap<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
         let (rows, cols) = (self.layout.rows(), self.layout.cols());
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(root)
             .caption(self.title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(36)
             .y_label_area_size(44)
-            .build_cartesian_2d(-0.5..(rows as f64 - 0.5), -0.5..(cols as f64 - 0.5))
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(-0.5..(rows as f64 - 0.5), -0.5..(cols as f64 - 0.5))?;
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc("row (x)")
             .y_desc("column (y)")
             .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         let max = self.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
         let cells = (0..rows)
             .flat_map(|r| (0..cols).map(move |c| (r, c)))
@@ -406,7 +410,7 @@ impl Figure for Heatmap<'_> {
                 let (x, y) = (r as f64, c as f64);
                 Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], colour.filled())
             });
-        chart.draw_series(cells).map_err(|e| e.to_string())?;
+        chart.draw_series(cells)?;
         Ok(())
     }
 }

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 /// Bottom to top, as `src/lib.rs` documents it.
 const LAYERS: &[&str] = &[
+    "config",
     "rng",
     "mujoco",
     "env",
@@ -112,4 +113,57 @@ fn the_checker_sees_an_upward_import() {
         ["rl", "rollout"]
     );
     assert!(crate_references("crate::rngs").is_empty());
+}
+
+#[test]
+fn no_error_in_the_library_is_a_bare_string() {
+    let mut stringly = Vec::new();
+    for module in LAYERS {
+        for file in module_files(module) {
+            let text = fs::read_to_string(&file).unwrap();
+            for (n, line) in text.lines().enumerate() {
+                if is_string_result(line) {
+                    stringly.push(format!("{}:{}: {}", file.display(), n + 1, line.trim()));
+                }
+            }
+        }
+    }
+    assert!(
+        stringly.is_empty(),
+        "errors as strings:\n{}",
+        stringly.join("\n")
+    );
+}
+
+/// A `Result` whose error type is `String` (maps of strings, as in `BTreeMap<String, String>`,
+/// are fine).
+fn is_string_result(line: &str) -> bool {
+    line.match_indices("Result<").any(|(i, _)| {
+        let mut depth = 0;
+        let rest = &line[i + "Result<".len()..];
+        for (j, c) in rest.char_indices() {
+            match c {
+                '<' | '(' => depth += 1,
+                '>' | ')' if depth > 0 => depth -= 1,
+                '>' => return false,
+                ',' if depth == 0 => {
+                    return rest[j + 1..].trim_start().starts_with("String>");
+                }
+                _ => {}
+            }
+        }
+        false
+    })
+}
+
+#[test]
+fn the_string_checker_tells_a_string_error_from_a_map_of_strings() {
+    assert!(is_string_result("fn f() -> Result<(), String> {"));
+    assert!(is_string_result(
+        "fn f() -> Result<Option<Episode>, String>;"
+    ));
+    assert!(!is_string_result(
+        "-> Result<BTreeMap<String, String>, CheckpointError>"
+    ));
+    assert!(!is_string_result("-> Result<(String, u8), MetaError>"));
 }

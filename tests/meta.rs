@@ -402,7 +402,7 @@ fn the_encoder_width_is_configurable_and_must_split_into_heads() {
         encoder_hidden: 30,
         ..SimplConfig::maze()
     };
-    assert!(odd.validate().unwrap_err().contains("encoder_hidden"));
+    assert!(odd.validate().unwrap_err().field == "encoder_hidden");
     let dir = tempfile::tempdir().unwrap();
     let skills = common::maze_skills(dir.path());
     for width in [64, 128] {

@@ -20,12 +20,14 @@ use super::store::EpisodeWriter;
 /// Something that can produce episode `i` on demand.
 pub trait EpisodeSource: Sync {
     type Config: Serialize;
+    /// Why an episode could not be made (not a rejection: the run stops on it).
+    type Error: std::error::Error + Send + Sync + 'static;
     fn env_name(&self) -> &str;
     fn generator_name(&self) -> &str;
     fn config(&self) -> &Self::Config;
     fn layout(&self) -> StepLayout;
     /// Episode `index`, or `None` if the generator rejects it (too short, failed).
-    fn episode(&self, index: u64) -> Result<Option<Episode>, String>;
+    fn episode(&self, index: u64) -> Result<Option<Episode>, Self::Error>;
 }
 
 /// When to stop and how to chunk the work.
@@ -49,8 +51,12 @@ pub enum GenerateError {
         "{dir} holds a dataset made with a different config ({what}); use another output folder or delete it"
     )]
     ConfigMismatch { dir: PathBuf, what: String },
-    #[error("episode {index}: {message}")]
-    Episode { index: u64, message: String },
+    #[error("episode {index}: {source}")]
+    Episode {
+        index: u64,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     #[error("cannot write shard {path}: {message}")]
     Write { path: PathBuf, message: String },
     #[error("gave up after {indices} episode indices with {kept} kept: the target is out of reach")]
@@ -147,9 +153,10 @@ pub fn generate<S: EpisodeSource>(
         let produced: Vec<Result<Option<Episode>, GenerateError>> = (next_index..end)
             .into_par_iter()
             .map(|i| {
-                source
-                    .episode(i)
-                    .map_err(|message| GenerateError::Episode { index: i, message })
+                source.episode(i).map_err(|e| GenerateError::Episode {
+                    index: i,
+                    source: Box::new(e),
+                })
             })
             .collect();
         // Keep episodes in index order until the target is reached.

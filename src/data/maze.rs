@@ -12,11 +12,13 @@ use serde::{Deserialize, Serialize};
 
 use super::episode::{Episode, EpisodeMeta, StepLayout};
 use super::generate::EpisodeSource;
-use crate::env::Env;
+use crate::config::InvalidField;
+use crate::env::maze::LayoutError;
 use crate::env::maze::{
     Layout, MazeTask, PointMassPhysics, PointMazeEnv, SIMPL_START, Start, point_maze_model,
 };
-use crate::mujoco::Model;
+use crate::env::{Env, EnvError};
+use crate::mujoco::{Model, MujocoError};
 use crate::planner::waypoint::{WaypointConfig, WaypointExpert};
 use crate::rng;
 
@@ -50,6 +52,19 @@ impl Default for MazeDataConfig {
     }
 }
 
+/// Why a maze source cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum MazeDataError {
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
+    #[error("layout {0} has fewer than two reachable cells")]
+    Unreachable(String),
+    #[error("maze data config: {0}")]
+    Invalid(#[from] InvalidField),
+    #[error("the maze model does not compile: {0}")]
+    Model(#[from] MujocoError),
+}
+
 /// Produces maze episodes by index.
 pub struct MazeSource {
     config: MazeDataConfig,
@@ -60,26 +75,27 @@ pub struct MazeSource {
 }
 
 impl MazeSource {
-    pub fn new(config: MazeDataConfig) -> Result<Self, String> {
-        let layout = Arc::new(Layout::named(&config.layout).map_err(|e| e.to_string())?);
+    pub fn new(config: MazeDataConfig) -> Result<Self, MazeDataError> {
+        let layout = Arc::new(Layout::named(&config.layout)?);
         let origin = layout
             .start_cell()
             .filter(|_| config.layout != "simpl-seed0")
             .unwrap_or((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
         let cells = layout.reachable_from(origin);
         if cells.len() < 2 {
-            return Err(format!(
-                "layout {} has fewer than two reachable cells",
-                layout.name()
-            ));
+            return Err(MazeDataError::Unreachable(layout.name().to_string()));
         }
         if !(config.action_noise.is_finite() && config.action_noise >= 0.0) {
-            return Err(format!(
-                "action_noise must be finite and non-negative, got {}",
-                config.action_noise
-            ));
+            return Err(InvalidField::new(
+                "action_noise",
+                format!(
+                    "must be finite and non-negative, got {}",
+                    config.action_noise
+                ),
+            )
+            .into());
         }
-        let model = point_maze_model(&layout).map_err(|e| e.to_string())?;
+        let model = point_maze_model(&layout)?;
         Ok(MazeSource {
             config,
             layout,
@@ -98,6 +114,7 @@ fn jitter(rng: &mut rng::Rng, cell: (usize, usize)) -> [f64; 2] {
 
 impl EpisodeSource for MazeSource {
     type Config = MazeDataConfig;
+    type Error = EnvError;
 
     fn env_name(&self) -> &str {
         "maze"
@@ -117,7 +134,7 @@ impl EpisodeSource for MazeSource {
         }
     }
 
-    fn episode(&self, index: u64) -> Result<Option<Episode>, String> {
+    fn episode(&self, index: u64) -> Result<Option<Episode>, EnvError> {
         let cfg = &self.config;
         let mut rng = rng::stream(cfg.seed, "maze-data", index);
         let start_cell = self.cells[rng.random_range(0..self.cells.len())];
@@ -138,8 +155,7 @@ impl EpisodeSource for MazeSource {
             horizon: cfg.max_steps,
             reward: crate::env::maze::Reward::Sparse,
         };
-        let mut env = PointMazeEnv::with_model(self.model.clone(), self.layout.clone(), task)
-            .map_err(|e| e.to_string())?;
+        let mut env = PointMazeEnv::with_model(self.model.clone(), self.layout.clone(), task)?;
         let mut expert = WaypointExpert::new(
             (*self.layout).clone(),
             cfg.waypoint.clone(),
@@ -147,7 +163,7 @@ impl EpisodeSource for MazeSource {
         );
         let noise = (cfg.action_noise > 0.0)
             .then(|| Normal::new(0.0, cfg.action_noise).expect("validated"));
-        let (mut obs, _) = env.reset(Some(rng.random())).map_err(|e| e.to_string())?;
+        let (mut obs, _) = env.reset(Some(rng.random()))?;
         let meta = EpisodeMeta {
             index,
             env: "maze".into(),
@@ -184,7 +200,7 @@ impl EpisodeSource for MazeSource {
             if solved || timeout {
                 break;
             }
-            obs = env.step(&action).map_err(|e| e.to_string())?.obs;
+            obs = env.step(&action)?.obs;
         }
         Ok((episode.len() > cfg.drop_at_most).then_some(episode))
     }

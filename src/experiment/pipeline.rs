@@ -37,7 +37,9 @@ pub enum PipelineError {
     #[error(transparent)]
     RunDir(#[from] super::run_dir::RunDirError),
     #[error("data stage: {0}")]
-    Data(String),
+    MazeData(#[from] crate::data::maze::MazeDataError),
+    #[error("data stage: {0}")]
+    KitchenData(#[from] crate::data::kitchen::KitchenDataError),
     #[error(transparent)]
     Generate(#[from] crate::data::GenerateError),
     #[error(transparent)]
@@ -349,8 +351,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             md(expert_markdown(&r).replacen("# ", "## ", 1))
         }
         Stage::Data if preset.dataset == DatasetKind::Kitchen => {
-            let s = generate_kitchen(&ctx.data_dir, preset.kitchen_data.clone(), None)
-                .map_err(|e| PipelineError::Data(e.to_string()))?;
+            let s = generate_kitchen(&ctx.data_dir, preset.kitchen_data.clone(), None)?;
             md(format!(
                 "## Kitchen dataset\n\n{} trajectories, {} transitions (mean length {:.0}) in `{}`; planner success {}/{} attempts.\n\n",
                 s.generate.episodes,
@@ -362,7 +363,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             ))
         }
         Stage::Data => {
-            let source = MazeSource::new(preset.data.clone()).map_err(PipelineError::Data)?;
+            let source = MazeSource::new(preset.data.clone())?;
             let target = Target {
                 transitions: Some(preset.data.transitions),
                 episodes: None,
@@ -815,7 +816,10 @@ mod tests {
                 panic!("epoch 3 went wrong")
             });
             let f = s.spawn(|| -> Result<(), PipelineError> {
-                Err(PipelineError::Data("no dataset".into()))
+                Err(PipelineError::Io {
+                    path: "no dataset".into(),
+                    source: std::io::ErrorKind::NotFound.into(),
+                })
             });
             (joined("meta-training", p), joined("SPiRL", f))
         });

@@ -6,8 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use super::target::EnvKind;
 use super::targets::TargetStage;
+use crate::config::InvalidField;
 use crate::data::kitchen::KitchenDataConfig;
-use crate::data::maze::MazeDataConfig;
+use crate::data::maze::{MazeDataConfig, MazeDataError, MazeSource};
 use crate::env::maze::GoalSet;
 use crate::meta::MetaConfig;
 use crate::planner::waypoint::WaypointConfig;
@@ -30,11 +31,11 @@ pub enum PresetError {
     },
     #[error("preset {path} is invalid: {message}")]
     Parse { path: PathBuf, message: String },
-    #[error("preset {path}: field `{field}` {problem}")]
+    #[error("preset {path}: field {source}")]
     Value {
         path: PathBuf,
-        field: &'static str,
-        problem: String,
+        #[source]
+        source: InvalidField,
     },
 }
 
@@ -167,11 +168,11 @@ impl Preset {
     }
 
     fn validate(&self, path: &Path) -> Result<(), PresetError> {
-        let bad = |field, problem: String| PresetError::Value {
+        let invalid = |source: InvalidField| PresetError::Value {
             path: path.to_path_buf(),
-            field,
-            problem,
+            source,
         };
+        let bad = |field: &str, problem: String| invalid(InvalidField::new(field, problem));
         if self.skills.horizon == 0 || self.skills.batch == 0 || self.skills.z_dim == 0 {
             return Err(bad(
                 "skills",
@@ -212,11 +213,22 @@ impl Preset {
                 "tasks, seeds and episodes must not be empty".into(),
             ));
         }
-        if let Err((field, problem)) = self.target.validate() {
-            return Err(bad(field, problem));
-        }
-        if let Err(problem) = self.meta.validate() {
-            return Err(bad("meta", problem));
+        self.target
+            .validate()
+            .map_err(|e| invalid(e.within("target")))?;
+        self.meta
+            .validate()
+            .map_err(|e| invalid(e.within("meta")))?;
+        if self.dataset == DatasetKind::Kitchen {
+            self.kitchen_data
+                .validate()
+                .map_err(|e| invalid(e.within("kitchen_data")))?;
+        } else {
+            // The maze source checks its layout and noise as it is built.
+            MazeSource::new(self.data.clone()).map_err(|e| match e {
+                MazeDataError::Invalid(field) => invalid(field.within("data")),
+                other => bad("data", other.to_string()),
+            })?;
         }
         // Goal files are read and checked here, before any stage runs.
         if self.meta.env == EnvKind::Maze

@@ -14,7 +14,7 @@ use crate::env::{Env, EnvError};
 use crate::meta::{
     SimplAgent, fine_tune_agent, load_meta_artefact, task_embedding, with_embedding,
 };
-use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
+use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::plot::{PlotError, Series, line_chart};
@@ -171,6 +171,16 @@ pub enum TargetError {
     Plot(#[from] PlotError),
     #[error("target run: {0}")]
     Config(String),
+    #[error(transparent)]
+    Meta(#[from] crate::meta::MetaError),
+    #[error("cannot copy the meta-trained networks for fine-tuning: {0}")]
+    FineTune(#[from] tch::TchError),
+    #[error("{path}: {source}")]
+    Corrupt {
+        path: PathBuf,
+        #[source]
+        source: StateError,
+    },
     #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
@@ -365,10 +375,7 @@ pub fn run_target_with(
             let p = artefacts.meta.ok_or_else(|| {
                 TargetError::Config("SiMPL needs a meta-trained artefact (meta.safetensors)".into())
             })?;
-            Some(
-                load_meta_artefact(p, s.clone(), device)
-                    .map_err(|e| TargetError::Config(e.to_string()))?,
-            )
+            Some(load_meta_artefact(p, s.clone(), device)?)
         }
         _ => None,
     };
@@ -418,8 +425,7 @@ pub fn run_target_with(
                         skills.clone().expect("SiMPL has skills"),
                         &config.prior_sac,
                     )
-                })
-                .map_err(TargetError::Config)?;
+                })?;
                 *agent = Agent::Simpl(Box::new(tuned), e);
             }
             Ok(())
@@ -443,9 +449,13 @@ pub fn run_target_with(
         if stored != Some(config.fingerprint()) {
             return Err(TargetError::Mismatch { path: ckpt });
         }
-        let bad = |e: String| TargetError::Config(format!("{}: {e}", ckpt.display()));
-        rows = serde_json::from_str(meta.get("rows").map_or("[]", String::as_str))
-            .map_err(|e| bad(format!("rows: {e}")))?;
+        let bad = |source: StateError| TargetError::Corrupt {
+            path: ckpt.clone(),
+            source,
+        };
+        if meta.contains_key("rows") {
+            rows = StateError::json(&meta, "rows").map_err(bad)?;
+        }
         start = rows.len();
         if let Agent::Conditioning(_) = agent {
             context.load_tensors(&t, "context").map_err(bad)?;
@@ -457,8 +467,10 @@ pub fn run_target_with(
             a.load_state(&t, &meta).map_err(bad)?;
             replay.load_tensors(&t, "replay").map_err(bad)?;
         }
-        if let (Agent::Simpl(_, e), Some(stored)) = (&mut agent, meta.get("e_star")) {
-            *e = serde_json::from_str(stored).map_err(|err| bad(format!("e_star: {err}")))?;
+        if let Agent::Simpl(_, e) = &mut agent
+            && meta.contains_key("e_star")
+        {
+            *e = StateError::json(&meta, "e_star").map_err(bad)?;
         }
     }
     let end = stop_after.map_or(config.episodes, |s| s.min(config.episodes));

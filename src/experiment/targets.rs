@@ -12,6 +12,7 @@ use tch::Device;
 use super::target::{
     Artefacts, EnvKind, EpisodeRow, Method, TargetConfig, TargetError, run_target_with,
 };
+use crate::config::InvalidField;
 use crate::env::kitchen::TaskList;
 use crate::env::maze::GoalSet;
 use crate::plot::{Band, PlotError, band_chart};
@@ -73,22 +74,22 @@ impl TargetStage {
     }
 
     /// Checks the goal list and that every task indexes into it; an error names the field.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), InvalidField> {
         if self.baseline_hidden.iter().any(|&h| h < 1) {
-            return Err((
-                "target.baseline_hidden",
+            return Err(InvalidField::new(
+                "baseline_hidden",
                 format!("must list positive widths, got {:?}", self.baseline_hidden),
             ));
         }
-        let goals_err = |e: TargetError| ("target.goals", e.to_string());
+        let goals_err = |e: TargetError| InvalidField::new("goals", e.to_string());
         let n = match self.env {
             EnvKind::Maze => {
                 let goals = self.goal_list().map_err(goals_err)?;
                 goals.map_or(0, |g| g.len())
             }
             EnvKind::Kitchen if self.goals != GoalSet::Target => {
-                return Err((
-                    "target.goals",
+                return Err(InvalidField::new(
+                    "goals",
                     format!(
                         "`goals` ({}) applies to the maze; the kitchen's target tasks are fixed",
                         self.goals
@@ -102,8 +103,8 @@ impl TargetStage {
                 EnvKind::Maze => format!("goal list {}", self.goals),
                 EnvKind::Kitchen => "kitchen target list".into(),
             };
-            return Err((
-                "target.tasks",
+            return Err(InvalidField::new(
+                "tasks",
                 format!(
                     "task {t} does not exist: the {list} has {n} tasks (0-{})",
                     n.saturating_sub(1)

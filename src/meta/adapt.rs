@@ -29,18 +29,14 @@ pub fn fine_tune_agent(
     meta: &SimplAgent,
     skills: Rc<FrozenSkills>,
     config: &PriorSacConfig,
-) -> Result<PriorSac, String> {
+) -> Result<PriorSac, tch::TchError> {
     let config = PriorSacConfig {
         hidden: meta.config.hidden.clone(),
         alpha_init: meta.policy_post_reg.value(),
         ..config.clone()
     };
     let mut agent = PriorSac::new(skills, meta.config.e_dim, config, meta.device());
-    agent
-        .policy
-        .vs
-        .copy(&meta.policy.vs)
-        .map_err(|e| format!("policy: {e}"))?;
+    agent.policy.vs.copy(&meta.policy.vs)?;
     agent.critic.copy_from(&meta.critic)?;
     Ok(agent)
 }

@@ -18,7 +18,8 @@ use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
 use super::context::{TaskBuffers, element_dim, reward_free_share};
-use crate::nn::checkpoint::nan_as_null;
+use crate::config::InvalidField;
+use crate::nn::checkpoint::{StateError, nan_as_null};
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::nn::{Adam, DiagGaussian, SetTransformer};
 use crate::rl::state::load_prefixed;
@@ -147,7 +148,7 @@ impl SimplConfig {
     }
 
     /// Rejects values the update cannot run with, naming the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidField> {
         let positive = [
             ("e_dim", self.e_dim),
             ("batch", self.batch),
@@ -157,7 +158,7 @@ impl SimplConfig {
         ];
         for (field, v) in positive {
             if v == 0 {
-                return Err(format!("`{field}` must be at least 1"));
+                return Err(InvalidField::new(field, "must be at least 1"));
             }
         }
         for (field, c) in [
@@ -167,32 +168,44 @@ impl SimplConfig {
             ("policy_post_reg", self.policy_post_reg),
         ] {
             if !(c.init > 0.0 && c.init.is_finite() && c.target.is_finite()) {
-                return Err(format!(
-                    "`{field}` needs a positive finite init, got {}",
-                    c.init
+                return Err(InvalidField::new(
+                    field,
+                    format!("needs a positive finite init, got {}", c.init),
                 ));
             }
         }
         if !(0.0..1.0).contains(&self.encoder_head_slope) {
-            return Err(format!(
-                "`encoder_head_slope` must be in [0, 1), got {}",
-                self.encoder_head_slope
+            return Err(InvalidField::new(
+                "encoder_head_slope",
+                format!("must be in [0, 1), got {}", self.encoder_head_slope),
             ));
         }
         if self.encoder_hidden < 4 || self.encoder_hidden % 4 != 0 {
-            return Err(format!(
-                "`encoder_hidden` must split into the encoder's 4 attention heads, got {}",
-                self.encoder_hidden
+            return Err(InvalidField::new(
+                "encoder_hidden",
+                format!(
+                    "must split into the encoder's 4 attention heads, got {}",
+                    self.encoder_hidden
+                ),
             ));
         }
         if self.hidden.is_empty() || self.hidden.iter().any(|&h| h < 1) {
-            return Err(format!(
-                "`hidden` must list positive widths, got {:?}",
-                self.hidden
+            return Err(InvalidField::new(
+                "hidden",
+                format!("must list positive widths, got {:?}", self.hidden),
             ));
         }
         Ok(())
     }
+}
+
+/// The coefficients as a checkpoint's `coefficients` entry holds them.
+#[derive(Deserialize)]
+struct StoredCoefficients {
+    enc_prior_reg: AutoCoef,
+    enc_post_reg: Vec<AutoCoef>,
+    policy_prior_reg: AutoCoef,
+    policy_post_reg: AutoCoef,
 }
 
 /// Statistics of one update.
@@ -552,38 +565,28 @@ impl SimplAgent {
         &mut self,
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
-    ) -> Result<(), String> {
+    ) -> Result<(), StateError> {
         load_prefixed(&self.policy.vs, t, "policy")?;
         load_prefixed(&self.encoder_vs, t, "encoder")?;
         self.critic.load_state(t, "critic")?;
         self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
         self.critic_opt.load_state_with_prefix(t, "critic_opt")?;
         self.encoder_opt.load_state_with_prefix(t, "encoder_opt")?;
-        let coefs: serde_json::Value =
-            serde_json::from_str(meta.get("coefficients").ok_or("no coefficients")?)
-                .map_err(|e| format!("coefficients: {e}"))?;
-        let field = |k: &str| {
-            coefs
-                .get(k)
-                .cloned()
-                .ok_or(format!("coefficients lack {k}"))
-        };
-        let enc_post: Vec<AutoCoef> =
-            serde_json::from_value(field("enc_post_reg")?).map_err(|e| e.to_string())?;
-        if enc_post.len() != self.enc_post_reg.len() {
-            return Err(format!(
-                "{} per-task coefficients stored, the agent has {} tasks",
-                enc_post.len(),
-                self.enc_post_reg.len()
-            ));
+        let coefs: StoredCoefficients = StateError::json(meta, "coefficients")?;
+        if coefs.enc_post_reg.len() != self.enc_post_reg.len() {
+            return Err(StateError::Inconsistent {
+                key: "coefficients".into(),
+                problem: format!(
+                    "{} per-task coefficients stored, the agent has {} tasks",
+                    coefs.enc_post_reg.len(),
+                    self.enc_post_reg.len()
+                ),
+            });
         }
-        self.enc_post_reg = enc_post;
-        self.enc_prior_reg =
-            serde_json::from_value(field("enc_prior_reg")?).map_err(|e| e.to_string())?;
-        self.policy_prior_reg =
-            serde_json::from_value(field("policy_prior_reg")?).map_err(|e| e.to_string())?;
-        self.policy_post_reg =
-            serde_json::from_value(field("policy_post_reg")?).map_err(|e| e.to_string())?;
+        self.enc_post_reg = coefs.enc_post_reg;
+        self.enc_prior_reg = coefs.enc_prior_reg;
+        self.policy_prior_reg = coefs.policy_prior_reg;
+        self.policy_post_reg = coefs.policy_post_reg;
         Ok(())
     }
 
@@ -606,14 +609,9 @@ impl SimplAgent {
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
         device: Device,
-    ) -> Result<Self, String> {
-        let config: SimplConfig =
-            serde_json::from_str(meta.get("simpl_config").ok_or("no simpl_config")?)
-                .map_err(|e| format!("simpl_config: {e}"))?;
-        let tasks: usize = meta
-            .get("tasks")
-            .and_then(|v| v.parse().ok())
-            .ok_or("no task count")?;
+    ) -> Result<Self, StateError> {
+        let config: SimplConfig = StateError::json(meta, "simpl_config")?;
+        let tasks: usize = StateError::json(meta, "tasks")?;
         // The fresh weights are overwritten below, but their draws come from libtorch's
         // process-wide generator: made under `seeded`'s lock so they never land between the
         // draws of a network another thread is initialising (runs side by side).

@@ -22,11 +22,12 @@ use tch::{Device, Tensor};
 
 use super::agent::{MetaUpdateStats, SimplAgent, SimplConfig};
 use super::context::{TaskBuffers, holds_reward};
+use crate::config::InvalidField;
 use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
 use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use crate::env::{Env, EnvError, EnvKind};
 use crate::nn::checkpoint::nan_as_null;
-use crate::nn::checkpoint::{CheckpointError, load_tensors, save_tensors};
+use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::plot::{PlotError, Series, line_chart};
@@ -91,29 +92,35 @@ impl MetaConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
-        self.simpl.validate()?;
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        self.simpl.validate().map_err(|e| e.within("simpl"))?;
         // The warm-up fills the buffers until they hold a context and a batch.
         if self.enc_buffer < self.simpl.post_context {
-            return Err(format!(
-                "`enc_buffer` ({}) must hold a posterior context (`post_context` = {})",
-                self.enc_buffer, self.simpl.post_context
+            return Err(InvalidField::new(
+                "enc_buffer",
+                format!(
+                    "({}) must hold a posterior context (`post_context` = {})",
+                    self.enc_buffer, self.simpl.post_context
+                ),
             ));
         }
         if self.buffer < self.simpl.batch {
-            return Err(format!(
-                "`buffer` ({}) must hold a batch (`batch` = {})",
-                self.buffer, self.simpl.batch
+            return Err(InvalidField::new(
+                "buffer",
+                format!(
+                    "({}) must hold a batch (`batch` = {})",
+                    self.buffer, self.simpl.batch
+                ),
             ));
         }
         if !(self.reuse_rate > 0.0 && self.reuse_rate.is_finite()) {
-            return Err(format!(
-                "`reuse_rate` must be positive, got {}",
-                self.reuse_rate
+            return Err(InvalidField::new(
+                "reuse_rate",
+                format!("must be positive, got {}", self.reuse_rate),
             ));
         }
         if self.checkpoint_every == 0 {
-            return Err("`checkpoint_every` must be at least 1".into());
+            return Err(InvalidField::new("checkpoint_every", "must be at least 1"));
         }
         Ok(())
     }
@@ -137,9 +144,19 @@ pub enum MetaError {
     #[error(transparent)]
     Plot(#[from] PlotError),
     #[error("meta-training config: {0}")]
-    Config(String),
-    #[error("{path}: {message}")]
-    Corrupt { path: PathBuf, message: String },
+    Invalid(#[from] InvalidField),
+    #[error("no training tasks")]
+    NoTasks,
+    #[error("the skills expect {skills}-d states, the training env gives {env}")]
+    StateDim { skills: usize, env: usize },
+    #[error("cannot start the rollout threads: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+    #[error("{path}: {source}")]
+    Corrupt {
+        path: PathBuf,
+        #[source]
+        source: StateError,
+    },
     #[error("{path} belongs to a run with another config; use another directory")]
     Mismatch { path: PathBuf },
     #[error("cannot write {path}: {source}")]
@@ -352,9 +369,9 @@ pub fn meta_train<E: Env>(
     seed: u64,
     stop_after: Option<usize>,
 ) -> Result<MetaReport, MetaError> {
-    config.validate().map_err(MetaError::Config)?;
+    config.validate()?;
     if envs.is_empty() {
-        return Err(MetaError::Config("no training tasks".into()));
+        return Err(MetaError::NoTasks);
     }
     let started = Instant::now();
     one_torch_thread();
@@ -363,9 +380,10 @@ pub fn meta_train<E: Env>(
     let (s_dim, z_dim) = (skills.sizes.state_dim, skills.sizes.z_dim);
     let obs_dim = envs[0].observation_space().dim();
     if obs_dim != s_dim {
-        return Err(MetaError::Config(format!(
-            "the skills expect {s_dim}-d states, the training env gives {obs_dim}"
-        )));
+        return Err(MetaError::StateDim {
+            skills: s_dim,
+            env: obs_dim,
+        });
     }
     std::fs::create_dir_all(dir.join("checkpoints")).map_err(io(dir))?;
     let config_json = serde_json::to_string_pretty(config).expect("config serialises");
@@ -379,8 +397,7 @@ pub fn meta_train<E: Env>(
     .expect("config serialises");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads)
-        .build()
-        .map_err(|e| MetaError::Config(format!("thread pool: {e}")))?;
+        .build()?;
 
     let mut agent = seeded(seed, || {
         SimplAgent::new(skills.clone(), tasks, config.simpl.clone(), device)
@@ -399,21 +416,19 @@ pub fn meta_train<E: Env>(
         {
             return Err(MetaError::Mismatch { path: ckpt });
         }
-        let bad = |message: String| MetaError::Corrupt {
+        let bad = |source: StateError| MetaError::Corrupt {
             path: ckpt.clone(),
-            message,
+            source,
         };
         agent.load_state(&t, &meta).map_err(bad)?;
         for (i, b) in buffers.iter_mut().enumerate() {
             b.enc.load_tensors(&t, &format!("enc{i}")).map_err(bad)?;
             b.rl.load_tensors(&t, &format!("rl{i}")).map_err(bad)?;
         }
-        rows = serde_json::from_str(meta.get("rows").map_or("[]", String::as_str))
-            .map_err(|e| bad(format!("rows: {e}")))?;
-        warmup_episodes = meta
-            .get("warmup_episodes")
-            .and_then(|v| v.parse().ok())
-            .ok_or_else(|| bad("no warmup_episodes".into()))?;
+        if meta.contains_key("rows") {
+            rows = StateError::json(&meta, "rows").map_err(bad)?;
+        }
+        warmup_episodes = StateError::json(&meta, "warmup_episodes").map_err(bad)?;
         resumed_from = Some(rows.len());
     }
     let save = |agent: &SimplAgent,
@@ -705,9 +720,9 @@ pub fn load_meta_artefact(
     device: Device,
 ) -> Result<SimplAgent, MetaError> {
     let (t, meta): (BTreeMap<String, Tensor>, BTreeMap<String, String>) = load_tensors(path)?;
-    SimplAgent::from_artefact(skills, &t, &meta, device).map_err(|message| MetaError::Corrupt {
+    SimplAgent::from_artefact(skills, &t, &meta, device).map_err(|source| MetaError::Corrupt {
         path: path.to_path_buf(),
-        message,
+        source,
     })
 }
 

@@ -41,6 +41,57 @@ pub enum CheckpointError {
     },
 }
 
+/// A learning state (weights, optimiser moments, buffers, coefficients) that does not fit
+/// the object restoring it; the caller adds the checkpoint's path.
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    #[error("no `{0}` in the checkpoint")]
+    Missing(String),
+    #[error("`{key}` has shape {stored:?} in the checkpoint but {expected:?} here")]
+    Shape {
+        key: String,
+        stored: Vec<i64>,
+        expected: Vec<i64>,
+    },
+    #[error("`{key}`: {source}")]
+    Tensor {
+        key: String,
+        #[source]
+        source: tch::TchError,
+    },
+    #[error("`{key}` does not parse: {source}")]
+    Json {
+        key: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("`{key}`: {problem}")]
+    Inconsistent { key: String, problem: String },
+}
+
+impl StateError {
+    /// The tensor `key` of `tensors`, or the error naming it.
+    pub fn get<'t>(tensors: &'t BTreeMap<String, Tensor>, key: &str) -> Result<&'t Tensor, Self> {
+        tensors
+            .get(key)
+            .ok_or_else(|| StateError::Missing(key.to_string()))
+    }
+
+    /// The metadata value `key`, parsed as JSON.
+    pub fn json<T: serde::de::DeserializeOwned>(
+        meta: &BTreeMap<String, String>,
+        key: &str,
+    ) -> Result<T, Self> {
+        let text = meta
+            .get(key)
+            .ok_or_else(|| StateError::Missing(key.to_string()))?;
+        serde_json::from_str(text).map_err(|source| StateError::Json {
+            key: key.to_string(),
+            source,
+        })
+    }
+}
+
 fn bytes_of(t: &Tensor) -> (Dtype, Vec<u8>) {
     let t = t.to_device(Device::Cpu).contiguous();
     match t.kind() {

@@ -9,6 +9,8 @@ use std::collections::BTreeMap;
 use tch::nn::VarStore;
 use tch::{Kind, Tensor};
 
+use super::checkpoint::StateError;
+
 pub struct Adam {
     /// RAdam's variance rectification (false: plain Adam).
     rectified: bool,
@@ -154,7 +156,7 @@ impl Adam {
         self.state_with_prefix("optim")
     }
 
-    pub fn load_state(&mut self, tensors: &BTreeMap<String, Tensor>) -> Result<(), String> {
+    pub fn load_state(&mut self, tensors: &BTreeMap<String, Tensor>) -> Result<(), StateError> {
         self.load_state_with_prefix(tensors, "optim")
     }
 
@@ -163,11 +165,8 @@ impl Adam {
         &mut self,
         tensors: &BTreeMap<String, Tensor>,
         prefix: &str,
-    ) -> Result<(), String> {
-        let key = format!("{prefix}/step");
-        let step = tensors
-            .get(&key)
-            .ok_or_else(|| format!("checkpoint has no {key}"))?;
+    ) -> Result<(), StateError> {
+        let step = StateError::get(tensors, &format!("{prefix}/step"))?;
         self.step = step.double_value(&[0]) as i64;
         tch::no_grad(|| {
             for (i, (name, p)) in self.params.iter().enumerate() {
@@ -175,15 +174,13 @@ impl Adam {
                     (&mut self.m[i], format!("{prefix}/m/{name}")),
                     (&mut self.v[i], format!("{prefix}/v/{name}")),
                 ] {
-                    let t = tensors
-                        .get(&key)
-                        .ok_or_else(|| format!("checkpoint has no {key}"))?;
+                    let t = StateError::get(tensors, &key)?;
                     if t.size() != p.size() {
-                        return Err(format!(
-                            "{key} has shape {:?}, the parameter {:?}",
-                            t.size(),
-                            p.size()
-                        ));
+                        return Err(StateError::Shape {
+                            key,
+                            stored: t.size(),
+                            expected: p.size(),
+                        });
                     }
                     slot.copy_(&t.to_kind(p.kind()).to_device(p.device()));
                 }

@@ -5,6 +5,7 @@ use tch::{Device, Tensor};
 
 use super::state::load_prefixed;
 use crate::nn::ReluMlp;
+use crate::nn::checkpoint::StateError;
 
 pub struct TwinCritic {
     pub vs: nn::VarStore,
@@ -68,9 +69,9 @@ impl TwinCritic {
 
     /// Starts from another critic's online weights (SiMPL's fine-tuning copies the
     /// meta-trained Q-functions); the targets restart equal to them.
-    pub fn copy_from(&mut self, other: &TwinCritic) -> Result<(), String> {
-        self.vs.copy(&other.vs).map_err(|e| e.to_string())?;
-        self.target_vs.copy(&self.vs).map_err(|e| e.to_string())
+    pub fn copy_from(&mut self, other: &TwinCritic) -> Result<(), tch::TchError> {
+        self.vs.copy(&other.vs)?;
+        self.target_vs.copy(&self.vs)
     }
 
     /// target ← τ·online + (1 − τ)·target.
@@ -105,7 +106,7 @@ impl TwinCritic {
         &mut self,
         tensors: &std::collections::BTreeMap<String, Tensor>,
         prefix: &str,
-    ) -> Result<(), String> {
+    ) -> Result<(), StateError> {
         for (vs, part) in [(&self.vs, "online"), (&self.target_vs, "target")] {
             load_prefixed(vs, tensors, &format!("{prefix}/{part}"))?;
         }

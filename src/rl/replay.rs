@@ -6,6 +6,7 @@ use std::collections::{BTreeMap, VecDeque};
 use rand::Rng as _;
 use tch::{Device, Kind, Tensor};
 
+use crate::nn::checkpoint::StateError;
 use crate::rng::Rng;
 
 /// One transition (s, a, r, done, s'), with `done` false at time-limit cuts.
@@ -136,17 +137,14 @@ impl ReplayBuffer {
         &mut self,
         tensors: &BTreeMap<String, Tensor>,
         prefix: &str,
-    ) -> Result<(), String> {
-        let get = |k: &str| {
-            tensors
-                .get(&format!("{prefix}/{k}"))
-                .ok_or_else(|| format!("checkpoint has no {prefix}/{k}"))
+    ) -> Result<(), StateError> {
+        let rows = |k: &str| -> Result<Vec<f32>, StateError> {
+            let key = format!("{prefix}/{k}");
+            let t = StateError::get(tensors, &key)?.to_kind(Kind::Float);
+            Vec::<f32>::try_from(t.flatten(0, -1))
+                .map_err(|source| StateError::Tensor { key, source })
         };
-        let lengths = Vec::<f64>::try_from(get("episode_lengths")?).map_err(|e| e.to_string())?;
-        let rows = |k: &str| -> Result<Vec<f32>, String> {
-            let t = get(k)?.to_kind(Kind::Float);
-            Vec::<f32>::try_from(t.flatten(0, -1)).map_err(|e| e.to_string())
-        };
+        let lengths = rows("episode_lengths")?;
         let (s, a, r, done, s2) = (
             rows("s")?,
             rows("a")?,
@@ -157,9 +155,12 @@ impl ReplayBuffer {
         let (sd, ad) = (self.state_dim, self.action_dim);
         let total: usize = lengths.iter().map(|&l| l as usize).sum();
         if r.len() != total || s.len() != total * sd || a.len() != total * ad {
-            return Err(format!(
-                "{prefix}: stored arrays do not match {total} transitions of dims ({sd}, {ad})"
-            ));
+            return Err(StateError::Inconsistent {
+                key: prefix.to_string(),
+                problem: format!(
+                    "stored arrays do not match {total} transitions of dims ({sd}, {ad})"
+                ),
+            });
         }
         self.episodes.clear();
         self.len = 0;

@@ -9,6 +9,7 @@ use tch::nn::VarStore;
 use super::coef::AutoCoef;
 use super::critic::TwinCritic;
 use crate::nn::Adam;
+use crate::nn::checkpoint::StateError;
 
 /// The parts of an actor-critic agent that a checkpoint holds.
 pub struct AgentParts<'a> {
@@ -43,13 +44,12 @@ impl AgentParts<'_> {
         &mut self,
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
-    ) -> Result<(), String> {
+    ) -> Result<(), StateError> {
         load_prefixed(self.policy, t, "policy")?;
         self.critic.load_state(t, "critic")?;
         self.policy_opt.load_state_with_prefix(t, "policy_opt")?;
         self.critic_opt.load_state_with_prefix(t, "critic_opt")?;
-        let a = meta.get("alpha").ok_or("checkpoint has no alpha")?;
-        *self.alpha = serde_json::from_str(a).map_err(|e| format!("alpha: {e}"))?;
+        *self.alpha = StateError::json(meta, "alpha")?;
         Ok(())
     }
 }
@@ -60,18 +60,16 @@ pub fn load_prefixed(
     vs: &VarStore,
     t: &BTreeMap<String, Tensor>,
     prefix: &str,
-) -> Result<(), String> {
+) -> Result<(), StateError> {
     for (name, mut var) in vs.variables() {
         let key = format!("{prefix}/{name}");
-        let v = t
-            .get(&key)
-            .ok_or_else(|| format!("checkpoint has no {key}"))?;
+        let v = StateError::get(t, &key)?;
         if v.size() != var.size() {
-            return Err(format!(
-                "{key}: shape {:?}, network {:?}",
-                v.size(),
-                var.size()
-            ));
+            return Err(StateError::Shape {
+                key,
+                stored: v.size(),
+                expected: var.size(),
+            });
         }
         tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
     }
@@ -91,7 +89,7 @@ pub trait Checkpointed {
         &mut self,
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
-    ) -> Result<(), String> {
+    ) -> Result<(), StateError> {
         self.parts().load(t, meta)
     }
 }

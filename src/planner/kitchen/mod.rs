@@ -19,6 +19,7 @@ use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
 use super::ik::{DiffIk, IkError, IkStep};
+use crate::config::InvalidField;
 use crate::env::kitchen::{ACTION_SCALE, CONTROL_DT, KitchenScene, ROBOT_DOFS, Subtask};
 use crate::mujoco::ObjKind;
 use crate::rng::Rng;
@@ -126,13 +127,16 @@ impl Default for TeleopStyle {
 }
 
 impl TeleopStyle {
-    /// The first field out of range, named (`speed: ...`).
-    pub fn validate(&self) -> Result<(), String> {
+    /// The first field out of range, named.
+    pub fn validate(&self) -> Result<(), InvalidField> {
         let range = |name: &str, [lo, hi]: [f64; 2]| {
             if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi {
                 Ok(())
             } else {
-                Err(format!("{name}: need 0 < low <= high, found [{lo}, {hi}]"))
+                Err(InvalidField::new(
+                    name,
+                    format!("needs 0 < low <= high, found [{lo}, {hi}]"),
+                ))
             }
         };
         range("speed", self.speed)?;
@@ -159,31 +163,41 @@ impl TeleopStyle {
                 } else {
                     "finite and >= 0"
                 };
-                return Err(format!("{name}: must be {need}, found {v}"));
+                return Err(InvalidField::new(
+                    name,
+                    format!("must be {need}, found {v}"),
+                ));
             }
         }
         if !(0.0..=1.0).contains(&self.correction_probability) {
-            return Err(format!(
-                "correction_probability: must be in [0, 1], found {}",
-                self.correction_probability
+            return Err(InvalidField::new(
+                "correction_probability",
+                format!("must be in [0, 1], found {}", self.correction_probability),
             ));
         }
         if self.velocity_fraction > 1.0 {
-            return Err(format!(
-                "velocity_fraction: must be at most 1 (the Panda limits), found {}",
-                self.velocity_fraction
+            return Err(InvalidField::new(
+                "velocity_fraction",
+                format!(
+                    "must be at most 1 (the Panda limits), found {}",
+                    self.velocity_fraction
+                ),
             ));
         }
         if !(0.0..=0.5).contains(&self.free_ramp) {
-            return Err(format!(
-                "free_ramp: must be in [0, 0.5] (0: minimum jerk), found {}",
-                self.free_ramp
+            return Err(InvalidField::new(
+                "free_ramp",
+                format!(
+                    "must be in [0, 0.5] (0: minimum jerk), found {}",
+                    self.free_ramp
+                ),
             ));
         }
         let [lo, hi] = self.follow_through;
         if lo > hi {
-            return Err(format!(
-                "follow_through: need low <= high, found [{lo}, {hi}]"
+            return Err(InvalidField::new(
+                "follow_through",
+                format!("need low <= high, found [{lo}, {hi}]"),
             ));
         }
         Ok(())

@@ -12,24 +12,31 @@
 //! dataset alone (also after a resumed run) and do not depend on the thread count.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rand::Rng as _;
 use rand::seq::SliceRandom as _;
 use serde::{Deserialize, Serialize};
 
+mod stats;
+
+pub use stats::{KitchenSummary, Rate};
+
 use super::dataset::{DataError, Dataset};
 use super::episode::{Episode, EpisodeMeta, StepLayout};
-use super::generate::{EpisodeSource, GenerateError, GenerateSummary, Target, generate};
+use super::generate::{EpisodeSource, GenerateError, Target, generate};
+use crate::config::InvalidField;
 use crate::env::Env;
+use crate::env::EnvError;
 use crate::env::kitchen::{
     KitchenConfig, KitchenEnv, KitchenTask, OBS_DIM, POS_BOUND, QPOS_DIM, Subtask, kitchen_model,
     kitchen_xml_path,
 };
-use crate::mujoco::Model;
+use crate::mujoco::{Model, MujocoError};
 use crate::planner::ik::{DiffIk, IkConfig, IkStep};
 use crate::planner::kinematics::Chain;
+use crate::planner::kinematics::KinematicsError;
 use crate::planner::kitchen::{KitchenTeleop, TeleopStyle};
 use crate::rng;
 
@@ -75,12 +82,60 @@ pub enum KitchenDataError {
     Generate(#[from] GenerateError),
     #[error(transparent)]
     Data(#[from] DataError),
-    #[error("kitchen data setup: {0}")]
-    Setup(String),
-    #[error("kitchen data config {path}: {message}")]
-    Config { path: String, message: String },
-    #[error("cannot write {path}: {message}")]
-    Write { path: String, message: String },
+    #[error("kitchen data config: {0}")]
+    Invalid(#[from] InvalidField),
+    #[error("cannot read kitchen data config {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("kitchen data config {path} does not parse: {source}")]
+    Parse {
+        path: PathBuf,
+        #[source]
+        source: toml::de::Error,
+    },
+    #[error("kitchen data config {path}: {source}")]
+    Field {
+        path: PathBuf,
+        #[source]
+        source: InvalidField,
+    },
+    #[error("the kitchen model does not load: {0}")]
+    Model(#[from] MujocoError),
+    #[error("the kitchen env cannot be built: {0}")]
+    Env(#[from] EnvError),
+    #[error("the Panda chain cannot be read: {0}")]
+    Chain(#[from] KinematicsError),
+    #[error("cannot start the generator's thread pool: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("kept episode {index}: metadata `{key}` {problem}")]
+    Metadata {
+        index: u64,
+        key: &'static str,
+        problem: String,
+    },
+}
+
+/// Why an index produced no episode.
+#[derive(Debug, thiserror::Error)]
+pub enum AttemptError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("order {order} (row {row}) failed all {attempts} attempts; reasons: {reasons:?}")]
+    Exhausted {
+        order: String,
+        row: usize,
+        attempts: u32,
+        reasons: BTreeMap<String, usize>,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -119,31 +174,36 @@ impl KitchenDataConfig {
     /// Reads a TOML config (any field left out keeps its default) and checks its values;
     /// errors name the file and the field.
     pub fn from_toml_file(path: &Path) -> Result<Self, KitchenDataError> {
-        let bad = |message: String| KitchenDataError::Config {
-            path: path.display().to_string(),
-            message,
+        let path = path.to_path_buf();
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(source) => return Err(KitchenDataError::Read { path, source }),
         };
-        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-        let config: KitchenDataConfig = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
-        config.validate().map_err(bad)?;
-        Ok(config)
+        let config: KitchenDataConfig = match toml::from_str(&text) {
+            Ok(config) => config,
+            Err(source) => return Err(KitchenDataError::Parse { path, source }),
+        };
+        match config.validate() {
+            Ok(()) => Ok(config),
+            Err(source) => Err(KitchenDataError::Field { path, source }),
+        }
     }
 
     /// The first out-of-range field, named.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidField> {
         if self.max_attempts == 0 || self.max_attempts as u64 > STREAMS {
-            return Err(format!(
-                "max_attempts must be in 1..={STREAMS} (found {})",
-                self.max_attempts
+            return Err(InvalidField::new(
+                "max_attempts",
+                format!("must be in 1..={STREAMS}, found {}", self.max_attempts),
             ));
         }
         if self.shard_size == 0 {
-            return Err("shard_size must be at least 1".into());
+            return Err(InvalidField::new("shard_size", "must be at least 1"));
         }
         if self.episodes == 0 {
-            return Err("episodes must be at least 1".into());
+            return Err(InvalidField::new("episodes", "must be at least 1"));
         }
-        self.teleop.validate().map_err(|e| format!("teleop.{e}"))
+        self.teleop.validate().map_err(|e| e.within("teleop"))
     }
 }
 
@@ -189,14 +249,12 @@ const LAYOUT: StepLayout = StepLayout {
 
 impl KitchenSource {
     pub fn new(config: KitchenDataConfig) -> Result<Self, KitchenDataError> {
-        config.validate().map_err(KitchenDataError::Setup)?;
-        let model = kitchen_model().map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+        config.validate()?;
+        let model = kitchen_model()?;
         let urdf = kitchen_xml_path().with_file_name("panda.urdf");
-        let mut chain = Chain::from_urdf(&urdf, "panda0_link0", "end_effector")
-            .map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+        let mut chain = Chain::from_urdf(&urdf, "panda0_link0", "end_effector")?;
         // Place the chain where MuJoCo puts the arm base.
-        let env = KitchenEnv::with_model(model.clone(), KitchenTask::mixed(), config.env.clone())
-            .map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+        let env = KitchenEnv::with_model(model.clone(), KitchenTask::mixed(), config.env.clone())?;
         let scene = env.scene();
         let base = scene.ids.arm_base;
         let [x, y, z] = scene.data.xpos()[base];
@@ -232,22 +290,21 @@ impl KitchenSource {
     }
 
     /// Executes attempt `attempt` at `index` in the MuJoCo kitchen.
-    pub fn rollout(&self, index: u64, attempt: u32) -> Result<Rollout, String> {
+    pub fn rollout(&self, index: u64, attempt: u32) -> Result<Rollout, EnvError> {
         let cfg = &self.config;
         let row = self.order_row(index);
         let order = TELEOP_ORDERS[row].0.to_vec();
         let task = KitchenTask(order.clone());
         let stream = index * STREAMS + attempt as u64;
         let mut rng = rng::stream(cfg.seed, "kitchen-data", stream);
-        let mut env = KitchenEnv::with_model(self.model.clone(), task.clone(), cfg.env.clone())
-            .map_err(|e| e.to_string())?;
+        let mut env = KitchenEnv::with_model(self.model.clone(), task.clone(), cfg.env.clone())?;
         let mut teleop = KitchenTeleop::new(
             &self.ik,
             order,
             cfg.teleop.clone(),
             rng::stream(cfg.seed, "kitchen-data-teleop", stream),
         );
-        let (mut obs, _) = env.reset(Some(rng.random())).map_err(|e| e.to_string())?;
+        let (mut obs, _) = env.reset(Some(rng.random()))?;
         let meta = EpisodeMeta {
             index,
             env: "kitchen".into(),
@@ -359,7 +416,7 @@ impl KitchenSource {
 
     /// Attempts at `index` up to the first success (the failed ones ride in its metadata);
     /// an error naming the order if all `max_attempts` fail.
-    fn attempts(&self, index: u64) -> Result<Episode, String> {
+    fn attempts(&self, index: u64) -> Result<Episode, AttemptError> {
         let mut failed = Vec::new();
         for attempt in 0..self.config.max_attempts {
             let r = self.rollout(index, attempt)?;
@@ -372,15 +429,16 @@ impl KitchenSource {
             failed.push(r.outcome);
         }
         let row = self.order_row(index);
-        let mut reasons: BTreeMap<&str, usize> = BTreeMap::new();
-        for o in &failed {
-            *reasons.entry(o.reason.as_str()).or_default() += 1;
+        let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+        for o in failed {
+            *reasons.entry(o.reason).or_default() += 1;
         }
-        Err(format!(
-            "order {} (row {row}) failed all {} attempts; reasons: {reasons:?}",
-            order_label(row),
-            self.config.max_attempts
-        ))
+        Err(AttemptError::Exhausted {
+            order: order_label(row),
+            row,
+            attempts: self.config.max_attempts,
+            reasons,
+        })
     }
 }
 
@@ -389,6 +447,7 @@ pub type TimeBudget = BTreeMap<String, BTreeMap<String, usize>>;
 
 impl EpisodeSource for KitchenSource {
     type Config = KitchenDataConfig;
+    type Error = AttemptError;
 
     fn env_name(&self) -> &str {
         "kitchen"
@@ -403,47 +462,9 @@ impl EpisodeSource for KitchenSource {
         LAYOUT
     }
 
-    fn episode(&self, index: u64) -> Result<Option<Episode>, String> {
+    fn episode(&self, index: u64) -> Result<Option<Episode>, AttemptError> {
         self.attempts(index).map(Some)
     }
-}
-
-/// Success counts for one group (a subtask or an order).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Rate {
-    pub attempts: usize,
-    pub successes: usize,
-    pub rate: f64,
-}
-
-impl Rate {
-    fn add(&mut self, success: bool) {
-        self.attempts += 1;
-        self.successes += success as usize;
-        self.rate = self.successes as f64 / self.attempts as f64;
-    }
-}
-
-/// What a kitchen generation produced and how reliable the planner was.
-#[derive(Debug, Clone, Serialize)]
-pub struct KitchenSummary {
-    pub generate: GenerateSummary,
-    /// Over all attempts: whole trajectories (four subtasks in order).
-    pub trajectory: Rate,
-    /// Per subtask: attempts that reached it, and how many of those completed it.
-    pub per_subtask: BTreeMap<String, Rate>,
-    /// Per order (label): attempts and successes, and trajectories kept.
-    pub per_order: BTreeMap<String, Rate>,
-    pub kept_per_order: BTreeMap<String, usize>,
-    pub mean_length: f64,
-    /// Most attempts any kept index needed.
-    pub max_attempts_used: usize,
-    /// Mean steps per kept trajectory, per subtask (over the trajectories that contain it)
-    /// and kind of move: where the time goes.
-    pub mean_steps: BTreeMap<String, BTreeMap<String, f64>>,
-    /// Wall time of this call (not written to stats.json, which must not depend on it).
-    #[serde(skip)]
-    pub seconds: f64,
 }
 
 fn order_label(row: usize) -> String {
@@ -462,9 +483,7 @@ pub fn generate_kitchen(
     if let Some(n) = threads {
         pool = pool.num_threads(n);
     }
-    let pool = pool
-        .build()
-        .map_err(|e| KitchenDataError::Setup(e.to_string()))?;
+    let pool = pool.build()?;
     let episodes = config.episodes;
     let source = KitchenSource::new(config)?;
     let target = Target {
@@ -476,99 +495,11 @@ pub fn generate_kitchen(
     };
     let summary = pool.install(|| generate(dir, &source, target))?;
     let dataset = Dataset::load(dir)?;
-    // Every attempt at every index, from the kept episodes' metadata.
-    let mut by_index: BTreeMap<u64, Vec<AttemptOutcome>> = BTreeMap::new();
-    let mut budgets: BTreeMap<String, (usize, BTreeMap<String, usize>)> = BTreeMap::new();
-    for ep in &dataset.episodes {
-        let mut v: Vec<AttemptOutcome> = ep
-            .meta
-            .extra
-            .get("failed_attempts")
-            .and_then(|s| serde_json::from_str(s).ok())
-            .unwrap_or_default();
-        let row = ep
-            .meta
-            .extra
-            .get("order_row")
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(0);
-        v.push(AttemptOutcome {
-            order: row,
-            completed: 4,
-            steps: ep.len(),
-            success: true,
-            reason: String::new(),
-        });
-        by_index.insert(ep.meta.index, v);
-        let budget: TimeBudget = ep
-            .meta
-            .extra
-            .get("time_budget")
-            .and_then(|s| serde_json::from_str(s).ok())
-            .unwrap_or_default();
-        for (subtask, kinds) in budget {
-            let entry = budgets.entry(subtask).or_default();
-            entry.0 += 1;
-            for (kind, n) in kinds {
-                *entry.1.entry(kind).or_default() += n;
-            }
-        }
-    }
-    let mean_steps = budgets
-        .into_iter()
-        .map(|(subtask, (count, kinds))| {
-            let total: usize = kinds.values().sum();
-            let mut means: BTreeMap<String, f64> = kinds
-                .into_iter()
-                .map(|(k, n)| (k, n as f64 / count as f64))
-                .collect();
-            means.insert("total".into(), total as f64 / count as f64);
-            (subtask, means)
-        })
-        .collect();
-    let max_attempts_used = by_index.values().map(Vec::len).max().unwrap_or(0);
-
-    let mut trajectory = Rate::default();
-    let mut per_subtask: BTreeMap<String, Rate> = BTreeMap::new();
-    let mut per_order: BTreeMap<String, Rate> = BTreeMap::new();
-    for o in by_index.values().flatten() {
-        trajectory.add(o.success);
-        per_order
-            .entry(order_label(o.order))
-            .or_default()
-            .add(o.success);
-        for (k, s) in TELEOP_ORDERS[o.order]
-            .0
-            .iter()
-            .enumerate()
-            .take(o.completed + 1)
-        {
-            per_subtask
-                .entry(s.name().to_string())
-                .or_default()
-                .add(k < o.completed);
-        }
-    }
-    let mut kept_per_order = BTreeMap::new();
-    for ep in &dataset.episodes {
-        *kept_per_order.entry(ep.meta.task.clone()).or_insert(0) += 1;
-    }
-    let result = KitchenSummary {
-        mean_length: summary.transitions as f64 / summary.episodes.max(1) as f64,
-        generate: summary,
-        trajectory,
-        per_subtask,
-        per_order,
-        kept_per_order,
-        max_attempts_used,
-        mean_steps,
-        seconds: start.elapsed().as_secs_f64(),
-    };
+    let result = stats::summarise(&dataset, summary, start)?;
     let path = dir.join("stats.json");
     let text = serde_json::to_string_pretty(&result).expect("summary serialises");
-    std::fs::write(&path, text).map_err(|e| KitchenDataError::Write {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
+    if let Err(source) = std::fs::write(&path, text) {
+        return Err(KitchenDataError::Write { path, source });
+    }
     Ok(result)
 }
