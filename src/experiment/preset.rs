@@ -361,6 +361,32 @@ mod tests {
     }
 
     #[test]
+    fn every_section_is_validated_when_the_preset_loads() {
+        let p = Path::new("x.toml");
+        let field = |text: &str| match Preset::parse(text, p) {
+            Err(PresetError::Value { source, .. }) => source.field,
+            other => panic!("{text}: expected a bad value, got {other:?}"),
+        };
+        let kitchen = "name = \"a\"\ndataset = \"kitchen\"\nstages = [\"data\"]\n";
+        assert_eq!(
+            field(&format!("{kitchen}[kitchen_data.teleop]\nspeed = [2.0, 1.0]\n")),
+            "kitchen_data.teleop.speed"
+        );
+        assert_eq!(
+            field(&format!("{kitchen}[kitchen_data]\nshard_size = 0\n")),
+            "kitchen_data.shard_size"
+        );
+        assert_eq!(
+            field("name = \"a\"\n[data]\naction_noise = -1.0\n"),
+            "data.action_noise"
+        );
+        assert_eq!(
+            field("name = \"a\"\n[meta.simpl]\nencoder_hidden = 6\n"),
+            "meta.simpl.encoder_hidden"
+        );
+    }
+
+    #[test]
     fn goal_files_are_checked_when_the_preset_loads() {
         let dir = tempfile::tempdir().unwrap();
         let good = dir.path().join("good.csv");
