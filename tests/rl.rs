@@ -465,3 +465,40 @@ fn spirl_and_sac_run_on_a_kitchen_target_task() {
     assert!(rows[0].conditioning && !rows[1].conditioning);
     assert!(rows[1].updates > 0 && rows[1].buffer == 6);
 }
+
+#[test]
+fn a_sac_action_is_drawn_on_the_policy_device_and_returned_to_the_host() {
+    // On a CUDA machine the policy lives on the GPU; the target runs' flat rollouts feed it
+    // host observations and read host actions (they once built the noise on the CPU).
+    let device = Device::cuda_if_available();
+    let sac = Sac::new(4, 2, SacConfig::default(), device);
+    let obs = [0.5, -0.25, 0.1, 0.0];
+    let mut noise = simpl::rng::stream(0, "act-one", 0);
+    let action = sac.policy.act_one(&obs, &mut noise);
+    assert_eq!(action.len(), 2);
+    assert!(action.iter().all(|a| a.abs() <= 1.0), "{action:?}");
+    // The same draws as a batched call on the same device.
+    let mut again = simpl::rng::stream(0, "act-one", 0);
+    let s = Tensor::from_slice(&[0.5f32, -0.25, 0.1, 0.0])
+        .reshape([1, 4])
+        .to_device(device);
+    let eps = standard_normal(&[1, 2], &mut again, device);
+    let batched: Vec<f32> = Vec::try_from(
+        sac.policy
+            .act(&s, &eps)
+            .to_device(Device::Cpu)
+            .flatten(0, -1),
+    )
+    .unwrap();
+    for (a, b) in action.iter().zip(&batched) {
+        assert!(
+            (a - f64::from(*b)).abs() < 1e-6,
+            "{action:?} vs {batched:?}"
+        );
+    }
+    // Different noise, a different action.
+    let other = sac
+        .policy
+        .act_one(&obs, &mut simpl::rng::stream(1, "act-one", 0));
+    assert_ne!(action, other);
+}

@@ -369,7 +369,9 @@ mod tests {
         };
         let kitchen = "name = \"a\"\ndataset = \"kitchen\"\nstages = [\"data\"]\n";
         assert_eq!(
-            field(&format!("{kitchen}[kitchen_data.teleop]\nspeed = [2.0, 1.0]\n")),
+            field(&format!(
+                "{kitchen}[kitchen_data.teleop]\nspeed = [2.0, 1.0]\n"
+            )),
             "kitchen_data.teleop.speed"
         );
         assert_eq!(

@@ -278,19 +278,7 @@ fn collect(
             Ok(eps.remove(0))
         }
         (Agent::Sac(a), env) => {
-            let dim = a.policy.action_dim;
-            let mut act = |obs: &[f64]| {
-                let s = Tensor::from_slice(&obs.iter().map(|&v| v as f32).collect::<Vec<_>>())
-                    .reshape([1, -1]);
-                let out = a
-                    .policy
-                    .act(&s, &standard_normal(&[1, dim], &mut noise, Device::Cpu));
-                Vec::<f32>::try_from(out.flatten(0, -1))
-                    .expect("f32")
-                    .iter()
-                    .map(|&v| f64::from(v))
-                    .collect()
-            };
+            let mut act = |obs: &[f64]| a.policy.act_one(obs, &mut noise);
             match env {
                 AnyEnv::Maze(e) => flat_episode(e.as_mut(), env_seed, &mut act),
                 AnyEnv::Kitchen(e) => flat_episode(e.as_mut(), env_seed, &mut act),

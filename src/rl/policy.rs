@@ -6,7 +6,9 @@ use std::rc::Rc;
 use tch::nn::{self, Module};
 use tch::{Device, Tensor};
 
+use crate::nn::seeding::standard_normal;
 use crate::nn::{DiagGaussian, ReluMlp, TanhGaussian};
+use crate::rng::Rng;
 use crate::skill::FrozenSkills;
 
 /// π(z | s, e) = N(μ_p + Δμ, 0.001 + softplus(softplus⁻¹(σ_p) + Δρ)), with (μ_p, σ_p) from
@@ -95,5 +97,21 @@ impl TanhGaussianPolicy {
     /// tanh(μ + σ·eps), without gradients.
     pub fn act(&self, s: &Tensor, eps: &Tensor) -> Tensor {
         tch::no_grad(|| self.dist(s).base.sample_with(eps).tanh())
+    }
+
+    /// One action for one observation, the noise drawn from `noise`: state and noise go to the
+    /// policy's device, the action comes back to the host.
+    pub fn act_one(&self, obs: &[f64], noise: &mut Rng) -> Vec<f64> {
+        let device = self.vs.device();
+        let s = Tensor::from_slice(&obs.iter().map(|&v| v as f32).collect::<Vec<_>>())
+            .reshape([1, -1])
+            .to_device(device);
+        let eps = standard_normal(&[1, self.action_dim], noise, device);
+        let action = self.act(&s, &eps).to_device(Device::Cpu).flatten(0, -1);
+        Vec::<f32>::try_from(action)
+            .expect("f32 actions")
+            .into_iter()
+            .map(f64::from)
+            .collect()
     }
 }
