@@ -6,7 +6,6 @@ use std::sync::Arc;
 
 use simpl::data::Dataset;
 use simpl::env::maze::{Layout, MazeTask, PointMazeEnv, Reward};
-use simpl::env::toy::PointLine;
 use simpl::env::{BoxSpace, Env, EnvError, Info, Step};
 use simpl::experiment::target::{EnvKind, Method, TargetConfig, run_target};
 use simpl::nn::seeding::standard_normal;
@@ -17,6 +16,7 @@ use tch::{Device, Tensor};
 
 mod common;
 use common::maze_skills;
+use common::toy::PointLine;
 
 fn rng(i: u64) -> simpl::rng::Rng {
     simpl::rng::stream(11, "rl-test", i)

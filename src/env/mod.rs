@@ -9,7 +9,6 @@ pub mod kitchen;
 pub mod light;
 pub mod maze;
 mod space;
-pub mod toy;
 
 pub use episode::{EpisodeClock, Outcome};
 pub use space::BoxSpace;

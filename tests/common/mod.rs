@@ -1,4 +1,7 @@
 //! Fixtures shared by the integration tests.
+#![allow(dead_code)] // each test binary uses its own share of them
+
+pub mod toy;
 
 use std::path::Path;
 use std::rc::Rc;

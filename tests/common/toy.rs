@@ -1,7 +1,7 @@
 //! A 1-D point that must reach a goal: the smallest continuous-control task on which an RL
 //! algorithm can be shown to learn in seconds (used by the SAC tests).
 
-use super::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
+use simpl::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
 
 /// x ∈ [−1, 1] starts at 0; an action a ∈ [−1, 1] moves it by 0.1·a; reward −|x − goal|;
 /// success within 0.05 of the goal (the episode runs to its horizon).
