@@ -13,191 +13,20 @@ use std::collections::BTreeMap;
 use std::rc::Rc;
 
 use rand::Rng as _;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
+use super::config::{CoefSpec, SimplConfig};
 use super::context::{TaskBuffers, element_dim, reward_free_share};
-use crate::config::InvalidField;
-use crate::nn::checkpoint::{StateError, nan_as_null};
+use super::metrics::MetaUpdateStats;
+use crate::nn::checkpoint::StateError;
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::nn::{Adam, DiagGaussian, SetTransformer};
 use crate::rl::state::load_prefixed;
 use crate::rl::{AutoCoef, PriorResidualPolicy, TwinCritic};
 use crate::rng::Rng;
 use crate::skill::FrozenSkills;
-
-/// An auto-tuned coefficient's start and target.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CoefSpec {
-    pub init: f64,
-    pub target: f64,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SimplConfig {
-    /// Task-embedding width E.
-    pub e_dim: usize,
-    /// Hidden widths of the policy's residual MLP and of each critic.
-    pub hidden: Vec<i64>,
-    /// Width of the Set Transformer encoder (SiMPL: 128); its cost per context element
-    /// grows with the square of it.
-    pub encoder_hidden: i64,
-    /// Negative slope of the encoder head's activation (SiMPL: 0, a ReLU, which can die:
-    /// docs/maze-reproduction.md).
-    pub encoder_head_slope: f64,
-    pub gamma: f64,
-    pub tau: f64,
-    /// Adam learning rate of the policy and the critics.
-    pub lr: f64,
-    /// Adam learning rate of the task encoder (SiMPL: the same 3e-4). Adam moves a weight by
-    /// at most about this much a step, and the encoder must grow its weight on the reward
-    /// feature against raw positions up to 20 before it can find the rewarding transition.
-    pub encoder_lr: f64,
-    pub coef_lr: f64,
-    /// Clip of the policy-prior KL inside the TD target.
-    pub kl_clip: f64,
-    /// RL transitions per sampled task in one update.
-    pub batch: usize,
-    /// Tasks per update with a prior-sized context, and with a posterior-sized one.
-    pub n_prior_batch: usize,
-    pub n_post_batch: usize,
-    pub prior_context: usize,
-    pub post_context: usize,
-    pub enc_prior_reg: CoefSpec,
-    pub enc_post_reg: CoefSpec,
-    pub policy_prior_reg: CoefSpec,
-    pub policy_post_reg: CoefSpec,
-}
-
-impl Default for SimplConfig {
-    fn default() -> Self {
-        SimplConfig::maze()
-    }
-}
-
-impl SimplConfig {
-    /// SiMPL's maze values (algorithms.md §B.2).
-    pub fn maze() -> Self {
-        SimplConfig {
-            e_dim: 5,
-            hidden: vec![256; 3],
-            encoder_hidden: 128,
-            encoder_head_slope: 0.0,
-            gamma: 0.99,
-            tau: 0.005,
-            lr: 3e-4,
-            encoder_lr: 3e-4,
-            coef_lr: 3e-4,
-            kl_clip: 5.0,
-            batch: 1024,
-            n_prior_batch: 4,
-            n_post_batch: 26,
-            prior_context: 4,
-            post_context: 8192,
-            enc_prior_reg: CoefSpec {
-                init: 1e-5,
-                target: 1.0,
-            },
-            enc_post_reg: CoefSpec {
-                init: 3e-6,
-                target: 10.0,
-            },
-            policy_prior_reg: CoefSpec {
-                init: 3e-3,
-                target: 0.5,
-            },
-            policy_post_reg: CoefSpec {
-                init: 1e-3,
-                target: 1.0,
-            },
-        }
-    }
-
-    /// SiMPL's kitchen values (algorithms.md §B.2).
-    pub fn kitchen() -> Self {
-        SimplConfig {
-            e_dim: 6,
-            hidden: vec![128; 5],
-            kl_clip: 6.0,
-            batch: 256,
-            n_prior_batch: 3,
-            n_post_batch: 27,
-            prior_context: 2,
-            post_context: 1024,
-            enc_prior_reg: CoefSpec {
-                init: 1e-3,
-                target: 2.0,
-            },
-            enc_post_reg: CoefSpec {
-                init: 1e-4,
-                target: 10.0,
-            },
-            policy_prior_reg: CoefSpec {
-                init: 0.05,
-                target: 0.1,
-            },
-            policy_post_reg: CoefSpec {
-                init: 0.03,
-                target: 4.0,
-            },
-            ..SimplConfig::maze()
-        }
-    }
-
-    /// Rejects values the update cannot run with, naming the field.
-    pub fn validate(&self) -> Result<(), InvalidField> {
-        let positive = [
-            ("e_dim", self.e_dim),
-            ("batch", self.batch),
-            ("n_post_batch", self.n_post_batch),
-            ("prior_context", self.prior_context),
-            ("post_context", self.post_context),
-        ];
-        for (field, v) in positive {
-            if v == 0 {
-                return Err(InvalidField::new(field, "must be at least 1"));
-            }
-        }
-        for (field, c) in [
-            ("enc_prior_reg", self.enc_prior_reg),
-            ("enc_post_reg", self.enc_post_reg),
-            ("policy_prior_reg", self.policy_prior_reg),
-            ("policy_post_reg", self.policy_post_reg),
-        ] {
-            if !(c.init > 0.0 && c.init.is_finite() && c.target.is_finite()) {
-                return Err(InvalidField::new(
-                    field,
-                    format!("needs a positive finite init, got {}", c.init),
-                ));
-            }
-        }
-        if !(0.0..1.0).contains(&self.encoder_head_slope) {
-            return Err(InvalidField::new(
-                "encoder_head_slope",
-                format!("must be in [0, 1), got {}", self.encoder_head_slope),
-            ));
-        }
-        if self.encoder_hidden < 4 || self.encoder_hidden % 4 != 0 {
-            return Err(InvalidField::new(
-                "encoder_hidden",
-                format!(
-                    "must split into the encoder's 4 attention heads, got {}",
-                    self.encoder_hidden
-                ),
-            ));
-        }
-        if self.hidden.is_empty() || self.hidden.iter().any(|&h| h < 1) {
-            return Err(InvalidField::new(
-                "hidden",
-                format!("must list positive widths, got {:?}", self.hidden),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// The coefficients as a checkpoint's `coefficients` entry holds them.
 #[derive(Deserialize)]
@@ -206,63 +35,6 @@ struct StoredCoefficients {
     enc_post_reg: Vec<AutoCoef>,
     policy_prior_reg: AutoCoef,
     policy_post_reg: AutoCoef,
-}
-
-/// Statistics of one update.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct MetaUpdateStats {
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub critic_loss: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub policy_loss: f64,
-    /// KL(q(e | c) ‖ p(e)) averaged over the prior-sized and over the posterior-sized contexts.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub enc_prior_kl: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub enc_post_kl: f64,
-    /// KL(π ‖ p) over the rows of prior-context tasks and of posterior-context tasks.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub policy_prior_kl: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub policy_post_kl: f64,
-    /// Mean min(Q₁, Q₂) of the policy's skills, and the mean of |Q₁| and |Q₂| on the batch.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub q: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub q_abs: f64,
-    /// Share of the prior-sized and of the posterior-sized contexts that hold no reward at all
-    /// (the reference's `n_empty_batch` over the batch's contexts).
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub prior_empty: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub post_empty: f64,
-    /// Spread of the posterior means across the update's posterior-sized contexts (standard
-    /// deviation over contexts, averaged over e's dimensions): 0 once the encoder answers
-    /// every context alike, as it does when its head's ReLUs have all died.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub enc_spread: f64,
-}
-
-impl MetaUpdateStats {
-    /// The field-wise mean of several updates' statistics (an epoch's row); NaN fields (no
-    /// prior-sized contexts) stay NaN.
-    pub fn mean(all: &[MetaUpdateStats]) -> MetaUpdateStats {
-        let n = all.len().max(1) as f64;
-        let m = |f: fn(&MetaUpdateStats) -> f64| all.iter().map(f).sum::<f64>() / n;
-        MetaUpdateStats {
-            critic_loss: m(|s| s.critic_loss),
-            policy_loss: m(|s| s.policy_loss),
-            enc_prior_kl: m(|s| s.enc_prior_kl),
-            enc_post_kl: m(|s| s.enc_post_kl),
-            policy_prior_kl: m(|s| s.policy_prior_kl),
-            policy_post_kl: m(|s| s.policy_post_kl),
-            q: m(|s| s.q),
-            q_abs: m(|s| s.q_abs),
-            prior_empty: m(|s| s.prior_empty),
-            post_empty: m(|s| s.post_empty),
-            enc_spread: m(|s| s.enc_spread),
-        }
-    }
 }
 
 pub struct SimplAgent {

@@ -4,13 +4,14 @@
 
 pub mod adapt;
 pub mod agent;
+pub mod config;
 pub mod context;
+pub mod metrics;
 pub mod train;
 
 pub use adapt::{fine_tune_agent, task_embedding, with_embedding};
-pub use agent::{CoefSpec, MetaUpdateStats, SimplAgent, SimplConfig};
+pub use agent::SimplAgent;
+pub use config::{CoefSpec, MetaConfig, SimplConfig};
 pub use context::{TaskBuffers, context_tensor, element_dim};
-pub use train::{
-    MetaConfig, MetaError, MetaReport, MetaRow, TrainingEnvs, load_meta_artefact, meta_train,
-    run_meta,
-};
+pub use metrics::{MetaRow, MetaUpdateStats};
+pub use train::{MetaError, MetaReport, TrainingEnvs, load_meta_artefact, meta_train, run_meta};

@@ -10,128 +10,28 @@
 //! environments stepped in parallel.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::Arc;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
-use super::agent::{MetaUpdateStats, SimplAgent, SimplConfig};
+use super::agent::SimplAgent;
+use super::config::MetaConfig;
 use super::context::{TaskBuffers, holds_reward};
+use super::metrics::{MetaRow, MetaUpdateStats, OutputError, write_outputs};
 use crate::config::InvalidField;
 use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
-use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
+use crate::env::maze::{Layout, MazeTask, PointMazeEnv, point_maze_model};
 use crate::env::{Env, EnvError, EnvKind};
-use crate::nn::checkpoint::nan_as_null;
 use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
-use crate::plot::{PlotError, Series, line_chart};
 use crate::rng;
 use crate::rollout::{HlEpisode, hierarchical_episodes};
 use crate::skill::{FrozenError, FrozenSkills};
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MetaConfig {
-    pub env: EnvKind,
-    /// The maze's training goals (the kitchen always uses its 23 training tasks).
-    pub goals: GoalSet,
-    /// Low-level time limit per episode; 0 keeps the task's (maze 2000, kitchen 280).
-    pub horizon: usize,
-    pub epochs: usize,
-    /// Per-task capacities, in high-level transitions.
-    pub enc_buffer: usize,
-    pub buffer: usize,
-    /// Each collected transition is used this many times by the updates (on average).
-    pub reuse_rate: f64,
-    pub checkpoint_every: usize,
-    /// Threads stepping the environments; 0 uses every core.
-    pub threads: usize,
-    pub simpl: SimplConfig,
-}
-
-impl Default for MetaConfig {
-    fn default() -> Self {
-        MetaConfig::paper(EnvKind::Maze)
-    }
-}
-
-impl MetaConfig {
-    /// SiMPL's settings (algorithms.md §B.2).
-    pub fn paper(env: EnvKind) -> Self {
-        match env {
-            EnvKind::Maze => MetaConfig {
-                env,
-                goals: GoalSet::Train40,
-                horizon: 0,
-                epochs: 1000,
-                enc_buffer: 20_000,
-                buffer: 20_000,
-                reuse_rate: 256.0,
-                checkpoint_every: 10,
-                threads: 0,
-                simpl: SimplConfig::maze(),
-            },
-            EnvKind::Kitchen => MetaConfig {
-                env,
-                goals: GoalSet::Train40,
-                horizon: 0,
-                epochs: 500,
-                enc_buffer: 3000,
-                buffer: 3000,
-                reuse_rate: 256.0,
-                checkpoint_every: 10,
-                threads: 0,
-                simpl: SimplConfig::kitchen(),
-            },
-        }
-    }
-
-    pub fn validate(&self) -> Result<(), InvalidField> {
-        self.simpl.validate().map_err(|e| e.within("simpl"))?;
-        // The warm-up fills the buffers until they hold a context and a batch.
-        if self.enc_buffer < self.simpl.post_context {
-            return Err(InvalidField::new(
-                "enc_buffer",
-                format!(
-                    "({}) must hold a posterior context (`post_context` = {})",
-                    self.enc_buffer, self.simpl.post_context
-                ),
-            ));
-        }
-        if self.buffer < self.simpl.batch {
-            return Err(InvalidField::new(
-                "buffer",
-                format!(
-                    "({}) must hold a batch (`batch` = {})",
-                    self.buffer, self.simpl.batch
-                ),
-            ));
-        }
-        if !(self.reuse_rate > 0.0 && self.reuse_rate.is_finite()) {
-            return Err(InvalidField::new(
-                "reuse_rate",
-                format!("must be positive, got {}", self.reuse_rate),
-            ));
-        }
-        if self.checkpoint_every == 0 {
-            return Err(InvalidField::new("checkpoint_every", "must be at least 1"));
-        }
-        Ok(())
-    }
-
-    /// Gradient steps after an epoch that collected `transitions` high-level transitions
-    /// (SiMPL's formula: the reuse rate spread over the transitions one update consumes).
-    pub fn gradient_steps(&self, transitions: usize) -> usize {
-        let per_update = (self.simpl.n_prior_batch + self.simpl.n_post_batch) * self.simpl.batch;
-        ((self.reuse_rate * transitions as f64 / per_update as f64) as usize).max(1)
-    }
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum MetaError {
@@ -142,7 +42,7 @@ pub enum MetaError {
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
     #[error(transparent)]
-    Plot(#[from] PlotError),
+    Outputs(#[from] OutputError),
     #[error("meta-training config: {0}")]
     Invalid(#[from] InvalidField),
     #[error("no training tasks")]
@@ -165,46 +65,6 @@ pub enum MetaError {
         #[source]
         source: std::io::Error,
     },
-}
-
-/// One epoch's metrics (a row of metrics.csv).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MetaRow {
-    pub epoch: usize,
-    /// Mean return of the episodes under e ~ p(e), and under e ~ q(e | c) (SiMPL's
-    /// `avg_tr_return`).
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub prior_return: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub post_return: f64,
-    /// Success share of the episodes under e ~ p(e) and under e ~ q(e | c): the posterior's
-    /// margin over the prior is what the encoder contributes.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub prior_success: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub post_success: f64,
-    /// Share of the tasks whose posterior context held a reward; on those tasks, the success
-    /// of the posterior episode and of the same epoch's prior episode (NaN when none held one).
-    /// Tasks whose buffer holds rewards are the easier ones, so the posterior's margin over
-    /// the prior is read on the same tasks.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub informed_share: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub informed_success: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub informed_prior_success: f64,
-    pub transitions: usize,
-    pub gradient_steps: usize,
-    pub stats: MetaUpdateStats,
-    /// Encoder prior, mean encoder posterior, policy prior, policy posterior coefficients.
-    pub coefficients: [f64; 4],
-    /// Wall clock of this epoch's rollouts and of its gradient steps.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub rollout_seconds: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub update_seconds: f64,
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub seconds: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -597,122 +457,6 @@ pub fn meta_train<E: Env>(
     })
 }
 
-/// metrics.csv, and plots of the returns and of the four coefficients.
-fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), MetaError> {
-    let mut csv = String::from(
-        "epoch,prior_return,post_return,prior_success,post_success,informed_share,informed_success,informed_prior_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_spread,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds\n",
-    );
-    for r in rows {
-        let s = &r.stats;
-        let c = &r.coefficients;
-        writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{:.1}",
-            r.epoch,
-            r.prior_return,
-            r.post_return,
-            r.prior_success,
-            r.post_success,
-            r.informed_share,
-            r.informed_success,
-            r.informed_prior_success,
-            r.transitions,
-            r.gradient_steps,
-            s.critic_loss,
-            s.policy_loss,
-            s.enc_prior_kl,
-            s.enc_post_kl,
-            s.policy_prior_kl,
-            s.policy_post_kl,
-            s.q,
-            s.q_abs,
-            s.prior_empty,
-            s.post_empty,
-            s.enc_spread,
-            c[0],
-            c[1],
-            c[2],
-            c[3],
-            r.rollout_seconds,
-            r.update_seconds,
-            r.seconds
-        )
-        .expect("String write");
-    }
-    let path = dir.join("metrics.csv");
-    std::fs::write(&path, csv).map_err(io(&path))?;
-    if rows.is_empty() {
-        return Ok(());
-    }
-    let series = |name: &str, f: &dyn Fn(&MetaRow) -> f64| Series {
-        name: name.to_string(),
-        points: rows.iter().map(|r| (r.epoch as f64, f(r))).collect(),
-    };
-    line_chart(
-        &dir.join("returns"),
-        "Meta-training returns (mean over training tasks)",
-        "epoch",
-        "return",
-        &[
-            series("e ~ q(e | c) (posterior)", &|r| r.post_return),
-            series("e ~ p(e) (prior)", &|r| r.prior_return),
-        ],
-    )?;
-    line_chart(
-        &dir.join("coefficients"),
-        "KL coefficients (log10; only increasing)",
-        "epoch",
-        "log10 coefficient",
-        &[
-            series("encoder, prior context", &|r| r.coefficients[0].log10()),
-            series("encoder, posterior context (mean)", &|r| {
-                r.coefficients[1].log10()
-            }),
-            series("policy, prior context", &|r| r.coefficients[2].log10()),
-            series("policy, posterior context", &|r| r.coefficients[3].log10()),
-        ],
-    )?;
-    line_chart(
-        &dir.join("success"),
-        "Meta-training success (mean over training tasks)",
-        "epoch",
-        "success",
-        &[
-            series("e ~ q(e | c) (posterior)", &|r| r.post_success),
-            series("e ~ p(e) (prior)", &|r| r.prior_success),
-            series("e ~ q(e | c) on tasks whose c holds a reward", &|r| {
-                r.informed_success
-            }),
-            series("e ~ p(e) on those tasks", &|r| r.informed_prior_success),
-            series("reward-free posterior contexts (share)", &|r| {
-                r.stats.post_empty
-            }),
-        ],
-    )?;
-    line_chart(
-        &dir.join("diagnostics"),
-        "Critic and KL diagnostics (mean over each epoch's updates; log10)",
-        "epoch",
-        "log10 value",
-        &[
-            series("|Q|", &|r| r.stats.q_abs.max(1e-6).log10()),
-            series("KL(π ‖ p), prior contexts", &|r| {
-                r.stats.policy_prior_kl.max(1e-6).log10()
-            }),
-            series("KL(π ‖ p), posterior contexts", &|r| {
-                r.stats.policy_post_kl.max(1e-6).log10()
-            }),
-            series("KL(q(e|c) ‖ p(e)), posterior contexts", &|r| {
-                r.stats.enc_post_kl.max(1e-6).log10()
-            }),
-            series("spread of E[q(e|c)] across contexts", &|r| {
-                r.stats.enc_spread.max(1e-6).log10()
-            }),
-        ],
-    )?;
-    Ok(())
-}
-
 /// Reads an artefact written at the end of meta-training.
 pub fn load_meta_artefact(
     path: &Path,
@@ -729,42 +473,6 @@ pub fn load_meta_artefact(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn rows_with_unmeasured_fields_survive_the_checkpoint() {
-        // JSON has no NaN: an epoch with no informed task (or no prior-sized context) is
-        // written as null and must read back as NaN, or the run could not resume.
-        let row = MetaRow {
-            epoch: 3,
-            prior_return: 0.25,
-            post_return: 0.5,
-            prior_success: 0.25,
-            post_success: 0.5,
-            informed_share: 0.0,
-            informed_success: f64::NAN,
-            informed_prior_success: f64::NAN,
-            transitions: 10,
-            gradient_steps: 2,
-            stats: MetaUpdateStats {
-                enc_prior_kl: f64::NAN,
-                enc_spread: 0.5,
-                ..MetaUpdateStats::default()
-            },
-            coefficients: [1e-5, 3e-6, 3e-3, 1e-3],
-            rollout_seconds: 1.0,
-            update_seconds: 2.0,
-            seconds: 3.0,
-        };
-        let json = serde_json::to_string(std::slice::from_ref(&row)).unwrap();
-        let back: Vec<MetaRow> = serde_json::from_str(&json).unwrap();
-        assert!(back[0].informed_success.is_nan() && back[0].stats.enc_prior_kl.is_nan());
-        assert_eq!(back[0].stats.enc_spread, 0.5);
-        assert_eq!(back[0].epoch, row.epoch);
-        // A row written before a field existed reads it as NaN (not measured then).
-        let old = json.replace("\"informed_prior_success\":null,", "");
-        let back: Vec<MetaRow> = serde_json::from_str(&old).unwrap();
-        assert!(back[0].informed_prior_success.is_nan());
-    }
 
     #[test]
     fn the_informed_margin_compares_prior_and_posterior_on_the_same_tasks() {

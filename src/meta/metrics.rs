@@ -1,0 +1,279 @@
+//! What meta-training records per epoch: [`MetaRow`], written as `metrics.csv` and drawn as
+//! the returns, coefficient, success and diagnostics figures.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::nn::checkpoint::nan_as_null;
+use crate::plot::{PlotError, Series, line_chart};
+
+/// Why the epoch records could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Statistics of one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct MetaUpdateStats {
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub critic_loss: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub policy_loss: f64,
+    /// KL(q(e | c) ‖ p(e)) averaged over the prior-sized and over the posterior-sized contexts.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub enc_prior_kl: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub enc_post_kl: f64,
+    /// KL(π ‖ p) over the rows of prior-context tasks and of posterior-context tasks.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub policy_prior_kl: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub policy_post_kl: f64,
+    /// Mean min(Q₁, Q₂) of the policy's skills, and the mean of |Q₁| and |Q₂| on the batch.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub q: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub q_abs: f64,
+    /// Share of the prior-sized and of the posterior-sized contexts that hold no reward at all
+    /// (the reference's `n_empty_batch` over the batch's contexts).
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub prior_empty: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub post_empty: f64,
+    /// Spread of the posterior means across the update's posterior-sized contexts (standard
+    /// deviation over contexts, averaged over e's dimensions): 0 once the encoder answers
+    /// every context alike, as it does when its head's ReLUs have all died.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub enc_spread: f64,
+}
+
+impl MetaUpdateStats {
+    /// The field-wise mean of several updates' statistics (an epoch's row); NaN fields (no
+    /// prior-sized contexts) stay NaN.
+    pub fn mean(all: &[MetaUpdateStats]) -> MetaUpdateStats {
+        let n = all.len().max(1) as f64;
+        let m = |f: fn(&MetaUpdateStats) -> f64| all.iter().map(f).sum::<f64>() / n;
+        MetaUpdateStats {
+            critic_loss: m(|s| s.critic_loss),
+            policy_loss: m(|s| s.policy_loss),
+            enc_prior_kl: m(|s| s.enc_prior_kl),
+            enc_post_kl: m(|s| s.enc_post_kl),
+            policy_prior_kl: m(|s| s.policy_prior_kl),
+            policy_post_kl: m(|s| s.policy_post_kl),
+            q: m(|s| s.q),
+            q_abs: m(|s| s.q_abs),
+            prior_empty: m(|s| s.prior_empty),
+            post_empty: m(|s| s.post_empty),
+            enc_spread: m(|s| s.enc_spread),
+        }
+    }
+}
+
+/// One epoch's metrics (a row of metrics.csv).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetaRow {
+    pub epoch: usize,
+    /// Mean return of the episodes under e ~ p(e), and under e ~ q(e | c) (SiMPL's
+    /// `avg_tr_return`).
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub prior_return: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub post_return: f64,
+    /// Success share of the episodes under e ~ p(e) and under e ~ q(e | c): the posterior's
+    /// margin over the prior is what the encoder contributes.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub prior_success: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub post_success: f64,
+    /// Share of the tasks whose posterior context held a reward; on those tasks, the success
+    /// of the posterior episode and of the same epoch's prior episode (NaN when none held one).
+    /// Tasks whose buffer holds rewards are the easier ones, so the posterior's margin over
+    /// the prior is read on the same tasks.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub informed_share: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub informed_success: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub informed_prior_success: f64,
+    pub transitions: usize,
+    pub gradient_steps: usize,
+    pub stats: MetaUpdateStats,
+    /// Encoder prior, mean encoder posterior, policy prior, policy posterior coefficients.
+    pub coefficients: [f64; 4],
+    /// Wall clock of this epoch's rollouts and of its gradient steps.
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub rollout_seconds: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub update_seconds: f64,
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub seconds: f64,
+}
+
+/// metrics.csv, and plots of the returns and of the four coefficients.
+pub fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), OutputError> {
+    let mut csv = String::from(
+        "epoch,prior_return,post_return,prior_success,post_success,informed_share,informed_success,informed_prior_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_spread,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds\n",
+    );
+    for r in rows {
+        let s = &r.stats;
+        let c = &r.coefficients;
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{:.1}",
+            r.epoch,
+            r.prior_return,
+            r.post_return,
+            r.prior_success,
+            r.post_success,
+            r.informed_share,
+            r.informed_success,
+            r.informed_prior_success,
+            r.transitions,
+            r.gradient_steps,
+            s.critic_loss,
+            s.policy_loss,
+            s.enc_prior_kl,
+            s.enc_post_kl,
+            s.policy_prior_kl,
+            s.policy_post_kl,
+            s.q,
+            s.q_abs,
+            s.prior_empty,
+            s.post_empty,
+            s.enc_spread,
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            r.rollout_seconds,
+            r.update_seconds,
+            r.seconds
+        )
+        .expect("String write");
+    }
+    let path = dir.join("metrics.csv");
+    if let Err(source) = std::fs::write(&path, csv) {
+        return Err(OutputError::Io { path, source });
+    }
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let series = |name: &str, f: &dyn Fn(&MetaRow) -> f64| Series {
+        name: name.to_string(),
+        points: rows.iter().map(|r| (r.epoch as f64, f(r))).collect(),
+    };
+    line_chart(
+        &dir.join("returns"),
+        "Meta-training returns (mean over training tasks)",
+        "epoch",
+        "return",
+        &[
+            series("e ~ q(e | c) (posterior)", &|r| r.post_return),
+            series("e ~ p(e) (prior)", &|r| r.prior_return),
+        ],
+    )?;
+    line_chart(
+        &dir.join("coefficients"),
+        "KL coefficients (log10; only increasing)",
+        "epoch",
+        "log10 coefficient",
+        &[
+            series("encoder, prior context", &|r| r.coefficients[0].log10()),
+            series("encoder, posterior context (mean)", &|r| {
+                r.coefficients[1].log10()
+            }),
+            series("policy, prior context", &|r| r.coefficients[2].log10()),
+            series("policy, posterior context", &|r| r.coefficients[3].log10()),
+        ],
+    )?;
+    line_chart(
+        &dir.join("success"),
+        "Meta-training success (mean over training tasks)",
+        "epoch",
+        "success",
+        &[
+            series("e ~ q(e | c) (posterior)", &|r| r.post_success),
+            series("e ~ p(e) (prior)", &|r| r.prior_success),
+            series("e ~ q(e | c) on tasks whose c holds a reward", &|r| {
+                r.informed_success
+            }),
+            series("e ~ p(e) on those tasks", &|r| r.informed_prior_success),
+            series("reward-free posterior contexts (share)", &|r| {
+                r.stats.post_empty
+            }),
+        ],
+    )?;
+    line_chart(
+        &dir.join("diagnostics"),
+        "Critic and KL diagnostics (mean over each epoch's updates; log10)",
+        "epoch",
+        "log10 value",
+        &[
+            series("|Q|", &|r| r.stats.q_abs.max(1e-6).log10()),
+            series("KL(π ‖ p), prior contexts", &|r| {
+                r.stats.policy_prior_kl.max(1e-6).log10()
+            }),
+            series("KL(π ‖ p), posterior contexts", &|r| {
+                r.stats.policy_post_kl.max(1e-6).log10()
+            }),
+            series("KL(q(e|c) ‖ p(e)), posterior contexts", &|r| {
+                r.stats.enc_post_kl.max(1e-6).log10()
+            }),
+            series("spread of E[q(e|c)] across contexts", &|r| {
+                r.stats.enc_spread.max(1e-6).log10()
+            }),
+        ],
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_with_unmeasured_fields_survive_the_checkpoint() {
+        // JSON has no NaN: an epoch with no informed task (or no prior-sized context) is
+        // written as null and must read back as NaN, or the run could not resume.
+        let row = MetaRow {
+            epoch: 3,
+            prior_return: 0.25,
+            post_return: 0.5,
+            prior_success: 0.25,
+            post_success: 0.5,
+            informed_share: 0.0,
+            informed_success: f64::NAN,
+            informed_prior_success: f64::NAN,
+            transitions: 10,
+            gradient_steps: 2,
+            stats: MetaUpdateStats {
+                enc_prior_kl: f64::NAN,
+                enc_spread: 0.5,
+                ..MetaUpdateStats::default()
+            },
+            coefficients: [1e-5, 3e-6, 3e-3, 1e-3],
+            rollout_seconds: 1.0,
+            update_seconds: 2.0,
+            seconds: 3.0,
+        };
+        let json = serde_json::to_string(std::slice::from_ref(&row)).unwrap();
+        let back: Vec<MetaRow> = serde_json::from_str(&json).unwrap();
+        assert!(back[0].informed_success.is_nan() && back[0].stats.enc_prior_kl.is_nan());
+        assert_eq!(back[0].stats.enc_spread, 0.5);
+        assert_eq!(back[0].epoch, row.epoch);
+        // A row written before a field existed reads it as NaN (not measured then).
+        let old = json.replace("\"informed_prior_success\":null,", "");
+        let back: Vec<MetaRow> = serde_json::from_str(&old).unwrap();
+        assert!(back[0].informed_prior_success.is_nan());
+    }
+}
