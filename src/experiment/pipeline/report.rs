@@ -1,0 +1,273 @@
+//! The report's phase-2 and wall-clock sections, written from what the stages returned.
+
+use std::fmt::Write as _;
+
+use crate::experiment::target::{EnvKind, Method};
+use crate::experiment::targets::{
+    PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL, PAPER_KITCHEN_SPIRL, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL,
+    PAPER_MAZE_SPIRL,
+};
+use crate::experiment::timing::{HEARTBEAT, StageTiming};
+use crate::meta::{MetaConfig, MetaReport, MetaRow};
+
+/// The rows of the diagnostics table: epochs 0, 10, 60 and the last one, as far as they ran.
+fn diagnostic_rows(rows: &[MetaRow]) -> Vec<&MetaRow> {
+    let mut picked: Vec<&MetaRow> = [0, 10, 60]
+        .iter()
+        .filter_map(|&e| rows.iter().find(|r| r.epoch == e))
+        .collect();
+    if let Some(last) = rows.last()
+        && !picked.iter().any(|r| r.epoch == last.epoch)
+    {
+        picked.push(last);
+    }
+    picked
+}
+
+/// The mean squared action error behind a unit-variance Gaussian NLL per action dimension
+/// (NLL = ½·MSE + ½·log 2π, SPiRL's reconstruction loss).
+pub(super) fn reconstruction_mse(nll: f64) -> f64 {
+    2.0 * (nll - 0.5 * (2.0 * std::f64::consts::PI).ln())
+}
+
+/// The phase-2 section of the report: success and returns over the epochs, the diagnostics
+/// table, the plots.
+pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageTiming) -> String {
+    let mut md = String::from("## Meta-training (phase 2)\n\n");
+    let (Some(first), Some(last)) = (r.rows.first(), r.rows.last()) else {
+        md.push_str("No epochs ran.\n");
+        return md;
+    };
+    let window = |rows: &[MetaRow], f: fn(&MetaRow) -> f64| {
+        rows.iter().map(f).sum::<f64>() / rows.len().max(1) as f64
+    };
+    let k = (r.rows.len() / 10).max(1);
+    let (head, tail) = (&r.rows[..k], &r.rows[r.rows.len() - k..]);
+    writeln!(
+        md,
+        "{} training tasks (goals {}), {} epochs after {} warm-up episodes; the stage took {:.0} s over {} invocation(s){}. Success over the first {k} epochs → the last {k} (mean over tasks): prior-embedding episodes {:.2} → {:.2}, posterior-embedding episodes {:.2} → {:.2}; posterior return {:.2} → {:.2}.\n",
+        config_tasks(config),
+        config.goals,
+        r.rows.len(),
+        r.warmup_episodes,
+        timing.seconds,
+        timing.invocations,
+        r.resumed_from.map_or(String::new(), |e| format!(" (resumed at epoch {e})")),
+        window(head, |x| x.prior_success),
+        window(tail, |x| x.prior_success),
+        window(head, |x| x.post_success),
+        window(tail, |x| x.post_success),
+        first.post_return,
+        last.post_return,
+    )
+    .expect("String write");
+    md.push_str(
+        "Diagnostics (means over each epoch's updates): success of the episodes under e ~ p(e) and under e ~ q(e | c); mean |Q|; KL(π ‖ p) on the prior-context and posterior-context tasks; the four KL coefficients (encoder prior, encoder posterior (mean), policy prior, policy posterior); the share of posterior contexts without any reward; KL(q(e | c) ‖ p(e)) on posterior contexts and the spread of E[q(e | c)] across them (0: the encoder answers every context alike).\n\n| epoch | success prior / posterior | mean \\|Q\\| | KL(π ‖ p) prior / posterior ctx | enc prior coef | enc post coef | policy prior coef | policy post coef | reward-free posterior contexts | KL(q ‖ p) posterior ctx | spread of E[q] |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for row in diagnostic_rows(&r.rows) {
+        let s = &row.stats;
+        let c = &row.coefficients;
+        writeln!(
+            md,
+            "| {} | {:.2} / {:.2} | {:.3} | {:.3} / {:.3} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.1} % | {:.2} | {:.3} |",
+            row.epoch,
+            row.prior_success,
+            row.post_success,
+            s.q_abs,
+            s.policy_prior_kl,
+            s.policy_post_kl,
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            100.0 * s.post_empty,
+            s.enc_post_kl,
+            s.enc_spread
+        )
+        .expect("String write");
+    }
+    md.push_str(&success_blocks(&r.rows));
+    md.push_str(
+        "\n![success](meta/success.png) ![diagnostics](meta/diagnostics.png)\n\n![returns](meta/returns.png) ![coefficients](meta/coefficients.png)\n\n",
+    );
+    md
+}
+
+/// Success by blocks of epochs (one epoch's 40 episodes are too few to read): the prior and
+/// posterior episodes, and on the tasks whose posterior context held a reward, the posterior
+/// beside the same tasks' prior episodes.
+fn success_blocks(rows: &[MetaRow]) -> String {
+    let block = (rows.len() / 12).max(10);
+    let mut md = format!(
+        "\nSuccess by blocks of {block} epochs (mean over the block's episodes; the informed tasks are those whose posterior context held a reward):\n\n| epochs | prior | posterior | informed: posterior / prior | informed share |\n|---|---|---|---|---|\n"
+    );
+    for chunk in rows.chunks(block) {
+        let n = chunk.len() as f64;
+        let mean = |f: fn(&MetaRow) -> f64| chunk.iter().map(f).sum::<f64>() / n;
+        // Informed rates weighted by each epoch's informed share (NaN epochs had none).
+        let weight: f64 = chunk
+            .iter()
+            .filter(|r| !r.informed_success.is_nan())
+            .map(|r| r.informed_share)
+            .sum();
+        let weighted = |f: fn(&MetaRow) -> f64| {
+            chunk
+                .iter()
+                .filter(|r| !r.informed_success.is_nan())
+                .map(|r| r.informed_share * f(r))
+                .sum::<f64>()
+                / weight
+        };
+        let informed = if weight > 0.0 {
+            format!(
+                "{:.3} / {:.3}",
+                weighted(|r| r.informed_success),
+                weighted(|r| r.informed_prior_success)
+            )
+        } else {
+            "—".to_string()
+        };
+        writeln!(
+            md,
+            "| {}–{} | {:.3} | {:.3} | {} | {:.2} |",
+            chunk[0].epoch,
+            chunk[chunk.len() - 1].epoch,
+            mean(|r| r.prior_success),
+            mean(|r| r.post_success),
+            informed,
+            mean(|r| r.informed_share)
+        )
+        .expect("String write");
+    }
+    md
+}
+
+fn config_tasks(config: &MetaConfig) -> usize {
+    match config.env {
+        // The preset's validation read the list; a file changed since shows as 0 tasks here
+        // and fails the stage itself.
+        EnvKind::Maze => config.goals.goals().map_or(0, |g| g.len()),
+        EnvKind::Kitchen => crate::env::kitchen::TaskList::Train.tasks().len(),
+    }
+}
+
+/// The paper's curves for the table (algorithms.md §D, read off the published figures).
+pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]); 3] {
+    match env {
+        EnvKind::Maze => [
+            (Method::Simpl, PAPER_MAZE_SIMPL),
+            (Method::Spirl, PAPER_MAZE_SPIRL),
+            (Method::Sac, PAPER_MAZE_SAC),
+        ],
+        EnvKind::Kitchen => [
+            (Method::Simpl, PAPER_KITCHEN_SIMPL),
+            (Method::Spirl, PAPER_KITCHEN_SPIRL),
+            (Method::Sac, PAPER_KITCHEN_SAC),
+        ],
+    }
+}
+
+/// One row of the report's wall-clock table.
+pub(super) struct TimingRow {
+    pub(super) label: String,
+    pub(super) timing: StageTiming,
+    /// Counted in the run's sum (false for the two stages inside an overlapped pair, whose
+    /// pair row counts instead).
+    pub(super) in_sum: bool,
+}
+
+/// The wall-clock table: per stage this invocation's seconds and the total over every
+/// invocation that worked on it.
+pub(super) fn timing_markdown(rows: &[TimingRow], whole: &StageTiming) -> String {
+    let mut md = String::from(
+        "## Wall-clock time\n\n| stage | this invocation (s) | total over invocations (s) | invocations |\n|---|---|---|---|\n",
+    );
+    for r in rows {
+        writeln!(
+            md,
+            "| {} | {:.0} | {:.0} | {} |",
+            r.label, r.timing.last_seconds, r.timing.seconds, r.timing.invocations
+        )
+        .expect("String write");
+    }
+    let sum: f64 = rows
+        .iter()
+        .filter(|r| r.in_sum)
+        .map(|r| r.timing.seconds)
+        .sum();
+    writeln!(
+        md,
+        "| sum of the stages | | {sum:.0} | |\n| `simpl run` as a whole | {:.0} | {:.0} | {} |\n\nTotals add up every invocation that worked on a stage, including ones that were killed (each running stage records its time every {} s in its `timing.json`). Stages run side by side count once in the sum, by their overlapped wall clock.",
+        whole.last_seconds,
+        whole.seconds,
+        whole.invocations,
+        HEARTBEAT.as_secs()
+    )
+    .expect("String write");
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(epoch: usize, prior: f64, post: f64, informed: (f64, f64, f64)) -> MetaRow {
+        MetaRow {
+            epoch,
+            prior_return: prior,
+            post_return: post,
+            prior_success: prior,
+            post_success: post,
+            informed_share: informed.0,
+            informed_success: informed.1,
+            informed_prior_success: informed.2,
+            transitions: 100,
+            gradient_steps: 1,
+            stats: Default::default(),
+            coefficients: [1e-5, 3e-6, 3e-3, 1e-3],
+            rollout_seconds: 0.0,
+            update_seconds: 0.0,
+            seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn success_blocks_weight_the_informed_tasks_by_their_share() {
+        // 20 epochs, two blocks of 10. Block 1: half the epochs had no informed task.
+        let rows: Vec<MetaRow> = (0..20)
+            .map(|e| {
+                if e < 10 {
+                    if e % 2 == 0 {
+                        row(e, 0.2, 0.3, (0.5, 0.6, 0.4))
+                    } else {
+                        row(e, 0.2, 0.3, (0.0, f64::NAN, f64::NAN))
+                    }
+                } else if e % 2 == 0 {
+                    row(e, 0.25, 0.5, (0.25, 1.0, 0.0))
+                } else {
+                    row(e, 0.25, 0.5, (0.75, 0.0, 1.0))
+                }
+            })
+            .collect();
+        let md = success_blocks(&rows);
+        assert!(
+            md.contains("| 0–9 | 0.200 | 0.300 | 0.600 / 0.400 | 0.25 |"),
+            "{md}"
+        );
+        // Weighted by share: (0.25·1 + 0.75·0) / 1 and (0.25·0 + 0.75·1) / 1.
+        assert!(
+            md.contains("| 10–19 | 0.250 | 0.500 | 0.250 / 0.750 | 0.50 |"),
+            "{md}"
+        );
+        let none: Vec<MetaRow> = (0..3)
+            .map(|e| row(e, 0.1, 0.1, (0.0, f64::NAN, f64::NAN)))
+            .collect();
+        assert!(success_blocks(&none).contains("| 0–2 | 0.100 | 0.100 | — | 0.00 |"));
+    }
+
+    #[test]
+    fn reconstruction_nll_converts_to_mean_squared_error() {
+        assert!(reconstruction_mse(0.5 * (2.0 * std::f64::consts::PI).ln()).abs() < 1e-12);
+        assert!((reconstruction_mse(0.9584) - 0.0790).abs() < 1e-3);
+    }
+}
