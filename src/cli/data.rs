@@ -8,6 +8,8 @@ use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
 
+use super::{Common, layout_parser};
+
 #[derive(Subcommand)]
 pub enum DataCommand {
     /// The maze dataset: the waypoint expert between random reachable cells (resumable).
@@ -16,16 +18,11 @@ pub enum DataCommand {
         out: PathBuf,
         #[arg(long, default_value_t = 1_000_000)]
         transitions: usize,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
         /// Gaussian action noise σ (D4RL's noisy variant: 0.5).
         #[arg(long, default_value_t = 0.0)]
         noise: f64,
-        #[arg(long, default_value = "simpl-seed0")]
+        #[arg(long, default_value = "simpl-seed0", value_parser = layout_parser())]
         layout: String,
-        /// 0 = every core.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
     },
     /// The kitchen dataset: IK-planned, teleop-style trajectories of 4 subtasks in the 24
     /// recorded orders (resumable). Writes stats.json with per-subtask and per-order success.
@@ -39,12 +36,6 @@ pub enum DataCommand {
         /// Trajectories to keep [default: 600, or the config's].
         #[arg(long)]
         episodes: Option<usize>,
-        /// [default: 0, or the config's]
-        #[arg(long)]
-        seed: Option<u64>,
-        /// 0 = every core.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
     },
     /// Validate a dataset and print its counts.
     Info { dataset: PathBuf },
@@ -63,24 +54,25 @@ fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
 }
 
 /// Runs one `simpl data` subcommand.
-pub fn run(command: DataCommand) -> Result<()> {
+/// (`--seed`: the dataset's seed, default 0 or the config's; `--threads`: generator workers,
+/// default every core.)
+pub fn run(command: DataCommand, common: &Common) -> Result<()> {
+    let threads = common.workers_or(0);
     match command {
         DataCommand::Maze {
             out,
             transitions,
-            seed,
             noise,
             layout,
-            threads,
         } => {
             let config = MazeDataConfig {
                 layout,
-                seed,
+                seed: common.seed_or(0),
                 transitions,
                 action_noise: noise,
                 ..MazeDataConfig::default()
             };
-            let source = MazeSource::new(config).map_err(anyhow::Error::msg)?;
+            let source = MazeSource::new(config)?;
             let target = Target {
                 transitions: Some(transitions),
                 episodes: None,
@@ -103,15 +95,13 @@ pub fn run(command: DataCommand) -> Result<()> {
             out,
             config,
             episodes,
-            seed,
-            threads,
         } => {
             let mut config = match config {
                 Some(path) => KitchenDataConfig::from_toml_file(&path)?,
                 None => KitchenDataConfig::default(),
             };
             config.episodes = episodes.unwrap_or(config.episodes);
-            config.seed = seed.unwrap_or(config.seed);
+            config.seed = common.seed_or(config.seed);
             let summary = generate_kitchen(&out, config, (threads > 0).then_some(threads))?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             println!(

@@ -73,6 +73,32 @@ impl TargetStage {
         }
     }
 
+    /// The run of `method` on `task` with `seed` as this stage makes it: the same config
+    /// whether the pipeline or `simpl train`/`simpl adapt --preset` starts it.
+    pub fn config(
+        &self,
+        method: Method,
+        task: usize,
+        seed: u64,
+    ) -> Result<TargetConfig, TargetError> {
+        let mut config = TargetConfig {
+            task,
+            seed,
+            episodes: self.episodes,
+            horizon: self.horizon,
+            conditioning_episodes: self.conditioning_episodes,
+            ..TargetConfig::paper(method, self.env)
+        };
+        if method == Method::Sac {
+            config.updates_per_transition = self.sac_updates_per_transition;
+        }
+        if !self.baseline_hidden.is_empty() && method != Method::Simpl {
+            config.prior_sac.hidden = self.baseline_hidden.clone();
+            config.sac.hidden = self.baseline_hidden.clone();
+        }
+        with_goals(config, &self.goals)
+    }
+
     /// Checks the goal list and that every task indexes into it; an error names the field.
     pub fn validate(&self) -> Result<(), InvalidField> {
         if self.baseline_hidden.iter().any(|&h| h < 1) {
@@ -249,22 +275,7 @@ fn run_job(
     device: Device,
     (task, seed): (usize, u64),
 ) -> Result<Vec<EpisodeRow>, TargetError> {
-    let mut config = TargetConfig {
-        task,
-        seed,
-        episodes: stage.episodes,
-        horizon: stage.horizon,
-        conditioning_episodes: stage.conditioning_episodes,
-        ..TargetConfig::paper(method, stage.env)
-    };
-    if method == Method::Sac {
-        config.updates_per_transition = stage.sac_updates_per_transition;
-    }
-    if !stage.baseline_hidden.is_empty() && method != Method::Simpl {
-        config.prior_sac.hidden = stage.baseline_hidden.clone();
-        config.sac.hidden = stage.baseline_hidden.clone();
-    }
-    let config = with_goals(config, &stage.goals)?;
+    let config = stage.config(method, task, seed)?;
     let run = dir.join(format!(
         "{}-task{task}-seed{seed}",
         format!("{method:?}").to_lowercase()
@@ -456,6 +467,31 @@ pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stage_makes_the_same_run_for_the_pipeline_and_the_command_line() {
+        let stage = crate::experiment::Preset::load("maze-quick").unwrap().target;
+        let spirl = stage.config(Method::Spirl, 3, 1).unwrap();
+        assert_eq!((spirl.task, spirl.seed), (3, 1));
+        assert_eq!(spirl.episodes, stage.episodes);
+        assert_eq!(spirl.prior_sac.hidden, stage.baseline_hidden);
+        // SiMPL's networks come from the meta-trained agent, not from the baseline widths.
+        let simpl = stage.config(Method::Simpl, 3, 1).unwrap();
+        assert_eq!(simpl.conditioning_episodes, stage.conditioning_episodes);
+        assert_eq!(
+            simpl.prior_sac.hidden,
+            TargetConfig::paper(Method::Simpl, EnvKind::Maze).prior_sac.hidden
+        );
+        // A goal list other than SiMPL's puts the task's goal into the config.
+        let file = tempfile::tempdir().unwrap();
+        let path = file.path().join("g.csv");
+        std::fs::write(&path, "x,y\n12,7\n1,19\n").unwrap();
+        let custom = TargetStage {
+            goals: GoalSet::File(path),
+            ..stage
+        };
+        assert_eq!(custom.config(Method::Sac, 1, 0).unwrap().goal, Some([1.0, 19.0]));
+    }
 
     #[test]
     fn a_custom_goal_list_puts_the_goal_into_the_config() {

@@ -1,0 +1,69 @@
+//! `simpl expert` and `simpl fidelity`: the physics checks.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use simpl::env::maze::GoalSet;
+use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
+use simpl::experiment::run_dir::expert_markdown;
+use simpl::experiment::{ExpertStage, run_expert_stage};
+
+use super::{Common, layout_parser};
+
+/// Roll out the D4RL waypoint expert on a goal list and print success and steps/s.
+#[derive(Args)]
+pub struct ExpertArgs {
+    /// A bundled goal list (train40, train20, train10, target, narrow-...) or a CSV file.
+    #[arg(long, default_value = "target")]
+    goals: GoalSet,
+    #[arg(long, default_value = "simpl-seed0", value_parser = layout_parser())]
+    layout: String,
+    #[arg(long, default_value_t = 1)]
+    episodes: usize,
+}
+
+impl ExpertArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let stage = ExpertStage {
+            layout: self.layout,
+            goals: self.goals,
+            episodes_per_goal: self.episodes.max(1),
+            threads: common.workers_or(0),
+            ..ExpertStage::default()
+        };
+        let report = run_expert_stage(&stage, common.seed_or(0))?;
+        println!("{}", expert_markdown(&report));
+        Ok(())
+    }
+}
+
+/// Compare the MuJoCo point maze with the lightweight simulator (JSON, CSV, plots, report).
+#[derive(Args)]
+pub struct FidelityArgs {
+    #[arg(long, default_value = "runs/fidelity")]
+    out: PathBuf,
+    /// Random start cells besides SiMPL's start.
+    #[arg(long, default_value_t = 4)]
+    starts: usize,
+    /// Steps of each open-loop sequence.
+    #[arg(long, default_value_t = 500)]
+    steps: usize,
+}
+
+impl FidelityArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let config = FidelityConfig {
+            seed: common.seed_or(0),
+            random_starts: self.starts,
+            open_loop_steps: self.steps,
+            threads: common.workers_or(0),
+            ..FidelityConfig::default()
+        };
+        let report = run_fidelity(&config)?;
+        write_report(&self.out, &report)?;
+        println!("{}", std::fs::read_to_string(self.out.join("report.md"))?);
+        println!("results in {}", self.out.display());
+        Ok(())
+    }
+}

@@ -1,0 +1,107 @@
+//! `simpl skills`: phase 1, training the skill model or evaluating a trained one.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Subcommand;
+use simpl::data::Dataset;
+use simpl::experiment::Preset;
+use simpl::experiment::preset::DatasetKind;
+use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
+use simpl::skill::eval::ArmResult;
+use simpl::skill::{FrozenSkills, SkillTrainReport, train_skills};
+
+use super::Common;
+
+#[derive(Subcommand)]
+pub enum SkillsCommand {
+    /// Train on a dataset (resumes from the run directory's checkpoint).
+    Train {
+        #[arg(long, default_value = "maze-quick")]
+        preset: String,
+        #[arg(long)]
+        dataset: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Prior rollouts in the maze against N(0, I) skills and random actions.
+    Eval {
+        #[arg(long, default_value = "maze-quick")]
+        preset: String,
+        /// A skills.safetensors artefact.
+        #[arg(long)]
+        skills: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+impl SkillsCommand {
+    pub fn run(self, common: &Common) -> Result<()> {
+        match self {
+            SkillsCommand::Train {
+                preset,
+                dataset,
+                out,
+            } => {
+                let preset = Preset::load(&preset)?;
+                let device = common.torch_device(preset.skills.threads)?;
+                let data = Dataset::load(&dataset)?;
+                let seed = common.seed_or(preset.seed);
+                let report = train_skills(&out, &data, &preset.skills, seed, device, None)?;
+                print_skill_report(&report);
+            }
+            SkillsCommand::Eval {
+                preset,
+                skills,
+                out,
+            } => {
+                let preset = Preset::load(&preset)?;
+                let device = common.torch_device(preset.skills.threads)?;
+                let frozen = FrozenSkills::load(&skills, device)?;
+                let seed = common.seed_or(preset.seed);
+                if preset.dataset == DatasetKind::Kitchen {
+                    let (_, md) = evaluate_kitchen_skills(
+                        &frozen,
+                        preset.skill_eval.episodes,
+                        280,
+                        seed,
+                        &out,
+                    )?;
+                    println!("{md}");
+                } else {
+                    print_eval(&evaluate_skills(&frozen, &preset.skill_eval, seed, &out)?);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn print_skill_report(report: &SkillTrainReport) {
+    for m in report.validation() {
+        println!(
+            "step {:>6} validation reconstruction {:.5} kl {:.4} prior NLL {:.4}",
+            m.step, m.reconstruction, m.kl, m.prior_nll
+        );
+    }
+    println!(
+        "artefact {} ({:.1} s)",
+        report.artefact.display(),
+        report.seconds
+    );
+}
+
+fn print_eval(arms: &[ArmResult]) {
+    for a in arms {
+        println!(
+            "{:?}: coverage {:.1}% ({}/{}), target goals touched {:.0}%, success on the target tasks {:.3}",
+            a.arm,
+            100.0 * a.coverage,
+            a.cells_visited,
+            a.cells_reachable,
+            100.0 * a.target_goals_touched,
+            a.target_success.iter().sum::<f64>() / a.target_success.len().max(1) as f64
+        );
+    }
+}
