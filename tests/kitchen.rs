@@ -314,3 +314,30 @@ fn urdf_forward_kinematics_matches_mujoco_within_a_millimetre() {
     assert!(worst_pos < 1e-3, "position error {worst_pos} m");
     assert!(worst_rot < 1e-3, "orientation error {worst_rot} rad");
 }
+
+#[test]
+fn a_model_of_another_shape_is_refused_naming_what_differs() {
+    // 30 hinges (the kitchen's nq) but no actuators: the error must name nu, not nq.
+    // (MuJoCo allows at most 6 dofs a body: 5 bodies of 6 hinges.)
+    let bodies: String = (0..5)
+        .map(|b| {
+            let joints: String = (0..6)
+                .map(|j| format!("<joint name=\"j{b}_{j}\" type=\"hinge\" axis=\"0 0 1\"/>"))
+                .collect();
+            format!("<body pos=\"{b} 0 0\">{joints}<geom type=\"sphere\" size=\"0.1\"/></body>")
+        })
+        .collect();
+    let xml = format!("<mujoco><worldbody>{bodies}</worldbody></mujoco>");
+    let model = Arc::new(Model::from_xml_str(&xml).unwrap());
+    assert_eq!((model.nq(), model.nu()), (30, 0));
+    let e = KitchenScene::new(model).err().expect("refused").to_string();
+    assert!(e.contains("nu") && !e.contains("(nq)"), "{e}");
+    let one = Arc::new(
+        Model::from_xml_str(
+            "<mujoco><worldbody><body><joint type=\"hinge\"/><geom type=\"sphere\" size=\"0.1\"/></body></worldbody></mujoco>",
+        )
+        .unwrap(),
+    );
+    let e = KitchenScene::new(one).err().expect("refused").to_string();
+    assert!(e.contains("(nq)"), "{e}");
+}

@@ -75,6 +75,10 @@ pub enum EnvError {
     NonFiniteState { step: usize },
     #[error(transparent)]
     Mujoco(#[from] MujocoError),
+    #[error(transparent)]
+    Layout(#[from] maze::LayoutError),
+    #[error(transparent)]
+    Goals(#[from] maze::GoalsError),
     #[error("invalid environment configuration: {0}")]
     Config(String),
 }

@@ -82,13 +82,9 @@ pub fn expert_episode<P: PointMassPhysics>(
 }
 
 pub fn run_expert_stage(stage: &ExpertStage, seed: u64) -> Result<ExpertReport, EnvError> {
-    let layout =
-        Arc::new(Layout::named(&stage.layout).map_err(|e| EnvError::Config(e.to_string()))?);
+    let layout = Arc::new(Layout::named(&stage.layout)?);
     let model = point_maze_model(&layout)?;
-    let goals = stage
-        .goals
-        .goals()
-        .map_err(|e| EnvError::Config(e.to_string()))?;
+    let goals = stage.goals.goals()?;
     let jobs: Vec<(usize, usize)> = (0..goals.len())
         .flat_map(|g| (0..stage.episodes_per_goal).map(move |r| (g, r)))
         .collect();

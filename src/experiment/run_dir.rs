@@ -15,7 +15,9 @@ pub enum RunDirError {
         source: std::io::Error,
     },
     #[error("cannot serialise the resolved config: {0}")]
-    Serialise(String),
+    Config(#[from] toml::ser::Error),
+    #[error("cannot serialise the expert report: {0}")]
+    Report(#[from] serde_json::Error),
 }
 
 /// A run's output folder.
@@ -50,8 +52,7 @@ impl RunDir {
             path: root.clone(),
             source,
         })?;
-        let config =
-            toml::to_string_pretty(preset).map_err(|e| RunDirError::Serialise(e.to_string()))?;
+        let config = toml::to_string_pretty(preset)?;
         let header = format!(
             "# resolved config of run {:?}\n# git revision: {}\n# simpl {}\n",
             preset.name,
@@ -87,8 +88,7 @@ impl RunDir {
             .expect("String write");
         }
         write(&self.root.join("expert.csv"), &csv)?;
-        let json = serde_json::to_string_pretty(report)
-            .map_err(|e| RunDirError::Serialise(e.to_string()))?;
+        let json = serde_json::to_string_pretty(report)?;
         write(&self.root.join("expert.json"), &json)?;
         write(&self.root.join("report.md"), &expert_markdown(report))
     }

@@ -51,7 +51,7 @@ pub fn evaluate_skills(
         .into_iter()
         .map(|arm| maze_arm(Some(skills), arm, config, seed))
         .collect::<Result<Vec<_>, _>>()?;
-    let layout = Layout::named(&config.layout).map_err(|e| EnvError::Config(e.to_string()))?;
+    let layout = Layout::named(&config.layout).map_err(EnvError::from)?;
     for a in &arms {
         let name = serde_json::to_value(a.arm).expect("arm serialises");
         let name = name.as_str().expect("arm is a string");

@@ -173,6 +173,8 @@ pub enum TargetError {
     Config(String),
     #[error(transparent)]
     Meta(#[from] crate::meta::MetaError),
+    #[error(transparent)]
+    Goals(#[from] crate::env::maze::GoalsError),
     #[error("cannot copy the meta-trained networks for fine-tuning: {0}")]
     FineTune(#[from] tch::TchError),
     #[error("{path}: {source}")]

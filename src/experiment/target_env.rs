@@ -19,9 +19,7 @@ pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
             let goal = match config.goal {
                 Some(g) => g,
                 None => {
-                    let goals = GoalSet::Target
-                        .goals()
-                        .map_err(|e| TargetError::Config(e.to_string()))?;
+                    let goals = GoalSet::Target.goals()?;
                     *goals.get(config.task).ok_or_else(|| {
                         TargetError::Config(format!(
                             "maze target task {} of {}",

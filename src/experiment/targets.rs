@@ -64,11 +64,7 @@ impl TargetStage {
     /// The maze goals of the stage's list (None for the kitchen).
     pub fn goal_list(&self) -> Result<Option<Vec<[f64; 2]>>, TargetError> {
         match self.env {
-            EnvKind::Maze => self
-                .goals
-                .goals()
-                .map(Some)
-                .map_err(|e| TargetError::Config(e.to_string())),
+            EnvKind::Maze => self.goals.goals().map(Some).map_err(TargetError::from),
             EnvKind::Kitchen => Ok(None),
         }
     }
@@ -163,9 +159,7 @@ pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig,
             "goals {goals}: a goal list applies to the maze, not the kitchen"
         )));
     }
-    let list = goals
-        .goals()
-        .map_err(|e| TargetError::Config(e.to_string()))?;
+    let list = goals.goals()?;
     if config.task >= list.len() {
         return Err(TargetError::Config(format!(
             "task {} does not exist: {goals} has {} goals",
@@ -470,7 +464,9 @@ mod tests {
 
     #[test]
     fn a_stage_makes_the_same_run_for_the_pipeline_and_the_command_line() {
-        let stage = crate::experiment::Preset::load("maze-quick").unwrap().target;
+        let stage = crate::experiment::Preset::load("maze-quick")
+            .unwrap()
+            .target;
         let spirl = stage.config(Method::Spirl, 3, 1).unwrap();
         assert_eq!((spirl.task, spirl.seed), (3, 1));
         assert_eq!(spirl.episodes, stage.episodes);
@@ -480,7 +476,9 @@ mod tests {
         assert_eq!(simpl.conditioning_episodes, stage.conditioning_episodes);
         assert_eq!(
             simpl.prior_sac.hidden,
-            TargetConfig::paper(Method::Simpl, EnvKind::Maze).prior_sac.hidden
+            TargetConfig::paper(Method::Simpl, EnvKind::Maze)
+                .prior_sac
+                .hidden
         );
         // A goal list other than SiMPL's puts the task's goal into the config.
         let file = tempfile::tempdir().unwrap();
@@ -490,7 +488,10 @@ mod tests {
             goals: GoalSet::File(path),
             ..stage
         };
-        assert_eq!(custom.config(Method::Sac, 1, 0).unwrap().goal, Some([1.0, 19.0]));
+        assert_eq!(
+            custom.config(Method::Sac, 1, 0).unwrap().goal,
+            Some([1.0, 19.0])
+        );
     }
 
     #[test]

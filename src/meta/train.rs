@@ -91,8 +91,7 @@ impl TrainingEnvs {
                 let model = point_maze_model(&layout)?;
                 config
                     .goals
-                    .goals()
-                    .map_err(|e| EnvError::Config(e.to_string()))?
+                    .goals()?
                     .into_iter()
                     .map(|g| {
                         let mut task = MazeTask::simpl(g);

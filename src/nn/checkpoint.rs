@@ -92,6 +92,28 @@ impl StateError {
     }
 }
 
+/// Copies the tensors named `<prefix>/<variable>` into the store's variables; every variable
+/// must be present with its shape.
+pub fn load_prefixed(
+    vs: &VarStore,
+    t: &BTreeMap<String, Tensor>,
+    prefix: &str,
+) -> Result<(), StateError> {
+    for (name, mut var) in vs.variables() {
+        let key = format!("{prefix}/{name}");
+        let v = StateError::get(t, &key)?;
+        if v.size() != var.size() {
+            return Err(StateError::Shape {
+                key,
+                stored: v.size(),
+                expected: var.size(),
+            });
+        }
+        tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
+    }
+    Ok(())
+}
+
 fn bytes_of(t: &Tensor) -> (Dtype, Vec<u8>) {
     let t = t.to_device(Device::Cpu).contiguous();
     match t.kind() {

@@ -3,9 +3,8 @@
 use tch::nn::{self, Module};
 use tch::{Device, Tensor};
 
-use super::state::load_prefixed;
 use crate::nn::ReluMlp;
-use crate::nn::checkpoint::StateError;
+use crate::nn::checkpoint::{StateError, load_prefixed};
 
 pub struct TwinCritic {
     pub vs: nn::VarStore,

@@ -9,7 +9,7 @@ use tch::nn::VarStore;
 use super::coef::AutoCoef;
 use super::critic::TwinCritic;
 use crate::nn::Adam;
-use crate::nn::checkpoint::StateError;
+use crate::nn::checkpoint::{StateError, load_prefixed};
 
 /// The parts of an actor-critic agent that a checkpoint holds.
 pub struct AgentParts<'a> {
@@ -52,28 +52,6 @@ impl AgentParts<'_> {
         *self.alpha = StateError::json(meta, "alpha")?;
         Ok(())
     }
-}
-
-/// Copies the tensors named `<prefix>/<variable>` into the store's variables; every variable
-/// must be present with its shape.
-pub fn load_prefixed(
-    vs: &VarStore,
-    t: &BTreeMap<String, Tensor>,
-    prefix: &str,
-) -> Result<(), StateError> {
-    for (name, mut var) in vs.variables() {
-        let key = format!("{prefix}/{name}");
-        let v = StateError::get(t, &key)?;
-        if v.size() != var.size() {
-            return Err(StateError::Shape {
-                key,
-                stored: v.size(),
-                expected: var.size(),
-            });
-        }
-        tch::no_grad(|| var.copy_(&v.to_kind(var.kind()).to_device(var.device())));
-    }
-    Ok(())
 }
 
 /// An agent whose learning state a checkpoint holds: it only has to expose its parts.

@@ -74,8 +74,7 @@ pub fn maze_arm(
     config: &SkillEvalConfig,
     seed: u64,
 ) -> Result<ArmResult, EnvError> {
-    let layout =
-        Arc::new(Layout::named(&config.layout).map_err(|e| EnvError::Config(e.to_string()))?);
+    let layout = Arc::new(Layout::named(&config.layout)?);
     let model = point_maze_model(&layout)?;
     let task = MazeTask {
         horizon: config.horizon,

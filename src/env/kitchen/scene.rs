@@ -71,12 +71,17 @@ pub struct KitchenScene {
 
 impl KitchenScene {
     pub fn new(model: Arc<Model>) -> Result<Self, MujocoError> {
-        if model.nq() != QPOS_DIM || model.nu() != ROBOT_DOFS {
-            return Err(MujocoError::Length {
-                what: "kitchen qpos (nq)",
-                expected: QPOS_DIM,
-                found: model.nq(),
-            });
+        for (what, expected, found) in [
+            ("kitchen qpos (nq)", QPOS_DIM, model.nq()),
+            ("kitchen actuators (nu)", ROBOT_DOFS, model.nu()),
+        ] {
+            if found != expected {
+                return Err(MujocoError::Length {
+                    what,
+                    expected,
+                    found,
+                });
+            }
         }
         // The D4RL layout is an invariant the tasks rely on: check it by name.
         let mut expected = 0;

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 pub use compare::{Drive, ErrorStats, Trace, contact_counts, position_errors, trace};
 pub use report::write_report;
 
+use crate::config::InvalidField;
 use crate::env::EnvError;
 use crate::env::light::{LightMazeEnv, LightParams};
 use crate::env::maze::{
@@ -117,7 +118,9 @@ pub enum FidelityError {
     #[error(transparent)]
     Mujoco(#[from] MujocoError),
     #[error("fidelity config: {0}")]
-    Config(String),
+    Invalid(#[from] InvalidField),
+    #[error("cannot start the fidelity workers: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
 }
 
 /// A task that never ends early: the comparison runs the full open-loop sequence.
@@ -320,20 +323,16 @@ fn run_jobs(
 /// Runs the whole comparison.
 pub fn run_fidelity(config: &FidelityConfig) -> Result<FidelityReport, FidelityError> {
     if config.open_loop_steps == 0 {
-        return Err(FidelityError::Config(
-            "open_loop_steps must be at least 1".into(),
-        ));
+        return Err(InvalidField::new("open_loop_steps", "must be at least 1").into());
     }
-    let layout =
-        Arc::new(Layout::named(&config.layout).map_err(|e| FidelityError::Config(e.to_string()))?);
+    let layout = Arc::new(Layout::named(&config.layout).map_err(EnvError::from)?);
     let bench = Bench {
         mujoco: point_maze_model(&layout)?,
         layout: layout.clone(),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads)
-        .build()
-        .map_err(|e| FidelityError::Config(format!("thread pool: {e}")))?;
+        .build()?;
     pool.install(|| run_all(config, &bench))
 }
 
@@ -352,9 +351,7 @@ fn run_all(config: &FidelityConfig, bench: &Bench) -> Result<FidelityReport, Fid
     }
     let mut closed_jobs: Vec<Job> = Vec::new();
     for set in &config.goal_sets {
-        let goals = set
-            .goals()
-            .map_err(|e| FidelityError::Config(e.to_string()))?;
+        let goals = set.goals().map_err(EnvError::from)?;
         for (g, goal) in goals.into_iter().enumerate() {
             let task = MazeTask {
                 start_noise: 0.0,
