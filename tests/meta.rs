@@ -353,7 +353,7 @@ fn two_target_tasks_of_one_seed_share_no_random_stream() {
 
 #[test]
 fn maze_presets_start_the_coefficients_where_the_reference_does() {
-    // algorithms.md §B.2: the maze's four starts, their targets and the Adam lr 3e-4.
+    // docs/reference.md §B.2: the maze's four starts, their targets and the Adam lr 3e-4.
     let reference = SimplConfig::maze();
     for name in ["maze-quick", "maze-long", "maze-paper"] {
         let preset = simpl::experiment::preset::Preset::load(name).unwrap();

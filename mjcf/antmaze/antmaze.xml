@@ -1,6 +1,6 @@
 <!--
   D4RL antmaze ant, written for simpl from the facts of D4RL's ant.xml and maze_env.py
-  (recorded in shared/reference/environments.md §2.2). Units: metres, seconds, kilograms,
+  (Farama-Foundation/D4RL `d4rl/locomotion/assets/ant.xml`, `maze_env.py`). Units: metres, seconds, kilograms,
   newton-metres; joint ranges in degrees (compiler angle="degree", as D4RL).
 
   Template: src/env/maze/ant.rs replaces the comment WALLS below with one box of half-size

@@ -1,23 +1,8 @@
 <!--
-  simpl Franka Kitchen: contact exclusions. Included by scene.xml. Written for simpl.
-
-  Every body pair below is one that can NEVER make a contact under the contype/conaffinity scheme
-  documented in the scene.xml header: no geom of one body and geom of the other satisfies
-  (ct1 & ca2) || (ct2 & ca1). Excluding them therefore changes no contact and no physics; it only
-  saves work. Reason (MuJoCo 2.2.2, measured): the broad phase does not look at the bitmasks, so
-  every overlapping body pair it reports (about 52 a step in the benchmark: doors against their
-  carcasses, knobs against the hood, arm links against each other, ...) enters the geom-pair loop,
-  where each geom pair costs ~130 instructions before the bitmask rejects it. An excluded pair is
-  skipped before that loop (a merge against this sorted list). Measured over the benchmark's
-  random-action loop (valgrind callgrind, 1600 mj_steps): mj_collision 136k -> 122k instructions
-  per mj_step (mj_step 381k -> 368k), and with the split sink 245 -> 100 geom-pair tests per
-  mj_step; trajectories bit-identical to the model without this file.
-
-  The list is complete for the model as written: every pair of bodies that both own collidable
-  geoms, are not both welded to the world (MuJoCo's broad phase already drops those) and have no
-  compatible geom pair. KEEP IT IN SYNC: after changing a geom's contype/conaffinity, adding or
-  renaming a collidable body, regenerate it with that rule (a renamed body fails to compile; a
-  pair made compatible by a bitmask change but still listed here would silently never collide).
+  simpl Franka Kitchen: contact exclusions, included by scene.xml. Every body pair below has no
+  geom pair the contype/conaffinity classes let collide, so excluding it changes no contact and
+  only spares the broad phase's pair loop. KEEP IT IN SYNC with the classes (rule and reasons:
+  README.md; measurements: CHANGELOG.md).
 -->
 <mujoco model="kitchen_excludes">
   <contact>

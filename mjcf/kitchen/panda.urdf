@@ -1,9 +1,9 @@
 <?xml version="1.0"?>
 <!--
   simpl: URDF of the Franka Kitchen arm, generated from mjcf/kitchen/panda.xml (same link frames,
-  joint axes, limits, masses, COMs, inertias) by a one-off script (/tmp/kitchen-work/gen_urdf.py),
-  so that FK to `end_effector` matches MuJoCo's site `end_effector`. Sources of the numbers:
-  shared/reference/environments.md §1.3 (frames, limits, damping, masses) and §1.8 (velocity limits).
+  joint axes, limits, masses, COMs, inertias) by a one-off conversion, so that FK to `end_effector`
+  matches MuJoCo's site `end_effector` (tests/kitchen.rs checks it to a millimetre). Sources of the
+  numbers: README.md §1.3 (frames, limits, damping, masses) and §1.8 (velocity limits).
 
   Root: panda0_link0 (the arm base). Its WORLD transform in the simpl kitchen (scene.xml/panda.xml):
     position (0, 0, 1.8) m, orientation yaw +1.57 rad about world z (MJCF quat 0.70738827 0 0 0.70682518,

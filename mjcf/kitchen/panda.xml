@@ -1,6 +1,6 @@
 <!--
-  Franka Panda arm of the simpl Franka Kitchen, written for simpl from the facts recorded in
-  shared/reference/environments.md (§1.3 kitchen arm, §1.8 Panda reference). Included by scene.xml;
+  Franka Panda arm of the simpl Franka Kitchen, written for simpl from the public facts of the
+  D4RL kitchen arm and the Panda's reference (README.md §1.3, §1.8). Included by scene.xml;
   not a standalone model (it relies on the compiler/option settings of scene.xml).
 
   Units: metres, radians, kilograms, seconds, newtons (N·m for hinges).

@@ -1,72 +1,11 @@
 <!--
-  simpl Franka Kitchen: top model file. Written for simpl from the facts recorded in
-  shared/reference/environments.md, Part 1 (§1.1-1.6, §1.8) and Part 5 (MuJoCo 2.2.2).
-  No third-party model file was copied: every number below comes from that text (section cited
-  in the comments) or is marked as an assumption.
+  simpl Franka Kitchen: top model file, written for simpl from the public facts of the D4RL
+  kitchen (sources, frames, joint order, collision classes and the reasons for the geometry:
+  README.md beside this file; measurements: CHANGELOG.md). Units: m, rad, kg, s, N.
 
-  Units: metres, radians, kilograms, seconds, newtons.
-  World: floor plane z = 0; the arm base (panda0_link0) at (0, 0, 1.8) yawed +1.57 rad, facing +y
-  toward the kitchen; x < 0 is the robot's left.
-
-  qpos layout (identical to D4RL, §1.4): 0-6 panda0_joint1..7, 7 panda0_finger_joint1,
-  8 panda0_finger_joint2, 9 knob_Joint_1, 10 burner_Joint_1, 11 knob_Joint_2, 12 burner_Joint_2,
-  13 knob_Joint_3, 14 burner_Joint_3, 15 knob_Joint_4, 16 burner_Joint_4, 17 lightswitch_joint,
-  18 light_joint, 19 slidedoor_joint, 20 leftdoorhinge, 21 rightdoorhinge, 22 microjoint,
-  23-29 kettle_root (x y z, quat w x y z). MuJoCo numbers joints in depth-first body order, so the
-  includes below MUST stay in this order (panda, oven, lightswitch, slidecabinet, hingecabinet,
-  microwave, kettle); counters and walls have no joints.
-
-  Collision filtering. A geom pair is tested iff (ct1 & ca2) || (ct2 & ca1). Bits: 1 = robot,
-  2 = kettle body box, 4 = other kettle geoms (handle, posts, spout).
-    robot geoms (panda.xml)       ct 1  ca 0   robot-robot pairs are never tested
-    kettle body box               ct 6  ca 1   hits the robot, every kitchen class, the floor
-    kettle handle/posts/spout     ct 4  ca 1   hits the robot and class kitchen_col only
-    kitchen_col (+ _soft)         ct 0  ca 7   robot and the whole kettle (doors, knobs, handles,
-                                               carcasses, hood, sink)
-    kitchen_support               ct 0  ca 3   robot and the kettle body box: the support surfaces
-                                               the kettle stands on (oven top, counter top) and the
-                                               faces below them
-    kitchen_far                   ct 0  ca 2   kettle body only: floor tile (below the arm's reach)
-    visual geoms                  ct 0  ca 0
-  Kitchen geoms have contype 0, so no kitchen-kitchen pair is ever tested (as §1.4).
-  Speed (MuJoCo 2.2.2, measured): the broad phase uses per-body boxes built from per-geom
-  bounding spheres, does not drop static-static or bitmask-incompatible body pairs, and costs
-  ~75 ns per collidable body and ~25 ns per geom each step; a collidable plane pairs with every
-  body. A geom pair whose bounding spheres (radius = half diagonal) overlap goes to the narrow
-  phase, and capsule-box there costs ~3.4k instructions even when it finds nothing, so a thin slab,
-  whose sphere bulges far above its top face, is expensive where the hand works. Hence: the big
-  boxes of §1.4 (oven body, counters) are written as one-geom static bodies covering their exposed
-  faces (the oven as two solid columns, the counter top as 2 x 3 tiles, the two next to the oven
-  solid down to z 1.2; see oven.xml, counters.xml), hidden volume below z 1.2 is left out,
-  carcasses are single boxes, the walls and the floor plane are visual only (a floor tile catches
-  a dropped kettle), and visual geoms are few. Narrow-phase pairs per step at the init pose:
-  119 in the first draft -> 3 (kettle box vs the two oven columns and one counter tile).
-  The broad phase ignores the bitmasks: it reports every overlapping body pair (~52 a step in the
-  benchmark, e.g. doors vs their carcasses, knobs vs the hood, arm links vs each other), and each
-  geom pair of those costs a call before the bitmask rejects it. excludes.xml lists every body pair
-  that has no bitmask-compatible geom pair, so those are skipped before the geom loop (no contact
-  changes). Measured per mj_step over the benchmark loop (callgrind, MuJoCo 2.2.2): collision
-  136k -> 118k instructions, mj_step 381k -> 352k (-7.7%) with the excludes, the split sink and
-  the flattened static frames `counters` / `ovenroot` (counters.xml, oven.xml) and the unlimited
-  burner / light slides (oven.xml, lightswitch.xml); constraint rows 39.4 -> 34.4 per step,
-  contacts unchanged (3.70). What is left in collision is mostly the broad phase itself (~75k:
-  two qsorts and an eigen-decomposition per step, set by the collidable body count) and the
-  kettle box-box and hand capsule-box narrow phase.
-  Tried and rejected (measured slower): static geoms on the world body (the world pairs with every
-  body), merging the tiles of the oven top or of the counter into one body each, one floor+far
-  counter body, collision="predefined" with explicit pairs (757 compatible geom pairs, ~550 after a
-  reach analysis; ~165 instructions a pair), the CG and PGS solvers.
-  Solid columns / tiles instead of thin face tiles (oven.xml, counters.xml; collidable bodies
-  40 -> 35), callgrind over `simpl profile --env kitchen --steps 100` (4000 mj_steps), per
-  mj_step: mj_step 389.3k -> 332.6k instructions (-14.6%), mj_collision 151k -> 101k,
-  narrow-phase calls 16.1 -> 5.4 (capsule-box 11.3 -> 2.1); over 560 Env steps 418k -> 340k
-  (-18.6%). Contacts and constraint rows at rest unchanged; the physics changes are listed in the
-  DEVIATION notes of those files (round-off, one seam, a 3 mm face shift).
-  Also measured and rejected in that round: one solid oven box as in §1.4 (z 0..1.618; as fast over
-  100 Env steps, 4% slower over 560), merging the arm-unreachable counter tiles into one
-  kettle-only body (no gain: its broad-phase box pairs it with the kettle), solid tiles reaching
-  z 0.8 instead of 1.2, shifting the oven column seam to keep the kettle's sphere off the right
-  column.
+  The includes below MUST stay in this order (panda, oven, lightswitch, slidecabinet,
+  hingecabinet, microwave, kettle): MuJoCo numbers joints in depth-first body order, and the
+  qpos layout is D4RL's (README.md).
 -->
 <mujoco model="simpl_franka_kitchen">
   <!-- §1.2: angle radian, inertiafromgeom auto, inertiagrouprange 3 5 (collision groups carry the

@@ -1,6 +1,6 @@
 <!--
   SiMPL / D4RL maze2d point mass, written for simpl from the facts of D4RL's generator
-  (d4rl/pointmaze/maze_model.py, recorded in shared/reference/environments.md §2.1).
+  (Farama-Foundation/D4RL `d4rl/pointmaze/maze_model.py`).
   Units: metres, seconds, kilograms, newtons. Coordinates: world = qpos + (1.2, 1.2).
 
   This file is a template: src/env/maze/point.rs replaces the comment WALLS below with one

@@ -90,7 +90,7 @@ impl Default for TargetConfig {
 }
 
 impl TargetConfig {
-    /// The paper's setups (algorithms.md §B.4): SPiRL maze 3×256, target KL 1, KL clip 10,
+    /// The paper's setups (docs/reference.md §B.4): SPiRL maze 3×256, target KL 1, KL clip 10,
     /// α₀ 0.05; kitchen 5×128, target KL 5, KL clip 10, α₀ 1, α lr 3e-3.
     /// SiMPL fine-tuning (§B.3): target KL 1 and KL clip 5 on the maze, 5 and 20 on the
     /// kitchen, α only increasing (its start comes from meta-training).

@@ -447,13 +447,13 @@ pub enum CurveError {
     Plot(#[from] PlotError),
 }
 
-/// The paper's maze numbers (algorithms.md §D, read off the published figure).
+/// The paper's maze numbers (docs/reference.md §D, read off the published figure).
 pub const PAPER_MAZE_SPIRL: &[(usize, f64)] = &[(0, 0.22), (100, 0.58), (200, 0.78)];
 pub const PAPER_MAZE_SIMPL: &[(usize, f64)] =
     &[(20, 0.43), (30, 0.75), (60, 0.90), (100, 0.93), (200, 0.95)];
 pub const PAPER_MAZE_SAC: &[(usize, f64)] = &[(0, 0.10), (200, 0.04)];
 
-/// The paper's kitchen numbers (completed subtasks; algorithms.md §D).
+/// The paper's kitchen numbers (completed subtasks; docs/reference.md §D).
 pub const PAPER_KITCHEN_SIMPL: &[(usize, f64)] = &[(20, 1.7), (60, 2.45), (100, 2.6), (200, 2.65)];
 pub const PAPER_KITCHEN_SPIRL: &[(usize, f64)] = &[(0, 0.6), (20, 1.0), (100, 2.0), (200, 2.3)];
 pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];

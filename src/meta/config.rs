@@ -34,7 +34,7 @@ impl Default for MetaConfig {
 }
 
 impl MetaConfig {
-    /// SiMPL's settings (algorithms.md §B.2).
+    /// SiMPL's settings (docs/reference.md §B.2).
     pub fn paper(env: EnvKind) -> Self {
         match env {
             EnvKind::Maze => MetaConfig {
@@ -157,7 +157,7 @@ impl Default for SimplConfig {
 }
 
 impl SimplConfig {
-    /// SiMPL's maze values (algorithms.md §B.2).
+    /// SiMPL's maze values (docs/reference.md §B.2).
     pub fn maze() -> Self {
         SimplConfig {
             e_dim: 5,
@@ -194,7 +194,7 @@ impl SimplConfig {
         }
     }
 
-    /// SiMPL's kitchen values (algorithms.md §B.2).
+    /// SiMPL's kitchen values (docs/reference.md §B.2).
     pub fn kitchen() -> Self {
         SimplConfig {
             e_dim: 6,

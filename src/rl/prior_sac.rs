@@ -36,7 +36,7 @@ pub struct PriorSacConfig {
 }
 
 impl Default for PriorSacConfig {
-    /// SPiRL as run inside SiMPL on the maze (algorithms.md §B.4).
+    /// SPiRL as run inside SiMPL on the maze (docs/reference.md §B.4).
     fn default() -> Self {
         PriorSacConfig {
             gamma: 0.99,

@@ -1,5 +1,5 @@
 <!--
-  simpl Franka Kitchen: counters (static). Source: shared/reference/environments.md §1.4.
+  simpl Franka Kitchen: counters (static). Source: the D4RL kitchen's objects (README.md §1.4).
   Units: m. Included by scene.xml. No joints.
 
   §1.4 gives: `counters` at world (-0.1, 0.75, 0) (= the `desk` frame); left block half

@@ -1,6 +1,6 @@
 <!--
   simpl Franka Kitchen: hinge cabinet (two doors, qpos 20 left, 21 right). Source:
-  shared/reference/environments.md §1.4. Units: m, rad, kg. Included by scene.xml.
+  the D4RL kitchen's objects (README.md §1.4). Units: m, rad, kg. Included by scene.xml.
   Goal (§1.6, "hinge cabinet"): the RIGHT door rightdoorhinge = 1.45 rad (range [0, 1.57]),
   left door stays 0. A positive right-door angle swings its handle toward the robot (-y).
 -->

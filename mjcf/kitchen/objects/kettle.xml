@@ -1,6 +1,6 @@
 <!--
   simpl Franka Kitchen: kettle (free body, qpos 23-29 = x y z, quat w x y z). Source:
-  shared/reference/environments.md §1.4. Units: m, rad, kg. Included by scene.xml.
+  the D4RL kitchen's objects (README.md §1.4). Units: m, rad, kg. Included by scene.xml.
   Start: on burner 2 (front left); init qpos puts the body at (-0.26940, 0.35038, 1.61945).
   Goal (§1.6): (-0.23, 0.75, 1.62), quat (0.99, 0, 0, -0.06), on burner 4 (back left).
 -->

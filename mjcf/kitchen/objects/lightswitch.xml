@@ -1,6 +1,6 @@
 <!--
   simpl Franka Kitchen: light switch (hinge, qpos 17) coupled 14:1 to the light slide (qpos 18).
-  Source: shared/reference/environments.md §1.4. Units: m, rad, kg. Included by scene.xml.
+  Source: the D4RL kitchen's objects (README.md §1.4). Units: m, rad, kg. Included by scene.xml.
   The switch lever sits on the hood's front face (y 0.675); turning it to -0.69 rad (the goal)
   swings the lever tip toward -x (the robot's left).
 -->

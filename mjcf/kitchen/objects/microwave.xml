@@ -1,6 +1,6 @@
 <!--
-  simpl Franka Kitchen: microwave (door hinge, qpos 22). Source: shared/reference/environments.md
-  §1.4. Units: m, rad, kg. Included by scene.xml.
+  simpl Franka Kitchen: microwave (door hinge, qpos 22). Source: the D4RL kitchen's
+  objects (README.md §1.4). Units: m, rad, kg. Included by scene.xml.
   Goal (§1.6): microjoint = -0.75 rad (range [-2.094, 0]); negative angles swing the handle toward
   the robot (-y).
 -->

@@ -1,6 +1,6 @@
 <!--
   simpl Franka Kitchen: oven (4 knobs coupled to 4 burner slides) and range hood.
-  Source: shared/reference/environments.md §1.4 (frames, sizes, masses, joint table, equalities).
+  Source: the D4RL kitchen's objects (README.md §1.4) (frames, sizes, masses, joint table, equalities).
   Units: m, rad, kg. Included by scene.xml (uses its kitchen classes). Joint order here gives
   qpos 9..16: knob_Joint_1, burner_Joint_1, knob_Joint_2, burner_Joint_2, ..., burner_Joint_4.
 

@@ -1,6 +1,6 @@
 <!--
   simpl Franka Kitchen: slide cabinet (one sliding door, qpos 19). Source:
-  shared/reference/environments.md §1.4. Units: m, kg. Included by scene.xml.
+  the D4RL kitchen's objects (README.md §1.4). Units: m, kg. Included by scene.xml.
   Goal (§1.6): slidedoor_joint = 0.37 m, inside the range [0, 0.44].
 -->
 <mujoco model="kitchen_slidecabinet">

@@ -1,5 +1,5 @@
 <!--
-  simpl Franka Kitchen: walls (static, VISUAL ONLY). Source: shared/reference/environments.md §1.4.
+  simpl Franka Kitchen: walls (static, VISUAL ONLY). Source: the D4RL kitchen's objects (README.md §1.4).
   Units: m, rad. Included by scene.xml. No joints, no body: visual geoms of the world body (a
   static body holding only massless visual geoms fails MuJoCo 2.2.2's save/reload round trip,
   mujoco-testxml: "body mass is too small"; world-body geoms that cannot collide add no

@@ -45,7 +45,7 @@ use Subtask::{
     SlideCabinet as S, TopBurner as T,
 };
 
-/// The 24 subtask orders of the teleop recordings (environments.md §1.7) with their .mjl
+/// The 24 subtask orders of the teleop recordings (docs/reference.md §1.7) with their .mjl
 /// counts (for reference: the generator gives every order the same quota); `microwave_bottomknob_switch_slide` merges the friday (28) and postcorl (20)
 /// folders, and `friday_microwave_bottomknob_hinge_slide`, whose files are not visible in the
 /// index, is given the typical 25.

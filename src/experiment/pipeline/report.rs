@@ -151,7 +151,7 @@ fn config_tasks(config: &MetaConfig) -> usize {
     }
 }
 
-/// The paper's curves for the table (algorithms.md §D, read off the published figures).
+/// The paper's curves for the table (docs/reference.md §D, read off the published figures).
 pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]); 3] {
     match env {
         EnvKind::Maze => [
