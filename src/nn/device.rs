@@ -3,12 +3,9 @@
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
-/// Puts libtorch on one thread for the rest of the process; every RL loop (meta-training,
-/// target-task runs) calls it. Their batches are small: a maze-quick meta update takes 83 ms on
-/// one thread and 77 ms on two, while two threads stall at OpenMP barriers whenever anything
-/// else holds a core (epochs of 9 s took 126–235 s while a build ran). One fixed count also
-/// keeps results independent of the machine's cores and of loops running side by side, which
-/// a set-then-restore would not (the count is process-wide).
+/// Puts libtorch on one thread for the rest of the process; every RL loop calls it. Their
+/// batches are small, two threads stall whenever anything else holds a core, and one fixed
+/// count keeps results independent of the machine (measurements: docs/performance.md).
 pub fn one_torch_thread() {
     tch::set_num_threads(1);
 }
