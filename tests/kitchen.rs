@@ -341,3 +341,61 @@ fn a_model_of_another_shape_is_refused_naming_what_differs() {
     let e = KitchenScene::new(one).err().expect("refused").to_string();
     assert!(e.contains("(nq)"), "{e}");
 }
+
+/// The body pairs `mjcf/kitchen/excludes.xml` must hold (the rule in `mjcf/kitchen/README.md`):
+/// both own collidable geoms, are not both welded to the world, and have no geom pair the
+/// contype/conaffinity classes let collide.
+fn pairs_that_can_never_collide(m: &Model) -> std::collections::BTreeSet<(usize, usize)> {
+    let (body, ct, ca) = (m.geom_bodyid(), m.geom_contype(), m.geom_conaffinity());
+    let weld = m.body_weldid();
+    let collidable: Vec<usize> = (0..m.ngeom())
+        .filter(|&g| ct[g] != 0 || ca[g] != 0)
+        .collect();
+    let mut owners: Vec<usize> = collidable.iter().map(|&g| body[g] as usize).collect();
+    owners.sort_unstable();
+    owners.dedup();
+    let mut pairs = std::collections::BTreeSet::new();
+    for (i, &b1) in owners.iter().enumerate() {
+        for &b2 in &owners[i + 1..] {
+            if weld[b1] == 0 && weld[b2] == 0 {
+                continue;
+            }
+            let compatible = collidable.iter().any(|&g1| {
+                body[g1] as usize == b1
+                    && collidable.iter().any(|&g2| {
+                        body[g2] as usize == b2
+                            && ((ct[g1] & ca[g2]) != 0 || (ct[g2] & ca[g1]) != 0)
+                    })
+            });
+            if !compatible {
+                pairs.insert((b1, b2));
+            }
+        }
+    }
+    pairs
+}
+
+#[test]
+fn the_contact_exclusions_are_exactly_the_pairs_that_can_never_collide() {
+    let m = kitchen_model().unwrap();
+    let excluded: std::collections::BTreeSet<(usize, usize)> = m
+        .excluded_pairs()
+        .into_iter()
+        .map(|(a, b)| (a.min(b), a.max(b)))
+        .collect();
+    assert!(!excluded.is_empty());
+    let expected = pairs_that_can_never_collide(&m);
+    let name = |b: usize| m.name(ObjKind::Body, b).unwrap_or_default();
+    let missing: Vec<String> = expected
+        .difference(&excluded)
+        .map(|&(a, b)| format!("{} - {}", name(a), name(b)))
+        .collect();
+    let wrong: Vec<String> = excluded
+        .difference(&expected)
+        .map(|&(a, b)| format!("{} - {}", name(a), name(b)))
+        .collect();
+    assert!(
+        missing.is_empty() && wrong.is_empty(),
+        "excludes.xml lacks {missing:?} and lists pairs that could collide or need no entry {wrong:?}"
+    );
+}

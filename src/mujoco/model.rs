@@ -367,6 +367,18 @@ impl Model {
     pub fn geom_bodyid(&self) -> &[i32] {
         self.view(self.raw().geom_bodyid, self.ngeom())
     }
+    /// Per body, the id of the body it is welded to (0: welded to the world, i.e. static).
+    pub fn body_weldid(&self) -> &[i32] {
+        self.view(self.raw().body_weldid, self.nbody())
+    }
+    /// The `<contact><exclude>` body pairs.
+    pub fn excluded_pairs(&self) -> Vec<(usize, usize)> {
+        // MuJoCo stores each as (body1 + 1) << 16 + body2 + 1.
+        self.view(self.raw().exclude_signature, self.raw().nexclude as usize)
+            .iter()
+            .map(|&s| (((s >> 16) - 1) as usize, ((s & 0xffff) - 1) as usize))
+            .collect()
+    }
     pub fn geom_contype(&self) -> &[i32] {
         self.view(self.raw().geom_contype, self.ngeom())
     }
