@@ -119,6 +119,8 @@ pub enum FidelityError {
     Mujoco(#[from] MujocoError),
     #[error("fidelity config: {0}")]
     Invalid(#[from] InvalidField),
+    #[error("the `{0}` variant's edit matched nothing in the point-maze XML")]
+    EditMatchedNothing(String),
     #[error("cannot start the fidelity workers: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
 }
@@ -178,18 +180,20 @@ fn sequences(
 }
 
 /// A MuJoCo point maze whose XML was changed by `edit` (for the effect measurements).
+/// An edit that changes nothing (the model's XML moved on) is an error, not a silent
+/// measurement of the unchanged model.
 fn variant(
     layout: &Layout,
     what: &str,
     edit: impl Fn(&str) -> String,
-) -> Result<Arc<Model>, MujocoError> {
-    let xml = edit(&point_maze_xml(layout));
-    Model::from_xml_str_with_assets(
-        &format!("pointmaze[{}, {what}].xml", layout.name()),
-        &xml,
-        &[],
-    )
-    .map(Arc::new)
+) -> Result<Arc<Model>, FidelityError> {
+    let original = point_maze_xml(layout);
+    let xml = edit(&original);
+    if xml == original {
+        return Err(FidelityError::EditMatchedNothing(what.to_string()));
+    }
+    let name = format!("pointmaze[{}, {what}].xml", layout.name());
+    Ok(Arc::new(Model::from_xml_str_with_assets(&name, &xml, &[])?))
 }
 
 const DEFAULT_GEOM: &str = r#"<geom friction=".5 .1 .1" density="1000" margin="0.002""#;
@@ -538,4 +542,32 @@ fn open_plane(name: &str, like: &Layout) -> Layout {
     let n = like.rows().max(like.cols()) * 3;
     let rows: Vec<String> = (0..n).map(|_| "O".repeat(n)).collect();
     Layout::parse(&format!("{name}-open-plane"), &rows.join("\n")).expect("a grid of O parses")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_variant_edit_changes_the_model_and_one_that_matches_nothing_is_refused() {
+        let layout = Layout::simpl();
+        for (what, edit) in [
+            ("margin", zero_margin as fn(&str) -> String),
+            ("hard", hard_contacts),
+            ("rk4", rk4),
+        ] {
+            let model = variant(&layout, what, edit).unwrap();
+            assert_ne!(point_maze_xml(&layout), edit(&point_maze_xml(&layout)));
+            assert_eq!(model.ngeom(), point_maze_model(&layout).unwrap().ngeom());
+        }
+        assert_eq!(
+            variant(&layout, "rk4", rk4).unwrap().integrator(),
+            crate::mujoco::Integrator::Rk4
+        );
+        let stale = variant(&layout, "stale", |x| x.replace("no such attribute", "x"));
+        match stale {
+            Err(FidelityError::EditMatchedNothing(what)) => assert_eq!(what, "stale"),
+            other => panic!("expected a refused edit, got {:?}", other.map(|_| ())),
+        }
+    }
 }
