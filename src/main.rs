@@ -86,6 +86,24 @@ mod tests {
     }
 
     #[test]
+    fn a_preset_run_takes_its_task_settings_from_the_preset() {
+        let args = |extra: &[&str]| {
+            let mut v = vec!["simpl", "train", "--out", "x", "--preset", "maze-quick"];
+            v.extend_from_slice(extra);
+            Cli::try_parse_from(v)
+        };
+        assert!(args(&["--task", "3"]).is_ok());
+        for extra in [
+            ["--env", "kitchen"],
+            ["--goals", "train10"],
+            ["--horizon", "50"],
+        ] {
+            let e = args(&extra).err().expect("conflict").to_string();
+            assert!(e.contains(extra[0]), "{e}");
+        }
+    }
+
+    #[test]
     fn an_unknown_layout_is_refused_with_the_known_ones() {
         let e = Cli::try_parse_from(["simpl", "expert", "--layout", "nope"])
             .err()

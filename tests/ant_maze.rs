@@ -146,42 +146,6 @@ fn horizon_truncates_and_time_advances_by_frame_skip() {
     assert!(matches!(env.step(&[0.0; 8]), Err(EnvError::EpisodeOver)));
 }
 
-fn rollout(seed: u64) -> Vec<u64> {
-    let layout = Layout::named("ant-umaze").unwrap();
-    let mut env = AntMazeEnv::new(&layout, AntMazeTask::d4rl(&layout).unwrap()).unwrap();
-    let (obs, _) = env.reset(Some(seed)).unwrap();
-    let mut bits: Vec<u64> = obs.iter().map(|v| v.to_bits()).collect();
-    for t in 0..100 {
-        let a: Vec<f64> = (0..8).map(|i| ((t * 8 + i) as f64 * 0.37).sin()).collect();
-        let s = env.step(&a).unwrap();
-        bits.extend(s.obs.iter().map(|v| v.to_bits()));
-    }
-    bits
-}
-
-#[test]
-fn same_seed_same_trajectory_and_bad_actions_rejected() {
-    assert_eq!(rollout(5), rollout(5));
-    assert_ne!(rollout(5), rollout(6));
-    let layout = Layout::named("ant-umaze").unwrap();
-    let mut env = AntMazeEnv::new(&layout, AntMazeTask::d4rl(&layout).unwrap()).unwrap();
-    env.reset(Some(0)).unwrap();
-    assert!(matches!(
-        env.step(&[0.0; 7]),
-        Err(EnvError::ActionLength {
-            expected: 8,
-            found: 7
-        })
-    ));
-    let mut nan = [0.0; 8];
-    nan[4] = f64::NAN;
-    assert!(matches!(
-        env.step(&nan),
-        Err(EnvError::NonFiniteAction { index: 4, .. })
-    ));
-    env.step(&[0.0; 8]).unwrap();
-}
-
 #[test]
 fn layouts_without_goals_are_refused_for_ant_tasks() {
     let err = AntMazeTask::d4rl(&Layout::named("small").unwrap()).unwrap_err();

@@ -5,11 +5,11 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
+use simpl::env::Env;
 use simpl::env::kitchen::{
     KitchenConfig, KitchenEnv, KitchenScene, KitchenTask, ROBOT_JOINTS, Subtask, TaskList,
     kitchen_model, kitchen_xml_path,
 };
-use simpl::env::{Env, EnvError};
 use simpl::mujoco::{Data, Integrator, JointType, Model, ObjKind};
 use simpl::planner::kinematics::Chain;
 
@@ -230,33 +230,10 @@ fn random_actions_never_warn_or_go_non_finite() {
 }
 
 #[test]
-fn bad_actions_are_rejected_and_noise_is_seeded() {
+fn the_observation_is_sixty_wide_with_kitchen_mixed_goals() {
+    // (Bad actions, seeding and truncation: tests/env_contract.rs.)
     let mut env = KitchenEnv::new(KitchenTask::mixed(), KitchenConfig::default()).unwrap();
-    let (a, _) = env.reset(Some(3)).unwrap();
-    assert_eq!(a.len(), 60);
-    assert!(matches!(
-        env.step(&[0.0; 8]),
-        Err(EnvError::ActionLength {
-            expected: 9,
-            found: 8
-        })
-    ));
-    let mut nan = [0.0; 9];
-    nan[2] = f64::NAN;
-    assert!(matches!(
-        env.step(&nan),
-        Err(EnvError::NonFiniteAction { index: 2, .. })
-    ));
-    let run = |seed| {
-        let mut env = KitchenEnv::new(KitchenTask::mixed(), KitchenConfig::default()).unwrap();
-        let (mut obs, _) = env.reset(Some(seed)).unwrap();
-        for t in 0..20 {
-            obs.extend(env.step(&[0.3 * (t as f64).sin(); 9]).unwrap().obs);
-        }
-        obs
-    };
-    assert_eq!(run(3), run(3));
-    assert_ne!(run(3), run(4));
+    assert_eq!(env.reset(Some(3)).unwrap().0.len(), 60);
     // The goal half shows kitchen-mixed's goals whatever the task (SiMPL's choice).
     let env = KitchenEnv::new(
         TaskList::Target.tasks()[5].clone(),

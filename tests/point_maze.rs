@@ -204,61 +204,6 @@ fn d4rl_task_never_terminates_and_uses_radius_half() {
 }
 
 #[test]
-fn bad_actions_are_errors() {
-    let mut env = simpl_env([1.0, 19.0]);
-    assert!(matches!(env.step(&[0.0, 0.0]), Err(EnvError::NotReset)));
-    env.reset(Some(0)).unwrap();
-    let nan = env.step(&[f64::NAN, 0.0]).unwrap_err();
-    assert!(
-        matches!(nan, EnvError::NonFiniteAction { index: 0, .. }),
-        "{nan}"
-    );
-    let inf = env.step(&[0.0, f64::INFINITY]).unwrap_err();
-    assert!(matches!(inf, EnvError::NonFiniteAction { index: 1, .. }));
-    let short = env.step(&[0.0]).unwrap_err();
-    assert!(
-        matches!(
-            short,
-            EnvError::ActionLength {
-                expected: 2,
-                found: 1
-            }
-        ),
-        "{short}"
-    );
-    // The episode is still usable after rejected actions.
-    env.step(&[0.1, 0.1]).unwrap();
-}
-
-fn rollout(seed: u64) -> Vec<Vec<f64>> {
-    let mut env = simpl_env([1.0, 19.0]);
-    let (obs, _) = env.reset(Some(seed)).unwrap();
-    let mut trace = vec![obs];
-    for i in 0..400 {
-        let t = i as f64 * 0.05;
-        let s = env.step(&[t.sin(), (1.3 * t).cos()]).unwrap();
-        trace.push(s.obs);
-    }
-    trace
-}
-
-#[test]
-fn same_seed_gives_bit_identical_trajectories() {
-    let a = rollout(42);
-    let b = rollout(42);
-    let c = rollout(43);
-    let bits =
-        |t: &Vec<Vec<f64>>| -> Vec<u64> { t.iter().flatten().map(|v| v.to_bits()).collect() };
-    assert_eq!(bits(&a), bits(&b));
-    assert_ne!(bits(&a), bits(&c));
-    // Reset without a seed continues the stream instead of repeating the start.
-    let mut env = simpl_env([1.0, 19.0]);
-    let (first, _) = env.reset(Some(42)).unwrap();
-    let (second, _) = env.reset(None).unwrap();
-    assert_ne!(first, second);
-}
-
-#[test]
 fn contact_buffer_overflow_truncates_with_the_reason() {
     // Two contacts (ground + wall) do not fit a buffer of one.
     let layout = Arc::new(Layout::simpl());

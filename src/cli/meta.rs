@@ -32,6 +32,7 @@ impl MetaTrainArgs {
         if let Some(n) = self.epochs {
             config.epochs = n;
         }
+        config.threads = common.workers_or(config.threads);
         let device = common.torch_device(0)?;
         let seed = common.seed_or(preset.seed);
         let r = run_meta(&self.out, &config, &self.skills, seed, device, None)?;

@@ -21,8 +21,8 @@ pub struct Common {
     /// Where the networks run.
     #[arg(long, global = true, default_value = "auto")]
     pub device: DevicePreference,
-    /// Threads: rollout and data workers, and libtorch's [default: the preset's; without a
-    /// preset every core].
+    /// Worker threads for rollouts and data generation, and libtorch's in phase 1 (the RL
+    /// loops keep libtorch on one) [default: the preset's; without a preset every core].
     #[arg(long, global = true)]
     pub threads: Option<usize>,
     /// The run's seed [default: the preset's; without a preset 0].
@@ -36,7 +36,8 @@ impl Common {
         self.seed.unwrap_or(preset)
     }
 
-    /// Worker threads for rollouts and generation (0: every core).
+    /// Worker threads for rollouts and generation (0: every core); results do not depend on
+    /// them.
     pub fn workers_or(&self, preset: usize) -> usize {
         self.threads.unwrap_or(preset)
     }

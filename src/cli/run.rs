@@ -24,6 +24,12 @@ impl RunArgs {
     pub fn run(self, common: &Common) -> Result<()> {
         let mut preset = Preset::load(&self.preset)?;
         preset.seed = common.seed_or(preset.seed);
+        if let Some(n) = common.threads {
+            preset.expert.threads = n;
+            preset.meta.threads = n;
+            preset.target.threads = n;
+            preset.skills.threads = n;
+        }
         let device = common.torch_device(preset.skills.threads)?;
         let report = run_pipeline(&preset, &self.out, device)?;
         println!("{report}");

@@ -24,21 +24,21 @@ pub struct TaskArgs {
     /// `--env`, `--goals` and `--horizon` then come from it.
     #[arg(long)]
     preset: Option<String>,
-    #[arg(long, default_value = "maze")]
+    #[arg(long, default_value = "maze", conflicts_with = "preset")]
     env: EnvKind,
     /// Index into the goal list (maze) or into SiMPL's kitchen target tasks.
     #[arg(long, default_value_t = 0)]
     task: usize,
     /// The maze's goal list: `target` (SiMPL's 10), another bundled name, or a CSV file
     /// (`x,y` header, one goal per line).
-    #[arg(long, default_value = "target")]
+    #[arg(long, default_value = "target", conflicts_with = "preset")]
     goals: GoalSet,
     /// Total episodes (SiMPL: the conditioning episodes included) [default: the preset's,
     /// else the paper's].
     #[arg(long)]
     episodes: Option<usize>,
     /// Low-level horizon (0: the task's).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, conflicts_with = "preset")]
     horizon: usize,
     #[arg(long)]
     out: PathBuf,

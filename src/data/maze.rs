@@ -38,6 +38,34 @@ pub struct MazeDataConfig {
     pub waypoint: WaypointConfig,
 }
 
+impl MazeDataConfig {
+    /// Checks the layout and the noise without building the maze model.
+    pub fn validate(&self) -> Result<(), MazeDataError> {
+        self.checked_layout().map(|_| ())
+    }
+
+    /// The layout and the cells reachable from SiMPL's start, where starts and goals are drawn.
+    fn checked_layout(&self) -> Result<(Layout, Vec<(usize, usize)>), MazeDataError> {
+        let layout = Layout::named(&self.layout)?;
+        let origin = layout
+            .start_cell()
+            .filter(|_| self.layout != "simpl-seed0")
+            .unwrap_or((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
+        let cells = layout.reachable_from(origin);
+        if cells.len() < 2 {
+            return Err(MazeDataError::Unreachable(layout.name().to_string()));
+        }
+        if !(self.action_noise.is_finite() && self.action_noise >= 0.0) {
+            return Err(InvalidField::new(
+                "action_noise",
+                format!("must be finite and non-negative, got {}", self.action_noise),
+            )
+            .into());
+        }
+        Ok((layout, cells))
+    }
+}
+
 impl Default for MazeDataConfig {
     fn default() -> Self {
         MazeDataConfig {
@@ -76,25 +104,8 @@ pub struct MazeSource {
 
 impl MazeSource {
     pub fn new(config: MazeDataConfig) -> Result<Self, MazeDataError> {
-        let layout = Arc::new(Layout::named(&config.layout)?);
-        let origin = layout
-            .start_cell()
-            .filter(|_| config.layout != "simpl-seed0")
-            .unwrap_or((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
-        let cells = layout.reachable_from(origin);
-        if cells.len() < 2 {
-            return Err(MazeDataError::Unreachable(layout.name().to_string()));
-        }
-        if !(config.action_noise.is_finite() && config.action_noise >= 0.0) {
-            return Err(InvalidField::new(
-                "action_noise",
-                format!(
-                    "must be finite and non-negative, got {}",
-                    config.action_noise
-                ),
-            )
-            .into());
-        }
+        let (layout, cells) = config.checked_layout()?;
+        let layout = Arc::new(layout);
         let model = point_maze_model(&layout)?;
         Ok(MazeSource {
             config,

@@ -8,7 +8,7 @@ use super::target::EnvKind;
 use super::targets::TargetStage;
 use crate::config::InvalidField;
 use crate::data::kitchen::KitchenDataConfig;
-use crate::data::maze::{MazeDataConfig, MazeDataError, MazeSource};
+use crate::data::maze::{MazeDataConfig, MazeDataError};
 use crate::env::maze::GoalSet;
 use crate::meta::MetaConfig;
 use crate::planner::waypoint::WaypointConfig;
@@ -224,8 +224,8 @@ impl Preset {
                 .validate()
                 .map_err(|e| invalid(e.within("kitchen_data")))?;
         } else {
-            // The maze source checks its layout and noise as it is built.
-            MazeSource::new(self.data.clone()).map_err(|e| match e {
+            // The layout and noise, as the maze source checks them when it is built.
+            self.data.validate().map_err(|e| match e {
                 MazeDataError::Invalid(field) => invalid(field.within("data")),
                 other => bad("data", other.to_string()),
             })?;
@@ -319,6 +319,12 @@ mod tests {
             Preset::load(&name).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
         assert!(available_presets().contains(&"maze-quick".to_string()));
+        // The maze presets below the paper's budget use the leaky encoder head (the paper's
+        // ReLU head dies there: docs/maze-reproduction.md); the paper presets keep ReLU.
+        for (name, slope) in [("maze-quick", 0.1), ("maze-long", 0.1), ("maze-paper", 0.0)] {
+            let p = Preset::load(name).unwrap();
+            assert_eq!(p.meta.simpl.encoder_head_slope, slope, "{name}");
+        }
         // Every issue preset runs the three phases and SPiRL; the paper presets SAC too (at
         // the few updates a quick preset affords, flat SAC tells nothing: issue 13).
         for name in ["maze-quick", "maze-paper", "kitchen-quick", "kitchen-paper"] {

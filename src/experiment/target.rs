@@ -175,8 +175,8 @@ pub enum TargetError {
     Meta(#[from] crate::meta::MetaError),
     #[error(transparent)]
     Goals(#[from] crate::env::maze::GoalsError),
-    #[error("cannot copy the meta-trained networks for fine-tuning: {0}")]
-    FineTune(#[from] tch::TchError),
+    #[error(transparent)]
+    FineTune(#[from] crate::meta::adapt::CopyError),
     #[error("{path}: {source}")]
     Corrupt {
         path: PathBuf,

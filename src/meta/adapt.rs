@@ -22,6 +22,15 @@ pub fn task_embedding(agent: &SimplAgent, transitions: &[&Transition]) -> Vec<f3
     Vec::<f32>::try_from(q.mean.flatten(0, -1).to_device(Device::Cpu)).expect("f32 embedding")
 }
 
+/// A meta-trained network that could not be copied into the fine-tuning agent.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot copy the meta-trained {network} for fine-tuning: {source}")]
+pub struct CopyError {
+    pub network: &'static str,
+    #[source]
+    pub source: tch::TchError,
+}
+
 /// The fine-tuning agent: policy and critics copied from the meta-trained ones (their input
 /// is [s, e*]), α starting at the meta-trained posterior policy coefficient. The widths come
 /// from the meta-trained agent, whatever `config.hidden` says.
@@ -29,15 +38,23 @@ pub fn fine_tune_agent(
     meta: &SimplAgent,
     skills: Rc<FrozenSkills>,
     config: &PriorSacConfig,
-) -> Result<PriorSac, tch::TchError> {
+) -> Result<PriorSac, CopyError> {
     let config = PriorSacConfig {
         hidden: meta.config.hidden.clone(),
         alpha_init: meta.policy_post_reg.value(),
         ..config.clone()
     };
     let mut agent = PriorSac::new(skills, meta.config.e_dim, config, meta.device());
-    agent.policy.vs.copy(&meta.policy.vs)?;
-    agent.critic.copy_from(&meta.critic)?;
+    let copy = |network: &'static str| move |source| CopyError { network, source };
+    agent
+        .policy
+        .vs
+        .copy(&meta.policy.vs)
+        .map_err(copy("policy"))?;
+    agent
+        .critic
+        .copy_from(&meta.critic)
+        .map_err(copy("critics"))?;
     Ok(agent)
 }
 

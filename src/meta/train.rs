@@ -247,10 +247,11 @@ pub fn meta_train<E: Env>(
     std::fs::create_dir_all(dir.join("checkpoints")).map_err(io(dir))?;
     let config_json = serde_json::to_string_pretty(config).expect("config serialises");
     std::fs::write(dir.join("config.json"), &config_json).map_err(io(&dir.join("config.json")))?;
-    // A checkpoint fits any config that differs only in the number of epochs, so a run can be
-    // extended (or stopped early) without losing it.
+    // A checkpoint fits any config that differs only in the number of epochs (a run can be
+    // extended or stopped early without losing it) or of threads (results do not depend on them).
     let fingerprint = serde_json::to_string(&MetaConfig {
         epochs: 0,
+        threads: 0,
         ..config.clone()
     })
     .expect("config serialises");

@@ -25,6 +25,12 @@ use crate::rng;
 pub enum SkillError {
     #[error("skill training: {0}")]
     Config(String),
+    #[error("{path}: {source}")]
+    Corrupt {
+        path: PathBuf,
+        #[source]
+        source: crate::nn::checkpoint::StateError,
+    },
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
     #[error(transparent)]
@@ -165,7 +171,10 @@ pub fn train_skills(
             .partition(|(k, _)| k.starts_with("optim/"));
         load_into_var_store(&model.vs, &weights, &ckpt)?;
         opt.load_state(&optim)
-            .map_err(|reason| SkillError::Config(format!("{}: {reason}", ckpt.display())))?;
+            .map_err(|source| SkillError::Corrupt {
+                path: ckpt.clone(),
+                source,
+            })?;
         step = opt.steps() as usize;
         resumed_from = Some(step);
         metrics = read_metrics(&metrics_path, step);

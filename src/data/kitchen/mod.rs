@@ -116,8 +116,9 @@ pub enum KitchenDataError {
         #[source]
         source: std::io::Error,
     },
-    #[error("kept episode {index}: metadata `{key}` {problem}")]
+    #[error("{dir}: kept episode {index}: metadata `{key}` {problem}")]
     Metadata {
+        dir: PathBuf,
         index: u64,
         key: &'static str,
         problem: String,
@@ -495,7 +496,7 @@ pub fn generate_kitchen(
     };
     let summary = pool.install(|| generate(dir, &source, target))?;
     let dataset = Dataset::load(dir)?;
-    let result = stats::summarise(&dataset, summary, start)?;
+    let result = stats::summarise(dir, &dataset, summary, start)?;
     let path = dir.join("stats.json");
     let text = serde_json::to_string_pretty(&result).expect("summary serialises");
     if let Err(source) = std::fs::write(&path, text) {

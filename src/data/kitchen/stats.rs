@@ -3,6 +3,7 @@
 //! not depend on the thread count or on whether the run was resumed.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -51,8 +52,12 @@ pub struct KitchenSummary {
 /// Every attempt at a kept episode's index (the failed ones from its metadata, then itself)
 /// and its time budget. The statistics are rebuilt from these, so a missing or damaged entry
 /// is an error naming the episode, never a silent default.
-fn recorded_attempts(ep: &Episode) -> Result<(Vec<AttemptOutcome>, TimeBudget), KitchenDataError> {
+fn recorded_attempts(
+    dir: &Path,
+    ep: &Episode,
+) -> Result<(Vec<AttemptOutcome>, TimeBudget), KitchenDataError> {
     let bad = |key: &'static str, problem: String| KitchenDataError::Metadata {
+        dir: dir.to_path_buf(),
         index: ep.meta.index,
         key,
         problem,
@@ -74,6 +79,18 @@ fn recorded_attempts(ep: &Episode) -> Result<(Vec<AttemptOutcome>, TimeBudget), 
         None => Vec::new(),
         Some(v) => serde_json::from_value(v).map_err(|e| bad("failed_attempts", e.to_string()))?,
     };
+    let unknown = |order: usize| {
+        format!(
+            "order {order} is not one of the {} recorded orders",
+            TELEOP_ORDERS.len()
+        )
+    };
+    if let Some(a) = attempts.iter().find(|a| a.order >= TELEOP_ORDERS.len()) {
+        return Err(bad("failed_attempts", unknown(a.order)));
+    }
+    if row >= TELEOP_ORDERS.len() {
+        return Err(bad("order_row", unknown(row)));
+    }
     attempts.push(AttemptOutcome {
         order: row,
         completed: 4,
@@ -81,16 +98,6 @@ fn recorded_attempts(ep: &Episode) -> Result<(Vec<AttemptOutcome>, TimeBudget), 
         success: true,
         reason: String::new(),
     });
-    if let Some(a) = attempts.iter().find(|a| a.order >= TELEOP_ORDERS.len()) {
-        return Err(bad(
-            "order_row",
-            format!(
-                "order {} is not one of the {} recorded orders",
-                a.order,
-                TELEOP_ORDERS.len()
-            ),
-        ));
-    }
     let budget: TimeBudget = match json("time_budget")? {
         None => return Err(bad("time_budget", "missing".into())),
         Some(v) => serde_json::from_value(v).map_err(|e| bad("time_budget", e.to_string()))?,
@@ -100,6 +107,7 @@ fn recorded_attempts(ep: &Episode) -> Result<(Vec<AttemptOutcome>, TimeBudget), 
 
 /// The statistics of `dataset`, which `summary` produced; `start` is when the call began.
 pub(super) fn summarise(
+    dir: &Path,
     dataset: &Dataset,
     summary: GenerateSummary,
     start: Instant,
@@ -108,7 +116,7 @@ pub(super) fn summarise(
     let mut by_index: BTreeMap<u64, Vec<AttemptOutcome>> = BTreeMap::new();
     let mut budgets: BTreeMap<String, (usize, BTreeMap<String, usize>)> = BTreeMap::new();
     for ep in &dataset.episodes {
-        let (attempts, budget) = recorded_attempts(ep)?;
+        let (attempts, budget) = recorded_attempts(dir, ep)?;
         by_index.insert(ep.meta.index, attempts);
         for (subtask, kinds) in budget {
             let entry = budgets.entry(subtask).or_default();
@@ -200,25 +208,40 @@ mod tests {
     fn a_kept_episode_gives_its_failed_attempts_then_itself() {
         let failed =
             r#"[{"order":3,"completed":1,"steps":90,"success":false,"reason":"horizon reached"}]"#;
-        let (attempts, budget) = recorded_attempts(&kept(&[
-            ("order_row", "3"),
-            ("failed_attempts", failed),
-            ("time_budget", BUDGET),
-        ]))
+        let (attempts, budget) = recorded_attempts(
+            Path::new("d"),
+            &kept(&[
+                ("order_row", "3"),
+                ("failed_attempts", failed),
+                ("time_budget", BUDGET),
+            ]),
+        )
         .unwrap();
         assert_eq!(attempts.len(), 2);
         assert!(!attempts[0].success && attempts[1].success);
         assert_eq!((attempts[1].order, attempts[1].completed), (3, 4));
         assert_eq!(budget["microwave"]["reach"], 40);
         // No failures recorded: the first attempt succeeded.
-        let (first_try, _) =
-            recorded_attempts(&kept(&[("order_row", "3"), ("time_budget", BUDGET)])).unwrap();
+        let (first_try, _) = recorded_attempts(
+            Path::new("d"),
+            &kept(&[("order_row", "3"), ("time_budget", BUDGET)]),
+        )
+        .unwrap();
         assert_eq!(first_try.len(), 1);
     }
 
     #[test]
     fn missing_or_damaged_metadata_is_an_error_naming_episode_and_key() {
-        let cases: [(&[(&str, &str)], &str); 5] = [
+        let bad_failed = r#"[{"order":30,"completed":0,"steps":9,"success":false,"reason":"x"}]"#;
+        let cases: [(&[(&str, &str)], &str); 6] = [
+            (
+                &[
+                    ("order_row", "3"),
+                    ("failed_attempts", bad_failed),
+                    ("time_budget", BUDGET),
+                ],
+                "failed_attempts",
+            ),
             (&[("time_budget", BUDGET)], "order_row"),
             (
                 &[("order_row", "three"), ("time_budget", BUDGET)],
@@ -236,7 +259,7 @@ mod tests {
             ),
         ];
         for (extra, key) in cases {
-            match recorded_attempts(&kept(extra)) {
+            match recorded_attempts(Path::new("d"), &kept(extra)) {
                 Err(KitchenDataError::Metadata {
                     index: 7, key: k, ..
                 }) => {
