@@ -8,7 +8,6 @@ pub mod preset;
 pub mod run_dir;
 pub mod skills;
 pub mod target;
-mod target_env;
 pub mod target_report;
 pub mod targets;
 pub mod timing;

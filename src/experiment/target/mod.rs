@@ -7,157 +7,28 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
-use tch::{Device, Tensor};
+use tch::Device;
 
 use crate::env::{Env, EnvError};
-use crate::meta::{
-    SimplAgent, fine_tune_agent, load_meta_artefact, task_embedding, with_embedding,
-};
+use crate::meta::{fine_tune_agent, load_meta_artefact, task_embedding, with_embedding};
 use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
-use crate::nn::seeding::{seeded, standard_normal};
+use crate::nn::seeding::seeded;
 use crate::plot::{PlotError, Series, line_chart};
-use crate::rl::{
-    Checkpointed, PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, Transition, UpdateStats,
-};
+use crate::rl::{PriorSac, ReplayBuffer, Sac, Transition, UpdateStats};
 use crate::rng;
-use crate::rollout::{HlEpisode, flat_episode, hierarchical_episodes};
 use crate::skill::{FrozenError, FrozenSkills};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// Flat SAC on raw actions.
-    Sac,
-    /// SPiRL: prior-regularised SAC over the learned skills.
-    Spirl,
-    /// SiMPL phase 3: conditioning episodes with the meta-trained agent under e ~ p(e), then
-    /// prior-regularised SAC from the meta-trained networks with e* frozen.
-    Simpl,
-}
+pub use crate::experiment::episode_rows::{EpisodeRow, read_rows};
+use crate::experiment::episode_rows::{rolling, write_rows};
+mod agent;
+mod config;
+mod env;
 
-pub use super::episode_rows::{EpisodeRow, read_rows};
-use super::episode_rows::{rolling, write_rows};
-use super::target_env::{AnyEnv, make_env};
 pub use crate::env::EnvKind;
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TargetConfig {
-    pub method: Method,
-    pub env: EnvKind,
-    /// Index into the SiMPL target list (maze goals or kitchen tasks), or into the goal list
-    /// `goal` came from.
-    pub task: usize,
-    /// A maze goal other than SiMPL's target `task` (from a goals file); absent for SiMPL's own
-    /// list, so the fingerprints of runs on it stay what they were.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub goal: Option<[f64; 2]>,
-    pub seed: u64,
-    pub episodes: usize,
-    /// Replay capacity in transitions (high-level for SPiRL).
-    pub buffer: usize,
-    /// Gradient steps per collected transition (SiMPL: reuse 256 / batch 256 = 1).
-    pub updates_per_transition: f64,
-    pub checkpoint_every: usize,
-    /// Low-level horizon; 0 keeps the task's (maze 2000, kitchen 280).
-    pub horizon: usize,
-    /// SiMPL's conditioning episodes (counted in `episodes`, never in the replay buffer).
-    pub conditioning_episodes: usize,
-    pub prior_sac: PriorSacConfig,
-    pub sac: SacConfig,
-}
-
-impl Default for TargetConfig {
-    fn default() -> Self {
-        TargetConfig {
-            method: Method::Spirl,
-            env: EnvKind::Maze,
-            task: 0,
-            goal: None,
-            seed: 0,
-            episodes: 500,
-            buffer: 20_000,
-            updates_per_transition: 1.0,
-            checkpoint_every: 10,
-            horizon: 0,
-            conditioning_episodes: 20,
-            prior_sac: PriorSacConfig::default(),
-            sac: SacConfig::default(),
-        }
-    }
-}
-
-impl TargetConfig {
-    /// The paper's setups (docs/reference.md §B.4): SPiRL maze 3×256, target KL 1, KL clip 10,
-    /// α₀ 0.05; kitchen 5×128, target KL 5, KL clip 10, α₀ 1, α lr 3e-3.
-    /// SiMPL fine-tuning (§B.3): target KL 1 and KL clip 5 on the maze, 5 and 20 on the
-    /// kitchen, α only increasing (its start comes from meta-training).
-    pub fn paper(method: Method, env: EnvKind) -> Self {
-        let prior_sac = match (method, env) {
-            (Method::Simpl, EnvKind::Maze) => PriorSacConfig {
-                kl_clip: 5.0,
-                only_increase: true,
-                ..PriorSacConfig::default()
-            },
-            (Method::Simpl, EnvKind::Kitchen) => PriorSacConfig {
-                target_kl: 5.0,
-                kl_clip: 20.0,
-                only_increase: true,
-                hidden: vec![128; 5],
-                ..PriorSacConfig::default()
-            },
-            (_, EnvKind::Maze) => PriorSacConfig::default(),
-            (_, EnvKind::Kitchen) => PriorSacConfig {
-                alpha_init: 1.0,
-                alpha_lr: 3e-3,
-                target_kl: 5.0,
-                kl_clip: 10.0,
-                hidden: vec![128; 5],
-                ..PriorSacConfig::default()
-            },
-        };
-        let sac = SacConfig {
-            hidden: if env == EnvKind::Kitchen {
-                vec![128; 5]
-            } else {
-                vec![256; 3]
-            },
-            ..SacConfig::default()
-        };
-        TargetConfig {
-            method,
-            env,
-            episodes: if env == EnvKind::Maze && method == Method::Spirl {
-                500
-            } else {
-                1000
-            },
-            prior_sac,
-            sac,
-            ..Default::default()
-        }
-    }
-}
-
-impl TargetConfig {
-    /// The config without its episode count: a checkpoint fits any config with the same
-    /// fingerprint, so a finished run can be extended.
-    pub fn fingerprint(&self) -> String {
-        serde_json::to_string(&TargetConfig {
-            episodes: 0,
-            ..self.clone()
-        })
-        .expect("config serialises")
-    }
-
-    /// The seed every random stream and network initialisation of this run derives from:
-    /// keyed by the task as well as the seed (`rng::task_seed`).
-    pub fn run_seed(&self) -> u64 {
-        rng::task_seed(self.seed, self.task as u64)
-    }
-}
+use agent::{Agent, collect};
+pub use config::{Method, TargetConfig};
+use env::{AnyEnv, make_env};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TargetError {
@@ -192,106 +63,6 @@ pub enum TargetError {
     #[error("{path} belongs to a run with another config; use another directory")]
     Mismatch { path: PathBuf },
 }
-
-enum Agent {
-    Spirl(Box<PriorSac>),
-    Sac(Box<Sac>),
-    /// SiMPL before e* is known: the meta-trained agent.
-    Conditioning(Box<SimplAgent>),
-    /// SiMPL fine-tuning with e* frozen (appended to every state).
-    Simpl(Box<PriorSac>, Vec<f32>),
-}
-
-impl Agent {
-    fn sac_parts(&mut self) -> Option<&mut dyn Checkpointed> {
-        match self {
-            Agent::Spirl(a) | Agent::Simpl(a, _) => Some(a.as_mut()),
-            Agent::Sac(a) => Some(a.as_mut()),
-            Agent::Conditioning(_) => None,
-        }
-    }
-}
-
-/// One episode of `agent`; `seed` is the run's (seed, task) seed.
-fn collect(
-    agent: &Agent,
-    env: &mut AnyEnv,
-    skills: Option<&FrozenSkills>,
-    seed: u64,
-    episode: usize,
-) -> Result<HlEpisode, EnvError> {
-    let mut noise = rng::stream(seed, "target-rollout", episode as u64);
-    let env_seed = rand::RngCore::next_u64(&mut rng::stream(seed, "target-reset", episode as u64));
-    let skill_policy: Option<SkillSelect> = match agent {
-        Agent::Spirl(a) => {
-            let z = a.z_dim();
-            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
-                a.policy
-                    .act(s, &standard_normal(&[s.size()[0], z], noise, s.device()))
-            }))
-        }
-        Agent::Simpl(a, e) => {
-            let z = a.z_dim();
-            let e = Tensor::from_slice(e).reshape([1, -1]);
-            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
-                let m = s.size()[0];
-                let x = Tensor::cat(&[s, &e.to_device(s.device()).expand([m, -1], false)], -1);
-                a.policy
-                    .act(&x, &standard_normal(&[m, z], noise, s.device()))
-            }))
-        }
-        Agent::Conditioning(m) => {
-            // A fresh e ~ p(e) for each conditioning episode.
-            let mut er = rng::stream(seed, "simpl-condition-e", episode as u64);
-            let e = standard_normal(&[1, m.e_dim()], &mut er, m.device());
-            let z = m.z_dim();
-            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
-                let n = s.size()[0];
-                m.act(
-                    s,
-                    &e.expand([n, -1], false),
-                    &standard_normal(&[n, z], noise, s.device()),
-                )
-            }))
-        }
-        Agent::Sac(_) => None,
-    };
-    match (agent, env) {
-        (_, env) if skill_policy.is_some() => {
-            let skills = skills.expect("skill methods have skills");
-            let mut policy = skill_policy.expect("checked");
-            let mut select = |s: &Tensor, _: &[usize]| policy(s, &mut noise);
-            let mut eps = match env {
-                AnyEnv::Maze(e) => hierarchical_episodes(
-                    std::slice::from_mut(e.as_mut()),
-                    skills,
-                    &[env_seed],
-                    &mut select,
-                    None,
-                )?,
-                AnyEnv::Kitchen(e) => hierarchical_episodes(
-                    std::slice::from_mut(e.as_mut()),
-                    skills,
-                    &[env_seed],
-                    &mut select,
-                    None,
-                )?,
-            };
-            Ok(eps.remove(0))
-        }
-        (Agent::Sac(a), env) => {
-            let mut act = |obs: &[f64]| a.policy.act_one(obs, &mut noise);
-            match env {
-                AnyEnv::Maze(e) => flat_episode(e.as_mut(), env_seed, &mut act),
-                AnyEnv::Kitchen(e) => flat_episode(e.as_mut(), env_seed, &mut act),
-            }
-        }
-        _ => unreachable!("every skill method has a skill policy"),
-    }
-}
-
-/// A skill selector: states [M, S] and the rollout's noise stream → skills [M, Z].
-type SkillSelect<'a> = Box<dyn FnMut(&Tensor, &mut rng::Rng) -> Tensor + 'a>;
 
 /// The trained artefacts a target run starts from.
 #[derive(Debug, Clone, Copy, Default)]

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use super::target::{TargetConfig, TargetError};
+use super::{TargetConfig, TargetError};
 use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
 use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use crate::env::{EnvError, EnvKind};

@@ -1,0 +1,112 @@
+//! The learner of a target-task run, and one episode of it.
+
+use tch::Tensor;
+
+use super::env::AnyEnv;
+use crate::env::EnvError;
+use crate::meta::SimplAgent;
+use crate::nn::seeding::standard_normal;
+use crate::rl::{Checkpointed, PriorSac, Sac};
+use crate::rng;
+use crate::rollout::{HlEpisode, flat_episode, hierarchical_episodes};
+use crate::skill::FrozenSkills;
+
+pub(super) enum Agent {
+    Spirl(Box<PriorSac>),
+    Sac(Box<Sac>),
+    /// SiMPL before e* is known: the meta-trained agent.
+    Conditioning(Box<SimplAgent>),
+    /// SiMPL fine-tuning with e* frozen (appended to every state).
+    Simpl(Box<PriorSac>, Vec<f32>),
+}
+
+impl Agent {
+    pub(super) fn sac_parts(&mut self) -> Option<&mut dyn Checkpointed> {
+        match self {
+            Agent::Spirl(a) | Agent::Simpl(a, _) => Some(a.as_mut()),
+            Agent::Sac(a) => Some(a.as_mut()),
+            Agent::Conditioning(_) => None,
+        }
+    }
+}
+
+/// One episode of `agent`; `seed` is the run's (seed, task) seed.
+pub(super) fn collect(
+    agent: &Agent,
+    env: &mut AnyEnv,
+    skills: Option<&FrozenSkills>,
+    seed: u64,
+    episode: usize,
+) -> Result<HlEpisode, EnvError> {
+    let mut noise = rng::stream(seed, "target-rollout", episode as u64);
+    let env_seed = rand::RngCore::next_u64(&mut rng::stream(seed, "target-reset", episode as u64));
+    let skill_policy: Option<SkillSelect> = match agent {
+        Agent::Spirl(a) => {
+            let z = a.z_dim();
+            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
+                a.policy
+                    .act(s, &standard_normal(&[s.size()[0], z], noise, s.device()))
+            }))
+        }
+        Agent::Simpl(a, e) => {
+            let z = a.z_dim();
+            let e = Tensor::from_slice(e).reshape([1, -1]);
+            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
+                let m = s.size()[0];
+                let x = Tensor::cat(&[s, &e.to_device(s.device()).expand([m, -1], false)], -1);
+                a.policy
+                    .act(&x, &standard_normal(&[m, z], noise, s.device()))
+            }))
+        }
+        Agent::Conditioning(m) => {
+            // A fresh e ~ p(e) for each conditioning episode.
+            let mut er = rng::stream(seed, "simpl-condition-e", episode as u64);
+            let e = standard_normal(&[1, m.e_dim()], &mut er, m.device());
+            let z = m.z_dim();
+            Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {
+                let n = s.size()[0];
+                m.act(
+                    s,
+                    &e.expand([n, -1], false),
+                    &standard_normal(&[n, z], noise, s.device()),
+                )
+            }))
+        }
+        Agent::Sac(_) => None,
+    };
+    match (agent, env) {
+        (_, env) if skill_policy.is_some() => {
+            let skills = skills.expect("skill methods have skills");
+            let mut policy = skill_policy.expect("checked");
+            let mut select = |s: &Tensor, _: &[usize]| policy(s, &mut noise);
+            let mut eps = match env {
+                AnyEnv::Maze(e) => hierarchical_episodes(
+                    std::slice::from_mut(e.as_mut()),
+                    skills,
+                    &[env_seed],
+                    &mut select,
+                    None,
+                )?,
+                AnyEnv::Kitchen(e) => hierarchical_episodes(
+                    std::slice::from_mut(e.as_mut()),
+                    skills,
+                    &[env_seed],
+                    &mut select,
+                    None,
+                )?,
+            };
+            Ok(eps.remove(0))
+        }
+        (Agent::Sac(a), env) => {
+            let mut act = |obs: &[f64]| a.policy.act_one(obs, &mut noise);
+            match env {
+                AnyEnv::Maze(e) => flat_episode(e.as_mut(), env_seed, &mut act),
+                AnyEnv::Kitchen(e) => flat_episode(e.as_mut(), env_seed, &mut act),
+            }
+        }
+        _ => unreachable!("every skill method has a skill policy"),
+    }
+}
+
+/// A skill selector: states [M, S] and the rollout's noise stream → skills [M, Z].
+type SkillSelect<'a> = Box<dyn FnMut(&Tensor, &mut rng::Rng) -> Tensor + 'a>;

@@ -1,0 +1,136 @@
+//! A target-task run's settings: the method, the task, and the paper's setups of each method.
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::EnvKind;
+use crate::rl::{PriorSacConfig, SacConfig};
+use crate::rng;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Flat SAC on raw actions.
+    Sac,
+    /// SPiRL: prior-regularised SAC over the learned skills.
+    Spirl,
+    /// SiMPL phase 3: conditioning episodes with the meta-trained agent under e ~ p(e), then
+    /// prior-regularised SAC from the meta-trained networks with e* frozen.
+    Simpl,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TargetConfig {
+    pub method: Method,
+    pub env: EnvKind,
+    /// Index into the SiMPL target list (maze goals or kitchen tasks), or into the goal list
+    /// `goal` came from.
+    pub task: usize,
+    /// A maze goal other than SiMPL's target `task` (from a goals file); absent for SiMPL's own
+    /// list, so the fingerprints of runs on it stay what they were.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal: Option<[f64; 2]>,
+    pub seed: u64,
+    pub episodes: usize,
+    /// Replay capacity in transitions (high-level for SPiRL).
+    pub buffer: usize,
+    /// Gradient steps per collected transition (SiMPL: reuse 256 / batch 256 = 1).
+    pub updates_per_transition: f64,
+    pub checkpoint_every: usize,
+    /// Low-level horizon; 0 keeps the task's (maze 2000, kitchen 280).
+    pub horizon: usize,
+    /// SiMPL's conditioning episodes (counted in `episodes`, never in the replay buffer).
+    pub conditioning_episodes: usize,
+    pub prior_sac: PriorSacConfig,
+    pub sac: SacConfig,
+}
+
+impl Default for TargetConfig {
+    fn default() -> Self {
+        TargetConfig {
+            method: Method::Spirl,
+            env: EnvKind::Maze,
+            task: 0,
+            goal: None,
+            seed: 0,
+            episodes: 500,
+            buffer: 20_000,
+            updates_per_transition: 1.0,
+            checkpoint_every: 10,
+            horizon: 0,
+            conditioning_episodes: 20,
+            prior_sac: PriorSacConfig::default(),
+            sac: SacConfig::default(),
+        }
+    }
+}
+
+impl TargetConfig {
+    /// The paper's setups (docs/reference.md §B.4): SPiRL maze 3×256, target KL 1, KL clip 10,
+    /// α₀ 0.05; kitchen 5×128, target KL 5, KL clip 10, α₀ 1, α lr 3e-3.
+    /// SiMPL fine-tuning (§B.3): target KL 1 and KL clip 5 on the maze, 5 and 20 on the
+    /// kitchen, α only increasing (its start comes from meta-training).
+    pub fn paper(method: Method, env: EnvKind) -> Self {
+        let prior_sac = match (method, env) {
+            (Method::Simpl, EnvKind::Maze) => PriorSacConfig {
+                kl_clip: 5.0,
+                only_increase: true,
+                ..PriorSacConfig::default()
+            },
+            (Method::Simpl, EnvKind::Kitchen) => PriorSacConfig {
+                target_kl: 5.0,
+                kl_clip: 20.0,
+                only_increase: true,
+                hidden: vec![128; 5],
+                ..PriorSacConfig::default()
+            },
+            (_, EnvKind::Maze) => PriorSacConfig::default(),
+            (_, EnvKind::Kitchen) => PriorSacConfig {
+                alpha_init: 1.0,
+                alpha_lr: 3e-3,
+                target_kl: 5.0,
+                kl_clip: 10.0,
+                hidden: vec![128; 5],
+                ..PriorSacConfig::default()
+            },
+        };
+        let sac = SacConfig {
+            hidden: if env == EnvKind::Kitchen {
+                vec![128; 5]
+            } else {
+                vec![256; 3]
+            },
+            ..SacConfig::default()
+        };
+        TargetConfig {
+            method,
+            env,
+            episodes: if env == EnvKind::Maze && method == Method::Spirl {
+                500
+            } else {
+                1000
+            },
+            prior_sac,
+            sac,
+            ..Default::default()
+        }
+    }
+}
+
+impl TargetConfig {
+    /// The config without its episode count: a checkpoint fits any config with the same
+    /// fingerprint, so a finished run can be extended.
+    pub fn fingerprint(&self) -> String {
+        serde_json::to_string(&TargetConfig {
+            episodes: 0,
+            ..self.clone()
+        })
+        .expect("config serialises")
+    }
+
+    /// The seed every random stream and network initialisation of this run derives from:
+    /// keyed by the task as well as the seed (`rng::task_seed`).
+    pub fn run_seed(&self) -> u64 {
+        rng::task_seed(self.seed, self.task as u64)
+    }
+}
