@@ -4,6 +4,7 @@
 //! termination). MuJoCo environments and the lightweight simulators implement the same
 //! trait, so any policy runs on either and their fidelity can be compared.
 
+pub mod any;
 mod episode;
 pub mod kitchen;
 pub mod light;

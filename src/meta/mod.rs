@@ -14,4 +14,4 @@ pub use agent::SimplAgent;
 pub use config::{CoefSpec, MetaConfig, SimplConfig};
 pub use context::{TaskBuffers, context_tensor, element_dim};
 pub use metrics::{MetaRow, MetaUpdateStats};
-pub use train::{MetaError, MetaReport, TrainingEnvs, load_meta_artefact, meta_train, run_meta};
+pub use train::{MetaError, MetaReport, load_meta_artefact, meta_train, run_meta, training_tasks};

@@ -12,7 +12,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
-use std::sync::Arc;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -23,8 +22,8 @@ use super::config::MetaConfig;
 use super::context::{TaskBuffers, holds_reward};
 use super::metrics::{MetaRow, MetaUpdateStats, OutputError, write_outputs};
 use crate::config::InvalidField;
-use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
-use crate::env::maze::{Layout, MazeTask, PointMazeEnv, point_maze_model};
+use crate::env::any::{TaskSpec, build_envs};
+use crate::env::kitchen::TaskList;
 use crate::env::{Env, EnvError, EnvKind};
 use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
@@ -77,46 +76,11 @@ pub struct MetaReport {
     pub seconds: f64,
 }
 
-/// The environments of the training tasks, one per task.
-pub enum TrainingEnvs {
-    Maze(Vec<PointMazeEnv>),
-    Kitchen(Vec<KitchenEnv>),
-}
-
-impl TrainingEnvs {
-    pub fn build(config: &MetaConfig) -> Result<Self, EnvError> {
-        match config.env {
-            EnvKind::Maze => {
-                let layout = Arc::new(Layout::simpl());
-                let model = point_maze_model(&layout)?;
-                config
-                    .goals
-                    .goals()?
-                    .into_iter()
-                    .map(|g| {
-                        let mut task = MazeTask::simpl(g);
-                        if config.horizon > 0 {
-                            task.horizon = config.horizon;
-                        }
-                        PointMazeEnv::with_model(model.clone(), layout.clone(), task)
-                    })
-                    .collect::<Result<_, _>>()
-                    .map(TrainingEnvs::Maze)
-            }
-            EnvKind::Kitchen => {
-                let model = kitchen_model()?;
-                let mut kc = KitchenConfig::default();
-                if config.horizon > 0 {
-                    kc.horizon = config.horizon;
-                }
-                TaskList::Train
-                    .tasks()
-                    .into_iter()
-                    .map(|t| KitchenEnv::with_model(model.clone(), t, kc.clone()))
-                    .collect::<Result<_, _>>()
-                    .map(TrainingEnvs::Kitchen)
-            }
-        }
+/// The training tasks of `config`: its goal list (maze) or the kitchen's 23 training tasks.
+pub fn training_tasks(config: &MetaConfig) -> Result<Vec<TaskSpec>, EnvError> {
+    match config.env {
+        EnvKind::Maze => TaskSpec::maze_goals(&config.goals),
+        EnvKind::Kitchen => Ok(TaskSpec::kitchen_tasks(TaskList::Train)),
     }
 }
 
@@ -137,14 +101,8 @@ pub fn run_meta(
     stop_after: Option<usize>,
 ) -> Result<MetaReport, MetaError> {
     let skills = Rc::new(FrozenSkills::load(skills_path, device)?);
-    match TrainingEnvs::build(config)? {
-        TrainingEnvs::Maze(mut envs) => {
-            meta_train(dir, &mut envs, skills, config, seed, stop_after)
-        }
-        TrainingEnvs::Kitchen(mut envs) => {
-            meta_train(dir, &mut envs, skills, config, seed, stop_after)
-        }
-    }
+    let mut envs = build_envs(&training_tasks(config)?, config.horizon)?;
+    meta_train(dir, &mut envs, skills, config, seed, stop_after)
 }
 
 /// One episode per environment, all in lockstep, task t acting with embedding `es[t]`.

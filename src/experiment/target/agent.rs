@@ -2,8 +2,8 @@
 
 use tch::Tensor;
 
-use super::env::AnyEnv;
 use crate::env::EnvError;
+use crate::env::any::AnyEnv;
 use crate::meta::SimplAgent;
 use crate::nn::seeding::standard_normal;
 use crate::rl::{Checkpointed, PriorSac, Sac};
@@ -79,30 +79,18 @@ pub(super) fn collect(
             let skills = skills.expect("skill methods have skills");
             let mut policy = skill_policy.expect("checked");
             let mut select = |s: &Tensor, _: &[usize]| policy(s, &mut noise);
-            let mut eps = match env {
-                AnyEnv::Maze(e) => hierarchical_episodes(
-                    std::slice::from_mut(e.as_mut()),
-                    skills,
-                    &[env_seed],
-                    &mut select,
-                    None,
-                )?,
-                AnyEnv::Kitchen(e) => hierarchical_episodes(
-                    std::slice::from_mut(e.as_mut()),
-                    skills,
-                    &[env_seed],
-                    &mut select,
-                    None,
-                )?,
-            };
+            let mut eps = hierarchical_episodes(
+                std::slice::from_mut(env),
+                skills,
+                &[env_seed],
+                &mut select,
+                None,
+            )?;
             Ok(eps.remove(0))
         }
         (Agent::Sac(a), env) => {
             let mut act = |obs: &[f64]| a.policy.act_one(obs, &mut noise);
-            match env {
-                AnyEnv::Maze(e) => flat_episode(e.as_mut(), env_seed, &mut act),
-                AnyEnv::Kitchen(e) => flat_episode(e.as_mut(), env_seed, &mut act),
-            }
+            flat_episode(env, env_seed, &mut act)
         }
         _ => unreachable!("every skill method has a skill policy"),
     }

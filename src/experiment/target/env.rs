@@ -1,63 +1,30 @@
-//! The one environment a target-task run learns on: a SiMPL maze target goal or a kitchen
-//! target task, with the run's horizon.
-
-use std::sync::Arc;
+//! The one environment a target-task run learns on: a SiMPL maze target goal (or the run's
+//! own goal) or a kitchen target task, with the run's horizon.
 
 use super::{TargetConfig, TargetError};
-use crate::env::kitchen::{KitchenConfig, KitchenEnv, TaskList, kitchen_model};
-use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
-use crate::env::{EnvError, EnvKind};
-
-pub(super) enum AnyEnv {
-    Maze(Box<PointMazeEnv>),
-    Kitchen(Box<KitchenEnv>),
-}
+use crate::env::EnvKind;
+use crate::env::any::{AnyEnv, TaskSpec, build_envs};
+use crate::env::kitchen::TaskList;
+use crate::env::maze::GoalSet;
 
 pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
-    match config.env {
-        EnvKind::Maze => {
-            let goal = match config.goal {
-                Some(g) => g,
-                None => {
-                    let goals = GoalSet::Target.goals()?;
-                    *goals.get(config.task).ok_or_else(|| {
-                        TargetError::Config(format!(
-                            "maze target task {} of {}",
-                            config.task,
-                            goals.len()
-                        ))
-                    })?
-                }
-            };
-            let layout = Arc::new(Layout::simpl());
-            let mut task = MazeTask::simpl(goal);
-            if config.horizon > 0 {
-                task.horizon = config.horizon;
-            }
-            Ok(AnyEnv::Maze(Box::new(PointMazeEnv::with_model(
-                point_maze_model(&layout).map_err(EnvError::from)?,
-                layout,
-                task,
-            )?)))
+    let task = match (config.env, config.goal) {
+        (EnvKind::Maze, Some(goal)) => TaskSpec::Maze(goal),
+        (EnvKind::Maze, None) => {
+            let goals = TaskSpec::maze_goals(&GoalSet::Target)?;
+            let n = goals.len();
+            goals.into_iter().nth(config.task).ok_or_else(|| {
+                TargetError::Config(format!("maze target task {} of {n}", config.task))
+            })?
         }
-        EnvKind::Kitchen => {
-            let tasks = TaskList::Target.tasks();
-            let task = tasks.get(config.task).cloned().ok_or_else(|| {
-                TargetError::Config(format!(
-                    "kitchen target task {} of {}",
-                    config.task,
-                    tasks.len()
-                ))
-            })?;
-            let mut kc = KitchenConfig::default();
-            if config.horizon > 0 {
-                kc.horizon = config.horizon;
-            }
-            Ok(AnyEnv::Kitchen(Box::new(KitchenEnv::with_model(
-                kitchen_model().map_err(EnvError::from)?,
-                task,
-                kc,
-            )?)))
+        (EnvKind::Kitchen, _) => {
+            let tasks = TaskSpec::kitchen_tasks(TaskList::Target);
+            let n = tasks.len();
+            tasks.into_iter().nth(config.task).ok_or_else(|| {
+                TargetError::Config(format!("kitchen target task {} of {n}", config.task))
+            })?
         }
-    }
+    };
+    let mut envs = build_envs(&[task], config.horizon)?;
+    Ok(envs.remove(0))
 }

@@ -28,7 +28,7 @@ mod env;
 pub use crate::env::EnvKind;
 use agent::{Agent, collect};
 pub use config::{Method, TargetConfig};
-use env::{AnyEnv, make_env};
+use env::make_env;
 
 #[derive(Debug, thiserror::Error)]
 pub enum TargetError {
@@ -110,10 +110,7 @@ pub fn run_target_with(
     let config_json = serde_json::to_string_pretty(config).expect("config serialises");
     std::fs::write(dir.join("config.json"), &config_json).map_err(io(&dir.join("config.json")))?;
     let mut env = make_env(config)?;
-    let (state_dim, action_dim) = match &env {
-        AnyEnv::Maze(e) => (e.observation_space().dim(), e.action_space().dim()),
-        AnyEnv::Kitchen(e) => (e.observation_space().dim(), e.action_space().dim()),
-    };
+    let (state_dim, action_dim) = (env.observation_space().dim(), env.action_space().dim());
     let skills = match config.method {
         Method::Spirl | Method::Simpl => {
             let p = artefacts.skills.ok_or_else(|| {

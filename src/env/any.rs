@@ -1,0 +1,110 @@
+//! One environment of either family the runs learn on, chosen at run time: the SiMPL point
+//! maze with a goal, or the kitchen with a subtask sequence. Meta-training builds one per
+//! training task and a target run one for its task, from the same [`TaskSpec`]s.
+
+use std::sync::Arc;
+
+use super::kitchen::{KitchenConfig, KitchenEnv, KitchenTask, TaskList, kitchen_model};
+use super::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
+use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
+
+/// A task of either family.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TaskSpec {
+    /// SiMPL's maze task with this goal (x, y in cells).
+    Maze([f64; 2]),
+    Kitchen(KitchenTask),
+}
+
+impl TaskSpec {
+    /// The tasks of a goal list (maze) or of a kitchen task list.
+    pub fn maze_goals(goals: &GoalSet) -> Result<Vec<TaskSpec>, EnvError> {
+        Ok(goals.goals()?.into_iter().map(TaskSpec::Maze).collect())
+    }
+
+    pub fn kitchen_tasks(list: TaskList) -> Vec<TaskSpec> {
+        list.tasks().into_iter().map(TaskSpec::Kitchen).collect()
+    }
+
+    pub fn kind(&self) -> EnvKind {
+        match self {
+            TaskSpec::Maze(_) => EnvKind::Maze,
+            TaskSpec::Kitchen(_) => EnvKind::Kitchen,
+        }
+    }
+}
+
+pub enum AnyEnv {
+    Maze(Box<PointMazeEnv>),
+    Kitchen(Box<KitchenEnv>),
+}
+
+/// The environments of `tasks`, sharing one compiled model per family; `horizon` > 0
+/// replaces the tasks' own time limit (maze 2000, kitchen 280).
+pub fn build_envs(tasks: &[TaskSpec], horizon: usize) -> Result<Vec<AnyEnv>, EnvError> {
+    let mut maze = None;
+    let mut kitchen = None;
+    tasks
+        .iter()
+        .map(|task| match task {
+            TaskSpec::Maze(goal) => {
+                let (layout, model) = match &maze {
+                    Some(built) => built,
+                    None => {
+                        let layout = Arc::new(Layout::simpl());
+                        let model = point_maze_model(&layout)?;
+                        maze.insert((layout, model))
+                    }
+                };
+                let mut task = MazeTask::simpl(*goal);
+                if horizon > 0 {
+                    task.horizon = horizon;
+                }
+                let env = PointMazeEnv::with_model(model.clone(), layout.clone(), task)?;
+                Ok(AnyEnv::Maze(Box::new(env)))
+            }
+            TaskSpec::Kitchen(task) => {
+                let model = match &kitchen {
+                    Some(model) => model,
+                    None => kitchen.insert(kitchen_model()?),
+                };
+                let mut config = KitchenConfig::default();
+                if horizon > 0 {
+                    config.horizon = horizon;
+                }
+                let env = KitchenEnv::with_model(model.clone(), task.clone(), config)?;
+                Ok(AnyEnv::Kitchen(Box::new(env)))
+            }
+        })
+        .collect()
+}
+
+impl Env for AnyEnv {
+    fn observation_space(&self) -> &BoxSpace {
+        match self {
+            AnyEnv::Maze(e) => e.observation_space(),
+            AnyEnv::Kitchen(e) => e.observation_space(),
+        }
+    }
+
+    fn action_space(&self) -> &BoxSpace {
+        match self {
+            AnyEnv::Maze(e) => e.action_space(),
+            AnyEnv::Kitchen(e) => e.action_space(),
+        }
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Result<(Vec<f64>, Info), EnvError> {
+        match self {
+            AnyEnv::Maze(e) => e.reset(seed),
+            AnyEnv::Kitchen(e) => e.reset(seed),
+        }
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        match self {
+            AnyEnv::Maze(e) => e.step(action),
+            AnyEnv::Kitchen(e) => e.step(action),
+        }
+    }
+}
