@@ -84,7 +84,6 @@ pub enum EnvError {
     Config(String),
 }
 
-/// A gymnasium-style environment.
 /// The environment families a run can learn on (the SiMPL point maze or the kitchen).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
@@ -95,12 +94,19 @@ pub enum EnvKind {
     Kitchen,
 }
 
+/// A gymnasium-style environment: `reset` starts an episode, `step` advances it until it
+/// terminates (the task is done) or is truncated (its time limit), and a seed fixes the whole
+/// episode (`tests/env_contract.rs` holds every env to this).
 pub trait Env: Send {
+    /// The observation's bounds and width.
     fn observation_space(&self) -> &BoxSpace;
+    /// The action's bounds and width.
     fn action_space(&self) -> &BoxSpace;
     /// Starts an episode. `Some(seed)` reseeds the environment's random stream; `None`
     /// continues it.
     fn reset(&mut self, seed: Option<u64>) -> Result<(Vec<f64>, Info), EnvError>;
+    /// One control step; a wrong-length or non-finite action is an error and leaves the
+    /// episode as it was.
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError>;
 }
 

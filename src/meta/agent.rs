@@ -19,6 +19,8 @@
 //!   then the two policy coefficients toward their target KLs;
 //! - Polyak: Q̄ ← τ·Q + (1 − τ)·Q̄.
 
+#![warn(missing_docs)]
+
 use std::collections::BTreeMap;
 use std::rc::Rc;
 
@@ -98,19 +100,28 @@ struct PolicyStep {
     post_kl: f64,
 }
 
+/// The agent phase 2 trains and phase 3 starts from.
 pub struct SimplAgent {
+    /// π(z | s, e), a residual over the frozen skill prior.
     pub policy: PriorResidualPolicy,
+    /// Q(s, e, z), twice, with Polyak targets.
     pub critic: TwinCritic,
+    /// The task encoder's weights.
     pub encoder_vs: VarStore,
+    /// q(e | c): a Set Transformer over high-level transitions.
     pub encoder: SetTransformer,
     policy_opt: Adam,
     critic_opt: Adam,
     encoder_opt: Adam,
+    /// KL(q(e | c) ‖ p(e)) coefficient for prior-sized contexts.
     pub enc_prior_reg: AutoCoef,
-    /// One per training task.
+    /// The same for posterior-sized contexts, one per training task.
     pub enc_post_reg: Vec<AutoCoef>,
+    /// KL(π ‖ p) coefficient β for rows whose e came from a prior-sized context.
     pub policy_prior_reg: AutoCoef,
+    /// β for rows from posterior-sized contexts (phase 3's initial α).
     pub policy_post_reg: AutoCoef,
+    /// The settings it was built with.
     pub config: SimplConfig,
     state_dim: usize,
     device: Device,
@@ -161,18 +172,22 @@ impl SimplAgent {
         }
     }
 
+    /// Width of a skill z.
     pub fn z_dim(&self) -> i64 {
         self.policy.z_dim
     }
 
+    /// Width of an environment state s.
     pub fn state_dim(&self) -> usize {
         self.state_dim
     }
 
+    /// Width of a task embedding e.
     pub fn e_dim(&self) -> i64 {
         self.config.e_dim as i64
     }
 
+    /// Where the networks live.
     pub fn device(&self) -> Device {
         self.device
     }

@@ -1,12 +1,16 @@
 //! Twin Q-functions with Polyak-averaged targets (clipped double-Q).
 
+#![warn(missing_docs)]
+
 use tch::nn::{self, Module};
 use tch::{Device, Tensor};
 
 use crate::nn::ReluMlp;
 use crate::nn::checkpoint::{StateError, load_prefixed};
 
+/// Q_1 and Q_2 over [state, action] with their Polyak-averaged targets Q̄_1, Q̄_2.
 pub struct TwinCritic {
+    /// The online critics' weights (the optimiser's variables).
     pub vs: nn::VarStore,
     target_vs: nn::VarStore,
     q: [ReluMlp; 2],
@@ -101,6 +105,7 @@ impl TwinCritic {
         out
     }
 
+    /// Restores the online and target weights written by `state` under `prefix`.
     pub fn load_state(
         &mut self,
         tensors: &std::collections::BTreeMap<String, Tensor>,

@@ -4,6 +4,8 @@
 //! critic loss: mean squared TD error of each critic, policy loss: −min Q(s, z) + α·KL
 //! (analytic, not clipped), α = softplus(·) tuned toward a target KL.
 
+#![warn(missing_docs)]
+
 use std::rc::Rc;
 
 use serde::{Deserialize, Serialize};
@@ -21,15 +23,25 @@ use crate::skill::FrozenSkills;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
+/// ConstrainedSAC's settings (docs/reference.md §B.3, §B.4).
 pub struct PriorSacConfig {
+    /// Discount γ per high-level step.
     pub gamma: f64,
+    /// Polyak rate τ of the target critics.
     pub tau: f64,
+    /// Adam learning rate of the policy and the critics.
     pub lr: f64,
+    /// The KL coefficient α at the start.
     pub alpha_init: f64,
+    /// α's own learning rate.
     pub alpha_lr: f64,
+    /// The KL(π ‖ p) that α is tuned toward.
     pub target_kl: f64,
+    /// The KL term's clip in the TD target.
     pub kl_clip: f64,
+    /// α may only grow (SiMPL's fine-tuning); SPiRL's may also shrink.
     pub only_increase: bool,
+    /// Rows per update.
     pub batch: usize,
     /// Hidden widths of the policy's residual MLP and of each critic.
     pub hidden: Vec<i64>,
@@ -56,20 +68,30 @@ impl Default for PriorSacConfig {
 /// Statistics of one update.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct UpdateStats {
+    /// Mean squared TD error, averaged over the two critics.
     pub critic_loss: f64,
+    /// −min Q + α·KL (or α·log π for SAC), batch mean.
     pub policy_loss: f64,
     /// KL(π ‖ p) for prior-regularised SAC; mean log π for SAC.
     pub kl: f64,
+    /// The coefficient after this update.
     pub alpha: f64,
+    /// Mean min_j Q_j at the policy's actions.
     pub q: f64,
 }
 
+/// SPiRL's downstream learner (and SiMPL's fine-tuning): SAC over skills, regularised toward
+/// the skill prior.
 pub struct PriorSac {
+    /// π(z | s), a residual over the frozen skill prior.
     pub policy: PriorResidualPolicy,
+    /// Q(s, z), twice, with Polyak targets.
     pub critic: TwinCritic,
     policy_opt: Adam,
     critic_opt: Adam,
+    /// The KL coefficient α.
     pub alpha: AutoCoef,
+    /// The settings it was built with.
     pub config: PriorSacConfig,
     device: Device,
 }
@@ -108,6 +130,7 @@ impl PriorSac {
         }
     }
 
+    /// Width of a skill z.
     pub fn z_dim(&self) -> i64 {
         self.policy.z_dim
     }

@@ -1,6 +1,8 @@
 //! The replay buffer: FIFO over whole episodes (evicting the oldest episode, as SiMPL's
 //! storage does), uniform sampling over transitions.
 
+#![warn(missing_docs)]
+
 use std::collections::{BTreeMap, VecDeque};
 
 use rand::Rng as _;
@@ -12,15 +14,21 @@ use crate::rng::Rng;
 /// One transition (s, a, r, done, s'), with `done` false at time-limit cuts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Transition {
+    /// State.
     pub s: Vec<f32>,
+    /// Action (a skill z for the high-level learners).
     pub a: Vec<f32>,
+    /// Reward (summed over the skill's steps at the high level).
     pub r: f32,
+    /// Terminal: no bootstrapping from `s2`.
     pub done: bool,
+    /// Next state.
     pub s2: Vec<f32>,
 }
 
 /// A batch as tensors: s [B, S], a [B, A], r [B, 1], done [B, 1], s2 [B, S].
 #[derive(Debug)]
+#[allow(missing_docs)] // the fields are the transition's, as the struct doc lays them out
 pub struct Batch {
     pub s: Tensor,
     pub a: Tensor,
@@ -29,6 +37,8 @@ pub struct Batch {
     pub s2: Tensor,
 }
 
+/// Whole episodes, first in first out: when a new episode does not fit, the oldest episodes
+/// go (SiMPL's storage), so no episode is ever cut.
 #[derive(Debug, Clone)]
 pub struct ReplayBuffer {
     capacity: usize,
@@ -39,6 +49,7 @@ pub struct ReplayBuffer {
 }
 
 impl ReplayBuffer {
+    /// An empty buffer of `capacity` transitions.
     pub fn new(capacity: usize, state_dim: usize, action_dim: usize) -> Self {
         ReplayBuffer {
             capacity,
@@ -54,10 +65,12 @@ impl ReplayBuffer {
         self.len
     }
 
+    /// Holds no transition.
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
 
+    /// Episodes held.
     pub fn episodes(&self) -> usize {
         self.episodes.len()
     }

@@ -1,6 +1,8 @@
 //! SAC over raw actions (the flat baseline): tanh-Gaussian policy, entropy target −dim A,
 //! α tuned in both directions from α₀ = 0.1.
 
+#![warn(missing_docs)]
+
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
@@ -16,13 +18,21 @@ use crate::rng::Rng;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
+/// Flat SAC's settings.
 pub struct SacConfig {
+    /// Discount γ.
     pub gamma: f64,
+    /// Polyak rate τ of the target critics.
     pub tau: f64,
+    /// Adam learning rate of the policy and the critics.
     pub lr: f64,
+    /// The entropy coefficient α at the start.
     pub alpha_init: f64,
+    /// α's own learning rate.
     pub alpha_lr: f64,
+    /// Rows per update.
     pub batch: usize,
+    /// Hidden widths of the policy and of each critic.
     pub hidden: Vec<i64>,
 }
 
@@ -40,18 +50,24 @@ impl Default for SacConfig {
     }
 }
 
+/// Soft actor-critic on raw actions, with automatic entropy tuning (the paper's SAC
+/// baseline).
 pub struct Sac {
+    /// tanh(N(μ(s), σ(s))).
     pub policy: TanhGaussianPolicy,
+    /// Q(s, a), twice, with Polyak targets.
     pub critic: TwinCritic,
     policy_opt: Adam,
     critic_opt: Adam,
     /// Tuned toward the entropy target: its "measured" quantity is −log π.
     pub alpha: AutoCoef,
+    /// The settings it was built with.
     pub config: SacConfig,
     device: Device,
 }
 
 impl Sac {
+    /// A fresh agent; build it under `nn::seeding::seeded`.
     pub fn new(state_dim: usize, action_dim: usize, config: SacConfig, device: Device) -> Self {
         let policy = TanhGaussianPolicy::new(state_dim, action_dim, &config.hidden, device);
         let critic = TwinCritic::new((state_dim + action_dim) as i64, &config.hidden, device);
@@ -69,6 +85,7 @@ impl Sac {
         }
     }
 
+    /// One critic step and one policy step on `b`, then α and the Polyak targets.
     pub fn update(&mut self, b: &Batch, rng: &mut Rng) -> UpdateStats {
         let (n, a_dim) = (b.s.size()[0], self.policy.action_dim);
         let alpha = self.alpha.value();
