@@ -1,11 +1,14 @@
-//! The target-task tables of a run's report. Every number is over runs (tasks × seeds) and
-//! comes with its standard error, since the question a report answers is whether SiMPL's
-//! margin over SPiRL is larger than the spread between runs.
+//! The target-task part of a run's report: the tables, `curves.csv` and the curves figure, and
+//! the paper's numbers they are read against. Every number is over runs (tasks × seeds) and
+//! comes with its standard error: a report asks whether SiMPL's margin over SPiRL is larger
+//! than the spread between runs.
 
 use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 
-use super::target::Method;
+use super::target::{EnvKind, Method};
 use super::targets::{Curve, mean_std_se, method_name};
+use crate::plot::{Band, PlotError, band_chart};
 
 /// SiMPL's (or any method's) margin over another over an episode window.
 #[derive(Debug, Clone, PartialEq)]
@@ -217,6 +220,117 @@ pub fn per_task_table(
     }
     md
 }
+
+/// Trailing-window smoothing for the figure (the table uses the raw means).
+fn smooth(v: &[f64], w: usize) -> Vec<(f64, f64)> {
+    (0..v.len())
+        .map(|i| {
+            let lo = i.saturating_sub(w - 1);
+            (
+                i as f64,
+                v[lo..=i].iter().sum::<f64>() / (i + 1 - lo) as f64,
+            )
+        })
+        .collect()
+}
+
+/// Writes `curves.csv` (per method and episode: mean, std and standard error over runs) and
+/// the figure `curves.{png,svg}`: mean lines with ± 1 std bands, both smoothed.
+pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), CurveError> {
+    std::fs::create_dir_all(dir).map_err(|source| CurveError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut csv = String::from("method,episode,mean,std,se,runs\n");
+    let stats: Vec<Vec<(f64, f64, f64)>> = curves
+        .iter()
+        .map(|c| (0..c.episodes()).filter_map(|e| c.at(e)).collect())
+        .collect();
+    for (c, stats) in curves.iter().zip(&stats) {
+        for (e, (m, s, se)) in stats.iter().enumerate() {
+            writeln!(
+                csv,
+                "{},{e},{m},{s},{se},{}",
+                method_name(c.method),
+                c.runs.len()
+            )
+            .expect("String write");
+        }
+    }
+    let path = dir.join("curves.csv");
+    std::fs::write(&path, csv).map_err(|source| CurveError::Io { path, source })?;
+    let w = 10;
+    let bands: Vec<Band> = curves
+        .iter()
+        .zip(&stats)
+        .map(|(c, stats)| {
+            // One run has no spread: its band is the line itself.
+            let spread = |s: f64| if s.is_nan() { 0.0 } else { s };
+            let mean: Vec<f64> = stats.iter().map(|x| x.0).collect();
+            let upper: Vec<f64> = stats.iter().map(|x| x.0 + spread(x.1)).collect();
+            let lower: Vec<f64> = stats.iter().map(|x| x.0 - spread(x.1)).collect();
+            Band {
+                name: format!(
+                    "{}: mean of {} runs, band ± 1 std across runs",
+                    method_name(c.method),
+                    c.runs.len()
+                ),
+                mean: smooth(&mean, w),
+                lower: smooth(&lower, w),
+                upper: smooth(&upper, w),
+            }
+        })
+        .collect();
+    let (y, top) = if env == EnvKind::Maze {
+        ("success rate", 1.0)
+    } else {
+        ("completed subtasks", 4.0)
+    };
+    // SiMPL's first episodes only condition the task encoder: mark where fine-tuning starts.
+    let markers: Vec<(f64, String)> = curves
+        .iter()
+        .filter(|c| c.method == Method::Simpl && c.conditioning > 0)
+        .map(|c| {
+            (
+                c.conditioning as f64,
+                format!("SiMPL: end of its {} conditioning episodes", c.conditioning),
+            )
+        })
+        .collect();
+    band_chart(
+        &dir.join("curves"),
+        &format!("Target-task learning ({env:?}); lines and bands smoothed over {w} episodes"),
+        "target-task episode",
+        y,
+        &bands,
+        (0.0, top),
+        &markers,
+    )?;
+    Ok(())
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CurveError {
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+}
+
+/// The paper's maze numbers (docs/reference.md §D, read off the published figure).
+pub const PAPER_MAZE_SPIRL: &[(usize, f64)] = &[(0, 0.22), (100, 0.58), (200, 0.78)];
+pub const PAPER_MAZE_SIMPL: &[(usize, f64)] =
+    &[(20, 0.43), (30, 0.75), (60, 0.90), (100, 0.93), (200, 0.95)];
+pub const PAPER_MAZE_SAC: &[(usize, f64)] = &[(0, 0.10), (200, 0.04)];
+
+/// The paper's kitchen numbers (completed subtasks; docs/reference.md §D).
+pub const PAPER_KITCHEN_SIMPL: &[(usize, f64)] = &[(20, 1.7), (60, 2.45), (100, 2.6), (200, 2.65)];
+pub const PAPER_KITCHEN_SPIRL: &[(usize, f64)] = &[(0, 0.6), (20, 1.0), (100, 2.0), (200, 2.3)];
+pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];
 
 #[cfg(test)]
 mod tests {

@@ -16,8 +16,9 @@ use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
 use super::target::Artefacts;
 use super::target::EnvKind;
 use super::target::Method;
+use super::target_report::write_curves;
 use super::target_report::{marks_table, per_task_table, window_table};
-use super::targets::{Curve, TargetStage, run_targets, write_curves};
+use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
 use crate::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use crate::data::maze::{MazeDataConfig, MazeSource};
@@ -54,7 +55,7 @@ pub enum PipelineError {
     #[error(transparent)]
     Target(#[from] super::target::TargetError),
     #[error(transparent)]
-    Curves(#[from] super::targets::CurveError),
+    Curves(#[from] super::target_report::CurveError),
     #[error("meta-training stage: {0}")]
     Meta(#[from] crate::meta::MetaError),
     #[error("stage timing: {0}")]

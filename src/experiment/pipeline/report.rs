@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 
 use crate::experiment::target::{EnvKind, Method};
-use crate::experiment::targets::{
+use crate::experiment::target_report::{
     PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL, PAPER_KITCHEN_SPIRL, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL,
     PAPER_MAZE_SPIRL,
 };
