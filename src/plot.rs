@@ -49,6 +49,19 @@ fn ensure_font() -> Result<(), PlotError> {
     }
 }
 
+/// A figure, or the table written beside it, that could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
 /// A named polyline.
 pub struct Series {
     pub name: String,

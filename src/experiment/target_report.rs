@@ -4,11 +4,11 @@
 //! than the spread between runs.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::target::{EnvKind, Method};
 use super::targets::{Curve, mean_std_se, method_name};
-use crate::plot::{Band, PlotError, band_chart};
+use crate::plot::{Band, OutputError, band_chart};
 
 /// SiMPL's (or any method's) margin over another over an episode window.
 #[derive(Debug, Clone, PartialEq)]
@@ -236,8 +236,8 @@ fn smooth(v: &[f64], w: usize) -> Vec<(f64, f64)> {
 
 /// Writes `curves.csv` (per method and episode: mean, std and standard error over runs) and
 /// the figure `curves.{png,svg}`: mean lines with ± 1 std bands, both smoothed.
-pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), CurveError> {
-    std::fs::create_dir_all(dir).map_err(|source| CurveError::Io {
+pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
@@ -258,7 +258,7 @@ pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), Cu
         }
     }
     let path = dir.join("curves.csv");
-    std::fs::write(&path, csv).map_err(|source| CurveError::Io { path, source })?;
+    std::fs::write(&path, csv).map_err(|source| OutputError::Io { path, source })?;
     let w = 10;
     let bands: Vec<Band> = curves
         .iter()
@@ -307,18 +307,6 @@ pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), Cu
         &markers,
     )?;
     Ok(())
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum CurveError {
-    #[error("cannot write {path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error(transparent)]
-    Plot(#[from] PlotError),
 }
 
 /// The paper's maze numbers (docs/reference.md §D, read off the published figure).

@@ -2,25 +2,12 @@
 //! the returns, coefficient, success and diagnostics figures.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::nn::checkpoint::nan_as_null;
-use crate::plot::{PlotError, Series, line_chart};
-
-/// Why the epoch records could not be written.
-#[derive(Debug, thiserror::Error)]
-pub enum OutputError {
-    #[error(transparent)]
-    Plot(#[from] PlotError),
-    #[error("cannot write {path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-}
+use crate::plot::{OutputError, Series, line_chart};
 
 /// Statistics of one update.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]

@@ -55,7 +55,7 @@ pub enum PipelineError {
     #[error(transparent)]
     Target(#[from] super::target::TargetError),
     #[error(transparent)]
-    Curves(#[from] super::target_report::CurveError),
+    Curves(#[from] crate::plot::OutputError),
     #[error("meta-training stage: {0}")]
     Meta(#[from] crate::meta::MetaError),
     #[error("stage timing: {0}")]
