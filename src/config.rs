@@ -1,15 +1,20 @@
 //! The error every config section's `validate` returns: which field, dotted from the section
 //! that was checked (`teleop.speed`), and what is wrong with its value.
+#![warn(missing_docs)]
 
 /// A config value the code cannot run with.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("`{field}` {problem}")]
 pub struct InvalidField {
+    /// The offending field's dotted path from the outermost section checked (`teleop.speed`).
     pub field: String,
+    /// What is wrong with the value, phrased to follow the field name ("must be positive, got -1").
     pub problem: String,
 }
 
 impl InvalidField {
+    /// An error for `field`, named relative to the section that found it; `within` prefixes the
+    /// enclosing sections.
     pub fn new(field: impl Into<String>, problem: impl Into<String>) -> Self {
         InvalidField {
             field: field.into(),

@@ -1,10 +1,13 @@
 //! simpl: Skill-based Meta-Reinforcement Learning (SiMPL) on full MuJoCo physics.
 //!
-//! Layers, each importing only those before it: `config` (the invalid-field error) → `rng`
-//! (seeded streams) → `mujoco` (the FFI boundary, the one module allowed `unsafe_code`) → `env`
-//! → `planner` → `data` → `plot` (figures; reads only the maze layout) → `nn` → `skill` → `rl`
-//! → `rollout` → `meta` → `experiment`. `tests/layers.rs` checks the order.
+//! Layers, each importing only those before it: `config` (the invalid-field error) → `table`
+//! (CSV from any row type, the trailing mean) → `rng` (seeded streams) → `mujoco` (the FFI
+//! boundary, the one module allowed `unsafe_code`) → `env` → `planner` → `data` → `plot`
+//! (figures; reads only the maze layout) → `nn` → `resumable` (the run skeleton: config file,
+//! fingerprint, checkpointed rows) → `skill` → `rl` → `rollout` → `meta` → `experiment`.
+//! `tests/layers.rs` checks the order.
 #![deny(unsafe_code)]
+#![warn(missing_docs)]
 
 pub mod config;
 pub mod data;
@@ -15,7 +18,9 @@ pub mod mujoco;
 pub mod nn;
 pub mod planner;
 pub mod plot;
+pub mod resumable;
 pub mod rl;
 pub mod rng;
 pub mod rollout;
 pub mod skill;
+pub mod table;

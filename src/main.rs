@@ -1,6 +1,7 @@
 //! The `simpl` command line: parses, then hands each subcommand to its module in `cli/`.
 
-use anyhow::Result;
+use std::process::ExitCode;
+
 use clap::{Parser, Subcommand};
 
 mod cli;
@@ -42,7 +43,35 @@ enum Command {
     Info(cli::info::InfoArgs),
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", report(&e));
+            let trace = e.backtrace();
+            if trace.status() == std::backtrace::BacktraceStatus::Captured {
+                eprintln!("\n{trace}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The error and its causes, one per line; a cause the lines above already quote (our errors
+/// name their source in the message and keep it as `source()`) is not repeated.
+fn report(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !out.contains(&text) {
+            out.push_str("\n  caused by: ");
+            out.push_str(&text);
+        }
+    }
+    out
+}
+
+fn run() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
@@ -68,6 +97,34 @@ fn main() -> Result<()> {
 mod tests {
     use super::*;
     use clap::CommandFactory;
+
+    #[test]
+    fn an_error_report_gives_each_cause_once() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("cannot read {path}: {source}")]
+        struct Quoting {
+            path: String,
+            #[source]
+            source: std::io::Error,
+        }
+        #[derive(Debug, thiserror::Error)]
+        #[error("the run failed")]
+        struct Terse(#[source] Quoting);
+        let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = anyhow::Error::new(Terse(Quoting {
+            path: "goals.csv".into(),
+            source: io(),
+        }));
+        assert_eq!(
+            report(&e),
+            "the run failed\n  caused by: cannot read goals.csv: no such file"
+        );
+        let quoted = anyhow::Error::new(Quoting {
+            path: "a".into(),
+            source: io(),
+        });
+        assert_eq!(report(&quoted), "cannot read a: no such file");
+    }
 
     #[test]
     fn the_command_line_is_well_formed() {

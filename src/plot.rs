@@ -2,6 +2,7 @@
 //!
 //! Text needs a font: plotters' ab_glyph renderer is given DejaVu Sans (Debian's
 //! `fonts-dejavu-core`, installed by `scripts/setup`) so no fontconfig is involved.
+#![warn(missing_docs)]
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -18,13 +19,18 @@ const FONT_PATHS: [&str; 2] = [
 ];
 const SIZE: (u32, u32) = (900, 560);
 
+/// Why a figure could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
+    /// DejaVu Sans is not installed (or does not parse); the message says where it was looked for.
     #[error("no font for plot text: {0}; install Debian's fonts-dejavu-core")]
     Font(String),
+    /// plotters failed drawing or writing the image.
     #[error("cannot draw {path}: {source}")]
     Draw {
+        /// The image file (`.png` or `.svg`).
         path: PathBuf,
+        /// plotters' error.
         #[source]
         source: DrawError,
     },
@@ -52,11 +58,18 @@ fn ensure_font() -> Result<(), PlotError> {
 /// A figure, or the table written beside it, that could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
+    /// The figure could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// The table could not be written.
+    #[error(transparent)]
+    Table(#[from] crate::table::TableError),
+    /// The output folder or a file in it could not be created or written.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The folder or file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
@@ -64,7 +77,9 @@ pub enum OutputError {
 
 /// A named polyline.
 pub struct Series {
+    /// Its legend label.
     pub name: String,
+    /// Its (x, y) vertices, in the chart's data coordinates.
     pub points: Vec<(f64, f64)>,
 }
 
@@ -201,9 +216,13 @@ fn draw_lines<'a, DB: Backend + 'a>(
 
 /// A mean curve with a shaded band around it (mean ± std).
 pub struct Band {
+    /// Its legend label.
     pub name: String,
+    /// The (x, mean) points of the curve.
     pub mean: Vec<(f64, f64)>,
+    /// The (x, y) points of the band's lower edge (e.g. mean − std).
     pub lower: Vec<(f64, f64)>,
+    /// The (x, y) points of the band's upper edge (e.g. mean + std).
     pub upper: Vec<(f64, f64)>,
 }
 

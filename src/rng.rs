@@ -1,5 +1,6 @@
 //! Seeded random streams. Every consumer derives its own ChaCha stream from
 //! (seed, purpose, index), so results never depend on thread count or scheduling order.
+#![warn(missing_docs)]
 
 use rand::SeedableRng;
 pub use rand_chacha::ChaCha8Rng as Rng;

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 /// Bottom to top, as `src/lib.rs` documents it.
 const LAYERS: &[&str] = &[
     "config",
+    "table",
     "rng",
     "mujoco",
     "env",
@@ -14,6 +15,7 @@ const LAYERS: &[&str] = &[
     "data",
     "plot",
     "nn",
+    "resumable",
     "skill",
     "rl",
     "rollout",

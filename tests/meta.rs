@@ -150,7 +150,7 @@ fn meta_training_learns_resumes_and_tells_goals_apart() {
     for pair in whole.windows(2) {
         for k in 0..4 {
             assert!(
-                pair[1].coefficients[k] >= pair[0].coefficients[k],
+                pair[1].coefficients.to_array()[k] >= pair[0].coefficients.to_array()[k],
                 "coefficient {k} fell at epoch {}: {:?} → {:?}",
                 pair[1].epoch,
                 pair[0].coefficients,

@@ -5,7 +5,7 @@ use std::path::Path;
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, generate};
 use simpl::skill::eval::{Arm, SkillEvalConfig, maze_arm};
-use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, train_skills};
+use simpl::skill::{FrozenSkills, SkillConfig, SkillModel, Split, train_skills};
 use tch::{Device, Kind, Tensor};
 
 const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
@@ -145,7 +145,7 @@ fn resuming_continues_the_loss_curve_exactly() {
     let err = train_skills(split.path(), &d, &config, 8, Device::Cpu, None)
         .err()
         .unwrap();
-    assert!(err.to_string().contains("another config or seed"), "{err}");
+    assert!(err.to_string().contains("another seed"), "{err}");
 }
 
 #[test]
@@ -174,7 +174,7 @@ fn the_kitchen_skill_model_trains_on_generated_kitchen_data() {
     let train: Vec<_> = report
         .metrics
         .iter()
-        .filter(|m| m.split == "train")
+        .filter(|m| m.split == Split::Train)
         .collect();
     let mse = |nll: f64| 2.0 * (nll - HALF_LOG_2PI);
     let (first, last) = (

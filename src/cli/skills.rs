@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Subcommand;
 use simpl::data::Dataset;
+use simpl::env::EnvKind;
 use simpl::experiment::Preset;
-use simpl::experiment::preset::DatasetKind;
 use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
 use simpl::skill::eval::ArmResult;
 use simpl::skill::{FrozenSkills, SkillTrainReport, train_skills};
@@ -60,7 +60,7 @@ impl SkillsCommand {
                 let device = common.torch_device(preset.skills.threads)?;
                 let frozen = FrozenSkills::load(&skills, device)?;
                 let seed = common.seed_or(preset.seed);
-                if preset.dataset == DatasetKind::Kitchen {
+                if preset.env == EnvKind::Kitchen {
                     let (_, md) = evaluate_kitchen_skills(
                         &frozen,
                         preset.skill_eval.episodes,

@@ -12,41 +12,57 @@ use super::episode::{Episode, StepLayout};
 use super::store::{StoreError, read_episodes};
 use crate::rng;
 
+/// File name of a dataset's manifest, in the dataset folder.
 pub const MANIFEST: &str = "manifest.json";
 pub const FORMAT: &str = "simpl-dataset/1";
 
+/// One shard as the manifest records it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShardInfo {
+    /// The shard's file name, relative to the dataset folder (`shard-00000.mcap`).
     pub file: String,
+    /// Episodes the shard holds.
     pub episodes: usize,
+    /// Transitions (steps) over those episodes.
     pub transitions: usize,
     /// Generator episode indices covered by the shard (dropped episodes included).
     pub first_index: u64,
+    /// One past the last generator episode index the shard covers.
     pub end_index: u64,
 }
 
+/// A dataset's `manifest.json`: what made it, its step layout and its shards.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// The manifest format tag (`simpl-dataset/1`); any other is refused.
     pub format: String,
+    /// The environment family the episodes are from (`maze`, `kitchen`).
     pub env: String,
+    /// The episode source that made them (`waypoint-expert`, `ik-teleop`).
     pub generator: String,
     /// The generator's resolved config; a resumed run must match it.
     pub config: serde_json::Value,
+    /// The crate version that wrote the dataset.
     pub crate_version: String,
+    /// The per-step array sizes every shard shares.
     pub layout: StepLayout,
+    /// The shards, in episode-index order.
     pub shards: Vec<ShardInfo>,
     /// False while the generator is still adding shards.
     pub complete: bool,
 }
 
 impl Manifest {
+    /// Episodes over every shard.
     pub fn episodes(&self) -> usize {
         self.shards.iter().map(|s| s.episodes).sum()
     }
+    /// Transitions over every shard.
     pub fn transitions(&self) -> usize {
         self.shards.iter().map(|s| s.transitions).sum()
     }
 
+    /// Reads `dir`'s manifest; an unreadable file, bad JSON or another format is an error.
     pub fn load(dir: &Path) -> Result<Self, DataError> {
         let path = dir.join(MANIFEST);
         let text = std::fs::read_to_string(&path).map_err(|source| DataError::Io {
@@ -79,43 +95,76 @@ impl Manifest {
     }
 }
 
+/// Why a dataset could not be loaded or saved.
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
+    /// A file of the dataset could not be read or written.
     #[error("cannot read {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The manifest is not valid JSON of the expected format.
     #[error("dataset manifest {path} is invalid: {reason}")]
-    Manifest { path: PathBuf, reason: String },
+    Manifest {
+        /// The manifest file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A shard could not be read as an episode file.
     #[error(transparent)]
     Store(#[from] StoreError),
     #[error(
         "dataset {dir} is damaged: {} — {recovered} of {expected} episodes readable, {lost} lost (load it with `load_partial` to use the rest)",
         damage.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; ")
     )]
+    /// Shards are damaged or short; `Dataset::load_partial` still loads what is readable.
     Damaged {
+        /// The dataset folder.
         dir: PathBuf,
+        /// What went wrong, per damaged shard.
         damage: Vec<Damage>,
+        /// Episodes still readable.
         recovered: usize,
+        /// Episodes lost.
         lost: usize,
+        /// Episodes the manifest promises.
         expected: usize,
     },
     #[error(
         "dataset {dir} is incomplete ({episodes} episodes so far): its generator has not finished; rerun it to resume"
     )]
-    Incomplete { dir: PathBuf, episodes: usize },
+    /// The manifest is not marked complete: its generator is still running or was killed.
+    Incomplete {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Episodes written so far.
+        episodes: usize,
+    },
+    /// The shards disagree with the manifest (a different step layout).
     #[error("dataset {dir}: {reason}")]
-    Invalid { dir: PathBuf, reason: String },
+    Invalid {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// What disagrees.
+        reason: String,
+    },
 }
 
 /// What went wrong in one shard.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Damage {
+    /// The shard file.
     pub file: PathBuf,
+    /// What was wrong: the I/O error, the reader's damage report, or a count mismatch.
     pub reason: String,
+    /// Episodes recovered from the shard.
     pub recovered: usize,
+    /// Episodes the manifest says it holds.
     pub expected: usize,
 }
 
@@ -135,8 +184,11 @@ impl std::fmt::Display for Damage {
 /// A loaded dataset.
 #[derive(Debug, Clone)]
 pub struct Dataset {
+    /// The folder it was loaded from.
     pub dir: PathBuf,
+    /// Its manifest.
     pub manifest: Manifest,
+    /// Every readable episode, in shard order.
     pub episodes: Vec<Episode>,
 }
 
@@ -224,6 +276,7 @@ impl Dataset {
         ))
     }
 
+    /// Transitions over the loaded episodes.
     pub fn transitions(&self) -> usize {
         self.episodes.iter().map(Episode::len).sum()
     }
@@ -255,13 +308,18 @@ pub struct Windows<'a> {
 /// A batch of windows, flat row-major: `obs[b][t][d]`, `actions[b][t][d]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WindowBatch {
+    /// Windows in the batch (B).
     pub batch: usize,
+    /// Steps per window (K).
     pub k: usize,
+    /// Observations, B × K × obs_dim.
     pub obs: Vec<f32>,
+    /// Actions, B × K × action_dim.
     pub actions: Vec<f32>,
 }
 
 impl<'a> Windows<'a> {
+    /// Every K-step window of `episodes` (an episode shorter than K has none).
     pub fn new(episodes: Vec<&'a Episode>, k: usize) -> Self {
         let starts = episodes
             .iter()
@@ -275,10 +333,12 @@ impl<'a> Windows<'a> {
         }
     }
 
+    /// How many windows there are.
     pub fn len(&self) -> usize {
         self.starts.len()
     }
 
+    /// Whether there are no windows (every episode is shorter than K).
     pub fn is_empty(&self) -> bool {
         self.starts.is_empty()
     }

@@ -9,10 +9,13 @@ use zip::write::SimpleFileOptions;
 
 use super::dataset::Dataset;
 
+/// The `.npz` file could not be written.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {path}: {message}")]
 pub struct ExportError {
+    /// The output file.
     pub path: PathBuf,
+    /// What failed.
     pub message: String,
 }
 

@@ -19,12 +19,17 @@ use super::store::EpisodeWriter;
 
 /// Something that can produce episode `i` on demand.
 pub trait EpisodeSource: Sync {
+    /// The generator's settings, recorded in the manifest; a resumed run must have the same.
     type Config: Serialize;
     /// Why an episode could not be made (not a rejection: the run stops on it).
     type Error: std::error::Error + Send + Sync + 'static;
+    /// The environment family, as the manifest records it (`maze`, `kitchen`).
     fn env_name(&self) -> &str;
+    /// The generator's name, as the manifest records it.
     fn generator_name(&self) -> &str;
+    /// The settings `episode` runs with.
     fn config(&self) -> &Self::Config;
+    /// Array sizes of the episodes it produces.
     fn layout(&self) -> StepLayout;
     /// Episode `index`, or `None` if the generator rejects it (too short, failed).
     fn episode(&self, index: u64) -> Result<Option<Episode>, Self::Error>;
@@ -43,31 +48,57 @@ pub struct Target {
     pub max_indices: u64,
 }
 
+/// Why dataset generation stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum GenerateError {
+    /// The dataset folder or its manifest could not be read or written.
     #[error(transparent)]
     Data(#[from] DataError),
     #[error(
         "{dir} holds a dataset made with a different config ({what}); use another output folder or delete it"
     )]
-    ConfigMismatch { dir: PathBuf, what: String },
+    /// The folder holds a dataset of another generator, config or step layout.
+    ConfigMismatch {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// The existing dataset's generator and config.
+        what: String,
+    },
+    /// The source failed to make an episode.
     #[error("episode {index}: {source}")]
     Episode {
+        /// The episode's generator index.
         index: u64,
+        /// The source's error.
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// A shard could not be written.
     #[error("cannot write shard {path}: {message}")]
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The shard file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// `Target::max_indices` episode indices were tried without reaching the target.
     #[error("gave up after {indices} episode indices with {kept} kept: the target is out of reach")]
-    Exhausted { indices: u64, kept: usize },
+    Exhausted {
+        /// Indices tried.
+        indices: u64,
+        /// Episodes kept.
+        kept: usize,
+    },
 }
 
 /// What a run produced.
 #[derive(Debug, Clone, Serialize)]
 pub struct GenerateSummary {
+    /// Episodes the dataset holds.
     pub episodes: usize,
+    /// Transitions the dataset holds.
     pub transitions: usize,
+    /// Shard files the dataset holds.
     pub shards: usize,
     /// Episode indices tried (kept + rejected).
     pub indices: u64,

@@ -22,10 +22,13 @@ use crate::mujoco::{Model, MujocoError};
 use crate::planner::waypoint::{WaypointConfig, WaypointExpert};
 use crate::rng;
 
+/// Settings of the maze dataset generator; the defaults make 1M transitions in SiMPL's maze.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MazeDataConfig {
+    /// The maze layout by name (`Layout::named`; SiMPL's `simpl-seed0`).
     pub layout: String,
+    /// Dataset seed: with the episode index, it fixes each episode's random stream.
     pub seed: u64,
     /// Transitions to generate (D4RL maze2d-style default: 1M).
     pub transitions: usize,
@@ -35,12 +38,16 @@ pub struct MazeDataConfig {
     pub drop_at_most: usize,
     /// Standard deviation of Gaussian action noise (D4RL's noisy variant: 0.5).
     pub action_noise: f64,
+    /// The waypoint expert's gains and thresholds.
     pub waypoint: WaypointConfig,
 }
 
 impl MazeDataConfig {
     /// Checks the layout and the noise without building the maze model.
     pub fn validate(&self) -> Result<(), MazeDataError> {
+        if self.transitions == 0 {
+            return Err(InvalidField::new("transitions", "must be at least 1").into());
+        }
         self.checked_layout().map(|_| ())
     }
 
@@ -83,12 +90,16 @@ impl Default for MazeDataConfig {
 /// Why a maze source cannot be built.
 #[derive(Debug, thiserror::Error)]
 pub enum MazeDataError {
+    /// The layout name is unknown or its text does not parse.
     #[error(transparent)]
     Layout(#[from] LayoutError),
+    /// The layout has fewer than two cells reachable from the start; the name is the layout's.
     #[error("layout {0} has fewer than two reachable cells")]
     Unreachable(String),
+    /// A config value is out of range.
     #[error("maze data config: {0}")]
     Invalid(#[from] InvalidField),
+    /// The point-maze model of the layout does not compile.
     #[error("the maze model does not compile: {0}")]
     Model(#[from] MujocoError),
 }
@@ -103,6 +114,8 @@ pub struct MazeSource {
 }
 
 impl MazeSource {
+    /// A source for `config`, compiling the layout's point maze; an unknown layout, too few
+    /// reachable cells or a negative or non-finite action noise is an error.
     pub fn new(config: MazeDataConfig) -> Result<Self, MazeDataError> {
         let (layout, cells) = config.checked_layout()?;
         let layout = Arc::new(layout);

@@ -1,5 +1,6 @@
 //! Offline datasets: episodes stored as MCAP, assembled into datasets of shards with a
 //! manifest, K-step windows for skill training, and a D4RL-style export.
+#![warn(missing_docs)]
 
 mod dataset;
 mod episode;

@@ -9,10 +9,13 @@ use serde::{Deserialize, Serialize};
 
 use super::episode::StepLayout;
 
+/// MCAP topic of the step messages.
 pub const STEP_TOPIC: &str = "/step";
 pub const EPISODE_TOPIC: &str = "/episode";
+/// Schema name of the step messages.
 pub const STEP_SCHEMA: &str = "simpl.Step";
 pub const STEP_SCHEMA_ENCODING: &str = "simpl-step-layout+json";
+/// Message encoding of the step messages: the packed little-endian record above.
 pub const STEP_MESSAGE_ENCODING: &str = "simpl-step-f64le-v1";
 pub const EPISODE_SCHEMA: &str = "simpl.Episode";
 pub const DATASET_METADATA: &str = "simpl.dataset";
@@ -20,11 +23,14 @@ pub const DATASET_METADATA: &str = "simpl.dataset";
 /// The JSON held in the step schema record.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepSchema {
+    /// (name, type) of each field of the record, in order (`("obs", "f64[4]")`).
     pub fields: Vec<(String, String)>,
+    /// The dimensions the array fields have.
     pub layout: StepLayout,
 }
 
 impl StepSchema {
+    /// The schema of steps of this layout.
     pub fn new(layout: StepLayout) -> Self {
         let f = |n: &str, t: String| (n.to_string(), t);
         StepSchema {
@@ -49,6 +55,8 @@ pub fn step_size(l: &StepLayout) -> usize {
     8 + 4 + 8 * (l.obs_dim + l.action_dim + 1 + l.nq + l.nv) + 2
 }
 
+/// Encodes one step into `out` (cleared first) as the packed record; the slices must have the
+/// layout's lengths.
 #[allow(clippy::too_many_arguments)]
 pub fn encode_step(
     out: &mut Vec<u8>,

@@ -19,18 +19,34 @@ use super::schema::{
     STEP_SCHEMA_ENCODING, STEP_TOPIC, StepSchema, decode_step, encode_step,
 };
 
+/// Why an episode file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
+    /// The file could not be opened or read.
     #[error("cannot open {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// Writing the file failed (I/O, MCAP, or an episode of another layout).
     #[error("cannot write {path}: {message}")]
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// The file is not a simpl episode file (no MCAP magic, wrong schema or encoding).
     #[error("{path} is not a simpl episode file: {reason}")]
-    Schema { path: PathBuf, reason: String },
+    Schema {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// Writes one MCAP file of episodes.
@@ -108,6 +124,8 @@ impl EpisodeWriter {
         }
     }
 
+    /// Appends an episode: its steps on `/step`, then its metadata on `/episode`; an episode of
+    /// another layout is an error.
     pub fn write_episode(&mut self, episode: &Episode) -> Result<(), StoreError> {
         if episode.layout != self.layout {
             return Err(self.err(format!(
@@ -175,9 +193,13 @@ impl EpisodeWriter {
 /// What a file held, and where it was damaged if it was.
 #[derive(Debug, Clone)]
 pub struct FileContents {
+    /// The file read.
     pub path: PathBuf,
+    /// The step layout its schema declares.
     pub layout: StepLayout,
+    /// The dataset-level metadata record (env, generator, config, crate version).
     pub dataset: BTreeMap<String, String>,
+    /// Every complete episode before any damage, in file order.
     pub episodes: Vec<Episode>,
     /// Set if reading stopped early: what was wrong.
     pub damage: Option<String>,

@@ -13,19 +13,22 @@ use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
 pub enum TaskSpec {
     /// SiMPL's maze task with this goal (x, y in cells).
     Maze([f64; 2]),
+    /// A kitchen task: an ordered list of subtasks to complete.
     Kitchen(KitchenTask),
 }
 
 impl TaskSpec {
-    /// The tasks of a goal list (maze) or of a kitchen task list.
+    /// The maze tasks of a goal list, one per goal.
     pub fn maze_goals(goals: &GoalSet) -> Result<Vec<TaskSpec>, EnvError> {
         Ok(goals.goals()?.into_iter().map(TaskSpec::Maze).collect())
     }
 
+    /// The tasks of a kitchen task list, one per subtask sequence.
     pub fn kitchen_tasks(list: TaskList) -> Vec<TaskSpec> {
         list.tasks().into_iter().map(TaskSpec::Kitchen).collect()
     }
 
+    /// Which environment family the task belongs to.
     pub fn kind(&self) -> EnvKind {
         match self {
             TaskSpec::Maze(_) => EnvKind::Maze,
@@ -34,8 +37,11 @@ impl TaskSpec {
     }
 }
 
+/// An environment of either family, built by `build_envs`; it forwards `Env` to the one it holds.
 pub enum AnyEnv {
+    /// A point maze with its goal.
     Maze(Box<PointMazeEnv>),
+    /// A kitchen with its subtask sequence.
     Kitchen(Box<KitchenEnv>),
 }
 

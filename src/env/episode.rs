@@ -22,12 +22,16 @@ pub struct EpisodeClock {
 /// How one step ended, in gymnasium's terms.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
+    /// The task reached its goal on this step.
     pub terminated: bool,
+    /// The episode was cut short on this step (time limit or physics warning).
     pub truncated: bool,
+    /// Why it was cut short, when `truncated`.
     pub truncation: Option<Truncation>,
 }
 
 impl EpisodeClock {
+    /// A clock for episodes of at most `horizon` steps; a zero horizon is a `Config` error.
     pub fn new(horizon: usize) -> Result<Self, EnvError> {
         if horizon == 0 {
             return Err(EnvError::Config("task horizon must be at least 1".into()));
@@ -39,10 +43,12 @@ impl EpisodeClock {
         })
     }
 
+    /// Steps taken in the current episode.
     pub fn steps(&self) -> usize {
         self.steps
     }
 
+    /// The most steps an episode may take before it is truncated.
     pub fn horizon(&self) -> usize {
         self.horizon
     }

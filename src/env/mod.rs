@@ -3,6 +3,7 @@
 //! An `Env` is a physics scene plus a task (reset distribution, observation, reward,
 //! termination). MuJoCo environments and the lightweight simulators implement the same
 //! trait, so any policy runs on either and their fidelity can be compared.
+#![warn(missing_docs)]
 
 pub mod any;
 mod episode;
@@ -43,43 +44,76 @@ pub struct Info {
 /// The result of one `step`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Step {
+    /// The observation after the step.
     pub obs: Vec<f64>,
+    /// The task's reward for the step.
     pub reward: f64,
+    /// The task reached a terminal state (its goal); the episode is over.
     pub terminated: bool,
+    /// The episode was cut short (time limit or physics); `info.truncation` says why.
     pub truncated: bool,
+    /// Side information of the step.
     pub info: Info,
 }
 
 impl Step {
+    /// Whether the episode is over, by termination or truncation.
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
     }
 }
 
+/// Why a step or reset could not be carried out.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
+    /// The action's width differs from the action space's.
     #[error("action has {found} values, the action space has {expected}")]
-    ActionLength { expected: usize, found: usize },
+    ActionLength {
+        /// The action space's width.
+        expected: usize,
+        /// The action's width.
+        found: usize,
+    },
+    /// An action entry is NaN or infinite.
     #[error("action[{index}] is {value}: actions must be finite")]
-    NonFiniteAction { index: usize, value: f64 },
+    NonFiniteAction {
+        /// Index of the first non-finite entry.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// `step` was called after the episode terminated or was truncated.
     #[error("step called on a finished episode (terminated or truncated); call reset first")]
     EpisodeOver,
+    /// `step` was called before the first `reset` (or after a task change).
     #[error("step called before reset")]
     NotReset,
+    /// The physics became unstable or raised an engine error mid-episode; the episode is over.
     #[error("physics became invalid at step {step}: {source}")]
     Physics {
+        /// Steps the episode had taken when it happened.
         step: usize,
+        /// MuJoCo's error or instability warning.
         #[source]
         source: MujocoError,
     },
+    /// The state went NaN or infinite although MuJoCo raised no warning.
     #[error("the state became non-finite at step {step} without a MuJoCo warning")]
-    NonFiniteState { step: usize },
+    NonFiniteState {
+        /// Steps the episode had taken when it was found.
+        step: usize,
+    },
+    /// Building or resetting the MuJoCo model or state failed.
     #[error(transparent)]
     Mujoco(#[from] MujocoError),
+    /// The maze layout could not be parsed.
     #[error(transparent)]
     Layout(#[from] maze::LayoutError),
+    /// A maze goal list could not be read.
     #[error(transparent)]
     Goals(#[from] maze::GoalsError),
+    /// A configuration value (horizon, task, thread pool, simulator parameter) is unusable; the
+    /// message says which.
     #[error("invalid environment configuration: {0}")]
     Config(String),
 }
@@ -90,7 +124,9 @@ pub enum EnvError {
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum EnvKind {
+    /// The point maze (SiMPL's 20×20 maze, 2-D force actions).
     Maze,
+    /// The Franka kitchen (9-dof arm, subtask sequences).
     Kitchen,
 }
 

@@ -1,14 +1,16 @@
 //! The rows a target-task run writes (one per episode, `metrics.csv`), and reading them back.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::table::trailing_mean;
+
 /// One row of metrics.csv.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct EpisodeRow {
+    /// The episode's index, from 0.
     pub episode: usize,
     /// A SiMPL conditioning episode (no updates, not stored for fine-tuning).
     #[serde(default)]
@@ -16,59 +18,45 @@ pub struct EpisodeRow {
     /// Replay-buffer size after the episode.
     #[serde(default)]
     pub buffer: usize,
+    /// The episode's return, the sum of its rewards (column `return`).
+    #[serde(rename = "return", alias = "ret")]
     pub ret: f64,
+    /// Whether the task's success predicate held at any step.
     pub success: bool,
+    /// Kitchen subtasks completed by the end (0 in the maze).
     pub subtasks: usize,
+    /// Low-level steps the episode ran.
     pub steps: usize,
+    /// Gradient steps taken after the episode.
     pub updates: usize,
+    /// The coefficient α after the episode's updates (SiMPL while conditioning: the
+    /// meta-trained posterior policy coefficient).
     pub alpha: f64,
+    /// KL(π ‖ p) of the episode's last update (SAC: mean log π; 0 without updates).
     pub kl: f64,
+    /// Critic loss of the episode's last update (0 without updates).
     pub critic_loss: f64,
+    /// Policy loss of the episode's last update (0 without updates).
     pub policy_loss: f64,
 }
 
 /// Success (maze) or completed subtasks (kitchen), averaged over a trailing window.
 pub(super) fn rolling(rows: &[EpisodeRow], w: usize) -> Vec<(f64, f64)> {
-    let score = |r: &EpisodeRow| {
-        if r.subtasks > 0 {
-            r.subtasks as f64
-        } else {
-            f64::from(u8::from(r.success))
-        }
-    };
-    (0..rows.len())
-        .map(|i| {
-            let lo = i.saturating_sub(w - 1);
-            let v = rows[lo..=i].iter().map(score).sum::<f64>() / (i + 1 - lo) as f64;
-            (i as f64, v)
+    let score: Vec<f64> = rows
+        .iter()
+        .map(|r| {
+            if r.subtasks > 0 {
+                r.subtasks as f64
+            } else {
+                f64::from(u8::from(r.success))
+            }
         })
+        .collect();
+    trailing_mean(&score, w)
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| (i as f64, v))
         .collect()
-}
-
-pub(super) fn write_rows(path: &Path, rows: &[EpisodeRow]) -> std::io::Result<()> {
-    let mut csv = String::from(
-        "episode,conditioning,buffer,return,success,subtasks,steps,updates,alpha,kl,critic_loss,policy_loss\n",
-    );
-    for r in rows {
-        writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.episode,
-            u8::from(r.conditioning),
-            r.buffer,
-            r.ret,
-            u8::from(r.success),
-            r.subtasks,
-            r.steps,
-            r.updates,
-            r.alpha,
-            r.kl,
-            r.critic_loss,
-            r.policy_loss
-        )
-        .expect("String write");
-    }
-    std::fs::write(path, csv)
 }
 
 /// Reads the rows back (for aggregation across runs).

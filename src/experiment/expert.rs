@@ -16,29 +16,43 @@ use crate::env::{Env, EnvError};
 use crate::planner::waypoint::WaypointExpert;
 
 /// One expert episode.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct ExpertEpisode {
+    /// Index of the goal in the stage's goal list.
     pub goal_index: usize,
+    /// The goal's x coordinate.
     pub goal_x: f64,
+    /// The goal's y coordinate.
     pub goal_y: f64,
+    /// Which repeat of this goal the episode is, from 0.
     pub repeat: usize,
+    /// Whether the episode reached the goal.
     pub success: bool,
+    /// Environment steps until termination or the horizon.
     pub steps: usize,
+    /// Distance to the goal at the last step (NaN if the task reports none).
     pub final_distance: f64,
+    /// Steps at which the point mass touched a wall.
     pub wall_contact_steps: usize,
 }
 
 /// All episodes of the stage plus throughput.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExpertReport {
+    /// Every episode, in (goal, repeat) order.
     pub episodes: Vec<ExpertEpisode>,
+    /// Environment steps over all episodes.
     pub total_steps: usize,
+    /// Wall-clock seconds of the rollouts.
     pub seconds: f64,
+    /// `total_steps` per wall-clock second.
     pub steps_per_second: f64,
+    /// Threads the episodes ran on.
     pub threads: usize,
 }
 
 impl ExpertReport {
+    /// Share of the episodes that reached their goal (0 without episodes).
     pub fn success_rate(&self) -> f64 {
         let n = self.episodes.len().max(1) as f64;
         self.episodes.iter().filter(|e| e.success).count() as f64 / n
@@ -81,6 +95,8 @@ pub fn expert_episode<P: PointMassPhysics>(
     ))
 }
 
+/// Runs the expert stage: `episodes_per_goal` MuJoCo episodes of the waypoint expert per goal
+/// of the stage's list, in parallel.
 pub fn run_expert_stage(stage: &ExpertStage, seed: u64) -> Result<ExpertReport, EnvError> {
     let layout = Arc::new(Layout::named(&stage.layout)?);
     let model = point_maze_model(&layout)?;

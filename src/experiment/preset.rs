@@ -1,4 +1,10 @@
 //! Presets: TOML files in `presets/` holding every tunable of a run.
+//!
+//! One top-level `env` (`maze` or `kitchen`) names the environment of every phase: the
+//! dataset phase 1 learns from, phase 2's training tasks and phase 3's target tasks. Each
+//! section checks its own values (`validate`), and an error names the field from the top
+//! (`meta.simpl.post_context`). A relative goal-file path is relative to the working
+//! directory, as the data and run directories are (README, "Maze goal lists").
 
 use std::path::{Path, PathBuf};
 
@@ -15,25 +21,42 @@ use crate::planner::waypoint::WaypointConfig;
 use crate::skill::SkillConfig;
 use crate::skill::eval::SkillEvalConfig;
 
+/// Why a preset cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum PresetError {
+    /// No bundled preset has that name and no file has that path.
     #[error("preset {name:?} not found (looked for {path}); available: {available}")]
     NotFound {
+        /// The name or path asked for.
         name: String,
+        /// Where it was looked for.
         path: PathBuf,
+        /// The bundled presets' names.
         available: String,
     },
+    /// The file cannot be read.
     #[error("cannot read preset {path}: {source}")]
     Io {
+        /// The preset file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The file is not TOML, or has an unknown key or a value of the wrong type.
     #[error("preset {path} is invalid: {message}")]
-    Parse { path: PathBuf, message: String },
+    Parse {
+        /// The preset file.
+        path: PathBuf,
+        /// The parser's message (it names the line and key).
+        message: String,
+    },
+    /// A value is out of its range, or settings contradict each other.
     #[error("preset {path}: field {source}")]
     Value {
+        /// The preset file.
         path: PathBuf,
+        /// The field, named from the top of the file, and what is wrong with it.
         #[source]
         source: InvalidField,
     },
@@ -43,11 +66,15 @@ pub enum PresetError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ExpertStage {
+    /// The maze layout's name (`simpl-seed0`: SiMPL's 20 × 20 maze).
     pub layout: String,
+    /// The goals the expert drives to (a bundled list or a goals file).
     pub goals: GoalSet,
+    /// Episodes per goal (each from a fresh reset).
     pub episodes_per_goal: usize,
     /// Worker threads for the rollouts; 0 uses every core.
     pub threads: usize,
+    /// The waypoint controller's gains and thresholds.
     pub waypoint: WaypointConfig,
 }
 
@@ -63,15 +90,21 @@ impl Default for ExpertStage {
     }
 }
 
-/// Which offline dataset phase 1 learns from (and where skills are evaluated).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum DatasetKind {
-    /// The waypoint-expert maze data (`[data]`).
-    #[default]
-    Maze,
-    /// The IK-planned kitchen data (`[kitchen_data]`).
-    Kitchen,
+impl ExpertStage {
+    /// Checks the layout, the goal list (a goal file is read here) and the controller; an
+    /// error names the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        if self.episodes_per_goal == 0 {
+            return Err(InvalidField::new("episodes_per_goal", "must be at least 1"));
+        }
+        if let Err(e) = crate::env::maze::Layout::named(&self.layout) {
+            return Err(InvalidField::new("layout", e.to_string()));
+        }
+        if let Err(e) = self.goals.goals() {
+            return Err(InvalidField::new("goals", e.to_string()));
+        }
+        self.waypoint.validate().map_err(|e| e.within("waypoint"))
+    }
 }
 
 /// The pipeline stages, in the order they run.
@@ -96,6 +129,10 @@ pub enum Stage {
     Simpl,
 }
 
+fn maze() -> EnvKind {
+    EnvKind::Maze
+}
+
 fn all_stages() -> Vec<Stage> {
     vec![Stage::Expert, Stage::Data, Stage::Skills, Stage::SkillEval]
 }
@@ -104,21 +141,30 @@ fn all_stages() -> Vec<Stage> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Preset {
+    /// The run's name: its directory under the output root.
     pub name: String,
+    /// The seed of every stage (phase 3 also runs each of `target.seeds`).
     #[serde(default)]
     pub seed: u64,
+    /// The stages to run, in order (default: expert, data, skills, skill-eval).
     #[serde(default = "all_stages")]
     pub stages: Vec<Stage>,
+    /// The waypoint expert's stage.
     #[serde(default)]
     pub expert: ExpertStage,
-    #[serde(default)]
-    pub dataset: DatasetKind,
+    /// The environment of every phase (the dataset, the training and the target tasks).
+    #[serde(default = "maze")]
+    pub env: EnvKind,
+    /// The maze dataset (used when `env` is the maze).
     #[serde(default)]
     pub data: MazeDataConfig,
+    /// The kitchen dataset (used when `env` is the kitchen).
     #[serde(default)]
     pub kitchen_data: KitchenDataConfig,
+    /// Phase 1 (the skill model).
     #[serde(default)]
     pub skills: SkillConfig,
+    /// Phase 1's evaluation (prior rollouts against N(0, I) skills and random actions).
     #[serde(default)]
     pub skill_eval: SkillEvalConfig,
     /// Phase 2 (meta-training).
@@ -159,12 +205,50 @@ impl Preset {
 
     /// Parses TOML text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, PresetError> {
-        let preset: Preset = toml::from_str(text).map_err(|e| PresetError::Parse {
+        let parse_error = |message: String| PresetError::Parse {
             path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let table: toml::Table = toml::from_str(text).map_err(|e| parse_error(e.to_string()))?;
+        // The environment is named once, at the top: a per-section one could disagree.
+        let moved = |field: &str| PresetError::Value {
+            path: path.to_path_buf(),
+            source: InvalidField::new(
+                field,
+                "is set by the preset's top-level `env` (one environment for every phase)"
+                    .to_string(),
+            ),
+        };
+        if table.contains_key("dataset") {
+            return Err(moved("dataset"));
+        }
+        for section in ["meta", "target"] {
+            if table
+                .get(section)
+                .and_then(toml::Value::as_table)
+                .is_some_and(|t| t.contains_key("env"))
+            {
+                return Err(moved(&format!("{section}.env")));
+            }
+        }
+        let mut preset: Preset = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_error(e.to_string()))?;
+        preset.meta.env = preset.env;
+        preset.target.env = preset.env;
         preset.validate(path)?;
         Ok(preset)
+    }
+
+    /// The preset as TOML, in the form `parse` reads back (the environment once, at the top).
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        let mut value = toml::Table::try_from(self)?;
+        for section in ["meta", "target"] {
+            if let Some(t) = value.get_mut(section).and_then(toml::Value::as_table_mut) {
+                t.remove("env");
+            }
+        }
+        toml::to_string_pretty(&value)
     }
 
     fn validate(&self, path: &Path) -> Result<(), PresetError> {
@@ -173,53 +257,19 @@ impl Preset {
             source,
         };
         let bad = |field: &str, problem: String| invalid(InvalidField::new(field, problem));
-        if self.skills.horizon == 0 || self.skills.batch == 0 || self.skills.z_dim == 0 {
-            return Err(bad(
-                "skills",
-                "horizon, batch and z_dim must be at least 1".into(),
-            ));
-        }
-        if !(self.skills.lr.is_finite() && self.skills.lr > 0.0) {
-            return Err(bad(
-                "skills.lr",
-                format!("must be positive, got {}", self.skills.lr),
-            ));
-        }
-        if !(0.0..1.0).contains(&self.skills.validation_fraction) {
-            return Err(bad(
-                "skills.validation_fraction",
-                format!("must be in [0, 1), got {}", self.skills.validation_fraction),
-            ));
-        }
-        if self.skills.validate_every == 0 || self.skills.checkpoint_every == 0 {
-            return Err(bad(
-                "skills",
-                "validate_every and checkpoint_every must be at least 1".into(),
-            ));
-        }
-        if self.data.transitions == 0 {
-            return Err(bad("data.transitions", "must be at least 1".into()));
-        }
-        if self.skill_eval.episodes == 0 || self.skill_eval.horizon == 0 {
-            return Err(bad(
-                "skill_eval",
-                "episodes and horizon must be at least 1".into(),
-            ));
-        }
-        if self.target.tasks.is_empty() || self.target.seeds.is_empty() || self.target.episodes == 0
-        {
-            return Err(bad(
-                "target",
-                "tasks, seeds and episodes must not be empty".into(),
-            ));
-        }
+        self.skills
+            .validate()
+            .map_err(|e| invalid(e.within("skills")))?;
+        self.skill_eval
+            .validate()
+            .map_err(|e| invalid(e.within("skill_eval")))?;
         self.target
             .validate()
             .map_err(|e| invalid(e.within("target")))?;
         self.meta
             .validate()
             .map_err(|e| invalid(e.within("meta")))?;
-        if self.dataset == DatasetKind::Kitchen {
+        if self.env == EnvKind::Kitchen {
             self.kitchen_data
                 .validate()
                 .map_err(|e| invalid(e.within("kitchen_data")))?;
@@ -230,32 +280,6 @@ impl Preset {
                 other => bad("data", other.to_string()),
             })?;
         }
-        // Goal files are read and checked here, before any stage runs.
-        if self.meta.env == EnvKind::Maze
-            && let Err(e) = self.meta.goals.goals()
-        {
-            return Err(bad("meta.goals", e.to_string()));
-        }
-        if let Err(e) = self.expert.goals.goals() {
-            return Err(bad("expert.goals", e.to_string()));
-        }
-        let kitchen = self.dataset == DatasetKind::Kitchen;
-        for (field, env) in [("meta.env", self.meta.env), ("target.env", self.target.env)] {
-            if (env == EnvKind::Kitchen) != kitchen
-                && self
-                    .stages
-                    .iter()
-                    .any(|s| matches!(s, Stage::Meta | Stage::Simpl | Stage::Spirl))
-            {
-                return Err(bad(
-                    field,
-                    format!(
-                        "is {env:?} but the skills come from the {:?} dataset",
-                        self.dataset
-                    ),
-                ));
-            }
-        }
         if let Some(i) = self.stages.iter().position(|s| *s == Stage::Simpl)
             && !self.stages[..i].contains(&Stage::Meta)
         {
@@ -264,30 +288,9 @@ impl Preset {
                 "\"simpl\" (phase 3) needs \"meta\" (phase 2) before it".into(),
             ));
         }
-        if self.expert.episodes_per_goal == 0 {
-            return Err(bad("expert.episodes_per_goal", "must be at least 1".into()));
-        }
-        if let Err(e) = crate::env::maze::Layout::named(&self.expert.layout) {
-            return Err(bad("expert.layout", e.to_string()));
-        }
-        let wp = &self.expert.waypoint;
-        for (field, v) in [
-            ("expert.waypoint.p_gain", wp.p_gain),
-            ("expert.waypoint.d_gain", wp.d_gain),
-            ("expert.waypoint.waypoint_radius", wp.waypoint_radius),
-            ("expert.waypoint.velocity_threshold", wp.velocity_threshold),
-            ("expert.waypoint.jitter", wp.jitter),
-        ] {
-            if !v.is_finite() {
-                return Err(bad(field, format!("must be finite, got {v}")));
-            }
-        }
-        if wp.waypoint_radius <= 0.0 {
-            return Err(bad(
-                "expert.waypoint.waypoint_radius",
-                format!("must be positive, got {}", wp.waypoint_radius),
-            ));
-        }
+        self.expert
+            .validate()
+            .map_err(|e| invalid(e.within("expert")))?;
         Ok(())
     }
 }
@@ -358,12 +361,25 @@ mod tests {
         let order =
             Preset::parse("name = \"a\"\nstages = [\"skills\", \"simpl\"]\n", p).unwrap_err();
         assert!(order.to_string().contains("\"meta\""), "{order}");
-        let env = Preset::parse(
-            "name = \"a\"\nstages = [\"skills\", \"meta\"]\n[meta]\nenv = \"kitchen\"\n",
-            p,
-        )
-        .unwrap_err();
-        assert!(env.to_string().contains("meta.env"), "{env}");
+        // The environment is the preset's, once: a section's own is refused, naming it.
+        for (text, field) in [
+            ("[meta]\nenv = \"kitchen\"\n", "meta.env"),
+            ("[target]\nenv = \"maze\"\n", "target.env"),
+            ("dataset = \"kitchen\"\n", "dataset"),
+        ] {
+            match Preset::parse(&format!("name = \"a\"\n{text}"), p) {
+                Err(PresetError::Value { source, .. }) => {
+                    assert_eq!(source.field, field);
+                    assert!(source.to_string().contains("top-level `env`"), "{source}");
+                }
+                other => panic!("{text}: expected a refused field, got {other:?}"),
+            }
+        }
+        let kitchen = Preset::parse("name = \"a\"\nenv = \"kitchen\"\n", p).unwrap();
+        assert_eq!(
+            (kitchen.meta.env, kitchen.target.env),
+            (EnvKind::Kitchen, EnvKind::Kitchen)
+        );
     }
 
     #[test]
@@ -373,7 +389,7 @@ mod tests {
             Err(PresetError::Value { source, .. }) => source.field,
             other => panic!("{text}: expected a bad value, got {other:?}"),
         };
-        let kitchen = "name = \"a\"\ndataset = \"kitchen\"\nstages = [\"data\"]\n";
+        let kitchen = "name = \"a\"\nenv = \"kitchen\"\nstages = [\"data\"]\n";
         assert_eq!(
             field(&format!(
                 "{kitchen}[kitchen_data.teleop]\nspeed = [2.0, 1.0]\n"
@@ -456,6 +472,23 @@ mod tests {
         );
         let e = Preset::parse("name = \"a\"\n[meta]\ngoals = \"train30\"\n", p).unwrap_err();
         assert!(e.to_string().contains("train40"), "{e}");
+    }
+
+    #[test]
+    fn a_preset_reads_back_from_its_toml() {
+        for name in available_presets() {
+            let p = Preset::load(&name).unwrap();
+            let text = p.to_toml().unwrap();
+            assert!(
+                !text.contains("[meta]\nenv") && text.starts_with("name"),
+                "{text}"
+            );
+            assert_eq!(
+                Preset::parse(&text, Path::new("resolved.toml")).unwrap(),
+                p,
+                "{name}"
+            );
+        }
     }
 
     #[test]

@@ -5,19 +5,30 @@ use std::path::{Path, PathBuf};
 
 use super::expert::ExpertReport;
 use super::preset::Preset;
+use crate::resumable::git_revision;
+use crate::table::{TableError, write_csv};
 
+/// Why a run directory or one of its files could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum RunDirError {
+    /// The folder or a file in it could not be created or written.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The folder or file.
         path: PathBuf,
+        /// The underlying I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The resolved preset could not be serialised as TOML.
     #[error("cannot serialise the resolved config: {0}")]
     Config(#[from] toml::ser::Error),
+    /// The expert report could not be serialised as JSON.
     #[error("cannot serialise the expert report: {0}")]
     Report(#[from] serde_json::Error),
+    /// `expert.csv` could not be written.
+    #[error(transparent)]
+    Table(#[from] TableError),
 }
 
 /// A run's output folder.
@@ -32,18 +43,6 @@ fn write(path: &Path, text: &str) -> Result<(), RunDirError> {
     })
 }
 
-/// The git revision of the working tree, if it is a checkout.
-pub fn git_revision() -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
-
 impl RunDir {
     /// Creates `<base>/<preset name>/` and writes the resolved config with the revision.
     pub fn create(base: &Path, preset: &Preset) -> Result<Self, RunDirError> {
@@ -52,7 +51,7 @@ impl RunDir {
             path: root.clone(),
             source,
         })?;
-        let config = toml::to_string_pretty(preset)?;
+        let config = preset.to_toml()?;
         let header = format!(
             "# resolved config of run {:?}\n# git revision: {}\n# simpl {}\n",
             preset.name,
@@ -63,31 +62,14 @@ impl RunDir {
         Ok(RunDir { root })
     }
 
+    /// The folder, `<base>/<preset name>/`.
     pub fn path(&self) -> &Path {
         &self.root
     }
 
     /// Writes `expert.csv` (one row per episode), `expert.json` and `report.md`.
     pub fn write_expert(&self, report: &ExpertReport) -> Result<(), RunDirError> {
-        let mut csv = String::from(
-            "goal_index,goal_x,goal_y,repeat,success,steps,final_distance,wall_contact_steps\n",
-        );
-        for e in &report.episodes {
-            writeln!(
-                csv,
-                "{},{},{},{},{},{},{:.6},{}",
-                e.goal_index,
-                e.goal_x,
-                e.goal_y,
-                e.repeat,
-                u8::from(e.success),
-                e.steps,
-                e.final_distance,
-                e.wall_contact_steps
-            )
-            .expect("String write");
-        }
-        write(&self.root.join("expert.csv"), &csv)?;
+        write_csv(&self.root.join("expert.csv"), &report.episodes)?;
         let json = serde_json::to_string_pretty(report)?;
         write(&self.root.join("expert.json"), &json)?;
         write(&self.root.join("report.md"), &expert_markdown(report))

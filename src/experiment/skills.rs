@@ -14,15 +14,21 @@ use tch::Tensor;
 use crate::nn::seeding::standard_normal;
 use crate::skill::eval::{Arm, ArmResult, SkillEvalConfig, maze_arm};
 
+/// Why the skill evaluation failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SkillEvalError {
+    /// The layout or an environment could not be built, or a step failed.
     #[error(transparent)]
     Env(#[from] EnvError),
+    /// A visitation map could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// The output folder or a file in it could not be created or written.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The folder or file.
         path: PathBuf,
+        /// The underlying I/O error.
         #[source]
         source: std::io::Error,
     },
@@ -72,6 +78,8 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
+/// The maze evaluation's `eval.md`: coverage, goals touched and path length per arm, then
+/// each arm's success per target task.
 pub fn eval_markdown(arms: &[ArmResult], config: &SkillEvalConfig) -> String {
     let mut md = format!(
         "## Skill-space coverage ({} episodes of {} steps from (10, 10))\n\n| arm | cells visited | coverage | target goals touched | success on the target tasks (mean) | mean path length |\n|---|---|---|---|---|---|\n",
@@ -113,9 +121,13 @@ pub fn eval_markdown(arms: &[ArmResult], config: &SkillEvalConfig) -> String {
 /// Kitchen arm result: subtasks completed by chance (any order, all seven subtasks count).
 #[derive(Debug, Clone, Serialize)]
 pub struct KitchenArmResult {
+    /// How the arm chose skills or actions.
     pub arm: Arm,
+    /// Episodes run.
     pub episodes: usize,
+    /// Mean subtasks completed per episode.
     pub mean_subtasks: f64,
+    /// Most subtasks completed in one episode.
     pub max_subtasks: usize,
     /// How often each subtask was completed, over all episodes.
     pub per_subtask: std::collections::BTreeMap<String, usize>,

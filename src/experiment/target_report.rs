@@ -8,11 +8,15 @@ use std::path::Path;
 
 use super::target::{EnvKind, Method};
 use super::targets::{Curve, mean_std_se, method_name};
+use serde::Serialize;
+
 use crate::plot::{Band, OutputError, band_chart};
+use crate::table::{trailing_mean, write_csv};
 
 /// SiMPL's (or any method's) margin over another over an episode window.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Margin {
+    /// The one method's mean minus the other's, each over its runs' means in the window.
     pub difference: f64,
     /// √(SE_a² + SE_b²): the runs treated as independent samples.
     pub se: f64,
@@ -22,6 +26,7 @@ pub struct Margin {
 }
 
 impl Margin {
+    /// The difference in units of its (unpaired) standard error `se`.
     pub fn in_se(&self) -> f64 {
         self.difference / self.se
     }
@@ -223,15 +228,22 @@ pub fn per_task_table(
 
 /// Trailing-window smoothing for the figure (the table uses the raw means).
 fn smooth(v: &[f64], w: usize) -> Vec<(f64, f64)> {
-    (0..v.len())
-        .map(|i| {
-            let lo = i.saturating_sub(w - 1);
-            (
-                i as f64,
-                v[lo..=i].iter().sum::<f64>() / (i + 1 - lo) as f64,
-            )
-        })
+    trailing_mean(v, w)
+        .into_iter()
+        .enumerate()
+        .map(|(i, m)| (i as f64, m))
         .collect()
+}
+
+/// One row of `curves.csv`: a method's statistics over runs at one episode.
+#[derive(Serialize, Default)]
+struct CurveRow {
+    method: &'static str,
+    episode: usize,
+    mean: f64,
+    std: f64,
+    se: f64,
+    runs: usize,
 }
 
 /// Writes `curves.csv` (per method and episode: mean, std and standard error over runs) and
@@ -241,24 +253,28 @@ pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), Ou
         path: dir.to_path_buf(),
         source,
     })?;
-    let mut csv = String::from("method,episode,mean,std,se,runs\n");
     let stats: Vec<Vec<(f64, f64, f64)>> = curves
         .iter()
         .map(|c| (0..c.episodes()).filter_map(|e| c.at(e)).collect())
         .collect();
-    for (c, stats) in curves.iter().zip(&stats) {
-        for (e, (m, s, se)) in stats.iter().enumerate() {
-            writeln!(
-                csv,
-                "{},{e},{m},{s},{se},{}",
-                method_name(c.method),
-                c.runs.len()
-            )
-            .expect("String write");
-        }
-    }
-    let path = dir.join("curves.csv");
-    std::fs::write(&path, csv).map_err(|source| OutputError::Io { path, source })?;
+    let rows: Vec<CurveRow> = curves
+        .iter()
+        .zip(&stats)
+        .flat_map(|(c, stats)| {
+            stats
+                .iter()
+                .enumerate()
+                .map(|(episode, &(mean, std, se))| CurveRow {
+                    method: method_name(c.method),
+                    episode,
+                    mean,
+                    std,
+                    se,
+                    runs: c.runs.len(),
+                })
+        })
+        .collect();
+    write_csv(&dir.join("curves.csv"), &rows)?;
     let w = 10;
     let bands: Vec<Band> = curves
         .iter()
@@ -309,15 +325,21 @@ pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), Ou
     Ok(())
 }
 
-/// The paper's maze numbers (docs/reference.md §D, read off the published figure).
+/// SPiRL's maze success in the paper, as (target-task episode, success) points read off the
+/// published figure (docs/reference.md §D).
 pub const PAPER_MAZE_SPIRL: &[(usize, f64)] = &[(0, 0.22), (100, 0.58), (200, 0.78)];
+/// SiMPL's maze success in the paper, as (target-task episode, success) points.
 pub const PAPER_MAZE_SIMPL: &[(usize, f64)] =
     &[(20, 0.43), (30, 0.75), (60, 0.90), (100, 0.93), (200, 0.95)];
+/// SAC's maze success in the paper, as (target-task episode, success) points.
 pub const PAPER_MAZE_SAC: &[(usize, f64)] = &[(0, 0.10), (200, 0.04)];
 
-/// The paper's kitchen numbers (completed subtasks; docs/reference.md §D).
+/// SiMPL's kitchen completed subtasks in the paper, as (target-task episode, subtasks) points
+/// read off the published figure (docs/reference.md §D).
 pub const PAPER_KITCHEN_SIMPL: &[(usize, f64)] = &[(20, 1.7), (60, 2.45), (100, 2.6), (200, 2.65)];
+/// SPiRL's kitchen completed subtasks in the paper, as (target-task episode, subtasks) points.
 pub const PAPER_KITCHEN_SPIRL: &[(usize, f64)] = &[(0, 0.6), (20, 1.0), (100, 2.0), (200, 2.3)];
+/// SAC's kitchen completed subtasks in the paper, as (target-task episode, subtasks) points.
 pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];
 
 #[cfg(test)]

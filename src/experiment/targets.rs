@@ -19,12 +19,15 @@ use crate::env::maze::GoalSet;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TargetStage {
+    /// The environment: the preset's top-level `env` (never written in `[target]`).
     pub env: EnvKind,
     /// The maze's target goals: SiMPL's 10 (`target`) or a CSV file (see `GoalSet`).
     pub goals: GoalSet,
     /// Indices into the goal list (maze) or into SiMPL's kitchen target tasks.
     pub tasks: Vec<usize>,
+    /// Seeds; every task runs once per seed.
     pub seeds: Vec<u64>,
+    /// Episodes per run (SiMPL's conditioning episodes included).
     pub episodes: usize,
     /// Low-level horizon (0: the task's).
     pub horizon: usize,
@@ -39,6 +42,12 @@ pub struct TargetStage {
     /// policy and critics); empty keeps the paper's (maze 3 × 256, kitchen 5 × 128). SiMPL's
     /// widths are always its meta-trained networks'.
     pub baseline_hidden: Vec<i64>,
+    /// Settings of the prior-regularised SAC (SPiRL, and SiMPL's fine-tuning) that replace the
+    /// paper's, key by key (`[target.prior_sac]`, e.g. `target_kl = 2.0`); the rest stay the
+    /// paper's for the env. SiMPL's network widths stay its meta-trained networks'.
+    pub prior_sac: toml::Table,
+    /// Flat SAC's settings that replace the paper's, key by key (`[target.sac]`).
+    pub sac: toml::Table,
 }
 
 impl Default for TargetStage {
@@ -54,6 +63,8 @@ impl Default for TargetStage {
             sac_updates_per_transition: 1.0,
             conditioning_episodes: 20,
             baseline_hidden: Vec::new(),
+            prior_sac: toml::Table::new(),
+            sac: toml::Table::new(),
         }
     }
 }
@@ -90,11 +101,29 @@ impl TargetStage {
             config.prior_sac.hidden = self.baseline_hidden.clone();
             config.sac.hidden = self.baseline_hidden.clone();
         }
+        config.prior_sac = overlay(&config.prior_sac, &self.prior_sac)
+            .map_err(|e| TargetError::Config(format!("[target.prior_sac]: {e}")))?;
+        config.sac = overlay(&config.sac, &self.sac)
+            .map_err(|e| TargetError::Config(format!("[target.sac]: {e}")))?;
         with_goals(config, &self.goals)
     }
 
-    /// Checks the goal list and that every task indexes into it; an error names the field.
+    /// Checks the goal list, that every task indexes into it, and the SAC overrides; an error
+    /// names the field.
     pub fn validate(&self) -> Result<(), InvalidField> {
+        for (field, empty) in [
+            ("tasks", self.tasks.is_empty()),
+            ("seeds", self.seeds.is_empty()),
+            ("episodes", self.episodes == 0),
+        ] {
+            if empty {
+                return Err(InvalidField::new(field, "must not be empty (or 0)"));
+            }
+        }
+        let paper = TargetConfig::paper(Method::Spirl, self.env);
+        overlay(&paper.prior_sac, &self.prior_sac)
+            .map_err(|e| InvalidField::new("prior_sac", e.to_string()))?;
+        overlay(&paper.sac, &self.sac).map_err(|e| InvalidField::new("sac", e.to_string()))?;
         if self.baseline_hidden.iter().any(|&h| h < 1) {
             return Err(InvalidField::new(
                 "baseline_hidden",
@@ -143,6 +172,27 @@ impl TargetStage {
     }
 }
 
+/// `base` with the keys of `overrides` replaced (a nested table is merged key by key); an
+/// unknown key or a value of the wrong type is an error naming it.
+fn overlay<T: Serialize + serde::de::DeserializeOwned>(
+    base: &T,
+    overrides: &toml::Table,
+) -> Result<T, toml::de::Error> {
+    fn merge(into: &mut toml::Table, from: &toml::Table) {
+        for (key, value) in from {
+            match (into.get_mut(key), value) {
+                (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge(a, b),
+                _ => {
+                    into.insert(key.clone(), value.clone());
+                }
+            }
+        }
+    }
+    let mut table = toml::Table::try_from(base).expect("settings serialise to TOML");
+    merge(&mut table, overrides);
+    toml::Value::Table(table).try_into()
+}
+
 /// `config` set to learn target task `config.task` of `goals` (the maze's goal list).
 ///
 /// A run of SiMPL's own target list keeps its config as it was, so checkpoints of earlier runs
@@ -174,17 +224,22 @@ pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig,
 /// One run's per-episode scores (maze success as 0/1, kitchen completed subtasks).
 #[derive(Debug, Clone, Serialize)]
 pub struct RunScores {
+    /// The target task.
     pub task: usize,
+    /// The run's seed.
     pub seed: u64,
+    /// One score per episode.
     pub scores: Vec<f64>,
 }
 
 /// Every run of one method on the target tasks.
 #[derive(Debug, Clone, Serialize)]
 pub struct Curve {
+    /// SiMPL, SPiRL or SAC.
     pub method: Method,
     /// Leading episodes that were SiMPL conditioning episodes (0 for the baselines).
     pub conditioning: usize,
+    /// One entry per (task, seed).
     pub runs: Vec<RunScores>,
 }
 
@@ -350,6 +405,36 @@ mod tests {
     use super::*;
 
     #[test]
+    fn sac_settings_under_target_replace_the_papers_key_by_key() {
+        let stage = TargetStage {
+            prior_sac: toml::from_str("target_kl = 2.0\nbatch = 64").unwrap(),
+            sac: toml::from_str("lr = 1e-4").unwrap(),
+            ..TargetStage::default()
+        };
+        let paper = TargetConfig::paper(Method::Spirl, EnvKind::Maze);
+        let c = stage.config(Method::Spirl, 0, 0).unwrap();
+        assert_eq!((c.prior_sac.target_kl, c.prior_sac.batch), (2.0, 64));
+        assert_eq!(c.prior_sac.alpha_init, paper.prior_sac.alpha_init);
+        assert_eq!(c.prior_sac.hidden, paper.prior_sac.hidden);
+        assert_eq!(c.sac.lr, 1e-4);
+        assert!(stage.validate().is_ok());
+        let typo = TargetStage {
+            prior_sac: toml::from_str("target_k = 2.0").unwrap(),
+            ..TargetStage::default()
+        };
+        let e = typo.validate().unwrap_err();
+        assert!(
+            e.field == "prior_sac" && e.to_string().contains("target_k"),
+            "{e}"
+        );
+        let wrong = TargetStage {
+            sac: toml::from_str("batch = \"many\"").unwrap(),
+            ..TargetStage::default()
+        };
+        assert_eq!(wrong.validate().unwrap_err().field, "sac");
+    }
+
+    #[test]
     fn a_stage_makes_the_same_run_for_the_pipeline_and_the_command_line() {
         let stage = crate::experiment::Preset::load("maze-quick")
             .unwrap()
@@ -383,6 +468,7 @@ mod tests {
 
     #[test]
     fn a_custom_goal_list_puts_the_goal_into_the_config() {
+        use crate::resumable::RunConfig;
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("goals.csv");
         std::fs::write(&file, "x,y\n12,7\n1,19\n").unwrap();

@@ -30,16 +30,26 @@ pub struct StageTiming {
     pub finished: bool,
 }
 
+/// Why a stage's timing record could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum TimingError {
+    /// The stage's folder or `timing.json` could not be created, read or written.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The folder or file.
         path: PathBuf,
+        /// The underlying I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// `timing.json` exists but is not a [`StageTiming`] record.
     #[error("{path} is not a stage timing record ({message}); delete it to start counting anew")]
-    Corrupt { path: PathBuf, message: String },
+    Corrupt {
+        /// The record's path.
+        path: PathBuf,
+        /// Why it does not parse.
+        message: String,
+    },
 }
 
 /// The record in `dir/timing.json`, or zero time and no invocations if there is none.

@@ -26,7 +26,9 @@ pub fn task_embedding(agent: &SimplAgent, transitions: &[&Transition]) -> Vec<f3
 #[derive(Debug, thiserror::Error)]
 #[error("cannot copy the meta-trained {network} for fine-tuning: {source}")]
 pub struct CopyError {
+    /// Which network: `"policy"` or `"critics"`.
     pub network: &'static str,
+    /// libtorch's error from the copy.
     #[source]
     pub source: tch::TchError,
 }

@@ -7,24 +7,48 @@ use crate::config::InvalidField;
 use crate::env::EnvKind;
 use crate::env::maze::GoalSet;
 
+/// Phase 2's settings: the training tasks, buffers, reuse rate and checkpointing, and the
+/// agent's [`SimplConfig`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MetaConfig {
+    /// The environment family to meta-train in (maze or kitchen).
     pub env: EnvKind,
     /// The maze's training goals (the kitchen always uses its 23 training tasks).
     pub goals: GoalSet,
     /// Low-level time limit per episode; 0 keeps the task's (maze 2000, kitchen 280).
     pub horizon: usize,
+    /// Meta-training epochs (SiMPL: 1000 maze, 500 kitchen).
     pub epochs: usize,
-    /// Per-task capacities, in high-level transitions.
+    /// Per-task capacity of the encoder buffer (the contexts' source), in high-level
+    /// transitions (SiMPL: 20000 maze, 3000 kitchen).
     pub enc_buffer: usize,
+    /// Per-task capacity of the RL buffer (the updates' rows), in high-level transitions
+    /// (SiMPL: 20000 maze, 3000 kitchen).
     pub buffer: usize,
     /// Each collected transition is used this many times by the updates (on average).
     pub reuse_rate: f64,
+    /// Checkpoint (and write the metrics and plots) every this many epochs.
     pub checkpoint_every: usize,
     /// Threads stepping the environments; 0 uses every core.
     pub threads: usize,
+    /// The agent's networks, batches, contexts and KL coefficients.
     pub simpl: SimplConfig,
+}
+
+impl crate::resumable::RunConfig for MetaConfig {
+    const KIND: &'static str = "simpl-meta-training/1";
+
+    /// Everything but `epochs` (a run can be extended or stopped early without losing it) and
+    /// `threads` (results do not depend on them).
+    fn fingerprint(&self) -> String {
+        serde_json::to_string(&MetaConfig {
+            epochs: 0,
+            threads: 0,
+            ..self.clone()
+        })
+        .expect("config serialises")
+    }
 }
 
 impl Default for MetaConfig {
@@ -64,8 +88,15 @@ impl MetaConfig {
         }
     }
 
+    /// Rejects values meta-training cannot run with (the agent's too), naming the field.
     pub fn validate(&self) -> Result<(), InvalidField> {
         self.simpl.validate().map_err(|e| e.within("simpl"))?;
+        // A goal file is read and checked here, before any stage runs.
+        if self.env == EnvKind::Maze
+            && let Err(e) = self.goals.goals()
+        {
+            return Err(InvalidField::new("goals", e.to_string()));
+        }
         // The warm-up fills the buffers until they hold a context and a batch.
         if self.enc_buffer < self.simpl.post_context {
             return Err(InvalidField::new(
@@ -109,10 +140,14 @@ impl MetaConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CoefSpec {
+    /// The coefficient's initial value (must be positive).
     pub init: f64,
+    /// The target KL it is tuned toward (it only ever increases).
     pub target: f64,
 }
 
+/// The SiMPL agent's settings: network sizes, discounting, learning rates, batches and
+/// contexts of an update, and the four auto-tuned KL coefficients.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimplConfig {
@@ -126,7 +161,9 @@ pub struct SimplConfig {
     /// Negative slope of the encoder head's activation (SiMPL: 0, a ReLU, which can die:
     /// docs/maze-reproduction.md).
     pub encoder_head_slope: f64,
+    /// Discount γ of the high-level (per-skill) TD target.
     pub gamma: f64,
+    /// Polyak rate τ of the target critics.
     pub tau: f64,
     /// Adam learning rate of the policy and the critics.
     pub lr: f64,
@@ -134,19 +171,27 @@ pub struct SimplConfig {
     /// at most about this much a step, and the encoder must grow its weight on the reward
     /// feature against raw positions up to 20 before it can find the rewarding transition.
     pub encoder_lr: f64,
+    /// Adam learning rate of the four KL coefficients.
     pub coef_lr: f64,
     /// Clip of the policy-prior KL inside the TD target.
     pub kl_clip: f64,
     /// RL transitions per sampled task in one update.
     pub batch: usize,
-    /// Tasks per update with a prior-sized context, and with a posterior-sized one.
+    /// Tasks per update with a prior-sized context (SiMPL: 4 maze, 3 kitchen).
     pub n_prior_batch: usize,
+    /// Tasks per update with a posterior-sized context (SiMPL: 26 maze, 27 kitchen).
     pub n_post_batch: usize,
+    /// High-level transitions in a prior-sized context (SiMPL: 4 maze, 2 kitchen).
     pub prior_context: usize,
+    /// High-level transitions in a posterior-sized context (SiMPL: 8192 maze, 1024 kitchen).
     pub post_context: usize,
+    /// Encoder KL coefficient λ of KL(q(e | c) ‖ p(e)) for prior-sized contexts.
     pub enc_prior_reg: CoefSpec,
+    /// Encoder KL coefficient λ for posterior-sized contexts (one per training task).
     pub enc_post_reg: CoefSpec,
+    /// Policy KL coefficient β of KL(π ‖ p) for rows whose e came from a prior-sized context.
     pub policy_prior_reg: CoefSpec,
+    /// Policy KL coefficient β for rows from posterior-sized contexts (phase 3's initial α).
     pub policy_post_reg: CoefSpec,
 }
 

@@ -62,11 +62,15 @@ pub fn reward_free_share(sets: &Tensor, state_dim: usize, z_dim: usize) -> f64 {
 /// episode of the task).
 #[derive(Debug, Clone)]
 pub struct TaskBuffers {
+    /// The encoder buffer: the e ~ p(e) episodes that contexts are drawn from.
     pub enc: ReplayBuffer,
+    /// The RL buffer: every episode of the task, the rows of the critic and policy updates.
     pub rl: ReplayBuffer,
 }
 
 impl TaskBuffers {
+    /// Empty buffers holding up to `enc` and `rl` high-level transitions of `state_dim`-wide
+    /// states and `z_dim`-wide skills.
     pub fn new(enc: usize, rl: usize, state_dim: usize, z_dim: usize) -> Self {
         TaskBuffers {
             enc: ReplayBuffer::new(enc, state_dim, z_dim),

@@ -29,49 +29,67 @@ use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tens
 use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::plot::OutputError;
+use crate::resumable::{Resumable, ResumeError};
 use crate::rng;
 use crate::rollout::{HlEpisode, hierarchical_episodes};
 use crate::skill::{FrozenError, FrozenSkills};
 
+/// Why phase 2 (meta-training), or loading its artefact, failed.
 #[derive(Debug, thiserror::Error)]
 pub enum MetaError {
+    /// A training task or environment could not be built, or an environment step failed.
     #[error(transparent)]
     Env(#[from] EnvError),
+    /// The frozen skill artefact could not be loaded.
     #[error(transparent)]
     Frozen(#[from] FrozenError),
+    /// The meta artefact could not be written or read.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    /// `metrics.csv` or the plots could not be written.
     #[error(transparent)]
     Outputs(#[from] OutputError),
+    /// The config failed validation.
     #[error("meta-training config: {0}")]
     Invalid(#[from] InvalidField),
+    /// Meta-training was given no training environments.
     #[error("no training tasks")]
     NoTasks,
+    /// The skills were trained on states of another size than the environments' observations.
     #[error("the skills expect {skills}-d states, the training env gives {env}")]
-    StateDim { skills: usize, env: usize },
+    StateDim {
+        /// State dimension of the skill artefact.
+        skills: usize,
+        /// Observation dimension of the training environments.
+        env: usize,
+    },
+    /// The rollout thread pool could not be built.
     #[error("cannot start the rollout threads: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
+    /// A meta artefact's tensors or header do not fit the agent.
     #[error("{path}: {source}")]
     Corrupt {
+        /// The artefact that was loaded.
         path: PathBuf,
+        /// What does not fit.
         #[source]
         source: StateError,
     },
-    #[error("{path} belongs to a run with another config; use another directory")]
-    Mismatch { path: PathBuf },
-    #[error("cannot write {path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// The run directory could not be opened, resumed or saved to.
+    #[error(transparent)]
+    Run(#[from] ResumeError),
 }
 
+/// What a meta-training call produced.
 #[derive(Debug, Clone)]
 pub struct MetaReport {
+    /// One row per epoch done so far, including those before a resume.
     pub rows: Vec<MetaRow>,
+    /// Episodes run in the warm-up, over all training tasks.
     pub warmup_episodes: usize,
+    /// Path of the meta artefact, `meta.safetensors` (written once every epoch is done).
     pub artefact: PathBuf,
+    /// Epochs the checkpoint this call resumed from had done, if it resumed.
     pub resumed_from: Option<usize>,
     /// Wall-clock seconds this invocation spent.
     pub seconds: f64,
@@ -82,13 +100,6 @@ pub fn training_tasks(config: &MetaConfig) -> Result<Vec<TaskSpec>, EnvError> {
     match config.env {
         EnvKind::Maze => TaskSpec::maze_goals(&config.goals),
         EnvKind::Kitchen => Ok(TaskSpec::kitchen_tasks(TaskList::Train)),
-    }
-}
-
-fn io(path: &Path) -> impl Fn(std::io::Error) -> MetaError + '_ {
-    move |source| MetaError::Io {
-        path: path.to_path_buf(),
-        source,
     }
 }
 
@@ -203,17 +214,7 @@ pub fn meta_train<E: Env>(
             env: obs_dim,
         });
     }
-    std::fs::create_dir_all(dir.join("checkpoints")).map_err(io(dir))?;
-    let config_json = serde_json::to_string_pretty(config).expect("config serialises");
-    std::fs::write(dir.join("config.json"), &config_json).map_err(io(&dir.join("config.json")))?;
-    // A checkpoint fits any config that differs only in the number of epochs (a run can be
-    // extended or stopped early without losing it) or of threads (results do not depend on them).
-    let fingerprint = serde_json::to_string(&MetaConfig {
-        epochs: 0,
-        threads: 0,
-        ..config.clone()
-    })
-    .expect("config serialises");
+    let run_dir = Resumable::open(dir, config, seed)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads)
         .build()?;
@@ -224,30 +225,20 @@ pub fn meta_train<E: Env>(
     let mut buffers: Vec<TaskBuffers> = (0..tasks)
         .map(|_| TaskBuffers::new(config.enc_buffer, config.buffer, s_dim, z_dim))
         .collect();
-    let ckpt = dir.join("checkpoints").join("latest.safetensors");
     let mut rows: Vec<MetaRow> = Vec::new();
     let mut warmup_episodes = 0;
     let mut resumed_from = None;
-    if ckpt.exists() {
-        let (t, meta) = load_tensors(&ckpt)?;
-        if meta.get("fingerprint") != Some(&fingerprint)
-            || meta.get("seed") != Some(&seed.to_string())
-        {
-            return Err(MetaError::Mismatch { path: ckpt });
-        }
-        let bad = |source: StateError| MetaError::Corrupt {
-            path: ckpt.clone(),
-            source,
-        };
-        agent.load_state(&t, &meta).map_err(bad)?;
+    if let Some(restored) = run_dir.restore::<MetaConfig, MetaRow>()? {
+        let (t, meta) = (&restored.tensors, &restored.meta);
+        let bad = |source: StateError| run_dir.corrupt(source);
+        agent.load_state(t, meta).map_err(bad)?;
         for (i, b) in buffers.iter_mut().enumerate() {
-            b.enc.load_tensors(&t, &format!("enc{i}")).map_err(bad)?;
-            b.rl.load_tensors(&t, &format!("rl{i}")).map_err(bad)?;
+            b.enc.load_tensors(t, &format!("enc{i}")).map_err(bad)?;
+            b.rl.load_tensors(t, &format!("rl{i}")).map_err(bad)?;
         }
-        if meta.contains_key("rows") {
-            rows = StateError::json(&meta, "rows").map_err(bad)?;
-        }
-        warmup_episodes = StateError::json(&meta, "warmup_episodes").map_err(bad)?;
+        // A checkpoint taken right after the warm-up, before rows were always written, has none.
+        rows = restored.rows.unwrap_or_default();
+        warmup_episodes = StateError::json(meta, "warmup_episodes").map_err(bad)?;
         resumed_from = Some(rows.len());
     }
     let save = |agent: &SimplAgent,
@@ -260,14 +251,8 @@ pub fn meta_train<E: Env>(
             t.extend(b.enc.to_tensors(&format!("enc{i}")));
             t.extend(b.rl.to_tensors(&format!("rl{i}")));
         }
-        meta.insert("fingerprint".into(), fingerprint.clone());
-        meta.insert("seed".into(), seed.to_string());
         meta.insert("warmup_episodes".into(), warmup.to_string());
-        meta.insert(
-            "rows".into(),
-            serde_json::to_string(rows).expect("rows serialise"),
-        );
-        save_tensors(&ckpt, &t, &meta)?;
+        run_dir.save(&t, meta, rows)?;
         Ok(())
     };
 
@@ -386,7 +371,7 @@ pub fn meta_train<E: Env>(
             transitions,
             gradient_steps: steps,
             stats,
-            coefficients: agent.coefficients(),
+            coefficients: agent.coefficients().into(),
             rollout_seconds,
             update_seconds,
             seconds: elapsed_before + started.elapsed().as_secs_f64(),
@@ -404,7 +389,10 @@ pub fn meta_train<E: Env>(
     let artefact = dir.join("meta.safetensors");
     if rows.len() >= config.epochs {
         let (t, mut meta) = agent.state();
-        meta.insert("config".into(), config_json.clone());
+        meta.insert(
+            "config".into(),
+            serde_json::to_string_pretty(config).expect("config serialises"),
+        );
         save_tensors(&artefact, &t, &meta)?;
     }
     Ok(MetaReport {

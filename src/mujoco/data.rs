@@ -42,12 +42,16 @@ impl Clone for Data {
 /// One active contact, by geom ids.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Contact {
+    /// The first geom of the pair.
     pub geom1: usize,
+    /// The second geom of the pair.
     pub geom2: usize,
+    /// Signed distance between the geoms, in metres (negative: penetration).
     pub dist: f64,
 }
 
 impl Data {
+    /// A fresh state of `model` at its default configuration.
     pub fn new(model: Arc<Model>) -> Result<Self, MujocoError> {
         // SAFETY: the model is valid; mj_makeData returns NULL only on allocation failure
         // (reported through the error hook, which `guarded` catches).
@@ -62,6 +66,7 @@ impl Data {
         })
     }
 
+    /// The model this state simulates.
     pub fn model(&self) -> &Arc<Model> {
         &self.model
     }
@@ -137,6 +142,7 @@ impl Data {
         self.after_reset();
     }
 
+    /// Resets to keyframe `key`'s state, or `Keyframe` if the model has no such keyframe.
     pub fn reset_keyframe(&mut self, key: usize) -> Result<(), MujocoError> {
         self.model.check_key(key)?;
         // SAFETY: key is in range.
@@ -160,17 +166,21 @@ impl Data {
         self.forward()
     }
 
+    /// Simulation time, in seconds.
     pub fn time(&self) -> f64 {
         self.raw().time
     }
+    /// Sets the simulation time, in seconds (restoring a saved state).
     pub fn set_time(&mut self, time: f64) {
         // SAFETY: exclusive access through &mut self.
         unsafe { self.ptr.as_mut().time = time }
     }
 
+    /// Active contacts after the last forward pass or step.
     pub fn ncon(&self) -> usize {
         self.raw().ncon as usize
     }
+    /// Active constraint rows after the last forward pass or step.
     pub fn nefc(&self) -> usize {
         self.raw().nefc as usize
     }
@@ -189,58 +199,75 @@ impl Data {
         })
     }
 
+    /// Generalised positions (width `nq`).
     pub fn qpos(&self) -> &[f64] {
         self.view(self.raw().qpos, self.model.nq())
     }
+    /// Generalised positions, to write; call `forward` before reading derived quantities.
     pub fn qpos_mut(&mut self) -> &mut [f64] {
         let n = self.model.nq();
         self.view_mut(self.raw().qpos, n)
     }
+    /// Generalised velocities (width `nv`).
     pub fn qvel(&self) -> &[f64] {
         self.view(self.raw().qvel, self.model.nv())
     }
+    /// Generalised velocities, to write.
     pub fn qvel_mut(&mut self) -> &mut [f64] {
         let n = self.model.nv();
         self.view_mut(self.raw().qvel, n)
     }
+    /// Generalised accelerations from the last step (width `nv`).
     pub fn qacc(&self) -> &[f64] {
         self.view(self.raw().qacc, self.model.nv())
     }
+    /// Actuator controls applied at the next step (width `nu`).
     pub fn ctrl(&self) -> &[f64] {
         self.view(self.raw().ctrl, self.model.nu())
     }
+    /// Actuator controls, to set before a step.
     pub fn ctrl_mut(&mut self) -> &mut [f64] {
         let n = self.model.nu();
         self.view_mut(self.raw().ctrl, n)
     }
+    /// Actuator activations (width `na`).
     pub fn act(&self) -> &[f64] {
         self.view(self.raw().act, self.model.na())
     }
+    /// Actuator activations, to write.
     pub fn act_mut(&mut self) -> &mut [f64] {
         let n = self.model.na();
         self.view_mut(self.raw().act, n)
     }
+    /// Per actuator, its scalar force from the last step.
     pub fn actuator_force(&self) -> &[f64] {
         self.view(self.raw().actuator_force, self.model.nu())
     }
+    /// Actuator forces in joint space (width `nv`).
     pub fn qfrc_actuator(&self) -> &[f64] {
         self.view(self.raw().qfrc_actuator, self.model.nv())
     }
+    /// Sensor outputs from the last step or forward pass (width `nsensordata`).
     pub fn sensordata(&self) -> &[f64] {
         self.view(self.raw().sensordata, self.model.nsensordata())
     }
+    /// Per body, its world-frame position, in metres.
     pub fn xpos(&self) -> &[[f64; 3]] {
         self.view(self.raw().xpos as *const [f64; 3], self.model.nbody())
     }
+    /// Per body, its world-frame orientation as a unit quaternion (w, x, y, z).
     pub fn xquat(&self) -> &[[f64; 4]] {
         self.view(self.raw().xquat as *const [f64; 4], self.model.nbody())
     }
+    /// Per site, its world-frame position, in metres.
     pub fn site_xpos(&self) -> &[[f64; 3]] {
         self.view(self.raw().site_xpos as *const [f64; 3], self.model.nsite())
     }
+    /// Per site, its world-frame orientation as a row-major 3×3 rotation matrix.
     pub fn site_xmat(&self) -> &[[f64; 9]] {
         self.view(self.raw().site_xmat as *const [f64; 9], self.model.nsite())
     }
+    /// Per geom, its world-frame position, in metres.
     pub fn geom_xpos(&self) -> &[[f64; 3]] {
         self.view(self.raw().geom_xpos as *const [f64; 3], self.model.ngeom())
     }

@@ -23,17 +23,26 @@ pub const WARNING_NAMES: [&str; 8] = [
 /// The kinds of MuJoCo warning, in the order of `mjtWarning`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Warning {
+    /// Near-singular inertia matrix (`mjWARN_INERTIA`).
     Inertia,
+    /// The contact buffer overflowed, so some contacts were dropped (`mjWARN_CONTACTFULL`).
     ContactFull,
+    /// The constraint buffer overflowed (`mjWARN_CNSTRFULL`).
     ConstraintFull,
+    /// The visual geom buffer overflowed (`mjWARN_VGEOMFULL`); rendering only.
     VisualGeomFull,
+    /// A NaN or huge value appeared in `qpos` (`mjWARN_BADQPOS`).
     BadQpos,
+    /// A NaN or huge value appeared in `qvel` (`mjWARN_BADQVEL`).
     BadQvel,
+    /// A NaN or huge value appeared in `qacc`: the simulation went unstable (`mjWARN_BADQACC`).
     BadQacc,
+    /// A NaN or huge value appeared in `ctrl` (`mjWARN_BADCTRL`).
     BadCtrl,
 }
 
 impl Warning {
+    /// Every warning, indexed like MuJoCo's `mjData.warning` counters.
     pub const ALL: [Warning; 8] = [
         Warning::Inertia,
         Warning::ContactFull,
@@ -45,6 +54,7 @@ impl Warning {
         Warning::BadCtrl,
     ];
 
+    /// The human-readable name of the warning, from `WARNING_NAMES`.
     pub fn describe(self) -> &'static str {
         WARNING_NAMES[self as usize]
     }
@@ -60,43 +70,72 @@ impl Warning {
     }
 }
 
+/// What can go wrong loading a model or stepping a simulation.
 #[derive(Debug, thiserror::Error)]
 pub enum MujocoError {
+    /// `Model::from_xml_path` was given a path that is not a file.
     #[error("MJCF file {path} does not exist")]
-    FileNotFound { path: PathBuf },
+    FileNotFound {
+        /// The path that was looked up.
+        path: PathBuf,
+    },
+    /// MuJoCo's compiler rejected the MJCF (a parse, include or asset error).
     #[error("MuJoCo could not compile {source_name}: {message}")]
     Compile {
+        /// The file or VFS name that failed to compile.
         source_name: String,
+        /// The compiler's message.
         message: String,
     },
+    /// MuJoCo raised an engine error (`mju_error`), with its message; a `Data` stepping when it
+    /// happened refuses further steps until reset.
     #[error("MuJoCo engine error: {0}")]
     Engine(String),
+    /// A warning counter rose during a step or forward pass.
     #[error("MuJoCo warning at t = {time:.4} s: {} (info {info})", warning.describe())]
     Warning {
+        /// Which warning was raised.
         warning: Warning,
+        /// MuJoCo's `lastinfo` for it (e.g. the offending dof index for a bad qacc).
         info: i32,
+        /// Simulation time of the step that raised it, in seconds.
         time: f64,
     },
+    /// A name lookup (`Model::id`) found no element of that kind with that name.
     #[error("no {kind} named {name:?} in model {model}")]
     UnknownName {
+        /// The element kind looked for ("body", "site", …).
         kind: &'static str,
+        /// The name that was not found.
         name: String,
+        /// The model's source, as `Model::source` gives it.
         model: String,
     },
+    /// A state vector given to `Data` had the wrong length for the model.
     #[error("{what}: expected {expected} values, got {found}")]
     Length {
+        /// Which vector ("qpos", "qvel").
         what: &'static str,
+        /// The model's length for it.
         expected: usize,
+        /// The length given.
         found: usize,
     },
+    /// A keyframe index past the model's keyframes.
     #[error("keyframe {index} out of range: model {model} has {count} keyframes")]
     Keyframe {
+        /// The index asked for.
         index: usize,
+        /// Keyframes the model has.
         count: usize,
+        /// The model's source, as `Model::source` gives it.
         model: String,
     },
+    /// A step or forward pass on a `Data` an engine error left invalid, before any reset.
     #[error("the simulation state is invalid after an engine error; call reset first")]
     Poisoned,
+    /// The in-memory virtual file system refused a file (a NUL byte in a name, over 2 GiB, full, or
+    /// added twice).
     #[error("virtual file system: {0}")]
     Vfs(String),
 }

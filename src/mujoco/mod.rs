@@ -4,12 +4,14 @@
 //! MuJoCo's error hook unwinds back into Rust (see `error`), so the engine never calls
 //! `exit()`, and every step checks the warning counters.
 #![allow(unsafe_code)]
+#![warn(missing_docs)]
 
 mod data;
 mod error;
 mod ffi;
 mod model;
 mod profile;
+mod vfs;
 
 pub use data::{Contact, Data};
 pub use error::{MujocoError, Warning};

@@ -7,17 +7,26 @@ use std::ptr::NonNull;
 
 use super::error::{MujocoError, guarded};
 use super::ffi;
+use super::vfs::{Vfs, c_string};
 
 /// The kinds of named element the harness looks up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ObjKind {
+    /// A body (`mjOBJ_BODY`).
     Body,
+    /// A joint (`mjOBJ_JOINT`).
     Joint,
+    /// A geom (`mjOBJ_GEOM`).
     Geom,
+    /// A site (`mjOBJ_SITE`).
     Site,
+    /// An actuator (`mjOBJ_ACTUATOR`).
     Actuator,
+    /// A sensor (`mjOBJ_SENSOR`).
     Sensor,
+    /// An equality constraint (`mjOBJ_EQUALITY`).
     Equality,
+    /// A keyframe (`mjOBJ_KEY`).
     Key,
 }
 
@@ -35,6 +44,7 @@ impl ObjKind {
         }
     }
 
+    /// The kind's name as error messages print it ("body", "keyframe", …).
     pub fn label(self) -> &'static str {
         match self {
             ObjKind::Body => "body",
@@ -52,30 +62,45 @@ impl ObjKind {
 /// Joint types, as `mjtJoint`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointType {
+    /// Six-dof free joint: position and unit quaternion (7 qpos, 6 dofs).
     Free,
+    /// Three-dof ball joint: a unit quaternion (4 qpos, 3 dofs).
     Ball,
+    /// One-dof prismatic joint, in metres.
     Slide,
+    /// One-dof rotational joint, in radians.
     Hinge,
 }
 
 /// Geom types the harness inspects, as `mjtGeom`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GeomType {
+    /// An infinite plane.
     Plane,
+    /// A height field.
     HField,
+    /// A sphere (size: radius).
     Sphere,
+    /// A capsule (size: radius, half-length).
     Capsule,
+    /// An ellipsoid (size: three semi-axes).
     Ellipsoid,
+    /// A cylinder (size: radius, half-length).
     Cylinder,
+    /// A box (size: three half-extents).
     Box,
+    /// A triangle mesh (also what any unlisted type maps to).
     Mesh,
 }
 
 /// Integrators, as `mjtIntegrator`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Integrator {
+    /// Semi-implicit Euler, MuJoCo's default (also what any unlisted integrator maps to).
     Euler,
+    /// Fourth-order Runge-Kutta.
     Rk4,
+    /// Implicit in velocity: damping (and actuator velocity terms) integrated implicitly.
     Implicit,
 }
 
@@ -110,51 +135,6 @@ impl std::fmt::Debug for Model {
 }
 
 const ERROR_BUFFER: usize = 1000;
-
-/// Owns an `mjVFS` (several MiB, so it lives on the heap) and frees its files on drop.
-struct Vfs(Box<ffi::mjVFS>);
-
-impl Vfs {
-    fn new() -> Self {
-        // SAFETY: mjVFS is plain data for which all-zero is a valid value; mj_defaultVFS
-        // then initialises it as MuJoCo expects.
-        let mut vfs: Box<ffi::mjVFS> = unsafe { Box::new_zeroed().assume_init() };
-        unsafe { ffi::mj_defaultVFS(vfs.as_mut()) };
-        Vfs(vfs)
-    }
-
-    fn add(&mut self, name: &str, bytes: &[u8]) -> Result<(), MujocoError> {
-        let cname = c_string(name, "VFS file name")?;
-        let size = i32::try_from(bytes.len())
-            .map_err(|_| MujocoError::Vfs(format!("{name} is larger than 2 GiB")))?;
-        // SAFETY: vfs is initialised; cname is NUL-terminated.
-        let status = unsafe { ffi::mj_makeEmptyFileVFS(self.0.as_mut(), cname.as_ptr(), size) };
-        match status {
-            0 => {}
-            1 => return Err(MujocoError::Vfs(format!("no room for {name}: VFS is full"))),
-            _ => return Err(MujocoError::Vfs(format!("{name} was added twice"))),
-        }
-        // SAFETY: the file was just created, so the lookup succeeds and its buffer has
-        // exactly `size` bytes.
-        unsafe {
-            let index = ffi::mj_findFileVFS(self.0.as_ref(), cname.as_ptr());
-            let dest = self.0.filedata[index as usize] as *mut u8;
-            std::ptr::copy_nonoverlapping(bytes.as_ptr(), dest, bytes.len());
-        }
-        Ok(())
-    }
-}
-
-impl Drop for Vfs {
-    fn drop(&mut self) {
-        // SAFETY: frees the buffers mj_makeEmptyFileVFS allocated.
-        unsafe { ffi::mj_deleteVFS(self.0.as_mut()) }
-    }
-}
-
-fn c_string(text: &str, what: &str) -> Result<CString, MujocoError> {
-    CString::new(text).map_err(|_| MujocoError::Vfs(format!("{what} {text:?} contains a NUL byte")))
-}
 
 impl Model {
     /// Compiles an MJCF file. Includes and assets resolve relative to the file.
@@ -259,48 +239,62 @@ impl Model {
         })
     }
 
+    /// Generalised position coordinates (`nq`).
     pub fn nq(&self) -> usize {
         self.raw().nq as usize
     }
+    /// Degrees of freedom, the width of qvel and qacc (`nv`).
     pub fn nv(&self) -> usize {
         self.raw().nv as usize
     }
+    /// Actuators, the width of ctrl (`nu`).
     pub fn nu(&self) -> usize {
         self.raw().nu as usize
     }
+    /// Activation states, the width of act (`na`).
     pub fn na(&self) -> usize {
         self.raw().na as usize
     }
+    /// Bodies, the world body included (`nbody`).
     pub fn nbody(&self) -> usize {
         self.raw().nbody as usize
     }
+    /// Joints (`njnt`).
     pub fn njnt(&self) -> usize {
         self.raw().njnt as usize
     }
+    /// Geoms (`ngeom`).
     pub fn ngeom(&self) -> usize {
         self.raw().ngeom as usize
     }
+    /// Sites (`nsite`).
     pub fn nsite(&self) -> usize {
         self.raw().nsite as usize
     }
+    /// Equality constraints (`neq`).
     pub fn neq(&self) -> usize {
         self.raw().neq as usize
     }
+    /// Keyframes (`nkey`).
     pub fn nkey(&self) -> usize {
         self.raw().nkey as usize
     }
+    /// Width of the sensor output vector (`nsensordata`).
     pub fn nsensordata(&self) -> usize {
         self.raw().nsensordata as usize
     }
 
+    /// The simulation timestep, in seconds.
     pub fn timestep(&self) -> f64 {
         self.raw().opt.timestep
     }
 
+    /// The gravity vector, in m/s².
     pub fn gravity(&self) -> [f64; 3] {
         self.raw().opt.gravity
     }
 
+    /// The integrator the model was compiled with.
     pub fn integrator(&self) -> Integrator {
         match self.raw().opt.integrator as u32 {
             ffi::mjINT_RK4 => Integrator::Rk4,
@@ -309,16 +303,20 @@ impl Model {
         }
     }
 
+    /// Per body, its mass in kilograms.
     pub fn body_mass(&self) -> &[f64] {
         self.view(self.raw().body_mass, self.nbody())
     }
+    /// Per body, its position in the parent frame, in metres.
     pub fn body_pos(&self) -> &[[f64; 3]] {
         self.view3(self.raw().body_pos, self.nbody())
     }
+    /// Per body, its diagonal inertia in the body's principal frame, in kg·m².
     pub fn body_inertia(&self) -> &[[f64; 3]] {
         self.view3(self.raw().body_inertia, self.nbody())
     }
 
+    /// The type of joint `joint`.
     pub fn jnt_type(&self, joint: usize) -> JointType {
         match self.view(self.raw().jnt_type, self.njnt())[joint] as u32 {
             ffi::mjJNT_FREE => JointType::Free,
@@ -327,25 +325,32 @@ impl Model {
             _ => JointType::Hinge,
         }
     }
+    /// Per joint, the index of its first coordinate in qpos.
     pub fn jnt_qposadr(&self) -> &[i32] {
         self.view(self.raw().jnt_qposadr, self.njnt())
     }
+    /// Per joint, the index of its first dof in qvel.
     pub fn jnt_dofadr(&self) -> &[i32] {
         self.view(self.raw().jnt_dofadr, self.njnt())
     }
+    /// Per joint, its (lower, upper) limits, in metres or radians; used only where `jnt_limited`.
     pub fn jnt_range(&self) -> &[[f64; 2]] {
         self.view_n(self.raw().jnt_range, self.njnt())
     }
+    /// Per joint, 1 if its range is enforced.
     pub fn jnt_limited(&self) -> &[u8] {
         self.view(self.raw().jnt_limited, self.njnt())
     }
+    /// Per dof, its damping coefficient.
     pub fn dof_damping(&self) -> &[f64] {
         self.view(self.raw().dof_damping, self.nv())
     }
+    /// Per dof, its armature (rotor inertia added to the diagonal).
     pub fn dof_armature(&self) -> &[f64] {
         self.view(self.raw().dof_armature, self.nv())
     }
 
+    /// The type of geom `geom`.
     pub fn geom_type(&self, geom: usize) -> GeomType {
         match self.view(self.raw().geom_type, self.ngeom())[geom] as u32 {
             ffi::mjGEOM_PLANE => GeomType::Plane,
@@ -358,12 +363,15 @@ impl Model {
             _ => GeomType::Mesh,
         }
     }
+    /// Per geom, its size parameters (meaning by type, see `GeomType`), in metres.
     pub fn geom_size(&self) -> &[[f64; 3]] {
         self.view3(self.raw().geom_size, self.ngeom())
     }
+    /// Per geom, its position in its body's frame, in metres.
     pub fn geom_pos(&self) -> &[[f64; 3]] {
         self.view3(self.raw().geom_pos, self.ngeom())
     }
+    /// Per geom, the id of the body it belongs to.
     pub fn geom_bodyid(&self) -> &[i32] {
         self.view(self.raw().geom_bodyid, self.ngeom())
     }
@@ -379,41 +387,56 @@ impl Model {
             .map(|&s| (((s >> 16) - 1) as usize, ((s & 0xffff) - 1) as usize))
             .collect()
     }
+    /// Per geom, its contact type bitmask.
     pub fn geom_contype(&self) -> &[i32] {
         self.view(self.raw().geom_contype, self.ngeom())
     }
+    /// Per geom, its contact affinity bitmask; two geoms collide when either's type meets the
+    /// other's affinity.
     pub fn geom_conaffinity(&self) -> &[i32] {
         self.view(self.raw().geom_conaffinity, self.ngeom())
     }
+    /// Per geom, its contact dimensionality (1, 3, 4 or 6).
     pub fn geom_condim(&self) -> &[i32] {
         self.view(self.raw().geom_condim, self.ngeom())
     }
+    /// Per geom, its contact margin, in metres.
     pub fn geom_margin(&self) -> &[f64] {
         self.view(self.raw().geom_margin, self.ngeom())
     }
 
+    /// Per actuator, its gear (transmission scale; the first entry for joint actuators).
     pub fn actuator_gear(&self) -> &[[f64; 6]] {
         self.view_n(self.raw().actuator_gear, self.nu())
     }
+    /// Per actuator, its (lower, upper) control range; used only where `actuator_ctrllimited`.
     pub fn actuator_ctrlrange(&self) -> &[[f64; 2]] {
         self.view_n(self.raw().actuator_ctrlrange, self.nu())
     }
+    /// Per actuator, 1 if its control is clamped to `actuator_ctrlrange`.
     pub fn actuator_ctrllimited(&self) -> &[u8] {
         self.view(self.raw().actuator_ctrllimited, self.nu())
     }
+    /// Per actuator, its (lower, upper) force range; used only where `actuator_forcelimited`.
     pub fn actuator_forcerange(&self) -> &[[f64; 2]] {
         self.view_n(self.raw().actuator_forcerange, self.nu())
     }
+    /// Per actuator, 1 if its force is clamped to `actuator_forcerange`.
     pub fn actuator_forcelimited(&self) -> &[u8] {
         self.view(self.raw().actuator_forcelimited, self.nu())
     }
+    /// Per actuator, its gain parameters (`gainprm`; the first is the gain of a position or motor
+    /// actuator).
     pub fn actuator_gainprm(&self) -> &[[f64; 10]] {
         self.view_n(self.raw().actuator_gainprm, self.nu())
     }
+    /// Per actuator, the ids of its transmission target (joint, tendon or site; second id unused
+    /// for joints).
     pub fn actuator_trnid(&self) -> &[[i32; 2]] {
         self.view_n(self.raw().actuator_trnid, self.nu())
     }
 
+    /// The qpos of keyframe `key`, or `Keyframe` if the model has no such keyframe.
     pub fn key_qpos(&self, key: usize) -> Result<&[f64], MujocoError> {
         self.check_key(key)?;
         let nq = self.nq();

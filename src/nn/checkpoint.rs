@@ -10,33 +10,64 @@ use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
+/// Why a safetensors weight file could not be saved or loaded into a network.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
+    /// The file could not be read, written or renamed into place.
     #[error("cannot access {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The bytes are not a valid safetensors file (or the tensors could not be serialised).
     #[error("{path} is not a valid safetensors file: {message}")]
-    Format { path: PathBuf, message: String },
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// The safetensors error.
+        message: String,
+    },
     #[error(
         "{path}: tensor {tensor} has shape {file:?} in the file but {network:?} in the network"
     )]
+    /// A tensor's shape in the file differs from the network's.
     Shape {
+        /// The file.
         path: PathBuf,
+        /// The tensor's name.
         tensor: String,
+        /// Its shape in the file.
         file: Vec<i64>,
+        /// Its shape in the network.
         network: Vec<i64>,
     },
+    /// A tensor of the network is not in the file.
     #[error("{path}: the network's tensor {tensor} is missing from the file")]
-    Missing { path: PathBuf, tensor: String },
+    Missing {
+        /// The file.
+        path: PathBuf,
+        /// The missing tensor's name.
+        tensor: String,
+    },
+    /// The file holds a tensor the network has no variable for.
     #[error("{path}: tensor {tensor} in the file has no place in the network")]
-    Unexpected { path: PathBuf, tensor: String },
+    Unexpected {
+        /// The file.
+        path: PathBuf,
+        /// The extra tensor's name.
+        tensor: String,
+    },
+    /// A tensor is stored in a dtype other than F32 or F64.
     #[error("{path}: tensor {tensor} has dtype {dtype}, expected F32 or F64")]
     Dtype {
+        /// The file.
         path: PathBuf,
+        /// The tensor's name.
         tensor: String,
+        /// Its dtype as safetensors names it.
         dtype: String,
     },
 }
@@ -45,28 +76,46 @@ pub enum CheckpointError {
 /// the object restoring it; the caller adds the checkpoint's path.
 #[derive(Debug, thiserror::Error)]
 pub enum StateError {
+    /// No tensor or metadata entry of this key in the checkpoint.
     #[error("no `{0}` in the checkpoint")]
     Missing(String),
+    /// A tensor's shape in the checkpoint differs from the object's.
     #[error("`{key}` has shape {stored:?} in the checkpoint but {expected:?} here")]
     Shape {
+        /// The tensor's key.
         key: String,
+        /// Its shape in the checkpoint.
         stored: Vec<i64>,
+        /// The shape the object needs.
         expected: Vec<i64>,
     },
+    /// libtorch could not convert or copy the tensor.
     #[error("`{key}`: {source}")]
     Tensor {
+        /// The tensor's key.
         key: String,
+        /// libtorch's error.
         #[source]
         source: tch::TchError,
     },
+    /// A metadata value is not the JSON the object expects.
     #[error("`{key}` does not parse: {source}")]
     Json {
+        /// The metadata key.
         key: String,
+        /// The JSON error.
         #[source]
         source: serde_json::Error,
     },
+    /// The entries parse but contradict each other (e.g. a replay buffer's arrays and its episode
+    /// lengths).
     #[error("`{key}`: {problem}")]
-    Inconsistent { key: String, problem: String },
+    Inconsistent {
+        /// The key at fault.
+        key: String,
+        /// What is inconsistent.
+        problem: String,
+    },
 }
 
 impl StateError {
@@ -293,10 +342,12 @@ pub fn load_var_store(
 pub mod nan_as_null {
     use serde::{Deserialize, Deserializer, Serializer};
 
+    /// The default for a missing field: NaN.
     pub fn nan() -> f64 {
         f64::NAN
     }
 
+    /// Writes NaN as `null`, any other value as a number.
     pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
         if v.is_nan() {
             s.serialize_none()
@@ -305,6 +356,7 @@ pub mod nan_as_null {
         }
     }
 
+    /// Reads `null` (or a missing value) as NaN.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
     }

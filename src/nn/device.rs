@@ -17,12 +17,16 @@ pub enum DevicePreference {
     /// CUDA if libtorch sees a GPU, else CPU.
     #[default]
     Auto,
+    /// The CPU, even if a GPU is present.
     Cpu,
+    /// CUDA device 0; an error if libtorch sees none.
     Cuda,
 }
 
+/// Why the requested device cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum DeviceError {
+    /// `cuda` was requested and libtorch sees no CUDA device.
     #[error("device `cuda` was requested but libtorch sees no CUDA device")]
     NoCuda,
 }
@@ -44,14 +48,18 @@ pub fn select_device(pref: DevicePreference, threads: usize) -> Result<Device, D
 /// What the linked libtorch provides, checked by running a small computation on it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Backend {
+    /// The device tensors run on, as tch prints it (`Cpu`, `Cuda(0)`).
     pub device: String,
+    /// CUDA devices libtorch sees.
     pub cuda_devices: i64,
+    /// libtorch's intra-op thread count.
     pub threads: i64,
     /// Σ (A·2I)² for A = [[1, 2, 3], [4, 5, 6], [7, 8, 9]], computed by libtorch: 4 × 285 = 1140.
     pub check_value: f64,
 }
 
 impl Backend {
+    /// Runs the check computation on `device` and records what libtorch reports.
     pub fn probe(device: Device) -> Self {
         let a = Tensor::from_slice(&[1f32, 2., 3., 4., 5., 6., 7., 8., 9.])
             .reshape([3, 3])

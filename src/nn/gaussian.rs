@@ -4,12 +4,16 @@ use tch::Tensor;
 
 /// SPiRL clamps log σ to this range wherever a network outputs one.
 pub const LOG_STD_MIN: f64 = -10.0;
+/// Upper end of that range.
 pub const LOG_STD_MAX: f64 = 2.0;
 const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
 
+/// A Gaussian with independent dimensions, parameterised by its mean and log σ.
 #[derive(Debug)]
 pub struct DiagGaussian {
+    /// The mean, [.., d].
     pub mean: Tensor,
+    /// log σ, [.., d].
     pub log_std: Tensor,
 }
 
@@ -40,6 +44,7 @@ impl DiagGaussian {
         }
     }
 
+    /// σ, from `log_std`.
     pub fn std(&self) -> Tensor {
         self.log_std.exp()
     }
@@ -82,6 +87,7 @@ impl DiagGaussian {
 /// A Gaussian squashed by tanh (SAC's policy): samples lie in (−1, 1).
 #[derive(Debug)]
 pub struct TanhGaussian {
+    /// The Gaussian of the pre-squash variable u.
     pub base: DiagGaussian,
 }
 

@@ -6,6 +6,8 @@ use tch::{Kind, Tensor};
 
 use super::init::{torch_bound, torch_linear};
 
+/// SPiRL's LSTM sequence encoder with PyTorch's initialisation; the skill model encodes (state,
+/// action) sequences with it.
 #[derive(Debug)]
 pub struct LstmEncoder {
     embed: nn::Linear,

@@ -21,6 +21,7 @@ pub struct SpirlMlp {
 }
 
 impl SpirlMlp {
+    /// SPiRL's MLP with `layers` hidden layers of width `hidden`, Xavier-initialised as SPiRL does.
     pub fn new(path: &nn::Path, input: i64, hidden: i64, layers: usize, output: i64) -> Self {
         assert!(layers >= 1, "an MLP needs at least one hidden layer");
         SpirlMlp {

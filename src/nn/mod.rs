@@ -2,6 +2,7 @@
 //!
 //! The engine is chosen here once: the device at run time (CUDA when present, else CPU) and
 //! the intra-op thread count from the config, so every network of the pipeline agrees.
+#![warn(missing_docs)]
 
 pub mod checkpoint;
 mod device;

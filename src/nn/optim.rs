@@ -11,6 +11,7 @@ use tch::{Kind, Tensor};
 
 use super::checkpoint::StateError;
 
+/// Adam or RAdam with its moment estimates as checkpointable tensors.
 pub struct Adam {
     /// RAdam's variance rectification (false: plain Adam).
     rectified: bool,
@@ -18,9 +19,13 @@ pub struct Adam {
     m: Vec<Tensor>,
     v: Vec<Tensor>,
     step: i64,
+    /// Learning rate.
     pub lr: f64,
+    /// Decay rate of the first-moment estimate (default 0.9).
     pub beta1: f64,
+    /// Decay rate of the second-moment estimate (default 0.999).
     pub beta2: f64,
+    /// Added to the second-moment square root to keep the update finite (default 1e-8).
     pub eps: f64,
 }
 
@@ -57,10 +62,12 @@ impl Adam {
         }
     }
 
+    /// Updates taken so far.
     pub fn steps(&self) -> i64 {
         self.step
     }
 
+    /// Clears the gradients of every parameter.
     pub fn zero_grad(&mut self) {
         for (_, p) in &mut self.params {
             p.zero_grad();
@@ -152,10 +159,12 @@ impl Adam {
         out
     }
 
+    /// Optimiser state as named tensors under the prefix `optim`.
     pub fn state(&self) -> Vec<(String, Tensor)> {
         self.state_with_prefix("optim")
     }
 
+    /// Restores the state written by `state`.
     pub fn load_state(&mut self, tensors: &BTreeMap<String, Tensor>) -> Result<(), StateError> {
         self.load_state_with_prefix(tensors, "optim")
     }

@@ -95,6 +95,7 @@ pub struct SetTransformer {
     head2: nn::Linear,
     /// Negative slope of the head's activation: 0 is SiMPL's ReLU.
     head_slope: f64,
+    /// Width E of the task embedding e.
     pub latent: i64,
 }
 
@@ -107,6 +108,8 @@ impl SetTransformer {
         Self::with_sizes(path, input, latent, 128, 4, 32)
     }
 
+    /// A set transformer of explicit sizes: `hidden` width, `heads` attention heads, `points`
+    /// inducing points per ISAB.
     pub fn with_sizes(
         path: &nn::Path,
         input: i64,

@@ -16,12 +16,21 @@ use nalgebra::{DMatrix, DVector, Vector6};
 
 use super::kinematics::Chain;
 
+/// Why a differential-IK step could not be solved.
 #[derive(Debug, thiserror::Error)]
 pub enum IkError {
+    /// The joint vector's length differs from the chain's moving joints.
     #[error("IK: expected {expected} joint values, got {found}")]
-    Dimension { expected: usize, found: usize },
+    Dimension {
+        /// Moving joints of the chain.
+        expected: usize,
+        /// Joint values given.
+        found: usize,
+    },
+    /// Clarabel rejected the settings or the problem data; the message is clarabel's.
     #[error("IK: clarabel setup failed: {0}")]
     Setup(String),
+    /// The QP ended without a solution (clarabel's status, e.g. `MaxIterations`).
     #[error("IK: the QP did not solve (status {0})")]
     Unsolved(String),
 }
@@ -57,22 +66,31 @@ impl Default for IkConfig {
 /// Per-joint bounds used by the QP (position limits and velocity limit).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointBounds {
+    /// Lower position limit, in radians (metres for a prismatic joint).
     pub lower: f64,
+    /// Upper position limit, in radians (metres for a prismatic joint).
     pub upper: f64,
+    /// Largest speed, in rad/s (m/s for a prismatic joint).
     pub velocity: f64,
 }
 
 /// One solved step, with the exact bounds the QP enforced (so callers can audit them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct IkStep {
+    /// The joint values the step was solved from.
     pub q: Vec<f64>,
+    /// The solved joint velocities, clamped into `[qdot_lower, qdot_upper]`.
     pub qdot: Vec<f64>,
+    /// Per joint, the lower velocity bound the QP enforced.
     pub qdot_lower: Vec<f64>,
+    /// Per joint, the upper velocity bound the QP enforced.
     pub qdot_upper: Vec<f64>,
+    /// The step's duration, in seconds.
     pub dt: f64,
 }
 
 impl IkStep {
+    /// The joint values after the step: `q + qdot · dt`.
     pub fn q_next(&self) -> Vec<f64> {
         self.q
             .iter()
@@ -85,8 +103,11 @@ impl IkStep {
 /// The differential IK for one serial chain.
 #[derive(Debug, Clone)]
 pub struct DiffIk {
+    /// The serial chain being driven (the Panda arm, base to end effector).
     pub chain: Chain,
+    /// Per moving joint, the bounds the QP enforces.
     pub bounds: Vec<JointBounds>,
+    /// Weights and margins of the QP.
     pub config: IkConfig,
 }
 

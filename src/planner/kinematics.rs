@@ -7,48 +7,75 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix6xX, Translation3, Unit, UnitQuaternion, Vector3};
 
+/// Why a kinematic chain could not be read from a URDF.
 #[derive(Debug, thiserror::Error)]
 pub enum KinematicsError {
+    /// The file could not be read or parsed as URDF.
     #[error("cannot read URDF {path}: {message}")]
-    Read { path: PathBuf, message: String },
+    Read {
+        /// The URDF file.
+        path: PathBuf,
+        /// urdf-rs's message.
+        message: String,
+    },
+    /// No joints lead from the base link to the tip link.
     #[error("URDF {path}: no chain of joints from {base} to {tip}")]
     NoChain {
+        /// The URDF file.
         path: PathBuf,
+        /// The base link asked for.
         base: String,
+        /// The tip link asked for.
         tip: String,
     },
     #[error(
         "URDF {path}: joint {joint} has type {kind}, only revolute, prismatic and fixed are supported"
     )]
+    /// A joint on the chain is of a type the kinematics does not model (floating, planar).
     JointType {
+        /// The URDF file.
         path: PathBuf,
+        /// The joint's name.
         joint: String,
+        /// Its URDF type.
         kind: String,
     },
 }
 
+/// The joint types a chain may hold.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JointKind {
+    /// Rotation about the axis (URDF `revolute` or `continuous`); values in radians.
     Revolute,
+    /// Translation along the axis (URDF `prismatic`); values in metres.
     Prismatic,
+    /// No motion (URDF `fixed`): only its origin transform counts.
     Fixed,
 }
 
 /// One joint of the chain: its fixed origin in the parent link, axis and limits.
 #[derive(Debug, Clone)]
 pub struct ChainJoint {
+    /// The joint's URDF name.
     pub name: String,
+    /// How it moves.
     pub kind: JointKind,
+    /// Its origin: the pose of the joint frame in the parent link's frame.
     pub origin: Isometry3<f64>,
+    /// Its axis of motion, in the joint frame.
     pub axis: Unit<Vector3<f64>>,
+    /// Lower position limit from the URDF, in radians or metres.
     pub lower: f64,
+    /// Upper position limit from the URDF, in radians or metres.
     pub upper: f64,
+    /// Velocity limit from the URDF, in rad/s or m/s.
     pub velocity: f64,
 }
 
 /// A serial chain from a base link to a tip link.
 #[derive(Debug, Clone)]
 pub struct Chain {
+    /// The joints from base to tip, fixed ones included.
     pub joints: Vec<ChainJoint>,
     /// World pose of the base link.
     pub base: Isometry3<f64>,
@@ -117,6 +144,7 @@ impl Chain {
         self.joints.iter().filter(|j| j.kind != JointKind::Fixed)
     }
 
+    /// Moving joints: the length of the joint vector `q`.
     pub fn dof(&self) -> usize {
         self.actuated().count()
     }

@@ -1,4 +1,5 @@
 //! Expert planners that drive the environments to generate data.
+#![warn(missing_docs)]
 
 pub mod ik;
 pub mod kinematics;

@@ -9,6 +9,7 @@
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
+use crate::config::InvalidField;
 use crate::env::maze::Layout;
 use crate::rng::{self, Rng};
 
@@ -16,6 +17,7 @@ use crate::rng::{self, Rng};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct WaypointConfig {
+    /// Proportional gain on the position error to the current waypoint.
     pub p_gain: f64,
     /// Multiplies the velocity (D4RL's d_gain is −1).
     pub d_gain: f64,
@@ -42,6 +44,31 @@ impl Default for WaypointConfig {
     }
 }
 
+impl WaypointConfig {
+    /// Checks that every gain and threshold is finite and the waypoint radius positive; an
+    /// error names the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        for (field, v) in [
+            ("p_gain", self.p_gain),
+            ("d_gain", self.d_gain),
+            ("waypoint_radius", self.waypoint_radius),
+            ("velocity_threshold", self.velocity_threshold),
+            ("jitter", self.jitter),
+        ] {
+            if !v.is_finite() {
+                return Err(InvalidField::new(field, format!("must be finite, got {v}")));
+            }
+        }
+        if self.waypoint_radius <= 0.0 {
+            return Err(InvalidField::new(
+                "waypoint_radius",
+                format!("must be positive, got {}", self.waypoint_radius),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The expert for one layout. Call `act` once per env step with the current observation.
 pub struct WaypointExpert {
     layout: Layout,
@@ -59,6 +86,7 @@ pub fn cell_of(pos: [f64; 2]) -> (i64, i64) {
 }
 
 impl WaypointExpert {
+    /// The expert for `layout`, with its waypoint jitter seeded by `seed`.
     pub fn new(layout: Layout, config: WaypointConfig, seed: u64) -> Self {
         WaypointExpert {
             layout,
@@ -77,6 +105,7 @@ impl WaypointExpert {
         self.prev_pos = [0.0, 0.0];
     }
 
+    /// The current plan's waypoints (x, y in qpos coordinates), the goal last.
     pub fn waypoints(&self) -> &[[f64; 2]] {
         &self.waypoints
     }

@@ -7,7 +7,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AutoCoef {
     pre: f64,
+    /// The value α drives the measured quantity toward (SAC: minus the target entropy, against
+    /// log π; SiMPL: the target KL).
     pub target: f64,
+    /// Adam's learning rate on the pre-softplus parameter.
     pub lr: f64,
     /// SiMPL's `allow_decrease = False`: gradients that would lower α are dropped.
     pub only_increase: bool,
@@ -25,6 +28,8 @@ fn inverse_softplus(y: f64) -> f64 {
 }
 
 impl AutoCoef {
+    /// A coefficient starting at `initial` (> 0) with this target, learning rate and direction
+    /// rule.
     pub fn new(initial: f64, target: f64, lr: f64, only_increase: bool) -> Self {
         assert!(initial > 0.0, "a coefficient starts positive");
         AutoCoef {
@@ -38,6 +43,7 @@ impl AutoCoef {
         }
     }
 
+    /// The current α = softplus(pre).
     pub fn value(&self) -> f64 {
         softplus(self.pre)
     }

@@ -1,5 +1,6 @@
 //! Reinforcement learning: replay, twin critics, auto-tuned coefficients, SAC and
 //! prior-regularised SAC over skills.
+#![warn(missing_docs)]
 
 pub mod coef;
 pub mod critic;

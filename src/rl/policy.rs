@@ -16,10 +16,12 @@ use crate::skill::FrozenSkills;
 /// `PriorResidualNormalMLPPolicy`; with no e it is SPiRL's policy as run inside SiMPL).
 /// The MLP's output layer starts at zero, so π starts exactly at the prior.
 pub struct PriorResidualPolicy {
+    /// The residual MLP's weights (the frozen prior is not in it).
     pub vs: nn::VarStore,
     mlp: ReluMlp,
     prior: Rc<FrozenSkills>,
     state_dim: i64,
+    /// Width of the skill z.
     pub z_dim: i64,
 }
 
@@ -44,6 +46,7 @@ impl PriorResidualPolicy {
         self.prior.prior(&x.narrow(1, 0, self.state_dim))
     }
 
+    /// π(z | x) for inputs [B, S + E].
     pub fn dist(&self, x: &Tensor) -> DiagGaussian {
         self.dist_and_prior(x).0
     }
@@ -67,12 +70,15 @@ impl PriorResidualPolicy {
 
 /// SAC's policy: tanh(N(μ(s), σ(s))) with log σ clamped to [−10, 2].
 pub struct TanhGaussianPolicy {
+    /// The policy network's weights.
     pub vs: nn::VarStore,
     mlp: ReluMlp,
+    /// Width of the raw action.
     pub action_dim: i64,
 }
 
 impl TanhGaussianPolicy {
+    /// A policy with a ReLU MLP of `hidden` widths from state to (μ, log σ).
     pub fn new(state_dim: usize, action_dim: usize, hidden: &[i64], device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let mlp = ReluMlp::new(
@@ -88,6 +94,7 @@ impl TanhGaussianPolicy {
         }
     }
 
+    /// π(· | s) for states [B, S].
     pub fn dist(&self, s: &Tensor) -> TanhGaussian {
         TanhGaussian {
             base: DiagGaussian::from_params(&self.mlp.forward(s)),

@@ -13,16 +13,24 @@ use crate::nn::checkpoint::{StateError, load_prefixed};
 
 /// The parts of an actor-critic agent that a checkpoint holds.
 pub struct AgentParts<'a> {
+    /// The policy's weights.
     pub policy: &'a VarStore,
+    /// Both critics, online and target.
     pub critic: &'a mut TwinCritic,
+    /// The policy's optimiser.
     pub policy_opt: &'a mut Adam,
+    /// The critics' optimiser.
     pub critic_opt: &'a mut Adam,
+    /// SAC's entropy coefficient α.
     pub alpha: &'a mut AutoCoef,
 }
 
+/// A checkpointed agent: named tensors (weights and moments) and metadata (α as JSON).
 pub type AgentState = (Vec<(String, Tensor)>, BTreeMap<String, String>);
 
 impl AgentParts<'_> {
+    /// The parts as checkpoint state: tensors under `policy/`, `critic/`, `policy_opt/` and
+    /// `critic_opt/`, and α in the metadata.
     pub fn save(&self) -> AgentState {
         let mut t: Vec<(String, Tensor)> = self
             .policy
@@ -40,6 +48,7 @@ impl AgentParts<'_> {
         (t, meta)
     }
 
+    /// Restores the state written by `save`; a missing or mis-shaped entry is an error naming it.
     pub fn load(
         &mut self,
         t: &BTreeMap<String, Tensor>,
@@ -56,6 +65,7 @@ impl AgentParts<'_> {
 
 /// An agent whose learning state a checkpoint holds: it only has to expose its parts.
 pub trait Checkpointed {
+    /// Mutable access to the parts a checkpoint holds.
     fn parts(&mut self) -> AgentParts<'_>;
 
     /// Weights, optimiser moments and α, for a resumable checkpoint.
@@ -63,6 +73,7 @@ pub trait Checkpointed {
         self.parts().save()
     }
 
+    /// Restores the state written by `state`.
     fn load_state(
         &mut self,
         t: &BTreeMap<String, Tensor>,

@@ -12,12 +12,17 @@ use crate::skill::FrozenSkills;
 /// One episode at the skill level.
 #[derive(Debug, Clone, Default)]
 pub struct HlEpisode {
+    /// The high-level transitions, one per skill segment (the last may be partial).
     pub transitions: Vec<Transition>,
     /// Sum of the low-level rewards.
     pub ret: f64,
+    /// Whether the task's success predicate held at any step.
     pub success: bool,
+    /// Low-level steps the episode ran.
     pub steps: usize,
+    /// Subtasks completed by the end (kitchen; 0 in the maze).
     pub subtasks_completed: usize,
+    /// Whether the episode ended by truncation (time limit or physics) rather than termination.
     pub truncated: bool,
 }
 
@@ -168,7 +173,9 @@ pub fn hierarchical_episodes<E: Env>(
 /// workers run their environments' inference in parallel (libtorch modules are not shared
 /// between threads).
 pub struct RolloutWorker<S> {
+    /// This worker's copy of the frozen skill networks.
     pub skills: FrozenSkills,
+    /// This worker's skill selector (the policy that picks z).
     pub select: S,
 }
 

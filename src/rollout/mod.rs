@@ -1,6 +1,7 @@
 //! Rollouts: hierarchical (a skill every K steps, decoded by the frozen skill decoder) over
 //! many environments in lockstep, with network inference batched across them and the
 //! environments stepped in parallel; and flat rollouts for the raw-action baseline.
+#![warn(missing_docs)]
 
 mod flat;
 mod hierarchical;

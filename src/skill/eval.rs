@@ -12,17 +12,40 @@ use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
 use super::frozen::FrozenSkills;
+use crate::config::InvalidField;
 use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, SIMPL_START, point_maze_model};
 use crate::env::{Env, EnvError};
 use crate::nn::seeding::standard_normal;
 use crate::rng;
 
+/// Settings of the skill-quality evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SkillEvalConfig {
+    /// Episodes per arm, run in lockstep.
     pub episodes: usize,
+    /// Low-level steps per episode (no early termination).
     pub horizon: usize,
+    /// Name of the maze layout to run in.
     pub layout: String,
+}
+
+impl SkillEvalConfig {
+    /// Checks the episode count, the horizon and the layout; an error names the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        if self.episodes == 0 || self.horizon == 0 {
+            let field = if self.episodes == 0 {
+                "episodes"
+            } else {
+                "horizon"
+            };
+            return Err(InvalidField::new(field, "must be at least 1"));
+        }
+        if let Err(e) = crate::env::maze::Layout::named(&self.layout) {
+            return Err(InvalidField::new("layout", e.to_string()));
+        }
+        Ok(())
+    }
 }
 
 impl Default for SkillEvalConfig {
@@ -47,13 +70,18 @@ pub enum Arm {
     RandomActions,
 }
 
+/// What one arm's episodes reached.
 #[derive(Debug, Clone, Serialize)]
 pub struct ArmResult {
+    /// How the arm chose skills or actions.
     pub arm: Arm,
+    /// Episodes run.
     pub episodes: usize,
     /// Fraction of the cells reachable from the start that some episode visited.
     pub coverage: f64,
+    /// Cells reachable from the start that some episode visited (the numerator of `coverage`).
     pub cells_visited: usize,
+    /// Cells reachable from the start (the denominator of `coverage`).
     pub cells_reachable: usize,
     /// Fraction of the 10 SiMPL target goals that some episode came within 1.0 of.
     pub target_goals_touched: f64,
@@ -63,6 +91,7 @@ pub struct ArmResult {
     pub target_success: Vec<f64>,
     /// Mean distance travelled per episode (path length).
     pub mean_path_length: f64,
+    /// Steps spent in each free cell over all episodes, row-major over the layout's grid.
     #[serde(skip)]
     pub visits: Vec<u64>,
 }

@@ -13,25 +13,41 @@ use crate::nn::checkpoint::{CheckpointError, load_into_var_store, load_tensors, 
 use crate::nn::seeding::seeded;
 use crate::nn::{DiagGaussian, SpirlMlp};
 
+/// The `kind` entry of a skill artefact's header, checked on load.
 pub const ARTEFACT_KIND: &str = "simpl-skills/1";
 
+/// Why a skill artefact could not be written or loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum FrozenError {
+    /// The safetensors file could not be written, read, or loaded into the networks.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    /// The file's header has the wrong `kind`, or a size missing or unparsable.
     #[error("{path} is not a skill artefact: {reason}")]
-    NotAnArtefact { path: PathBuf, reason: String },
+    NotAnArtefact {
+        /// The file that was loaded.
+        path: PathBuf,
+        /// What is wrong with its header.
+        reason: String,
+    },
 }
 
 /// Sizes stored in the artefact's header.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SkillSizes {
+    /// Skill horizon K (low-level steps per skill).
     pub horizon: usize,
+    /// Dimension of the skill latent z.
     pub z_dim: usize,
+    /// State (observation) dimension S.
     pub state_dim: usize,
+    /// Action dimension A.
     pub action_dim: usize,
+    /// Width of the hidden layers of the decoder and the skill prior.
     pub hidden: usize,
+    /// Hidden layers of the skill decoder.
     pub decoder_layers: usize,
+    /// Hidden layers of the skill prior.
     pub prior_layers: usize,
 }
 
@@ -106,6 +122,7 @@ pub fn export_artefact(model: &SkillModel, path: &Path) -> Result<(), FrozenErro
 /// The frozen decoder and prior.
 pub struct FrozenSkills {
     vs: nn::VarStore,
+    /// The sizes read from the artefact's header.
     pub sizes: SkillSizes,
     decoder: SpirlMlp,
     prior: SpirlMlp,
@@ -113,6 +130,7 @@ pub struct FrozenSkills {
 }
 
 impl FrozenSkills {
+    /// Loads the artefact at `path` onto `device`, with its weights frozen.
     pub fn load(path: &Path, device: Device) -> Result<Self, FrozenError> {
         let (tensors, meta) = load_tensors(path)?;
         let sizes = SkillSizes::from_metadata(&meta, path)?;
@@ -162,6 +180,7 @@ impl FrozenSkills {
         copy
     }
 
+    /// The device the networks live on.
     pub fn device(&self) -> Device {
         self.device
     }

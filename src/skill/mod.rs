@@ -7,4 +7,4 @@ mod train;
 
 pub use frozen::{ARTEFACT_KIND, FrozenError, FrozenSkills, SkillSizes, export_artefact};
 pub use model::{Losses, SkillConfig, SkillModel};
-pub use train::{MetricRow, SkillError, SkillTrainReport, train_skills};
+pub use train::{MetricRow, SkillError, SkillTrainReport, Split, train_skills};

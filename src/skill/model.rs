@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, ModuleT};
 use tch::{Device, Kind, Tensor};
 
+use crate::config::InvalidField;
 use crate::nn::init::torch_linear;
 use crate::nn::{DiagGaussian, LstmEncoder, SpirlMlp};
 
@@ -16,22 +17,31 @@ use crate::nn::{DiagGaussian, LstmEncoder, SpirlMlp};
 pub struct SkillConfig {
     /// Skill horizon K (low-level steps per skill).
     pub horizon: usize,
+    /// Dimension of the skill latent z.
     pub z_dim: usize,
+    /// Width of the skill encoder's per-step embedding of (s, a), the LSTM's input.
     pub lstm_embed: usize,
+    /// Hidden size of the skill encoder's LSTM cell.
     pub lstm_hidden: usize,
     /// Width of the encoder's per-step output (SPiRL's nz_enc).
     pub encoder_out: usize,
+    /// Width of the hidden layers of the skill decoder and the skill prior.
     pub hidden: usize,
+    /// Hidden layers of the skill decoder.
     pub decoder_layers: usize,
+    /// Hidden layers of the skill prior.
     pub prior_layers: usize,
     /// Weight β of KL(q ‖ N(0, I)): 1e-3 maze, 5e-4 kitchen.
     pub beta: f64,
+    /// Learning rate of the RAdam optimiser.
     pub lr: f64,
+    /// K-step windows per training batch.
     pub batch: usize,
     /// Gradient steps to train.
     pub steps: usize,
-    /// SPiRL clips the gradient norm to 0.001 during the first 100 steps only.
+    /// The first this many steps clip the gradient norm (SPiRL: the first 100 only).
     pub early_clip_steps: usize,
+    /// The gradient-norm bound of those early steps (SPiRL: 0.001).
     pub early_clip_norm: f64,
     /// Fraction of episodes held out for validation.
     pub validation_fraction: f64,
@@ -41,6 +51,36 @@ pub struct SkillConfig {
     pub checkpoint_every: usize,
     /// libtorch intra-op threads (0 = libtorch's default).
     pub threads: usize,
+}
+
+impl SkillConfig {
+    /// Checks sizes, learning rate and schedule; an error names the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        for (field, v) in [
+            ("horizon", self.horizon),
+            ("z_dim", self.z_dim),
+            ("batch", self.batch),
+            ("validate_every", self.validate_every),
+            ("checkpoint_every", self.checkpoint_every),
+        ] {
+            if v == 0 {
+                return Err(InvalidField::new(field, "must be at least 1"));
+            }
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return Err(InvalidField::new(
+                "lr",
+                format!("must be positive, got {}", self.lr),
+            ));
+        }
+        if !(0.0..1.0).contains(&self.validation_fraction) {
+            return Err(InvalidField::new(
+                "validation_fraction",
+                format!("must be in [0, 1), got {}", self.validation_fraction),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for SkillConfig {
@@ -70,28 +110,39 @@ impl Default for SkillConfig {
 
 /// The three networks, in one variable store.
 pub struct SkillModel {
+    /// The variables of all three networks (weights and BatchNorm statistics).
     pub vs: nn::VarStore,
+    /// The sizes and settings the model was built with.
     pub config: SkillConfig,
+    /// State (observation) dimension S.
     pub state_dim: i64,
+    /// Action dimension A.
     pub action_dim: i64,
     encoder: LstmEncoder,
     encoder_head: nn::Linear,
+    /// The skill decoder π(a | s, z): [s, z] → the action's mean.
     pub decoder: SpirlMlp,
+    /// The skill prior p(z | s): s → the mean and log σ of z.
     pub prior: SpirlMlp,
 }
 
 /// The loss terms of one batch (scalars).
 #[derive(Debug)]
 pub struct Losses {
+    /// Unit-variance Gaussian NLL of the actions, mean over batch × time × action.
     pub reconstruction: Tensor,
+    /// KL(q(z | s, a) ‖ N(0, I)), mean over batch and latent dims, before the β weight.
     pub kl: Tensor,
+    /// The skill prior's NLL of the detached posterior sample.
     pub prior_nll: Tensor,
+    /// reconstruction + β · kl + prior_nll: the loss that is backpropagated.
     pub total: Tensor,
 }
 
 const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
 
 impl SkillModel {
+    /// Freshly initialised skill encoder, decoder and skill prior for these sizes, on `device`.
     pub fn new(config: SkillConfig, state_dim: usize, action_dim: usize, device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let root = vs.root();

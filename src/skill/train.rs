@@ -1,79 +1,115 @@
 //! Phase 1 training loop: resumable, deterministic by seed (per-step batch and noise streams),
 //! with metrics, loss plots and the frozen artefact as outputs.
 //!
-//! Run directory layout: `checkpoints/latest.safetensors` (weights, BatchNorm statistics and
-//! RAdam state), `metrics.csv`, `plots/losses.{png,svg}`, `skills.safetensors` (the frozen
-//! decoder + prior), `skill-config.json`.
+//! Run directory layout ([`crate::resumable`]): `config.toml`, `checkpoints/latest.safetensors`
+//! (weights, BatchNorm statistics, RAdam state and the rows so far), `metrics.csv`,
+//! `plots/losses.{png,svg}`, and `skills.safetensors` (the frozen decoder + prior). A run
+//! resumes under a config that differs only in `steps`, so a finished run can be extended.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
 use super::frozen::{FrozenError, export_artefact};
 use super::model::{SkillConfig, SkillModel};
 use crate::data::{Dataset, WindowBatch, Windows};
 use crate::nn::Adam;
-use crate::nn::checkpoint::{CheckpointError, load_into_var_store, load_tensors, save_tensors};
+use crate::nn::checkpoint::{CheckpointError, StateError, load_into_var_store};
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::plot::{PlotError, Series, line_chart};
+use crate::resumable::{Resumable, ResumeError, RunConfig, SKILLS_KIND};
 use crate::rng;
 
+/// Why phase 1 (skill training) failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SkillError {
+    /// The dataset has too few episodes of length ≥ K for a train/validation split.
     #[error("skill training: {0}")]
     Config(String),
-    #[error("{path}: {source}")]
-    Corrupt {
-        path: PathBuf,
-        #[source]
-        source: crate::nn::checkpoint::StateError,
-    },
+    /// A config value is out of range (named by its field).
+    #[error("skill training config: field {0}")]
+    Invalid(#[from] crate::config::InvalidField),
+    /// The run directory could not be opened, resumed or saved to.
+    #[error(transparent)]
+    Run(#[from] ResumeError),
+    /// The checkpoint's weights could not be loaded into the model.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    /// Exporting the frozen artefact (decoder + skill prior) failed.
     #[error(transparent)]
     Frozen(#[from] FrozenError),
+    /// Drawing the loss plots failed.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// A directory of the run could not be created.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The path that could not be written.
         path: PathBuf,
+        /// The underlying I/O error.
         #[source]
         source: std::io::Error,
     },
-    #[error("{path} was written by a run with another config or seed; use another run directory")]
-    Mismatch { path: PathBuf },
+    /// The total loss became NaN or infinite.
     #[error("training diverged at step {step}: loss is {value}")]
-    Diverged { step: usize, value: f64 },
+    Diverged {
+        /// Gradient steps taken, counting the one whose loss diverged.
+        step: usize,
+        /// The non-finite total loss.
+        value: f64,
+    },
+}
+
+/// Which batches a row's losses are measured on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    /// Training batches, averaged over the steps since the last row.
+    #[default]
+    Train,
+    /// The held-out validation windows, at one step.
+    Validation,
 }
 
 /// One row of metrics.csv.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct MetricRow {
+    /// Gradient steps taken when the row was logged.
     pub step: usize,
-    pub split: &'static str,
+    /// Whether the losses are from training batches or the validation windows.
+    pub split: Split,
+    /// Action reconstruction loss: unit-variance Gaussian NLL, mean per action dimension.
     pub reconstruction: f64,
+    /// KL(q(z | s, a) ‖ N(0, I)), mean over batch and latent dims, before the β weight.
     pub kl: f64,
+    /// The skill prior's NLL of the detached posterior sample (summed over latent dims).
     pub prior_nll: f64,
+    /// The optimised loss: reconstruction + β · kl + prior_nll.
     pub total: f64,
 }
 
 /// What the run produced.
 #[derive(Debug, Clone)]
 pub struct SkillTrainReport {
+    /// All rows of the run (train and validation, including those before a resume).
     pub metrics: Vec<MetricRow>,
+    /// Path of the frozen artefact, `skills.safetensors` in the run directory.
     pub artefact: PathBuf,
+    /// The step of the checkpoint this call resumed from, if any.
     pub resumed_from: Option<usize>,
+    /// Wall-clock seconds of this call (earlier sessions of a resumed run not included).
     pub seconds: f64,
 }
 
 impl SkillTrainReport {
+    /// The validation rows, in step order.
     pub fn validation(&self) -> Vec<&MetricRow> {
         self.metrics
             .iter()
-            .filter(|m| m.split == "validation")
+            .filter(|m| m.split == Split::Validation)
             .collect()
     }
 }
@@ -114,11 +150,7 @@ pub fn train_skills(
     stop_after: Option<usize>,
 ) -> Result<SkillTrainReport, SkillError> {
     let start = std::time::Instant::now();
-    if config.horizon == 0 || config.batch == 0 || config.z_dim == 0 {
-        return Err(SkillError::Config(
-            "horizon, batch and z_dim must be positive".into(),
-        ));
-    }
+    config.validate()?;
     if config.threads > 0 {
         tch::set_num_threads(config.threads as i32);
     }
@@ -141,48 +173,37 @@ pub fn train_skills(
     );
     let (val_obs, val_actions) = to_tensors(&val_batch, layout.obs_dim, layout.action_dim, device);
 
-    for sub in ["checkpoints", "plots"] {
-        std::fs::create_dir_all(dir.join(sub)).map_err(io(dir))?;
-    }
-    let config_json = serde_json::to_string_pretty(config).expect("config serialises");
-    let config_path = dir.join("skill-config.json");
-    std::fs::write(&config_path, &config_json).map_err(io(&config_path))?;
+    let run = Resumable::open(dir, config, seed)?;
+    std::fs::create_dir_all(dir.join("plots")).map_err(io(dir))?;
 
     let model = seeded(seed, || {
         SkillModel::new(config.clone(), layout.obs_dim, layout.action_dim, device)
     });
     let mut opt = Adam::radam(&model.vs, config.lr);
-    let ckpt = dir.join("checkpoints").join("latest.safetensors");
-    let metrics_path = dir.join("metrics.csv");
     let mut metrics = Vec::new();
     let mut step = 0;
     let mut resumed_from = None;
     let mut window = [0.0f64; 4];
     let mut window_n = 0usize;
-    if ckpt.exists() {
-        let (tensors, meta) = load_tensors(&ckpt)?;
-        if meta.get("config").map(String::as_str) != Some(config_json.as_str())
-            || meta.get("seed") != Some(&seed.to_string())
-        {
-            return Err(SkillError::Mismatch { path: ckpt });
-        }
-        let (optim, weights): (BTreeMap<String, Tensor>, BTreeMap<String, Tensor>) = tensors
+    if let Some(restored) = run.restore::<SkillConfig, MetricRow>()? {
+        let ckpt = run.checkpoint_path();
+        let (optim, weights): (BTreeMap<String, Tensor>, BTreeMap<String, Tensor>) = restored
+            .tensors
             .into_iter()
             .partition(|(k, _)| k.starts_with("optim/"));
         load_into_var_store(&model.vs, &weights, &ckpt)?;
         opt.load_state(&optim)
-            .map_err(|source| SkillError::Corrupt {
-                path: ckpt.clone(),
-                source,
-            })?;
+            .map_err(|source| run.corrupt(source))?;
         step = opt.steps() as usize;
         resumed_from = Some(step);
-        metrics = read_metrics(&metrics_path, step);
-        if let Some(w) = meta
-            .get("log_window")
-            .and_then(|w| serde_json::from_str::<LogWindow>(w).ok())
-        {
-            (window, window_n) = w;
+        metrics = match restored.rows {
+            Some(rows) => rows,
+            None => legacy_metrics(&dir.join("metrics.csv"), step),
+        };
+        // Checkpoints from before the log window was kept start the next row afresh.
+        if restored.meta.contains_key("log_window") {
+            (window, window_n) = StateError::json::<LogWindow>(&restored.meta, "log_window")
+                .map_err(|source| run.corrupt(source))?;
         }
     }
 
@@ -235,7 +256,7 @@ pub fn train_skills(
             let n = window_n as f64;
             metrics.push(MetricRow {
                 step,
-                split: "train",
+                split: Split::Train,
                 reconstruction: window[0] / n,
                 kl: window[1] / n,
                 prior_nll: window[2] / n,
@@ -249,7 +270,7 @@ pub fn train_skills(
             let v = tch::no_grad(|| model.losses(&val_obs, &val_actions, false, None));
             metrics.push(MetricRow {
                 step,
-                split: "validation",
+                split: Split::Validation,
                 reconstruction: v.reconstruction.double_value(&[]),
                 kl: v.kl.double_value(&[]),
                 prior_nll: v.prior_nll.double_value(&[]),
@@ -257,21 +278,13 @@ pub fn train_skills(
             });
         }
         if step % config.checkpoint_every == 0 || step == target {
-            save_checkpoint(
-                &model,
-                &opt,
-                &ckpt,
-                &config_json,
-                seed,
-                step,
-                (window, window_n),
-            )?;
-            write_metrics(&metrics_path, &metrics)?;
+            save_checkpoint(&run, &model, &opt, &metrics, (window, window_n))?;
+            run.write_metrics(&metrics)?;
         }
         bar.set_position(step as u64);
     }
     bar.finish_and_clear();
-    write_metrics(&metrics_path, &metrics)?;
+    run.write_metrics(&metrics)?;
     plot_losses(&dir.join("plots").join("losses"), &metrics)?;
     let artefact = dir.join("skills.safetensors");
     export_artefact(&model, &artefact)?;
@@ -283,52 +296,44 @@ pub fn train_skills(
     })
 }
 
+impl RunConfig for SkillConfig {
+    const KIND: &'static str = SKILLS_KIND;
+
+    /// Everything but `steps`: a finished run can be extended.
+    fn fingerprint(&self) -> String {
+        serde_json::to_string(&SkillConfig {
+            steps: 0,
+            ..self.clone()
+        })
+        .expect("config serialises")
+    }
+}
+
 /// Running sums of the train losses since the last logged row, and their count.
 type LogWindow = ([f64; 4], usize);
 
 fn save_checkpoint(
+    run: &Resumable,
     model: &SkillModel,
     opt: &Adam,
-    path: &Path,
-    config: &str,
-    seed: u64,
-    step: usize,
+    rows: &[MetricRow],
     window: LogWindow,
 ) -> Result<(), SkillError> {
     let mut tensors: Vec<(String, Tensor)> = model.vs.variables().into_iter().collect();
     tensors.extend(opt.state());
     tensors.sort_by(|a, b| a.0.cmp(&b.0));
-    let meta = BTreeMap::from([
-        ("kind".to_string(), "simpl-skill-checkpoint/1".to_string()),
-        ("config".to_string(), config.to_string()),
-        ("seed".to_string(), seed.to_string()),
-        ("step".to_string(), step.to_string()),
-        // The partial log window, so a resumed run averages the same steps into its next row.
-        (
-            "log_window".to_string(),
-            serde_json::to_string(&window).expect("window serialises"),
-        ),
-    ]);
-    save_tensors(path, &tensors, &meta)?;
+    // The partial log window, so a resumed run averages the same steps into its next row.
+    let meta = BTreeMap::from([(
+        "log_window".to_string(),
+        serde_json::to_string(&window).expect("window serialises"),
+    )]);
+    run.save(&tensors, meta, rows)?;
     Ok(())
 }
 
-fn write_metrics(path: &Path, rows: &[MetricRow]) -> Result<(), SkillError> {
-    let mut csv = String::from("step,split,reconstruction,kl,prior_nll,total\n");
-    for r in rows {
-        // Full precision (shortest round-trip form): a resumed run reads these rows back.
-        writeln!(
-            csv,
-            "{},{},{},{},{},{}",
-            r.step, r.split, r.reconstruction, r.kl, r.prior_nll, r.total
-        )
-        .expect("String write");
-    }
-    std::fs::write(path, csv).map_err(io(path))
-}
-
-/// Rows of an earlier run up to `step` (later rows belong to work the checkpoint lost).
-fn read_metrics(path: &Path, step: usize) -> Vec<MetricRow> {
+/// The rows of a checkpoint written before rows were kept in checkpoints: re-read from its
+/// `metrics.csv` up to `step` (later rows belong to work the checkpoint lost).
+fn legacy_metrics(path: &Path, step: usize) -> Vec<MetricRow> {
     let Ok(text) = std::fs::read_to_string(path) else {
         return Vec::new();
     };
@@ -339,8 +344,8 @@ fn read_metrics(path: &Path, step: usize) -> Vec<MetricRow> {
             let num = |i: usize| f.get(i)?.parse::<f64>().ok();
             let s: usize = f.first()?.parse().ok()?;
             let split = match *f.get(1)? {
-                "train" => "train",
-                "validation" => "validation",
+                "train" => Split::Train,
+                "validation" => Split::Validation,
                 _ => return None,
             };
             (s <= step).then_some(MetricRow {
@@ -356,7 +361,7 @@ fn read_metrics(path: &Path, step: usize) -> Vec<MetricRow> {
 }
 
 fn plot_losses(stem: &Path, rows: &[MetricRow]) -> Result<(), SkillError> {
-    let series = |split: &'static str, name: &str, f: fn(&MetricRow) -> f64| Series {
+    let series = |split: Split, name: &str, f: fn(&MetricRow) -> f64| Series {
         name: name.into(),
         points: rows
             .iter()
@@ -365,12 +370,12 @@ fn plot_losses(stem: &Path, rows: &[MetricRow]) -> Result<(), SkillError> {
             .collect(),
     };
     let all = [
-        series("train", "train reconstruction", |r| r.reconstruction),
-        series("validation", "validation reconstruction", |r| {
+        series(Split::Train, "train reconstruction", |r| r.reconstruction),
+        series(Split::Validation, "validation reconstruction", |r| {
             r.reconstruction
         }),
-        series("train", "train prior NLL / 10", |r| r.prior_nll / 10.0),
-        series("validation", "validation prior NLL / 10", |r| {
+        series(Split::Train, "train prior NLL / 10", |r| r.prior_nll / 10.0),
+        series(Split::Validation, "validation prior NLL / 10", |r| {
             r.prior_nll / 10.0
         }),
     ];

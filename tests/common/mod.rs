@@ -5,15 +5,30 @@ pub mod toy;
 
 use std::path::Path;
 use std::rc::Rc;
+use std::sync::OnceLock;
 
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, generate};
 use simpl::skill::{FrozenSkills, SkillConfig, train_skills};
 use tch::Device;
 
-/// A small skill model trained for 300 steps on a 10k-transition maze dataset in `dir`
-/// (artefact at `dir/skills/skills.safetensors`).
+/// A small skill model trained for 300 steps on a 10k-transition maze dataset, built once per
+/// test binary (the first test that asks trains it, the others wait for it), copied to
+/// `dir/skills/skills.safetensors` and loaded from there.
 pub fn maze_skills(dir: &Path) -> Rc<FrozenSkills> {
+    static BUILT: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let built = BUILT.get_or_init(|| {
+        let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
+        train_maze_skills(d.path());
+        d
+    });
+    let artefact = dir.join("skills/skills.safetensors");
+    std::fs::create_dir_all(dir.join("skills")).unwrap();
+    std::fs::copy(built.path().join("skills/skills.safetensors"), &artefact).unwrap();
+    Rc::new(FrozenSkills::load(&artefact, Device::Cpu).unwrap())
+}
+
+fn train_maze_skills(dir: &Path) {
     let data = dir.join("data");
     let source = MazeSource::new(MazeDataConfig {
         seed: 2,
@@ -49,5 +64,4 @@ pub fn maze_skills(dir: &Path) -> Rc<FrozenSkills> {
         ..SkillConfig::default()
     };
     train_skills(&dir.join("skills"), &d, &config, 0, Device::Cpu, None).unwrap();
-    Rc::new(FrozenSkills::load(&dir.join("skills/skills.safetensors"), Device::Cpu).unwrap())
 }

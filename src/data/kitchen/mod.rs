@@ -19,9 +19,11 @@ use rand::Rng as _;
 use rand::seq::SliceRandom as _;
 use serde::{Deserialize, Serialize};
 
+mod config;
 mod orders;
 mod stats;
 
+pub use config::KitchenDataConfig;
 pub use orders::{TELEOP_ORDERS, order_label};
 pub use stats::{KitchenSummary, Rate};
 
@@ -32,61 +34,86 @@ use crate::config::InvalidField;
 use crate::env::Env;
 use crate::env::EnvError;
 use crate::env::kitchen::{
-    KitchenConfig, KitchenEnv, KitchenTask, OBS_DIM, POS_BOUND, QPOS_DIM, kitchen_model,
-    kitchen_xml_path,
+    KitchenEnv, KitchenTask, OBS_DIM, POS_BOUND, QPOS_DIM, kitchen_model, kitchen_xml_path,
 };
 use crate::mujoco::{Model, MujocoError};
 use crate::planner::ik::{DiffIk, IkConfig, IkStep};
 use crate::planner::kinematics::Chain;
 use crate::planner::kinematics::KinematicsError;
-use crate::planner::kitchen::{KitchenTeleop, TeleopStyle};
+use crate::planner::kitchen::KitchenTeleop;
 use crate::rng;
 
+/// Why the kitchen dataset could not be generated or summarised.
 #[derive(Debug, thiserror::Error)]
 pub enum KitchenDataError {
+    /// The generic generator failed (folder, manifest, shard, or an index out of attempts).
     #[error(transparent)]
     Generate(#[from] GenerateError),
+    /// The finished dataset could not be loaded for its statistics.
     #[error(transparent)]
     Data(#[from] DataError),
+    /// A config value is out of range.
     #[error("kitchen data config: {0}")]
     Invalid(#[from] InvalidField),
+    /// The TOML config file could not be read.
     #[error("cannot read kitchen data config {path}: {source}")]
     Read {
+        /// The config file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The TOML config file does not parse (syntax, unknown field, wrong type).
     #[error("kitchen data config {path} does not parse: {source}")]
     Parse {
+        /// The config file.
         path: PathBuf,
+        /// The TOML error.
         #[source]
         source: toml::de::Error,
     },
+    /// A value in the TOML config file is out of range.
     #[error("kitchen data config {path}: {source}")]
     Field {
+        /// The config file.
         path: PathBuf,
+        /// The field and what is wrong with it.
         #[source]
         source: InvalidField,
     },
+    /// The kitchen MJCF does not compile.
     #[error("the kitchen model does not load: {0}")]
     Model(#[from] MujocoError),
+    /// The kitchen env rejects the config.
     #[error("the kitchen env cannot be built: {0}")]
     Env(#[from] EnvError),
+    /// The Panda URDF does not give the base-to-end-effector chain.
     #[error("the Panda chain cannot be read: {0}")]
     Chain(#[from] KinematicsError),
+    /// The generator's thread pool could not start.
     #[error("cannot start the generator's thread pool: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
+    /// `stats.json` could not be written.
     #[error("cannot write {path}: {source}")]
     Write {
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// A kept episode's attempt metadata is missing or malformed, so the statistics cannot be
+    /// rebuilt.
     #[error("{dir}: kept episode {index}: metadata `{key}` {problem}")]
     Metadata {
+        /// The dataset folder.
         dir: PathBuf,
+        /// The episode's generator index.
         index: u64,
+        /// The metadata key at fault.
         key: &'static str,
+        /// What is wrong with its value.
         problem: String,
     },
 }
@@ -94,84 +121,21 @@ pub enum KitchenDataError {
 /// Why an index produced no episode.
 #[derive(Debug, thiserror::Error)]
 pub enum AttemptError {
+    /// The env failed during an attempt (physics, configuration).
     #[error(transparent)]
     Env(#[from] EnvError),
+    /// Every attempt at the index failed; the order's quota cannot be met.
     #[error("order {order} (row {row}) failed all {attempts} attempts; reasons: {reasons:?}")]
     Exhausted {
+        /// The order's label.
         order: String,
+        /// Its row of `TELEOP_ORDERS`.
         row: usize,
+        /// Attempts made.
         attempts: u32,
+        /// How many attempts failed for each reason.
         reasons: BTreeMap<String, usize>,
     },
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct KitchenDataConfig {
-    pub seed: u64,
-    /// Trajectories to keep.
-    pub episodes: usize,
-    /// Attempts per index before the generator gives up with an error naming the order
-    /// (every index must succeed, to keep the per-order quota).
-    pub max_attempts: u32,
-    pub shard_size: u64,
-    /// The env as the data is recorded (horizon long enough for four subtasks, like
-    /// Minari's 450 for kitchen-mixed).
-    pub env: KitchenConfig,
-    pub teleop: TeleopStyle,
-}
-
-impl Default for KitchenDataConfig {
-    fn default() -> Self {
-        KitchenDataConfig {
-            seed: 0,
-            episodes: 600,
-            max_attempts: 400,
-            shard_size: 20,
-            env: KitchenConfig {
-                horizon: 450,
-                ..KitchenConfig::default()
-            },
-            teleop: TeleopStyle::default(),
-        }
-    }
-}
-
-impl KitchenDataConfig {
-    /// Reads a TOML config (any field left out keeps its default) and checks its values;
-    /// errors name the file and the field.
-    pub fn from_toml_file(path: &Path) -> Result<Self, KitchenDataError> {
-        let path = path.to_path_buf();
-        let text = match std::fs::read_to_string(&path) {
-            Ok(text) => text,
-            Err(source) => return Err(KitchenDataError::Read { path, source }),
-        };
-        let config: KitchenDataConfig = match toml::from_str(&text) {
-            Ok(config) => config,
-            Err(source) => return Err(KitchenDataError::Parse { path, source }),
-        };
-        match config.validate() {
-            Ok(()) => Ok(config),
-            Err(source) => Err(KitchenDataError::Field { path, source }),
-        }
-    }
-
-    /// The first out-of-range field, named.
-    pub fn validate(&self) -> Result<(), InvalidField> {
-        if self.max_attempts == 0 || self.max_attempts as u64 > STREAMS {
-            return Err(InvalidField::new(
-                "max_attempts",
-                format!("must be in 1..={STREAMS}, found {}", self.max_attempts),
-            ));
-        }
-        if self.shard_size == 0 {
-            return Err(InvalidField::new("shard_size", "must be at least 1"));
-        }
-        if self.episodes == 0 {
-            return Err(InvalidField::new("episodes", "must be at least 1"));
-        }
-        self.teleop.validate().map_err(|e| e.within("teleop"))
-    }
 }
 
 /// The result of one attempt at an index.
@@ -181,7 +145,9 @@ pub struct AttemptOutcome {
     pub order: usize,
     /// Subtasks credited, in order, before the attempt ended.
     pub completed: usize,
+    /// Env steps the attempt ran.
     pub steps: usize,
+    /// All four subtasks were credited in order.
     pub success: bool,
     /// Why a failed attempt stopped.
     pub reason: String,
@@ -189,11 +155,14 @@ pub struct AttemptOutcome {
 
 /// One executed attempt with its per-step IK solutions (for auditing the limits).
 pub struct Rollout {
+    /// The recorded episode (obs, actions, physics state per step).
     pub episode: Episode,
+    /// Per step, the IK solution with the velocity bounds it enforced.
     pub ik_steps: Vec<IkStep>,
     /// Per step: whether it belongs to a subtask's stroke, and whether the operator let go
     /// of the stroke there (see [`TeleopStyle::follow_through`]).
     pub strokes: Vec<(bool, bool)>,
+    /// How the attempt went.
     pub outcome: AttemptOutcome,
 }
 
@@ -215,6 +184,8 @@ const LAYOUT: StepLayout = StepLayout {
 };
 
 impl KitchenSource {
+    /// A source for `config`: checks it, compiles the kitchen and builds the IK on the Panda chain
+    /// placed at MuJoCo's arm base, within the env's position bounds.
     pub fn new(config: KitchenDataConfig) -> Result<Self, KitchenDataError> {
         config.validate()?;
         let model = kitchen_model()?;
@@ -252,6 +223,7 @@ impl KitchenSource {
         block[(index % n) as usize]
     }
 
+    /// The differential IK the operator plans with.
     pub fn ik(&self) -> &DiffIk {
         &self.ik
     }

@@ -8,7 +8,8 @@ use Subtask::{
 };
 
 /// The 24 subtask orders of the teleop recordings (docs/reference.md §1.7) with their .mjl
-/// counts (for reference: the generator gives every order the same quota); `microwave_bottomknob_switch_slide` merges the friday (28) and postcorl (20)
+/// counts (for reference: the generator gives every order the same quota);
+/// `microwave_bottomknob_switch_slide` merges the friday (28) and postcorl (20)
 /// folders, and `friday_microwave_bottomknob_hinge_slide`, whose files are not visible in the
 /// index, is given the typical 25.
 pub const TELEOP_ORDERS: [([Subtask; 4], usize); 24] = [

@@ -14,8 +14,11 @@ use crate::data::{Dataset, Episode, GenerateSummary};
 /// Success counts for one group (a subtask or an order).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Rate {
+    /// Attempts counted.
     pub attempts: usize,
+    /// Of those, attempts that succeeded.
     pub successes: usize,
+    /// `successes / attempts` (0 before any attempt).
     pub rate: f64,
 }
 
@@ -30,6 +33,7 @@ impl Rate {
 /// What a kitchen generation produced and how reliable the planner was.
 #[derive(Debug, Clone, Serialize)]
 pub struct KitchenSummary {
+    /// The generic generator's summary (episodes, transitions, shards).
     pub generate: GenerateSummary,
     /// Over all attempts: whole trajectories (four subtasks in order).
     pub trajectory: Rate,
@@ -37,7 +41,9 @@ pub struct KitchenSummary {
     pub per_subtask: BTreeMap<String, Rate>,
     /// Per order (label): attempts and successes, and trajectories kept.
     pub per_order: BTreeMap<String, Rate>,
+    /// Per order (label): trajectories kept.
     pub kept_per_order: BTreeMap<String, usize>,
+    /// Mean steps per kept trajectory.
     pub mean_length: f64,
     /// Most attempts any kept index needed.
     pub max_attempts_used: usize,

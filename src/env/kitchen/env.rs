@@ -14,9 +14,11 @@ use crate::rng::{self, Rng};
 
 /// Physics steps per env step: 40 × 0.002 s = 0.08 s (12.5 Hz).
 pub const FRAME_SKIP: usize = 40;
+/// Seconds per env step (`FRAME_SKIP` × 0.002 s): the dt of D4RL's velocity-to-position law.
 pub const CONTROL_DT: f64 = 0.08;
 /// Actions in [−1, 1] map to joint velocities in ±2 rad/s (m/s for the fingers).
 pub const ACTION_SCALE: f64 = 2.0;
+/// Observation width: the 30-d (noisy) qpos, then the 30-d goal vector.
 pub const OBS_DIM: usize = 60;
 
 /// franka_config.xml's position bounds for the velocity-to-position-target law.
@@ -59,14 +61,19 @@ pub enum GoalVector {
     Zeros,
 }
 
+/// Settings of the kitchen environment; the defaults are SiMPL's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct KitchenConfig {
     /// D4RL's uniform observation noise (ratio × per-dof amplitude).
     pub observation_noise: bool,
+    /// Scale of that noise (D4RL: 0.1).
     pub noise_ratio: f64,
+    /// What the goal half of the observation shows.
     pub goal_vector: GoalVector,
+    /// How completed subtasks are credited.
     pub crediting: Crediting,
+    /// Env steps before an episode is truncated (SiMPL: 280).
     pub horizon: usize,
 }
 
@@ -97,6 +104,8 @@ fn goal_vector(kind: GoalVector, task: &KitchenTask) -> [f64; QPOS_DIM] {
     g
 }
 
+/// The Franka kitchen as an `Env`: 9-d joint-velocity actions, the 60-d observation, and a reward
+/// of 1 per subtask credited.
 pub struct KitchenEnv {
     scene: KitchenScene,
     config: KitchenConfig,
@@ -113,10 +122,13 @@ pub struct KitchenEnv {
 }
 
 impl KitchenEnv {
+    /// The kitchen for `task`, compiling its own model; use `with_model` to share one.
     pub fn new(task: KitchenTask, config: KitchenConfig) -> Result<Self, EnvError> {
         Self::with_model(kitchen_model()?, task, config)
     }
 
+    /// The kitchen for `task` on an already compiled kitchen model; an empty task or a negative
+    /// or non-finite noise ratio is a `Config` error.
     pub fn with_model(
         model: Arc<Model>,
         task: KitchenTask,
@@ -151,14 +163,17 @@ impl KitchenEnv {
         })
     }
 
+    /// The physics scene, for planners and probes that read the state.
     pub fn scene(&self) -> &KitchenScene {
         &self.scene
     }
 
+    /// The subtask sequence being solved.
     pub fn task(&self) -> &KitchenTask {
         &self.task
     }
 
+    /// Switches to another task; the next step needs a reset. An empty task is a `Config` error.
     pub fn set_task(&mut self, task: KitchenTask) -> Result<(), EnvError> {
         if task.0.is_empty() {
             return Err(EnvError::Config(

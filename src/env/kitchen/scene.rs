@@ -9,7 +9,9 @@ use crate::mujoco::{Data, Model, MujocoError, ObjKind};
 
 /// 9 robot dofs (7 arm joints, 2 fingers) then 21 object dofs, as D4RL.
 pub const ROBOT_DOFS: usize = 9;
+/// Width of the kitchen qpos: 9 robot then 21 object coordinates (the kettle's free joint 7).
 pub const QPOS_DIM: usize = 30;
+/// The Panda's joints in qpos order: the 7 arm joints, then the 2 fingers.
 pub const ROBOT_JOINTS: [&str; 9] = [
     "panda0_joint1",
     "panda0_joint2",
@@ -58,18 +60,27 @@ pub fn kitchen_model() -> Result<Arc<Model>, MujocoError> {
 /// Ids resolved once at load, with a check that the qpos layout is D4RL's.
 #[derive(Debug, Clone)]
 pub struct KitchenIds {
+    /// Site id of the end effector (`end_effector`, on link 7 at the fingertips).
     pub end_effector: usize,
+    /// Body id of the arm's base link (`panda0_link0`).
     pub arm_base: usize,
+    /// Per subtask in `Subtask::ALL` order, the site id of its approach site.
     pub approach_sites: [(Subtask, usize); 7],
+    /// Keyframe id of D4RL's init state (`init`).
     pub init_key: usize,
 }
 
+/// One kitchen simulation: its MuJoCo state and the ids the tasks and planners use.
 pub struct KitchenScene {
+    /// The simulation state.
     pub data: Data,
+    /// Ids resolved when the scene was built.
     pub ids: KitchenIds,
 }
 
 impl KitchenScene {
+    /// The scene of a compiled kitchen model at D4RL's init state; errors if the model's qpos
+    /// layout is not D4RL's or a named element is missing.
     pub fn new(model: Arc<Model>) -> Result<Self, MujocoError> {
         for (what, expected, found) in [
             ("kitchen qpos (nq)", QPOS_DIM, model.nq()),
@@ -120,14 +131,17 @@ impl KitchenScene {
         self.data.forward()
     }
 
+    /// The 30-d qpos (robot, then objects).
     pub fn qpos(&self) -> &[f64] {
         self.data.qpos()
     }
 
+    /// The 9 robot coordinates: 7 arm joint angles in radians, then 2 finger positions in metres.
     pub fn robot_qpos(&self) -> &[f64] {
         &self.data.qpos()[..ROBOT_DOFS]
     }
 
+    /// World position of the end effector, in metres.
     pub fn end_effector(&self) -> [f64; 3] {
         self.data.site_xpos()[self.ids.end_effector]
     }

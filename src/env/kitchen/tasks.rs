@@ -6,12 +6,19 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Subtask {
+    /// Turn the bottom burner's knob (qpos 11-12).
     BottomBurner = 0,
+    /// Turn the top burner's knob (qpos 15-16).
     TopBurner = 1,
+    /// Flip the light switch (qpos 17-18).
     LightSwitch = 2,
+    /// Slide the sliding cabinet door open (qpos 19).
     SlideCabinet = 3,
+    /// Swing the hinged cabinet door open (qpos 20-21).
     HingeCabinet = 4,
+    /// Open the microwave door (qpos 22).
     Microwave = 5,
+    /// Move the kettle onto the back-left burner (qpos 23-29: position and quaternion).
     Kettle = 6,
 }
 
@@ -19,6 +26,7 @@ pub enum Subtask {
 pub const BONUS_THRESH: f64 = 0.3;
 
 impl Subtask {
+    /// Every subtask, in index order.
     pub const ALL: [Subtask; 7] = [
         Subtask::BottomBurner,
         Subtask::TopBurner,
@@ -29,10 +37,12 @@ impl Subtask {
         Subtask::Kettle,
     ];
 
+    /// The subtask with SiMPL's index `i` (0-6), as in the task CSVs.
     pub fn from_index(i: usize) -> Option<Self> {
         Self::ALL.get(i).copied()
     }
 
+    /// The subtask's name as D4RL writes it ("bottom burner"), used in `Info::completed`.
     pub fn name(self) -> &'static str {
         match self {
             Subtask::BottomBurner => "bottom burner",
@@ -95,6 +105,7 @@ impl Subtask {
             .sqrt()
     }
 
+    /// Whether the subtask's elements are within `BONUS_THRESH` of their goal in this 30-d qpos.
     pub fn is_done(self, qpos: &[f64]) -> bool {
         self.distance(qpos) < BONUS_THRESH
     }
@@ -115,6 +126,7 @@ impl KitchenTask {
         ])
     }
 
+    /// The subtasks in order, joined by arrows ("microwave → kettle → …").
     pub fn label(&self) -> String {
         self.0
             .iter()
@@ -135,6 +147,7 @@ pub enum TaskList {
 }
 
 impl TaskList {
+    /// The list's tasks, parsed from the embedded CSV in its order.
     pub fn tasks(self) -> Vec<KitchenTask> {
         let csv = match self {
             TaskList::Train => include_str!("data/kitchen_train_tasks.csv"),
@@ -178,6 +191,7 @@ pub struct Progress {
 }
 
 impl Progress {
+    /// A fresh tracker for `task`: every subtask remaining.
     pub fn new(task: &KitchenTask, crediting: Crediting) -> Self {
         Progress {
             remaining: task.0.clone(),
@@ -208,10 +222,12 @@ impl Progress {
         newly.len()
     }
 
+    /// Whether every subtask of the task has been credited.
     pub fn all_done(&self) -> bool {
         self.remaining.is_empty()
     }
 
+    /// The subtasks credited so far, with the step each was credited at.
     pub fn completed(&self) -> &[(&'static str, usize)] {
         &self.completed
     }

@@ -22,10 +22,13 @@ use crate::mujoco::MujocoError;
 pub struct LightParams {
     /// Sphere r 0.1 at density 1000: 4.18879 kg.
     pub mass: f64,
+    /// Viscous damping per axis, in N·s/m (maze2d's joint damping).
     pub damping: f64,
+    /// Integration step, in seconds.
     pub timestep: f64,
     /// Force per unit action (motor gear).
     pub gear: f64,
+    /// Radius of the ball that collides with the walls, in metres.
     pub radius: f64,
     /// Integrate the damping implicitly, as MuJoCo's Euler integrator does; `false` makes it
     /// explicit (to measure the size of that choice).
@@ -67,6 +70,7 @@ fn wall_centre(r: i64, c: i64) -> [f64; 2] {
 }
 
 impl LightPointScene {
+    /// The point mass at the origin, at rest, in `layout`'s walls.
     pub fn new(layout: Arc<Layout>, params: LightParams) -> Self {
         LightPointScene {
             layout,
@@ -77,6 +81,7 @@ impl LightPointScene {
         }
     }
 
+    /// The physical constants the scene simulates.
     pub fn params(&self) -> &LightParams {
         &self.params
     }
@@ -181,6 +186,8 @@ impl PointMassPhysics for LightPointScene {
 pub type LightMazeEnv = MazeEnv<LightPointScene>;
 
 impl MazeEnv<LightPointScene> {
+    /// The lightweight point maze for `task` on `layout`; mass, timestep and radius must be
+    /// positive.
     pub fn light(
         layout: Arc<Layout>,
         task: MazeTask,

@@ -22,23 +22,29 @@ pub const ANT_CELL_SIZE: f64 = 4.0;
 pub const ANT_FRAME_SKIP: usize = 5;
 /// Policy actions in [−1, 1] are scaled to torques in ±30 N·m (D4RL's NormalizedBoxEnv).
 pub const ANT_TORQUE: f64 = 30.0;
+/// Observation width: the torso's position and orientation and the 8 hip/ankle angles (qpos[:15]),
+/// then their velocities (qvel[:14]).
 pub const ANT_OBS_DIM: usize = 29;
+/// Action width: one torque per hip and ankle joint of the four legs.
 pub const ANT_ACTION_DIM: usize = 8;
 
 /// Maps between maze cells and world coordinates: the start cell is the origin, columns run
 /// along +x and rows along +y (D4RL antmaze's convention).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AntMazeFrame {
+    /// The layout's start cell (row, col), which sits at the world origin.
     pub start: (usize, usize),
 }
 
 impl AntMazeFrame {
+    /// The frame of a layout: its `R` cell (else its first free cell) at the origin.
     pub fn of(layout: &Layout) -> Self {
         AntMazeFrame {
             start: layout.start_cell().unwrap_or((1, 1)),
         }
     }
 
+    /// World (x, y) of the centre of cell (row, col), in metres.
     pub fn cell_centre(&self, row: usize, col: usize) -> [f64; 2] {
         [
             ANT_CELL_SIZE * (col as f64 - self.start.1 as f64),
@@ -71,6 +77,7 @@ pub fn ant_maze_xml(layout: &Layout) -> String {
     ANT_TEMPLATE.replace(WALL_MARKER, &walls)
 }
 
+/// Compiles the ant maze of a layout (through the VFS; no file is written).
 pub fn ant_maze_model(layout: &Layout) -> Result<Arc<Model>, MujocoError> {
     let name = format!("antmaze[{}].xml", layout.name());
     Model::from_xml_str_with_assets(&name, &ant_maze_xml(layout), &[]).map(Arc::new)
@@ -87,16 +94,22 @@ pub enum AntGoal {
     Cells(Vec<(usize, usize)>),
 }
 
+/// An ant-maze task: where the goal is, the reset noise, and how success is judged and rewarded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AntMazeTask {
+    /// Where each episode's goal is.
     pub goal: AntGoal,
     /// Half-width of the uniform noise added to every qpos entry at reset.
     pub start_noise: f64,
     /// Standard deviation of the Gaussian qvel at reset.
     pub velocity_noise: f64,
+    /// Torso-to-goal distance within which the episode succeeds, in metres.
     pub success_radius: f64,
+    /// End the episode once it succeeds (D4RL antmaze: yes).
     pub terminate_on_success: bool,
+    /// Env steps before truncation.
     pub horizon: usize,
+    /// Sparse (1 within the success radius) or dense (−distance, in metres).
     pub reward: Reward,
 }
 
@@ -147,10 +160,13 @@ pub struct AntMazeEnv {
 }
 
 impl AntMazeEnv {
+    /// The ant maze of `layout`, compiling its own model; use `with_model` to share one.
     pub fn new(layout: &Layout, task: AntMazeTask) -> Result<Self, EnvError> {
         Self::with_model(ant_maze_model(layout)?, layout, task)
     }
 
+    /// The ant maze on an already compiled ant-maze model of `layout`; a model that is not an ant
+    /// or an empty goal-cell list is a `Config` error.
     pub fn with_model(
         model: Arc<Model>,
         layout: &Layout,
@@ -188,10 +204,12 @@ impl AntMazeEnv {
         })
     }
 
+    /// The simulation state.
     pub fn data(&self) -> &Data {
         &self.data
     }
 
+    /// The cell-to-world frame of the env's layout.
     pub fn frame(&self) -> AntMazeFrame {
         self.frame
     }

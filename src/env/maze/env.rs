@@ -20,7 +20,9 @@ pub const VELOCITY_LIMIT: f64 = 5.0;
 
 /// A point mass in a maze, in qpos coordinates.
 pub trait PointMassPhysics: Send {
+    /// Position (x, y) in qpos coordinates (≈ grid indices).
     fn position(&self) -> [f64; 2];
+    /// Velocity (vx, vy), in qpos units per second.
     fn velocity(&self) -> [f64; 2];
     /// Places the mass (and recomputes contacts).
     fn set_state(&mut self, pos: [f64; 2], vel: [f64; 2]) -> Result<(), MujocoError>;
@@ -49,6 +51,8 @@ pub struct MazeEnv<P> {
 }
 
 impl<P: PointMassPhysics> MazeEnv<P> {
+    /// The maze env for `task` on some physics; a non-positive success radius or a zero horizon is
+    /// a `Config` error.
     pub fn from_physics(physics: P, layout: Arc<Layout>, task: MazeTask) -> Result<Self, EnvError> {
         if task.success_radius.is_nan() || task.success_radius <= 0.0 {
             return Err(EnvError::Config(format!(
@@ -71,6 +75,7 @@ impl<P: PointMassPhysics> MazeEnv<P> {
         })
     }
 
+    /// The task being solved.
     pub fn task(&self) -> &MazeTask {
         &self.task
     }
@@ -82,10 +87,12 @@ impl<P: PointMassPhysics> MazeEnv<P> {
         Ok(())
     }
 
+    /// The maze layout.
     pub fn layout(&self) -> &Arc<Layout> {
         &self.layout
     }
 
+    /// The physics moving the point mass.
     pub fn scene(&self) -> &P {
         &self.physics
     }

@@ -22,12 +22,16 @@ pub enum GoalSet {
     Train40,
     /// 20 meta-training goals (its first 10 are `Train10`).
     Train20,
+    /// 10 meta-training goals (the first 10 of `Train20`).
     Train10,
     /// The 10 target (test) goals.
     Target,
     /// The narrow distribution's 10 training goals (top edge).
     NarrowTrain,
+    /// The narrow distribution's 10 target goals along the top edge.
     NarrowTopTarget,
+    /// The narrow distribution's 10 target goals along the bottom edge, away from the training
+    /// ones.
     NarrowBottomTarget,
     /// A custom CSV file.
     File(PathBuf),
@@ -47,13 +51,18 @@ pub const GOAL_SET_NAMES: [&str; 7] = [
 /// Why a goal cannot be one of the SiMPL maze's.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum GoalProblem {
+    /// The goal's cell is a wall.
     Wall,
+    /// The goal's cell lies outside the grid.
     OutsideMaze {
+        /// Rows of the maze.
         rows: usize,
+        /// Columns of the maze.
         cols: usize,
     },
     /// A free cell with no path from the start cell.
     Unreachable {
+        /// The start cell every SiMPL task starts in, (row, col).
         start: (i64, i64),
     },
 }
@@ -74,47 +83,71 @@ impl fmt::Display for GoalProblem {
     }
 }
 
+/// Why a goal list could not be named, read or used.
 #[derive(Debug, thiserror::Error)]
 pub enum GoalsError {
     #[error(
         "unknown goal list {0:?}: expected one of {known} or a path to a `.csv` file",
         known = GOAL_SET_NAMES.join(", ")
     )]
+    /// A name is neither a bundled list nor shaped like a path to a CSV file.
     UnknownName(String),
+    /// A goals file could not be read.
     #[error("cannot read goals file {file}: {source}")]
     Io {
+        /// The file, as given.
         file: String,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The first non-blank line is not the header `x,y`.
     #[error("{file} line {line}: expected the header `x,y`, found {found:?}")]
     Header {
+        /// The file (or bundled list) the line is in.
         file: String,
+        /// Its line number, from 1.
         line: usize,
+        /// The line that was there instead.
         found: String,
     },
+    /// A goal line is not two finite comma-separated numbers.
     #[error("{file} line {line}: expected `x,y` (two finite numbers), found {text:?}")]
     Malformed {
+        /// The file (or bundled list) the line is in.
         file: String,
+        /// Its line number, from 1.
         line: usize,
+        /// The line's text.
         text: String,
     },
     #[error(
         "{file} line {line} (goal {index}): ({x}, {y}) lies in cell ({}, {}), {problem}",
         cell.0, cell.1
     )]
+    /// A goal lies in a wall, outside the maze, or in a cell the start cannot reach.
     Unusable {
+        /// The file (or bundled list) the goal is in.
         file: String,
+        /// Its line number, from 1.
         line: usize,
         /// The goal's index in the list (its target-task number).
         index: usize,
+        /// The goal's x, in qpos coordinates.
         x: f64,
+        /// The goal's y, in qpos coordinates.
         y: f64,
+        /// The cell it rounds to, (row, col).
         cell: (i64, i64),
+        /// What is wrong with that cell.
         problem: GoalProblem,
     },
+    /// The list has a header but no goals, or is empty.
     #[error("{file}: holds no goals (a header `x,y`, then one goal per line)")]
-    Empty { file: String },
+    Empty {
+        /// The file (or bundled list) that is empty.
+        file: String,
+    },
 }
 
 impl GoalSet {

@@ -9,7 +9,9 @@ use std::fmt;
 /// One grid cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Cell {
+    /// A wall cell (`#`).
     Wall,
+    /// A free cell (`O`).
     Free,
     /// A free cell marked `G`: a goal cell (maze2d's fixed goal, antmaze's goal candidates).
     Goal,
@@ -18,33 +20,50 @@ pub enum Cell {
 }
 
 impl Cell {
+    /// Whether the cell can be occupied (free, goal or start).
     pub fn is_free(self) -> bool {
         !matches!(self, Cell::Wall)
     }
 }
 
+/// Why a layout could not be parsed or found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LayoutError {
+    /// The layout text has no rows.
     #[error("layout {name}: is empty")]
-    Empty { name: String },
+    Empty {
+        /// The layout's name.
+        name: String,
+    },
     #[error(
         "layout {name}: row {row} has {found} cells, row 0 has {expected} (rows must be equal)"
     )]
+    /// A row's length differs from the first row's.
     Ragged {
+        /// The layout's name.
         name: String,
+        /// The offending row, from 0.
         row: usize,
+        /// Cells in row 0.
         expected: usize,
+        /// Cells in the offending row.
         found: usize,
     },
     #[error(
         "layout {name}: unknown character {ch:?} at row {row}, column {col} (expected '#', 'O', 'G' or 'R')"
     )]
+    /// A character other than `#`, `O`, `G` or `R`.
     UnknownChar {
+        /// The layout's name.
         name: String,
+        /// Its row, from 0.
         row: usize,
+        /// Its column, from 0.
         col: usize,
+        /// The character found.
         ch: char,
     },
+    /// No built-in layout has this name (see `LAYOUT_NAMES`).
     #[error("unknown layout {0:?}; known: {known}", known = LAYOUT_NAMES.join(", "))]
     UnknownName(String),
 }
@@ -147,8 +166,8 @@ pub const LAYOUT_NAMES: [&str; 19] = [
 ];
 
 impl Layout {
-    /// Parses rows of `#` (wall), `O` (free), `G` (goal) and `R` (start), separated by newlines or by
-    /// D4RL's backslash. Blank lines and surrounding whitespace are ignored.
+    /// Parses rows of `#` (wall), `O` (free), `G` (goal) and `R` (start), separated by newlines or
+    /// by D4RL's backslash. Blank lines and surrounding whitespace are ignored.
     pub fn parse(name: &str, text: &str) -> Result<Self, LayoutError> {
         let rows: Vec<&str> = text
             .split(['\n', '\\'])
@@ -213,12 +232,15 @@ impl Layout {
         Self::named("simpl-seed0").expect("the embedded SiMPL layout parses")
     }
 
+    /// The layout's name (`simpl-seed0`, `umaze`, …).
     pub fn name(&self) -> &str {
         &self.name
     }
+    /// Rows of the grid (the x extent).
     pub fn rows(&self) -> usize {
         self.rows
     }
+    /// Columns of the grid (the y extent).
     pub fn cols(&self) -> usize {
         self.cols
     }
@@ -231,6 +253,7 @@ impl Layout {
         self.cells[row as usize * self.cols + col as usize]
     }
 
+    /// Whether (row, col) can be occupied; outside the grid is wall.
     pub fn is_free(&self, row: i64, col: i64) -> bool {
         self.cell(row, col).is_free()
     }

@@ -50,6 +50,8 @@ pub struct PointMazeScene {
 }
 
 impl PointMazeScene {
+    /// The point-maze physics on a compiled point-maze model, resolving the joint, actuator and
+    /// geom names.
     pub fn new(model: Arc<Model>) -> Result<Self, MujocoError> {
         let joint = |name| model.id(ObjKind::Joint, name);
         let (jx, jy) = (joint("ball_x")?, joint("ball_y")?);
@@ -69,6 +71,7 @@ impl PointMazeScene {
         })
     }
 
+    /// The simulation state.
     pub fn data(&self) -> &Data {
         &self.data
     }

@@ -18,28 +18,34 @@ pub enum Start {
     AnyFreeCell,
 }
 
+/// How a maze task rewards a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Reward {
     /// 1 within the success radius, else 0.
     Sparse,
-    /// exp(−distance).
+    /// exp(−distance) in the point maze; −distance (in metres) in the ant maze.
     Dense,
 }
 
 /// A maze task. Coordinates are qpos coordinates (≈ grid indices).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MazeTask {
+    /// Where episodes start, before `start_noise`.
     pub start: Start,
     /// Half-width of the uniform noise added to the start position.
     pub start_noise: f64,
     /// Standard deviation of the Gaussian initial velocity.
     pub velocity_noise: f64,
+    /// The goal (x, y), in qpos coordinates.
     pub goal: [f64; 2],
+    /// Distance to the goal within which the task counts as solved, in qpos units (≈ cells).
     pub success_radius: f64,
+    /// End the episode when the goal is reached (SiMPL: yes; D4RL maze2d: no).
     pub terminate_on_success: bool,
     /// Low-level steps before truncation.
     pub horizon: usize,
+    /// Sparse or dense.
     pub reward: Reward,
 }
 
@@ -84,10 +90,12 @@ impl MazeTask {
         })
     }
 
+    /// Euclidean distance from `pos` (x, y) to the goal, in qpos units.
     pub fn distance(&self, pos: &[f64]) -> f64 {
         (pos[0] - self.goal[0]).hypot(pos[1] - self.goal[1])
     }
 
+    /// The reward for a step ending `distance` from the goal.
     pub fn reward(&self, distance: f64) -> f64 {
         match self.reward {
             Reward::Sparse => f64::from(u8::from(distance <= self.success_radius)),

@@ -12,14 +12,20 @@ pub enum Drive {
     /// The same open-loop action sequence for both simulators.
     OpenLoop(Vec<[f64; 2]>),
     /// Each simulator runs its own copy of the waypoint expert toward the task goal.
-    Expert { expert_seed: u64 },
+    Expert {
+        /// Seed of both copies of the expert.
+        expert_seed: u64,
+    },
 }
 
 /// One simulator's run of a case.
 #[derive(Debug, Clone, Default)]
 pub struct Trace {
+    /// Position (x, y) after the reset and after each step.
     pub positions: Vec<[f64; 2]>,
+    /// Whether the point mass touched a wall, at the same instants as `positions`.
     pub contact: Vec<bool>,
+    /// Whether the run reached the task's goal at any step.
     pub success: bool,
 }
 
@@ -79,15 +85,20 @@ pub fn position_errors(a: &Trace, b: &Trace) -> Vec<f64> {
 /// Summary of an error series.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ErrorStats {
+    /// Mean error over the steps.
     pub mean: f64,
+    /// 95th percentile of the error (nearest rank).
     pub p95: f64,
+    /// Largest error.
     pub max: f64,
     /// First step at which the error exceeds 0.1 (None: never).
     pub first_above_0_1: Option<usize>,
+    /// First step at which the error exceeds 0.5 (None: never).
     pub first_above_0_5: Option<usize>,
 }
 
 impl ErrorStats {
+    /// The statistics of `errors`, one position error per step (all 0 when it is empty).
     pub fn of(errors: &[f64]) -> Self {
         let mut sorted = errors.to_vec();
         sorted.sort_by(|a, b| a.total_cmp(b));

@@ -7,6 +7,7 @@
 //! integrator, velocity clip).
 
 mod compare;
+mod effects;
 mod report;
 
 use std::sync::Arc;
@@ -16,13 +17,14 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use compare::{Drive, ErrorStats, Trace, contact_counts, position_errors, trace};
+use effects::measure_effects;
 pub use report::write_report;
 
 use crate::config::InvalidField;
 use crate::env::EnvError;
 use crate::env::light::{LightMazeEnv, LightParams};
 use crate::env::maze::{
-    GoalSet, Layout, MazeTask, PointMazeEnv, SIMPL_START, Start, point_maze_model, point_maze_xml,
+    GoalSet, Layout, MazeTask, PointMazeEnv, SIMPL_START, Start, point_maze_model,
 };
 use crate::mujoco::{Model, MujocoError};
 use crate::planner::waypoint::{WaypointConfig, WaypointExpert};
@@ -32,7 +34,9 @@ use crate::rng;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FidelityConfig {
+    /// Name of the maze layout both simulators run.
     pub layout: String,
+    /// Seed of the random starts, the random action sequences and the experts.
     pub seed: u64,
     /// Random reachable start cells in addition to SiMPL's start (10, 10).
     pub random_starts: usize,
@@ -42,6 +46,7 @@ pub struct FidelityConfig {
     pub random_sequences: usize,
     /// Goal lists for the closed-loop (expert) comparison.
     pub goal_sets: Vec<GoalSet>,
+    /// Threads running the cases; 0 uses every core.
     pub threads: usize,
 }
 
@@ -62,21 +67,34 @@ impl Default for FidelityConfig {
 /// One compared case.
 #[derive(Debug, Clone, Serialize)]
 pub struct CaseResult {
+    /// The case's label: its start and action sequence, or its goal list and goal.
     pub name: String,
     /// "open-loop" or "closed-loop".
     pub kind: &'static str,
+    /// Start position (x, y), at zero velocity.
     pub start: [f64; 2],
+    /// Steps the MuJoCo episode ran.
     pub steps_mujoco: usize,
+    /// Steps the lightweight simulator's episode ran.
     pub steps_light: usize,
+    /// Summary of the position error between the two runs.
     pub error: ErrorStats,
+    /// Steps at which the MuJoCo point mass touched a wall.
     pub contact_steps_mujoco: usize,
+    /// Steps at which the lightweight simulator's point mass touched a wall.
     pub contact_steps_light: usize,
+    /// Separate wall contacts (onsets) in the MuJoCo run.
     pub contact_events_mujoco: usize,
+    /// Separate wall contacts (onsets) in the lightweight simulator's run.
     pub contact_events_light: usize,
+    /// Whether the MuJoCo run reached the task's goal.
     pub success_mujoco: bool,
+    /// Whether the lightweight simulator's run reached the task's goal.
     pub success_light: bool,
+    /// Position error between the runs at each step (the shorter run held at its end).
     #[serde(skip)]
     pub errors: Vec<f64>,
+    /// The two runs: MuJoCo's, then the lightweight simulator's.
     #[serde(skip)]
     pub traces: (Trace, Trace),
 }
@@ -84,43 +102,66 @@ pub struct CaseResult {
 /// Success agreement of the expert over one goal list.
 #[derive(Debug, Clone, Serialize)]
 pub struct Agreement {
+    /// The goal list.
     pub goals: GoalSet,
+    /// Goals in the list (one expert run per goal in each simulator).
     pub n: usize,
+    /// Goals the expert reached in MuJoCo.
     pub success_mujoco: usize,
+    /// Goals the expert reached in the lightweight simulator.
     pub success_light: usize,
+    /// Goals on which both simulators had the same outcome.
     pub agree: usize,
 }
 
 /// The size of one modelling difference: the error with it present and with it removed.
 #[derive(Debug, Clone, Serialize)]
 pub struct Effect {
+    /// The modelling difference, e.g. "contact margin".
     pub factor: String,
+    /// How the difference was switched off (or on).
     pub how_switched: String,
+    /// The cases it was measured on, e.g. "20 wall-push sequences" (their count and kind).
     pub cases: String,
+    /// Mean over the cases of their mean position error, with the difference present.
     pub mean_error_with: f64,
+    /// Largest position error of any case, with the difference present.
     pub max_error_with: f64,
+    /// Mean over the cases of their mean position error, with the difference removed.
     pub mean_error_without: f64,
+    /// Largest position error of any case, with the difference removed.
     pub max_error_without: f64,
 }
 
+/// The whole comparison: every case, the expert's success agreement and the effect sizes.
 #[derive(Debug, Clone, Serialize)]
 pub struct FidelityReport {
+    /// The config it ran with.
     pub config: FidelityConfig,
+    /// Every case: the open-loop ones, then the closed-loop (expert) ones.
     pub cases: Vec<CaseResult>,
+    /// The expert's success agreement, one entry per goal list of `config.goal_sets`.
     pub agreement: Vec<Agreement>,
+    /// The measured size of each modelling difference that can be switched off.
     pub effects: Vec<Effect>,
 }
 
+/// Why the fidelity comparison could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum FidelityError {
+    /// A layout, goal list or environment could not be built, or a step failed.
     #[error(transparent)]
     Env(#[from] EnvError),
+    /// A MuJoCo model (the point maze or one of its variants) could not be compiled.
     #[error(transparent)]
     Mujoco(#[from] MujocoError),
+    /// The config is invalid (`open_loop_steps` is 0).
     #[error("fidelity config: {0}")]
     Invalid(#[from] InvalidField),
+    /// A variant's XML edit changed nothing: the point-maze XML no longer has what it replaces.
     #[error("the `{0}` variant's edit matched nothing in the point-maze XML")]
     EditMatchedNothing(String),
+    /// The worker thread pool could not be built.
     #[error("cannot start the fidelity workers: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
 }
@@ -177,44 +218,6 @@ fn sequences(
         .collect();
     out.push(("sweep".into(), sweep));
     out
-}
-
-/// A MuJoCo point maze whose XML was changed by `edit` (for the effect measurements).
-/// An edit that changes nothing (the model's XML moved on) is an error, not a silent
-/// measurement of the unchanged model.
-fn variant(
-    layout: &Layout,
-    what: &str,
-    edit: impl Fn(&str) -> String,
-) -> Result<Arc<Model>, FidelityError> {
-    let original = point_maze_xml(layout);
-    let xml = edit(&original);
-    if xml == original {
-        return Err(FidelityError::EditMatchedNothing(what.to_string()));
-    }
-    let name = format!("pointmaze[{}, {what}].xml", layout.name());
-    Ok(Arc::new(Model::from_xml_str_with_assets(&name, &xml, &[])?))
-}
-
-const DEFAULT_GEOM: &str = r#"<geom friction=".5 .1 .1" density="1000" margin="0.002""#;
-
-fn zero_margin(xml: &str) -> String {
-    xml.replace(
-        DEFAULT_GEOM,
-        r#"<geom friction=".5 .1 .1" density="1000" margin="0""#,
-    )
-}
-
-/// Margin 0 and the stiffest contact MuJoCo allows at this timestep (time constant 2·dt).
-fn hard_contacts(xml: &str) -> String {
-    xml.replace(
-        DEFAULT_GEOM,
-        r#"<geom friction=".5 .1 .1" density="1000" margin="0" solref="0.02 1" solimp="0.99 0.99 0.001""#,
-    )
-}
-
-fn rk4(xml: &str) -> String {
-    xml.replace(r#"integrator="Euler""#, r#"integrator="RK4""#)
 }
 
 /// Everything needed to run cases: the layout, the compiled models and light parameters.
@@ -407,167 +410,10 @@ fn run_all(config: &FidelityConfig, bench: &Bench) -> Result<FidelityReport, Fid
     })
 }
 
-/// Each switchable difference, measured on the cases where it matters.
-fn measure_effects(
-    config: &FidelityConfig,
-    bench: &Bench,
-    open_jobs: &[Job],
-    open: &[CaseResult],
-) -> Result<Vec<Effect>, FidelityError> {
-    let light = LightParams::default();
-    let layout = &bench.layout;
-    let pushes: Vec<Job> = open_jobs
-        .iter()
-        .filter(|j| j.0.contains("push"))
-        .cloned()
-        .collect();
-    let push_base: Vec<CaseResult> = open
-        .iter()
-        .filter(|c| c.name.contains("push"))
-        .cloned()
-        .collect();
-    let (with_mean, with_max) = mean_max(&push_base);
-    let mut effects = Vec::new();
-    for (factor, how, edit) in [
-        (
-            "contact margin",
-            "MuJoCo geom margin 0.002 → 0",
-            zero_margin as fn(&str) -> String,
-        ),
-        (
-            "soft contacts (and margin)",
-            "MuJoCo margin 0, solref (0.02 1), solimp (0.99 0.99 0.001): the stiffest contact at dt 0.01",
-            hard_contacts,
-        ),
-    ] {
-        let model = variant(layout, factor, edit)?;
-        let (m, x) = mean_max(&run_jobs(bench, &model, &light, &pushes)?);
-        effects.push(Effect {
-            factor: factor.into(),
-            how_switched: how.into(),
-            cases: format!("{} wall-push sequences", pushes.len()),
-            mean_error_with: with_mean,
-            max_error_with: with_max,
-            mean_error_without: m,
-            max_error_without: x,
-        });
-    }
-
-    // Open space: a layout without walls, so only the integration differs.
-    let plane = Arc::new(open_plane(&config.layout, layout));
-    let free_bench = Bench {
-        mujoco: point_maze_model(&plane)?,
-        layout: plane.clone(),
-    };
-    let centre = [plane.rows() as f64 / 2.0, plane.cols() as f64 / 2.0];
-    let free_jobs: Vec<Job> = sequences(
-        config.open_loop_steps,
-        config.random_sequences.max(1),
-        config.seed,
-        999,
-    )
-    .into_iter()
-    .map(|(name, seq)| {
-        (
-            name,
-            open_task(config.open_loop_steps),
-            centre,
-            Drive::OpenLoop(seq),
-        )
-    })
-    .collect();
-    let base = mean_max(&run_jobs(
-        &free_bench,
-        &free_bench.mujoco,
-        &light,
-        &free_jobs,
-    )?);
-    let explicit = LightParams {
-        implicit_damping: false,
-        ..light.clone()
-    };
-    let exp = mean_max(&run_jobs(
-        &free_bench,
-        &free_bench.mujoco,
-        &explicit,
-        &free_jobs,
-    )?);
-    effects.push(Effect {
-        factor: "damping treatment".into(),
-        how_switched: "light simulator damping explicit instead of implicit (MuJoCo's Euler)"
-            .into(),
-        cases: format!("{} open-space sequences", free_jobs.len()),
-        mean_error_with: exp.0,
-        max_error_with: exp.1,
-        mean_error_without: base.0,
-        max_error_without: base.1,
-    });
-    let no_clip = LightParams {
-        clip_velocity: false,
-        ..light.clone()
-    };
-    let clip = mean_max(&run_jobs(
-        &free_bench,
-        &free_bench.mujoco,
-        &no_clip,
-        &free_jobs,
-    )?);
-    effects.push(Effect {
-        factor: "velocity clip".into(),
-        how_switched: "light simulator without D4RL's ±5 velocity clip".into(),
-        cases: format!("{} open-space sequences", free_jobs.len()),
-        mean_error_with: clip.0,
-        max_error_with: clip.1,
-        mean_error_without: base.0,
-        max_error_without: base.1,
-    });
-    let rk = variant(&plane, "rk4", rk4)?;
-    let rk_err = mean_max(&run_jobs(&free_bench, &rk, &light, &free_jobs)?);
-    effects.push(Effect {
-        factor: "integrator".into(),
-        how_switched: "MuJoCo RK4 instead of Euler (the light simulator stays semi-implicit Euler)"
-            .into(),
-        cases: format!("{} open-space sequences", free_jobs.len()),
-        mean_error_with: rk_err.0,
-        max_error_with: rk_err.1,
-        mean_error_without: base.0,
-        max_error_without: base.1,
-    });
-    Ok(effects)
-}
-
 /// A wall-free layout as large as `like` plus a margin, so open-loop sequences stay in the
 /// open.
 fn open_plane(name: &str, like: &Layout) -> Layout {
     let n = like.rows().max(like.cols()) * 3;
     let rows: Vec<String> = (0..n).map(|_| "O".repeat(n)).collect();
     Layout::parse(&format!("{name}-open-plane"), &rows.join("\n")).expect("a grid of O parses")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn every_variant_edit_changes_the_model_and_one_that_matches_nothing_is_refused() {
-        let layout = Layout::simpl();
-        for (what, edit) in [
-            ("margin", zero_margin as fn(&str) -> String),
-            ("hard", hard_contacts),
-            ("rk4", rk4),
-        ] {
-            let model = variant(&layout, what, edit).unwrap();
-            assert_ne!(point_maze_xml(&layout), edit(&point_maze_xml(&layout)));
-            assert_eq!(model.ngeom(), point_maze_model(&layout).unwrap().ngeom());
-        }
-        assert_eq!(
-            variant(&layout, "rk4", rk4).unwrap().integrator(),
-            crate::mujoco::Integrator::Rk4
-        );
-        let stale = variant(&layout, "stale", |x| x.replace("no such attribute", "x"));
-        match stale {
-            Err(FidelityError::EditMatchedNothing(what)) => assert_eq!(what, "stale"),
-            other => panic!("expected a refused edit, got {:?}", other.map(|_| ())),
-        }
-    }
 }

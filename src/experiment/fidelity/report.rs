@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 
 use super::FidelityReport;
 use crate::env::maze::{Layout, PARTICLE_OFFSET};
+use serde::Serialize;
+
 use crate::plot::{PlotError, Series, line_chart, maze_paths};
+use crate::table::{TableError, write_csv};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -19,14 +22,43 @@ pub enum ReportError {
     Plot(#[from] PlotError),
     #[error("cannot serialise the report: {0}")]
     Json(#[from] serde_json::Error),
+    #[error(transparent)]
+    Table(#[from] TableError),
 }
 
 fn write(path: PathBuf, text: &str) -> Result<(), ReportError> {
     std::fs::write(&path, text).map_err(|source| ReportError::Io { path, source })
 }
 
-fn opt(v: Option<usize>) -> String {
-    v.map_or_else(|| "-".into(), |s| s.to_string())
+/// One row of `cases.csv`: a case's error statistics and contacts in both simulators
+/// (`first_above_*` empty when the error never exceeded the threshold).
+#[derive(Serialize, Default)]
+struct CaseRow {
+    name: String,
+    kind: String,
+    start_x: f64,
+    start_y: f64,
+    steps_mujoco: usize,
+    steps_light: usize,
+    err_mean: f64,
+    err_p95: f64,
+    err_max: f64,
+    first_above_0_1: Option<usize>,
+    first_above_0_5: Option<usize>,
+    contact_steps_mujoco: usize,
+    contact_steps_light: usize,
+    contact_events_mujoco: usize,
+    contact_events_light: usize,
+    success_mujoco: bool,
+    success_light: bool,
+}
+
+/// One row of `errors.csv`: a case's position error at one step.
+#[derive(Serialize, Default)]
+struct ErrorRow {
+    case: String,
+    step: usize,
+    error: f64,
 }
 
 /// Writes everything into `dir` (created if needed).
@@ -40,40 +72,42 @@ pub fn write_report(dir: &Path, report: &FidelityReport) -> Result<(), ReportErr
         &serde_json::to_string_pretty(report)?,
     )?;
 
-    let mut cases = String::from(
-        "name,kind,start_x,start_y,steps_mujoco,steps_light,err_mean,err_p95,err_max,first_above_0_1,first_above_0_5,contact_steps_mujoco,contact_steps_light,contact_events_mujoco,contact_events_light,success_mujoco,success_light\n",
-    );
-    let mut errors = String::from("case,step,error\n");
-    for c in &report.cases {
-        let e = &c.error;
-        writeln!(
-            cases,
-            "\"{}\",{},{},{},{},{},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{}",
-            c.name,
-            c.kind,
-            c.start[0],
-            c.start[1],
-            c.steps_mujoco,
-            c.steps_light,
-            e.mean,
-            e.p95,
-            e.max,
-            opt(e.first_above_0_1),
-            opt(e.first_above_0_5),
-            c.contact_steps_mujoco,
-            c.contact_steps_light,
-            c.contact_events_mujoco,
-            c.contact_events_light,
-            u8::from(c.success_mujoco),
-            u8::from(c.success_light)
-        )
-        .expect("String write");
-        for (t, v) in c.errors.iter().enumerate() {
-            writeln!(errors, "\"{}\",{t},{v:.6e}", c.name).expect("String write");
-        }
-    }
-    write(dir.join("cases.csv"), &cases)?;
-    write(dir.join("errors.csv"), &errors)?;
+    let cases: Vec<CaseRow> = report
+        .cases
+        .iter()
+        .map(|c| CaseRow {
+            name: c.name.clone(),
+            kind: c.kind.to_string(),
+            start_x: c.start[0],
+            start_y: c.start[1],
+            steps_mujoco: c.steps_mujoco,
+            steps_light: c.steps_light,
+            err_mean: c.error.mean,
+            err_p95: c.error.p95,
+            err_max: c.error.max,
+            first_above_0_1: c.error.first_above_0_1,
+            first_above_0_5: c.error.first_above_0_5,
+            contact_steps_mujoco: c.contact_steps_mujoco,
+            contact_steps_light: c.contact_steps_light,
+            contact_events_mujoco: c.contact_events_mujoco,
+            contact_events_light: c.contact_events_light,
+            success_mujoco: c.success_mujoco,
+            success_light: c.success_light,
+        })
+        .collect();
+    let errors: Vec<ErrorRow> = report
+        .cases
+        .iter()
+        .flat_map(|c| {
+            c.errors.iter().enumerate().map(|(step, &error)| ErrorRow {
+                case: c.name.clone(),
+                step,
+                error,
+            })
+        })
+        .collect();
+    write_csv(&dir.join("cases.csv"), &cases)?;
+    write_csv(&dir.join("errors.csv"), &errors)?;
 
     // Figures: error over time for a few representative cases, and overlaid trajectories.
     let picked = representative(report);

@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 use tch::Device;
 
 use super::expert::run_expert_stage;
-use super::preset::DatasetKind;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
@@ -32,46 +31,73 @@ mod report;
 use beside::meta_beside_spirl;
 use report::{TimingRow, meta_markdown, paper_numbers, reconstruction_mse, timing_markdown};
 
+/// Why a stage of `simpl run` failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
+    /// The expert stage's environment failed.
     #[error("expert stage: {0}")]
     Expert(#[from] crate::env::EnvError),
+    /// The run directory or its files cannot be written.
     #[error(transparent)]
     RunDir(#[from] super::run_dir::RunDirError),
+    /// The maze dataset's settings or generator failed.
     #[error("data stage: {0}")]
     MazeData(#[from] crate::data::maze::MazeDataError),
+    /// The kitchen dataset's settings or generator failed.
     #[error("data stage: {0}")]
     KitchenData(#[from] crate::data::kitchen::KitchenDataError),
+    /// Writing the dataset's shards failed.
     #[error(transparent)]
     Generate(#[from] crate::data::GenerateError),
+    /// The dataset cannot be read back for phase 1.
     #[error(transparent)]
     Dataset(#[from] crate::data::DataError),
+    /// Phase 1 (skill training) failed.
     #[error(transparent)]
     Skills(#[from] crate::skill::SkillError),
+    /// The skills artefact cannot be loaded.
     #[error(transparent)]
     Frozen(#[from] crate::skill::FrozenError),
+    /// The skill evaluation stage failed.
     #[error(transparent)]
     SkillEval(#[from] super::skills::SkillEvalError),
+    /// A target-task run (SiMPL, SPiRL or SAC) failed.
     #[error(transparent)]
     Target(#[from] super::target::TargetError),
+    /// The target curves' table or figure cannot be written.
     #[error(transparent)]
     Curves(#[from] crate::plot::OutputError),
+    /// Phase 2 (meta-training) failed.
     #[error("meta-training stage: {0}")]
     Meta(#[from] crate::meta::MetaError),
+    /// A stage's `timing.json` cannot be read or written.
     #[error("stage timing: {0}")]
     Timing(#[from] super::timing::TimingError),
+    /// A stage running on its own thread panicked.
     #[error("{what} panicked: {message}")]
-    Panicked { what: &'static str, message: String },
+    Panicked {
+        /// Which stage.
+        what: &'static str,
+        /// The panic's message.
+        message: String,
+    },
+    /// Meta-training and SPiRL, running side by side, both failed.
     #[error("meta-training failed: {meta}; SPiRL beside it failed too: {spirl}")]
     Both {
+        /// Meta-training's error.
         meta: Box<PipelineError>,
+        /// SPiRL's error.
         spirl: Box<PipelineError>,
     },
+    /// SPiRL, running beside meta-training, failed (meta-training finished).
     #[error("SPiRL beside meta-training: {0}")]
     Beside(Box<PipelineError>),
+    /// The report cannot be written.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
@@ -186,7 +212,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             ctx.run.write_expert(&r)?;
             md(expert_markdown(&r).replacen("# ", "## ", 1))
         }
-        Stage::Data if preset.dataset == DatasetKind::Kitchen => {
+        Stage::Data if preset.env == EnvKind::Kitchen => {
             let s = generate_kitchen(&ctx.data_dir, preset.kitchen_data.clone(), None)?;
             md(format!(
                 "## Kitchen dataset\n\n{} trajectories, {} transitions (mean length {:.0}) in `{}`; planner success {}/{} attempts.\n\n",
@@ -259,7 +285,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             meta: Some(ctx.meta()?),
             ..StageOutput::default()
         }),
-        Stage::SkillEval if preset.dataset == DatasetKind::Kitchen => {
+        Stage::SkillEval if preset.env == EnvKind::Kitchen => {
             let frozen = FrozenSkills::load(&ctx.skills, device)?;
             let (_, md_text) = evaluate_kitchen_skills(
                 &frozen,
@@ -293,9 +319,9 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
     let ctx = Ctx {
         preset,
         run: &run,
-        data_dir: match preset.dataset {
-            DatasetKind::Maze => dataset_dir(&preset.data),
-            DatasetKind::Kitchen => kitchen_dataset_dir(&preset.kitchen_data),
+        data_dir: match preset.env {
+            EnvKind::Maze => dataset_dir(&preset.data),
+            EnvKind::Kitchen => kitchen_dataset_dir(&preset.kitchen_data),
         },
         skills: run.path().join("skills").join("skills.safetensors"),
         meta_dir: run.path().join("meta"),

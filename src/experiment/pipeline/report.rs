@@ -66,7 +66,7 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
     );
     for row in diagnostic_rows(&r.rows) {
         let s = &row.stats;
-        let c = &row.coefficients;
+        let c = row.coefficients.to_array();
         writeln!(
             md,
             "| {} | {:.2} / {:.2} | {:.3} | {:.3} / {:.3} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.1} % | {:.2} | {:.3} |",
@@ -224,7 +224,7 @@ mod tests {
             transitions: 100,
             gradient_steps: 1,
             stats: Default::default(),
-            coefficients: [1e-5, 3e-6, 3e-3, 1e-3],
+            coefficients: [1e-5, 3e-6, 3e-3, 1e-3].into(),
             rollout_seconds: 0.0,
             update_seconds: 0.0,
             seconds: 0.0,

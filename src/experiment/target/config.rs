@@ -6,6 +6,7 @@ use crate::env::EnvKind;
 use crate::rl::{PriorSacConfig, SacConfig};
 use crate::rng;
 
+/// The learner of a target-task run: the SAC and SPiRL baselines, or SiMPL.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
@@ -18,10 +19,14 @@ pub enum Method {
     Simpl,
 }
 
+/// A target-task run's settings: the method, the task, the episode budget, replay and
+/// checkpointing, and the learners' own settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TargetConfig {
+    /// The learner.
     pub method: Method,
+    /// The environment family of the target task.
     pub env: EnvKind,
     /// Index into the SiMPL target list (maze goals or kitchen tasks), or into the goal list
     /// `goal` came from.
@@ -30,18 +35,23 @@ pub struct TargetConfig {
     /// list, so the fingerprints of runs on it stay what they were.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal: Option<[f64; 2]>,
+    /// The run's seed; every stream derives from it and the task ([`TargetConfig::run_seed`]).
     pub seed: u64,
+    /// Target-task episodes, SiMPL's conditioning episodes included.
     pub episodes: usize,
     /// Replay capacity in transitions (high-level for SPiRL).
     pub buffer: usize,
     /// Gradient steps per collected transition (SiMPL: reuse 256 / batch 256 = 1).
     pub updates_per_transition: f64,
+    /// Checkpoint (and write the metrics) every this many episodes.
     pub checkpoint_every: usize,
     /// Low-level horizon; 0 keeps the task's (maze 2000, kitchen 280).
     pub horizon: usize,
     /// SiMPL's conditioning episodes (counted in `episodes`, never in the replay buffer).
     pub conditioning_episodes: usize,
+    /// Prior-regularised SAC over skills: SPiRL's learner and SiMPL's fine-tuning.
     pub prior_sac: PriorSacConfig,
+    /// Flat SAC on raw actions (the SAC baseline).
     pub sac: SacConfig,
 }
 
@@ -117,17 +127,20 @@ impl TargetConfig {
     }
 }
 
-impl TargetConfig {
-    /// The config without its episode count: a checkpoint fits any config with the same
-    /// fingerprint, so a finished run can be extended.
-    pub fn fingerprint(&self) -> String {
+impl crate::resumable::RunConfig for TargetConfig {
+    const KIND: &'static str = "simpl-target-run/1";
+
+    /// Everything but the episode count, so a finished run can be extended.
+    fn fingerprint(&self) -> String {
         serde_json::to_string(&TargetConfig {
             episodes: 0,
             ..self.clone()
         })
         .expect("config serialises")
     }
+}
 
+impl TargetConfig {
     /// The seed every random stream and network initialisation of this run derives from:
     /// keyed by the task as well as the seed (`rng::task_seed`).
     pub fn run_seed(&self) -> u64 {

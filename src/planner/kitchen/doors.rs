@@ -5,7 +5,8 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use rand::Rng as _;
 
-use super::motion::{Builder, frame, jit};
+use super::builder::Builder;
+use super::motion::{frame, jit};
 use super::{Geometry, OPEN, PlanError};
 use crate::env::kitchen::Subtask;
 

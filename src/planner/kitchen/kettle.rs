@@ -4,7 +4,8 @@
 use nalgebra::Vector3;
 use rand::Rng as _;
 
-use super::motion::{Builder, frame, jit};
+use super::builder::Builder;
+use super::motion::{frame, jit};
 use super::{Geometry, OPEN, PlanError};
 use crate::env::kitchen::Subtask;
 

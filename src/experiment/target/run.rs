@@ -1,0 +1,261 @@
+//! One target-task run's state, in the four steps of its loop: build the learner from the
+//! artefacts, restore it from a checkpoint, run an episode (collect it, store it, update), and
+//! checkpoint it.
+
+use std::collections::BTreeMap;
+use std::rc::Rc;
+
+use tch::Device;
+
+use super::agent::{Agent, collect};
+use super::config::{Method, TargetConfig};
+use super::{Artefacts, EpisodeRow, TargetError};
+use crate::env::Env;
+use crate::env::any::AnyEnv;
+use crate::meta::{fine_tune_agent, load_meta_artefact, task_embedding, with_embedding};
+use crate::nn::checkpoint::StateError;
+use crate::nn::seeding::seeded;
+use crate::resumable::{Restored, Resumable};
+use crate::rl::{PriorSac, ReplayBuffer, Sac, Transition, UpdateStats};
+use crate::rng;
+use crate::skill::FrozenSkills;
+
+/// The learner of one run, its buffers, and the rows so far.
+pub(super) struct TargetRun<'c> {
+    config: &'c TargetConfig,
+    device: Device,
+    /// The (seed, task) seed every stream and initialisation of the run derives from.
+    run_seed: u64,
+    skills: Option<Rc<FrozenSkills>>,
+    agent: Agent,
+    /// Rows of an update batch.
+    batch: usize,
+    /// The fine-tuning (or SAC) replay buffer.
+    replay: ReplayBuffer,
+    /// SiMPL's conditioning transitions: only the encoder sees them.
+    context: ReplayBuffer,
+    pub(super) rows: Vec<EpisodeRow>,
+}
+
+impl<'c> TargetRun<'c> {
+    /// The method's learner, fresh, from the trained artefacts.
+    pub(super) fn new(
+        config: &'c TargetConfig,
+        env: &AnyEnv,
+        artefacts: Artefacts<'_>,
+        device: Device,
+    ) -> Result<Self, TargetError> {
+        let (state_dim, action_dim) = (env.observation_space().dim(), env.action_space().dim());
+        let skills = match config.method {
+            Method::Spirl | Method::Simpl => {
+                let p = artefacts.skills.ok_or_else(|| {
+                    TargetError::Config(format!("{:?} needs a skills artefact", config.method))
+                })?;
+                Some(Rc::new(FrozenSkills::load(p, device)?))
+            }
+            Method::Sac => None,
+        };
+        if let Some(s) = &skills
+            && s.sizes.state_dim != state_dim
+        {
+            return Err(TargetError::Config(format!(
+                "skills expect {}-d states, the env gives {state_dim}",
+                s.sizes.state_dim
+            )));
+        }
+        let meta_agent = match (config.method, &skills) {
+            (Method::Simpl, Some(s)) => {
+                let p = artefacts.meta.ok_or_else(|| {
+                    TargetError::Config(
+                        "SiMPL needs a meta-trained artefact (meta.safetensors)".into(),
+                    )
+                })?;
+                Some(load_meta_artefact(p, s.clone(), device)?)
+            }
+            _ => None,
+        };
+        let e_dim = meta_agent.as_ref().map_or(0, |m| m.config.e_dim);
+        let run_seed = config.run_seed();
+        let (agent, batch, replay) = seeded(run_seed, || match (config.method, &skills) {
+            (Method::Spirl, Some(s)) => (
+                Agent::Spirl(Box::new(PriorSac::new(
+                    s.clone(),
+                    0,
+                    config.prior_sac.clone(),
+                    device,
+                ))),
+                config.prior_sac.batch,
+                ReplayBuffer::new(config.buffer, state_dim, s.sizes.z_dim),
+            ),
+            (Method::Simpl, Some(s)) => (
+                Agent::Conditioning(Box::new(meta_agent.expect("loaded above"))),
+                config.prior_sac.batch,
+                ReplayBuffer::new(config.buffer, state_dim + e_dim, s.sizes.z_dim),
+            ),
+            _ => (
+                Agent::Sac(Box::new(Sac::new(
+                    state_dim,
+                    action_dim,
+                    config.sac.clone(),
+                    device,
+                ))),
+                config.sac.batch,
+                ReplayBuffer::new(config.buffer, state_dim, action_dim),
+            ),
+        });
+        let z_dim = skills.as_ref().map_or(0, |s| s.sizes.z_dim);
+        let mut run = TargetRun {
+            config,
+            device,
+            run_seed,
+            skills,
+            agent,
+            batch,
+            replay,
+            context: ReplayBuffer::new(usize::MAX, state_dim, z_dim),
+            rows: Vec::new(),
+        };
+        if config.conditioning_episodes == 0 {
+            run.finish_conditioning()?;
+        }
+        Ok(run)
+    }
+
+    /// SiMPL after its conditioning episodes: e* = E[q(e | all their transitions)], then the
+    /// policy and critics conditioned on it, to fine-tune.
+    fn finish_conditioning(&mut self) -> Result<(), TargetError> {
+        let Agent::Conditioning(m) = &self.agent else {
+            return Ok(());
+        };
+        let ts: Vec<&Transition> = self.context.transitions().collect();
+        let e = task_embedding(m, &ts);
+        let skills = self.skills.clone().expect("SiMPL has skills");
+        let tuned = seeded(self.run_seed, || {
+            fine_tune_agent(m, skills, &self.config.prior_sac)
+        })?;
+        self.agent = Agent::Simpl(Box::new(tuned), e);
+        Ok(())
+    }
+
+    /// Restores the state a checkpoint holds.
+    pub(super) fn restore(
+        &mut self,
+        run: &Resumable,
+        restored: Restored<EpisodeRow>,
+    ) -> Result<(), TargetError> {
+        let (t, meta) = (&restored.tensors, &restored.meta);
+        let bad = |source: StateError| run.corrupt(source);
+        self.rows = restored.rows.unwrap_or_default();
+        if let Agent::Conditioning(_) = self.agent {
+            self.context.load_tensors(t, "context").map_err(bad)?;
+            if self.rows.len() >= self.config.conditioning_episodes {
+                self.finish_conditioning()?;
+            }
+        }
+        if let Some(a) = self.agent.sac_parts() {
+            a.load_state(t, meta).map_err(bad)?;
+            self.replay.load_tensors(t, "replay").map_err(bad)?;
+        }
+        if let Agent::Simpl(_, e) = &mut self.agent
+            && meta.contains_key("e_star")
+        {
+            *e = StateError::json(meta, "e_star").map_err(bad)?;
+        }
+        Ok(())
+    }
+
+    /// Runs episode `episode`: collects it, stores it (the conditioning context, or the replay
+    /// buffer with e* appended for SiMPL), updates, and records its row.
+    pub(super) fn episode(&mut self, env: &mut AnyEnv, episode: usize) -> Result<(), TargetError> {
+        let ep = collect(
+            &self.agent,
+            env,
+            self.skills.as_deref(),
+            self.run_seed,
+            episode,
+        )?;
+        let n_transitions = ep.transitions.len();
+        let conditioning = matches!(self.agent, Agent::Conditioning(_));
+        let row = EpisodeRow {
+            episode,
+            conditioning,
+            ret: ep.ret,
+            success: ep.success,
+            subtasks: ep.subtasks_completed,
+            steps: ep.steps,
+            ..EpisodeRow::default()
+        };
+        match &self.agent {
+            Agent::Conditioning(_) => self.context.push_episode(ep.transitions),
+            Agent::Simpl(_, e) => self.replay.push_episode(
+                ep.transitions
+                    .into_iter()
+                    .map(|t| with_embedding(t, e))
+                    .collect(),
+            ),
+            _ => self.replay.push_episode(ep.transitions),
+        }
+        let (updates, last) = if !conditioning && self.replay.len() >= self.batch {
+            self.update(n_transitions, episode)
+        } else {
+            (0, UpdateStats::default())
+        };
+        let alpha = match &self.agent {
+            Agent::Spirl(a) | Agent::Simpl(a, _) => a.alpha.value(),
+            Agent::Sac(a) => a.alpha.value(),
+            Agent::Conditioning(m) => m.policy_post_reg.value(),
+        };
+        self.rows.push(EpisodeRow {
+            buffer: self.replay.len(),
+            updates,
+            alpha,
+            kl: last.kl,
+            critic_loss: last.critic_loss,
+            policy_loss: last.policy_loss,
+            ..row
+        });
+        if self.rows.len() == self.config.conditioning_episodes {
+            self.finish_conditioning()?;
+        }
+        Ok(())
+    }
+
+    /// The episode's gradient steps (`updates_per_transition` per collected transition, at
+    /// least one); returns their number and the last step's statistics.
+    fn update(&mut self, n_transitions: usize, episode: usize) -> (usize, UpdateStats) {
+        let updates = ((n_transitions as f64) * self.config.updates_per_transition)
+            .round()
+            .max(1.0) as usize;
+        let mut urng = rng::stream(self.run_seed, "target-update", episode as u64);
+        let mut last = UpdateStats::default();
+        for _ in 0..updates {
+            let b = self.replay.sample(self.batch, &mut urng, self.device);
+            last = match &mut self.agent {
+                Agent::Spirl(a) | Agent::Simpl(a, _) => a.update(&b, &mut urng),
+                Agent::Sac(a) => a.update(&b, &mut urng),
+                Agent::Conditioning(_) => unreachable!("no updates while conditioning"),
+            };
+        }
+        (updates, last)
+    }
+
+    /// Writes the checkpoint: the learner, its replay buffer, SiMPL's conditioning context
+    /// (e* is recomputed from it on resumption, bit for bit) and e*, and the rows.
+    pub(super) fn save(&mut self, run: &Resumable) -> Result<(), TargetError> {
+        let (mut t, mut meta) = match self.agent.sac_parts() {
+            Some(a) => a.state(),
+            None => (Vec::new(), BTreeMap::new()),
+        };
+        if self.config.method == Method::Simpl {
+            t.extend(self.context.to_tensors("context"));
+        }
+        if let Agent::Simpl(_, e) = &self.agent {
+            meta.insert("e_star".into(), serde_json::to_string(e).expect("e*"));
+        }
+        if self.agent.sac_parts().is_some() {
+            t.extend(self.replay.to_tensors("replay"));
+        }
+        run.save(&t, meta, &self.rows)?;
+        Ok(())
+    }
+}
