@@ -2,7 +2,7 @@
 //! target-task runs.
 //!
 //! A run directory holds `config.toml` (what ran: the stage's kind, seed, git revision and
-//! config, rewritten at every start), `checkpoints/latest.safetensors` (the state, and in its
+//! config, rewritten at every start the checkpoint accepts), `checkpoints/latest.safetensors` (the state, and in its
 //! metadata the kind, fingerprint, seed and every row logged so far) and `metrics.csv` (those
 //! rows as a table). One rule for every stage:
 //!
@@ -11,7 +11,7 @@
 //!   A finished run can be extended, and a run stopped early resumes exactly.
 //! - **Rows live in the checkpoint**, written in one atomic rename with the state they describe,
 //!   so a kill between two checkpoints never leaves rows and state disagreeing. `metrics.csv` is
-//!   an output, never read back.
+//!   an output for people and tools; a resumed run never reads it.
 #![warn(missing_docs)]
 
 use std::collections::BTreeMap;
@@ -41,6 +41,8 @@ pub struct Resumable {
     kind: &'static str,
     fingerprint: String,
     seed: u64,
+    /// `config.toml`'s text, written once the checkpoint (if any) has accepted this run.
+    config_toml: String,
 }
 
 /// What a checkpoint gives back.
@@ -106,38 +108,40 @@ pub enum ResumeError {
 #[derive(Serialize)]
 struct ConfigFile<'c, C> {
     kind: &'static str,
-    seed: u64,
+    /// An integer, or a string for a seed above TOML's 2⁶³ − 1.
+    seed: toml::Value,
     git_revision: String,
     simpl_version: &'static str,
     config: &'c C,
 }
 
 impl Resumable {
-    /// Creates `dir` and `dir/checkpoints`, and writes `config.toml`.
+    /// Creates `dir` and `dir/checkpoints`; [`Resumable::restore`] then checks the checkpoint
+    /// and writes `config.toml`.
     pub fn open<C: RunConfig>(dir: &Path, config: &C, seed: u64) -> Result<Self, ResumeError> {
         let checkpoints = dir.join("checkpoints");
         std::fs::create_dir_all(&checkpoints).map_err(|source| ResumeError::Io {
             path: checkpoints,
             source,
         })?;
-        let path = dir.join("config.toml");
         let file = ConfigFile {
             kind: C::KIND,
-            seed,
-            git_revision: git_revision().unwrap_or_else(|| "unknown".into()),
+            seed: i64::try_from(seed)
+                .map_or_else(|_| toml::Value::from(seed.to_string()), toml::Value::from),
+            git_revision: git_revision(),
             simpl_version: env!("CARGO_PKG_VERSION"),
             config,
         };
-        let text = toml::to_string_pretty(&file).map_err(|source| ResumeError::Config {
-            path: path.clone(),
+        let config_toml = toml::to_string_pretty(&file).map_err(|source| ResumeError::Config {
+            path: dir.join("config.toml"),
             source,
         })?;
-        std::fs::write(&path, text).map_err(|source| ResumeError::Io { path, source })?;
         Ok(Self {
             dir: dir.to_path_buf(),
             kind: C::KIND,
             fingerprint: config.fingerprint(),
             seed,
+            config_toml,
         })
     }
 
@@ -151,9 +155,20 @@ impl Resumable {
         self.dir.join("checkpoints").join("latest.safetensors")
     }
 
-    /// The checkpoint's state, or `None` for a fresh directory. A checkpoint of another kind,
-    /// config fingerprint or seed is refused.
+    /// The checkpoint's state, or `None` for a fresh directory; then writes `config.toml`. A
+    /// checkpoint of another kind, config fingerprint or seed is refused, and `config.toml`
+    /// keeps describing the run that wrote it.
     pub fn restore<C: RunConfig, R: DeserializeOwned>(
+        &self,
+    ) -> Result<Option<Restored<R>>, ResumeError> {
+        let restored = self.read_checkpoint::<C, R>()?;
+        let path = self.dir.join("config.toml");
+        std::fs::write(&path, &self.config_toml)
+            .map_err(|source| ResumeError::Io { path, source })?;
+        Ok(restored)
+    }
+
+    fn read_checkpoint<C: RunConfig, R: DeserializeOwned>(
         &self,
     ) -> Result<Option<Restored<R>>, ResumeError> {
         let path = self.checkpoint_path();
@@ -210,10 +225,7 @@ impl Resumable {
         meta.insert("kind".into(), self.kind.into());
         meta.insert("fingerprint".into(), self.fingerprint.clone());
         meta.insert("seed".into(), self.seed.to_string());
-        meta.insert(
-            "git_revision".into(),
-            git_revision().unwrap_or_else(|| "unknown".into()),
-        );
+        meta.insert("git_revision".into(), git_revision());
         meta.insert(
             "rows".into(),
             serde_json::to_string(rows).expect("rows serialise"),
@@ -245,16 +257,29 @@ fn kind_matches(stored: &str, kind: &str) -> bool {
 /// The kind tag of phase-1 (skill model) runs.
 pub const SKILLS_KIND: &str = "simpl-skill-training/1";
 
-/// The git revision of the working tree the binary was built from, if it is a checkout.
-pub fn git_revision() -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+/// The git revision of the crate's checkout, `-dirty` when it has uncommitted changes, or
+/// `unknown` outside a checkout; asked once per process.
+pub fn git_revision() -> String {
+    static REVISION: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    REVISION
+        .get_or_init(|| {
+            let git = |args: &[&str]| {
+                std::process::Command::new("git")
+                    .args(args)
+                    .current_dir(env!("CARGO_MANIFEST_DIR"))
+                    .output()
+                    .ok()
+                    .filter(|o| o.status.success())
+            };
+            let Some(head) = git(&["rev-parse", "--short=12", "HEAD"]) else {
+                return "unknown".into();
+            };
+            let head = String::from_utf8_lossy(&head.stdout).trim().to_string();
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|o| !o.stdout.is_empty());
+            if dirty { format!("{head}-dirty") } else { head }
+        })
+        .clone()
 }
 
 #[cfg(test)]
@@ -295,6 +320,7 @@ mod tests {
         let run = Resumable::open(dir.path(), &config, 7).unwrap();
         assert!(run.restore::<Toy, Row>().unwrap().is_none());
         let toml = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
+        assert!(toml.contains("git_revision = "), "{toml}");
         assert!(
             toml.contains("kind = \"toy/1\"") && toml.contains("seed = 7"),
             "{toml}"
@@ -346,9 +372,24 @@ mod tests {
             matches!(e, ResumeError::Mismatch { what: "config", .. }),
             "{e}"
         );
+        // A refused run leaves the config of the run that wrote the checkpoint.
+        let kept = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
+        assert!(
+            kept.contains("lr = 0.001") && kept.contains("steps = 20"),
+            "{kept}"
+        );
         let other_seed = Resumable::open(dir.path(), &config, 8).unwrap();
         let e = other_seed.restore::<Toy, Row>().err().unwrap();
         assert!(e.to_string().contains("another seed"), "{e}");
+    }
+
+    #[test]
+    fn a_seed_toml_cannot_hold_as_an_integer_is_written_as_a_string() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = Resumable::open(dir.path(), &Toy { steps: 1, lr: 0.1 }, u64::MAX).unwrap();
+        run.restore::<Toy, Row>().unwrap();
+        let toml = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
+        assert!(toml.contains(&format!("seed = \"{}\"", u64::MAX)), "{toml}");
     }
 
     #[test]

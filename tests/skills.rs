@@ -185,3 +185,25 @@ fn the_kitchen_skill_model_trains_on_generated_kitchen_data() {
     let frozen = FrozenSkills::load(&report.artefact, Device::Cpu).unwrap();
     assert_eq!((frozen.sizes.state_dim, frozen.sizes.action_dim), (60, 9));
 }
+
+#[test]
+fn a_resumed_phase_1_keeps_its_libtorch_threads() {
+    // libtorch's thread count changes phase 1's floating-point results (measured at the quick
+    // preset's sizes), so it is part of the checkpoint's fingerprint, unlike the length.
+    let data_dir = tempfile::tempdir().unwrap();
+    let d = dataset(data_dir.path());
+    let run = tempfile::tempdir().unwrap();
+    train_skills(run.path(), &d, &tiny(40), 5, Device::Cpu, Some(20)).unwrap();
+    let more_threads = SkillConfig {
+        threads: 2,
+        ..tiny(40)
+    };
+    let err = train_skills(run.path(), &d, &more_threads, 5, Device::Cpu, None)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("another config"), "{err}");
+    // A longer run of the same config extends it.
+    let longer = train_skills(run.path(), &d, &tiny(60), 5, Device::Cpu, None).unwrap();
+    assert_eq!(longer.resumed_from, Some(20));
+    assert_eq!(longer.metrics.last().unwrap().step, 60);
+}

@@ -18,7 +18,7 @@ pub struct InfoArgs {}
 impl InfoArgs {
     pub fn run(self, common: &Common) -> Result<()> {
         println!("MuJoCo {}", simpl::mujoco::version());
-        let device = common.torch_device(0)?;
+        let device = common.torch_device()?;
         let backend = Backend::probe(device);
         println!("libtorch: {}", serde_json::to_string(&backend)?);
         Ok(())

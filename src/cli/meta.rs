@@ -33,7 +33,7 @@ impl MetaTrainArgs {
             config.epochs = n;
         }
         config.threads = common.workers_or(config.threads);
-        let device = common.torch_device(0)?;
+        let device = common.torch_device()?;
         let seed = common.seed_or(preset.seed);
         let r = run_meta(&self.out, &config, &self.skills, seed, device, None)?;
         let last = r.rows.last();

@@ -21,8 +21,9 @@ pub struct Common {
     /// Where the networks run.
     #[arg(long, global = true, default_value = "auto")]
     pub device: DevicePreference,
-    /// Worker threads for rollouts and data generation, and libtorch's in phase 1 (the RL
-    /// loops keep libtorch on one) [default: the preset's; without a preset every core].
+    /// Worker threads for rollouts and data generation; for `skills train`, libtorch's in
+    /// phase 1 (which change its floating-point results, so a run keeps the number it started
+    /// with) [default: the preset's; without a preset every core].
     #[arg(long, global = true)]
     pub threads: Option<usize>,
     /// The run's seed [default: the preset's; without a preset 0].
@@ -42,13 +43,10 @@ impl Common {
         self.threads.unwrap_or(preset)
     }
 
-    /// The device, with libtorch's thread count set (0 leaves libtorch's default): the one
-    /// place the executable sets it.
-    pub fn torch_device(&self, preset_threads: usize) -> Result<Device> {
-        Ok(select_device(
-            self.device,
-            self.threads.unwrap_or(preset_threads),
-        )?)
+    /// The device. libtorch's thread count is set where it matters: by phase 1 from its
+    /// config's `threads`, and to one by the RL loops.
+    pub fn torch_device(&self) -> Result<Device> {
+        Ok(select_device(self.device, 0)?)
     }
 }
 

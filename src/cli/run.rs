@@ -28,9 +28,10 @@ impl RunArgs {
             preset.expert.threads = n;
             preset.meta.threads = n;
             preset.target.threads = n;
-            preset.skills.threads = n;
         }
-        let device = common.torch_device(preset.skills.threads)?;
+        // Phase 1 keeps the preset's libtorch threads: they change its results (its
+        // checkpoint refuses another number).
+        let device = common.torch_device()?;
         let report = run_pipeline(&preset, &self.out, device)?;
         println!("{report}");
         println!("results in {}", self.out.join(&preset.name).display());

@@ -9,7 +9,7 @@ use simpl::env::EnvKind;
 use simpl::experiment::Preset;
 use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
 use simpl::skill::eval::ArmResult;
-use simpl::skill::{FrozenSkills, SkillTrainReport, train_skills};
+use simpl::skill::{FrozenSkills, SkillConfig, SkillTrainReport, train_skills};
 
 use super::Common;
 
@@ -45,10 +45,14 @@ impl SkillsCommand {
                 out,
             } => {
                 let preset = Preset::load(&preset)?;
-                let device = common.torch_device(preset.skills.threads)?;
+                let device = common.torch_device()?;
                 let data = Dataset::load(&dataset)?;
                 let seed = common.seed_or(preset.seed);
-                let report = train_skills(&out, &data, &preset.skills, seed, device, None)?;
+                let config = SkillConfig {
+                    threads: common.threads.unwrap_or(preset.skills.threads),
+                    ..preset.skills
+                };
+                let report = train_skills(&out, &data, &config, seed, device, None)?;
                 print_skill_report(&report);
             }
             SkillsCommand::Eval {
@@ -57,7 +61,7 @@ impl SkillsCommand {
                 out,
             } => {
                 let preset = Preset::load(&preset)?;
-                let device = common.torch_device(preset.skills.threads)?;
+                let device = common.torch_device()?;
                 let frozen = FrozenSkills::load(&skills, device)?;
                 let seed = common.seed_or(preset.seed);
                 if preset.env == EnvKind::Kitchen {

@@ -45,16 +45,13 @@ pub struct TaskArgs {
 }
 
 impl TaskArgs {
-    /// The run's config, and the libtorch threads its preset asks for (0: libtorch's default).
-    fn config(&self, method: Method, common: &Common) -> Result<(TargetConfig, usize)> {
-        let (mut config, threads) = match &self.preset {
+    /// The run's config: the preset's for this task and seed, or the paper's.
+    fn config(&self, method: Method, common: &Common) -> Result<TargetConfig> {
+        let mut config = match &self.preset {
             Some(name) => {
                 let preset = Preset::load(name)?;
                 let seed = common.seed_or(preset.seed);
-                (
-                    preset.target.config(method, self.task, seed)?,
-                    preset.skills.threads,
-                )
+                preset.target.config(method, self.task, seed)?
             }
             None => {
                 let paper = TargetConfig {
@@ -63,13 +60,13 @@ impl TaskArgs {
                     horizon: self.horizon,
                     ..TargetConfig::paper(method, self.env)
                 };
-                (with_goals(paper, &self.goals)?, 0)
+                with_goals(paper, &self.goals)?
             }
         };
         if let Some(n) = self.episodes {
             config.episodes = n;
         }
-        Ok((config, threads))
+        Ok(config)
     }
 }
 
@@ -90,8 +87,8 @@ impl TrainArgs {
         if self.method == Method::Simpl {
             bail!("SiMPL's target runs are `simpl adapt` (they need the meta-trained artefact)");
         }
-        let (config, threads) = self.task.config(self.method, common)?;
-        let device = common.torch_device(threads)?;
+        let config = self.task.config(self.method, common)?;
+        let device = common.torch_device()?;
         let start = std::time::Instant::now();
         let artefacts = Artefacts {
             skills: self.skills.as_deref(),
@@ -129,11 +126,11 @@ pub struct AdaptArgs {
 
 impl AdaptArgs {
     pub fn run(self, common: &Common) -> Result<()> {
-        let (mut config, threads) = self.task.config(Method::Simpl, common)?;
+        let mut config = self.task.config(Method::Simpl, common)?;
         if let Some(n) = self.conditioning {
             config.conditioning_episodes = n;
         }
-        let device = common.torch_device(threads)?;
+        let device = common.torch_device()?;
         let artefacts = Artefacts {
             skills: Some(&self.skills),
             meta: Some(&self.meta),

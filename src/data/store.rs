@@ -32,12 +32,31 @@ pub enum StoreError {
         source: std::io::Error,
     },
     /// Writing the file failed (I/O, MCAP, or an episode of another layout).
-    #[error("cannot write {path}: {message}")]
+    #[error("cannot write {path}: {source}")]
     Write {
         /// The file.
         path: PathBuf,
         /// What failed.
-        message: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The MCAP container is damaged or unreadable.
+    #[error("{path} is not a readable MCAP file: {source}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The MCAP reader's error.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// The step schema record is not valid JSON of a step layout.
+    #[error("{path}: the step schema does not parse: {source}")]
+    StepSchema {
+        /// The file.
+        path: PathBuf,
+        /// The JSON error.
+        #[source]
+        source: serde_json::Error,
     },
     /// The file is not a simpl episode file (no MCAP magic, wrong schema or encoding).
     #[error("{path} is not a simpl episode file: {reason}")]
@@ -73,7 +92,7 @@ impl EpisodeWriter {
         })?;
         let err = |e: mcap::McapError| StoreError::Write {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            source: e.into(),
         };
         let mut writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
@@ -117,10 +136,10 @@ impl EpisodeWriter {
         })
     }
 
-    fn err(&self, e: impl std::fmt::Display) -> StoreError {
+    fn err(&self, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> StoreError {
         StoreError::Write {
             path: self.path.clone(),
-            message: e.to_string(),
+            source: e.into(),
         }
     }
 
@@ -177,16 +196,16 @@ impl EpisodeWriter {
     pub fn finish(mut self) -> Result<(), StoreError> {
         self.writer.finish().map_err(|e| self.err(e))?;
         let path = self.path;
-        let err = |e: &dyn std::fmt::Display| StoreError::Write {
+        let err = |e: std::io::Error| StoreError::Write {
             path: path.clone(),
-            message: e.to_string(),
+            source: e.into(),
         };
         let file = self
             .writer
             .into_inner()
             .into_inner()
-            .map_err(|e| err(e.error()))?;
-        file.sync_all().map_err(|e| err(&e))
+            .map_err(|e| err(e.into_error()))?;
+        file.sync_all().map_err(err)
     }
 }
 
@@ -221,8 +240,13 @@ pub fn read_episodes(path: &Path) -> Result<FileContents, StoreError> {
         return Err(schema_err("no MCAP magic at the start".into()));
     }
     let options = mcap::read::Options::ValidateChunkCrcs | mcap::read::Options::IgnoreEndMagic;
-    let records = mcap::read::ChunkFlattener::new_with_options(&bytes, options)
-        .map_err(|e| schema_err(e.to_string()))?;
+    let records =
+        mcap::read::ChunkFlattener::new_with_options(&bytes, options).map_err(|source| {
+            StoreError::Mcap {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
 
     let mut layout: Option<StepLayout> = None;
     let mut step_schema = None;
@@ -252,8 +276,11 @@ pub fn read_episodes(path: &Path) -> Result<FileContents, StoreError> {
                         header.encoding
                     )));
                 }
-                let s: StepSchema = serde_json::from_slice(&data)
-                    .map_err(|e| schema_err(format!("step schema: {e}")))?;
+                let s: StepSchema =
+                    serde_json::from_slice(&data).map_err(|source| StoreError::StepSchema {
+                        path: path.to_path_buf(),
+                        source,
+                    })?;
                 layout = Some(s.layout);
                 step_schema = Some(header.id);
             }

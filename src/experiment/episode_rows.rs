@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::nn::checkpoint::nan_as_null;
 use crate::table::trailing_mean;
 
 /// One row of metrics.csv.
@@ -19,7 +20,7 @@ pub struct EpisodeRow {
     #[serde(default)]
     pub buffer: usize,
     /// The episode's return, the sum of its rewards (column `return`).
-    #[serde(rename = "return", alias = "ret")]
+    #[serde(rename = "return", alias = "ret", with = "nan_as_null")]
     pub ret: f64,
     /// Whether the task's success predicate held at any step.
     pub success: bool,
@@ -31,12 +32,16 @@ pub struct EpisodeRow {
     pub updates: usize,
     /// The coefficient α after the episode's updates (SiMPL while conditioning: the
     /// meta-trained posterior policy coefficient).
+    #[serde(with = "nan_as_null")]
     pub alpha: f64,
     /// KL(π ‖ p) of the episode's last update (SAC: mean log π; 0 without updates).
+    #[serde(with = "nan_as_null")]
     pub kl: f64,
     /// Critic loss of the episode's last update (0 without updates).
+    #[serde(with = "nan_as_null")]
     pub critic_loss: f64,
     /// Policy loss of the episode's last update (0 without updates).
+    #[serde(with = "nan_as_null")]
     pub policy_loss: f64,
 }
 

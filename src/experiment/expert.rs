@@ -95,19 +95,29 @@ pub fn expert_episode<P: PointMassPhysics>(
     ))
 }
 
+/// Why the expert stage failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExpertError {
+    /// The maze, its goals or an episode failed.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// The rollout threads could not start.
+    #[error("cannot start the expert's rollout threads: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+}
+
 /// Runs the expert stage: `episodes_per_goal` MuJoCo episodes of the waypoint expert per goal
 /// of the stage's list, in parallel.
-pub fn run_expert_stage(stage: &ExpertStage, seed: u64) -> Result<ExpertReport, EnvError> {
-    let layout = Arc::new(Layout::named(&stage.layout)?);
-    let model = point_maze_model(&layout)?;
-    let goals = stage.goals.goals()?;
+pub fn run_expert_stage(stage: &ExpertStage, seed: u64) -> Result<ExpertReport, ExpertError> {
+    let layout = Arc::new(Layout::named(&stage.layout).map_err(EnvError::from)?);
+    let model = point_maze_model(&layout).map_err(EnvError::from)?;
+    let goals = stage.goals.goals().map_err(EnvError::from)?;
     let jobs: Vec<(usize, usize)> = (0..goals.len())
         .flat_map(|g| (0..stage.episodes_per_goal).map(move |r| (g, r)))
         .collect();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(stage.threads)
-        .build()
-        .map_err(|e| EnvError::Config(format!("thread pool: {e}")))?;
+        .build()?;
     let bar = ProgressBar::new(jobs.len() as u64).with_style(
         ProgressStyle::with_template("expert {bar:30} {pos}/{len} episodes {elapsed}")
             .expect("static template"),

@@ -12,7 +12,7 @@ pub mod target_report;
 pub mod targets;
 pub mod timing;
 
-pub use expert::{ExpertEpisode, ExpertReport, run_expert_stage};
+pub use expert::{ExpertEpisode, ExpertError, ExpertReport, run_expert_stage};
 pub use pipeline::run_pipeline;
 pub use preset::{ExpertStage, Preset, PresetError, Stage};
 pub use run_dir::RunDir;

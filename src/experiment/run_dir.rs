@@ -55,7 +55,7 @@ impl RunDir {
         let header = format!(
             "# resolved config of run {:?}\n# git revision: {}\n# simpl {}\n",
             preset.name,
-            git_revision().unwrap_or_else(|| "unknown".into()),
+            git_revision(),
             env!("CARGO_PKG_VERSION")
         );
         write(&root.join("config.toml"), &(header + &config))?;

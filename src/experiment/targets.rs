@@ -122,8 +122,13 @@ impl TargetStage {
         }
         let paper = TargetConfig::paper(Method::Spirl, self.env);
         overlay(&paper.prior_sac, &self.prior_sac)
-            .map_err(|e| InvalidField::new("prior_sac", e.to_string()))?;
-        overlay(&paper.sac, &self.sac).map_err(|e| InvalidField::new("sac", e.to_string()))?;
+            .map_err(|e| InvalidField::new("prior_sac", e.to_string()))?
+            .validate()
+            .map_err(|e| e.within("prior_sac"))?;
+        overlay(&paper.sac, &self.sac)
+            .map_err(|e| InvalidField::new("sac", e.to_string()))?
+            .validate()
+            .map_err(|e| e.within("sac"))?;
         if self.baseline_hidden.iter().any(|&h| h < 1) {
             return Err(InvalidField::new(
                 "baseline_hidden",
@@ -368,8 +373,7 @@ pub fn run_targets(
     let jobs = jobs(stage);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(stage.threads)
-        .build()
-        .map_err(|e| TargetError::Config(format!("thread pool: {e}")))?;
+        .build()?;
     let results: Vec<Vec<EpisodeRow>> = pool.install(|| {
         jobs.par_iter()
             .map(|&job| run_job(dir, method, stage, artefacts, device, job))
@@ -432,6 +436,16 @@ mod tests {
             ..TargetStage::default()
         };
         assert_eq!(wrong.validate().unwrap_err().field, "sac");
+        let zero = TargetStage {
+            prior_sac: toml::from_str("batch = 0").unwrap(),
+            ..TargetStage::default()
+        };
+        assert_eq!(zero.validate().unwrap_err().field, "prior_sac.batch");
+        let lr = TargetStage {
+            sac: toml::from_str("lr = -1.0").unwrap(),
+            ..TargetStage::default()
+        };
+        assert_eq!(lr.validate().unwrap_err().field, "sac.lr");
     }
 
     #[test]

@@ -27,9 +27,9 @@ pub enum IkError {
         /// Joint values given.
         found: usize,
     },
-    /// Clarabel rejected the settings or the problem data; the message is clarabel's.
+    /// Clarabel rejected the settings or the problem data.
     #[error("IK: clarabel setup failed: {0}")]
-    Setup(String),
+    Setup(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// The QP ended without a solution (clarabel's status, e.g. `MaxIterations`).
     #[error("IK: the QP did not solve (status {0})")]
     Unsolved(String),
@@ -212,10 +212,10 @@ impl DiffIk {
             .verbose(false)
             .max_iter(100)
             .build()
-            .map_err(|e| IkError::Setup(e.to_string()))?;
+            .map_err(|e| IkError::Setup(e.into()))?;
         let cones = [SupportedConeT::NonnegativeConeT(2 * n)];
         let mut solver = DefaultSolver::new(&pm, c.as_slice(), &am, &b, &cones, settings)
-            .map_err(|e| IkError::Setup(e.to_string()))?;
+            .map_err(|e| IkError::Setup(e.into()))?;
         solver.solve();
         let status = solver.solution.status;
         if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {

@@ -16,6 +16,7 @@ use super::critic::TwinCritic;
 use super::policy::PriorResidualPolicy;
 use super::replay::Batch;
 use super::state::{AgentParts, Checkpointed};
+use crate::config::InvalidField;
 use crate::nn::Adam;
 use crate::nn::seeding::standard_normal;
 use crate::rng::Rng;
@@ -45,6 +46,69 @@ pub struct PriorSacConfig {
     pub batch: usize,
     /// Hidden widths of the policy's residual MLP and of each critic.
     pub hidden: Vec<i64>,
+}
+
+impl PriorSacConfig {
+    /// Checks every setting's range; an error names the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        validate_sac_settings(
+            self.gamma,
+            self.tau,
+            [
+                ("lr", self.lr),
+                ("alpha_init", self.alpha_init),
+                ("alpha_lr", self.alpha_lr),
+            ],
+            self.batch,
+            &self.hidden,
+        )?;
+        for (field, v) in [("target_kl", self.target_kl), ("kl_clip", self.kl_clip)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(InvalidField::new(
+                    field,
+                    format!("must be positive, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The checks both SAC variants share: discount and Polyak rate in (0, 1], positive learning
+/// rates, initial α and batch, positive hidden widths.
+pub(super) fn validate_sac_settings(
+    gamma: f64,
+    tau: f64,
+    rates: [(&str, f64); 3],
+    batch: usize,
+    hidden: &[i64],
+) -> Result<(), InvalidField> {
+    for (field, v) in [("gamma", gamma), ("tau", tau)] {
+        if !(v > 0.0 && v <= 1.0) {
+            return Err(InvalidField::new(
+                field,
+                format!("must be in (0, 1], got {v}"),
+            ));
+        }
+    }
+    for (field, v) in rates {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(InvalidField::new(
+                field,
+                format!("must be positive, got {v}"),
+            ));
+        }
+    }
+    if batch == 0 {
+        return Err(InvalidField::new("batch", "must be at least 1"));
+    }
+    if hidden.is_empty() || hidden.iter().any(|&h| h < 1) {
+        return Err(InvalidField::new(
+            "hidden",
+            format!("must list positive widths, got {hidden:?}"),
+        ));
+    }
+    Ok(())
 }
 
 impl Default for PriorSacConfig {

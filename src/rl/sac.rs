@@ -9,9 +9,10 @@ use tch::{Device, Kind, Tensor};
 use super::coef::AutoCoef;
 use super::critic::TwinCritic;
 use super::policy::TanhGaussianPolicy;
-use super::prior_sac::UpdateStats;
+use super::prior_sac::{UpdateStats, validate_sac_settings};
 use super::replay::Batch;
 use super::state::{AgentParts, Checkpointed};
+use crate::config::InvalidField;
 use crate::nn::Adam;
 use crate::nn::seeding::standard_normal;
 use crate::rng::Rng;
@@ -34,6 +35,23 @@ pub struct SacConfig {
     pub batch: usize,
     /// Hidden widths of the policy and of each critic.
     pub hidden: Vec<i64>,
+}
+
+impl SacConfig {
+    /// Checks every setting's range; an error names the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        validate_sac_settings(
+            self.gamma,
+            self.tau,
+            [
+                ("lr", self.lr),
+                ("alpha_init", self.alpha_init),
+                ("alpha_lr", self.alpha_lr),
+            ],
+            self.batch,
+            &self.hidden,
+        )
+    }
 }
 
 impl Default for SacConfig {

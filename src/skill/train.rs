@@ -17,7 +17,7 @@ use super::frozen::{FrozenError, export_artefact};
 use super::model::{SkillConfig, SkillModel};
 use crate::data::{Dataset, WindowBatch, Windows};
 use crate::nn::Adam;
-use crate::nn::checkpoint::{CheckpointError, StateError, load_into_var_store};
+use crate::nn::checkpoint::{CheckpointError, StateError, load_into_var_store, nan_as_null};
 use crate::nn::seeding::{seeded, standard_normal};
 use crate::plot::{PlotError, Series, line_chart};
 use crate::resumable::{Resumable, ResumeError, RunConfig, SKILLS_KIND};
@@ -82,12 +82,16 @@ pub struct MetricRow {
     /// Whether the losses are from training batches or the validation windows.
     pub split: Split,
     /// Action reconstruction loss: unit-variance Gaussian NLL, mean per action dimension.
+    #[serde(with = "nan_as_null")]
     pub reconstruction: f64,
     /// KL(q(z | s, a) ‖ N(0, I)), mean over batch and latent dims, before the β weight.
+    #[serde(with = "nan_as_null")]
     pub kl: f64,
     /// The skill prior's NLL of the detached posterior sample (summed over latent dims).
+    #[serde(with = "nan_as_null")]
     pub prior_nll: f64,
     /// The optimised loss: reconstruction + β · kl + prior_nll.
+    #[serde(with = "nan_as_null")]
     pub total: f64,
 }
 

@@ -36,7 +36,7 @@ use report::{TimingRow, meta_markdown, paper_numbers, reconstruction_mse, timing
 pub enum PipelineError {
     /// The expert stage's environment failed.
     #[error("expert stage: {0}")]
-    Expert(#[from] crate::env::EnvError),
+    Expert(#[from] super::expert::ExpertError),
     /// The run directory or its files cannot be written.
     #[error(transparent)]
     RunDir(#[from] super::run_dir::RunDirError),

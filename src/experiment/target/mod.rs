@@ -57,6 +57,9 @@ pub enum TargetError {
     /// The run directory could not be opened, resumed or saved to.
     #[error(transparent)]
     Run(#[from] ResumeError),
+    /// The runs' worker threads could not start.
+    #[error("cannot start the target runs' threads: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
 }
 
 /// The trained artefacts a target run starts from.

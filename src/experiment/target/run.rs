@@ -145,7 +145,11 @@ impl<'c> TargetRun<'c> {
     ) -> Result<(), TargetError> {
         let (t, meta) = (&restored.tensors, &restored.meta);
         let bad = |source: StateError| run.corrupt(source);
-        self.rows = restored.rows.unwrap_or_default();
+        // Target checkpoints have held their rows since they had fingerprints; one without
+        // would restore a state that its (empty) rows do not describe.
+        self.rows = restored
+            .rows
+            .ok_or_else(|| bad(StateError::Missing("rows".into())))?;
         if let Agent::Conditioning(_) = self.agent {
             self.context.load_tensors(t, "context").map_err(bad)?;
             if self.rows.len() >= self.config.conditioning_episodes {

@@ -1,0 +1,193 @@
+//! The presets' parsing and validation, and the bundled presets themselves.
+
+use super::*;
+
+#[test]
+fn bundled_presets_parse() {
+    for name in available_presets() {
+        Preset::load(&name).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    assert!(available_presets().contains(&"maze-quick".to_string()));
+    // The maze presets below the paper's budget use the leaky encoder head (the paper's
+    // ReLU head dies there: docs/maze-reproduction.md); the paper presets keep ReLU.
+    for (name, slope) in [("maze-quick", 0.1), ("maze-long", 0.1), ("maze-paper", 0.0)] {
+        let p = Preset::load(name).unwrap();
+        assert_eq!(p.meta.simpl.encoder_head_slope, slope, "{name}");
+    }
+    // Every issue preset runs the three phases and SPiRL; the paper presets SAC too (at
+    // the few updates a quick preset affords, flat SAC tells nothing: issue 13).
+    for name in ["maze-quick", "maze-paper", "kitchen-quick", "kitchen-paper"] {
+        let p = Preset::load(name).unwrap();
+        let sac = name.ends_with("-paper").then_some(Stage::Sac);
+        for stage in [Stage::Skills, Stage::Meta, Stage::Simpl, Stage::Spirl]
+            .into_iter()
+            .chain(sac)
+        {
+            assert!(p.stages.contains(&stage), "{name} lacks {stage:?}");
+        }
+    }
+    // The paper presets hold the reference's phase-2 values exactly.
+    assert_eq!(
+        Preset::load("maze-paper").unwrap().meta,
+        MetaConfig::paper(EnvKind::Maze)
+    );
+    assert_eq!(
+        Preset::load("kitchen-paper").unwrap().meta,
+        MetaConfig::paper(EnvKind::Kitchen)
+    );
+}
+
+#[test]
+fn bad_phase_settings_name_the_problem() {
+    let p = Path::new("x.toml");
+    let zero = Preset::parse("name = \"a\"\n[meta.simpl]\npost_context = 0\n", p).unwrap_err();
+    assert!(zero.to_string().contains("post_context"), "{zero}");
+    let small = Preset::parse("name = \"a\"\n[meta]\nenc_buffer = 10\n", p).unwrap_err();
+    assert!(small.to_string().contains("enc_buffer"), "{small}");
+    let order = Preset::parse("name = \"a\"\nstages = [\"skills\", \"simpl\"]\n", p).unwrap_err();
+    assert!(order.to_string().contains("\"meta\""), "{order}");
+    // The environment is the preset's, once: a section's own is refused, naming it.
+    for (text, field) in [
+        ("[meta]\nenv = \"kitchen\"\n", "meta.env"),
+        ("[target]\nenv = \"maze\"\n", "target.env"),
+        ("dataset = \"kitchen\"\n", "dataset"),
+    ] {
+        match Preset::parse(&format!("name = \"a\"\n{text}"), p) {
+            Err(PresetError::Value { source, .. }) => {
+                assert_eq!(source.field, field);
+                assert!(source.to_string().contains("top-level `env`"), "{source}");
+            }
+            other => panic!("{text}: expected a refused field, got {other:?}"),
+        }
+    }
+    let kitchen = Preset::parse("name = \"a\"\nenv = \"kitchen\"\n", p).unwrap();
+    assert_eq!(
+        (kitchen.meta.env, kitchen.target.env),
+        (EnvKind::Kitchen, EnvKind::Kitchen)
+    );
+}
+
+#[test]
+fn every_section_is_validated_when_the_preset_loads() {
+    let p = Path::new("x.toml");
+    let field = |text: &str| match Preset::parse(text, p) {
+        Err(PresetError::Value { source, .. }) => source.field,
+        other => panic!("{text}: expected a bad value, got {other:?}"),
+    };
+    let kitchen = "name = \"a\"\nenv = \"kitchen\"\nstages = [\"data\"]\n";
+    assert_eq!(
+        field(&format!(
+            "{kitchen}[kitchen_data.teleop]\nspeed = [2.0, 1.0]\n"
+        )),
+        "kitchen_data.teleop.speed"
+    );
+    assert_eq!(
+        field(&format!("{kitchen}[kitchen_data]\nshard_size = 0\n")),
+        "kitchen_data.shard_size"
+    );
+    assert_eq!(
+        field("name = \"a\"\n[data]\naction_noise = -1.0\n"),
+        "data.action_noise"
+    );
+    assert_eq!(
+        field("name = \"a\"\n[meta.simpl]\nencoder_hidden = 6\n"),
+        "meta.simpl.encoder_hidden"
+    );
+}
+
+#[test]
+fn goal_files_are_checked_when_the_preset_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.csv");
+    std::fs::write(&good, "x,y\n12,7\n1,19\n").unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "x,y\n12,7\n13,16\n").unwrap();
+    let p = Path::new("x.toml");
+    let with = |table: &str, file: &Path| {
+        Preset::parse(
+            &format!(
+                "name = \"a\"\n[{table}]\ngoals = {:?}\n",
+                file.display().to_string()
+            ),
+            p,
+        )
+    };
+    let preset = with("meta", &good).unwrap();
+    assert_eq!(preset.meta.goals, GoalSet::File(good.clone()));
+    assert_eq!(preset.meta.goals.goals().unwrap().len(), 2);
+    let e = with("meta", &bad).unwrap_err().to_string();
+    assert!(e.contains("meta.goals"), "{e}");
+    assert!(
+        e.contains("bad.csv line 3") && e.contains("cell (13, 16)"),
+        "{e}"
+    );
+    let e = with("expert", &dir.path().join("missing.csv"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("expert.goals") && e.contains("missing.csv"),
+        "{e}"
+    );
+    let target = |tasks: &str| {
+        Preset::parse(
+            &format!(
+                "name = \"a\"\n[target]\ngoals = {:?}\ntasks = {tasks}\n",
+                good.display().to_string()
+            ),
+            p,
+        )
+    };
+    let preset = target("[0, 1]").unwrap();
+    assert_eq!(preset.target.goals, GoalSet::File(good.clone()));
+    let e = target("[0, 2]").unwrap_err().to_string();
+    assert!(
+        e.contains("target.tasks") && e.contains("has 2 tasks"),
+        "{e}"
+    );
+    let e = with("target", &bad).unwrap_err().to_string();
+    assert!(
+        e.contains("target.goals") && e.contains("cell (13, 16)"),
+        "{e}"
+    );
+    let e = Preset::parse("name = \"a\"\n[target]\ntasks = [10]\n", p).unwrap_err();
+    let e = e.to_string();
+    assert!(
+        e.contains("target.tasks") && e.contains("has 10 tasks"),
+        "{e}"
+    );
+    let e = Preset::parse("name = \"a\"\n[meta]\ngoals = \"train30\"\n", p).unwrap_err();
+    assert!(e.to_string().contains("train40"), "{e}");
+}
+
+#[test]
+fn a_preset_reads_back_from_its_toml() {
+    for name in available_presets() {
+        let p = Preset::load(&name).unwrap();
+        let text = p.to_toml().unwrap();
+        assert!(
+            !text.contains("[meta]\nenv") && text.starts_with("name"),
+            "{text}"
+        );
+        assert_eq!(
+            Preset::parse(&text, Path::new("resolved.toml")).unwrap(),
+            p,
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn bad_presets_name_the_problem() {
+    let p = Path::new("x.toml");
+    let unknown = Preset::parse("name = \"a\"\nsed = 1\n", p).unwrap_err();
+    assert!(unknown.to_string().contains("sed"), "{unknown}");
+    let zero = Preset::parse("name = \"a\"\n[expert]\nepisodes_per_goal = 0\n", p).unwrap_err();
+    assert!(
+        zero.to_string().contains("expert.episodes_per_goal"),
+        "{zero}"
+    );
+    let layout = Preset::parse("name = \"a\"\n[expert]\nlayout = \"mars\"\n", p).unwrap_err();
+    assert!(layout.to_string().contains("mars"), "{layout}");
+    let missing = Preset::load("no-such-preset").unwrap_err();
+    assert!(missing.to_string().contains("maze-quick"), "{missing}");
+}
