@@ -300,3 +300,65 @@ fn windows_and_episode_split() {
     assert_eq!(batch.obs.len(), 32 * 10 * 4);
     assert_eq!(batch.actions.len(), 32 * 10 * 2);
 }
+
+/// A generator that rejects every episode (the settings of issue 25's hang).
+struct DropsEverything;
+
+impl simpl::data::EpisodeSource for DropsEverything {
+    type Config = ();
+    type Error = std::convert::Infallible;
+    fn env_name(&self) -> &str {
+        "maze"
+    }
+    fn generator_name(&self) -> &str {
+        "drops-everything"
+    }
+    fn config(&self) -> &() {
+        &()
+    }
+    fn layout(&self) -> StepLayout {
+        synthetic(0, 1).layout
+    }
+    fn episode(&self, _: u64) -> Result<Option<Episode>, Self::Error> {
+        Ok(None)
+    }
+}
+
+#[test]
+fn a_generator_that_drops_every_episode_stops_with_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = Target {
+        max_indices: u64::MAX,
+        ..target(1000)
+    };
+    let e = generate(dir.path(), &DropsEverything, t).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            simpl::data::GenerateError::AllDropped { dropped: 1000, .. }
+        ),
+        "{e}"
+    );
+    // The maze config that did this is refused before any episode runs.
+    let all_dropped = MazeDataConfig {
+        max_steps: 20,
+        drop_at_most: 20,
+        ..MazeDataConfig::default()
+    };
+    let e = MazeSource::new(all_dropped).err().unwrap().to_string();
+    assert!(e.contains("drop_at_most") && e.contains("max_steps"), "{e}");
+}
+
+#[test]
+fn a_failed_export_leaves_the_previous_npz_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = small_maze(&dir.path().join("d"), 2000, 1, 1);
+    let npz = dir.path().join("d.npz");
+    simpl::data::export_npz(&d, &npz).unwrap();
+    let before = std::fs::read(&npz).unwrap();
+    assert!(before.starts_with(b"PK"), "a zip archive");
+    // The temporary file cannot be created: the export fails and the good file survives.
+    std::fs::create_dir(dir.path().join("d.npz.tmp")).unwrap();
+    assert!(simpl::data::export_npz(&d, &npz).is_err());
+    assert_eq!(std::fs::read(&npz).unwrap(), before);
+}

@@ -157,3 +157,26 @@ fn cloned_data_continues_identically() {
     assert_eq!(a.qpos(), b.qpos());
     assert_eq!(a.time(), b.time());
 }
+
+#[test]
+fn empty_models_and_directories_are_errors_and_the_process_lives_on() {
+    for xml in ["", "  \n\t"] {
+        let e = Model::from_xml_str(xml).err().unwrap();
+        assert!(matches!(e, MujocoError::EmptyInput { .. }), "{e}");
+    }
+    let good = r#"<mujoco><worldbody><geom size="1"/></worldbody></mujoco>"#;
+    let e = Model::from_xml_str_with_assets("m.xml", good, &[("part.xml", b"")])
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("part.xml"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let e = Model::from_xml_path(dir.path()).err().unwrap();
+    assert!(e.to_string().contains("is a directory"), "{e}");
+    let empty = dir.path().join("empty.xml");
+    std::fs::write(&empty, "").unwrap();
+    let e = Model::from_xml_path(&empty).err().unwrap();
+    assert!(matches!(e, MujocoError::EmptyInput { .. }), "{e}");
+    // MuJoCo still works afterwards, and left no log file behind.
+    assert!(Model::from_xml_str(good).is_ok());
+    assert!(!std::path::Path::new("MUJOCO_LOG.TXT").exists());
+}

@@ -415,3 +415,27 @@ fn every_layer_starts_as_the_reference_initialises_it() {
         );
     }
 }
+
+#[test]
+fn the_same_tensors_and_metadata_write_byte_identical_files() {
+    use simpl::nn::checkpoint::{load_tensors, save_tensors};
+    let dir = tempfile::tempdir().unwrap();
+    let tensors: Vec<(String, Tensor)> = (0..12)
+        .map(|i| (format!("t{i}"), Tensor::from_slice(&[i as f32, 1.0])))
+        .collect();
+    let meta: BTreeMap<String, String> = (0..12)
+        .map(|i| (format!("key{i}"), format!("value {i}")))
+        .collect();
+    // Each save hashes its metadata anew (safetensors keeps it in a HashMap).
+    let files: Vec<Vec<u8>> = (0..4)
+        .map(|i| {
+            let path = dir.path().join(format!("{i}.safetensors"));
+            save_tensors(&path, &tensors, &meta).unwrap();
+            std::fs::read(&path).unwrap()
+        })
+        .collect();
+    assert!(files.windows(2).all(|w| w[0] == w[1]));
+    let (back, back_meta) = load_tensors(&dir.path().join("0.safetensors")).unwrap();
+    assert_eq!(back_meta, meta);
+    assert!(back["t7"].equal(&tensors[7].1));
+}

@@ -128,16 +128,31 @@ pub fn export_npz(dataset: &Dataset, path: &Path) -> Result<(), ExportError> {
             ),
         ),
     ];
-    let file = std::fs::File::create(path).map_err(|e| err(&e))?;
+    // A temporary file renamed over `path` at the end: a kill or a full disk leaves the
+    // previous export as it was.
+    let mut tmp_name = path.as_os_str().to_owned();
+    tmp_name.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp_name);
+    let file = std::fs::File::create(&tmp).map_err(|e| err(&e))?;
     let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
     let options = SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Stored)
         .large_file(true);
-    for (name, array) in arrays {
-        zip.start_file(format!("{name}.npy"), options)
-            .map_err(|e| err(&e))?;
-        zip.write_all(&array.encode()).map_err(|e| err(&e))?;
+    let written = (|| -> Result<(), ExportError> {
+        for (name, array) in arrays {
+            zip.start_file(format!("{name}.npy"), options)
+                .map_err(|e| err(&e))?;
+            zip.write_all(&array.encode()).map_err(|e| err(&e))?;
+        }
+        let file = zip.finish().map_err(|e| err(&e))?;
+        file.into_inner()
+            .map_err(|e| err(e.error()))?
+            .sync_all()
+            .map_err(|e| err(&e))
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    zip.finish().map_err(|e| err(&e))?;
-    Ok(())
+    std::fs::rename(&tmp, path).map_err(|e| err(&e))
 }

@@ -35,6 +35,10 @@ pub trait EpisodeSource: Sync {
     fn episode(&self, index: u64) -> Result<Option<Episode>, Self::Error>;
 }
 
+/// Rejected episodes in a row after which a run stops, instead of writing empty shards forever
+/// (as a maze config whose `drop_at_most` reaches `max_steps` would).
+pub const MAX_DROPPED_IN_A_ROW: u64 = 1000;
+
 /// When to stop and how to chunk the work.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Target {
@@ -80,6 +84,16 @@ pub enum GenerateError {
         path: PathBuf,
         /// What failed.
         message: String,
+    },
+    /// The generator rejected this many episodes in a row: its settings drop everything.
+    #[error(
+        "the generator rejected {dropped} episodes in a row (indices up to {last_index}): its settings drop every episode"
+    )]
+    AllDropped {
+        /// Consecutive rejected episodes.
+        dropped: u64,
+        /// The last index tried.
+        last_index: u64,
     },
     /// `Target::max_indices` episode indices were tried without reaching the target.
     #[error("gave up after {indices} episode indices with {kept} kept: the target is out of reach")]
@@ -168,6 +182,7 @@ pub fn generate<S: EpisodeSource>(
         env!("CARGO_PKG_VERSION").to_string(),
     );
 
+    let mut dropped_in_a_row = 0u64;
     while !manifest.complete {
         if reached(&target, manifest.episodes(), manifest.transitions()) {
             manifest.complete = true;
@@ -195,7 +210,18 @@ pub fn generate<S: EpisodeSource>(
         let mut kept = Vec::new();
         let mut last = end;
         for (offset, result) in produced.into_iter().enumerate() {
-            if let Some(ep) = result? {
+            let Some(ep) = result? else {
+                dropped_in_a_row += 1;
+                if dropped_in_a_row >= MAX_DROPPED_IN_A_ROW {
+                    return Err(GenerateError::AllDropped {
+                        dropped: dropped_in_a_row,
+                        last_index: next_index + offset as u64,
+                    });
+                }
+                continue;
+            };
+            dropped_in_a_row = 0;
+            {
                 episodes += 1;
                 transitions += ep.len();
                 kept.push(ep);

@@ -48,6 +48,16 @@ impl MazeDataConfig {
         if self.transitions == 0 {
             return Err(InvalidField::new("transitions", "must be at least 1").into());
         }
+        if self.drop_at_most >= self.max_steps {
+            return Err(InvalidField::new(
+                "drop_at_most",
+                format!(
+                    "({}) must be below max_steps ({}): every episode would be dropped",
+                    self.drop_at_most, self.max_steps
+                ),
+            )
+            .into());
+        }
         self.checked_layout().map(|_| ())
     }
 
@@ -117,6 +127,7 @@ impl MazeSource {
     /// A source for `config`, compiling the layout's point maze; an unknown layout, too few
     /// reachable cells or a negative or non-finite action noise is an error.
     pub fn new(config: MazeDataConfig) -> Result<Self, MazeDataError> {
+        config.validate()?;
         let (layout, cells) = config.checked_layout()?;
         let layout = Arc::new(layout);
         let model = point_maze_model(&layout)?;

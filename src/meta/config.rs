@@ -91,6 +91,9 @@ impl MetaConfig {
     /// Rejects values meta-training cannot run with (the agent's too), naming the field.
     pub fn validate(&self) -> Result<(), InvalidField> {
         self.simpl.validate().map_err(|e| e.within("simpl"))?;
+        if self.epochs == 0 {
+            return Err(InvalidField::new("epochs", "must be at least 1"));
+        }
         // A goal file is read and checked here, before any stage runs.
         if self.env == EnvKind::Maze
             && let Err(e) = self.goals.goals()

@@ -79,6 +79,18 @@ pub enum MujocoError {
         /// The path that was looked up.
         path: PathBuf,
     },
+    /// `Model::from_xml_path` was given a directory.
+    #[error("MJCF path {path} is a directory, not a file")]
+    IsADirectory {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// An MJCF file or asset is empty (MuJoCo 2.2.2 would end the process on it).
+    #[error("MJCF input {name} is empty")]
+    EmptyInput {
+        /// The file or asset name.
+        name: String,
+    },
     /// MuJoCo's compiler rejected the MJCF (a parse, include or asset error).
     #[error("MuJoCo could not compile {source_name}: {message}")]
     Compile {

@@ -140,9 +140,19 @@ impl Model {
     /// Compiles an MJCF file. Includes and assets resolve relative to the file.
     pub fn from_xml_path(path: impl AsRef<Path>) -> Result<Self, MujocoError> {
         let path = path.as_ref();
+        if path.is_dir() {
+            return Err(MujocoError::IsADirectory {
+                path: path.to_path_buf(),
+            });
+        }
         if !path.is_file() {
             return Err(MujocoError::FileNotFound {
                 path: path.to_path_buf(),
+            });
+        }
+        if path.metadata().is_ok_and(|m| m.len() == 0) {
+            return Err(MujocoError::EmptyInput {
+                name: path.display().to_string(),
             });
         }
         let display = path.display().to_string();
@@ -163,6 +173,15 @@ impl Model {
         xml: &str,
         assets: &[(&str, &[u8])],
     ) -> Result<Self, MujocoError> {
+        // MuJoCo 2.2.2 answers an empty buffer by asking for Enter and calling exit(1).
+        let empty = std::iter::once((name, xml.as_bytes()))
+            .chain(assets.iter().copied())
+            .find(|(_, bytes)| bytes.iter().all(u8::is_ascii_whitespace));
+        if let Some((empty, _)) = empty {
+            return Err(MujocoError::EmptyInput {
+                name: empty.to_string(),
+            });
+        }
         let mut vfs = Vfs::new();
         vfs.add(name, xml.as_bytes())?;
         for (asset, bytes) in assets {

@@ -222,6 +222,7 @@ pub fn save_tensors(
             message: e.to_string(),
         }
     })?;
+    let bytes = with_sorted_header(bytes);
     // Temporary file then rename: a kill mid-write never leaves a torn checkpoint.
     let tmp = path.with_extension("safetensors.tmp");
     std::fs::write(&tmp, bytes).map_err(|source| CheckpointError::Io {
@@ -232,6 +233,32 @@ pub fn save_tensors(
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// The same file with its JSON header's keys in sorted order (safetensors writes them in a
+/// hash map's random order), so identical runs write byte-identical files.
+fn with_sorted_header(bytes: Vec<u8>) -> Vec<u8> {
+    fn sorted(v: serde_json::Value) -> serde_json::Value {
+        match v {
+            serde_json::Value::Object(map) => {
+                let entries: BTreeMap<String, serde_json::Value> =
+                    map.into_iter().map(|(k, v)| (k, sorted(v))).collect();
+                serde_json::Value::Object(entries.into_iter().collect())
+            }
+            other => other,
+        }
+    }
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
+    let header: serde_json::Value =
+        serde_json::from_slice(&bytes[8..8 + n]).expect("safetensors writes a JSON header");
+    let mut json = serde_json::to_vec(&sorted(header)).expect("JSON serialises");
+    // The data section stays 8-byte aligned, as safetensors pads it.
+    json.resize(json.len().next_multiple_of(8), b' ');
+    let mut out = Vec::with_capacity(8 + json.len() + bytes.len() - 8 - n);
+    out.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&bytes[8 + n..]);
+    out
 }
 
 /// Named tensors and the metadata map of a checkpoint file.

@@ -15,7 +15,7 @@ use crate::rng::{self, Rng};
 
 /// Gains and thresholds of the controller; defaults are D4RL's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct WaypointConfig {
     /// Proportional gain on the position error to the current waypoint.
     pub p_gain: f64,

@@ -59,13 +59,44 @@ impl SkillConfig {
         for (field, v) in [
             ("horizon", self.horizon),
             ("z_dim", self.z_dim),
+            ("lstm_embed", self.lstm_embed),
+            ("lstm_hidden", self.lstm_hidden),
+            ("encoder_out", self.encoder_out),
+            ("hidden", self.hidden),
+            ("decoder_layers", self.decoder_layers),
+            ("prior_layers", self.prior_layers),
             ("batch", self.batch),
+            ("steps", self.steps),
             ("validate_every", self.validate_every),
             ("checkpoint_every", self.checkpoint_every),
         ] {
             if v == 0 {
                 return Err(InvalidField::new(field, "must be at least 1"));
             }
+        }
+        // Sizes past these make networks no machine holds (an allocation failure, not an error).
+        for (field, v, most) in [
+            ("z_dim", self.z_dim, 1 << 12),
+            ("lstm_embed", self.lstm_embed, 1 << 14),
+            ("lstm_hidden", self.lstm_hidden, 1 << 14),
+            ("encoder_out", self.encoder_out, 1 << 14),
+            ("hidden", self.hidden, 1 << 14),
+            ("decoder_layers", self.decoder_layers, 1 << 8),
+            ("prior_layers", self.prior_layers, 1 << 8),
+            ("horizon", self.horizon, 1 << 12),
+        ] {
+            if v > most {
+                return Err(InvalidField::new(
+                    field,
+                    format!("must be at most {most}, got {v}"),
+                ));
+            }
+        }
+        if !(self.beta.is_finite() && self.beta >= 0.0) {
+            return Err(InvalidField::new(
+                "beta",
+                format!("must be finite and non-negative, got {}", self.beta),
+            ));
         }
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return Err(InvalidField::new(

@@ -171,6 +171,13 @@ impl<P: PointMassPhysics> Env for MazeEnv<P> {
         let physics = self
             .clock
             .physics(self.physics.step([action[0], action[1]]))?;
+        // As the kitchen does: a state MuJoCo let go non-finite is an error, never an `Ok` step.
+        let obs = self.physics.observation();
+        if physics.is_none() && obs.iter().any(|v| !v.is_finite()) {
+            return Err(EnvError::NonFiniteState {
+                step: self.clock.steps(),
+            });
+        }
         let distance = self.task.distance(&self.physics.position());
         let success = distance <= self.task.success_radius;
         let outcome = self
@@ -179,11 +186,60 @@ impl<P: PointMassPhysics> Env for MazeEnv<P> {
         let mut info = self.info(distance);
         info.truncation = outcome.truncation;
         Ok(Step {
-            obs: self.physics.observation(),
+            obs,
             reward: self.task.reward(distance),
             terminated: outcome.terminated,
             truncated: outcome.truncated,
             info,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Physics that diverges on its second step without raising anything.
+    struct Diverging {
+        steps: usize,
+    }
+
+    impl PointMassPhysics for Diverging {
+        fn position(&self) -> [f64; 2] {
+            if self.steps >= 2 {
+                [f64::INFINITY, 1.0]
+            } else {
+                [1.0, 1.0]
+            }
+        }
+        fn velocity(&self) -> [f64; 2] {
+            [0.0, 0.0]
+        }
+        fn set_state(&mut self, _: [f64; 2], _: [f64; 2]) -> Result<(), MujocoError> {
+            Ok(())
+        }
+        fn step(&mut self, _: [f64; 2]) -> Result<(), MujocoError> {
+            self.steps += 1;
+            Ok(())
+        }
+        fn touches_wall(&self) -> bool {
+            false
+        }
+    }
+
+    #[test]
+    fn a_state_gone_non_finite_is_an_error_not_an_observation() {
+        let layout = Arc::new(Layout::simpl());
+        let task = MazeTask::simpl([12.0, 7.0]);
+        let mut env = MazeEnv::from_physics(Diverging { steps: 0 }, layout, task).unwrap();
+        env.reset_to([1.0, 1.0], [0.0, 0.0]).unwrap();
+        assert!(env.step(&[0.0, 0.0]).is_ok());
+        match env.step(&[0.0, 0.0]) {
+            Err(EnvError::NonFiniteState { step }) => assert_eq!(step, 1),
+            other => panic!(
+                "expected a non-finite state error, got {:?}",
+                other.map(|s| s.obs)
+            ),
+        }
     }
 }

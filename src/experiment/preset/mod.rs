@@ -257,6 +257,24 @@ impl Preset {
             source,
         };
         let bad = |field: &str, problem: String| invalid(InvalidField::new(field, problem));
+        // The name is the run's folder under `--out`: one plain component.
+        let plain = !self.name.is_empty()
+            && self.name != "."
+            && self.name != ".."
+            && !self.name.contains(['/', '\\'])
+            && Path::new(&self.name).is_relative();
+        if !plain {
+            return Err(bad(
+                "name",
+                format!(
+                    "{:?} must be a plain folder name (no path separators, not empty, `.` or `..`)",
+                    self.name
+                ),
+            ));
+        }
+        if self.stages.is_empty() {
+            return Err(bad("stages", "must list at least one stage".into()));
+        }
         self.skills
             .validate()
             .map_err(|e| invalid(e.within("skills")))?;

@@ -191,3 +191,48 @@ fn bad_presets_name_the_problem() {
     let missing = Preset::load("no-such-preset").unwrap_err();
     assert!(missing.to_string().contains("maze-quick"), "{missing}");
 }
+
+#[test]
+fn values_that_were_silently_accepted_are_errors_naming_their_field() {
+    let p = Path::new("x.toml");
+    let field = |text: &str| match Preset::parse(&format!("name = \"a\"\n{text}"), p) {
+        Err(PresetError::Value { source, .. }) => source.field,
+        Err(PresetError::Parse { message, .. }) => format!("parse: {message}"),
+        other => panic!("{text}: expected an error, got {other:?}"),
+    };
+    // Sizes that made phase 1 panic or abort (issue 25), and an untrained artefact.
+    for key in [
+        "hidden",
+        "lstm_hidden",
+        "encoder_out",
+        "decoder_layers",
+        "prior_layers",
+        "steps",
+    ] {
+        assert_eq!(
+            field(&format!("[skills]\n{key} = 0\n")),
+            format!("skills.{key}")
+        );
+    }
+    assert_eq!(field("[skills]\nz_dim = 1000000000\n"), "skills.z_dim");
+    assert_eq!(field("[skills]\nbeta = -1.0\n"), "skills.beta");
+    assert_eq!(field("[meta]\nepochs = 0\n"), "meta.epochs");
+    assert_eq!(field("stages = []\n"), "stages");
+    assert_eq!(
+        field("[data]\nmax_steps = 20\ndrop_at_most = 20\n"),
+        "data.drop_at_most"
+    );
+    let unknown = field("[expert.waypoint]\np_gian = 1.0\n");
+    assert!(
+        unknown.starts_with("parse:") && unknown.contains("p_gian"),
+        "{unknown}"
+    );
+    let unknown = field("[data.waypoint]\nradius = 1.0\n");
+    assert!(unknown.contains("radius"), "{unknown}");
+    for name in ["", "..", ".", "../x", "/tmp/x", "a/b"] {
+        match Preset::parse(&format!("name = {name:?}\n"), p) {
+            Err(PresetError::Value { source, .. }) => assert_eq!(source.field, "name", "{name}"),
+            other => panic!("name {name:?}: expected an error, got {other:?}"),
+        }
+    }
+}
