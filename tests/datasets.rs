@@ -362,3 +362,57 @@ fn a_failed_export_leaves_the_previous_npz_as_it_was() {
     assert!(simpl::data::export_npz(&d, &npz).is_err());
     assert_eq!(std::fs::read(&npz).unwrap(), before);
 }
+
+#[test]
+fn a_manifest_that_contradicts_itself_is_refused_naming_the_shard() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d");
+    let _ = small_maze(&data, 3000, 2, 1);
+    let original = std::fs::read_to_string(data.join("manifest.json")).unwrap();
+    let edit = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut m: serde_json::Value = serde_json::from_str(&original).unwrap();
+        f(&mut m);
+        std::fs::write(data.join("manifest.json"), m.to_string()).unwrap();
+        Dataset::load(&data).err().map(|e| e.to_string())
+    };
+    assert!(edit(&|_| {}).is_none(), "the untouched manifest loads");
+    let twice = edit(&|m| {
+        let first = m["shards"][0].clone();
+        m["shards"].as_array_mut().unwrap().push(first);
+    })
+    .unwrap();
+    assert!(
+        twice.contains("listed twice") || twice.contains("expected to start"),
+        "{twice}"
+    );
+    let outside = edit(&|m| m["shards"][0]["file"] = "../elsewhere.mcap".into()).unwrap();
+    assert!(outside.contains("not a file name inside"), "{outside}");
+    let counts = edit(&|m| m["shards"][0]["episodes"] = 1_000_000.into()).unwrap();
+    assert!(counts.contains("claims"), "{counts}");
+    // A shard holding more episodes than the manifest says: damage, and no underflow.
+    let under = edit(&|m| {
+        let n = m["shards"][0]["episodes"].as_u64().unwrap();
+        m["shards"][0]["episodes"] = (n - 1).into();
+    })
+    .unwrap();
+    assert!(
+        under.contains("0 lost") && !under.contains("18446744073709551615"),
+        "{under}"
+    );
+}
+
+#[test]
+fn an_output_folder_that_cannot_be_made_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let source = MazeSource::new(MazeDataConfig {
+        transitions: 100,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    let e = generate(&file.join("data"), &source, target(100))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cannot write") && e.contains("a-file"), "{e}");
+}

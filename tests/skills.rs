@@ -207,3 +207,37 @@ fn a_resumed_phase_1_keeps_its_libtorch_threads() {
     assert_eq!(longer.resumed_from, Some(20));
     assert_eq!(longer.metrics.last().unwrap().step, 60);
 }
+
+#[test]
+fn phase_1_refuses_another_dataset_on_resume_and_another_env_from_a_preset() {
+    let a = tempfile::tempdir().unwrap();
+    let d = dataset(a.path());
+    let run = tempfile::tempdir().unwrap();
+    train_skills(run.path(), &d, &tiny(40), 0, Device::Cpu, Some(20)).unwrap();
+    // Another dataset (another seed) in the same run directory.
+    let b = tempfile::tempdir().unwrap();
+    let source = MazeSource::new(MazeDataConfig {
+        seed: 5,
+        transitions: 10_000,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    let target = Target {
+        transitions: Some(10_000),
+        episodes: None,
+        shard_size: 32,
+        max_indices: 10_000,
+    };
+    generate(b.path(), &source, target).unwrap();
+    let other = Dataset::load(b.path()).unwrap();
+    let err = train_skills(run.path(), &other, &tiny(40), 0, Device::Cpu, None)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("another dataset"), "{err}");
+    // A kitchen preset on this maze dataset is refused before training.
+    let kitchen =
+        simpl::experiment::Preset::parse("name = \"k\"\nenv = \"kitchen\"\n", Path::new("k.toml"))
+            .unwrap();
+    let err = kitchen.check_dataset(&d).unwrap_err().to_string();
+    assert!(err.contains("maze") && err.contains("kitchen"), "{err}");
+}

@@ -47,6 +47,7 @@ impl SkillsCommand {
                 let preset = Preset::load(&preset)?;
                 let device = common.torch_device()?;
                 let data = Dataset::load(&dataset)?;
+                preset.check_dataset(&data)?;
                 let seed = common.seed_or(preset.seed);
                 let config = SkillConfig {
                     threads: common.threads.unwrap_or(preset.skills.threads),

@@ -79,7 +79,49 @@ impl Manifest {
                 reason: format!("format {:?}, expected {FORMAT:?}", manifest.format),
             });
         }
+        if let Err(reason) = manifest.check_shards() {
+            return Err(DataError::Manifest { path, reason });
+        }
         Ok(manifest)
+    }
+
+    /// The shard list's own consistency: plain file names inside the folder, each listed once,
+    /// index ranges that follow each other, and counts that fit them.
+    fn check_shards(&self) -> Result<(), String> {
+        let mut seen = std::collections::BTreeSet::new();
+        let mut next = 0u64;
+        for (i, s) in self.shards.iter().enumerate() {
+            let plain = !s.file.is_empty()
+                && !s.file.contains(['/', '\\'])
+                && s.file != "."
+                && s.file != "..";
+            if !plain {
+                return Err(format!(
+                    "shard {i} ({:?}) is not a file name inside the dataset folder",
+                    s.file
+                ));
+            }
+            if !seen.insert(&s.file) {
+                return Err(format!("shard {:?} is listed twice", s.file));
+            }
+            if s.first_index != next || s.end_index < s.first_index {
+                return Err(format!(
+                    "shard {:?} covers indices {}..{}, expected to start at {next}",
+                    s.file, s.first_index, s.end_index
+                ));
+            }
+            if s.episodes as u64 > s.end_index - s.first_index || s.transitions < s.episodes {
+                return Err(format!(
+                    "shard {:?} claims {} episodes and {} transitions from {} indices",
+                    s.file,
+                    s.episodes,
+                    s.transitions,
+                    s.end_index - s.first_index
+                ));
+            }
+            next = s.end_index;
+        }
+        Ok(())
     }
 
     /// Writes atomically (temporary file, then rename), so a kill never leaves half a manifest.
@@ -87,21 +129,30 @@ impl Manifest {
         let path = dir.join(MANIFEST);
         let tmp = dir.join(format!("{MANIFEST}.tmp"));
         let text = serde_json::to_string_pretty(self).expect("manifest serialises");
-        std::fs::write(&tmp, text).map_err(|source| DataError::Io {
+        std::fs::write(&tmp, text).map_err(|source| DataError::Write {
             path: tmp.clone(),
             source,
         })?;
-        std::fs::rename(&tmp, &path).map_err(|source| DataError::Io { path, source })
+        std::fs::rename(&tmp, &path).map_err(|source| DataError::Write { path, source })
     }
 }
 
 /// Why a dataset could not be loaded or saved.
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
-    /// A file of the dataset could not be read or written.
+    /// A file of the dataset could not be read.
     #[error("cannot read {path}: {source}")]
     Io {
         /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file or the folder of the dataset could not be written or created.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file or folder.
         path: PathBuf,
         /// The I/O error.
         #[source]
@@ -203,7 +254,8 @@ impl Dataset {
         Err(DataError::Damaged {
             dir: dir.to_path_buf(),
             recovered: dataset.episodes.len(),
-            lost: expected - dataset.episodes.len(),
+            // A shard holding more than the manifest says loses none, but is damage too.
+            lost: expected.saturating_sub(dataset.episodes.len()),
             expected,
             damage,
         })

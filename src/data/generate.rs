@@ -59,7 +59,7 @@ pub enum GenerateError {
     #[error(transparent)]
     Data(#[from] DataError),
     #[error(
-        "{dir} holds a dataset made with a different config ({what}); use another output folder or delete it"
+        "{dir} holds a dataset made with a different config ({what}): delete it, or give `simpl data` another --out"
     )]
     /// The folder holds a dataset of another generator, config or step layout.
     ConfigMismatch {
@@ -131,7 +131,7 @@ pub fn generate<S: EpisodeSource>(
     source: &S,
     target: Target,
 ) -> Result<GenerateSummary, GenerateError> {
-    std::fs::create_dir_all(dir).map_err(|source| DataError::Io {
+    std::fs::create_dir_all(dir).map_err(|source| DataError::Write {
         path: dir.to_path_buf(),
         source,
     })?;

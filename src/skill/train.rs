@@ -29,6 +29,18 @@ pub enum SkillError {
     /// The dataset has too few episodes of length ≥ K for a train/validation split.
     #[error("skill training: {0}")]
     Config(String),
+    /// The run directory's checkpoint was trained on another dataset.
+    #[error(
+        "{path} was trained on another dataset ({stored}); this run's is {given}: use another run directory"
+    )]
+    OtherDataset {
+        /// The checkpoint.
+        path: PathBuf,
+        /// The dataset the checkpoint was trained on.
+        stored: String,
+        /// The dataset given now.
+        given: String,
+    },
     /// A config value is out of range (named by its field).
     #[error("skill training config: field {0}")]
     Invalid(#[from] crate::config::InvalidField),
@@ -189,8 +201,19 @@ pub fn train_skills(
     let mut resumed_from = None;
     let mut window = [0.0f64; 4];
     let mut window_n = 0usize;
+    let data_identity = dataset_identity(dataset);
     if let Some(restored) = run.restore::<SkillConfig, MetricRow>()? {
         let ckpt = run.checkpoint_path();
+        // Checkpoints from before the dataset was recorded are taken on trust.
+        if let Some(stored) = restored.meta.get("dataset")
+            && *stored != data_identity
+        {
+            return Err(SkillError::OtherDataset {
+                path: ckpt,
+                stored: stored.clone(),
+                given: data_identity,
+            });
+        }
         let (optim, weights): (BTreeMap<String, Tensor>, BTreeMap<String, Tensor>) = restored
             .tensors
             .into_iter()
@@ -282,7 +305,14 @@ pub fn train_skills(
             });
         }
         if step % config.checkpoint_every == 0 || step == target {
-            save_checkpoint(&run, &model, &opt, &metrics, (window, window_n))?;
+            save_checkpoint(
+                &run,
+                &model,
+                &opt,
+                &metrics,
+                (window, window_n),
+                &data_identity,
+            )?;
             run.write_metrics(&metrics)?;
         }
         bar.set_position(step as u64);
@@ -313,6 +343,27 @@ impl RunConfig for SkillConfig {
     }
 }
 
+/// What identifies a dataset for resumption: its env, generator, config and counts (not its
+/// folder, which may move).
+fn dataset_identity(dataset: &Dataset) -> String {
+    let m = &dataset.manifest;
+    // FNV-1a: a short, stable digest of the generator's config.
+    let digest = m
+        .config
+        .to_string()
+        .bytes()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        });
+    format!(
+        "{} {}, {} episodes, {} transitions, config {digest:016x}",
+        m.env,
+        m.generator,
+        m.episodes(),
+        m.transitions()
+    )
+}
+
 /// Running sums of the train losses since the last logged row, and their count.
 type LogWindow = ([f64; 4], usize);
 
@@ -322,15 +373,19 @@ fn save_checkpoint(
     opt: &Adam,
     rows: &[MetricRow],
     window: LogWindow,
+    dataset: &str,
 ) -> Result<(), SkillError> {
     let mut tensors: Vec<(String, Tensor)> = model.vs.variables().into_iter().collect();
     tensors.extend(opt.state());
     tensors.sort_by(|a, b| a.0.cmp(&b.0));
     // The partial log window, so a resumed run averages the same steps into its next row.
-    let meta = BTreeMap::from([(
-        "log_window".to_string(),
-        serde_json::to_string(&window).expect("window serialises"),
-    )]);
+    let meta = BTreeMap::from([
+        (
+            "log_window".to_string(),
+            serde_json::to_string(&window).expect("window serialises"),
+        ),
+        ("dataset".to_string(), dataset.to_string()),
+    ]);
     run.save(&tensors, meta, rows)?;
     Ok(())
 }

@@ -52,6 +52,9 @@ pub enum PipelineError {
     /// The dataset cannot be read back for phase 1.
     #[error(transparent)]
     Dataset(#[from] crate::data::DataError),
+    /// The preset does not fit what a stage found (a dataset of another environment).
+    #[error(transparent)]
+    Preset(#[from] super::preset::PresetError),
     /// Phase 1 (skill training) failed.
     #[error(transparent)]
     Skills(#[from] crate::skill::SkillError),
@@ -244,6 +247,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         }
         Stage::Skills => {
             let dataset = Dataset::load(&ctx.data_dir)?;
+            preset.check_dataset(&dataset)?;
             let skills_dir = ctx.run.path().join("skills");
             let r = train_skills(
                 &skills_dir,

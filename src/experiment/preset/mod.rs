@@ -51,6 +51,16 @@ pub enum PresetError {
         /// The parser's message (it names the line and key).
         message: String,
     },
+    /// The dataset given to phase 1 is of another environment than the preset's.
+    #[error("dataset {dir} holds {found} episodes, but the preset's env is {expected}")]
+    OtherEnvDataset {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// The dataset's env (`maze`, `kitchen`).
+        found: String,
+        /// The preset's env.
+        expected: String,
+    },
     /// A value is out of its range, or settings contradict each other.
     #[error("preset {path}: field {source}")]
     Value {
@@ -238,6 +248,23 @@ impl Preset {
         preset.target.env = preset.env;
         preset.validate(path)?;
         Ok(preset)
+    }
+
+    /// Whether `dataset` is of this preset's environment (phase 1 on the other one would fail
+    /// only at skill evaluation).
+    pub fn check_dataset(&self, dataset: &crate::data::Dataset) -> Result<(), PresetError> {
+        let expected = match self.env {
+            EnvKind::Maze => "maze",
+            EnvKind::Kitchen => "kitchen",
+        };
+        if dataset.manifest.env != expected {
+            return Err(PresetError::OtherEnvDataset {
+                dir: dataset.dir.clone(),
+                found: dataset.manifest.env.clone(),
+                expected: expected.into(),
+            });
+        }
+        Ok(())
     }
 
     /// The preset as TOML, in the form `parse` reads back (the environment once, at the top).
