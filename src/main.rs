@@ -127,6 +127,16 @@ mod tests {
     }
 
     #[test]
+    fn a_layout_is_one_of_the_bundled_ones_when_the_command_line_parses() {
+        let parse = |layout: &str| {
+            Cli::try_parse_from(["simpl", "data", "maze", "--out", "x", "--layout", layout])
+        };
+        assert!(parse("umaze").is_ok());
+        let e = parse("mars").err().unwrap().to_string();
+        assert!(e.contains("mars") && e.contains("simpl-seed0"), "{e}");
+    }
+
+    #[test]
     fn the_command_line_is_well_formed() {
         Cli::command().debug_assert();
     }

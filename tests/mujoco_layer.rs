@@ -180,3 +180,19 @@ fn empty_models_and_directories_are_errors_and_the_process_lives_on() {
     assert!(Model::from_xml_str(good).is_ok());
     assert!(!std::path::Path::new("MUJOCO_LOG.TXT").exists());
 }
+
+#[test]
+fn a_model_without_a_usable_timestep_is_refused() {
+    for dt in ["0", "-0.01"] {
+        let xml = format!(
+            r#"<mujoco><option timestep="{dt}"/><worldbody><geom size="1"/></worldbody></mujoco>"#
+        );
+        match Model::from_xml_str(&xml) {
+            Err(MujocoError::Compile { message, .. }) => {
+                assert!(message.contains("timestep"), "{dt}: {message}")
+            }
+            Err(other) => assert!(other.to_string().contains("timestep"), "{dt}: {other}"),
+            Ok(_) => panic!("timestep {dt} was accepted"),
+        }
+    }
+}

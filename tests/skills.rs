@@ -11,8 +11,12 @@ use tch::{Device, Kind, Tensor};
 const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
 
 fn dataset(dir: &Path) -> Dataset {
+    dataset_of_seed(dir, 4)
+}
+
+fn dataset_of_seed(dir: &Path, seed: u64) -> Dataset {
     let source = MazeSource::new(MazeDataConfig {
-        seed: 4,
+        seed,
         transitions: 10_000,
         ..MazeDataConfig::default()
     })
@@ -216,20 +220,7 @@ fn phase_1_refuses_another_dataset_on_resume_and_another_env_from_a_preset() {
     train_skills(run.path(), &d, &tiny(40), 0, Device::Cpu, Some(20)).unwrap();
     // Another dataset (another seed) in the same run directory.
     let b = tempfile::tempdir().unwrap();
-    let source = MazeSource::new(MazeDataConfig {
-        seed: 5,
-        transitions: 10_000,
-        ..MazeDataConfig::default()
-    })
-    .unwrap();
-    let target = Target {
-        transitions: Some(10_000),
-        episodes: None,
-        shard_size: 32,
-        max_indices: 10_000,
-    };
-    generate(b.path(), &source, target).unwrap();
-    let other = Dataset::load(b.path()).unwrap();
+    let other = dataset_of_seed(b.path(), 5);
     let err = train_skills(run.path(), &other, &tiny(40), 0, Device::Cpu, None)
         .err()
         .unwrap();

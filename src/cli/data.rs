@@ -8,7 +8,7 @@ use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
 
-use super::{Common, layout_parser};
+use super::{Common, LayoutName};
 
 #[derive(Subcommand)]
 pub enum DataCommand {
@@ -21,8 +21,8 @@ pub enum DataCommand {
         /// Gaussian action noise σ (D4RL's noisy variant: 0.5).
         #[arg(long, default_value_t = 0.0)]
         noise: f64,
-        #[arg(long, default_value = "simpl-seed0", value_parser = layout_parser())]
-        layout: String,
+        #[arg(long, value_enum, default_value = "simpl-seed0")]
+        layout: LayoutName,
     },
     /// The kitchen dataset: IK-planned, teleop-style trajectories of 4 subtasks in the 24
     /// recorded orders (resumable). Writes stats.json with per-subtask and per-order success.
@@ -66,7 +66,7 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
             layout,
         } => {
             let config = MazeDataConfig {
-                layout,
+                layout: layout.name().to_string(),
                 seed: common.seed_or(0),
                 transitions,
                 action_noise: noise,

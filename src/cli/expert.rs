@@ -9,7 +9,7 @@ use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
 use simpl::experiment::run_dir::expert_markdown;
 use simpl::experiment::{ExpertStage, run_expert_stage};
 
-use super::{Common, layout_parser};
+use super::{Common, LayoutName};
 
 /// Roll out the D4RL waypoint expert on a goal list and print success and steps/s.
 #[derive(Args)]
@@ -17,8 +17,8 @@ pub struct ExpertArgs {
     /// A bundled goal list (train40, train20, train10, target, narrow-...) or a CSV file.
     #[arg(long, default_value = "target")]
     goals: GoalSet,
-    #[arg(long, default_value = "simpl-seed0", value_parser = layout_parser())]
-    layout: String,
+    #[arg(long, value_enum, default_value = "simpl-seed0")]
+    layout: LayoutName,
     #[arg(long, default_value_t = 1)]
     episodes: usize,
 }
@@ -26,7 +26,7 @@ pub struct ExpertArgs {
 impl ExpertArgs {
     pub fn run(self, common: &Common) -> Result<()> {
         let stage = ExpertStage {
-            layout: self.layout,
+            layout: self.layout.name().to_string(),
             goals: self.goals,
             episodes_per_goal: self.episodes.max(1),
             threads: common.workers_or(0),

@@ -50,7 +50,25 @@ impl Common {
     }
 }
 
-/// `--layout`: one of the bundled maze layouts, checked (and listed in `--help`) by clap.
-pub fn layout_parser() -> clap::builder::PossibleValuesParser {
-    clap::builder::PossibleValuesParser::new(LAYOUT_NAMES)
+/// `--layout`: one of the bundled maze layouts, as a value clap parses, checks and lists in
+/// `--help` (its variants are the layout table's names).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LayoutName(&'static str);
+
+impl LayoutName {
+    /// The layout's name, as `Layout::named` takes it.
+    pub fn name(self) -> &'static str {
+        self.0
+    }
+}
+
+impl clap::ValueEnum for LayoutName {
+    fn value_variants<'a>() -> &'a [Self] {
+        static ALL: std::sync::OnceLock<Vec<LayoutName>> = std::sync::OnceLock::new();
+        ALL.get_or_init(|| LAYOUT_NAMES.iter().map(|&n| LayoutName(n)).collect())
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.0))
+    }
 }

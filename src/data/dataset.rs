@@ -79,15 +79,17 @@ impl Manifest {
                 reason: format!("format {:?}, expected {FORMAT:?}", manifest.format),
             });
         }
-        if let Err(reason) = manifest.check_shards() {
-            return Err(DataError::Manifest { path, reason });
-        }
+        manifest.check_shards(&path)?;
         Ok(manifest)
     }
 
     /// The shard list's own consistency: plain file names inside the folder, each listed once,
     /// index ranges that follow each other, and counts that fit them.
-    fn check_shards(&self) -> Result<(), String> {
+    fn check_shards(&self, path: &Path) -> Result<(), DataError> {
+        let bad = |reason: String| DataError::Manifest {
+            path: path.to_path_buf(),
+            reason,
+        };
         let mut seen = std::collections::BTreeSet::new();
         let mut next = 0u64;
         for (i, s) in self.shards.iter().enumerate() {
@@ -96,28 +98,28 @@ impl Manifest {
                 && s.file != "."
                 && s.file != "..";
             if !plain {
-                return Err(format!(
+                return Err(bad(format!(
                     "shard {i} ({:?}) is not a file name inside the dataset folder",
                     s.file
-                ));
+                )));
             }
             if !seen.insert(&s.file) {
-                return Err(format!("shard {:?} is listed twice", s.file));
+                return Err(bad(format!("shard {:?} is listed twice", s.file)));
             }
             if s.first_index != next || s.end_index < s.first_index {
-                return Err(format!(
+                return Err(bad(format!(
                     "shard {:?} covers indices {}..{}, expected to start at {next}",
                     s.file, s.first_index, s.end_index
-                ));
+                )));
             }
             if s.episodes as u64 > s.end_index - s.first_index || s.transitions < s.episodes {
-                return Err(format!(
+                return Err(bad(format!(
                     "shard {:?} claims {} episodes and {} transitions from {} indices",
                     s.file,
                     s.episodes,
                     s.transitions,
                     s.end_index - s.first_index
-                ));
+                )));
             }
             next = s.end_index;
         }

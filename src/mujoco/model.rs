@@ -205,7 +205,19 @@ impl Model {
             )
         })?;
         match NonNull::new(raw) {
-            Some(ptr) => Ok(Model { ptr, source }),
+            Some(ptr) => {
+                let model = Model { ptr, source };
+                // MuJoCo 2.2.2 compiles a zero, negative or non-finite timestep and then
+                // "steps" with it; a model cannot be simulated with one.
+                let dt = model.timestep();
+                if !(dt.is_finite() && dt > 0.0) {
+                    return Err(MujocoError::Compile {
+                        source_name: model.source.clone(),
+                        message: format!("option timestep must be positive and finite, got {dt}"),
+                    });
+                }
+                Ok(model)
+            }
             None => {
                 // SAFETY: MuJoCo NUL-terminates the message within the buffer.
                 let message = unsafe { CStr::from_ptr(error.as_ptr()) }
