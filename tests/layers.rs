@@ -169,3 +169,18 @@ fn the_string_checker_tells_a_string_error_from_a_map_of_strings() {
     ));
     assert!(!is_string_result("-> Result<(String, u8), MetaError>"));
 }
+
+#[test]
+fn no_source_file_is_over_500_lines() {
+    // Small modules that each own one idea: a file past this is two ideas.
+    let mut files = Vec::new();
+    rust_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut files);
+    let long: Vec<String> = files
+        .iter()
+        .filter_map(|f| {
+            let n = fs::read_to_string(f).unwrap().lines().count();
+            (n > 500).then(|| format!("{} ({n} lines)", f.display()))
+        })
+        .collect();
+    assert!(long.is_empty(), "files over 500 lines: {long:?}");
+}

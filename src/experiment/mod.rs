@@ -1,5 +1,6 @@
 //! Runs: presets, the pipeline stages, run directories and reports.
 
+pub mod curves;
 pub mod episode_rows;
 pub mod expert;
 pub mod fidelity;

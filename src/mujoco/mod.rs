@@ -9,6 +9,7 @@
 mod data;
 mod error;
 mod ffi;
+mod kinds;
 mod model;
 mod profile;
 mod vfs;
