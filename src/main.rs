@@ -137,6 +137,28 @@ mod tests {
     }
 
     #[test]
+    fn a_negative_noise_parses_and_damaged_datasets_can_be_read_in_part() {
+        // The value reaches the config's check, which names it (`action_noise`).
+        assert!(
+            Cli::try_parse_from(["simpl", "data", "maze", "--out", "x", "--noise", "-1"]).is_ok()
+        );
+        for cmd in [
+            vec!["simpl", "data", "info", "d", "--partial"],
+            vec![
+                "simpl",
+                "data",
+                "export",
+                "d",
+                "--out",
+                "d.npz",
+                "--partial",
+            ],
+        ] {
+            assert!(Cli::try_parse_from(cmd).is_ok());
+        }
+    }
+
+    #[test]
     fn the_command_line_is_well_formed() {
         Cli::command().debug_assert();
     }

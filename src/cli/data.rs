@@ -19,7 +19,7 @@ pub enum DataCommand {
         #[arg(long, default_value_t = 1_000_000)]
         transitions: usize,
         /// Gaussian action noise σ (D4RL's noisy variant: 0.5).
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         noise: f64,
         #[arg(long, value_enum, default_value = "simpl-seed0")]
         layout: LayoutName,
@@ -38,13 +38,39 @@ pub enum DataCommand {
         episodes: Option<usize>,
     },
     /// Validate a dataset and print its counts.
-    Info { dataset: PathBuf },
+    Info {
+        dataset: PathBuf,
+        /// Count what is readable of a damaged dataset, and list the damage.
+        #[arg(long)]
+        partial: bool,
+    },
     /// Export a dataset as a D4RL-style .npz.
     Export {
         dataset: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// Export what is readable of a damaged dataset (the damage is listed).
+        #[arg(long)]
+        partial: bool,
     },
+}
+
+/// The dataset; with `partial`, what is readable of it, the damage printed to stderr.
+fn load(dir: &std::path::Path, partial: bool) -> Result<Dataset> {
+    if !partial {
+        return Ok(Dataset::load(dir)?);
+    }
+    let (d, damage) = Dataset::load_partial(dir)?;
+    for x in &damage {
+        eprintln!(
+            "damaged: {} ({}): {} of {} episodes readable",
+            x.file.display(),
+            x.reason,
+            x.recovered,
+            x.expected
+        );
+    }
+    Ok(d)
 }
 
 fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
@@ -111,8 +137,8 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
                 out.display()
             );
         }
-        DataCommand::Info { dataset } => {
-            let d = Dataset::load(&dataset)?;
+        DataCommand::Info { dataset, partial } => {
+            let d = load(&dataset, partial)?;
             let lengths: Vec<usize> = d.episodes.iter().map(|e| e.len()).collect();
             let mean = lengths.iter().sum::<usize>() as f64 / lengths.len().max(1) as f64;
             println!(
@@ -125,8 +151,12 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
                 d.manifest.layout
             );
         }
-        DataCommand::Export { dataset, out } => {
-            let d = Dataset::load(&dataset)?;
+        DataCommand::Export {
+            dataset,
+            out,
+            partial,
+        } => {
+            let d = load(&dataset, partial)?;
             export_npz(&d, &out)?;
             println!("{} transitions → {}", d.transitions(), out.display());
         }

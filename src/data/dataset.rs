@@ -172,7 +172,7 @@ pub enum DataError {
     #[error(transparent)]
     Store(#[from] StoreError),
     #[error(
-        "dataset {dir} is damaged: {} — {recovered} of {expected} episodes readable, {lost} lost (load it with `load_partial` to use the rest)",
+        "dataset {dir} is damaged: {} — {recovered} of {expected} episodes readable, {lost} lost (`simpl data info --partial` lists the damage, `simpl data export --partial` exports the rest; `Dataset::load_partial` in the library)",
         damage.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; ")
     )]
     /// Shards are damaged or short; `Dataset::load_partial` still loads what is readable.
