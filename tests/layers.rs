@@ -174,7 +174,10 @@ fn the_string_checker_tells_a_string_error_from_a_map_of_strings() {
 fn no_source_file_is_over_500_lines() {
     // Small modules that each own one idea: a file past this is two ideas.
     let mut files = Vec::new();
-    rust_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut files);
+    rust_files(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
+        &mut files,
+    );
     let long: Vec<String> = files
         .iter()
         .filter_map(|f| {

@@ -196,3 +196,16 @@ fn a_model_without_a_usable_timestep_is_refused() {
         }
     }
 }
+
+#[test]
+fn an_xml_parse_error_says_where_and_what() {
+    let e = Model::from_xml_str("<mujoco>\n  <worldbody>\n    <geom size=\"1\">\n</mujoco>")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("XML_ERROR_MISMATCHED_ELEMENT") && e.contains("Line number=3"),
+        "{e}"
+    );
+    assert!(!e.contains('\n'), "one line: {e}");
+}

@@ -130,7 +130,8 @@ impl Model {
                 let message = unsafe { CStr::from_ptr(error.as_ptr()) }
                     .to_string_lossy()
                     .trim()
-                    .to_string();
+                    // Parse errors come on two lines (the code, then its name and line): one.
+                    .replace('\n', " ");
                 Err(MujocoError::Compile {
                     source_name: source,
                     message,
