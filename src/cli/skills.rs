@@ -66,13 +66,14 @@ impl SkillsCommand {
                 let frozen = FrozenSkills::load(&skills, device)?;
                 let seed = common.seed_or(preset.seed);
                 if preset.env == EnvKind::Kitchen {
-                    let (_, md) = evaluate_kitchen_skills(
+                    let md = evaluate_kitchen_skills(
                         &frozen,
                         preset.skill_eval.episodes,
                         280,
                         seed,
                         &out,
-                    )?;
+                    )?
+                    .markdown;
                     println!("{md}");
                 } else {
                     print_eval(&evaluate_skills(&frozen, &preset.skill_eval, seed, &out)?);

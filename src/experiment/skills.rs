@@ -201,6 +201,14 @@ pub fn kitchen_arm(
     })
 }
 
+/// The kitchen evaluation: each arm's results, and the markdown section written as `eval.md`.
+pub struct KitchenEval {
+    /// The prior, N(0, I) and random-action arms.
+    pub arms: Vec<KitchenArmResult>,
+    /// The report section.
+    pub markdown: String,
+}
+
 /// Runs the three arms in the kitchen and writes `eval-kitchen.json` and `eval.md` into `out`.
 pub fn evaluate_kitchen_skills(
     skills: &FrozenSkills,
@@ -208,7 +216,7 @@ pub fn evaluate_kitchen_skills(
     horizon: usize,
     seed: u64,
     out: &Path,
-) -> Result<(Vec<KitchenArmResult>, String), SkillEvalError> {
+) -> Result<KitchenEval, SkillEvalError> {
     std::fs::create_dir_all(out).map_err(|source| SkillEvalError::Io {
         path: out.to_path_buf(),
         source,
@@ -233,5 +241,5 @@ pub fn evaluate_kitchen_skills(
         &serde_json::to_string_pretty(&arms).expect("serialises"),
     )?;
     write(out.join("eval.md"), &md)?;
-    Ok((arms, md))
+    Ok(KitchenEval { arms, markdown: md })
 }

@@ -291,13 +291,14 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         }),
         Stage::SkillEval if preset.env == EnvKind::Kitchen => {
             let frozen = FrozenSkills::load(&ctx.skills, device)?;
-            let (_, md_text) = evaluate_kitchen_skills(
+            let md_text = evaluate_kitchen_skills(
                 &frozen,
                 preset.skill_eval.episodes,
                 280,
                 preset.seed,
                 &ctx.run.path().join("skills").join("eval"),
-            )?;
+            )?
+            .markdown;
             md(md_text)
         }
         Stage::SkillEval => {
