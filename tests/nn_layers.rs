@@ -439,3 +439,64 @@ fn the_same_tensors_and_metadata_write_byte_identical_files() {
     assert_eq!(back_meta, meta);
     assert!(back["t7"].equal(&tensors[7].1));
 }
+
+#[test]
+fn a_flipped_byte_anywhere_in_a_saved_file_fails_its_load() {
+    use simpl::nn::checkpoint::{CHECKSUM_KEY, load_tensors, save_tensors};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("a.safetensors");
+    let tensors = vec![
+        (
+            "w".to_string(),
+            Tensor::from_slice(&[1.0f32, 2.0, 3.0, 4.0]),
+        ),
+        ("b".to_string(), Tensor::from_slice(&[0.5f64])),
+    ];
+    let meta: BTreeMap<String, String> = [("seed".to_string(), "17".to_string())].into();
+    save_tensors(&path, &tensors, &meta).unwrap();
+    let good = std::fs::read(&path).unwrap();
+    let (_, back) = load_tensors(&path).unwrap();
+    assert_eq!(
+        back, meta,
+        "the checksum is not part of the returned metadata"
+    );
+    assert!(String::from_utf8_lossy(&good).contains(CHECKSUM_KEY));
+    let header_len = u64::from_le_bytes(good[..8].try_into().unwrap()) as usize;
+    let mut caught = 0;
+    // Every byte of the data section, and every digit of the metadata's seed value.
+    let seed_at = good.windows(4).position(|w| w == b"\"17\"").unwrap() + 1;
+    let positions: Vec<usize> = (8 + header_len..good.len()).chain([seed_at]).collect();
+    for &i in &positions {
+        let mut bad = good.clone();
+        bad[i] ^= 0x04;
+        std::fs::write(&path, &bad).unwrap();
+        match load_tensors(&path) {
+            Err(CheckpointError::Checksum { .. }) => caught += 1,
+            other => panic!("byte {i} flipped: {other:?}"),
+        }
+    }
+    assert_eq!(caught, positions.len());
+    // Tensors without metadata still carry (and check) a checksum.
+    save_tensors(&path, &tensors, &BTreeMap::new()).unwrap();
+    assert!(load_tensors(&path).unwrap().1.is_empty());
+}
+
+#[test]
+fn files_written_before_checksums_still_load() {
+    use simpl::nn::checkpoint::load_tensors;
+    // A safetensors file as the safetensors crate writes it, without our checksum.
+    let data: Vec<u8> = [1.0f32, 2.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+    let mut json =
+        br#"{"__metadata__":{"k":"v"},"t":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}}"#
+            .to_vec();
+    json.resize(json.len().next_multiple_of(8), b' ');
+    let mut bytes = (json.len() as u64).to_le_bytes().to_vec();
+    bytes.extend_from_slice(&json);
+    bytes.extend_from_slice(&data);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("old.safetensors");
+    std::fs::write(&path, bytes).unwrap();
+    let (t, meta) = load_tensors(&path).unwrap();
+    assert_eq!(meta["k"], "v");
+    assert_eq!(Vec::<f32>::try_from(&t["t"]).unwrap(), vec![1.0, 2.0]);
+}

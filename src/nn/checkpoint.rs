@@ -60,6 +60,14 @@ pub enum CheckpointError {
         /// The extra tensor's name.
         tensor: String,
     },
+    /// The contents do not hash to the checksum stored in the file.
+    #[error("{path} failed its checksum: {problem}")]
+    Checksum {
+        /// The file.
+        path: PathBuf,
+        /// Both sums.
+        problem: String,
+    },
     /// A tensor is stored in a dtype other than F32 or F64.
     #[error("{path}: tensor {tensor} has dtype {dtype}, expected F32 or F64")]
     Dtype {
@@ -222,7 +230,7 @@ pub fn save_tensors(
             message: e.to_string(),
         }
     })?;
-    let bytes = with_sorted_header(bytes);
+    let bytes = with_sorted_header_and_checksum(bytes);
     // Temporary file then rename: a kill mid-write never leaves a torn checkpoint.
     let tmp = path.with_extension("safetensors.tmp");
     std::fs::write(&tmp, bytes).map_err(|source| CheckpointError::Io {
@@ -235,30 +243,90 @@ pub fn save_tensors(
     })
 }
 
-/// The same file with its JSON header's keys in sorted order (safetensors writes them in a
-/// hash map's random order), so identical runs write byte-identical files.
-fn with_sorted_header(bytes: Vec<u8>) -> Vec<u8> {
-    fn sorted(v: serde_json::Value) -> serde_json::Value {
-        match v {
-            serde_json::Value::Object(map) => {
-                let entries: BTreeMap<String, serde_json::Value> =
-                    map.into_iter().map(|(k, v)| (k, sorted(v))).collect();
-                serde_json::Value::Object(entries.into_iter().collect())
-            }
-            other => other,
+/// The metadata key holding the file's SHA-256 (hex) over its header without this key and its
+/// data section: a flipped byte anywhere is caught at load, and equal artefacts have equal sums.
+pub const CHECKSUM_KEY: &str = "simpl.sha256";
+
+fn sorted(v: serde_json::Value) -> serde_json::Value {
+    match v {
+        serde_json::Value::Object(map) => {
+            let entries: BTreeMap<String, serde_json::Value> =
+                map.into_iter().map(|(k, v)| (k, sorted(v))).collect();
+            serde_json::Value::Object(entries.into_iter().collect())
         }
+        other => other,
     }
+}
+
+/// SHA-256 of the sorted header (without the checksum) followed by the data section.
+/// An empty metadata map counts as none, so a file whose only metadata is the checksum hashes
+/// the same at save and at load.
+fn checksum(header: &serde_json::Value, data: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    let mut header = header.clone();
+    if let Some(object) = header.as_object_mut()
+        && object
+            .get("__metadata__")
+            .and_then(|m| m.as_object())
+            .is_some_and(|m| m.is_empty())
+    {
+        object.remove("__metadata__");
+    }
+    let mut h = Sha256::new();
+    h.update(serde_json::to_vec(&header).expect("JSON serialises"));
+    h.update(data);
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The same file with its JSON header's keys in sorted order (safetensors writes them in a
+/// hash map's random order), so identical runs write byte-identical files, and with the
+/// checksum added to its metadata.
+fn with_sorted_header_and_checksum(bytes: Vec<u8>) -> Vec<u8> {
     let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
     let header: serde_json::Value =
         serde_json::from_slice(&bytes[8..8 + n]).expect("safetensors writes a JSON header");
+    let mut header = sorted(header);
+    let data = &bytes[8 + n..];
+    let sum = checksum(&header, data);
+    let object = header.as_object_mut().expect("the header is an object");
+    let meta = object
+        .entry("__metadata__")
+        .or_insert_with(|| serde_json::Value::Object(Default::default()));
+    meta.as_object_mut()
+        .expect("metadata is an object")
+        .insert(CHECKSUM_KEY.to_string(), serde_json::Value::String(sum));
     let mut json = serde_json::to_vec(&sorted(header)).expect("JSON serialises");
     // The data section stays 8-byte aligned, as safetensors pads it.
     json.resize(json.len().next_multiple_of(8), b' ');
-    let mut out = Vec::with_capacity(8 + json.len() + bytes.len() - 8 - n);
+    let mut out = Vec::with_capacity(8 + json.len() + data.len());
     out.extend_from_slice(&(json.len() as u64).to_le_bytes());
     out.extend_from_slice(&json);
-    out.extend_from_slice(&bytes[8 + n..]);
+    out.extend_from_slice(data);
     out
+}
+
+/// Checks the stored checksum of a file's bytes (files written before checksums have none and
+/// pass); returns the error message on a mismatch.
+fn verify_checksum(bytes: &[u8]) -> Result<(), String> {
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("checked length")) as usize;
+    let mut header: serde_json::Value =
+        serde_json::from_slice(&bytes[8..8 + n]).map_err(|e| e.to_string())?;
+    let stored = header
+        .get_mut("__metadata__")
+        .and_then(|m| m.as_object_mut())
+        .and_then(|m| m.remove(CHECKSUM_KEY));
+    let Some(stored) = stored else {
+        return Ok(());
+    };
+    let stored = stored.as_str().unwrap_or_default().to_string();
+    let found = checksum(&sorted(header), &bytes[8 + n..]);
+    if found == stored {
+        Ok(())
+    } else {
+        Err(format!(
+            "stored SHA-256 {stored} but the contents hash to {found}: the file was changed or damaged after it was written"
+        ))
+    }
 }
 
 /// Named tensors and the metadata map of a checkpoint file.
@@ -275,11 +343,16 @@ pub fn load_tensors(path: &Path) -> Result<Loaded, CheckpointError> {
         message: e.to_string(),
     };
     let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(format)?;
+    verify_checksum(&bytes).map_err(|problem| CheckpointError::Checksum {
+        path: path.to_path_buf(),
+        problem,
+    })?;
     let metadata: BTreeMap<String, String> = meta
         .metadata()
         .clone()
         .unwrap_or_default()
         .into_iter()
+        .filter(|(k, _)| k != CHECKSUM_KEY)
         .collect();
     let st = SafeTensors::deserialize(&bytes).map_err(format)?;
     let mut tensors = BTreeMap::new();
