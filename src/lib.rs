@@ -1,6 +1,7 @@
 //! simpl: Skill-based Meta-Reinforcement Learning (SiMPL) on full MuJoCo physics.
 //!
-//! Layers, each importing only those before it: `config` (the invalid-field error) → `table`
+//! Layers, each importing only those before it: `files` (file-system calls with clear errors) →
+//! `config` (the invalid-field error) → `table`
 //! (CSV from any row type, the trailing mean) → `rng` (seeded streams) → `mujoco` (the FFI
 //! boundary, the one module allowed `unsafe_code`) → `env` → `planner` → `data` → `plot`
 //! (figures; reads only the maze layout) → `nn` → `resumable` (the run skeleton: config file,
@@ -13,6 +14,7 @@ pub mod config;
 pub mod data;
 pub mod env;
 pub mod experiment;
+pub mod files;
 pub mod meta;
 pub mod mujoco;
 pub mod nn;

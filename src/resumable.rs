@@ -120,7 +120,7 @@ impl Resumable {
     /// and writes `config.toml`.
     pub fn open<C: RunConfig>(dir: &Path, config: &C, seed: u64) -> Result<Self, ResumeError> {
         let checkpoints = dir.join("checkpoints");
-        std::fs::create_dir_all(&checkpoints).map_err(|source| ResumeError::Io {
+        crate::files::create_dir_all(&checkpoints).map_err(|source| ResumeError::Io {
             path: checkpoints,
             source,
         })?;

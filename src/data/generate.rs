@@ -131,7 +131,7 @@ pub fn generate<S: EpisodeSource>(
     source: &S,
     target: Target,
 ) -> Result<GenerateSummary, GenerateError> {
-    std::fs::create_dir_all(dir).map_err(|source| DataError::Write {
+    crate::files::create_dir_all(dir).map_err(|source| DataError::Write {
         path: dir.to_path_buf(),
         source,
     })?;

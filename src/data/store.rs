@@ -92,7 +92,7 @@ impl EpisodeWriter {
         })?;
         let err = |e: mcap::McapError| StoreError::Write {
             path: path.to_path_buf(),
-            source: e.into(),
+            source: io_first(e),
         };
         let mut writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
@@ -169,7 +169,7 @@ impl EpisodeWriter {
             let header = self.header(self.step_channel, index << 20 | t as u64);
             self.writer
                 .write_to_known_channel(&header, &self.buf)
-                .map_err(|e| self.err(e))?;
+                .map_err(|e| self.err(io_first(e)))?;
         }
         let mut meta = episode.meta.clone();
         meta.steps = episode.len();
@@ -177,7 +177,7 @@ impl EpisodeWriter {
         let header = self.header(self.episode_channel, index << 20 | episode.len() as u64);
         self.writer
             .write_to_known_channel(&header, &json)
-            .map_err(|e| self.err(e))
+            .map_err(|e| self.err(io_first(e)))
     }
 
     /// The next message header; log time orders messages by (episode, step).
@@ -194,7 +194,7 @@ impl EpisodeWriter {
 
     /// Writes the summary and footer and flushes to disk.
     pub fn finish(mut self) -> Result<(), StoreError> {
-        self.writer.finish().map_err(|e| self.err(e))?;
+        self.writer.finish().map_err(|e| self.err(io_first(e)))?;
         let path = self.path;
         let err = |e: std::io::Error| StoreError::Write {
             path: path.clone(),
@@ -206,6 +206,15 @@ impl EpisodeWriter {
             .into_inner()
             .map_err(|e| err(e.into_error()))?;
         file.sync_all().map_err(err)
+    }
+}
+
+/// The I/O error inside an MCAP write error, so a full disk reads "No space left on device"
+/// rather than the MCAP crate's generic "I/O error from writing, or reading a compression stream".
+fn io_first(e: mcap::McapError) -> Box<dyn std::error::Error + Send + Sync> {
+    match e {
+        mcap::McapError::Io(io) => Box::new(io),
+        other => Box::new(other),
     }
 }
 

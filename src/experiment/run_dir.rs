@@ -47,7 +47,7 @@ impl RunDir {
     /// Creates `<base>/<preset name>/` and writes the resolved config with the revision.
     pub fn create(base: &Path, preset: &Preset) -> Result<Self, RunDirError> {
         let root = base.join(&preset.name);
-        std::fs::create_dir_all(&root).map_err(|source| RunDirError::Io {
+        crate::files::create_dir_all(&root).map_err(|source| RunDirError::Io {
             path: root.clone(),
             source,
         })?;

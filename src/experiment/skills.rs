@@ -49,7 +49,7 @@ pub fn evaluate_skills(
     seed: u64,
     out: &Path,
 ) -> Result<Vec<ArmResult>, SkillEvalError> {
-    std::fs::create_dir_all(out).map_err(|source| SkillEvalError::Io {
+    crate::files::create_dir_all(out).map_err(|source| SkillEvalError::Io {
         path: out.to_path_buf(),
         source,
     })?;
@@ -217,7 +217,7 @@ pub fn evaluate_kitchen_skills(
     seed: u64,
     out: &Path,
 ) -> Result<KitchenEval, SkillEvalError> {
-    std::fs::create_dir_all(out).map_err(|source| SkillEvalError::Io {
+    crate::files::create_dir_all(out).map_err(|source| SkillEvalError::Io {
         path: out.to_path_buf(),
         source,
     })?;

@@ -249,7 +249,7 @@ struct CurveRow {
 /// Writes `curves.csv` (per method and episode: mean, std and standard error over runs) and
 /// the figure `curves.{png,svg}`: mean lines with ± 1 std bands, both smoothed.
 pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), OutputError> {
-    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+    crate::files::create_dir_all(dir).map_err(|source| OutputError::Io {
         path: dir.to_path_buf(),
         source,
     })?;

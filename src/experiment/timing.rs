@@ -94,7 +94,7 @@ impl StageClock {
 
     /// As `start`, with the heartbeat's period (tests use a short one).
     pub fn start_with(dir: &Path, period: Duration) -> Result<Self, TimingError> {
-        std::fs::create_dir_all(dir).map_err(|source| TimingError::Io {
+        crate::files::create_dir_all(dir).map_err(|source| TimingError::Io {
             path: dir.to_path_buf(),
             source,
         })?;

@@ -61,12 +61,16 @@ pub enum CheckpointError {
         tensor: String,
     },
     /// The contents do not hash to the checksum stored in the file.
-    #[error("{path} failed its checksum: {problem}")]
+    #[error(
+        "{path} failed its checksum: stored SHA-256 {stored}, but the contents hash to {found} (the file was changed or damaged after it was written)"
+    )]
     Checksum {
         /// The file.
         path: PathBuf,
-        /// Both sums.
-        problem: String,
+        /// The SHA-256 stored in the file.
+        stored: String,
+        /// The SHA-256 of its contents.
+        found: String,
     },
     /// A tensor is stored in a dtype other than F32 or F64.
     #[error("{path}: tensor {tensor} has dtype {dtype}, expected F32 or F64")]
@@ -306,11 +310,14 @@ fn with_sorted_header_and_checksum(bytes: Vec<u8>) -> Vec<u8> {
 }
 
 /// Checks the stored checksum of a file's bytes (files written before checksums have none and
-/// pass); returns the error message on a mismatch.
-fn verify_checksum(bytes: &[u8]) -> Result<(), String> {
+/// pass); the header was validated by `SafeTensors::read_metadata` before.
+fn verify_checksum(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
     let n = u64::from_le_bytes(bytes[..8].try_into().expect("checked length")) as usize;
     let mut header: serde_json::Value =
-        serde_json::from_slice(&bytes[8..8 + n]).map_err(|e| e.to_string())?;
+        serde_json::from_slice(&bytes[8..8 + n]).map_err(|e| CheckpointError::Format {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
     let stored = header
         .get_mut("__metadata__")
         .and_then(|m| m.as_object_mut())
@@ -323,9 +330,11 @@ fn verify_checksum(bytes: &[u8]) -> Result<(), String> {
     if found == stored {
         Ok(())
     } else {
-        Err(format!(
-            "stored SHA-256 {stored} but the contents hash to {found}: the file was changed or damaged after it was written"
-        ))
+        Err(CheckpointError::Checksum {
+            path: path.to_path_buf(),
+            stored,
+            found,
+        })
     }
 }
 
@@ -343,10 +352,7 @@ pub fn load_tensors(path: &Path) -> Result<Loaded, CheckpointError> {
         message: e.to_string(),
     };
     let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(format)?;
-    verify_checksum(&bytes).map_err(|problem| CheckpointError::Checksum {
-        path: path.to_path_buf(),
-        problem,
-    })?;
+    verify_checksum(path, &bytes)?;
     let metadata: BTreeMap<String, String> = meta
         .metadata()
         .clone()

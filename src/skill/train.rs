@@ -190,7 +190,7 @@ pub fn train_skills(
     let (val_obs, val_actions) = to_tensors(&val_batch, layout.obs_dim, layout.action_dim, device);
 
     let run = Resumable::open(dir, config, seed)?;
-    std::fs::create_dir_all(dir.join("plots")).map_err(io(dir))?;
+    crate::files::create_dir_all(&dir.join("plots")).map_err(io(dir))?;
 
     let model = seeded(seed, || {
         SkillModel::new(config.clone(), layout.obs_dim, layout.action_dim, device)

@@ -63,7 +63,7 @@ struct ErrorRow {
 
 /// Writes everything into `dir` (created if needed).
 pub fn write_report(dir: &Path, report: &FidelityReport) -> Result<(), ReportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
+    crate::files::create_dir_all(dir).map_err(|source| ReportError::Io {
         path: dir.to_path_buf(),
         source,
     })?;

@@ -1,0 +1,22 @@
+//! File-system calls whose errors say what is in the way.
+
+use std::io;
+use std::path::Path;
+
+/// `std::fs::create_dir_all`, except that a file standing where a folder is needed (the path
+/// itself or one of its parents) is reported as such, not as the OS's bare "File exists".
+pub fn create_dir_all(path: &Path) -> io::Result<()> {
+    match std::fs::create_dir_all(path) {
+        Err(e) if e.kind() == io::ErrorKind::AlreadyExists || e.raw_os_error() == Some(20) => {
+            let blocker = path
+                .ancestors()
+                .find(|p| p.exists() && !p.is_dir())
+                .unwrap_or(path);
+            Err(io::Error::new(
+                e.kind(),
+                format!("{} is a file, not a folder", blocker.display()),
+            ))
+        }
+        other => other,
+    }
+}
