@@ -234,6 +234,21 @@ impl std::fmt::Display for Damage {
     }
 }
 
+/// A shard file (`*.mcap`, not a temporary `*.mcap.tmp`) in `dir` that the manifest does not
+/// list: a complete dataset has none, so one means the manifest lost an entry.
+fn unlisted_shard(dir: &Path, manifest: &Manifest) -> Option<String> {
+    let listed: std::collections::BTreeSet<&str> =
+        manifest.shards.iter().map(|s| s.file.as_str()).collect();
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".mcap") && !listed.contains(n.as_str()))
+        .collect();
+    names.sort();
+    names.into_iter().next()
+}
+
 /// A loaded dataset.
 #[derive(Debug, Clone)]
 pub struct Dataset {
@@ -273,6 +288,14 @@ impl Dataset {
                 episodes: manifest.episodes(),
             });
         }
+        if let Some(unlisted) = unlisted_shard(dir, &manifest) {
+            return Err(DataError::Invalid {
+                dir: dir.to_path_buf(),
+                reason: format!(
+                    "{unlisted} is in the folder but not in the complete manifest (was the manifest edited or replaced?)"
+                ),
+            });
+        }
         let mut episodes = Vec::with_capacity(manifest.episodes());
         let mut damage = Vec::new();
         for shard in &manifest.shards {
@@ -301,12 +324,40 @@ impl Dataset {
                     ),
                 });
             }
+            // A shard records what wrote it; the manifest must say the same.
+            for key in ["env", "generator"] {
+                let manifest_value = if key == "env" {
+                    &manifest.env
+                } else {
+                    &manifest.generator
+                };
+                if contents.damage.is_none()
+                    && contents
+                        .dataset
+                        .get(key)
+                        .is_some_and(|v| v != manifest_value)
+                {
+                    return Err(DataError::Invalid {
+                        dir: dir.to_path_buf(),
+                        reason: format!(
+                            "{} was written by {key} {:?}, the manifest says {manifest_value:?}",
+                            path.display(),
+                            contents.dataset[key]
+                        ),
+                    });
+                }
+            }
             let n = contents.episodes.len();
+            let steps: usize = contents.episodes.iter().map(Episode::len).sum();
             let reason = match contents.damage {
                 Some(reason) => Some(reason),
                 None if n != shard.episodes => Some(format!(
                     "holds {n} episodes, the manifest says {}",
                     shard.episodes
+                )),
+                None if steps != shard.transitions => Some(format!(
+                    "holds {steps} transitions, the manifest says {}",
+                    shard.transitions
                 )),
                 None => None,
             };

@@ -40,15 +40,6 @@ pub enum StoreError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
-    /// The MCAP container is damaged or unreadable.
-    #[error("{path} is not a readable MCAP file: {source}")]
-    Mcap {
-        /// The file.
-        path: PathBuf,
-        /// The MCAP reader's error.
-        #[source]
-        source: mcap::McapError,
-    },
     /// The step schema record is not valid JSON of a step layout.
     #[error("{path}: the step schema does not parse: {source}")]
     StepSchema {
@@ -218,6 +209,56 @@ fn io_first(e: mcap::McapError) -> Box<dyn std::error::Error + Send + Sync> {
     }
 }
 
+/// The longest chunk the reader decompresses (a chunk's stated sizes are read before its CRC
+/// can be checked, so a damaged size must not allocate without bound); the writer's chunks are
+/// a few MiB.
+const MAX_CHUNK_BYTES: usize = 256 << 20;
+
+/// Every record of a file, chunks flattened, each chunk checked against its CRC before any of
+/// its records is yielded, and the data and summary sections against theirs.
+struct Records<'a> {
+    reader: mcap::sans_io::LinearReader,
+    rest: &'a [u8],
+}
+
+impl<'a> Records<'a> {
+    fn new(bytes: &'a [u8]) -> Self {
+        let options = mcap::sans_io::LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true)
+            .with_record_length_limit(MAX_CHUNK_BYTES.max(bytes.len()));
+        Records {
+            reader: mcap::sans_io::LinearReader::new_with_options(options),
+            rest: bytes,
+        }
+    }
+}
+
+impl Iterator for Records<'_> {
+    type Item = Result<Record<'static>, mcap::McapError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::sans_io::LinearReadEvent;
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let n = need.min(self.rest.len());
+                    self.reader.insert(n).copy_from_slice(&self.rest[..n]);
+                    self.reader.notify_read(n);
+                    self.rest = &self.rest[n..];
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(mcap::parse_record(opcode, data).map(Record::into_owned));
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    }
+}
+
 /// What a file held, and where it was damaged if it was.
 #[derive(Debug, Clone)]
 pub struct FileContents {
@@ -248,14 +289,7 @@ pub fn read_episodes(path: &Path) -> Result<FileContents, StoreError> {
     if bytes.len() < 8 || &bytes[..8] != b"\x89MCAP0\r\n" {
         return Err(schema_err("no MCAP magic at the start".into()));
     }
-    let options = mcap::read::Options::ValidateChunkCrcs | mcap::read::Options::IgnoreEndMagic;
-    let records =
-        mcap::read::ChunkFlattener::new_with_options(&bytes, options).map_err(|source| {
-            StoreError::Mcap {
-                path: path.to_path_buf(),
-                source,
-            }
-        })?;
+    let records = Records::new(&bytes);
 
     let mut layout: Option<StepLayout> = None;
     let mut step_schema = None;

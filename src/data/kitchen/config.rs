@@ -50,12 +50,22 @@ impl KitchenDataConfig {
     /// Reads a TOML config (any field left out keeps its default) and checks its values;
     /// errors name the file and the field.
     pub fn from_toml_file(path: &Path) -> Result<Self, KitchenDataError> {
-        let path = path.to_path_buf();
-        let text = match std::fs::read_to_string(&path) {
+        let text = match std::fs::read_to_string(path) {
             Ok(text) => text,
-            Err(source) => return Err(KitchenDataError::Read { path, source }),
+            Err(source) => {
+                return Err(KitchenDataError::Read {
+                    path: path.to_path_buf(),
+                    source,
+                });
+            }
         };
-        let config: KitchenDataConfig = match toml::from_str(&text) {
+        Self::parse(&text, path)
+    }
+
+    /// Parses and checks config text; `path` is what errors call it.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, KitchenDataError> {
+        let path = path.to_path_buf();
+        let config: KitchenDataConfig = match toml::from_str(text) {
             Ok(config) => config,
             Err(source) => return Err(KitchenDataError::Parse { path, source }),
         };
