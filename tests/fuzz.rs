@@ -11,8 +11,8 @@
 //! test for hours through the environment: `SIMPL_FUZZ_CASES` (cases per target, default as
 //! below), `SIMPL_FUZZ_SEED`, `SIMPL_FUZZ_START` (first case index), `SIMPL_FUZZ_TARGET` (one
 //! target only), `SIMPL_FUZZ_REPORT` (a file each target appends its tally to, as a JSON line)
-//! and `SIMPL_FUZZ_PROGRESS` (a file holding the case under test, so a driver can tell which
-//! input ended the process).
+//! and `SIMPL_FUZZ_PROGRESS` (a file holding the case under test and the counts before it, as
+//! JSON, so a driver can tell which input ended the process and lose no count).
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -77,7 +77,13 @@ fn fuzz(target: &str, default_cases: u64, mut case: impl FnMut(&mut ChaCha8Rng) 
     };
     for i in start..start + cases {
         if let Some(p) = &progress {
-            std::fs::write(p, format!("{target} {seed} {i}\n")).unwrap();
+            // The case under test and the counts before it: what a driver needs if it aborts.
+            let line = serde_json::json!({
+                "target": target, "seed": seed, "case": i, "inputs": tally.inputs,
+                "accepted": tally.accepted, "refused": tally.refused,
+                "panicked": tally.panicked, "silent": tally.silent,
+            });
+            std::fs::write(p, line.to_string()).unwrap();
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         rng.set_stream(
