@@ -8,12 +8,14 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
+use simpl::env::kitchen::KitchenTaskSet;
 use simpl::env::maze::GoalSet;
 use simpl::experiment::Preset;
 use simpl::experiment::target::{
     Artefacts, EnvKind, EpisodeRow, Method, TargetConfig, run_target_with,
 };
 use simpl::experiment::targets::with_goals;
+use simpl::experiment::task_lists::with_kitchen_tasks;
 
 use super::Common;
 
@@ -26,13 +28,17 @@ pub struct TaskArgs {
     preset: Option<String>,
     #[arg(long, default_value = "maze", conflicts_with = "preset")]
     env: EnvKind,
-    /// Index into the goal list (maze) or into SiMPL's kitchen target tasks.
+    /// Index into the goal list (maze) or into the kitchen task list (`--tasks`).
     #[arg(long, default_value_t = 0)]
     task: usize,
     /// The maze's goal list: `target` (SiMPL's 10), another bundled name, or a CSV file
     /// (`x,y` header, one goal per line).
     #[arg(long, default_value = "target", conflicts_with = "preset")]
     goals: GoalSet,
+    /// The kitchen's task list `--task` indexes: `target` (SiMPL's 10), `train` or a task CSV
+    /// file (a header, then four distinct subtask indices 0-6 per row).
+    #[arg(long, default_value = "target", conflicts_with = "preset")]
+    tasks: KitchenTaskSet,
     /// Total episodes (SiMPL: the conditioning episodes included) [default: the preset's,
     /// else the paper's].
     #[arg(long)]
@@ -60,7 +66,7 @@ impl TaskArgs {
                     horizon: self.horizon,
                     ..TargetConfig::paper(method, self.env)
                 };
-                with_goals(paper, &self.goals)?
+                with_kitchen_tasks(with_goals(paper, &self.goals)?, &self.tasks)?
             }
         };
         if let Some(n) = self.episodes {

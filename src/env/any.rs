@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use super::kitchen::{KitchenConfig, KitchenEnv, KitchenTask, TaskList, kitchen_model};
+use super::kitchen::{KitchenConfig, KitchenEnv, KitchenTask, KitchenTaskSet, kitchen_model};
 use super::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
 
@@ -24,8 +24,8 @@ impl TaskSpec {
     }
 
     /// The tasks of a kitchen task list, one per subtask sequence.
-    pub fn kitchen_tasks(list: TaskList) -> Vec<TaskSpec> {
-        list.tasks().into_iter().map(TaskSpec::Kitchen).collect()
+    pub fn kitchen_tasks(list: &KitchenTaskSet) -> Result<Vec<TaskSpec>, EnvError> {
+        Ok(list.tasks()?.into_iter().map(TaskSpec::Kitchen).collect())
     }
 
     /// Which environment family the task belongs to.

@@ -112,6 +112,9 @@ pub enum EnvError {
     /// A maze goal list could not be read.
     #[error(transparent)]
     Goals(#[from] maze::GoalsError),
+    /// A kitchen task list could not be read.
+    #[error(transparent)]
+    KitchenTasks(#[from] kitchen::TaskFileError),
     /// A configuration value (horizon, task, thread pool, simulator parameter) is unusable; the
     /// message says which.
     #[error("invalid environment configuration: {0}")]

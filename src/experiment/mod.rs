@@ -11,6 +11,7 @@ pub mod skills;
 pub mod target;
 pub mod target_report;
 pub mod targets;
+pub mod task_lists;
 pub mod timing;
 
 pub use expert::{ExpertEpisode, ExpertError, ExpertReport, run_expert_stage};

@@ -12,8 +12,9 @@ pub use super::curves::{Curve, RunScores, mean_std_se, method_name};
 use super::target::{
     Artefacts, EnvKind, EpisodeRow, Method, TargetConfig, TargetError, run_target_with,
 };
+use super::task_lists::{TargetTasks, with_kitchen_tasks};
 use crate::config::InvalidField;
-use crate::env::kitchen::TaskList;
+use crate::env::EnvError;
 use crate::env::maze::GoalSet;
 
 /// Which target tasks and seeds a preset runs for each method.
@@ -24,8 +25,9 @@ pub struct TargetStage {
     pub env: EnvKind,
     /// The maze's target goals: SiMPL's 10 (`target`) or a CSV file (see `GoalSet`).
     pub goals: GoalSet,
-    /// Indices into the goal list (maze) or into SiMPL's kitchen target tasks.
-    pub tasks: Vec<usize>,
+    /// Indices into the goal list (maze) or into SiMPL's kitchen target tasks, or a kitchen
+    /// task list whose every task is run (`"tasks/mine.csv"`).
+    pub tasks: TargetTasks,
     /// Seeds; every task runs once per seed.
     pub seeds: Vec<u64>,
     /// Episodes per run (SiMPL's conditioning episodes included).
@@ -56,7 +58,7 @@ impl Default for TargetStage {
         TargetStage {
             env: EnvKind::Maze,
             goals: GoalSet::Target,
-            tasks: (0..10).collect(),
+            tasks: TargetTasks::Indices((0..10).collect()),
             seeds: vec![0],
             episodes: 200,
             horizon: 0,
@@ -106,14 +108,14 @@ impl TargetStage {
             .map_err(|e| TargetError::Config(format!("[target.prior_sac]: {e}")))?;
         config.sac = overlay(&config.sac, &self.sac)
             .map_err(|e| TargetError::Config(format!("[target.sac]: {e}")))?;
-        with_goals(config, &self.goals)
+        with_kitchen_tasks(with_goals(config, &self.goals)?, &self.tasks.kitchen_list())
     }
 
     /// Checks the goal list, that every task indexes into it, and the SAC overrides; an error
     /// names the field.
     pub fn validate(&self) -> Result<(), InvalidField> {
         for (field, empty) in [
-            ("tasks", self.tasks.is_empty()),
+            ("tasks", self.tasks == TargetTasks::Indices(Vec::new())),
             ("seeds", self.seeds.is_empty()),
             ("episodes", self.episodes == 0),
         ] {
@@ -151,12 +153,28 @@ impl TargetStage {
                     ),
                 ));
             }
-            EnvKind::Kitchen => TaskList::Target.tasks().len(),
+            EnvKind::Kitchen => self
+                .tasks
+                .kitchen_list()
+                .tasks()
+                .map_err(|e| InvalidField::new("tasks", e.to_string()))?
+                .len(),
         };
-        if let Some(t) = self.tasks.iter().find(|&&t| t >= n) {
+        let indices = match (&self.tasks, self.env) {
+            (TargetTasks::Every(list), EnvKind::Maze) => {
+                return Err(InvalidField::new(
+                    "tasks",
+                    format!("{list} is a kitchen task list; the maze's tasks index its `goals`"),
+                ));
+            }
+            (tasks, _) => tasks
+                .indices()
+                .map_err(|e| InvalidField::new("tasks", e.to_string()))?,
+        };
+        if let Some(t) = indices.iter().find(|&&t| t >= n) {
             let list = match self.env {
                 EnvKind::Maze => format!("goal list {}", self.goals),
-                EnvKind::Kitchen => "kitchen target list".into(),
+                EnvKind::Kitchen => format!("kitchen task list {}", self.tasks.kitchen_list()),
             };
             return Err(InvalidField::new(
                 "tasks",
@@ -167,7 +185,7 @@ impl TargetStage {
             ));
         }
         // Whether the runs can take this list at all (one task stands for all).
-        if let Some(&task) = self.tasks.first() {
+        if let Some(&task) = indices.first() {
             let config = TargetConfig {
                 task,
                 ..TargetConfig::paper(Method::Spirl, self.env)
@@ -234,12 +252,12 @@ fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
     }
 }
 
-fn jobs(stage: &TargetStage) -> Vec<(usize, u64)> {
-    stage
-        .tasks
-        .iter()
-        .flat_map(|&t| stage.seeds.iter().map(move |&s| (t, s)))
-        .collect()
+fn jobs(stage: &TargetStage) -> Result<Vec<(usize, u64)>, TargetError> {
+    let tasks = stage.tasks.indices().map_err(EnvError::from)?;
+    Ok(tasks
+        .into_iter()
+        .flat_map(|t| stage.seeds.iter().map(move |&s| (t, s)))
+        .collect())
 }
 
 /// One (task, seed) run in `dir/<method>-task<t>-seed<s>`.
@@ -294,7 +312,7 @@ pub fn run_targets(
     artefacts: Artefacts<'_>,
     device: Device,
 ) -> Result<Curve, TargetError> {
-    let jobs = jobs(stage);
+    let jobs = jobs(stage)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(stage.threads)
         .build()?;
@@ -317,7 +335,7 @@ pub fn run_targets_one_by_one(
     device: Device,
     stop: &AtomicBool,
 ) -> Result<Option<Curve>, TargetError> {
-    let jobs = jobs(stage);
+    let jobs = jobs(stage)?;
     let mut results = Vec::with_capacity(jobs.len());
     for &job in &jobs {
         if stop.load(Ordering::SeqCst) {

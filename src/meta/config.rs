@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::InvalidField;
 use crate::env::EnvKind;
+use crate::env::kitchen::KitchenTaskSet;
 use crate::env::maze::GoalSet;
 
 /// Phase 2's settings: the training tasks, buffers, reuse rate and checkpointing, and the
@@ -14,8 +15,12 @@ use crate::env::maze::GoalSet;
 pub struct MetaConfig {
     /// The environment family to meta-train in (maze or kitchen).
     pub env: EnvKind,
-    /// The maze's training goals (the kitchen always uses its 23 training tasks).
+    /// The maze's training goals.
     pub goals: GoalSet,
+    /// The kitchen's training tasks: `train` (SiMPL's 23), `target` or a task CSV file. Left
+    /// out of the written config at its default, so earlier checkpoints' fingerprints hold.
+    #[serde(skip_serializing_if = "is_simpl_train")]
+    pub tasks: KitchenTaskSet,
     /// Low-level time limit per episode; 0 keeps the task's (maze 2000, kitchen 280).
     pub horizon: usize,
     /// Meta-training epochs (SiMPL: 1000 maze, 500 kitchen).
@@ -34,6 +39,10 @@ pub struct MetaConfig {
     pub threads: usize,
     /// The agent's networks, batches, contexts and KL coefficients.
     pub simpl: SimplConfig,
+}
+
+fn is_simpl_train(tasks: &KitchenTaskSet) -> bool {
+    *tasks == KitchenTaskSet::TRAIN
 }
 
 impl crate::resumable::RunConfig for MetaConfig {
@@ -64,6 +73,7 @@ impl MetaConfig {
             EnvKind::Maze => MetaConfig {
                 env,
                 goals: GoalSet::Train40,
+                tasks: KitchenTaskSet::TRAIN,
                 horizon: 0,
                 epochs: 1000,
                 enc_buffer: 20_000,
@@ -76,6 +86,7 @@ impl MetaConfig {
             EnvKind::Kitchen => MetaConfig {
                 env,
                 goals: GoalSet::Train40,
+                tasks: KitchenTaskSet::TRAIN,
                 horizon: 0,
                 epochs: 500,
                 enc_buffer: 3000,
@@ -94,11 +105,37 @@ impl MetaConfig {
         if self.epochs == 0 {
             return Err(InvalidField::new("epochs", "must be at least 1"));
         }
-        // A goal file is read and checked here, before any stage runs.
-        if self.env == EnvKind::Maze
-            && let Err(e) = self.goals.goals()
-        {
-            return Err(InvalidField::new("goals", e.to_string()));
+        // A goal or task file is read and checked here, before any stage runs; each list
+        // belongs to one family.
+        match self.env {
+            EnvKind::Maze => {
+                if let Err(e) = self.goals.goals() {
+                    return Err(InvalidField::new("goals", e.to_string()));
+                }
+                if !is_simpl_train(&self.tasks) {
+                    return Err(InvalidField::new(
+                        "tasks",
+                        format!(
+                            "`tasks` ({}) lists kitchen tasks; the maze's training tasks are its `goals`",
+                            self.tasks
+                        ),
+                    ));
+                }
+            }
+            EnvKind::Kitchen => {
+                if let Err(e) = self.tasks.tasks() {
+                    return Err(InvalidField::new("tasks", e.to_string()));
+                }
+                if self.goals != GoalSet::Train40 {
+                    return Err(InvalidField::new(
+                        "goals",
+                        format!(
+                            "`goals` ({}) applies to the maze; the kitchen's training tasks are its `tasks`",
+                            self.goals
+                        ),
+                    ));
+                }
+            }
         }
         // The warm-up fills the buffers until they hold a context and a batch.
         if self.enc_buffer < self.simpl.post_context {

@@ -23,7 +23,6 @@ use super::context::{TaskBuffers, holds_reward};
 use super::metrics::{MetaRow, MetaUpdateStats, write_outputs};
 use crate::config::InvalidField;
 use crate::env::any::{TaskSpec, build_envs};
-use crate::env::kitchen::TaskList;
 use crate::env::{Env, EnvError, EnvKind};
 use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
@@ -95,11 +94,11 @@ pub struct MetaReport {
     pub seconds: f64,
 }
 
-/// The training tasks of `config`: its goal list (maze) or the kitchen's 23 training tasks.
+/// The training tasks of `config`: its goal list (maze) or its kitchen task list.
 pub fn training_tasks(config: &MetaConfig) -> Result<Vec<TaskSpec>, EnvError> {
     match config.env {
         EnvKind::Maze => TaskSpec::maze_goals(&config.goals),
-        EnvKind::Kitchen => Ok(TaskSpec::kitchen_tasks(TaskList::Train)),
+        EnvKind::Kitchen => TaskSpec::kitchen_tasks(&config.tasks),
     }
 }
 

@@ -3,6 +3,7 @@
 
 mod env;
 mod scene;
+mod task_file;
 mod tasks;
 
 pub use env::{
@@ -13,4 +14,5 @@ pub use scene::{
     KitchenIds, KitchenScene, OBJECT_JOINTS, QPOS_DIM, ROBOT_DOFS, ROBOT_JOINTS, kitchen_model,
     kitchen_xml_path,
 };
+pub use task_file::{KitchenTaskSet, SUBTASKS_PER_TASK, TaskFileError, parse_tasks};
 pub use tasks::{BONUS_THRESH, Crediting, KitchenTask, Progress, Subtask, TaskList};

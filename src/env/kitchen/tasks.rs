@@ -149,24 +149,17 @@ pub enum TaskList {
 impl TaskList {
     /// The list's tasks, parsed from the embedded CSV in its order.
     pub fn tasks(self) -> Vec<KitchenTask> {
-        let csv = match self {
-            TaskList::Train => include_str!("data/kitchen_train_tasks.csv"),
-            TaskList::Target => include_str!("data/kitchen_target_tasks.csv"),
+        let (name, csv) = match self {
+            TaskList::Train => (
+                "bundled train list",
+                include_str!("data/kitchen_train_tasks.csv"),
+            ),
+            TaskList::Target => (
+                "bundled target list",
+                include_str!("data/kitchen_target_tasks.csv"),
+            ),
         };
-        csv.lines()
-            .skip(1)
-            .filter(|l| !l.trim().is_empty())
-            .map(|l| {
-                KitchenTask(
-                    l.split(',')
-                        .map(|v| {
-                            Subtask::from_index(v.trim().parse().expect("embedded CSV"))
-                                .expect("index 0-6")
-                        })
-                        .collect(),
-                )
-            })
-            .collect()
+        super::task_file::parse_tasks(name, csv).expect("the bundled lists are valid")
     }
 }
 

@@ -422,7 +422,8 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
     let goals = t.goal_list()?;
     let marks = [0, 20, 30, 60, 100, 200];
     let paper = paper_numbers(t.env);
-    let runs = t.tasks.len() * t.seeds.len();
+    let tasks = t.tasks.indices().map_err(crate::env::EnvError::from);
+    let runs = tasks.map_err(super::target::TargetError::from)?.len() * t.seeds.len();
     let score = if t.env == EnvKind::Maze {
         "success"
     } else {
@@ -431,7 +432,7 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
     let mut md = String::new();
     writeln!(
         md,
-        "## Target tasks\n\nTasks {:?}{}, seeds {:?}, {} episodes each: {runs} runs (tasks × seeds) per method. Each number is the mean over runs of the per-episode {score} (stochastic policy, as the paper logs it) ± its standard error over runs (sample std / √runs){}.\n\n{}\n![curves](targets/curves.png)\n\nThe figure's lines are the means over runs and its bands ± 1 standard deviation across runs (not standard errors), both smoothed over a trailing window of 10 episodes.\n",
+        "## Target tasks\n\nTasks {}{}, seeds {:?}, {} episodes each: {runs} runs (tasks × seeds) per method. Each number is the mean over runs of the per-episode {score} (stochastic policy, as the paper logs it) ± its standard error over runs (sample std / √runs){}.\n\n{}\n![curves](targets/curves.png)\n\nThe figure's lines are the means over runs and its bands ± 1 standard deviation across runs (not standard errors), both smoothed over a trailing window of 10 episodes.\n",
         t.tasks,
         if t.env == EnvKind::Maze {
             format!(" of goal list {}", t.goals)

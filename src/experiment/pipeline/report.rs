@@ -147,7 +147,7 @@ fn config_tasks(config: &MetaConfig) -> usize {
         // The preset's validation read the list; a file changed since shows as 0 tasks here
         // and fails the stage itself.
         EnvKind::Maze => config.goals.goals().map_or(0, |g| g.len()),
-        EnvKind::Kitchen => crate::env::kitchen::TaskList::Train.tasks().len(),
+        EnvKind::Kitchen => config.tasks.tasks().map_or(0, |t| t.len()),
     }
 }
 

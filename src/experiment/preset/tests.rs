@@ -236,3 +236,77 @@ fn values_that_were_silently_accepted_are_errors_naming_their_field() {
         }
     }
 }
+
+#[test]
+fn kitchen_task_files_are_checked_when_the_preset_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("mine.csv");
+    std::fs::write(&good, "s1,s2,s3,s4\n0,1,2,3\n6,5,4,3\n2,3,4,5\n").unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "s1,s2,s3,s4\n0,1,2,3\n6,5,6,3\n").unwrap();
+    let p = Path::new("k.toml");
+    let kitchen =
+        |body: &str| Preset::parse(&format!("name = \"k\"\nenv = \"kitchen\"\n{body}"), p);
+    let file = |f: &Path| format!("{:?}", f.display().to_string());
+
+    let preset = kitchen(&format!(
+        "[meta]\ntasks = {}\n[target]\ntasks = {}\n",
+        file(&good),
+        file(&good)
+    ))
+    .unwrap();
+    assert_eq!(preset.meta.tasks.tasks().unwrap().len(), 3);
+    assert_eq!(preset.target.tasks.indices().unwrap(), vec![0, 1, 2]);
+    let run = preset
+        .target
+        .config(crate::experiment::target::Method::Spirl, 1, 0)
+        .unwrap();
+    assert_eq!(
+        run.kitchen_task.unwrap().label(),
+        "kettle → microwave → hinge cabinet → slide cabinet"
+    );
+    // The preset writes and reads back its lists.
+    let again = Preset::parse(&preset.to_toml().unwrap(), p).unwrap();
+    assert_eq!(again.target.tasks, preset.target.tasks);
+    assert_eq!(again.meta.tasks, preset.meta.tasks);
+
+    for table in ["meta", "target"] {
+        let e = kitchen(&format!("[{table}]\ntasks = {}\n", file(&bad)))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("{table}.tasks"))
+                && e.contains("bad.csv row 1 (line 3)")
+                && e.contains("subtask 6 (kettle) appears twice"),
+            "{e}"
+        );
+    }
+    // Indices past SiMPL's 10 target tasks, and kitchen lists on the maze, are refused.
+    let e = kitchen("[target]\ntasks = [10]\n").unwrap_err().to_string();
+    assert!(
+        e.contains("target.tasks") && e.contains("has 10 tasks"),
+        "{e}"
+    );
+    let maze = |body: &str| Preset::parse(&format!("name = \"m\"\n{body}"), p);
+    let e = maze(&format!("[target]\ntasks = {}\n", file(&good)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("target.tasks") && e.contains("kitchen task list"),
+        "{e}"
+    );
+    let e = maze(&format!("[meta]\ntasks = {}\n", file(&good)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("meta.tasks") && e.contains("lists kitchen tasks"),
+        "{e}"
+    );
+    let e = kitchen("[meta]\ngoals = \"train20\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("meta.goals") && e.contains("applies to the maze"),
+        "{e}"
+    );
+}

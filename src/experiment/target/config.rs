@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::env::EnvKind;
+use crate::env::kitchen::KitchenTask;
 use crate::rl::{PriorSacConfig, SacConfig};
 use crate::rng;
 
@@ -35,6 +36,10 @@ pub struct TargetConfig {
     /// list, so the fingerprints of runs on it stay what they were.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal: Option<[f64; 2]>,
+    /// A kitchen task other than SiMPL's target `task` (from a task file); absent for SiMPL's
+    /// own list, as `goal` is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kitchen_task: Option<KitchenTask>,
     /// The run's seed; every stream derives from it and the task ([`TargetConfig::run_seed`]).
     pub seed: u64,
     /// Target-task episodes, SiMPL's conditioning episodes included.
@@ -62,6 +67,7 @@ impl Default for TargetConfig {
             env: EnvKind::Maze,
             task: 0,
             goal: None,
+            kitchen_task: None,
             seed: 0,
             episodes: 500,
             buffer: 20_000,

@@ -4,7 +4,7 @@
 use super::{TargetConfig, TargetError};
 use crate::env::EnvKind;
 use crate::env::any::{AnyEnv, TaskSpec, build_envs};
-use crate::env::kitchen::TaskList;
+use crate::env::kitchen::KitchenTaskSet;
 use crate::env::maze::GoalSet;
 
 pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
@@ -17,8 +17,11 @@ pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
                 TargetError::Config(format!("maze target task {} of {n}", config.task))
             })?
         }
+        (EnvKind::Kitchen, _) if config.kitchen_task.is_some() => {
+            TaskSpec::Kitchen(config.kitchen_task.clone().expect("checked"))
+        }
         (EnvKind::Kitchen, _) => {
-            let tasks = TaskSpec::kitchen_tasks(TaskList::Target);
+            let tasks = TaskSpec::kitchen_tasks(&KitchenTaskSet::TARGET)?;
             let n = tasks.len();
             tasks.into_iter().nth(config.task).ok_or_else(|| {
                 TargetError::Config(format!("kitchen target task {} of {n}", config.task))
