@@ -381,10 +381,7 @@ fn a_manifest_that_contradicts_itself_is_refused_naming_the_shard() {
         m["shards"].as_array_mut().unwrap().push(first);
     })
     .unwrap();
-    assert!(
-        twice.contains("listed twice") || twice.contains("expected to start"),
-        "{twice}"
-    );
+    assert!(twice.contains("listed twice"), "{twice}");
     let outside = edit(&|m| m["shards"][0]["file"] = "../elsewhere.mcap".into()).unwrap();
     assert!(outside.contains("not a file name inside"), "{outside}");
     let counts = edit(&|m| m["shards"][0]["episodes"] = 1_000_000.into()).unwrap();
@@ -396,8 +393,58 @@ fn a_manifest_that_contradicts_itself_is_refused_naming_the_shard() {
     })
     .unwrap();
     assert!(
-        under.contains("0 lost") && !under.contains("18446744073709551615"),
+        under.contains(" 0 lost") && !under.contains("18446744073709551615"),
         "{under}"
+    );
+    // The generator's config in the manifest must be the one the shards record.
+    let config = edit(&|m| m["config"]["seed"] = 99.into()).unwrap();
+    assert!(
+        config.contains("shard-00000.mcap was written with config"),
+        "{config}"
+    );
+    // Absurd counts are damage (or refused), never an allocation of their size.
+    for huge in [1_000_000_000_000_000u64, 1 << 62] {
+        let e = edit(&|m| {
+            m["shards"][0]["episodes"] = huge.into();
+            m["shards"][0]["transitions"] = huge.into();
+            m["shards"][0]["end_index"] = huge.saturating_mul(10).into();
+        });
+        assert!(e.is_some(), "{huge} episodes accepted");
+    }
+}
+
+#[test]
+fn a_step_schema_whose_sizes_overflow_is_refused_not_allocated() {
+    use simpl::data::{STEP_MESSAGE_ENCODING, STEP_SCHEMA, STEP_TOPIC};
+    // obs_dim = 2^61 + 4 makes an unchecked step size wrap to 102 bytes, so a 102-byte message
+    // would pass the length check and be decoded into 2^61 floats.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("crafted.mcap");
+    let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    let mut w = mcap::WriteOptions::new().create(file).unwrap();
+    let schema = format!(
+        r#"{{"fields":[],"layout":{{"obs_dim":{},"action_dim":2,"nq":2,"nv":2}}}}"#,
+        (1u64 << 61) + 4
+    );
+    let sid = w
+        .add_schema(STEP_SCHEMA, "simpl-step-layout+json", schema.as_bytes())
+        .unwrap();
+    let ch = w
+        .add_channel(sid, STEP_TOPIC, STEP_MESSAGE_ENCODING, &BTreeMap::new())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: ch,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    w.write_to_known_channel(&header, &[0u8; 102]).unwrap();
+    w.finish().unwrap();
+    drop(w);
+    let e = read_episodes(&path).unwrap_err();
+    assert!(
+        matches!(e, StoreError::Schema { .. }) && e.to_string().contains("65536 values"),
+        "{e}"
     );
 }
 

@@ -102,24 +102,44 @@ fn a_read_only_output_folder_is_a_clear_error() {
 
 #[test]
 fn a_full_disk_says_no_space_left_and_keeps_every_finished_shard() {
-    let Some(small) = Tmpfs::mount("size=96k") else {
+    let Some(small) = Tmpfs::mount("size=160k") else {
         return;
     };
-    let out_dir = small.at.join("maze");
+    // Through the CLI: the error names the shard and says what is wrong.
+    let out_dir = small.at.join("cli");
     let o = out_dir.to_str().unwrap();
     let out = simpl(&["data", "maze", "--out", o, "--transitions", "200000"]);
     assert_clean_failure(&out, &out_dir, "no space left on device");
-    // What the manifest lists is whole: `data info` validates it (zero or more shards).
-    let info = simpl(&["data", "info", o]);
-    if out_dir.join("manifest.json").exists() {
-        assert!(info.status.success(), "{}", stderr(&info));
+    std::fs::remove_dir_all(&out_dir).unwrap();
+    // Through the library with one-episode shards, so that some finish before the disk fills.
+    use simpl::data::maze::{MazeDataConfig, MazeSource};
+    use simpl::data::{Manifest, Target, generate, read_episodes};
+    let dir = small.at.join("lib");
+    let source = MazeSource::new(MazeDataConfig {
+        seed: 3,
+        transitions: 200_000,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    let target = Target {
+        transitions: Some(200_000),
+        episodes: None,
+        shard_size: 1,
+        max_indices: 100_000,
+    };
+    let e = generate(&dir, &source, target).unwrap_err().to_string();
+    assert!(e.contains("No space left on device"), "{e}");
+    let manifest = Manifest::load(&dir).unwrap();
+    assert!(!manifest.complete);
+    assert!(!manifest.shards.is_empty(), "some shards finished first");
+    for shard in &manifest.shards {
+        let read = read_episodes(&dir.join(&shard.file)).unwrap();
+        assert!(read.damage.is_none(), "{:?}", read.damage);
+        assert_eq!(read.episodes.len(), shard.episodes);
     }
-    for entry in std::fs::read_dir(&out_dir).unwrap() {
-        let name = entry.unwrap().file_name();
-        assert!(
-            !name.to_string_lossy().ends_with(".tmp") || !out_dir.join("manifest.json").exists(),
-            "a temporary shard is never listed"
-        );
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.ends_with(".tmp"), "{name} left behind");
     }
 }
 
@@ -174,4 +194,36 @@ fn an_export_onto_a_full_disk_keeps_the_previous_export() {
         first,
         "the previous export is intact"
     );
+}
+
+#[test]
+fn an_export_onto_a_folder_fails_and_leaves_no_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("maze");
+    let out = simpl(&[
+        "data",
+        "maze",
+        "--out",
+        data.to_str().unwrap(),
+        "--transitions",
+        "2000",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let folder = dir.path().join("taken.npz");
+    std::fs::create_dir(&folder).unwrap();
+    let out = simpl(&[
+        "data",
+        "export",
+        data.to_str().unwrap(),
+        "--out",
+        folder.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(folder.is_dir());
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
 }

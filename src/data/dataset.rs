@@ -2,6 +2,7 @@
 //! how many episodes and transitions it holds. The manifest is what lets the loader say
 //! exactly how much a damaged shard lost, and lets a killed generator resume.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rand::Rng as _;
@@ -55,11 +56,15 @@ pub struct Manifest {
 impl Manifest {
     /// Episodes over every shard.
     pub fn episodes(&self) -> usize {
-        self.shards.iter().map(|s| s.episodes).sum()
+        self.shards
+            .iter()
+            .fold(0, |n, s| n.saturating_add(s.episodes))
     }
     /// Transitions over every shard.
     pub fn transitions(&self) -> usize {
-        self.shards.iter().map(|s| s.transitions).sum()
+        self.shards
+            .iter()
+            .fold(0, |n, s| n.saturating_add(s.transitions))
     }
 
     /// Reads `dir`'s manifest; an unreadable file, bad JSON or another format is an error.
@@ -234,6 +239,20 @@ impl std::fmt::Display for Damage {
     }
 }
 
+/// The first of the shard's `env`, `generator` and `config` records that differs from the
+/// manifest's.
+fn contradiction(manifest: &Manifest, shard: &BTreeMap<String, String>) -> Option<&'static str> {
+    ["env", "generator", "config"].into_iter().find(|&key| {
+        shard.get(key).is_some_and(|v| match key {
+            "env" => *v != manifest.env,
+            "generator" => *v != manifest.generator,
+            _ => {
+                serde_json::from_str::<serde_json::Value>(v).ok().as_ref() != Some(&manifest.config)
+            }
+        })
+    })
+}
+
 /// A shard file (`*.mcap`, not a temporary `*.mcap.tmp`) in `dir` that the manifest does not
 /// list: a complete dataset has none, so one means the manifest lost an entry.
 fn unlisted_shard(dir: &Path, manifest: &Manifest) -> Option<String> {
@@ -296,7 +315,8 @@ impl Dataset {
                 ),
             });
         }
-        let mut episodes = Vec::with_capacity(manifest.episodes());
+        // No capacity from the manifest's counts: they are checked against the shards below.
+        let mut episodes = Vec::new();
         let mut damage = Vec::new();
         for shard in &manifest.shards {
             let path = dir.join(&shard.file);
@@ -325,27 +345,22 @@ impl Dataset {
                 });
             }
             // A shard records what wrote it; the manifest must say the same.
-            for key in ["env", "generator"] {
-                let manifest_value = if key == "env" {
-                    &manifest.env
-                } else {
-                    &manifest.generator
-                };
-                if contents.damage.is_none()
-                    && contents
-                        .dataset
-                        .get(key)
-                        .is_some_and(|v| v != manifest_value)
-                {
-                    return Err(DataError::Invalid {
-                        dir: dir.to_path_buf(),
-                        reason: format!(
-                            "{} was written by {key} {:?}, the manifest says {manifest_value:?}",
-                            path.display(),
-                            contents.dataset[key]
-                        ),
-                    });
-                }
+            if contents.damage.is_none()
+                && let Some(key) = contradiction(&manifest, &contents.dataset)
+            {
+                return Err(DataError::Invalid {
+                    dir: dir.to_path_buf(),
+                    reason: format!(
+                        "{} was written with {key} {}, the manifest says {}",
+                        path.display(),
+                        contents.dataset[key],
+                        match key {
+                            "env" => manifest.env.clone(),
+                            "generator" => manifest.generator.clone(),
+                            _ => manifest.config.to_string(),
+                        }
+                    ),
+                });
             }
             let n = contents.episodes.len();
             let steps: usize = contents.episodes.iter().map(Episode::len).sum();

@@ -154,5 +154,8 @@ pub fn export_npz(dataset: &Dataset, path: &Path) -> Result<(), ExportError> {
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    std::fs::rename(&tmp, path).map_err(|e| err(&e))
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        err(&e)
+    })
 }

@@ -268,10 +268,17 @@ fn write_shard(
         path: path.clone(),
         message: e.to_string(),
     };
-    let mut writer = EpisodeWriter::create(&tmp, layout, meta).map_err(|e| werr(&e))?;
-    for ep in episodes {
-        writer.write_episode(ep).map_err(|e| werr(&e))?;
+    let written = (|| {
+        let mut writer = EpisodeWriter::create(&tmp, layout, meta).map_err(|e| werr(&e))?;
+        for ep in episodes {
+            writer.write_episode(ep).map_err(|e| werr(&e))?;
+        }
+        writer.finish().map_err(|e| werr(&e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| werr(&e))
+    })();
+    // A failed write (a full disk) leaves no temporary file behind.
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    writer.finish().map_err(|e| werr(&e))?;
-    std::fs::rename(&tmp, &path).map_err(|e| werr(&e))
+    written
 }

@@ -50,9 +50,17 @@ impl StepSchema {
     }
 }
 
-/// Bytes of one step message.
-pub fn step_size(l: &StepLayout) -> usize {
-    8 + 4 + 8 * (l.obs_dim + l.action_dim + 1 + l.nq + l.nv) + 2
+/// The largest array a step may declare: far above any env's (the kitchen's 60-d observation),
+/// far below what would overflow a step's byte count, so a damaged schema is refused, not
+/// allocated.
+pub const MAX_STEP_DIM: usize = 1 << 16;
+
+/// Bytes of one step message (`None` if the layout's sizes overflow).
+pub fn step_size(l: &StepLayout) -> Option<usize> {
+    let floats = [l.obs_dim, l.action_dim, 1, l.nq, l.nv]
+        .into_iter()
+        .try_fold(0usize, usize::checked_add)?;
+    floats.checked_mul(8)?.checked_add(8 + 4 + 2)
 }
 
 /// Encodes one step into `out` (cleared first) as the packed record; the slices must have the
@@ -120,7 +128,7 @@ impl Cursor<'_> {
 
 /// Decodes a step message; `None` if its length does not match the layout.
 pub fn decode_step(bytes: &[u8], l: &StepLayout) -> Option<DecodedStep> {
-    if bytes.len() != step_size(l) {
+    if Some(bytes.len()) != step_size(l) {
         return None;
     }
     let mut c = Cursor { bytes, at: 0 };

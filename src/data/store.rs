@@ -15,8 +15,8 @@ use mcap::{Compression, WriteOptions};
 
 use super::episode::{Episode, EpisodeMeta, StepLayout};
 use super::schema::{
-    DATASET_METADATA, EPISODE_SCHEMA, EPISODE_TOPIC, STEP_MESSAGE_ENCODING, STEP_SCHEMA,
-    STEP_SCHEMA_ENCODING, STEP_TOPIC, StepSchema, decode_step, encode_step,
+    DATASET_METADATA, EPISODE_SCHEMA, EPISODE_TOPIC, MAX_STEP_DIM, STEP_MESSAGE_ENCODING,
+    STEP_SCHEMA, STEP_SCHEMA_ENCODING, STEP_TOPIC, StepSchema, decode_step, encode_step,
 };
 
 /// Why an episode file could not be read or written.
@@ -324,7 +324,16 @@ pub fn read_episodes(path: &Path) -> Result<FileContents, StoreError> {
                         path: path.to_path_buf(),
                         source,
                     })?;
-                layout = Some(s.layout);
+                let l = s.layout;
+                if [l.obs_dim, l.action_dim, l.nq, l.nv]
+                    .iter()
+                    .any(|&d| d > MAX_STEP_DIM)
+                {
+                    return Err(schema_err(format!(
+                        "the step schema declares arrays of {l:?}, over the {MAX_STEP_DIM} values a step may hold"
+                    )));
+                }
+                layout = Some(l);
                 step_schema = Some(header.id);
             }
             Record::Schema { .. } => {}
