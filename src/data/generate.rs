@@ -59,7 +59,7 @@ pub enum GenerateError {
     #[error(transparent)]
     Data(#[from] DataError),
     #[error(
-        "{dir} holds a dataset made with a different config ({what}): delete it, or give `simpl data` another --out"
+        "{dir} holds a dataset made with a different config ({what}): delete that folder to make this one there, or (with `simpl data`) give another --out"
     )]
     /// The folder holds a dataset of another generator, config or step layout.
     ConfigMismatch {

@@ -19,13 +19,15 @@ use super::target_report::write_curves;
 use super::target_report::{marks_table, per_task_table, window_table};
 use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
-use crate::data::kitchen::{KitchenDataConfig, generate_kitchen};
-use crate::data::maze::{MazeDataConfig, MazeSource};
+use crate::data::kitchen::generate_kitchen;
+use crate::data::maze::MazeSource;
 use crate::data::{Dataset, Target, generate};
 use crate::meta::{MetaReport, run_meta};
 use crate::skill::{FrozenSkills, train_skills};
 
 mod beside;
+mod dataset_dirs;
+pub use dataset_dirs::{dataset_dir, kitchen_dataset_dir};
 mod report;
 
 use beside::meta_beside_spirl;
@@ -104,25 +106,6 @@ pub enum PipelineError {
         #[source]
         source: std::io::Error,
     },
-}
-
-/// Where a preset's kitchen dataset lives.
-pub fn kitchen_dataset_dir(config: &KitchenDataConfig) -> PathBuf {
-    PathBuf::from("datasets/generated")
-        .join(format!("kitchen-{}-s{}", config.episodes, config.seed))
-}
-
-/// Where a preset's maze dataset lives: one folder per generator config, shared by runs.
-pub fn dataset_dir(config: &MazeDataConfig) -> PathBuf {
-    let noise = if config.action_noise > 0.0 {
-        format!("-noise{}", config.action_noise)
-    } else {
-        String::new()
-    };
-    PathBuf::from("datasets/generated").join(format!(
-        "maze-{}-{}-s{}{noise}",
-        config.layout, config.transitions, config.seed
-    ))
 }
 
 /// The directory whose `timing.json` holds a stage's wall clock: the stage's own output

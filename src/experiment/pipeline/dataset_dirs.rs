@@ -1,0 +1,113 @@
+//! Where a preset's datasets live: `datasets/generated/<name>`, one folder per generator
+//! config, shared by the runs that use it.
+
+use std::path::PathBuf;
+
+use crate::data::kitchen::KitchenDataConfig;
+use crate::data::maze::MazeDataConfig;
+
+/// Where a preset's kitchen dataset lives.
+pub fn kitchen_dataset_dir(config: &KitchenDataConfig) -> PathBuf {
+    let rest = KitchenDataConfig {
+        seed: 0,
+        episodes: 0,
+        ..config.clone()
+    };
+    let base = KitchenDataConfig {
+        seed: 0,
+        episodes: 0,
+        ..KitchenDataConfig::default()
+    };
+    PathBuf::from("datasets/generated").join(format!(
+        "kitchen-{}-s{}{}",
+        config.episodes,
+        config.seed,
+        digest_if_changed(&rest, &base)
+    ))
+}
+
+/// Where a preset's maze dataset lives: one folder per generator config, shared by runs. The
+/// name spells out layout, size, seed and noise; any other setting that differs from the
+/// default adds a digest of the config, so two configs never share a folder.
+pub fn dataset_dir(config: &MazeDataConfig) -> PathBuf {
+    let noise = if config.action_noise > 0.0 {
+        format!("-noise{}", config.action_noise)
+    } else {
+        String::new()
+    };
+    let spelt = |c: &MazeDataConfig| MazeDataConfig {
+        layout: String::new(),
+        seed: 0,
+        transitions: 0,
+        action_noise: 0.0,
+        ..c.clone()
+    };
+    PathBuf::from("datasets/generated").join(format!(
+        "maze-{}-{}-s{}{noise}{}",
+        config.layout,
+        config.transitions,
+        config.seed,
+        digest_if_changed(&spelt(config), &spelt(&MazeDataConfig::default()))
+    ))
+}
+
+/// `-c` and 8 hex digits of the SHA-256 of `config`'s JSON if it differs from `default`, else
+/// nothing (so the folders of default configs keep the names they always had).
+fn digest_if_changed<T: serde::Serialize + PartialEq>(config: &T, default: &T) -> String {
+    use sha2::{Digest, Sha256};
+    if config == default {
+        return String::new();
+    }
+    let json = serde_json::to_vec(config).expect("configs serialise");
+    let sum = Sha256::digest(json);
+    format!(
+        "-c{}",
+        sum[..4]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect::<String>()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_configs_keep_their_names_and_any_other_setting_gets_its_own_folder() {
+        let base = MazeDataConfig {
+            transitions: 1_000_000,
+            ..MazeDataConfig::default()
+        };
+        assert_eq!(
+            dataset_dir(&base),
+            PathBuf::from("datasets/generated/maze-simpl-seed0-1000000-s0")
+        );
+        let longer = MazeDataConfig {
+            max_steps: base.max_steps + 1,
+            ..base.clone()
+        };
+        let fewer = MazeDataConfig {
+            drop_at_most: base.drop_at_most + 1,
+            ..base.clone()
+        };
+        let names: std::collections::BTreeSet<PathBuf> = [&base, &longer, &fewer]
+            .map(dataset_dir)
+            .into_iter()
+            .collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+        assert!(dataset_dir(&longer).to_string_lossy().contains("-s0-c"));
+        assert_eq!(dataset_dir(&longer), dataset_dir(&longer.clone()), "stable");
+        let kitchen = KitchenDataConfig::default();
+        let other = KitchenDataConfig {
+            max_attempts: kitchen.max_attempts + 1,
+            ..kitchen.clone()
+        };
+        assert!(
+            !kitchen_dataset_dir(&kitchen)
+                .to_string_lossy()
+                .contains("-c")
+        );
+        assert_ne!(kitchen_dataset_dir(&kitchen), kitchen_dataset_dir(&other));
+    }
+}
