@@ -1,5 +1,7 @@
 //! Phase 1: the skill model trains, round-trips through its artefact, and resumes exactly.
 
+mod common;
+
 use std::path::Path;
 
 use simpl::data::maze::{MazeDataConfig, MazeSource};
@@ -231,4 +233,23 @@ fn phase_1_refuses_another_dataset_on_resume_and_another_env_from_a_preset() {
             .unwrap();
     let err = kitchen.check_dataset(&d).unwrap_err().to_string();
     assert!(err.contains("maze") && err.contains("kitchen"), "{err}");
+}
+
+#[test]
+fn an_artefact_whose_header_sizes_are_absurd_is_refused_before_any_network_is_built() {
+    use simpl::nn::checkpoint::{load_tensors, save_tensors};
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("skills/skills.safetensors");
+    drop(common::maze_skills(dir.path()));
+    let (tensors, meta) = load_tensors(&good).unwrap();
+    let tensors: Vec<(String, Tensor)> = tensors.into_iter().collect();
+    for (key, value) in [("hidden", "0"), ("decoder_layers", "100000"), ("z_dim", "0")] {
+        let mut bad = meta.clone();
+        bad.insert(key.into(), value.into());
+        let path = dir.path().join(format!("{key}.safetensors"));
+        // Saved anew, so its checksum is right and only the sizes are wrong.
+        save_tensors(&path, &tensors, &bad).unwrap();
+        let e = FrozenSkills::load(&path, Device::Cpu).err().unwrap().to_string();
+        assert!(e.contains(&format!("header {key} = {value}")), "{e}");
+    }
 }

@@ -85,7 +85,7 @@ impl SkillSizes {
                 .parse()
                 .map_err(|e| bad(format!("header {key}: {e}")))
         };
-        Ok(SkillSizes {
+        let sizes = SkillSizes {
             horizon: get("horizon")?,
             z_dim: get("z_dim")?,
             state_dim: get("state_dim")?,
@@ -93,7 +93,22 @@ impl SkillSizes {
             hidden: get("hidden")?,
             decoder_layers: get("decoder_layers")?,
             prior_layers: get("prior_layers")?,
-        })
+        };
+        // The sizes build the networks before any tensor is checked against them.
+        for (key, v, most) in [
+            ("horizon", sizes.horizon, 1 << 12),
+            ("z_dim", sizes.z_dim, 1 << 12),
+            ("state_dim", sizes.state_dim, 1 << 16),
+            ("action_dim", sizes.action_dim, 1 << 16),
+            ("hidden", sizes.hidden, 1 << 14),
+            ("decoder_layers", sizes.decoder_layers, 1 << 8),
+            ("prior_layers", sizes.prior_layers, 1 << 8),
+        ] {
+            if v == 0 || v > most {
+                return Err(bad(format!("header {key} = {v}, expected 1..={most}")));
+            }
+        }
+        Ok(sizes)
     }
 }
 

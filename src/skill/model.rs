@@ -53,6 +53,9 @@ pub struct SkillConfig {
     pub threads: usize,
 }
 
+/// The most weights a skill model may have (about 1 GB of f32): far above the paper's 0.5M.
+pub const MAX_WEIGHTS: u64 = 1 << 28;
+
 impl SkillConfig {
     /// Checks sizes, learning rate and schedule; an error names the field.
     pub fn validate(&self) -> Result<(), InvalidField> {
@@ -91,6 +94,31 @@ impl SkillConfig {
                     format!("must be at most {most}, got {v}"),
                 ));
             }
+        }
+        if self.batch > 1 << 16 {
+            return Err(InvalidField::new(
+                "batch",
+                format!("must be at most {}, got {}", 1 << 16, self.batch),
+            ));
+        }
+        // Each bound above holds alone; together they still allow ~2^36 weights.
+        let weights = (self.decoder_layers + self.prior_layers) as u64
+            * (self.hidden as u64).pow(2)
+            + 4 * (self.lstm_hidden as u64) * (self.lstm_embed + self.lstm_hidden) as u64;
+        if weights > MAX_WEIGHTS {
+            return Err(InvalidField::new(
+                "hidden",
+                format!(
+                    "the decoder, prior and LSTM would hold about {weights} weights (hidden {}, decoder_layers {}, prior_layers {}, lstm_hidden {}), over the {MAX_WEIGHTS} this harness builds",
+                    self.hidden, self.decoder_layers, self.prior_layers, self.lstm_hidden
+                ),
+            ));
+        }
+        if !(self.early_clip_norm.is_finite() && self.early_clip_norm > 0.0) {
+            return Err(InvalidField::new(
+                "early_clip_norm",
+                format!("must be positive, got {}", self.early_clip_norm),
+            ));
         }
         if !(self.beta.is_finite() && self.beta >= 0.0) {
             return Err(InvalidField::new(

@@ -333,6 +333,16 @@ impl Preset {
                 "\"simpl\" (phase 3) needs \"meta\" (phase 2) before it".into(),
             ));
         }
+        let t = &self.target;
+        if self.stages.contains(&Stage::Simpl) && t.conditioning_episodes >= t.episodes {
+            return Err(bad(
+                "target.conditioning_episodes",
+                format!(
+                    "({}) must be fewer than `episodes` ({}): SiMPL fine-tunes after conditioning",
+                    t.conditioning_episodes, t.episodes
+                ),
+            ));
+        }
         self.expert
             .validate()
             .map_err(|e| invalid(e.within("expert")))?;

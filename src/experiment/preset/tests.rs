@@ -215,6 +215,20 @@ fn values_that_were_silently_accepted_are_errors_naming_their_field() {
         );
     }
     assert_eq!(field("[skills]\nz_dim = 1000000000\n"), "skills.z_dim");
+    // Sizes each within bounds whose networks no machine holds, a batch no step can take.
+    assert_eq!(
+        field("[skills]\nhidden = 16384\ndecoder_layers = 256\n"),
+        "skills.hidden"
+    );
+    assert_eq!(field("[skills]\nbatch = 1000000000000\n"), "skills.batch");
+    assert_eq!(
+        field("[skills]\nearly_clip_norm = nan\n"),
+        "skills.early_clip_norm"
+    );
+    assert_eq!(
+        field("stages = [\"meta\", \"simpl\"]\n[target]\nepisodes = 20\n"),
+        "target.conditioning_episodes"
+    );
     assert_eq!(field("[skills]\nbeta = -1.0\n"), "skills.beta");
     assert_eq!(field("[meta]\nepochs = 0\n"), "meta.epochs");
     assert_eq!(field("stages = []\n"), "stages");
