@@ -465,7 +465,15 @@ fn a_flipped_byte_anywhere_in_a_saved_file_fails_its_load() {
     let mut caught = 0;
     // Every byte of the data section, and every digit of the metadata's seed value.
     let seed_at = good.windows(4).position(|w| w == b"\"17\"").unwrap() + 1;
-    let positions: Vec<usize> = (8 + header_len..good.len()).chain([seed_at]).collect();
+    // ... and every byte of the checksum's own key.
+    let key_at = good
+        .windows(CHECKSUM_KEY.len())
+        .position(|w| w == CHECKSUM_KEY.as_bytes())
+        .unwrap();
+    let positions: Vec<usize> = (8 + header_len..good.len())
+        .chain([seed_at])
+        .chain(key_at..key_at + CHECKSUM_KEY.len())
+        .collect();
     for &i in &positions {
         let mut bad = good.clone();
         bad[i] ^= 0x04;

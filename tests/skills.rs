@@ -243,13 +243,20 @@ fn an_artefact_whose_header_sizes_are_absurd_is_refused_before_any_network_is_bu
     drop(common::maze_skills(dir.path()));
     let (tensors, meta) = load_tensors(&good).unwrap();
     let tensors: Vec<(String, Tensor)> = tensors.into_iter().collect();
-    for (key, value) in [("hidden", "0"), ("decoder_layers", "100000"), ("z_dim", "0")] {
+    for (key, value) in [
+        ("hidden", "0"),
+        ("decoder_layers", "100000"),
+        ("z_dim", "0"),
+    ] {
         let mut bad = meta.clone();
         bad.insert(key.into(), value.into());
         let path = dir.path().join(format!("{key}.safetensors"));
         // Saved anew, so its checksum is right and only the sizes are wrong.
         save_tensors(&path, &tensors, &bad).unwrap();
-        let e = FrozenSkills::load(&path, Device::Cpu).err().unwrap().to_string();
+        let e = FrozenSkills::load(&path, Device::Cpu)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(e.contains(&format!("header {key} = {value}")), "{e}");
     }
 }

@@ -323,6 +323,25 @@ fn verify_checksum(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
         .and_then(|m| m.as_object_mut())
         .and_then(|m| m.remove(CHECKSUM_KEY));
     let Some(stored) = stored else {
+        // A file from before checksums has none; a value that looks like one under another
+        // key is our checksum with its key damaged.
+        let meta = header.get("__metadata__").and_then(|m| m.as_object());
+        let orphan = meta.and_then(|m| {
+            m.iter().find(|(_, v)| {
+                v.as_str()
+                    .is_some_and(|s| s.len() == 64 && s.bytes().all(|b| b.is_ascii_hexdigit()))
+            })
+        });
+        if let Some((key, value)) = orphan {
+            return Err(CheckpointError::Checksum {
+                path: path.to_path_buf(),
+                stored: format!(
+                    "{} (under the damaged key {key:?})",
+                    value.as_str().unwrap_or("")
+                ),
+                found: String::from("nothing: the checksum key itself is damaged"),
+            });
+        }
         return Ok(());
     };
     let stored = stored.as_str().unwrap_or_default().to_string();

@@ -89,6 +89,28 @@ impl KitchenDataConfig {
         if self.episodes == 0 {
             return Err(InvalidField::new("episodes", "must be at least 1"));
         }
+        self.env.validate().map_err(|e| e.within("env"))?;
         self.teleop.validate().map_err(|e| e.within("teleop"))
+    }
+}
+
+#[cfg(test)]
+mod env_tests {
+    use super::*;
+
+    #[test]
+    fn env_settings_are_checked_with_the_file_and_the_field_named() {
+        let path = Path::new("mine.toml");
+        for (text, field) in [
+            ("[env]\nhorizon = 0\n", "env.horizon"),
+            ("[env]\nnoise_ratio = nan\n", "env.noise_ratio"),
+            ("[env]\nnoise_ratio = -0.1\n", "env.noise_ratio"),
+        ] {
+            let e = KitchenDataConfig::parse(text, path)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("mine.toml") && e.contains(field), "{text}: {e}");
+        }
+        assert!(KitchenDataConfig::parse("[env]\nhorizon = 450\n", path).is_ok());
     }
 }

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::scene::{KitchenScene, QPOS_DIM, ROBOT_DOFS, kitchen_model};
 use super::tasks::{Crediting, KitchenTask, Progress};
+use crate::config::InvalidField;
 use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
 use crate::mujoco::Model;
 use crate::rng::{self, Rng};
@@ -89,6 +90,22 @@ impl Default for KitchenConfig {
     }
 }
 
+impl KitchenConfig {
+    /// A non-finite or negative noise ratio, or a zero horizon, named.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        if !(self.noise_ratio.is_finite() && self.noise_ratio >= 0.0) {
+            return Err(InvalidField::new(
+                "noise_ratio",
+                format!("must be finite and ≥ 0, got {}", self.noise_ratio),
+            ));
+        }
+        if self.horizon == 0 {
+            return Err(InvalidField::new("horizon", "must be at least 1 step"));
+        }
+        Ok(())
+    }
+}
+
 fn goal_vector(kind: GoalVector, task: &KitchenTask) -> [f64; QPOS_DIM] {
     let mut g = [0.0; QPOS_DIM];
     let shown = match kind {
@@ -127,8 +144,8 @@ impl KitchenEnv {
         Self::with_model(kitchen_model()?, task, config)
     }
 
-    /// The kitchen for `task` on an already compiled kitchen model; an empty task or a negative
-    /// or non-finite noise ratio is a `Config` error.
+    /// The kitchen for `task` on an already compiled kitchen model; an empty task or a config
+    /// `KitchenConfig::validate` refuses is a `Config` error.
     pub fn with_model(
         model: Arc<Model>,
         task: KitchenTask,
@@ -139,12 +156,9 @@ impl KitchenEnv {
                 "a kitchen task needs at least one subtask".into(),
             ));
         }
-        if !(config.noise_ratio.is_finite() && config.noise_ratio >= 0.0) {
-            return Err(EnvError::Config(format!(
-                "kitchen noise_ratio must be finite and ≥ 0, got {}",
-                config.noise_ratio
-            )));
-        }
+        config
+            .validate()
+            .map_err(|e| EnvError::Config(format!("kitchen {e}")))?;
         let mut ctrl_range = [[0.0; 2]; ROBOT_DOFS];
         ctrl_range.copy_from_slice(&model.actuator_ctrlrange()[..ROBOT_DOFS]);
         let scene = KitchenScene::new(model)?;
