@@ -209,7 +209,10 @@ enum TreeEdit {
     UnknownKey(String),
     /// A scalar replaced by a value of another type: serde does not coerce.
     WrongType(String),
-    /// Anything else (another value of the same type, a removed key, a duplicated element).
+    /// A scalar set to another value of its type (where, and the new value): known-bad only
+    /// for the fields a target's rules name.
+    Value(String, Value),
+    /// Anything else (a removed key, a duplicated or removed element, a byte edit).
     Neutral,
 }
 
@@ -296,7 +299,7 @@ fn mutate_tree(rng: &mut ChaCha8Rng, tree: &mut Value) -> TreeEdit {
                 TreeEdit::WrongType(name)
             } else {
                 *node = interesting_number(rng);
-                TreeEdit::Neutral
+                TreeEdit::Value(name, node.clone())
             }
         }
         Value::String(s) => {
@@ -321,8 +324,8 @@ fn mutate_tree(rng: &mut ChaCha8Rng, tree: &mut Value) -> TreeEdit {
                 } else {
                     text.push_str(pick);
                 }
-                *node = Value::String(text);
-                TreeEdit::Neutral
+                *node = Value::String(text.clone());
+                TreeEdit::Value(name, Value::String(text))
             }
         }
         Value::Bool(b) => {
@@ -357,12 +360,65 @@ fn mutate_toml(rng: &mut ChaCha8Rng, text: &str) -> (String, TreeEdit) {
     }
 }
 
-fn judge_config<T, E: std::fmt::Display>(result: Result<T, E>, edit: TreeEdit) -> Outcome {
+/// `known_bad(field, value)` says whether a value edit is one the target must refuse.
+fn judge_config<T, E: std::fmt::Display>(
+    result: Result<T, E>,
+    edit: TreeEdit,
+    known_bad: fn(&str, &Value) -> bool,
+) -> Outcome {
     match (result, edit) {
         (Err(_), _) => Outcome::Refused,
         (Ok(_), TreeEdit::UnknownKey(at)) => Outcome::Silent(format!("unknown key under {at:?}")),
         (Ok(_), TreeEdit::WrongType(at)) => Outcome::Silent(format!("wrong type at {at:?}")),
-        (Ok(_), TreeEdit::Neutral) => Outcome::Accepted,
+        (Ok(_), TreeEdit::Value(at, v)) if known_bad(&at, &v) => {
+            Outcome::Silent(format!("{at} = {v} accepted"))
+        }
+        (Ok(_), _) => Outcome::Accepted,
+    }
+}
+
+/// Preset values that made runs panic, hang or write outside `--out` (issue 25): a zero size
+/// or count, a negative β, a run name that is empty or a path.
+fn bad_preset_value(field: &str, v: &Value) -> bool {
+    const COUNTS: [&str; 18] = [
+        "skills.horizon",
+        "skills.z_dim",
+        "skills.lstm_embed",
+        "skills.lstm_hidden",
+        "skills.encoder_out",
+        "skills.hidden",
+        "skills.decoder_layers",
+        "skills.prior_layers",
+        "skills.batch",
+        "skills.steps",
+        "skills.validate_every",
+        "skills.checkpoint_every",
+        "meta.epochs",
+        "meta.checkpoint_every",
+        "target.episodes",
+        "kitchen_data.shard_size",
+        "kitchen_data.episodes",
+        "kitchen_data.max_attempts",
+    ];
+    let number = v.as_f64();
+    match field {
+        f if COUNTS.contains(&f) => number.is_some_and(|n| n < 1.0),
+        "skills.beta" => number.is_some_and(|n| n < 0.0),
+        "name" => v
+            .as_str()
+            .is_some_and(|s| s.is_empty() || s.contains('/') || s == "." || s == ".."),
+        _ => false,
+    }
+}
+
+fn bad_kitchen_value(field: &str, v: &Value) -> bool {
+    let number = v.as_f64();
+    match field {
+        "episodes" | "shard_size" | "max_attempts" | "env.horizon" => {
+            number.is_some_and(|n| n < 1.0)
+        }
+        "env.noise_ratio" => number.is_some_and(|n| n < 0.0),
+        _ => false,
     }
 }
 
@@ -488,10 +544,15 @@ fn dataset_manifest() {
                     ))
                 } else if read.manifest.layout != data.manifest.layout
                     || read.manifest.env != data.manifest.env
+                    || read.manifest.generator != data.manifest.generator
+                    || read.manifest.config != data.manifest.config
                 {
                     Outcome::Silent(format!(
-                        "layout {:?} env {:?} accepted",
-                        read.manifest.layout, read.manifest.env
+                        "layout {:?}, env {:?}, generator {:?}, config {} accepted",
+                        read.manifest.layout,
+                        read.manifest.env,
+                        read.manifest.generator,
+                        read.manifest.config
                     ))
                 } else {
                     Outcome::Accepted
@@ -531,7 +592,7 @@ fn presets() {
             let back = Preset::parse(&again, path).expect("a written preset parses");
             assert_eq!(back.to_toml().unwrap(), again, "round trip");
         }
-        judge_config(parsed, edit)
+        judge_config(parsed, edit, bad_preset_value)
     });
 }
 
@@ -542,7 +603,11 @@ fn kitchen_data_config() {
     assert!(KitchenDataConfig::parse(&base, path).is_ok());
     fuzz("kitchen-config", 500, |rng| {
         let (mutated, edit) = mutate_toml(rng, &base);
-        judge_config(KitchenDataConfig::parse(&mutated, path), edit)
+        judge_config(
+            KitchenDataConfig::parse(&mutated, path),
+            edit,
+            bad_kitchen_value,
+        )
     });
 }
 
@@ -557,7 +622,7 @@ fn the_mutators_produce_known_bad_edits_and_the_judge_calls_them_silent() {
     assert!(kinds.iter().any(|k| matches!(k, TreeEdit::WrongType(_))));
     let accepted: Result<(), String> = Ok(());
     assert!(matches!(
-        judge_config(accepted, TreeEdit::UnknownKey("a".into())),
+        judge_config(accepted, TreeEdit::UnknownKey("a".into()), bad_preset_value),
         Outcome::Silent(_)
     ));
     tree["a"]["b"] = Value::from(2);

@@ -1,8 +1,9 @@
 //! Kill and resume: `simpl run` on a tiny preset (dataset, phase 1, meta-training with SPiRL's
-//! target runs beside it, SiMPL's target runs) is SIGKILLed at seeded random moments and started
-//! again until it finishes; every file it leaves is byte-identical to an uninterrupted run of the
-//! same seed (metrics rows, artefacts, checkpoints, shards, manifests, plots), except the wall
-//! clock (`timing.json`, the report's timing section). The same for `data kitchen`.
+//! target runs beside it, SiMPL's target runs) is SIGKILLed — the instant a checkpoint lands, and
+//! at seeded random moments — and started again until it finishes; every file it leaves is
+//! byte-identical to an uninterrupted run of the same seed (artefacts, shards, manifests, plots,
+//! metrics rows and checkpoints but for their wall-clock columns), apart from `timing.json` and
+//! the report's timing phrases. The same for `data kitchen`, killed as each shard lands.
 //!
 //! `scripts/soak --kill` repeats this with more kills and other seeds (`SIMPL_KILL_SEED`,
 //! `SIMPL_KILLS`); the default here is one short round.
@@ -121,11 +122,15 @@ fn normalised(path: &Path) -> Vec<u8> {
     } else if name.ends_with(".json") {
         let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
         without_clock(v).to_string().into_bytes()
-    } else if name.ends_with(".safetensors") {
+    } else if name.ends_with(".safetensors")
+        && path.parent().is_some_and(|p| p.ends_with("checkpoints"))
+    {
+        // Checkpoints hold their rows, and rows hold wall-clock columns; artefacts are compared
+        // byte for byte.
         let (tensors, meta) = simpl::nn::checkpoint::load_tensors(path).unwrap();
         let mut out = Vec::new();
         for (k, t) in &tensors {
-            out.extend_from_slice(k.as_bytes());
+            out.extend_from_slice(format!("{k} {:?} {:?}", t.size(), t.kind()).as_bytes());
             let flat = t.flatten(0, -1).to_kind(tch::Kind::Double);
             for x in Vec::<f64>::try_from(&flat).unwrap() {
                 out.extend_from_slice(&x.to_bits().to_le_bytes());
@@ -241,12 +246,44 @@ fn run_through(cwd: &Path, args: &[&str]) -> Duration {
     start.elapsed()
 }
 
-/// Starts `args` in `cwd` and SIGKILLs it after each of `kills` random delays (drawn within
-/// `span`), then lets it finish; returns how many kills landed before the run ended.
-fn run_with_kills(cwd: &Path, args: &[&str], span: Duration, kills: u64, seed: u64) -> u64 {
+/// The modification times of every file named `watch` under `root`.
+fn stamps(root: &Path, watch: &str) -> BTreeMap<PathBuf, std::time::SystemTime> {
+    fn walk(dir: &Path, watch: &str, out: &mut BTreeMap<PathBuf, std::time::SystemTime>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                walk(&path, watch, out);
+            } else if path.file_name().is_some_and(|n| n == watch)
+                && let Ok(m) = entry.metadata().and_then(|m| m.modified())
+            {
+                out.insert(path, m);
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(root, watch, &mut out);
+    out
+}
+
+/// Starts `args` in `cwd` and SIGKILLs it `kills` times, then lets it finish; returns how many
+/// kills landed before the run ended. Even rounds kill at a chosen moment — the instant a file
+/// named `watch` (a checkpoint, a manifest) is written, the window between a commit and the
+/// files written after it —, odd rounds after a random delay drawn within `span`.
+fn run_with_kills(
+    cwd: &Path,
+    args: &[&str],
+    span: Duration,
+    kills: u64,
+    seed: u64,
+    watch: &str,
+) -> u64 {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut landed = 0;
     for round in 0..=kills {
+        let before = stamps(cwd, watch);
         let mut child = Command::new(env!("CARGO_BIN_EXE_simpl"))
             .args(args)
             .current_dir(cwd)
@@ -256,13 +293,23 @@ fn run_with_kills(cwd: &Path, args: &[&str], span: Duration, kills: u64, seed: u
             .spawn()
             .unwrap();
         if round < kills {
-            let delay = span.mul_f64(rng.random_range(0.15..0.6));
-            let deadline = Instant::now() + delay;
-            while Instant::now() < deadline {
+            let chosen = round % 2 == 0;
+            let deadline = Instant::now() + span.mul_f64(rng.random_range(0.15..0.6));
+            loop {
                 if child.try_wait().unwrap().is_some() {
                     break;
                 }
-                std::thread::sleep(Duration::from_millis(10));
+                if chosen {
+                    if stamps(cwd, watch) != before {
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                } else {
+                    if Instant::now() >= deadline {
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(10));
+                }
             }
             if child.try_wait().unwrap().is_none() {
                 child.kill().unwrap(); // SIGKILL
@@ -295,7 +342,7 @@ fn a_pipeline_killed_at_random_moments_ends_byte_identical_to_one_run_through() 
     }
     let args = ["run", "--preset", "tiny.toml", "--out", "runs"];
     let took = run_through(&reference, &args);
-    let landed = run_with_kills(&killed, &args, took, kills, seed);
+    let landed = run_with_kills(&killed, &args, took, kills, seed, "latest.safetensors");
     eprintln!("pipeline: {landed} of {kills} kills landed (a run through took {took:.1?})");
     assert!(landed >= 1, "no kill landed before the run ended");
     assert_same_files(&reference, &killed);
@@ -327,7 +374,7 @@ fn a_kitchen_dataset_killed_at_random_moments_ends_byte_identical() {
     );
     let b = args(&killed);
     let b: Vec<&str> = b.iter().map(String::as_str).collect();
-    let landed = run_with_kills(tmp.path(), &b, took, kills, seed);
+    let landed = run_with_kills(tmp.path(), &b, took, kills, seed, "manifest.json");
     eprintln!("kitchen data: {landed} of {kills} kills landed (a run through took {took:.1?})");
     assert!(landed >= 1, "no kill landed before the run ended");
     assert_same_files(&reference, &killed);
