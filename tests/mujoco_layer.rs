@@ -183,7 +183,7 @@ fn empty_models_and_directories_are_errors_and_the_process_lives_on() {
 
 #[test]
 fn a_model_without_a_usable_timestep_is_refused() {
-    for dt in ["0", "-0.01"] {
+    for dt in ["0", "-0.01", "nan", "inf", "-inf"] {
         let xml = format!(
             r#"<mujoco><option timestep="{dt}"/><worldbody><geom size="1"/></worldbody></mujoco>"#
         );
