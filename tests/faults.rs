@@ -14,6 +14,25 @@ fn simpl(args: &[&str]) -> Output {
         .expect("the simpl binary runs")
 }
 
+/// `simpl data maze --out dir --transitions n` (its output, to judge).
+fn data_maze(dir: &Path, transitions: usize) -> Output {
+    let n = transitions.to_string();
+    simpl(&[
+        "data",
+        "maze",
+        "--out",
+        dir.to_str().unwrap(),
+        "--transitions",
+        &n,
+    ])
+}
+
+/// A maze dataset that must build.
+fn made_maze(dir: &Path, transitions: usize) {
+    let out = data_maze(dir, transitions);
+    assert!(out.status.success(), "{}", stderr(&out));
+}
+
 fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
@@ -68,13 +87,12 @@ fn an_output_path_that_is_a_file_is_a_clear_error_and_the_file_survives() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("taken");
     std::fs::write(&file, "keep me").unwrap();
-    let f = file.to_str().unwrap();
-    let out = simpl(&["data", "maze", "--out", f, "--transitions", "2000"]);
+    let out = data_maze(&file, 2000);
     assert_clean_failure(&out, &file, "is a file, not a folder");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep me");
     // A folder below a file.
     let below = file.join("data");
-    let out = simpl(&["data", "maze", "--out", below.to_str().unwrap()]);
+    let out = data_maze(&below, 2000);
     assert_clean_failure(
         &out,
         &below,
@@ -89,14 +107,7 @@ fn a_read_only_output_folder_is_a_clear_error() {
         return;
     };
     let out_dir = ro.at.join("maze");
-    let out = simpl(&[
-        "data",
-        "maze",
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--transitions",
-        "2000",
-    ]);
+    let out = data_maze(&out_dir, 2000);
     assert_clean_failure(&out, &out_dir, "read-only file system");
 }
 
@@ -107,8 +118,7 @@ fn a_full_disk_says_no_space_left_and_keeps_every_finished_shard() {
     };
     // Through the CLI: the error names the shard and says what is wrong.
     let out_dir = small.at.join("cli");
-    let o = out_dir.to_str().unwrap();
-    let out = simpl(&["data", "maze", "--out", o, "--transitions", "200000"]);
+    let out = data_maze(&out_dir, 200_000);
     assert_clean_failure(&out, &out_dir, "no space left on device");
     std::fs::remove_dir_all(&out_dir).unwrap();
     // Through the library with one-episode shards, so that some finish before the disk fills.
@@ -150,17 +160,7 @@ fn an_export_onto_a_full_disk_keeps_the_previous_export() {
     };
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("maze");
-    let out = simpl(&[
-        "data",
-        "maze",
-        "--out",
-        data.to_str().unwrap(),
-        "--transitions",
-        "4000",
-        "--seed",
-        "3",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    made_maze(&data, 4000);
     let npz = small.at.join("maze.npz");
     let n = npz.to_str().unwrap();
     let out = simpl(&["data", "export", data.to_str().unwrap(), "--out", n]);
@@ -171,15 +171,7 @@ fn an_export_onto_a_full_disk_keeps_the_previous_export() {
     let free = 1024 * 1024 - first.len() - 64 * 1024;
     std::fs::write(&filler, vec![0u8; free]).unwrap();
     let big = dir.path().join("big");
-    let out = simpl(&[
-        "data",
-        "maze",
-        "--out",
-        big.to_str().unwrap(),
-        "--transitions",
-        "40000",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    made_maze(&big, 40_000);
     let out = simpl(&["data", "export", big.to_str().unwrap(), "--out", n]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(
@@ -200,15 +192,7 @@ fn an_export_onto_a_full_disk_keeps_the_previous_export() {
 fn an_export_onto_a_folder_fails_and_leaves_no_temporary_file() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("maze");
-    let out = simpl(&[
-        "data",
-        "maze",
-        "--out",
-        data.to_str().unwrap(),
-        "--transitions",
-        "2000",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    made_maze(&data, 2000);
     let folder = dir.path().join("taken.npz");
     std::fs::create_dir(&folder).unwrap();
     let out = simpl(&[

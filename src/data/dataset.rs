@@ -240,17 +240,28 @@ impl std::fmt::Display for Damage {
 }
 
 /// The first of the shard's `env`, `generator` and `config` records that differs from the
-/// manifest's.
-fn contradiction(manifest: &Manifest, shard: &BTreeMap<String, String>) -> Option<&'static str> {
-    ["env", "generator", "config"].into_iter().find(|&key| {
+/// manifest's, with the manifest's value.
+fn contradiction(
+    manifest: &Manifest,
+    shard: &BTreeMap<String, String>,
+) -> Option<(&'static str, String)> {
+    let config = manifest.config.to_string();
+    [
+        ("env", &manifest.env),
+        ("generator", &manifest.generator),
+        ("config", &config),
+    ]
+    .into_iter()
+    .find(|&(key, ours)| {
         shard.get(key).is_some_and(|v| match key {
-            "env" => *v != manifest.env,
-            "generator" => *v != manifest.generator,
-            _ => {
+            // JSON compared as values, not as text.
+            "config" => {
                 serde_json::from_str::<serde_json::Value>(v).ok().as_ref() != Some(&manifest.config)
             }
+            _ => v != ours,
         })
     })
+    .map(|(key, ours)| (key, ours.clone()))
 }
 
 /// A shard file (`*.mcap`, not a temporary `*.mcap.tmp`) in `dir` that the manifest does not
@@ -346,19 +357,14 @@ impl Dataset {
             }
             // A shard records what wrote it; the manifest must say the same.
             if contents.damage.is_none()
-                && let Some(key) = contradiction(&manifest, &contents.dataset)
+                && let Some((key, ours)) = contradiction(&manifest, &contents.dataset)
             {
                 return Err(DataError::Invalid {
                     dir: dir.to_path_buf(),
                     reason: format!(
-                        "{} was written with {key} {}, the manifest says {}",
+                        "{} was written with {key} {}, the manifest says {ours}",
                         path.display(),
                         contents.dataset[key],
-                        match key {
-                            "env" => manifest.env.clone(),
-                            "generator" => manifest.generator.clone(),
-                            _ => manifest.config.to_string(),
-                        }
                     ),
                 });
             }

@@ -18,6 +18,7 @@ pub use episode::{Episode, EpisodeMeta, StepLayout};
 pub use export::{ExportError, export_npz};
 pub use generate::{EpisodeSource, GenerateError, GenerateSummary, Target, generate};
 pub use schema::{
-    STEP_MESSAGE_ENCODING, STEP_SCHEMA, STEP_TOPIC, StepSchema, decode_step, encode_step, step_size,
+    MAX_STEP_DIM, STEP_MESSAGE_ENCODING, STEP_SCHEMA, STEP_TOPIC, StepSchema, decode_step,
+    encode_step, step_size,
 };
 pub use store::{EpisodeWriter, FileContents, StoreError, read_episodes};

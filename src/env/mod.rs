@@ -63,6 +63,16 @@ impl Step {
     }
 }
 
+/// Whether a list name given in a preset or on the command line is a file path rather than a
+/// bundled list's name: a `.csv` name or one with a directory part, so that a misspelt name is
+/// an error rather than a missing file.
+pub(crate) fn names_a_file(s: &str) -> bool {
+    let csv = std::path::Path::new(s)
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    csv || s.contains(['/', '\\'])
+}
+
 /// Why a step or reset could not be carried out.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {

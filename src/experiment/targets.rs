@@ -14,7 +14,6 @@ use super::target::{
 };
 use super::task_lists::{TargetTasks, with_kitchen_tasks};
 use crate::config::InvalidField;
-use crate::env::EnvError;
 use crate::env::maze::GoalSet;
 
 /// Which target tasks and seeds a preset runs for each method.
@@ -253,7 +252,7 @@ fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
 }
 
 fn jobs(stage: &TargetStage) -> Result<Vec<(usize, u64)>, TargetError> {
-    let tasks = stage.tasks.indices().map_err(EnvError::from)?;
+    let tasks = stage.tasks.indices()?;
     Ok(tasks
         .into_iter()
         .flat_map(|t| stage.seeds.iter().map(move |&s| (t, s)))

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::target::{EnvKind, TargetConfig, TargetError};
 use crate::env::EnvError;
-use crate::env::kitchen::{KitchenTaskSet, TaskFileError};
+use crate::env::kitchen::KitchenTaskSet;
 
 /// `[target] tasks`: a list of task indices (into the maze's goal list or SiMPL's kitchen target
 /// tasks), or a kitchen task list (`"tasks/mine.csv"`, `"train"`) whose every task is run.
@@ -34,7 +34,7 @@ impl TargetTasks {
     }
 
     /// The task indices run: the listed ones, or every row of the list.
-    pub fn indices(&self) -> Result<Vec<usize>, TaskFileError> {
+    pub fn indices(&self) -> Result<Vec<usize>, EnvError> {
         match self {
             TargetTasks::Indices(v) => Ok(v.clone()),
             TargetTasks::Every(list) => Ok((0..list.tasks()?.len()).collect()),

@@ -357,8 +357,11 @@ fn verify_checksum(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
     }
 }
 
+/// A checkpoint's metadata: string keys to string (often JSON) values.
+pub type Metadata = BTreeMap<String, String>;
+
 /// Named tensors and the metadata map of a checkpoint file.
-pub type Loaded = (BTreeMap<String, Tensor>, BTreeMap<String, String>);
+pub type Loaded = (BTreeMap<String, Tensor>, Metadata);
 
 /// Reads every tensor (on the CPU) and the metadata map.
 pub fn load_tensors(path: &Path) -> Result<Loaded, CheckpointError> {
@@ -452,10 +455,7 @@ pub fn load_into_var_store(
 }
 
 /// Loads a file saved by `save_var_store`, returning its metadata.
-pub fn load_var_store(
-    vs: &VarStore,
-    path: &Path,
-) -> Result<BTreeMap<String, String>, CheckpointError> {
+pub fn load_var_store(vs: &VarStore, path: &Path) -> Result<Metadata, CheckpointError> {
     let (tensors, metadata) = load_tensors(path)?;
     load_into_var_store(vs, &tensors, path)?;
     Ok(metadata)

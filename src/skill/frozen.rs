@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use tch::nn::{self, ModuleT};
 use tch::{Device, Tensor};
 
-use super::model::SkillModel;
+use super::model::{MAX_HORIZON, MAX_LAYERS, MAX_WIDTH, MAX_Z_DIM, SkillModel};
+use crate::data::MAX_STEP_DIM;
 use crate::nn::checkpoint::{CheckpointError, load_into_var_store, load_tensors, save_tensors};
 use crate::nn::seeding::seeded;
 use crate::nn::{DiagGaussian, SpirlMlp};
@@ -96,13 +97,13 @@ impl SkillSizes {
         };
         // The sizes build the networks before any tensor is checked against them.
         for (key, v, most) in [
-            ("horizon", sizes.horizon, 1 << 12),
-            ("z_dim", sizes.z_dim, 1 << 12),
-            ("state_dim", sizes.state_dim, 1 << 16),
-            ("action_dim", sizes.action_dim, 1 << 16),
-            ("hidden", sizes.hidden, 1 << 14),
-            ("decoder_layers", sizes.decoder_layers, 1 << 8),
-            ("prior_layers", sizes.prior_layers, 1 << 8),
+            ("horizon", sizes.horizon, MAX_HORIZON),
+            ("z_dim", sizes.z_dim, MAX_Z_DIM),
+            ("state_dim", sizes.state_dim, MAX_STEP_DIM),
+            ("action_dim", sizes.action_dim, MAX_STEP_DIM),
+            ("hidden", sizes.hidden, MAX_WIDTH),
+            ("decoder_layers", sizes.decoder_layers, MAX_LAYERS),
+            ("prior_layers", sizes.prior_layers, MAX_LAYERS),
         ] {
             if v == 0 || v > most {
                 return Err(bad(format!("header {key} = {v}, expected 1..={most}")));

@@ -53,6 +53,14 @@ pub struct SkillConfig {
     pub threads: usize,
 }
 
+/// The widest layer (and LSTM) a skill model may have.
+pub const MAX_WIDTH: usize = 1 << 14;
+/// The most hidden layers of the decoder or the prior.
+pub const MAX_LAYERS: usize = 1 << 8;
+/// The largest skill latent.
+pub const MAX_Z_DIM: usize = 1 << 12;
+/// The longest skill horizon.
+pub const MAX_HORIZON: usize = 1 << 12;
 /// The most weights a skill model may have (about 1 GB of f32): far above the paper's 0.5M.
 pub const MAX_WEIGHTS: u64 = 1 << 28;
 
@@ -79,14 +87,14 @@ impl SkillConfig {
         }
         // Sizes past these make networks no machine holds (an allocation failure, not an error).
         for (field, v, most) in [
-            ("z_dim", self.z_dim, 1 << 12),
-            ("lstm_embed", self.lstm_embed, 1 << 14),
-            ("lstm_hidden", self.lstm_hidden, 1 << 14),
-            ("encoder_out", self.encoder_out, 1 << 14),
-            ("hidden", self.hidden, 1 << 14),
-            ("decoder_layers", self.decoder_layers, 1 << 8),
-            ("prior_layers", self.prior_layers, 1 << 8),
-            ("horizon", self.horizon, 1 << 12),
+            ("z_dim", self.z_dim, MAX_Z_DIM),
+            ("lstm_embed", self.lstm_embed, MAX_WIDTH),
+            ("lstm_hidden", self.lstm_hidden, MAX_WIDTH),
+            ("encoder_out", self.encoder_out, MAX_WIDTH),
+            ("hidden", self.hidden, MAX_WIDTH),
+            ("decoder_layers", self.decoder_layers, MAX_LAYERS),
+            ("prior_layers", self.prior_layers, MAX_LAYERS),
+            ("horizon", self.horizon, MAX_HORIZON),
         ] {
             if v > most {
                 return Err(InvalidField::new(

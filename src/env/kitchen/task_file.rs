@@ -2,7 +2,7 @@
 //! line, then one task per row: four distinct subtask indices 0–6, in the order to complete).
 
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
@@ -150,12 +150,8 @@ impl FromStr for KitchenTaskSet {
             "target" => return Ok(Self::TARGET),
             _ => {}
         }
-        let path = Path::new(s);
-        let csv = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-        if csv || s.contains(['/', '\\']) {
-            Ok(KitchenTaskSet::File(path.to_path_buf()))
+        if crate::env::names_a_file(s) {
+            Ok(KitchenTaskSet::File(PathBuf::from(s)))
         } else {
             Err(TaskFileError::UnknownName(s.into()))
         }

@@ -3,7 +3,7 @@
 //! against the SiMPL maze, so a goal no episode could reach is an error before any training.
 
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
@@ -226,12 +226,8 @@ impl FromStr for GoalSet {
         if let Some(set) = GoalSet::bundled(s) {
             return Ok(set);
         }
-        let path = Path::new(s);
-        let csv = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-        if csv || s.contains(['/', '\\']) {
-            Ok(GoalSet::File(path.to_path_buf()))
+        if crate::env::names_a_file(s) {
+            Ok(GoalSet::File(PathBuf::from(s)))
         } else {
             Err(GoalsError::UnknownName(s.into()))
         }

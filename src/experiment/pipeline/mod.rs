@@ -405,8 +405,11 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
     let goals = t.goal_list()?;
     let marks = [0, 20, 30, 60, 100, 200];
     let paper = paper_numbers(t.env);
-    let tasks = t.tasks.indices().map_err(crate::env::EnvError::from);
-    let runs = tasks.map_err(super::target::TargetError::from)?.len() * t.seeds.len();
+    let tasks = t
+        .tasks
+        .indices()
+        .map_err(super::target::TargetError::from)?;
+    let runs = tasks.len() * t.seeds.len();
     let score = if t.env == EnvKind::Maze {
         "success"
     } else {

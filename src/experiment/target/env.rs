@@ -8,19 +8,17 @@ use crate::env::kitchen::KitchenTaskSet;
 use crate::env::maze::GoalSet;
 
 pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
-    let task = match (config.env, config.goal) {
-        (EnvKind::Maze, Some(goal)) => TaskSpec::Maze(goal),
-        (EnvKind::Maze, None) => {
+    let task = match (config.env, config.goal, &config.kitchen_task) {
+        (EnvKind::Maze, Some(goal), _) => TaskSpec::Maze(goal),
+        (EnvKind::Maze, None, _) => {
             let goals = TaskSpec::maze_goals(&GoalSet::Target)?;
             let n = goals.len();
             goals.into_iter().nth(config.task).ok_or_else(|| {
                 TargetError::Config(format!("maze target task {} of {n}", config.task))
             })?
         }
-        (EnvKind::Kitchen, _) if config.kitchen_task.is_some() => {
-            TaskSpec::Kitchen(config.kitchen_task.clone().expect("checked"))
-        }
-        (EnvKind::Kitchen, _) => {
+        (EnvKind::Kitchen, _, Some(task)) => TaskSpec::Kitchen(task.clone()),
+        (EnvKind::Kitchen, _, None) => {
             let tasks = TaskSpec::kitchen_tasks(&KitchenTaskSet::TARGET)?;
             let n = tasks.len();
             tasks.into_iter().nth(config.task).ok_or_else(|| {
