@@ -481,3 +481,88 @@ fn the_encoder_learns_at_its_own_rate() {
         );
     }
 }
+
+#[test]
+fn kitchen_presets_start_the_coefficients_where_the_reference_does_and_a_run_keeps_them() {
+    // docs/reference.md §B.2: the kitchen's four starts and targets (reproduce/kitchen's
+    // simpl_meta_train.py) and the Adam lr 3e-4 of `Simpl.__init__`.
+    let reference = SimplConfig::kitchen();
+    for name in ["kitchen-quick", "kitchen-long", "kitchen-paper"] {
+        let preset = simpl::experiment::preset::Preset::load(name).unwrap();
+        let c = &preset.meta.simpl;
+        assert_eq!(c.coef_lr, 3e-4, "{name}");
+        assert_eq!(
+            [
+                c.enc_prior_reg,
+                c.enc_post_reg,
+                c.policy_prior_reg,
+                c.policy_post_reg
+            ],
+            [
+                reference.enc_prior_reg,
+                reference.enc_post_reg,
+                reference.policy_prior_reg,
+                reference.policy_post_reg
+            ],
+            "{name}"
+        );
+        assert_eq!(preset.meta.env, EnvKind::Kitchen, "{name}");
+    }
+    // A kitchen meta-training of the quick preset's coefficients, on two tasks of a task file
+    // and small networks: the first epoch's coefficients are the preset's starts (moved by at
+    // most its few updates, and never down).
+    let dir = tempfile::tempdir().unwrap();
+    let skills = common::kitchen_skills(dir.path());
+    drop(skills);
+    let tasks = dir.path().join("tasks.csv");
+    std::fs::write(&tasks, "5,6,0,2\n6,1,3,4\n").unwrap();
+    let quick = simpl::experiment::preset::Preset::load("kitchen-quick").unwrap();
+    let config = MetaConfig {
+        tasks: simpl::env::kitchen::KitchenTaskSet::File(tasks),
+        horizon: 30,
+        epochs: 2,
+        enc_buffer: 200,
+        buffer: 200,
+        reuse_rate: 64.0,
+        threads: 1,
+        simpl: SimplConfig {
+            hidden: vec![32, 32],
+            encoder_hidden: 32,
+            batch: 16,
+            n_prior_batch: 1,
+            n_post_batch: 1,
+            prior_context: 2,
+            post_context: 8,
+            ..quick.meta.simpl.clone()
+        },
+        ..quick.meta.clone()
+    };
+    let report = simpl::meta::run_meta(
+        &dir.path().join("meta"),
+        &config,
+        &dir.path().join("skills/skills.safetensors"),
+        0,
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    assert_eq!(report.rows.len(), 2);
+    let c = &quick.meta.simpl;
+    let starts = [
+        c.enc_prior_reg.init,
+        c.enc_post_reg.init,
+        c.policy_prior_reg.init,
+        c.policy_post_reg.init,
+    ];
+    for row in &report.rows {
+        assert!(row.gradient_steps > 0);
+        let got = row.coefficients.to_array();
+        for k in 0..4 {
+            assert!(
+                got[k] >= starts[k] * (1.0 - 1e-6) && got[k] <= starts[k] * 1.01,
+                "epoch {} coefficient {k}: {got:?} against the starts {starts:?}",
+                row.epoch
+            );
+        }
+    }
+}

@@ -14,6 +14,10 @@ pub struct RunScores {
     pub seed: u64,
     /// One score per episode.
     pub scores: Vec<f64>,
+    /// Per episode, the kitchen subtasks it completed, in order, joined by `+` (empty in the
+    /// maze).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub completed: Vec<String>,
 }
 
 /// Every run of one method on the target tasks.

@@ -26,6 +26,10 @@ pub struct EpisodeRow {
     pub success: bool,
     /// Kitchen subtasks completed by the end (0 in the maze).
     pub subtasks: usize,
+    /// Which kitchen subtasks, in the order they were completed, joined by `+`
+    /// ("microwave+kettle"; empty in the maze and in files written before the column).
+    #[serde(default)]
+    pub completed: String,
     /// Low-level steps the episode ran.
     pub steps: usize,
     /// Gradient steps taken after the episode.

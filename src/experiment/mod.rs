@@ -8,6 +8,7 @@ pub mod pipeline;
 pub mod preset;
 pub mod run_dir;
 pub mod skills;
+pub mod subtask_report;
 pub mod target;
 pub mod target_report;
 pub mod targets;

@@ -118,7 +118,8 @@ pub fn eval_markdown(arms: &[ArmResult], config: &SkillEvalConfig) -> String {
     md
 }
 
-/// Kitchen arm result: subtasks completed by chance (any order, all seven subtasks count).
+/// Kitchen arm result: subtasks completed by chance (any order, all seven subtasks count), and
+/// on each target task as the task credits them (in its order).
 #[derive(Debug, Clone, Serialize)]
 pub struct KitchenArmResult {
     /// How the arm chose skills or actions.
@@ -131,35 +132,32 @@ pub struct KitchenArmResult {
     pub max_subtasks: usize,
     /// How often each subtask was completed, over all episodes.
     pub per_subtask: std::collections::BTreeMap<String, usize>,
+    /// Per target task (SiMPL's 10), the mean completed subtasks of `episodes` episodes under
+    /// the task's ordered crediting: for the prior, SPiRL's episode-0 value (the paper's ≈0.6).
+    pub target_subtasks: Vec<f64>,
 }
 
-/// Prior / N(0, I) / random-action rollouts in the MuJoCo kitchen from D4RL's init state.
-pub fn kitchen_arm(
+/// The subtasks each of `episodes` episodes of `arm` completed on `task` (streams keyed by
+/// `purpose`).
+fn arm_episodes(
     skills: &FrozenSkills,
     arm: Arm,
+    task: &crate::env::kitchen::KitchenTask,
+    config: &crate::env::kitchen::KitchenConfig,
     episodes: usize,
-    horizon: usize,
-    seed: u64,
-) -> Result<KitchenArmResult, EnvError> {
-    use crate::env::kitchen::{
-        Crediting, KitchenConfig, KitchenEnv, KitchenTask, Subtask, kitchen_model,
-    };
+    (seed, purpose): (u64, &str),
+) -> Result<Vec<Vec<(&'static str, usize)>>, EnvError> {
+    use crate::env::kitchen::{KitchenEnv, kitchen_model};
     let model = kitchen_model()?;
-    let config = KitchenConfig {
-        crediting: Crediting::AnyOrder,
-        horizon,
-        ..KitchenConfig::default()
-    };
-    let all = KitchenTask(Subtask::ALL.to_vec());
     let mut envs = (0..episodes)
-        .map(|_| KitchenEnv::with_model(model.clone(), all.clone(), config.clone()))
+        .map(|_| KitchenEnv::with_model(model.clone(), task.clone(), config.clone()))
         .collect::<Result<Vec<_>, _>>()?;
     let seeds: Vec<u64> = (0..episodes as u64)
-        .map(|i| crate::rng::stream(seed, "skill-eval-kitchen", i).random())
+        .map(|i| crate::rng::stream(seed, purpose, i).random())
         .collect();
-    let mut rng = crate::rng::stream(seed, "skill-eval-kitchen-arm", arm as u64);
+    let mut rng = crate::rng::stream(seed, &format!("{purpose}-arm"), arm as u64);
     let z_dim = skills.sizes.z_dim as i64;
-    let completed: Vec<Vec<(&'static str, usize)>> = match arm {
+    match arm {
         Arm::RandomActions => {
             let mut out = Vec::new();
             for (env, &s) in envs.iter_mut().zip(&seeds) {
@@ -172,7 +170,7 @@ pub fn kitchen_arm(
                 }
                 out.push(env.completed().to_vec());
             }
-            out
+            Ok(out)
         }
         _ => {
             let mut select = |s: &Tensor, _: &[usize]| {
@@ -184,9 +182,55 @@ pub fn kitchen_arm(
                 }
             };
             crate::rollout::hierarchical_episodes(&mut envs, skills, &seeds, &mut select, None)?;
-            envs.iter().map(|e| e.completed().to_vec()).collect()
+            Ok(envs.iter().map(|e| e.completed().to_vec()).collect())
         }
+    }
+}
+
+/// Prior / N(0, I) / random-action rollouts in the MuJoCo kitchen from D4RL's init state: all
+/// seven subtasks in any order, then each target task in its order.
+pub fn kitchen_arm(
+    skills: &FrozenSkills,
+    arm: Arm,
+    episodes: usize,
+    horizon: usize,
+    seed: u64,
+) -> Result<KitchenArmResult, EnvError> {
+    use crate::env::kitchen::{Crediting, KitchenConfig, KitchenTask, Subtask, TaskList};
+    let any_order = KitchenConfig {
+        crediting: Crediting::AnyOrder,
+        horizon,
+        ..KitchenConfig::default()
     };
+    let all = KitchenTask(Subtask::ALL.to_vec());
+    let completed = arm_episodes(
+        skills,
+        arm,
+        &all,
+        &any_order,
+        episodes,
+        (seed, "skill-eval-kitchen"),
+    )?;
+    let ordered = KitchenConfig {
+        crediting: Crediting::Ordered,
+        ..any_order
+    };
+    let target_subtasks = TaskList::Target
+        .tasks()
+        .iter()
+        .enumerate()
+        .map(|(t, task)| {
+            let done = arm_episodes(
+                skills,
+                arm,
+                task,
+                &ordered,
+                episodes,
+                (seed, &format!("skill-eval-kitchen-target{t}")),
+            )?;
+            Ok(done.iter().map(Vec::len).sum::<usize>() as f64 / episodes.max(1) as f64)
+        })
+        .collect::<Result<Vec<f64>, EnvError>>()?;
     let mut per_subtask = std::collections::BTreeMap::new();
     for c in completed.iter().flatten() {
         *per_subtask.entry(c.0.to_string()).or_insert(0) += 1;
@@ -198,6 +242,7 @@ pub fn kitchen_arm(
             / episodes.max(1) as f64,
         max_subtasks: completed.iter().map(Vec::len).max().unwrap_or(0),
         per_subtask,
+        target_subtasks,
     })
 }
 
@@ -235,6 +280,22 @@ pub fn evaluate_kitchen_skills(
             a.arm, a.mean_subtasks, a.max_subtasks, a.per_subtask
         )
         .expect("String write");
+    }
+    md.push_str("\nCompleted subtasks per target task (mean over the episodes; a subtask counts only after the task's earlier ones, as on the target tasks; the prior's is SPiRL's episode-0 value, the paper's ≈0.6):\n\n| arm | mean |");
+    let tasks = arms.first().map_or(0, |a| a.target_subtasks.len());
+    for t in 0..tasks {
+        write!(md, " {t} |").expect("String write");
+    }
+    md.push_str("\n|---|---|");
+    md.push_str(&"---|".repeat(tasks));
+    md.push('\n');
+    for a in &arms {
+        let mean = a.target_subtasks.iter().sum::<f64>() / tasks.max(1) as f64;
+        write!(md, "| {:?} | {mean:.2} |", a.arm).expect("String write");
+        for v in &a.target_subtasks {
+            write!(md, " {v:.2} |").expect("String write");
+        }
+        md.push('\n');
     }
     write(
         out.join("eval-kitchen.json"),

@@ -167,13 +167,22 @@ pub fn window_table(curves: &[Curve], first: usize, last: usize) -> String {
     md
 }
 
+/// A column that names each task in the per-task table: its header and one label per task
+/// index ("(12, 7)" for a maze goal, "microwave → kettle → …" for a kitchen task).
+pub struct TaskLabels<'a> {
+    /// The column's header.
+    pub header: &'a str,
+    /// One label per task index.
+    pub labels: &'a [String],
+}
+
 /// Per task and method: the mean over seeds of each run's mean over episodes `first..=last`
 /// (± the standard error over seeds when there are several).
 pub fn per_task_table(
     curves: &[Curve],
     first: usize,
     last: usize,
-    goals: Option<&[[f64; 2]]>,
+    labels: Option<TaskLabels<'_>>,
 ) -> String {
     let mut tasks: Vec<usize> = curves
         .iter()
@@ -182,15 +191,14 @@ pub fn per_task_table(
     tasks.sort_unstable();
     tasks.dedup();
     let windows: Vec<_> = curves.iter().map(|c| c.window(first, last)).collect();
-    let mut md = String::from(if goals.is_some() {
-        "| task | goal (x, y) |"
-    } else {
-        "| task |"
-    });
+    let mut md = match &labels {
+        Some(l) => format!("| task | {} |", l.header),
+        None => "| task |".to_string(),
+    };
     for c in curves {
         write!(md, " {} |", method_name(c.method)).expect("String write");
     }
-    md.push_str(if goals.is_some() {
+    md.push_str(if labels.is_some() {
         "\n|---|---|"
     } else {
         "\n|---|"
@@ -199,9 +207,9 @@ pub fn per_task_table(
     md.push('\n');
     for t in tasks {
         write!(md, "| {t} |").expect("String write");
-        if let Some(goals) = goals {
-            match goals.get(t) {
-                Some([x, y]) => write!(md, " ({x}, {y}) |").expect("String write"),
+        if let Some(l) = &labels {
+            match l.labels.get(t) {
+                Some(label) => write!(md, " {label} |").expect("String write"),
                 None => md.push_str(" – |"),
             }
         }
@@ -358,6 +366,7 @@ mod tests {
                     seed,
                     // Episodes 0-19 score 0, episodes 20-60 score v.
                     scores: (0..61).map(|e| if e < 20 { 0.0 } else { v }).collect(),
+                    completed: Vec::new(),
                 })
                 .collect(),
         }
@@ -396,7 +405,12 @@ mod tests {
         );
         assert!(!md.contains("Simpl"), "{md}");
 
-        let table = per_task_table(&[simpl.clone(), spirl], 20, 60, Some(&[[12.0, 7.0]]));
+        let goal = ["(12, 7)".to_string()];
+        let labels = TaskLabels {
+            header: "goal (x, y)",
+            labels: &goal,
+        };
+        let table = per_task_table(&[simpl.clone(), spirl], 20, 60, Some(labels));
         assert!(
             table.contains("| 0 | (12, 7) | 0.80 ± 0.10 | 0.35 ± 0.05 |"),
             "{table}"
@@ -424,6 +438,7 @@ mod tests {
                 task: 0,
                 seed: 0,
                 scores: vec![1.0; 30],
+                completed: Vec::new(),
             }],
             ..one
         };

@@ -292,6 +292,10 @@ fn curve(
             task,
             seed,
             scores: rows.iter().map(|r| score(r, stage.env)).collect(),
+            completed: match stage.env {
+                EnvKind::Maze => Vec::new(),
+                EnvKind::Kitchen => rows.iter().map(|r| r.completed.clone()).collect(),
+            },
         })
         .collect();
     Curve {

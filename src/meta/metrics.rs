@@ -151,6 +151,14 @@ pub struct MetaRow {
     /// held one).
     #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
     pub informed_prior_success: f64,
+    /// On the tasks whose posterior context held a reward, the mean return of their posterior
+    /// episodes (the kitchen's completed subtasks; NaN when none held one).
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub informed_return: f64,
+    /// On the same tasks, the mean return of this epoch's prior episodes (NaN when none held
+    /// one).
+    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
+    pub informed_prior_return: f64,
     /// High-level transitions collected this epoch (prior and posterior episodes, all tasks).
     pub transitions: usize,
     /// Gradient steps taken after this epoch's rollouts (from the reuse rate).
@@ -268,6 +276,8 @@ mod tests {
             informed_share: 0.0,
             informed_success: f64::NAN,
             informed_prior_success: f64::NAN,
+            informed_return: f64::NAN,
+            informed_prior_return: f64::NAN,
             transitions: 10,
             gradient_steps: 2,
             stats: MetaUpdateStats {
@@ -308,7 +318,7 @@ mod tests {
         let text = crate::table::to_csv::<MetaRow>(Path::new("metrics.csv"), &[]).unwrap();
         assert_eq!(
             text.trim_end(),
-            "epoch,prior_return,post_return,prior_success,post_success,informed_share,informed_success,informed_prior_success,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_spread,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds"
+            "epoch,prior_return,post_return,prior_success,post_success,informed_share,informed_success,informed_prior_success,informed_return,informed_prior_return,transitions,gradient_steps,critic_loss,policy_loss,enc_prior_kl,enc_post_kl,policy_prior_kl,policy_post_kl,q,q_abs,prior_empty_context,post_empty_context,enc_spread,enc_prior_reg,enc_post_reg,policy_prior_reg,policy_post_reg,rollout_seconds,update_seconds,seconds"
         );
     }
 }

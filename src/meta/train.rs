@@ -171,16 +171,22 @@ fn posterior_embeddings(
 
 /// On the tasks whose posterior context held a reward: the posterior episodes' success, the
 /// prior episodes' success, and those tasks' share.
-fn informed_margin(prior: &[bool], post: &[HlEpisode], informed: &[bool]) -> (f64, f64, f64) {
+fn informed_margin(prior: &[f64], post: &[f64], informed: &[bool]) -> (f64, f64, f64) {
     let tasks: Vec<usize> = (0..post.len()).filter(|&t| informed[t]).collect();
     let share = tasks.len() as f64 / post.len().max(1) as f64;
     if tasks.is_empty() {
         return (f64::NAN, f64::NAN, share);
     }
-    let rate = |ok: &dyn Fn(usize) -> bool| {
-        tasks.iter().filter(|&&t| ok(t)).count() as f64 / tasks.len() as f64
-    };
-    (rate(&|t| post[t].success), rate(&|t| prior[t]), share)
+    let mean = |v: &[f64]| tasks.iter().map(|&t| v[t]).sum::<f64>() / tasks.len() as f64;
+    (mean(post), mean(prior), share)
+}
+
+fn successes(eps: &[HlEpisode]) -> Vec<f64> {
+    eps.iter().map(|e| f64::from(u8::from(e.success))).collect()
+}
+
+fn returns(eps: &[HlEpisode]) -> Vec<f64> {
+    eps.iter().map(|e| e.ret).collect()
 }
 
 fn mean_of(eps: &[HlEpisode], f: impl Fn(&HlEpisode) -> f64) -> f64 {
@@ -293,6 +299,22 @@ pub fn meta_train<E: Env>(
                 }
                 warmup_episodes += tasks;
                 round += 1;
+                let (least, need) = if into_rl {
+                    let rl = buffers.iter().map(|b| b.rl.len()).min().unwrap_or(0);
+                    (rl, config.simpl.batch)
+                } else {
+                    let enc = buffers.iter().map(|b| b.enc.len()).min().unwrap_or(0);
+                    (enc, config.simpl.post_context)
+                };
+                tracing::info!(
+                    "meta warm-up ({}): round {round}, {warmup_episodes} episodes, the emptiest {} buffer holds {least} of {need} transitions",
+                    if into_rl {
+                        "posterior episodes"
+                    } else {
+                        "prior episodes"
+                    },
+                    if into_rl { "RL" } else { "encoder" },
+                );
             }
         }
         save(&agent, &buffers, &rows, warmup_episodes)?;
@@ -333,7 +355,7 @@ pub fn meta_train<E: Env>(
         let prior_eps = run(true, &buffers)?;
         let prior_return = mean_of(&prior_eps, |e| e.ret);
         let prior_success = mean_of(&prior_eps, |e| f64::from(u8::from(e.success)));
-        let prior_outcomes: Vec<bool> = prior_eps.iter().map(|e| e.success).collect();
+        let (prior_successes, prior_returns) = (successes(&prior_eps), returns(&prior_eps));
         let mut transitions = 0;
         for (b, ep) in buffers.iter_mut().zip(prior_eps) {
             transitions += ep.transitions.len();
@@ -344,7 +366,9 @@ pub fn meta_train<E: Env>(
         let post_return = mean_of(&post_eps, |e| e.ret);
         let post_success = mean_of(&post_eps, |e| f64::from(u8::from(e.success)));
         let (informed_success, informed_prior_success, informed_share) =
-            informed_margin(&prior_outcomes, &post_eps, &informed);
+            informed_margin(&prior_successes, &successes(&post_eps), &informed);
+        let (informed_return, informed_prior_return, _) =
+            informed_margin(&prior_returns, &returns(&post_eps), &informed);
         for (b, ep) in buffers.iter_mut().zip(post_eps) {
             transitions += ep.transitions.len();
             b.rl.push_episode(ep.transitions);
@@ -367,6 +391,8 @@ pub fn meta_train<E: Env>(
             informed_share,
             informed_success,
             informed_prior_success,
+            informed_return,
+            informed_prior_return,
             transitions,
             gradient_steps: steps,
             stats,
@@ -422,22 +448,28 @@ mod tests {
 
     #[test]
     fn the_informed_margin_compares_prior_and_posterior_on_the_same_tasks() {
-        let episode = |success: bool| HlEpisode {
+        let episode = |ret: f64| HlEpisode {
             transitions: Vec::new(),
-            ret: f64::from(u8::from(success)),
-            success,
+            ret,
+            success: ret >= 1.0,
             steps: 1,
-            subtasks_completed: 0,
+            completed: Vec::new(),
             truncated: false,
         };
         // Four tasks; the contexts of tasks 1 and 2 held a reward.
-        let post = [false, true, false, true].map(episode);
-        let prior = [true, false, true, true];
+        let post = [0.0, 1.0, 0.0, 1.0].map(episode);
+        let prior = [1.0, 0.0, 1.0, 1.0];
         let informed = [false, true, true, false];
-        let (post_rate, prior_rate, share) = informed_margin(&prior, &post, &informed);
+        let (post_rate, prior_rate, share) = informed_margin(&prior, &successes(&post), &informed);
         assert_eq!((post_rate, prior_rate, share), (0.5, 0.5, 0.5));
-        let (post_rate, prior_rate, share) = informed_margin(&prior, &post, &[false; 4]);
+        let (post_rate, prior_rate, share) =
+            informed_margin(&prior, &successes(&post), &[false; 4]);
         assert!(post_rate.is_nan() && prior_rate.is_nan());
         assert_eq!(share, 0.0);
+        // Returns (the kitchen's completed subtasks) average the same way.
+        let post = [0.0, 3.0, 1.0, 2.0].map(episode);
+        let (post_mean, prior_mean, _) =
+            informed_margin(&[2.0, 0.0, 1.0, 4.0], &returns(&post), &informed);
+        assert_eq!((post_mean, prior_mean), (2.0, 0.5));
     }
 }

@@ -20,7 +20,7 @@ pub fn flat_episode<E: Env>(
         ep.ret += step.reward;
         ep.steps += 1;
         ep.success |= step.info.success;
-        ep.subtasks_completed = step.info.completed.len();
+        ep.completed = step.info.completed.iter().map(|c| c.0).collect();
         ep.transitions.push(Transition {
             s: obs.iter().map(|&v| v as f32).collect(),
             a: a.iter().map(|&v| v as f32).collect(),

@@ -20,8 +20,9 @@ pub struct HlEpisode {
     pub success: bool,
     /// Low-level steps the episode ran.
     pub steps: usize,
-    /// Subtasks completed by the end (kitchen; 0 in the maze).
-    pub subtasks_completed: usize,
+    /// The subtasks completed by the end, in the order they were completed (kitchen; empty in
+    /// the maze).
+    pub completed: Vec<&'static str>,
     /// Whether the episode ended by truncation (time limit or physics) rather than termination.
     pub truncated: bool,
 }
@@ -146,7 +147,7 @@ pub fn hierarchical_episodes<E: Env>(
             slot.episode.ret += step.reward;
             slot.episode.steps += 1;
             slot.episode.success |= step.info.success;
-            slot.episode.subtasks_completed = step.info.completed.len();
+            slot.episode.completed = step.info.completed.iter().map(|c| c.0).collect();
             let end = step.done();
             if end || slot.k == k_max {
                 slot.episode.transitions.push(Transition {

@@ -65,3 +65,51 @@ fn train_maze_skills(dir: &Path) {
     };
     train_skills(&dir.join("skills"), &d, &config, 0, Device::Cpu, None).unwrap();
 }
+
+/// A small kitchen skill model (60-d states, 9-d actions) trained for 100 steps on three
+/// planned trajectories, built once per test binary, copied to `dir/skills/skills.safetensors`
+/// and loaded from there.
+pub fn kitchen_skills(dir: &Path) -> Rc<FrozenSkills> {
+    static BUILT: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let built = BUILT.get_or_init(|| {
+        let d = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
+        let data = d.path().join("data");
+        let config = simpl::data::kitchen::KitchenDataConfig {
+            seed: 3,
+            episodes: 3,
+            ..simpl::data::kitchen::KitchenDataConfig::default()
+        };
+        simpl::data::kitchen::generate_kitchen(&data, config, Some(2)).unwrap();
+        let dataset = Dataset::load(&data).unwrap();
+        let skills = SkillConfig {
+            lstm_embed: 32,
+            lstm_hidden: 32,
+            encoder_out: 32,
+            hidden: 64,
+            decoder_layers: 3,
+            prior_layers: 3,
+            batch: 64,
+            steps: 100,
+            beta: 5e-4,
+            validation_fraction: 0.34,
+            validate_every: 100,
+            checkpoint_every: 100,
+            threads: 1,
+            ..SkillConfig::default()
+        };
+        train_skills(
+            &d.path().join("skills"),
+            &dataset,
+            &skills,
+            0,
+            Device::Cpu,
+            None,
+        )
+        .unwrap();
+        d
+    });
+    let artefact = dir.join("skills/skills.safetensors");
+    std::fs::create_dir_all(dir.join("skills")).unwrap();
+    std::fs::copy(built.path().join("skills/skills.safetensors"), &artefact).unwrap();
+    Rc::new(FrozenSkills::load(&artefact, Device::Cpu).unwrap())
+}

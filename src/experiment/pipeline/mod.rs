@@ -12,11 +12,12 @@ use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
+use super::subtask_report::{by_position_table, episode_blocks, per_subtask_table};
 use super::target::Artefacts;
 use super::target::EnvKind;
 use super::target::Method;
 use super::target_report::write_curves;
-use super::target_report::{marks_table, per_task_table, window_table};
+use super::target_report::{TaskLabels, marks_table, per_task_table, window_table};
 use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
 use crate::data::kitchen::generate_kitchen;
@@ -403,6 +404,18 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
     let t = &ctx.preset.target;
     write_curves(&ctx.targets_dir, curves, t.env)?;
     let goals = t.goal_list()?;
+    let kitchen_tasks = match t.env {
+        EnvKind::Maze => Vec::new(),
+        EnvKind::Kitchen => t
+            .tasks
+            .kitchen_list()
+            .tasks()
+            .map_err(|e| super::target::TargetError::from(crate::env::EnvError::from(e)))?,
+    };
+    let labels: Vec<String> = match &goals {
+        Some(goals) => goals.iter().map(|[x, y]| format!("({x}, {y})")).collect(),
+        None => kitchen_tasks.iter().map(|k| k.label()).collect(),
+    };
     let marks = [0, 20, 30, 60, 100, 200];
     let paper = paper_numbers(t.env);
     let tasks = t
@@ -446,9 +459,35 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
     writeln!(
         md,
         "### Per task\n\nMean over seeds of each run's mean {score} over episodes 20–60 (± standard error over seeds when there are several).\n\n{}",
-        per_task_table(curves, 20, 60, goals.as_deref())
+        per_task_table(
+            curves,
+            20,
+            60,
+            Some(TaskLabels {
+                header: if goals.is_some() {
+                    "goal (x, y)"
+                } else {
+                    "subtasks, in order"
+                },
+                labels: &labels,
+            })
+        )
     )
     .expect("String write");
+    if t.env == EnvKind::Kitchen {
+        let conditioning = curves
+            .iter()
+            .find(|c| c.method == Method::Simpl)
+            .map_or(0, |c| c.conditioning);
+        let blocks = episode_blocks(t.episodes, conditioning);
+        writeln!(
+            md,
+            "### Per subtask\n\nWhich subtasks the runs complete, and in which order they learn them: per subtask, the share of episodes that completed it, over the runs whose task holds it (`in tasks`: how many of the run tasks do), by blocks of episodes. A subtask counts only once every earlier subtask of the task is done (SiMPL's crediting).\n\n{}\nBy position in the task: the share of episodes that completed the task's first, second, third and fourth subtask.\n\n{}",
+            per_subtask_table(curves, &kitchen_tasks, &blocks),
+            by_position_table(curves, &kitchen_tasks, &blocks)
+        )
+        .expect("String write");
+    }
     Ok(md)
 }
 

@@ -43,27 +43,35 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
     };
     let k = (r.rows.len() / 10).max(1);
     let (head, tail) = (&r.rows[..k], &r.rows[r.rows.len() - k..]);
+    let score = Score::of(config.env);
     writeln!(
         md,
-        "{} training tasks (goals {}), {} epochs after {} warm-up episodes; the stage took {:.0} s over {} invocation(s){}. Success over the first {k} epochs → the last {k} (mean over tasks): prior-embedding episodes {:.2} → {:.2}, posterior-embedding episodes {:.2} → {:.2}; posterior return {:.2} → {:.2}.\n",
+        "{} training tasks ({}), {} epochs after {} warm-up episodes; the stage took {:.0} s over {} invocation(s){}. {} over the first {k} epochs → the last {k} (mean over tasks): prior-embedding episodes {:.2} → {:.2}, posterior-embedding episodes {:.2} → {:.2}; posterior return {:.2} → {:.2}.\n",
         config_tasks(config),
-        config.goals,
+        match config.env {
+            EnvKind::Maze => format!("goals {}", config.goals),
+            EnvKind::Kitchen => format!("tasks {}", config.tasks),
+        },
         r.rows.len(),
         r.warmup_episodes,
         timing.seconds,
         timing.invocations,
         r.resumed_from.map_or(String::new(), |e| format!(" (resumed at epoch {e})")),
-        window(head, |x| x.prior_success),
-        window(tail, |x| x.prior_success),
-        window(head, |x| x.post_success),
-        window(tail, |x| x.post_success),
+        score.title,
+        window(head, score.prior),
+        window(tail, score.prior),
+        window(head, score.post),
+        window(tail, score.post),
         first.post_return,
         last.post_return,
     )
     .expect("String write");
-    md.push_str(
-        "Diagnostics (means over each epoch's updates): success of the episodes under e ~ p(e) and under e ~ q(e | c); mean |Q|; KL(π ‖ p) on the prior-context and posterior-context tasks; the four KL coefficients (encoder prior, encoder posterior (mean), policy prior, policy posterior); the share of posterior contexts without any reward; KL(q(e | c) ‖ p(e)) on posterior contexts and the spread of E[q(e | c)] across them (0: the encoder answers every context alike).\n\n| epoch | success prior / posterior | mean \\|Q\\| | KL(π ‖ p) prior / posterior ctx | enc prior coef | enc post coef | policy prior coef | policy post coef | reward-free posterior contexts | KL(q ‖ p) posterior ctx | spread of E[q] |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
+    write!(
+        md,
+        "Diagnostics (means over each epoch's updates): {} of the episodes under e ~ p(e) and under e ~ q(e | c); mean |Q|; KL(π ‖ p) on the prior-context and posterior-context tasks; the four KL coefficients (encoder prior, encoder posterior (mean), policy prior, policy posterior); the share of posterior contexts without any reward; KL(q(e | c) ‖ p(e)) on posterior contexts and the spread of E[q(e | c)] across them (0: the encoder answers every context alike).\n\n| epoch | {} prior / posterior | mean \\|Q\\| | KL(π ‖ p) prior / posterior ctx | enc prior coef | enc post coef | policy prior coef | policy post coef | reward-free posterior contexts | KL(q ‖ p) posterior ctx | spread of E[q] |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        score.noun, score.noun
+    )
+    .expect("String write");
     for row in diagnostic_rows(&r.rows) {
         let s = &row.stats;
         let c = row.coefficients.to_array();
@@ -71,8 +79,8 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
             md,
             "| {} | {:.2} / {:.2} | {:.3} | {:.3} / {:.3} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.1} % | {:.2} | {:.3} |",
             row.epoch,
-            row.prior_success,
-            row.post_success,
+            (score.prior)(row),
+            (score.post)(row),
             s.q_abs,
             s.policy_prior_kl,
             s.policy_post_kl,
@@ -86,34 +94,70 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
         )
         .expect("String write");
     }
-    md.push_str(&success_blocks(&r.rows));
+    md.push_str(&success_blocks(&r.rows, &score));
     md.push_str(
         "\n![success](meta/success.png) ![diagnostics](meta/diagnostics.png)\n\n![returns](meta/returns.png) ![coefficients](meta/coefficients.png)\n\n",
     );
     md
 }
 
-/// Success by blocks of epochs (one epoch's 40 episodes are too few to read): the prior and
+/// What a meta-training episode scores: success in the maze, completed subtasks (the return)
+/// in the kitchen, for the prior- and posterior-embedding episodes and on the informed tasks.
+struct Score {
+    title: &'static str,
+    noun: &'static str,
+    prior: fn(&MetaRow) -> f64,
+    post: fn(&MetaRow) -> f64,
+    informed_post: fn(&MetaRow) -> f64,
+    informed_prior: fn(&MetaRow) -> f64,
+}
+
+impl Score {
+    fn of(env: EnvKind) -> Score {
+        match env {
+            EnvKind::Maze => Score {
+                title: "Success",
+                noun: "success",
+                prior: |r| r.prior_success,
+                post: |r| r.post_success,
+                informed_post: |r| r.informed_success,
+                informed_prior: |r| r.informed_prior_success,
+            },
+            EnvKind::Kitchen => Score {
+                title: "Completed subtasks",
+                noun: "completed subtasks",
+                prior: |r| r.prior_return,
+                post: |r| r.post_return,
+                informed_post: |r| r.informed_return,
+                informed_prior: |r| r.informed_prior_return,
+            },
+        }
+    }
+}
+
+/// Scores by blocks of epochs (one epoch's episodes are too few to read): the prior and
 /// posterior episodes, and on the tasks whose posterior context held a reward, the posterior
 /// beside the same tasks' prior episodes.
-fn success_blocks(rows: &[MetaRow]) -> String {
+fn success_blocks(rows: &[MetaRow], score: &Score) -> String {
     let block = (rows.len() / 12).max(10);
     let mut md = format!(
-        "\nSuccess by blocks of {block} epochs (mean over the block's episodes; the informed tasks are those whose posterior context held a reward):\n\n| epochs | prior | posterior | informed: posterior / prior | informed share |\n|---|---|---|---|---|\n"
+        "\n{} by blocks of {block} epochs (mean over the block's episodes; the informed tasks are those whose posterior context held a reward):\n\n| epochs | prior | posterior | informed: posterior / prior | informed share |\n|---|---|---|---|---|\n",
+        score.title
     );
     for chunk in rows.chunks(block) {
         let n = chunk.len() as f64;
         let mean = |f: fn(&MetaRow) -> f64| chunk.iter().map(f).sum::<f64>() / n;
-        // Informed rates weighted by each epoch's informed share (NaN epochs had none).
+        // Informed scores weighted by each epoch's informed share (NaN epochs had none).
+        let measured = |r: &&MetaRow| !(score.informed_post)(r).is_nan();
         let weight: f64 = chunk
             .iter()
-            .filter(|r| !r.informed_success.is_nan())
+            .filter(measured)
             .map(|r| r.informed_share)
             .sum();
         let weighted = |f: fn(&MetaRow) -> f64| {
             chunk
                 .iter()
-                .filter(|r| !r.informed_success.is_nan())
+                .filter(measured)
                 .map(|r| r.informed_share * f(r))
                 .sum::<f64>()
                 / weight
@@ -121,8 +165,8 @@ fn success_blocks(rows: &[MetaRow]) -> String {
         let informed = if weight > 0.0 {
             format!(
                 "{:.3} / {:.3}",
-                weighted(|r| r.informed_success),
-                weighted(|r| r.informed_prior_success)
+                weighted(score.informed_post),
+                weighted(score.informed_prior)
             )
         } else {
             "—".to_string()
@@ -132,8 +176,8 @@ fn success_blocks(rows: &[MetaRow]) -> String {
             "| {}–{} | {:.3} | {:.3} | {} | {:.2} |",
             chunk[0].epoch,
             chunk[chunk.len() - 1].epoch,
-            mean(|r| r.prior_success),
-            mean(|r| r.post_success),
+            mean(score.prior),
+            mean(score.post),
             informed,
             mean(|r| r.informed_share)
         )
@@ -221,6 +265,8 @@ mod tests {
             informed_share: informed.0,
             informed_success: informed.1,
             informed_prior_success: informed.2,
+            informed_return: informed.1,
+            informed_prior_return: informed.2,
             transitions: 100,
             gradient_steps: 1,
             stats: Default::default(),
@@ -249,7 +295,7 @@ mod tests {
                 }
             })
             .collect();
-        let md = success_blocks(&rows);
+        let md = success_blocks(&rows, &Score::of(EnvKind::Maze));
         assert!(
             md.contains("| 0–9 | 0.200 | 0.300 | 0.600 / 0.400 | 0.25 |"),
             "{md}"
@@ -262,7 +308,30 @@ mod tests {
         let none: Vec<MetaRow> = (0..3)
             .map(|e| row(e, 0.1, 0.1, (0.0, f64::NAN, f64::NAN)))
             .collect();
-        assert!(success_blocks(&none).contains("| 0–2 | 0.100 | 0.100 | — | 0.00 |"));
+        assert!(
+            success_blocks(&none, &Score::of(EnvKind::Maze))
+                .contains("| 0–2 | 0.100 | 0.100 | — | 0.00 |")
+        );
+    }
+
+    #[test]
+    fn kitchen_blocks_read_the_completed_subtasks() {
+        // Kitchen episodes rarely succeed at all four subtasks: the blocks read the returns.
+        let rows: Vec<MetaRow> = (0..10)
+            .map(|e| MetaRow {
+                prior_return: 0.5,
+                post_return: 1.5,
+                informed_return: 2.0,
+                informed_prior_return: 1.0,
+                ..row(e, 0.0, 0.0, (0.5, 0.0, 0.0))
+            })
+            .collect();
+        let md = success_blocks(&rows, &Score::of(EnvKind::Kitchen));
+        assert!(md.contains("Completed subtasks by blocks"), "{md}");
+        assert!(
+            md.contains("| 0–9 | 0.500 | 1.500 | 2.000 / 1.000 | 0.50 |"),
+            "{md}"
+        );
     }
 
     #[test]

@@ -10,13 +10,27 @@ fn bundled_presets_parse() {
     assert!(available_presets().contains(&"maze-quick".to_string()));
     // The maze presets below the paper's budget use the leaky encoder head (the paper's
     // ReLU head dies there: docs/maze-reproduction.md); the paper presets keep ReLU.
-    for (name, slope) in [("maze-quick", 0.1), ("maze-long", 0.1), ("maze-paper", 0.0)] {
+    for (name, slope) in [
+        ("maze-quick", 0.1),
+        ("maze-long", 0.1),
+        ("maze-paper", 0.0),
+        ("kitchen-quick", 0.1),
+        ("kitchen-long", 0.1),
+        ("kitchen-paper", 0.0),
+    ] {
         let p = Preset::load(name).unwrap();
         assert_eq!(p.meta.simpl.encoder_head_slope, slope, "{name}");
     }
     // Every issue preset runs the three phases and SPiRL; the paper presets SAC too (at
     // the few updates a quick preset affords, flat SAC tells nothing: issue 13).
-    for name in ["maze-quick", "maze-paper", "kitchen-quick", "kitchen-paper"] {
+    for name in [
+        "maze-quick",
+        "maze-long",
+        "maze-paper",
+        "kitchen-quick",
+        "kitchen-long",
+        "kitchen-paper",
+    ] {
         let p = Preset::load(name).unwrap();
         let sac = name.ends_with("-paper").then_some(Stage::Sac);
         for stage in [Stage::Skills, Stage::Meta, Stage::Simpl, Stage::Spirl]
@@ -35,6 +49,49 @@ fn bundled_presets_parse() {
         Preset::load("kitchen-paper").unwrap().meta,
         MetaConfig::paper(EnvKind::Kitchen)
     );
+}
+
+#[test]
+fn the_kitchen_presets_run_the_papers_data_tasks_and_protocol() {
+    for name in ["kitchen-quick", "kitchen-long", "kitchen-paper"] {
+        let p = Preset::load(name).unwrap();
+        assert_eq!(p.env, EnvKind::Kitchen, "{name}");
+        // The full dataset, the 23 training and 10 target tasks, 3 seeds, 20 conditioning
+        // episodes, and the task's 280-step horizon.
+        assert_eq!(p.kitchen_data.episodes, 600, "{name}");
+        assert_eq!(
+            p.meta.tasks,
+            crate::env::kitchen::KitchenTaskSet::TRAIN,
+            "{name}"
+        );
+        assert_eq!(p.meta.horizon, 0, "{name}");
+        assert_eq!(
+            p.target.tasks,
+            crate::experiment::task_lists::TargetTasks::Indices((0..10).collect()),
+            "{name}"
+        );
+        assert_eq!(p.target.seeds, vec![0, 1, 2], "{name}");
+        assert_eq!(p.target.conditioning_episodes, 20, "{name}");
+        // The reference's kitchen phase 1 (β 5e-4) and its meta-training buffers and
+        // contexts.
+        assert_eq!(p.skills.beta, 5e-4, "{name}");
+        assert_eq!((p.meta.enc_buffer, p.meta.buffer), (3000, 3000), "{name}");
+        assert_eq!(
+            (p.meta.simpl.prior_context, p.meta.simpl.post_context),
+            (2, 1024),
+            "{name}"
+        );
+        assert_eq!(p.meta.simpl.kl_clip, 6.0, "{name}");
+        assert!(
+            p.target.episodes > 60,
+            "{name}: the report reads episode 60"
+        );
+    }
+    // A kitchen-quick whose phase-2 contexts cannot fill its encoder buffers is refused.
+    let text = std::fs::read_to_string(presets_dir().join("kitchen-quick.toml")).unwrap();
+    let broken = text.replace("enc_buffer = 3000", "enc_buffer = 512");
+    let e = Preset::parse(&broken, Path::new("kitchen-quick.toml")).unwrap_err();
+    assert!(e.to_string().contains("enc_buffer"), "{e}");
 }
 
 #[test]

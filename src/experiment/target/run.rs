@@ -185,7 +185,8 @@ impl<'c> TargetRun<'c> {
             conditioning,
             ret: ep.ret,
             success: ep.success,
-            subtasks: ep.subtasks_completed,
+            subtasks: ep.completed.len(),
+            completed: ep.completed.join("+"),
             steps: ep.steps,
             ..EpisodeRow::default()
         };
