@@ -554,13 +554,19 @@ fn kitchen_presets_start_the_coefficients_where_the_reference_does_and_a_run_kee
         c.policy_prior_reg.init,
         c.policy_post_reg.init,
     ];
+    // A coefficient is softplus(θ), whose slope is below its value, and an Adam step moves θ
+    // by about the learning rate: after n steps it is at most start · exp(n · lr) (× 1.5 for
+    // Adam's early overshoot).
+    let mut steps = 0;
     for row in &report.rows {
         assert!(row.gradient_steps > 0);
+        steps += row.gradient_steps;
+        let bound = (1.5 * steps as f64 * c.coef_lr).exp();
         let got = row.coefficients.to_array();
         for k in 0..4 {
             assert!(
-                got[k] >= starts[k] * (1.0 - 1e-6) && got[k] <= starts[k] * 1.01,
-                "epoch {} coefficient {k}: {got:?} against the starts {starts:?}",
+                got[k] >= starts[k] * (1.0 - 1e-6) && got[k] <= starts[k] * bound,
+                "epoch {} coefficient {k}: {got:?} against the starts {starts:?} (bound × {bound})",
                 row.epoch
             );
         }

@@ -114,14 +114,18 @@ pub fn by_position_table(
     blocks: &[(usize, usize)],
 ) -> String {
     let longest = tasks.iter().map(|t| t.0.len()).max().unwrap_or(0);
-    let mut md = header(curves, blocks, "subtask of the task | runs");
+    let mut md = header(curves, blocks, "subtask of the task | runs (task × seed)");
     for k in 0..longest {
-        let runs = curves.first().map_or(0, |c| {
-            c.runs
-                .iter()
-                .filter(|r| tasks.get(r.task).is_some_and(|t| t.0.len() > k))
-                .count()
-        });
+        // The (task, seed) runs of any method whose task has a k-th subtask.
+        let mut jobs: Vec<(usize, u64)> = curves
+            .iter()
+            .flat_map(|c| c.runs.iter())
+            .filter(|r| tasks.get(r.task).is_some_and(|t| t.0.len() > k))
+            .map(|r| (r.task, r.seed))
+            .collect();
+        jobs.sort_unstable();
+        jobs.dedup();
+        let runs = jobs.len();
         write!(md, "| {} | {runs} |", ordinal(k + 1)).expect("String write");
         for c in curves {
             for &block in blocks {
@@ -205,6 +209,7 @@ mod tests {
         let md = by_position_table(std::slice::from_ref(&simpl), &tasks, &blocks);
         // 1st subtask: task 0 (microwave) yes, yes; task 1 (kettle) no, yes.
         assert!(md.contains("| 1st | 2 | 0.50 | 1.00 |"), "{md}");
+        assert!(md.contains("runs (task × seed)"), "{md}");
         // 2nd: task 0's kettle in episode 1 only; task 1's top burner never.
         assert!(md.contains("| 2nd | 2 | 0.00 | 0.50 |"), "{md}");
         assert!(md.contains("| 4th | 2 | 0.00 | 0.00 |"), "{md}");

@@ -251,6 +251,16 @@ fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
     }
 }
 
+/// The completed subtasks of a kitchen run's episodes, or nothing (unknown) when a row's names
+/// disagree with its count: rows written before the `completed` column.
+fn kitchen_completed(rows: &[EpisodeRow], env: EnvKind) -> Vec<String> {
+    let names = |r: &EpisodeRow| r.completed.split('+').filter(|n| !n.is_empty()).count();
+    if env == EnvKind::Maze || rows.iter().any(|r| names(r) != r.subtasks) {
+        return Vec::new();
+    }
+    rows.iter().map(|r| r.completed.clone()).collect()
+}
+
 fn jobs(stage: &TargetStage) -> Result<Vec<(usize, u64)>, TargetError> {
     let tasks = stage.tasks.indices()?;
     Ok(tasks
@@ -292,10 +302,7 @@ fn curve(
             task,
             seed,
             scores: rows.iter().map(|r| score(r, stage.env)).collect(),
-            completed: match stage.env {
-                EnvKind::Maze => Vec::new(),
-                EnvKind::Kitchen => rows.iter().map(|r| r.completed.clone()).collect(),
-            },
+            completed: kitchen_completed(&rows, stage.env),
         })
         .collect();
     Curve {
@@ -423,6 +430,24 @@ mod tests {
             custom.config(Method::Sac, 1, 0).unwrap().goal,
             Some([1.0, 19.0])
         );
+    }
+
+    #[test]
+    fn kitchen_rows_without_their_subtask_names_are_unknown_not_zero() {
+        let row = |subtasks: usize, completed: &str| EpisodeRow {
+            subtasks,
+            completed: completed.into(),
+            ..EpisodeRow::default()
+        };
+        let rows = [row(0, ""), row(2, "microwave+kettle")];
+        assert_eq!(
+            kitchen_completed(&rows, EnvKind::Kitchen),
+            vec!["".to_string(), "microwave+kettle".to_string()]
+        );
+        // A row from before the column: 1 subtask, no names.
+        let old = [row(0, ""), row(1, "")];
+        assert!(kitchen_completed(&old, EnvKind::Kitchen).is_empty());
+        assert!(kitchen_completed(&rows, EnvKind::Maze).is_empty());
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::env::EnvKind;
 use crate::nn::checkpoint::nan_as_null;
 use crate::plot::{OutputError, Series, line_chart};
 use crate::table::write_csv;
@@ -178,8 +179,11 @@ pub struct MetaRow {
     pub seconds: f64,
 }
 
+/// A column of a row, as the plots read it.
+type Field = fn(&MetaRow) -> f64;
+
 /// metrics.csv, and plots of the returns and of the four coefficients.
-pub fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), OutputError> {
+pub fn write_outputs(dir: &Path, rows: &[MetaRow], env: EnvKind) -> Result<(), OutputError> {
     write_csv(&dir.join("metrics.csv"), rows)?;
     if rows.is_empty() {
         return Ok(());
@@ -218,18 +222,37 @@ pub fn write_outputs(dir: &Path, rows: &[MetaRow]) -> Result<(), OutputError> {
             }),
         ],
     )?;
+    // The maze scores success; the kitchen completed subtasks (the return), since an episode
+    // rarely completes all four.
+    let (title, axis, post, prior, informed, informed_prior): (_, _, Field, Field, Field, Field) =
+        match env {
+            EnvKind::Maze => (
+                "Meta-training success (mean over training tasks)",
+                "success",
+                |r| r.post_success,
+                |r| r.prior_success,
+                |r| r.informed_success,
+                |r| r.informed_prior_success,
+            ),
+            EnvKind::Kitchen => (
+                "Meta-training completed subtasks (mean over training tasks)",
+                "completed subtasks; reward-free share",
+                |r| r.post_return,
+                |r| r.prior_return,
+                |r| r.informed_return,
+                |r| r.informed_prior_return,
+            ),
+        };
     line_chart(
         &dir.join("success"),
-        "Meta-training success (mean over training tasks)",
+        title,
         "epoch",
-        "success",
+        axis,
         &[
-            series("e ~ q(e | c) (posterior)", &|r| r.post_success),
-            series("e ~ p(e) (prior)", &|r| r.prior_success),
-            series("e ~ q(e | c) on tasks whose c holds a reward", &|r| {
-                r.informed_success
-            }),
-            series("e ~ p(e) on those tasks", &|r| r.informed_prior_success),
+            series("e ~ q(e | c) (posterior)", &post),
+            series("e ~ p(e) (prior)", &prior),
+            series("e ~ q(e | c) on tasks whose c holds a reward", &informed),
+            series("e ~ p(e) on those tasks", &informed_prior),
             series("reward-free posterior contexts (share)", &|r| {
                 r.stats.post_empty
             }),

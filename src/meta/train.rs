@@ -169,8 +169,8 @@ fn posterior_embeddings(
     (q.sample_with(&eps), informed)
 }
 
-/// On the tasks whose posterior context held a reward: the posterior episodes' success, the
-/// prior episodes' success, and those tasks' share.
+/// On the tasks whose posterior context held a reward: the posterior episodes' mean score
+/// (success or return, one per task), the prior episodes' mean score, and those tasks' share.
 fn informed_margin(prior: &[f64], post: &[f64], informed: &[bool]) -> (f64, f64, f64) {
     let tasks: Vec<usize> = (0..post.len()).filter(|&t| informed[t]).collect();
     let share = tasks.len() as f64 / post.len().max(1) as f64;
@@ -406,11 +406,11 @@ pub fn meta_train<E: Env>(
         let done = epoch + 1;
         if done % config.checkpoint_every == 0 || done == end {
             save(&agent, &buffers, &rows, warmup_episodes)?;
-            write_outputs(dir, &rows)?;
+            write_outputs(dir, &rows, config.env)?;
         }
     }
     bar.finish_and_clear();
-    write_outputs(dir, &rows)?;
+    write_outputs(dir, &rows, config.env)?;
     let artefact = dir.join("meta.safetensors");
     if rows.len() >= config.epochs {
         let (t, mut meta) = agent.state();

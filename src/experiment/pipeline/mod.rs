@@ -76,6 +76,9 @@ pub enum PipelineError {
     /// Phase 2 (meta-training) failed.
     #[error("meta-training stage: {0}")]
     Meta(#[from] crate::meta::MetaError),
+    /// The kitchen task list the report labels its tables with cannot be read.
+    #[error("report: {0}")]
+    TaskList(#[from] crate::env::kitchen::TaskFileError),
     /// A stage's `timing.json` cannot be read or written.
     #[error("stage timing: {0}")]
     Timing(#[from] super::timing::TimingError),
@@ -406,11 +409,7 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
     let goals = t.goal_list()?;
     let kitchen_tasks = match t.env {
         EnvKind::Maze => Vec::new(),
-        EnvKind::Kitchen => t
-            .tasks
-            .kitchen_list()
-            .tasks()
-            .map_err(|e| super::target::TargetError::from(crate::env::EnvError::from(e)))?,
+        EnvKind::Kitchen => t.tasks.kitchen_list().tasks()?,
     };
     let labels: Vec<String> = match &goals {
         Some(goals) => goals.iter().map(|[x, y]| format!("({x}, {y})")).collect(),
@@ -482,7 +481,7 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
         let blocks = episode_blocks(t.episodes, conditioning);
         writeln!(
             md,
-            "### Per subtask\n\nWhich subtasks the runs complete, and in which order they learn them: per subtask, the share of episodes that completed it, over the runs whose task holds it (`in tasks`: how many of the run tasks do), by blocks of episodes. A subtask counts only once every earlier subtask of the task is done (SiMPL's crediting).\n\n{}\nBy position in the task: the share of episodes that completed the task's first, second, third and fourth subtask.\n\n{}",
+            "### Per subtask\n\nWhich subtasks the runs complete, and in which order they learn them: per subtask, the share of episodes that completed it, over the runs whose task holds it (`in tasks`: how many of the run tasks do), by blocks of episodes. A subtask counts only while every earlier subtask of the task is done (SiMPL's crediting: one already in place when the earlier ones finish is credited at the same step, so the order is that of crediting, not of the arm's work). SiMPL's first block is its conditioning episodes, under e ~ p(e).\n\n{}\nBy position in the task: the share of episodes that completed the task's first, second, third and fourth subtask.\n\n{}",
             per_subtask_table(curves, &kitchen_tasks, &blocks),
             by_position_table(curves, &kitchen_tasks, &blocks)
         )

@@ -46,7 +46,7 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
     let score = Score::of(config.env);
     writeln!(
         md,
-        "{} training tasks ({}), {} epochs after {} warm-up episodes; the stage took {:.0} s over {} invocation(s){}. {} over the first {k} epochs → the last {k} (mean over tasks): prior-embedding episodes {:.2} → {:.2}, posterior-embedding episodes {:.2} → {:.2}; posterior return {:.2} → {:.2}.\n",
+        "{} training tasks ({}), {} epochs after {} warm-up episodes; the stage took {:.0} s over {} invocation(s){}. {} over the first {k} epochs → the last {k} (mean over tasks): prior-embedding episodes {:.2} → {:.2}, posterior-embedding episodes {:.2} → {:.2}{}.\n",
         config_tasks(config),
         match config.env {
             EnvKind::Maze => format!("goals {}", config.goals),
@@ -62,8 +62,13 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
         window(tail, score.prior),
         window(head, score.post),
         window(tail, score.post),
-        first.post_return,
-        last.post_return,
+        match config.env {
+            EnvKind::Maze => format!(
+                "; posterior return {:.2} → {:.2}",
+                first.post_return, last.post_return
+            ),
+            EnvKind::Kitchen => String::new(),
+        },
     )
     .expect("String write");
     write!(
