@@ -5,6 +5,7 @@
 use std::fmt::Write as _;
 
 use super::curves::{Curve, method_name};
+use super::target::Method;
 use crate::env::kitchen::{KitchenTask, Subtask};
 
 /// Episode blocks of the tables: SiMPL's conditioning episodes (if any), then the rest in up
@@ -143,6 +144,21 @@ pub fn by_position_table(
     md
 }
 
+/// The report's "Per subtask" section: both tables over SiMPL's conditioning block and thirds
+/// of the remaining `episodes`.
+pub fn kitchen_subtask_section(curves: &[Curve], tasks: &[KitchenTask], episodes: usize) -> String {
+    let conditioning = curves
+        .iter()
+        .find(|c| c.method == Method::Simpl)
+        .map_or(0, |c| c.conditioning);
+    let blocks = episode_blocks(episodes, conditioning);
+    format!(
+        "### Per subtask\n\nWhich subtasks the runs complete, and in which order they learn them: per subtask, the share of episodes that completed it, over the runs whose task holds it (`in tasks`: how many of the run tasks do), by blocks of episodes. A subtask counts only while every earlier subtask of the task is done (SiMPL's crediting: one already in place when the earlier ones finish is credited at the same step, so the order is that of crediting, not of the arm's work). SiMPL's first block is its conditioning episodes, under e ~ p(e).\n\n{}\nBy position in the task: the share of episodes that completed the task's first, second, third and fourth subtask.\n\n{}\n",
+        per_subtask_table(curves, tasks, &blocks),
+        by_position_table(curves, tasks, &blocks)
+    )
+}
+
 fn ordinal(k: usize) -> String {
     match k {
         1 => "1st".into(),
@@ -156,7 +172,6 @@ fn ordinal(k: usize) -> String {
 mod tests {
     use super::*;
     use crate::experiment::curves::RunScores;
-    use crate::experiment::target::Method;
 
     fn run(task: usize, completed: &[&str]) -> RunScores {
         RunScores {

@@ -49,19 +49,9 @@ fn train_maze_skills(dir: &Path) {
     .unwrap();
     let d = Dataset::load(&data).unwrap();
     let config = SkillConfig {
-        lstm_embed: 32,
-        lstm_hidden: 32,
-        encoder_out: 32,
-        hidden: 64,
-        decoder_layers: 3,
-        prior_layers: 3,
-        batch: 64,
-        steps: 300,
         validation_fraction: 0.2,
         validate_every: 100,
-        checkpoint_every: 300,
-        threads: 1,
-        ..SkillConfig::default()
+        ..small_skills(300)
     };
     train_skills(&dir.join("skills"), &d, &config, 0, Device::Cpu, None).unwrap();
 }
@@ -82,20 +72,9 @@ pub fn kitchen_skills(dir: &Path) -> Rc<FrozenSkills> {
         simpl::data::kitchen::generate_kitchen(&data, config, Some(2)).unwrap();
         let dataset = Dataset::load(&data).unwrap();
         let skills = SkillConfig {
-            lstm_embed: 32,
-            lstm_hidden: 32,
-            encoder_out: 32,
-            hidden: 64,
-            decoder_layers: 3,
-            prior_layers: 3,
-            batch: 64,
-            steps: 100,
             beta: 5e-4,
             validation_fraction: 0.34,
-            validate_every: 100,
-            checkpoint_every: 100,
-            threads: 1,
-            ..SkillConfig::default()
+            ..small_skills(100)
         };
         train_skills(
             &d.path().join("skills"),
@@ -112,4 +91,23 @@ pub fn kitchen_skills(dir: &Path) -> Rc<FrozenSkills> {
     std::fs::create_dir_all(dir.join("skills")).unwrap();
     std::fs::copy(built.path().join("skills/skills.safetensors"), &artefact).unwrap();
     Rc::new(FrozenSkills::load(&artefact, Device::Cpu).unwrap())
+}
+
+/// The fixtures' small skill model: 32/64 wide, 3 layers, batch 64, validating and
+/// checkpointing once, at the end of its `steps`.
+fn small_skills(steps: usize) -> SkillConfig {
+    SkillConfig {
+        lstm_embed: 32,
+        lstm_hidden: 32,
+        encoder_out: 32,
+        hidden: 64,
+        decoder_layers: 3,
+        prior_layers: 3,
+        batch: 64,
+        steps,
+        validate_every: steps,
+        checkpoint_every: steps,
+        threads: 1,
+        ..SkillConfig::default()
+    }
 }

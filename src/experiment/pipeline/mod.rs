@@ -12,7 +12,7 @@ use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
-use super::subtask_report::{by_position_table, episode_blocks, per_subtask_table};
+use super::subtask_report::kitchen_subtask_section;
 use super::target::Artefacts;
 use super::target::EnvKind;
 use super::target::Method;
@@ -474,18 +474,7 @@ fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineE
     )
     .expect("String write");
     if t.env == EnvKind::Kitchen {
-        let conditioning = curves
-            .iter()
-            .find(|c| c.method == Method::Simpl)
-            .map_or(0, |c| c.conditioning);
-        let blocks = episode_blocks(t.episodes, conditioning);
-        writeln!(
-            md,
-            "### Per subtask\n\nWhich subtasks the runs complete, and in which order they learn them: per subtask, the share of episodes that completed it, over the runs whose task holds it (`in tasks`: how many of the run tasks do), by blocks of episodes. A subtask counts only while every earlier subtask of the task is done (SiMPL's crediting: one already in place when the earlier ones finish is credited at the same step, so the order is that of crediting, not of the arm's work). SiMPL's first block is its conditioning episodes, under e ~ p(e).\n\n{}\nBy position in the task: the share of episodes that completed the task's first, second, third and fourth subtask.\n\n{}",
-            per_subtask_table(curves, &kitchen_tasks, &blocks),
-            by_position_table(curves, &kitchen_tasks, &blocks)
-        )
-        .expect("String write");
+        md.push_str(&kitchen_subtask_section(curves, &kitchen_tasks, t.episodes));
     }
     Ok(md)
 }
