@@ -3,7 +3,6 @@
 //! beside meta-training (which keeps libtorch on one thread and leaves the second core mostly
 //! idle), one target run at a time; SiMPL's target runs and SAC follow as before.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use tch::Device;
@@ -12,12 +11,8 @@ use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
-use super::subtask_report::kitchen_subtask_section;
 use super::target::Artefacts;
-use super::target::EnvKind;
-use super::target::Method;
-use super::target_report::write_curves;
-use super::target_report::{TaskLabels, marks_table, per_task_table, window_table};
+use super::target::{EnvKind, Method};
 use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
 use crate::data::kitchen::generate_kitchen;
@@ -30,9 +25,11 @@ mod beside;
 mod dataset_dirs;
 pub use dataset_dirs::{dataset_dir, kitchen_dataset_dir};
 mod report;
+mod targets_section;
 
 use beside::meta_beside_spirl;
-use report::{TimingRow, meta_markdown, paper_numbers, reconstruction_mse, timing_markdown};
+use report::{TimingRow, meta_markdown, reconstruction_mse, timing_markdown};
+use targets_section::targets_markdown;
 
 /// Why a stage of `simpl run` failed.
 #[derive(Debug, thiserror::Error)]
@@ -392,91 +389,17 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                 .iter()
                 .position(|m| *m == c.method)
         });
-        report.push_str(&targets_markdown(&ctx, &curves)?);
+        report.push_str(&targets_markdown(
+            &ctx.preset.target,
+            &ctx.targets_dir,
+            &curves,
+        )?);
     }
     let whole = whole.finish()?;
     report.push_str(&timing_markdown(&timings, &whole));
     let path = run.path().join("report.md");
     std::fs::write(&path, &report).map_err(|source| PipelineError::Io { path, source })?;
     Ok(report)
-}
-
-/// The target-task section: mean ± standard error at the paper's episodes, the figure, the
-/// mean over episodes 20–60 with SiMPL's margin over SPiRL, and the per-task table.
-fn targets_markdown(ctx: &Ctx<'_>, curves: &[Curve]) -> Result<String, PipelineError> {
-    let t = &ctx.preset.target;
-    write_curves(&ctx.targets_dir, curves, t.env)?;
-    let goals = t.goal_list()?;
-    let kitchen_tasks = match t.env {
-        EnvKind::Maze => Vec::new(),
-        EnvKind::Kitchen => t.tasks.kitchen_list().tasks()?,
-    };
-    let labels: Vec<String> = match &goals {
-        Some(goals) => goals.iter().map(|[x, y]| format!("({x}, {y})")).collect(),
-        None => kitchen_tasks.iter().map(|k| k.label()).collect(),
-    };
-    let marks = [0, 20, 30, 60, 100, 200];
-    let paper = paper_numbers(t.env);
-    let tasks = t
-        .tasks
-        .indices()
-        .map_err(super::target::TargetError::from)?;
-    let runs = tasks.len() * t.seeds.len();
-    let score = if t.env == EnvKind::Maze {
-        "success"
-    } else {
-        "number of completed subtasks"
-    };
-    let mut md = String::new();
-    writeln!(
-        md,
-        "## Target tasks\n\nTasks {}{}, seeds {:?}, {} episodes each: {runs} runs (tasks × seeds) per method. Each number is the mean over runs of the per-episode {score} (stochastic policy, as the paper logs it) ± its standard error over runs (sample std / √runs){}.\n\n{}\n![curves](targets/curves.png)\n\nThe figure's lines are the means over runs and its bands ± 1 standard deviation across runs (not standard errors), both smoothed over a trailing window of 10 episodes.\n",
-        t.tasks,
-        if t.env == EnvKind::Maze {
-            format!(" of goal list {}", t.goals)
-        } else {
-            String::new()
-        },
-        t.seeds,
-        t.episodes,
-        match curves.iter().find(|c| c.method == Method::Simpl) {
-            Some(c) => format!(
-                "; SiMPL's first {} episodes are its conditioning episodes",
-                c.conditioning
-            ),
-            None => String::new(),
-        },
-        marks_table(curves, &marks, &paper),
-    )
-    .expect("String write");
-    writeln!(
-        md,
-        "### Mean over episodes 20–60\n\nEach run's mean {score} over its episodes 20–60, then the mean, spread and standard error of those means over the runs.\n\n{}",
-        window_table(curves, 20, 60)
-    )
-    .expect("String write");
-    writeln!(
-        md,
-        "### Per task\n\nMean over seeds of each run's mean {score} over episodes 20–60 (± standard error over seeds when there are several).\n\n{}",
-        per_task_table(
-            curves,
-            20,
-            60,
-            Some(TaskLabels {
-                header: if goals.is_some() {
-                    "goal (x, y)"
-                } else {
-                    "subtasks, in order"
-                },
-                labels: &labels,
-            })
-        )
-    )
-    .expect("String write");
-    if t.env == EnvKind::Kitchen {
-        md.push_str(&kitchen_subtask_section(curves, &kitchen_tasks, t.episodes));
-    }
-    Ok(md)
 }
 
 #[cfg(test)]

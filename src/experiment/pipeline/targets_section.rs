@@ -1,0 +1,92 @@
+//! The report's target-task section: the curves at the paper's episodes, the window means and
+//! the per-task table, and for the kitchen the per-subtask breakdown.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::PipelineError;
+use super::report::paper_numbers;
+use crate::experiment::subtask_report::kitchen_subtask_section;
+use crate::experiment::target::{EnvKind, Method, TargetError};
+use crate::experiment::target_report::{
+    TaskLabels, marks_table, per_task_table, window_table, write_curves,
+};
+use crate::experiment::targets::{Curve, TargetStage};
+
+/// The target-task section: mean ± standard error at the paper's episodes, the figure, the
+/// mean over episodes 20–60 with SiMPL's margin over SPiRL, and the per-task table.
+pub(super) fn targets_markdown(
+    t: &TargetStage,
+    targets_dir: &Path,
+    curves: &[Curve],
+) -> Result<String, PipelineError> {
+    write_curves(targets_dir, curves, t.env)?;
+    let goals = t.goal_list()?;
+    let kitchen_tasks = match t.env {
+        EnvKind::Maze => Vec::new(),
+        EnvKind::Kitchen => t.tasks.kitchen_list().tasks()?,
+    };
+    let labels: Vec<String> = match &goals {
+        Some(goals) => goals.iter().map(|[x, y]| format!("({x}, {y})")).collect(),
+        None => kitchen_tasks.iter().map(|k| k.label()).collect(),
+    };
+    let marks = [0, 20, 30, 60, 100, 200];
+    let paper = paper_numbers(t.env);
+    let tasks = t.tasks.indices().map_err(TargetError::from)?;
+    let runs = tasks.len() * t.seeds.len();
+    let score = if t.env == EnvKind::Maze {
+        "success"
+    } else {
+        "number of completed subtasks"
+    };
+    let mut md = String::new();
+    writeln!(
+        md,
+        "## Target tasks\n\nTasks {}{}, seeds {:?}, {} episodes each: {runs} runs (tasks × seeds) per method. Each number is the mean over runs of the per-episode {score} (stochastic policy, as the paper logs it) ± its standard error over runs (sample std / √runs){}.\n\n{}\n![curves](targets/curves.png)\n\nThe figure's lines are the means over runs and its bands ± 1 standard deviation across runs (not standard errors), both smoothed over a trailing window of 10 episodes.\n",
+        t.tasks,
+        if t.env == EnvKind::Maze {
+            format!(" of goal list {}", t.goals)
+        } else {
+            String::new()
+        },
+        t.seeds,
+        t.episodes,
+        match curves.iter().find(|c| c.method == Method::Simpl) {
+            Some(c) => format!(
+                "; SiMPL's first {} episodes are its conditioning episodes",
+                c.conditioning
+            ),
+            None => String::new(),
+        },
+        marks_table(curves, &marks, &paper),
+    )
+    .expect("String write");
+    writeln!(
+        md,
+        "### Mean over episodes 20–60\n\nEach run's mean {score} over its episodes 20–60, then the mean, spread and standard error of those means over the runs.\n\n{}",
+        window_table(curves, 20, 60)
+    )
+    .expect("String write");
+    writeln!(
+        md,
+        "### Per task\n\nMean over seeds of each run's mean {score} over episodes 20–60 (± standard error over seeds when there are several).\n\n{}",
+        per_task_table(
+            curves,
+            20,
+            60,
+            Some(TaskLabels {
+                header: if goals.is_some() {
+                    "goal (x, y)"
+                } else {
+                    "subtasks, in order"
+                },
+                labels: &labels,
+            })
+        )
+    )
+    .expect("String write");
+    if t.env == EnvKind::Kitchen {
+        md.push_str(&kitchen_subtask_section(curves, &kitchen_tasks, t.episodes));
+    }
+    Ok(md)
+}
