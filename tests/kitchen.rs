@@ -7,8 +7,8 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
 use simpl::env::Env;
 use simpl::env::kitchen::{
-    KitchenConfig, KitchenEnv, KitchenScene, KitchenTask, ROBOT_JOINTS, Subtask, TaskList,
-    kitchen_model, kitchen_xml_path,
+    KitchenConfig, KitchenEnv, KitchenScene, KitchenSceneKind, KitchenTask, ROBOT_JOINTS, Subtask,
+    TaskList, kitchen_model, kitchen_xml_path,
 };
 use simpl::mujoco::{Data, Integrator, JointType, Model, ObjKind};
 use simpl::planner::kinematics::Chain;
@@ -91,7 +91,7 @@ fn compiled_kitchen_has_the_reference_arm_and_layout() {
 
 #[test]
 fn init_state_completes_nothing_and_each_goal_completes_its_subtask() {
-    let scene = KitchenScene::new(model()).unwrap();
+    let scene = KitchenScene::new(model(), KitchenSceneKind::Primitive).unwrap();
     let init = scene.qpos().to_vec();
     for s in Subtask::ALL {
         assert!(!s.is_done(&init), "{s:?} is done at init");
@@ -307,7 +307,10 @@ fn a_model_of_another_shape_is_refused_naming_what_differs() {
     let xml = format!("<mujoco><worldbody>{bodies}</worldbody></mujoco>");
     let model = Arc::new(Model::from_xml_str(&xml).unwrap());
     assert_eq!((model.nq(), model.nu()), (30, 0));
-    let e = KitchenScene::new(model).err().expect("refused").to_string();
+    let e = KitchenScene::new(model, KitchenSceneKind::Primitive)
+        .err()
+        .expect("refused")
+        .to_string();
     assert!(e.contains("nu") && !e.contains("(nq)"), "{e}");
     let one = Arc::new(
         Model::from_xml_str(
@@ -315,7 +318,10 @@ fn a_model_of_another_shape_is_refused_naming_what_differs() {
         )
         .unwrap(),
     );
-    let e = KitchenScene::new(one).err().expect("refused").to_string();
+    let e = KitchenScene::new(one, KitchenSceneKind::Primitive)
+        .err()
+        .expect("refused")
+        .to_string();
     assert!(e.contains("(nq)"), "{e}");
 }
 

@@ -116,6 +116,9 @@ pub enum EnvError {
     /// Building or resetting the MuJoCo model or state failed.
     #[error(transparent)]
     Mujoco(#[from] MujocoError),
+    /// A kitchen scene's model could not be found or built.
+    #[error(transparent)]
+    Scene(#[from] kitchen::SceneError),
     /// The maze layout could not be parsed.
     #[error(transparent)]
     Layout(#[from] maze::LayoutError),

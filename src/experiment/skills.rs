@@ -147,8 +147,8 @@ fn arm_episodes(
     episodes: usize,
     (seed, purpose): (u64, &str),
 ) -> Result<Vec<Vec<(&'static str, usize)>>, EnvError> {
-    use crate::env::kitchen::{KitchenEnv, kitchen_model};
-    let model = kitchen_model()?;
+    use crate::env::kitchen::{KitchenEnv, kitchen_scene_model};
+    let model = kitchen_scene_model(config.scene)?;
     let mut envs = (0..episodes)
         .map(|_| KitchenEnv::with_model(model.clone(), task.clone(), config.clone()))
         .collect::<Result<Vec<_>, _>>()?;

@@ -34,7 +34,7 @@ use crate::config::InvalidField;
 use crate::env::Env;
 use crate::env::EnvError;
 use crate::env::kitchen::{
-    KitchenEnv, KitchenTask, OBS_DIM, POS_BOUND, QPOS_DIM, kitchen_model, kitchen_xml_path,
+    KitchenEnv, KitchenTask, OBS_DIM, POS_BOUND, QPOS_DIM, kitchen_scene_model, kitchen_urdf_path,
 };
 use crate::mujoco::{Model, MujocoError};
 use crate::planner::ik::{DiffIk, IkConfig, IkStep};
@@ -188,8 +188,8 @@ impl KitchenSource {
     /// placed at MuJoCo's arm base, within the env's position bounds.
     pub fn new(config: KitchenDataConfig) -> Result<Self, KitchenDataError> {
         config.validate()?;
-        let model = kitchen_model()?;
-        let urdf = kitchen_xml_path().with_file_name("panda.urdf");
+        let model = kitchen_scene_model(config.env.scene).map_err(EnvError::from)?;
+        let urdf = kitchen_urdf_path();
         let mut chain = Chain::from_urdf(&urdf, "panda0_link0", "end_effector")?;
         // Place the chain where MuJoCo puts the arm base.
         let env = KitchenEnv::with_model(model.clone(), KitchenTask::mixed(), config.env.clone())?;
@@ -430,7 +430,7 @@ pub fn generate_kitchen(
     };
     let summary = pool.install(|| generate(dir, &source, target))?;
     let dataset = Dataset::load(dir)?;
-    let result = stats::summarise(dir, &dataset, summary, start)?;
+    let result = stats::summarise(dir, &dataset, summary, source.config.env.scene, start)?;
     let path = dir.join("stats.json");
     let text = serde_json::to_string_pretty(&result).expect("summary serialises");
     if let Err(source) = std::fs::write(&path, text) {

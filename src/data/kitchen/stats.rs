@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{AttemptOutcome, KitchenDataError, TELEOP_ORDERS, TimeBudget, order_label};
 use crate::data::{Dataset, Episode, GenerateSummary};
+use crate::env::kitchen::KitchenSceneKind;
 
 /// Success counts for one group (a subtask or an order).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -33,6 +34,8 @@ impl Rate {
 /// What a kitchen generation produced and how reliable the planner was.
 #[derive(Debug, Clone, Serialize)]
 pub struct KitchenSummary {
+    /// The kitchen model the trajectories were recorded in.
+    pub scene: KitchenSceneKind,
     /// The generic generator's summary (episodes, transitions, shards).
     pub generate: GenerateSummary,
     /// Over all attempts: whole trajectories (four subtasks in order).
@@ -116,6 +119,7 @@ pub(super) fn summarise(
     dir: &Path,
     dataset: &Dataset,
     summary: GenerateSummary,
+    scene: KitchenSceneKind,
     start: Instant,
 ) -> Result<KitchenSummary, KitchenDataError> {
     // Every attempt at every index, from the kept episodes' metadata.
@@ -172,6 +176,7 @@ pub(super) fn summarise(
         *kept_per_order.entry(ep.meta.task.clone()).or_insert(0) += 1;
     }
     let result = KitchenSummary {
+        scene,
         mean_length: summary.transitions as f64 / summary.episodes.max(1) as f64,
         generate: summary,
         trajectory,

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
-use super::scene::{KitchenScene, QPOS_DIM, ROBOT_DOFS, kitchen_model};
+use super::scene::{KitchenScene, KitchenSceneKind, QPOS_DIM, ROBOT_DOFS, kitchen_scene_model};
 use super::tasks::{Crediting, KitchenTask, Progress};
 use crate::config::InvalidField;
 use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
@@ -76,6 +76,10 @@ pub struct KitchenConfig {
     pub crediting: Crediting,
     /// Env steps before an episode is truncated (SiMPL: 280).
     pub horizon: usize,
+    /// Which kitchen model is simulated (left out of configs when primitive, so configs
+    /// written before the mesh scene existed keep their fingerprints).
+    #[serde(skip_serializing_if = "KitchenSceneKind::is_primitive")]
+    pub scene: KitchenSceneKind,
 }
 
 impl Default for KitchenConfig {
@@ -86,6 +90,7 @@ impl Default for KitchenConfig {
             goal_vector: GoalVector::KitchenMixed,
             crediting: Crediting::Ordered,
             horizon: 280,
+            scene: KitchenSceneKind::Primitive,
         }
     }
 }
@@ -139,13 +144,14 @@ pub struct KitchenEnv {
 }
 
 impl KitchenEnv {
-    /// The kitchen for `task`, compiling its own model; use `with_model` to share one.
+    /// The kitchen for `task`, compiling its own model of `config.scene`; use `with_model` to
+    /// share one.
     pub fn new(task: KitchenTask, config: KitchenConfig) -> Result<Self, EnvError> {
-        Self::with_model(kitchen_model()?, task, config)
+        Self::with_model(kitchen_scene_model(config.scene)?, task, config)
     }
 
-    /// The kitchen for `task` on an already compiled kitchen model; an empty task or a config
-    /// `KitchenConfig::validate` refuses is a `Config` error.
+    /// The kitchen for `task` on an already compiled model of `config.scene`; an empty task or
+    /// a config `KitchenConfig::validate` refuses is a `Config` error.
     pub fn with_model(
         model: Arc<Model>,
         task: KitchenTask,
@@ -161,7 +167,7 @@ impl KitchenEnv {
             .map_err(|e| EnvError::Config(format!("kitchen {e}")))?;
         let mut ctrl_range = [[0.0; 2]; ROBOT_DOFS];
         ctrl_range.copy_from_slice(&model.actuator_ctrlrange()[..ROBOT_DOFS]);
-        let scene = KitchenScene::new(model)?;
+        let scene = KitchenScene::new(model, config.scene)?;
         Ok(KitchenEnv {
             progress: Progress::new(&task, config.crediting),
             goal: goal_vector(config.goal_vector, &task),

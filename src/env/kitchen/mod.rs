@@ -11,8 +11,9 @@ pub use env::{
     POS_BOUND, noise_amplitude,
 };
 pub use scene::{
-    KitchenIds, KitchenScene, OBJECT_JOINTS, QPOS_DIM, ROBOT_DOFS, ROBOT_JOINTS, kitchen_model,
-    kitchen_xml_path,
+    D4RL_INIT_QPOS, KitchenIds, KitchenScene, KitchenSceneKind, MESH_PACKAGE, MESH_XML_VAR,
+    MeshSearch, OBJECT_JOINTS, QPOS_DIM, ROBOT_DOFS, ROBOT_JOINTS, SceneError,
+    kitchen_mesh_xml_path, kitchen_model, kitchen_scene_model, kitchen_urdf_path, kitchen_xml_path,
 };
 pub use task_file::{KitchenTaskSet, SUBTASKS_PER_TASK, TaskFileError, parse_tasks};
 pub use tasks::{BONUS_THRESH, Crediting, KitchenTask, Progress, Subtask, TaskList};

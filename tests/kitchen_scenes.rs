@@ -1,0 +1,142 @@
+//! The two kitchen scenes side by side: our primitive-collision MJCF and the original mesh
+//! kitchen loaded from the installed gymnasium-robotics package, driven by the same
+//! `KitchenEnv` code.
+
+use std::path::PathBuf;
+
+use simpl::env::Env;
+use simpl::env::kitchen::{
+    D4RL_INIT_QPOS, KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, MESH_XML_VAR,
+    MeshSearch, QPOS_DIM, ROBOT_DOFS, SceneError, kitchen_scene_model,
+};
+use simpl::mujoco::{GeomType, ObjKind};
+
+fn env(scene: KitchenSceneKind) -> KitchenEnv {
+    let config = KitchenConfig {
+        observation_noise: false,
+        horizon: 1000,
+        scene,
+        ..KitchenConfig::default()
+    };
+    KitchenEnv::new(KitchenTask::mixed(), config).unwrap()
+}
+
+#[test]
+fn the_mesh_scene_loads_from_the_installed_package_in_the_d4rl_layout() {
+    let model = kitchen_scene_model(KitchenSceneKind::Mesh).unwrap();
+    assert_eq!((model.nq(), model.nu()), (QPOS_DIM, ROBOT_DOFS));
+    // The mesh model really is the mesh one: it carries mesh geoms, ours none.
+    let meshes = |m: &simpl::mujoco::Model| {
+        (0..m.ngeom())
+            .filter(|&g| m.geom_type(g) == GeomType::Mesh)
+            .count()
+    };
+    assert!(meshes(&model) > 20, "{} mesh geoms", meshes(&model));
+    let primitive = kitchen_scene_model(KitchenSceneKind::Primitive).unwrap();
+    assert_eq!(meshes(&primitive), 0);
+    // Both scenes start from D4RL's init state, which is our keyframe's (its kettle quaternion
+    // normalised by the compiler).
+    let key = primitive.key_qpos(0).unwrap();
+    assert_eq!(key[..QPOS_DIM - 4], D4RL_INIT_QPOS[..QPOS_DIM - 4]);
+    let q = &D4RL_INIT_QPOS[QPOS_DIM - 4..];
+    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    for (k, v) in key[QPOS_DIM - 4..].iter().zip(q) {
+        assert!((k - v / norm).abs() < 1e-15, "{k} vs {}", v / norm);
+    }
+    let (mut p, mut m) = (
+        env(KitchenSceneKind::Primitive),
+        env(KitchenSceneKind::Mesh),
+    );
+    let (op, _) = p.reset(Some(0)).unwrap();
+    let (om, _) = m.reset(Some(0)).unwrap();
+    assert_eq!(op, om);
+    assert_eq!(m.scene().kind, KitchenSceneKind::Mesh);
+}
+
+#[test]
+fn a_missing_mesh_package_is_an_error_naming_the_package_and_the_places_searched() {
+    let nowhere = PathBuf::from("/nonexistent/simpl-test");
+    let search = MeshSearch {
+        explicit: None,
+        venv: nowhere.join("venv"),
+        python: nowhere.join("python3"),
+    };
+    let e = search.locate().unwrap_err();
+    assert!(matches!(e, SceneError::MeshPackageMissing { .. }));
+    let text = e.to_string();
+    for needle in [
+        "gymnasium-robotics",
+        "pip install",
+        "/nonexistent/simpl-test/venv/lib",
+        MESH_XML_VAR,
+    ] {
+        assert!(text.contains(needle), "{needle:?} not in {text}");
+    }
+    let explicit = MeshSearch {
+        explicit: Some(nowhere.join("kitchen.xml")),
+        ..search
+    };
+    let text = explicit.locate().unwrap_err().to_string();
+    assert!(
+        text.contains("/nonexistent/simpl-test/kitchen.xml is not a file"),
+        "{text}"
+    );
+}
+
+/// Joint-velocity actions that sweep the arm through free space above the counter (no contact
+/// in either scene).
+fn free_space_action(t: usize) -> Vec<f64> {
+    let phase = t as f64 * 0.15;
+    let mut a = vec![0.0; ROBOT_DOFS];
+    a[0] = 0.3 * phase.sin();
+    a[1] = -0.2 * (0.7 * phase).sin();
+    a[3] = 0.25 * (1.3 * phase).cos();
+    a[4] = 0.4 * phase.cos();
+    a[5] = 0.3 * (0.5 * phase).sin();
+    a[6] = 0.5 * phase.sin();
+    a[7] = -0.5;
+    a[8] = -0.5;
+    a
+}
+
+#[test]
+fn both_scenes_move_the_arm_alike_in_free_space() {
+    let (mut p, mut m) = (
+        env(KitchenSceneKind::Primitive),
+        env(KitchenSceneKind::Mesh),
+    );
+    p.reset(Some(0)).unwrap();
+    m.reset(Some(0)).unwrap();
+    let mut worst = [0.0f64; ROBOT_DOFS];
+    for t in 0..40 {
+        let a = free_space_action(t);
+        p.step(&a).unwrap();
+        m.step(&a).unwrap();
+        let touching: Vec<String> = m
+            .scene()
+            .data
+            .contacts()
+            .map(|c| {
+                let body = |g: usize| {
+                    let model = m.scene().data.model();
+                    model
+                        .name(ObjKind::Body, model.geom_bodyid()[g] as usize)
+                        .unwrap_or_default()
+                };
+                [body(c.geom1), body(c.geom2)]
+            })
+            // The kettle resting on the stove is not the arm.
+            .filter(|pair| pair.iter().any(|b| b.starts_with("panda0_")))
+            .map(|[a, b]| format!("{a}–{b}"))
+            .collect();
+        assert!(
+            touching.is_empty(),
+            "step {t}: the mesh arm touches {touching:?}"
+        );
+        for (j, w) in worst.iter_mut().enumerate().take(7) {
+            *w = w.max((p.scene().robot_qpos()[j] - m.scene().robot_qpos()[j]).abs());
+        }
+    }
+    let max = worst.iter().cloned().fold(0.0, f64::max);
+    assert!(max < 1e-3, "arm joints differ by up to {worst:?} rad");
+}
