@@ -1,6 +1,7 @@
 //! Kitchen `Env::step` against a bare loop of 40 `mj_step`s on the same compiled model (one
 //! core), with contacts and constraint rows per physics step. Targets: ratio ≥ 0.8 and
-//! ≥ 800 env steps/s.
+//! ≥ 800 env steps/s. Then the primitive scene against the original mesh scene, the same
+//! `Env::step` on the same actions (target: primitive ≥ 4× as fast).
 
 mod common;
 
@@ -9,7 +10,7 @@ use std::cell::RefCell;
 use common::{EnvDriver, random_actions};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use simpl::env::kitchen::{
-    CONTROL_DT, FRAME_SKIP, KitchenConfig, KitchenEnv, KitchenTask, kitchen_model,
+    CONTROL_DT, FRAME_SKIP, KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, kitchen_model,
 };
 use simpl::mujoco::Data;
 
@@ -87,6 +88,29 @@ fn bench(c: &mut Criterion) {
         1e6 / (ratio.baseline * FRAME_SKIP as f64)
     );
     drop(b);
+    match KitchenEnv::new(
+        KitchenTask::mixed(),
+        KitchenConfig {
+            scene: KitchenSceneKind::Mesh,
+            ..KitchenConfig::default()
+        },
+    ) {
+        Ok(mesh) => {
+            let mesh = RefCell::new(EnvDriver::new(mesh, 0));
+            let scenes = common::paired(
+                "kitchen scenes (1 core)",
+                "mesh Env::step",
+                || mesh.borrow_mut().block(BLOCK),
+                "primitive Env::step",
+                || env.borrow_mut().block(BLOCK),
+            );
+            println!(
+                "kitchen scenes: the primitive scene is {:.2}x as fast as the mesh scene",
+                scenes.value()
+            );
+        }
+        Err(e) => println!("kitchen scenes: mesh scene not measured: {e}"),
+    }
     let mut group = c.benchmark_group("kitchen");
     group.throughput(Throughput::Elements(BLOCK as u64));
     group.bench_function("bare_40x_mj_step_x20", |bch| {

@@ -7,6 +7,7 @@ use clap::Subcommand;
 use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
+use simpl::env::kitchen::KitchenSceneKind;
 
 use super::{Common, LayoutName};
 
@@ -36,6 +37,9 @@ pub enum DataCommand {
         /// Trajectories to keep [default: 600, or the config's].
         #[arg(long)]
         episodes: Option<usize>,
+        /// The kitchen model to record in [default: primitive, or the config's `env.scene`].
+        #[arg(long, value_enum)]
+        scene: Option<KitchenSceneKind>,
     },
     /// Validate a dataset and print its counts.
     Info {
@@ -121,18 +125,21 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
             out,
             config,
             episodes,
+            scene,
         } => {
             let mut config = match config {
                 Some(path) => KitchenDataConfig::from_toml_file(&path)?,
                 None => KitchenDataConfig::default(),
             };
             config.episodes = episodes.unwrap_or(config.episodes);
+            config.env.scene = scene.unwrap_or(config.env.scene);
             config.seed = common.seed_or(config.seed);
             let summary = generate_kitchen(&out, config, (threads > 0).then_some(threads))?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             println!(
-                "{} trajectories in {:.0} s → {}",
+                "{} trajectories in the {} scene in {:.0} s → {}",
                 summary.generate.episodes,
+                summary.scene,
                 summary.seconds,
                 out.display()
             );

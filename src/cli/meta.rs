@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use simpl::env::kitchen::KitchenSceneKind;
 use simpl::experiment::Preset;
 use simpl::meta::run_meta;
 
@@ -23,6 +24,9 @@ pub struct MetaTrainArgs {
     /// Overrides the preset's epochs.
     #[arg(long)]
     epochs: Option<usize>,
+    /// The kitchen model the episodes run in [default: the preset's `meta.kitchen_scene`].
+    #[arg(long, value_enum)]
+    scene: Option<KitchenSceneKind>,
 }
 
 impl MetaTrainArgs {
@@ -32,6 +36,7 @@ impl MetaTrainArgs {
         if let Some(n) = self.epochs {
             config.epochs = n;
         }
+        config.kitchen_scene = self.scene.unwrap_or(config.kitchen_scene);
         config.threads = common.workers_or(config.threads);
         let device = common.torch_device()?;
         let seed = common.seed_or(preset.seed);

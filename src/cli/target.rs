@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use simpl::env::kitchen::KitchenTaskSet;
+use simpl::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
 use simpl::env::maze::GoalSet;
 use simpl::experiment::Preset;
 use simpl::experiment::target::{
@@ -46,6 +46,10 @@ pub struct TaskArgs {
     /// Low-level horizon (0: the task's).
     #[arg(long, default_value_t = 0, conflicts_with = "preset")]
     horizon: usize,
+    /// The kitchen model the episodes run in [default: primitive, or the preset's
+    /// `target.kitchen_scene`].
+    #[arg(long, value_enum)]
+    scene: Option<KitchenSceneKind>,
     #[arg(long)]
     out: PathBuf,
 }
@@ -72,6 +76,7 @@ impl TaskArgs {
         if let Some(n) = self.episodes {
             config.episodes = n;
         }
+        config.kitchen_scene = self.scene.unwrap_or(config.kitchen_scene);
         Ok(config)
     }
 }

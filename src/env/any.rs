@@ -4,7 +4,9 @@
 
 use std::sync::Arc;
 
-use super::kitchen::{KitchenConfig, KitchenEnv, KitchenTask, KitchenTaskSet, kitchen_model};
+use super::kitchen::{
+    KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, KitchenTaskSet, kitchen_scene_model,
+};
 use super::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
 use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
 
@@ -46,8 +48,13 @@ pub enum AnyEnv {
 }
 
 /// The environments of `tasks`, sharing one compiled model per family; `horizon` > 0
-/// replaces the tasks' own time limit (maze 2000, kitchen 280).
-pub fn build_envs(tasks: &[TaskSpec], horizon: usize) -> Result<Vec<AnyEnv>, EnvError> {
+/// replaces the tasks' own time limit (maze 2000, kitchen 280); kitchen tasks run in
+/// `kitchen_scene`.
+pub fn build_envs(
+    tasks: &[TaskSpec],
+    horizon: usize,
+    kitchen_scene: KitchenSceneKind,
+) -> Result<Vec<AnyEnv>, EnvError> {
     let mut maze = None;
     let mut kitchen = None;
     tasks
@@ -72,9 +79,12 @@ pub fn build_envs(tasks: &[TaskSpec], horizon: usize) -> Result<Vec<AnyEnv>, Env
             TaskSpec::Kitchen(task) => {
                 let model = match &kitchen {
                     Some(model) => model,
-                    None => kitchen.insert(kitchen_model()?),
+                    None => kitchen.insert(kitchen_scene_model(kitchen_scene)?),
                 };
-                let mut config = KitchenConfig::default();
+                let mut config = KitchenConfig {
+                    scene: kitchen_scene,
+                    ..KitchenConfig::default()
+                };
                 if horizon > 0 {
                     config.horizon = horizon;
                 }

@@ -14,6 +14,7 @@ use super::target::{
 };
 use super::task_lists::{TargetTasks, with_kitchen_tasks};
 use crate::config::InvalidField;
+use crate::env::kitchen::KitchenSceneKind;
 use crate::env::maze::GoalSet;
 
 /// Which target tasks and seeds a preset runs for each method.
@@ -33,6 +34,10 @@ pub struct TargetStage {
     pub episodes: usize,
     /// Low-level horizon (0: the task's).
     pub horizon: usize,
+    /// The kitchen model the target episodes run in (left out of the written config when
+    /// primitive); phases 1–2 may have run in another (the sim-to-sim study).
+    #[serde(default, skip_serializing_if = "KitchenSceneKind::is_primitive")]
+    pub kitchen_scene: KitchenSceneKind,
     /// Runs in parallel; 0 uses every core.
     pub threads: usize,
     /// Flat SAC's gradient steps per low-level transition (the paper's 1 costs 2000 updates
@@ -61,6 +66,7 @@ impl Default for TargetStage {
             seeds: vec![0],
             episodes: 200,
             horizon: 0,
+            kitchen_scene: KitchenSceneKind::Primitive,
             threads: 0,
             sac_updates_per_transition: 1.0,
             conditioning_episodes: 20,
@@ -93,6 +99,7 @@ impl TargetStage {
             seed,
             episodes: self.episodes,
             horizon: self.horizon,
+            kitchen_scene: self.kitchen_scene,
             conditioning_episodes: self.conditioning_episodes,
             ..TargetConfig::paper(method, self.env)
         };

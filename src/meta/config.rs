@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::InvalidField;
 use crate::env::EnvKind;
-use crate::env::kitchen::KitchenTaskSet;
+use crate::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
 use crate::env::maze::GoalSet;
 
 /// Phase 2's settings: the training tasks, buffers, reuse rate and checkpointing, and the
@@ -23,6 +23,9 @@ pub struct MetaConfig {
     pub tasks: KitchenTaskSet,
     /// Low-level time limit per episode; 0 keeps the task's (maze 2000, kitchen 280).
     pub horizon: usize,
+    /// The kitchen model the episodes run in (left out of the written config when primitive).
+    #[serde(skip_serializing_if = "KitchenSceneKind::is_primitive")]
+    pub kitchen_scene: KitchenSceneKind,
     /// Meta-training epochs (SiMPL: 1000 maze, 500 kitchen).
     pub epochs: usize,
     /// Per-task capacity of the encoder buffer (the contexts' source), in high-level
@@ -75,6 +78,7 @@ impl MetaConfig {
                 goals: GoalSet::Train40,
                 tasks: KitchenTaskSet::TRAIN,
                 horizon: 0,
+                kitchen_scene: KitchenSceneKind::Primitive,
                 epochs: 1000,
                 enc_buffer: 20_000,
                 buffer: 20_000,
@@ -88,6 +92,7 @@ impl MetaConfig {
                 goals: GoalSet::Train40,
                 tasks: KitchenTaskSet::TRAIN,
                 horizon: 0,
+                kitchen_scene: KitchenSceneKind::Primitive,
                 epochs: 500,
                 enc_buffer: 3000,
                 buffer: 3000,

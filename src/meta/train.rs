@@ -112,7 +112,11 @@ pub fn run_meta(
     stop_after: Option<usize>,
 ) -> Result<MetaReport, MetaError> {
     let skills = Rc::new(FrozenSkills::load(skills_path, device)?);
-    let mut envs = build_envs(&training_tasks(config)?, config.horizon)?;
+    let mut envs = build_envs(
+        &training_tasks(config)?,
+        config.horizon,
+        config.kitchen_scene,
+    )?;
     meta_train(dir, &mut envs, skills, config, seed, stop_after)
 }
 

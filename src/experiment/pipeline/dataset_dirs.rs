@@ -5,21 +5,27 @@ use std::path::PathBuf;
 
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::MazeDataConfig;
+use crate::env::kitchen::KitchenSceneKind;
 
 /// Where a preset's kitchen dataset lives.
 pub fn kitchen_dataset_dir(config: &KitchenDataConfig) -> PathBuf {
-    let rest = KitchenDataConfig {
+    let mut rest = KitchenDataConfig {
         seed: 0,
         episodes: 0,
         ..config.clone()
     };
+    rest.env.scene = KitchenSceneKind::Primitive;
     let base = KitchenDataConfig {
         seed: 0,
         episodes: 0,
         ..KitchenDataConfig::default()
     };
+    let scene = match config.env.scene {
+        KitchenSceneKind::Primitive => "",
+        KitchenSceneKind::Mesh => "-mesh",
+    };
     PathBuf::from("datasets/generated").join(format!(
-        "kitchen-{}-s{}{}",
+        "kitchen-{}-s{}{scene}{}",
         config.episodes,
         config.seed,
         digest_if_changed(&rest, &base)
@@ -109,5 +115,11 @@ mod tests {
                 .contains("-c")
         );
         assert_ne!(kitchen_dataset_dir(&kitchen), kitchen_dataset_dir(&other));
+        let mut mesh = kitchen.clone();
+        mesh.env.scene = KitchenSceneKind::Mesh;
+        assert_eq!(
+            kitchen_dataset_dir(&mesh),
+            PathBuf::from("datasets/generated/kitchen-600-s0-mesh")
+        );
     }
 }

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::env::EnvKind;
-use crate::env::kitchen::KitchenTask;
+use crate::env::kitchen::{KitchenSceneKind, KitchenTask};
 use crate::rl::{PriorSacConfig, SacConfig};
 use crate::rng;
 
@@ -52,6 +52,9 @@ pub struct TargetConfig {
     pub checkpoint_every: usize,
     /// Low-level horizon; 0 keeps the task's (maze 2000, kitchen 280).
     pub horizon: usize,
+    /// The kitchen model the episodes run in (left out of the written config when primitive).
+    #[serde(skip_serializing_if = "KitchenSceneKind::is_primitive")]
+    pub kitchen_scene: KitchenSceneKind,
     /// SiMPL's conditioning episodes (counted in `episodes`, never in the replay buffer).
     pub conditioning_episodes: usize,
     /// Prior-regularised SAC over skills: SPiRL's learner and SiMPL's fine-tuning.
@@ -74,6 +77,7 @@ impl Default for TargetConfig {
             updates_per_transition: 1.0,
             checkpoint_every: 10,
             horizon: 0,
+            kitchen_scene: KitchenSceneKind::Primitive,
             conditioning_episodes: 20,
             prior_sac: PriorSacConfig::default(),
             sac: SacConfig::default(),

@@ -26,6 +26,6 @@ pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
             })?
         }
     };
-    let mut envs = build_envs(&[task], config.horizon)?;
+    let mut envs = build_envs(&[task], config.horizon, config.kitchen_scene)?;
     Ok(envs.remove(0))
 }
