@@ -9,6 +9,9 @@ use simpl::env::kitchen::{
     D4RL_INIT_QPOS, KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, MESH_XML_VAR,
     MeshSearch, QPOS_DIM, ROBOT_DOFS, SceneError, kitchen_scene_model,
 };
+use simpl::experiment::fidelity::kitchen::{
+    KitchenFidelityConfig, run_kitchen_fidelity, write_kitchen_report,
+};
 use simpl::mujoco::{GeomType, ObjKind};
 
 fn env(scene: KitchenSceneKind) -> KitchenEnv {
@@ -139,4 +142,74 @@ fn both_scenes_move_the_arm_alike_in_free_space() {
     }
     let max = worst.iter().cloned().fold(0.0, f64::max);
     assert!(max < 1e-3, "arm joints differ by up to {worst:?} rad");
+}
+
+fn samples(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("datasets/samples")
+        .join(name)
+}
+
+#[test]
+fn the_fidelity_replay_reproduces_the_recording_in_its_own_scene_and_reports_both_loops() {
+    let config = KitchenFidelityConfig {
+        dataset: samples("kitchen-4"),
+        episodes: 2,
+        threads: 2,
+        ..KitchenFidelityConfig::default()
+    };
+    let r = run_kitchen_fidelity(&config).unwrap();
+    assert_eq!(r.other, KitchenSceneKind::Mesh);
+    assert_eq!(r.pairs.len(), 4);
+    for p in &r.pairs {
+        // Open and closed loop both replay the primitive recording bit for bit.
+        assert_eq!(p.replay_error, 0.0, "{} {:?}", p.index, p.mode);
+        // Kept trajectories complete their four subtasks where they were recorded.
+        assert_eq!(p.recorded_scene.len(), 4, "{p:?}");
+        assert_eq!(p.divergence.len(), p.steps);
+        assert!(p.seconds.0 > 0.0 && p.seconds.1 > 0.0);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let md = write_kitchen_report(dir.path(), &r).unwrap();
+    assert!(
+        md.contains("| open | 8 |") && md.contains("| closed | 8 |"),
+        "{md}"
+    );
+    for file in [
+        "report.md",
+        "pairs.json",
+        "divergence.csv",
+        "divergence.png",
+        "divergence.svg",
+    ] {
+        assert!(dir.path().join(file).is_file(), "{file}");
+    }
+}
+
+#[test]
+fn a_maze_dataset_is_refused_by_the_kitchen_fidelity_naming_it() {
+    let config = KitchenFidelityConfig {
+        dataset: samples("maze-20k"),
+        ..KitchenFidelityConfig::default()
+    };
+    let e = run_kitchen_fidelity(&config).unwrap_err().to_string();
+    assert!(
+        e.contains("maze-20k") && e.contains("not the kitchen"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_primitive_scene_is_left_out_of_written_configs_so_earlier_fingerprints_hold() {
+    let text = toml::to_string(&KitchenConfig::default()).unwrap();
+    assert!(!text.contains("scene"), "{text}");
+    let mesh = KitchenConfig {
+        scene: KitchenSceneKind::Mesh,
+        ..KitchenConfig::default()
+    };
+    let text = toml::to_string(&mesh).unwrap();
+    assert!(text.contains("scene = \"mesh\""), "{text}");
+    assert_eq!(toml::from_str::<KitchenConfig>(&text).unwrap(), mesh);
+    let e = toml::from_str::<KitchenConfig>("scene = \"meshes\"").unwrap_err();
+    assert!(e.to_string().contains("meshes"), "{e}");
 }

@@ -4,9 +4,14 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use simpl::env::kitchen::KitchenSceneKind;
 use simpl::env::maze::GoalSet;
+use simpl::experiment::fidelity::kitchen::{
+    KitchenFidelityConfig, run_kitchen_fidelity, write_kitchen_report,
+};
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
 use simpl::experiment::run_dir::expert_markdown;
+use simpl::experiment::target::EnvKind;
 use simpl::experiment::{ExpertStage, run_expert_stage};
 
 use super::{Common, LayoutName};
@@ -38,11 +43,23 @@ impl ExpertArgs {
     }
 }
 
-/// Compare the MuJoCo point maze with the lightweight simulator (JSON, CSV, plots, report).
+/// Compare simulators of different fidelity (JSON, CSV, plots, report): the MuJoCo point maze
+/// with the lightweight one, or the primitive kitchen with the original mesh kitchen.
 #[derive(Args)]
 pub struct FidelityArgs {
+    #[arg(long, default_value = "maze")]
+    env: EnvKind,
     #[arg(long, default_value = "runs/fidelity")]
     out: PathBuf,
+    /// Kitchen: the dataset whose trajectories are replayed in both scenes.
+    #[arg(long, default_value = "datasets/generated/kitchen-600-s0")]
+    dataset: PathBuf,
+    /// Kitchen: the scene the dataset was recorded in.
+    #[arg(long, value_enum, default_value = "primitive")]
+    recorded_in: KitchenSceneKind,
+    /// Kitchen: replay only the first this many trajectories (0: all).
+    #[arg(long, default_value_t = 0)]
+    episodes: usize,
     /// Random start cells besides SiMPL's start.
     #[arg(long, default_value_t = 4)]
     starts: usize,
@@ -53,6 +70,18 @@ pub struct FidelityArgs {
 
 impl FidelityArgs {
     pub fn run(self, common: &Common) -> Result<()> {
+        if self.env == EnvKind::Kitchen {
+            let config = KitchenFidelityConfig {
+                dataset: self.dataset,
+                recorded_in: self.recorded_in,
+                episodes: self.episodes,
+                threads: common.workers_or(0),
+            };
+            let report = run_kitchen_fidelity(&config)?;
+            println!("{}", write_kitchen_report(&self.out, &report)?);
+            println!("results in {}", self.out.display());
+            return Ok(());
+        }
         let config = FidelityConfig {
             seed: common.seed_or(0),
             random_starts: self.starts,

@@ -49,6 +49,23 @@ pub fn noise_amplitude(dof: usize) -> f64 {
     }
 }
 
+/// D4RL's velocity interface: the servo targets for `action` from the observed robot qpos,
+/// observed + 2·a·dt, clipped to the position bounds and then to the servos' ctrl range.
+pub fn servo_targets(
+    observed: &[f64],
+    action: &[f64],
+    ctrl_range: &[[f64; 2]],
+) -> [f64; ROBOT_DOFS] {
+    std::array::from_fn(|i| {
+        let velocity = action[i].clamp(-1.0, 1.0) * ACTION_SCALE;
+        let [lo, hi] = POS_BOUND[i];
+        let [clo, chi] = ctrl_range[i];
+        (observed[i] + velocity * CONTROL_DT)
+            .clamp(lo, hi)
+            .clamp(clo, chi)
+    })
+}
+
 /// What the 30-d goal half of the observation shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -283,17 +300,9 @@ impl Env for KitchenEnv {
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
         self.clock.check_running()?;
         check_action(&self.action_space, action)?;
-        // D4RL's velocity interface: target = last observed qpos + 2·a·dt, clipped to the
-        // position bounds and the servo ctrl range.
-        for i in 0..ROBOT_DOFS {
-            let velocity = action[i].clamp(-1.0, 1.0) * ACTION_SCALE;
-            let [lo, hi] = POS_BOUND[i];
-            let [clo, chi] = self.ctrl_range[i];
-            let target = (self.observed_robot[i] + velocity * CONTROL_DT)
-                .clamp(lo, hi)
-                .clamp(clo, chi);
-            self.scene.data.ctrl_mut()[i] = target;
-        }
+        // D4RL integrates the velocity action from the last observed (noisy) qpos.
+        let targets = servo_targets(&self.observed_robot, action, &self.ctrl_range);
+        self.scene.data.ctrl_mut()[..ROBOT_DOFS].copy_from_slice(&targets);
         let physics = self.clock.substeps(FRAME_SKIP, &mut self.scene.data)?;
         if physics.is_none()
             && self

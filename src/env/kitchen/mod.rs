@@ -8,7 +8,7 @@ mod tasks;
 
 pub use env::{
     ACTION_SCALE, CONTROL_DT, FRAME_SKIP, GoalVector, KitchenConfig, KitchenEnv, OBS_DIM,
-    POS_BOUND, noise_amplitude,
+    POS_BOUND, noise_amplitude, servo_targets,
 };
 pub use scene::{
     D4RL_INIT_QPOS, KitchenIds, KitchenScene, KitchenSceneKind, MESH_PACKAGE, MESH_XML_VAR,

@@ -126,6 +126,15 @@ impl KitchenTask {
         ])
     }
 
+    /// The task a `label` spells (subtask names joined by " → "), or `None` if a name is unknown.
+    pub fn from_label(label: &str) -> Option<Self> {
+        label
+            .split(" → ")
+            .map(|name| Subtask::ALL.into_iter().find(|s| s.name() == name))
+            .collect::<Option<Vec<_>>>()
+            .map(KitchenTask)
+    }
+
     /// The subtasks in order, joined by arrows ("microwave → kettle → …").
     pub fn label(&self) -> String {
         self.0
@@ -229,6 +238,14 @@ impl Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_task_label_parses_back_and_an_unknown_name_is_refused() {
+        for task in TaskList::Train.tasks() {
+            assert_eq!(KitchenTask::from_label(&task.label()), Some(task));
+        }
+        assert_eq!(KitchenTask::from_label("microwave → toaster"), None);
+    }
 
     #[test]
     fn task_lists_match_reference() {

@@ -1,4 +1,5 @@
-//! `simpl fidelity`: how far the lightweight point maze drifts from MuJoCo.
+//! `simpl fidelity`: how far the lightweight point maze drifts from MuJoCo (and, in
+//! [`kitchen`], the primitive kitchen from the original mesh kitchen).
 //!
 //! The same start states and action sequences (open loop), and the same expert (closed loop),
 //! run in both simulators; the report gives the position error over time, contact events,
@@ -8,6 +9,7 @@
 
 mod compare;
 mod effects;
+pub mod kitchen;
 mod report;
 
 use std::sync::Arc;

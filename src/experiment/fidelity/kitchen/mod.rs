@@ -1,0 +1,306 @@
+//! `simpl fidelity --env kitchen`: the primitive kitchen against the original mesh kitchen on
+//! the trajectories of a generated dataset.
+//!
+//! Every trajectory is replayed in both scenes, open loop (the recorded servo targets) and
+//! closed loop (the recorded actions through D4RL's law on each scene's own state, with the
+//! recording's observation noise). Measured: which of the subtasks credited in one scene the
+//! other credits too, the divergence of the arm and of every object over time, how far each
+//! subtask's object moves (knob angle per twist, doors, kettle), how far the kettle moves when
+//! only brushed, and the speed of each scene in the same run.
+
+mod replay;
+mod report;
+
+use std::path::PathBuf;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use replay::{Loop, Replay, replay};
+pub use report::write_kitchen_report;
+
+use crate::data::{DataError, Dataset, Episode};
+use crate::env::EnvError;
+use crate::env::kitchen::{
+    KitchenScene, KitchenSceneKind, KitchenTask, Subtask, kitchen_scene_model,
+};
+
+/// What to compare.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct KitchenFidelityConfig {
+    /// A kitchen dataset (`simpl data kitchen`), recorded in `recorded_in`.
+    pub dataset: PathBuf,
+    /// The scene the dataset was recorded in; the other is compared against it.
+    pub recorded_in: KitchenSceneKind,
+    /// Trajectories replayed (the first ones); 0 replays all.
+    pub episodes: usize,
+    /// Threads; 0 uses every core.
+    pub threads: usize,
+}
+
+impl Default for KitchenFidelityConfig {
+    fn default() -> Self {
+        KitchenFidelityConfig {
+            dataset: PathBuf::from("datasets/generated/kitchen-600-s0"),
+            recorded_in: KitchenSceneKind::Primitive,
+            episodes: 0,
+            threads: 0,
+        }
+    }
+}
+
+/// Why the comparison could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum KitchenFidelityError {
+    /// The dataset does not load.
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// A scene could not be built or its physics failed.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// The dataset is not a kitchen dataset, or an episode's task label is not one.
+    #[error("{dataset}: {problem}")]
+    NotKitchen {
+        /// The dataset folder.
+        dataset: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The thread pool could not start.
+    #[error("cannot start the fidelity thread pool: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+    /// Writing an output failed.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The I/O or plotting error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+/// The channels whose divergence is tracked over time: the arm (largest joint error, rad),
+/// then each subtask's object (its main joint, rad or m; the kettle's position, m).
+pub const CHANNELS: [&str; 8] = [
+    "arm",
+    "bottom burner",
+    "top burner",
+    "light switch",
+    "slide cabinet",
+    "hinge cabinet",
+    "microwave",
+    "kettle",
+];
+
+/// The value a subtask's object is judged by: its main joint (the one its goal moves most),
+/// or for the kettle its position.
+fn object_state(subtask: Subtask, qpos: &[f64]) -> [f64; 3] {
+    match subtask {
+        Subtask::BottomBurner => [qpos[11], 0.0, 0.0],
+        Subtask::TopBurner => [qpos[15], 0.0, 0.0],
+        Subtask::LightSwitch => [qpos[17], 0.0, 0.0],
+        Subtask::SlideCabinet => [qpos[19], 0.0, 0.0],
+        Subtask::HingeCabinet => [qpos[21], 0.0, 0.0],
+        Subtask::Microwave => [qpos[22], 0.0, 0.0],
+        Subtask::Kettle => [qpos[23], qpos[24], qpos[25]],
+    }
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Per step, each channel's divergence between two replays of one trajectory.
+fn divergence(a: &Replay, b: &Replay) -> Vec<[f64; 8]> {
+    a.qpos
+        .iter()
+        .zip(&b.qpos)
+        .map(|(p, q)| {
+            let mut d = [0.0; 8];
+            d[0] = (0..7).map(|j| (p[j] - q[j]).abs()).fold(0.0, f64::max);
+            for (i, s) in Subtask::ALL.into_iter().enumerate() {
+                d[i + 1] = distance(object_state(s, p), object_state(s, q));
+            }
+            d
+        })
+        .collect()
+}
+
+/// One trajectory replayed in one loop mode in both scenes.
+#[derive(Debug, Clone, Serialize)]
+pub struct Pair {
+    /// The trajectory's generator index.
+    pub index: u64,
+    /// Its task label.
+    pub task: String,
+    /// Open or closed loop.
+    #[serde(rename = "loop")]
+    pub mode: Loop,
+    /// Subtasks credited in the recording scene.
+    pub recorded_scene: Vec<&'static str>,
+    /// Subtasks credited in the other scene.
+    pub other_scene: Vec<&'static str>,
+    /// Per subtask of the task: its object's extreme excursion from the init state in the
+    /// recording scene and in the other (signed for joints, the distance for the kettle).
+    pub excursion: Vec<(&'static str, f64, f64)>,
+    /// If the task leaves the kettle alone: its largest displacement in each scene, in metres.
+    pub brushed_kettle: Option<(f64, f64)>,
+    /// Largest |qpos| difference between the recording scene's replay and the recording.
+    pub replay_error: f64,
+    /// Physics seconds in each scene.
+    pub seconds: (f64, f64),
+    /// Env steps.
+    pub steps: usize,
+    /// Per step, the channels' divergence (not serialised: the report aggregates it).
+    #[serde(skip)]
+    pub divergence: Vec<[f64; 8]>,
+}
+
+/// The extreme excursion of a subtask's object from the init state over a replay: the
+/// most negative or positive joint value reached relative to the start (whichever is larger),
+/// or the kettle's largest distance from its start.
+fn excursion(subtask: Subtask, init: &[f64], r: &Replay) -> f64 {
+    let start = object_state(subtask, init);
+    let values = r.qpos.iter().map(|q| object_state(subtask, q));
+    if subtask == Subtask::Kettle {
+        values.map(|v| distance(v, start)).fold(0.0, f64::max)
+    } else {
+        values
+            .map(|v| v[0] - start[0])
+            .fold(0.0, |m: f64, d| if d.abs() > m.abs() { d } else { m })
+    }
+}
+
+fn compare(
+    episode: &Episode,
+    task: &KitchenTask,
+    scenes: &mut [KitchenScene; 2],
+    mode: Loop,
+) -> Result<Pair, EnvError> {
+    let recorded = replay(&mut scenes[0], episode, task, mode)?;
+    let other = replay(&mut scenes[1], episode, task, mode)?;
+    let init = &episode.qpos[..crate::env::kitchen::QPOS_DIM];
+    let nq = crate::env::kitchen::QPOS_DIM;
+    // The replay's qpos[t] follows step t, the recording's qpos[t + 1].
+    let replay_error = recorded
+        .qpos
+        .iter()
+        .zip(episode.qpos.chunks(nq).skip(1))
+        .flat_map(|(r, q)| r.iter().zip(q).map(|(a, b)| (a - b).abs()))
+        .fold(0.0, f64::max);
+    let names = |r: &Replay| r.completed.iter().map(|(n, _)| *n).collect::<Vec<_>>();
+    let brushed_kettle = (!task.0.contains(&Subtask::Kettle)).then(|| {
+        (
+            excursion(Subtask::Kettle, init, &recorded),
+            excursion(Subtask::Kettle, init, &other),
+        )
+    });
+    Ok(Pair {
+        index: episode.meta.index,
+        task: task.label(),
+        mode,
+        recorded_scene: names(&recorded),
+        other_scene: names(&other),
+        excursion: task
+            .0
+            .iter()
+            .map(|&s| {
+                (
+                    s.name(),
+                    excursion(s, init, &recorded),
+                    excursion(s, init, &other),
+                )
+            })
+            .collect(),
+        brushed_kettle,
+        replay_error,
+        seconds: (recorded.seconds, other.seconds),
+        steps: episode.len(),
+        divergence: divergence(&recorded, &other),
+    })
+}
+
+/// The comparison's results.
+#[derive(Debug, Clone, Serialize)]
+pub struct KitchenFidelityReport {
+    /// What was compared.
+    pub config: KitchenFidelityConfig,
+    /// The scene compared against the recording scene.
+    pub other: KitchenSceneKind,
+    /// Every trajectory in both loop modes (open loop first).
+    pub pairs: Vec<Pair>,
+    /// Wall time of the whole comparison, in seconds.
+    pub seconds: f64,
+}
+
+/// Replays the dataset's trajectories in both scenes, in both loop modes.
+pub fn run_kitchen_fidelity(
+    config: &KitchenFidelityConfig,
+) -> Result<KitchenFidelityReport, KitchenFidelityError> {
+    let start = std::time::Instant::now();
+    let dataset = Dataset::load(&config.dataset)?;
+    let not_kitchen = |problem: String| KitchenFidelityError::NotKitchen {
+        dataset: config.dataset.clone(),
+        problem,
+    };
+    let mut episodes: Vec<(&Episode, KitchenTask)> = Vec::new();
+    for ep in &dataset.episodes {
+        if ep.meta.env != "kitchen" {
+            return Err(not_kitchen(format!(
+                "episode {} is of env {:?}, not the kitchen",
+                ep.meta.index, ep.meta.env
+            )));
+        }
+        let task = KitchenTask::from_label(&ep.meta.task).ok_or_else(|| {
+            not_kitchen(format!(
+                "episode {}'s task {:?} is not a list of kitchen subtasks",
+                ep.meta.index, ep.meta.task
+            ))
+        })?;
+        episodes.push((ep, task));
+    }
+    if config.episodes > 0 {
+        episodes.truncate(config.episodes);
+    }
+    let other = match config.recorded_in {
+        KitchenSceneKind::Primitive => KitchenSceneKind::Mesh,
+        KitchenSceneKind::Mesh => KitchenSceneKind::Primitive,
+    };
+    let models = [
+        kitchen_scene_model(config.recorded_in).map_err(EnvError::from)?,
+        kitchen_scene_model(other).map_err(EnvError::from)?,
+    ];
+    let kinds = [config.recorded_in, other];
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if config.threads > 0 {
+        pool = pool.num_threads(config.threads);
+    }
+    let jobs: Vec<(usize, Loop)> = Loop::ALL
+        .into_iter()
+        .flat_map(|mode| (0..episodes.len()).map(move |i| (i, mode)))
+        .collect();
+    let pairs = pool.build()?.install(|| {
+        jobs.par_iter()
+            .map(|&(i, mode)| {
+                let mut scenes = [
+                    KitchenScene::new(models[0].clone(), kinds[0])?,
+                    KitchenScene::new(models[1].clone(), kinds[1])?,
+                ];
+                let (ep, task) = &episodes[i];
+                compare(ep, task, &mut scenes, mode)
+            })
+            .collect::<Result<Vec<_>, EnvError>>()
+    })?;
+    Ok(KitchenFidelityReport {
+        config: config.clone(),
+        other,
+        pairs,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}

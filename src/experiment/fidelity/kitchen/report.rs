@@ -1,0 +1,270 @@
+//! The kitchen fidelity report: `report.md`, `pairs.json`, `divergence.csv` and the
+//! divergence figure.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::{CHANNELS, KitchenFidelityError, KitchenFidelityReport, Loop, Pair};
+use crate::env::kitchen::Subtask;
+use crate::plot::{Series, line_chart};
+
+/// Per loop mode, of the subtasks the recording scene credited, how many the other scene
+/// credited too, overall and per subtask.
+pub fn agreement(
+    pairs: &[Pair],
+    mode: Loop,
+) -> (usize, usize, BTreeMap<&'static str, (usize, usize)>) {
+    let mut per = BTreeMap::new();
+    let (mut credited, mut kept) = (0, 0);
+    for p in pairs.iter().filter(|p| p.mode == mode) {
+        for s in &p.recorded_scene {
+            let e = per.entry(*s).or_insert((0, 0));
+            e.0 += 1;
+            credited += 1;
+            if p.other_scene.contains(s) {
+                e.1 += 1;
+                kept += 1;
+            }
+        }
+    }
+    (credited, kept, per)
+}
+
+/// Per step, the mean over trajectories (those still running) of each channel's divergence.
+pub fn mean_divergence(pairs: &[Pair], mode: Loop) -> Vec<[f64; 8]> {
+    let len = pairs.iter().map(|p| p.divergence.len()).max().unwrap_or(0);
+    let mut sums = vec![([0.0; 8], 0usize); len];
+    for p in pairs.iter().filter(|p| p.mode == mode) {
+        for (t, d) in p.divergence.iter().enumerate() {
+            for (s, v) in sums[t].0.iter_mut().zip(d) {
+                *s += v;
+            }
+            sums[t].1 += 1;
+        }
+    }
+    sums.into_iter()
+        .take_while(|(_, n)| *n > 0)
+        .map(|(s, n)| s.map(|v| v / n as f64))
+        .collect()
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+fn pct(num: usize, den: usize) -> String {
+    if den == 0 {
+        "–".into()
+    } else {
+        format!("{:.1} %", 100.0 * num as f64 / den as f64)
+    }
+}
+
+fn write_error(
+    path: &Path,
+) -> impl Fn(Box<dyn std::error::Error + Send + Sync>) -> KitchenFidelityError + '_ {
+    move |source| KitchenFidelityError::Write {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Writes the report's files into `dir` and returns the markdown.
+pub fn write_kitchen_report(
+    dir: &Path,
+    r: &KitchenFidelityReport,
+) -> Result<String, KitchenFidelityError> {
+    crate::files::create_dir_all(dir).map_err(|e| write_error(dir)(Box::new(e)))?;
+    let (rec, oth) = (r.config.recorded_in, r.other);
+    let trajectories = r.pairs.iter().filter(|p| p.mode == Loop::Open).count();
+    let mut md = String::new();
+    writeln!(
+        md,
+        "# Kitchen fidelity: {rec} scene vs {oth} scene\n\n{trajectories} trajectories of `{}` (recorded in the {rec} scene), each replayed in both scenes open loop (the recorded servo targets) and closed loop (the recorded actions through D4RL's velocity law on each scene's own state, with the recording's observation noise). {:.0} s in all.\n",
+        r.config.dataset.display(),
+        r.seconds
+    )
+    .expect("String write");
+    let replay_error = r.pairs.iter().map(|p| p.replay_error).fold(0.0, f64::max);
+    writeln!(
+        md,
+        "Replayed in the {rec} scene, the recording is reproduced to {replay_error:.1e} (largest |qpos| difference over every step of every trajectory).\n"
+    )
+    .expect("String write");
+
+    md.push_str("## Subtasks credited\n\nOf the subtasks the recording scene credits on replay (ordered crediting), the share the other scene credits too.\n\n| loop | credited in the ");
+    writeln!(
+        md,
+        "{rec} scene | also in the {oth} scene | share |\n|---|---|---|---|"
+    )
+    .expect("String write");
+    for mode in Loop::ALL {
+        let (c, k, _) = agreement(&r.pairs, mode);
+        writeln!(md, "| {} | {c} | {k} | {} |", mode.name(), pct(k, c)).expect("String write");
+    }
+    md.push_str("\nPer subtask (credited in the recording scene → also credited in the other):\n\n| subtask | open loop | closed loop |\n|---|---|---|\n");
+    let (open, closed) = (
+        agreement(&r.pairs, Loop::Open).2,
+        agreement(&r.pairs, Loop::Closed).2,
+    );
+    for s in Subtask::ALL {
+        let cell = |m: &BTreeMap<&str, (usize, usize)>| {
+            m.get(s.name())
+                .map_or("–".into(), |&(c, k)| format!("{k}/{c} ({})", pct(k, c)))
+        };
+        writeln!(md, "| {} | {} | {} |", s.name(), cell(&open), cell(&closed))
+            .expect("String write");
+    }
+
+    md.push_str("\n## How far each subtask's object moves\n\nPer subtask, over the trajectories that contain it: the mean extreme excursion of its object from the init state (main joint in rad or m; the kettle's distance in m) in each scene, and their ratio. The burners' rows are the knob angle per twist.\n\n");
+    writeln!(md, "| subtask | loop | trajectories | {rec} | {oth} | {oth} / {rec} |\n|---|---|---|---|---|---|").expect("String write");
+    for s in Subtask::ALL {
+        for mode in Loop::ALL {
+            let (a, b): (Vec<f64>, Vec<f64>) = r
+                .pairs
+                .iter()
+                .filter(|p| p.mode == mode)
+                .flat_map(|p| p.excursion.iter().filter(|e| e.0 == s.name()))
+                .map(|e| (e.1, e.2))
+                .unzip();
+            if a.is_empty() {
+                continue;
+            }
+            writeln!(
+                md,
+                "| {} | {} | {} | {:.3} | {:.3} | {:.2} |",
+                s.name(),
+                mode.name(),
+                a.len(),
+                mean(&a),
+                mean(&b),
+                mean(&b) / mean(&a)
+            )
+            .expect("String write");
+        }
+    }
+    let brushed: Vec<(f64, f64)> = r
+        .pairs
+        .iter()
+        .filter(|p| p.mode == Loop::Open)
+        .filter_map(|p| p.brushed_kettle)
+        .collect();
+    if !brushed.is_empty() {
+        let (a, b): (Vec<f64>, Vec<f64>) = brushed.iter().cloned().unzip();
+        let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+        writeln!(
+            md,
+            "\nThe kettle when it is not a subtask (brushed at most), open loop, {} trajectories: mean largest displacement {:.4} m in the {rec} scene and {:.4} m in the {oth} scene (largest {:.4} m and {:.4} m).\n",
+            a.len(),
+            mean(&a),
+            mean(&b),
+            max(&a),
+            max(&b)
+        )
+        .expect("String write");
+    }
+
+    md.push_str("## Divergence over time\n\nMean over trajectories of the largest arm-joint difference (rad) and of each object's difference between the two scenes.\n\n![divergence](divergence.png)\n\n| loop | step | ");
+    md.push_str(&CHANNELS.join(" | "));
+    md.push_str(" |\n|---|---|");
+    md.push_str(&"---|".repeat(CHANNELS.len()));
+    md.push('\n');
+    let mut rows = Vec::new();
+    let mut series = Vec::new();
+    for mode in Loop::ALL {
+        let d = mean_divergence(&r.pairs, mode);
+        for &t in &[10usize, 50, 100, 200, 300] {
+            if let Some(v) = d.get(t - 1) {
+                let cells: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
+                writeln!(md, "| {} | {t} | {} |", mode.name(), cells.join(" | "))
+                    .expect("String write");
+            }
+        }
+        for (t, v) in d.iter().enumerate() {
+            rows.push(DivergenceRow::new(mode, t + 1, v));
+        }
+        for (c, name) in CHANNELS
+            .iter()
+            .enumerate()
+            .filter(|(c, _)| [0, 1, 6, 7].contains(c))
+        {
+            series.push(Series {
+                name: format!("{name} ({})", mode.name()),
+                points: d
+                    .iter()
+                    .enumerate()
+                    .map(|(t, v)| ((t + 1) as f64, v[c]))
+                    .collect(),
+            });
+        }
+    }
+    let csv = dir.join("divergence.csv");
+    crate::table::write_csv(&csv, &rows).map_err(|e| write_error(&csv)(Box::new(e)))?;
+    let fig = dir.join("divergence");
+    line_chart(
+        &fig,
+        &format!("{rec} vs {oth} kitchen"),
+        "env step (0.08 s)",
+        "mean divergence (rad or m)",
+        &series,
+    )
+    .map_err(|e| write_error(&fig)(Box::new(e)))?;
+
+    let steps: usize = r.pairs.iter().map(|p| p.steps).sum();
+    let (sa, sb): (f64, f64) = r
+        .pairs
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.seconds.0, b + p.seconds.1));
+    writeln!(
+        md,
+        "\n## Speed\n\nIn this run, on the same replays ({steps} env steps of 40 physics steps per scene): the {rec} scene {:.0} env steps/s per core, the {oth} scene {:.0}; the {rec} scene is {:.2}× as fast.",
+        steps as f64 / sa,
+        steps as f64 / sb,
+        sb / sa
+    )
+    .expect("String write");
+
+    let json = dir.join("pairs.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(r).expect("report serialises"),
+    )
+    .map_err(|e| write_error(&json)(Box::new(e)))?;
+    let path = dir.join("report.md");
+    std::fs::write(&path, &md).map_err(|e| write_error(&path)(Box::new(e)))?;
+    Ok(md)
+}
+
+/// One row of `divergence.csv`.
+#[derive(Debug, Default, serde::Serialize)]
+struct DivergenceRow {
+    #[serde(rename = "loop")]
+    mode: String,
+    step: usize,
+    arm: f64,
+    bottom_burner: f64,
+    top_burner: f64,
+    light_switch: f64,
+    slide_cabinet: f64,
+    hinge_cabinet: f64,
+    microwave: f64,
+    kettle: f64,
+}
+
+impl DivergenceRow {
+    fn new(mode: Loop, step: usize, v: &[f64; 8]) -> Self {
+        DivergenceRow {
+            mode: mode.name().into(),
+            step,
+            arm: v[0],
+            bottom_burner: v[1],
+            top_burner: v[2],
+            light_switch: v[3],
+            slide_cabinet: v[4],
+            hinge_cabinet: v[5],
+            microwave: v[6],
+            kettle: v[7],
+        }
+    }
+}
