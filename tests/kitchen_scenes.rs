@@ -3,6 +3,7 @@
 //! `KitchenEnv` code.
 
 use std::path::PathBuf;
+use std::sync::OnceLock;
 
 use simpl::env::Env;
 use simpl::env::kitchen::{
@@ -10,7 +11,7 @@ use simpl::env::kitchen::{
     MeshSearch, QPOS_DIM, ROBOT_DOFS, SceneError, kitchen_scene_model,
 };
 use simpl::experiment::fidelity::kitchen::{
-    KitchenFidelityConfig, run_kitchen_fidelity, write_kitchen_report,
+    KitchenFidelityConfig, KitchenFidelityReport, Loop, run_kitchen_fidelity, write_kitchen_report,
 };
 use simpl::mujoco::{GeomType, ObjKind};
 
@@ -150,17 +151,24 @@ fn samples(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// The sample's comparison, computed once for the tests that read it.
+fn sample_fidelity() -> &'static KitchenFidelityReport {
+    static REPORT: OnceLock<KitchenFidelityReport> = OnceLock::new();
+    REPORT.get_or_init(|| {
+        let config = KitchenFidelityConfig {
+            dataset: samples("kitchen-4"),
+            threads: 2,
+            ..KitchenFidelityConfig::default()
+        };
+        run_kitchen_fidelity(&config).unwrap()
+    })
+}
+
 #[test]
 fn the_fidelity_replay_reproduces_the_recording_in_its_own_scene_and_reports_both_loops() {
-    let config = KitchenFidelityConfig {
-        dataset: samples("kitchen-4"),
-        episodes: 2,
-        threads: 2,
-        ..KitchenFidelityConfig::default()
-    };
-    let r = run_kitchen_fidelity(&config).unwrap();
+    let r = sample_fidelity();
     assert_eq!(r.other, KitchenSceneKind::Mesh);
-    assert_eq!(r.pairs.len(), 4);
+    assert_eq!(r.pairs.len(), 8);
     for p in &r.pairs {
         // Open and closed loop both replay the primitive recording bit for bit.
         assert_eq!(p.replay_error, 0.0, "{} {:?}", p.index, p.mode);
@@ -170,9 +178,9 @@ fn the_fidelity_replay_reproduces_the_recording_in_its_own_scene_and_reports_bot
         assert!(p.seconds.0 > 0.0 && p.seconds.1 > 0.0);
     }
     let dir = tempfile::tempdir().unwrap();
-    let md = write_kitchen_report(dir.path(), &r).unwrap();
+    let md = write_kitchen_report(dir.path(), r).unwrap();
     assert!(
-        md.contains("| open | 8 |") && md.contains("| closed | 8 |"),
+        md.contains("| open | 16 |") && md.contains("| closed | 16 |"),
         "{md}"
     );
     for file in [
@@ -183,6 +191,32 @@ fn the_fidelity_replay_reproduces_the_recording_in_its_own_scene_and_reports_bot
         "divergence.svg",
     ] {
         assert!(dir.path().join(file).is_file(), "{file}");
+    }
+}
+
+/// The knobs' base disks: for the same servo targets (open loop), a burner knob turns as far
+/// in the primitive scene as in the mesh scene, within 10 %.
+#[test]
+fn a_knob_turns_as_far_in_both_scenes_for_the_same_servo_targets() {
+    let r = sample_fidelity();
+    let twists: Vec<(f64, f64)> = r
+        .pairs
+        .iter()
+        .filter(|p| p.mode == Loop::Open)
+        .flat_map(|p| p.excursion.iter())
+        .filter(|e| e.0.ends_with("burner"))
+        .map(|e| (e.1, e.2))
+        .collect();
+    assert!(!twists.is_empty(), "the sample twists no knob");
+    for (primitive, mesh) in twists {
+        assert!(
+            primitive < -0.7,
+            "the twist turned the knob only {primitive} rad"
+        );
+        assert!(
+            (primitive / mesh - 1.0).abs() < 0.1,
+            "knob per twist: primitive {primitive:.3} rad, mesh {mesh:.3} rad"
+        );
     }
 }
 

@@ -54,11 +54,13 @@
            (quat below), so the knob z axis points to world -y; hinge about local z, range
            [-1.57, 0]; collision box half (0.014, 0.048, 0.018) at local z 0.038 (0.01 kg) and cylinder
            r 0.05 half-length 0.008 at z 0.013 (0.01 kg); site at local (0, 0, 0.038).
-           Here only the box (the tab a finger pushes), carrying both masses (0.02 kg); the flat
-           base disk, flush with the hood face, is left out (speed). -->
+           Both, as the reference: the tab a finger pushes and the base disk the fingers also
+           press on while they twist (without the disk a knob turned 0.63 of the mesh kitchen's
+           angle for the same servo targets; docs/kitchen-fidelity.md). -->
       <body name="knob1" childclass="kitchen" pos="-0.133 0.678 2.226" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_1" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob1_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob1_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob1_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
         <site name="knob1_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
       <!-- §1.4: burner bodies at the slide anchors (world (0.221, 0.339, 1.593) etc.), slide along
@@ -77,7 +79,8 @@
 
       <body name="knob2" childclass="kitchen" pos="-0.256 0.678 2.226" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_2" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob2_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob2_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob2_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
         <!-- §1.4: knob2_site world (-0.256, 0.640, 2.226); approach site of "bottom burner". -->
         <site name="knob2_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
@@ -88,7 +91,8 @@
 
       <body name="knob3" childclass="kitchen" pos="-0.133 0.678 2.34" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_3" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob3_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob3_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob3_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
         <site name="knob3_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
       <body name="burner3" childclass="kitchen" pos="0.219 0.78 1.593">
@@ -98,7 +102,8 @@
 
       <body name="knob4" childclass="kitchen" pos="-0.256 0.678 2.34" quat="0.70738827 0.70682518 0 0">
         <joint name="knob_Joint_4" class="oven_joint" type="hinge" axis="0 0 1" range="-1.57 0"/>
-        <geom name="knob4_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.02" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob4_handle" class="kitchen_col" type="box" size="0.014 0.048 0.018" pos="0 0 0.038" mass="0.01" rgba="0.2 0.2 0.2 1"/>
+        <geom name="knob4_base" class="kitchen_col" type="cylinder" size="0.05 0.008" pos="0 0 0.013" mass="0.01" rgba="0.2 0.2 0.2 1"/>
         <!-- §1.4: knob4_site world (-0.256, 0.640, 2.340); approach site of "top burner". -->
         <site name="knob4_site" pos="0 0 0.038" size="0.01" group="2"/>
       </body>
