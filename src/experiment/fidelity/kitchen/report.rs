@@ -89,7 +89,14 @@ pub fn write_kitchen_report(
     let replay_error = r.pairs.iter().map(|p| p.replay_error).fold(0.0, f64::max);
     writeln!(
         md,
-        "Replayed in the {rec} scene, the recording is reproduced to {replay_error:.1e} (largest |qpos| difference over every step of every trajectory).\n"
+        "Replayed in the {rec} scene, the recording is reproduced to {replay_error:.1e} (largest |qpos| difference over every step of every trajectory).{}\n",
+        if replay_error > 0.0 {
+            format!(
+                " **The dataset was not recorded in this version of the {rec} scene** (its physics changed since): the comparison below is of today's two scenes on the old actions; regenerate the dataset to compare on trajectories the {rec} scene really produces."
+            )
+        } else {
+            String::new()
+        }
     )
     .expect("String write");
 
