@@ -167,7 +167,7 @@ fn sample_fidelity() -> &'static KitchenFidelityReport {
 #[test]
 fn the_fidelity_replay_reproduces_the_recording_in_its_own_scene_and_reports_both_loops() {
     let r = sample_fidelity();
-    assert_eq!(r.other, KitchenSceneKind::Mesh);
+    assert_eq!(r.config.other_scene(), KitchenSceneKind::Mesh);
     assert_eq!(r.pairs.len(), 8);
     for p in &r.pairs {
         // Open and closed loop both replay the primitive recording bit for bit.

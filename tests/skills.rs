@@ -33,21 +33,13 @@ fn dataset_of_seed(dir: &Path, seed: u64) -> Dataset {
     Dataset::load(dir).unwrap()
 }
 
+/// The shared small model, validating and checkpointing every 20 steps on a 20 % split.
 fn tiny(steps: usize) -> SkillConfig {
     SkillConfig {
-        lstm_embed: 32,
-        lstm_hidden: 32,
-        encoder_out: 32,
-        hidden: 64,
-        decoder_layers: 3,
-        prior_layers: 3,
-        batch: 64,
-        steps,
         validation_fraction: 0.2,
         validate_every: 20,
         checkpoint_every: 20,
-        threads: 1,
-        ..SkillConfig::default()
+        ..common::small_skills(steps)
     }
 }
 

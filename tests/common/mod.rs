@@ -95,7 +95,7 @@ pub fn kitchen_skills(dir: &Path) -> Rc<FrozenSkills> {
 
 /// The fixtures' small skill model: 32/64 wide, 3 layers, batch 64, validating and
 /// checkpointing once, at the end of its `steps`.
-fn small_skills(steps: usize) -> SkillConfig {
+pub fn small_skills(steps: usize) -> SkillConfig {
     SkillConfig {
         lstm_embed: 32,
         lstm_hidden: 32,

@@ -102,9 +102,6 @@ pub enum KitchenSceneKind {
 }
 
 impl KitchenSceneKind {
-    /// Both scenes, primitive first.
-    pub const ALL: [KitchenSceneKind; 2] = [KitchenSceneKind::Primitive, KitchenSceneKind::Mesh];
-
     /// The primitive scene (the default); lets configs leave the field out when it holds.
     pub fn is_primitive(&self) -> bool {
         *self == KitchenSceneKind::Primitive
@@ -238,29 +235,31 @@ impl MeshSearch {
             };
         }
         let lib = self.venv.join("lib");
-        let mut site_dirs: Vec<PathBuf> = std::fs::read_dir(&lib)
+        let in_package = |dir: PathBuf| Some(dir.join(MESH_XML_IN_PACKAGE)).filter(|p| p.is_file());
+        let mut venv_sites: Vec<PathBuf> = std::fs::read_dir(&lib)
             .into_iter()
             .flatten()
             .flatten()
             .map(|e| e.path().join("site-packages"))
             .collect();
-        site_dirs.sort();
+        venv_sites.sort();
+        if let Some(path) = venv_sites.into_iter().find_map(in_package) {
+            return Ok(path);
+        }
+        // Only then ask the interpreter where it would import the package from.
         let asked = std::process::Command::new(&self.python)
             .args([
                 "-c",
                 "import importlib.util as u, os; s = u.find_spec('gymnasium_robotics'); print(os.path.dirname(os.path.dirname(s.origin)) if s else '')",
             ])
             .output();
-        if let Some(out) = asked.as_ref().ok().filter(|o| o.status.success()) {
-            let dir = String::from_utf8_lossy(&out.stdout).trim().to_string();
-            if !dir.is_empty() {
-                site_dirs.push(PathBuf::from(dir));
-            }
-        }
-        site_dirs
-            .into_iter()
-            .map(|dir| dir.join(MESH_XML_IN_PACKAGE))
-            .find(|path| path.is_file())
+        let site = asked
+            .as_ref()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
+            .filter(|dir| !dir.as_os_str().is_empty());
+        site.and_then(in_package)
             .ok_or_else(|| SceneError::MeshPackageMissing {
                 searched: format!(
                     "looked in {}/python*/site-packages and where {} imports from{}",

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 pub use compare::{Drive, ErrorStats, Trace, contact_counts, position_errors, trace};
 use effects::measure_effects;
-pub use report::write_report;
+pub use report::{ReportError, write_report};
 
 use crate::config::InvalidField;
 use crate::env::EnvError;

@@ -10,23 +10,30 @@ use serde::Serialize;
 use crate::plot::{PlotError, Series, line_chart, maze_paths};
 use crate::table::{TableError, write_csv};
 
+/// A fidelity report (maze or kitchen) that could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// A file or folder could not be written.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The file or folder.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// A figure could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// The report's JSON could not be produced.
     #[error("cannot serialise the report: {0}")]
     Json(#[from] serde_json::Error),
+    /// A CSV table could not be written.
     #[error(transparent)]
     Table(#[from] TableError),
 }
 
-fn write(path: PathBuf, text: &str) -> Result<(), ReportError> {
+pub(super) fn write(path: PathBuf, text: &str) -> Result<(), ReportError> {
     std::fs::write(&path, text).map_err(|source| ReportError::Io { path, source })
 }
 

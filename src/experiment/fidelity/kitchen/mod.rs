@@ -22,7 +22,8 @@ pub use report::write_kitchen_report;
 use crate::data::{DataError, Dataset, Episode};
 use crate::env::EnvError;
 use crate::env::kitchen::{
-    KitchenScene, KitchenSceneKind, KitchenTask, Subtask, kitchen_scene_model,
+    D4RL_INIT_QPOS, KitchenScene, KitchenSceneKind, KitchenTask, QPOS_DIM, Subtask,
+    kitchen_scene_model,
 };
 
 /// What to compare.
@@ -37,6 +38,16 @@ pub struct KitchenFidelityConfig {
     pub episodes: usize,
     /// Threads; 0 uses every core.
     pub threads: usize,
+}
+
+impl KitchenFidelityConfig {
+    /// The scene compared against the recording scene.
+    pub fn other_scene(&self) -> KitchenSceneKind {
+        match self.recorded_in {
+            KitchenSceneKind::Primitive => KitchenSceneKind::Mesh,
+            KitchenSceneKind::Mesh => KitchenSceneKind::Primitive,
+        }
+    }
 }
 
 impl Default for KitchenFidelityConfig {
@@ -83,29 +94,28 @@ pub enum KitchenFidelityError {
 
 /// The channels whose divergence is tracked over time: the arm (largest joint error, rad),
 /// then each subtask's object (its main joint, rad or m; the kettle's position, m).
-pub const CHANNELS: [&str; 8] = [
-    "arm",
-    "bottom burner",
-    "top burner",
-    "light switch",
-    "slide cabinet",
-    "hinge cabinet",
-    "microwave",
-    "kettle",
-];
+pub fn channels() -> [&'static str; 8] {
+    std::array::from_fn(|c| {
+        if c == 0 {
+            "arm"
+        } else {
+            Subtask::ALL[c - 1].name()
+        }
+    })
+}
 
-/// The value a subtask's object is judged by: its main joint (the one its goal moves most),
-/// or for the kettle its position.
+/// The value a subtask's object is judged by: its main joint (of the subtask's qpos entries,
+/// the one its goal moves furthest from D4RL's init state), or for the kettle its position.
 fn object_state(subtask: Subtask, qpos: &[f64]) -> [f64; 3] {
-    match subtask {
-        Subtask::BottomBurner => [qpos[11], 0.0, 0.0],
-        Subtask::TopBurner => [qpos[15], 0.0, 0.0],
-        Subtask::LightSwitch => [qpos[17], 0.0, 0.0],
-        Subtask::SlideCabinet => [qpos[19], 0.0, 0.0],
-        Subtask::HingeCabinet => [qpos[21], 0.0, 0.0],
-        Subtask::Microwave => [qpos[22], 0.0, 0.0],
-        Subtask::Kettle => [qpos[23], qpos[24], qpos[25]],
+    let indices = subtask.qpos_indices();
+    if subtask == Subtask::Kettle {
+        return [qpos[indices[0]], qpos[indices[1]], qpos[indices[2]]];
     }
+    let travel = |k: usize| (subtask.goal()[k] - D4RL_INIT_QPOS[indices[k]]).abs();
+    let main = (0..indices.len())
+        .max_by(|&a, &b| travel(a).total_cmp(&travel(b)))
+        .expect("every subtask has a qpos entry");
+    [qpos[indices[main]], 0.0, 0.0]
 }
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -185,13 +195,12 @@ fn compare(
 ) -> Result<Pair, EnvError> {
     let recorded = replay(&mut scenes[0], episode, task, mode)?;
     let other = replay(&mut scenes[1], episode, task, mode)?;
-    let init = &episode.qpos[..crate::env::kitchen::QPOS_DIM];
-    let nq = crate::env::kitchen::QPOS_DIM;
+    let init = &episode.qpos[..QPOS_DIM];
     // The replay's qpos[t] follows step t, the recording's qpos[t + 1].
     let replay_error = recorded
         .qpos
         .iter()
-        .zip(episode.qpos.chunks(nq).skip(1))
+        .zip(episode.qpos.chunks(QPOS_DIM).skip(1))
         .flat_map(|(r, q)| r.iter().zip(q).map(|(a, b)| (a - b).abs()))
         .fold(0.0, f64::max);
     let names = |r: &Replay| r.completed.iter().map(|(n, _)| *n).collect::<Vec<_>>();
@@ -231,8 +240,6 @@ fn compare(
 pub struct KitchenFidelityReport {
     /// What was compared.
     pub config: KitchenFidelityConfig,
-    /// The scene compared against the recording scene.
-    pub other: KitchenSceneKind,
     /// Every trajectory in both loop modes (open loop first).
     pub pairs: Vec<Pair>,
     /// Wall time of the whole comparison, in seconds.
@@ -268,10 +275,7 @@ pub fn run_kitchen_fidelity(
     if config.episodes > 0 {
         episodes.truncate(config.episodes);
     }
-    let other = match config.recorded_in {
-        KitchenSceneKind::Primitive => KitchenSceneKind::Mesh,
-        KitchenSceneKind::Mesh => KitchenSceneKind::Primitive,
-    };
+    let other = config.other_scene();
     let models = [
         kitchen_scene_model(config.recorded_in).map_err(EnvError::from)?,
         kitchen_scene_model(other).map_err(EnvError::from)?,
@@ -299,7 +303,6 @@ pub fn run_kitchen_fidelity(
     })?;
     Ok(KitchenFidelityReport {
         config: config.clone(),
-        other,
         pairs,
         seconds: start.elapsed().as_secs_f64(),
     })

@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{CHANNELS, KitchenFidelityError, KitchenFidelityReport, Loop, Pair};
+use super::super::report::{ReportError, write};
+use super::{KitchenFidelityReport, Loop, Pair, channels};
 use crate::env::kitchen::Subtask;
 use crate::plot::{Series, line_chart};
 
@@ -61,22 +62,13 @@ fn pct(num: usize, den: usize) -> String {
     }
 }
 
-fn write_error(
-    path: &Path,
-) -> impl Fn(Box<dyn std::error::Error + Send + Sync>) -> KitchenFidelityError + '_ {
-    move |source| KitchenFidelityError::Write {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 /// Writes the report's files into `dir` and returns the markdown.
-pub fn write_kitchen_report(
-    dir: &Path,
-    r: &KitchenFidelityReport,
-) -> Result<String, KitchenFidelityError> {
-    crate::files::create_dir_all(dir).map_err(|e| write_error(dir)(Box::new(e)))?;
-    let (rec, oth) = (r.config.recorded_in, r.other);
+pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<String, ReportError> {
+    crate::files::create_dir_all(dir).map_err(|source| ReportError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let (rec, oth) = (r.config.recorded_in, r.config.other_scene());
     let trajectories = r.pairs.iter().filter(|p| p.mode == Loop::Open).count();
     let mut md = String::new();
     writeln!(
@@ -173,9 +165,9 @@ pub fn write_kitchen_report(
     }
 
     md.push_str("## Divergence over time\n\nMean over trajectories of the largest arm-joint difference (rad) and of each object's difference between the two scenes.\n\n![divergence](divergence.png)\n\n| loop | step | ");
-    md.push_str(&CHANNELS.join(" | "));
+    md.push_str(&channels().join(" | "));
     md.push_str(" |\n|---|---|");
-    md.push_str(&"---|".repeat(CHANNELS.len()));
+    md.push_str(&"---|".repeat(channels().len()));
     md.push('\n');
     let mut rows = Vec::new();
     let mut series = Vec::new();
@@ -191,7 +183,7 @@ pub fn write_kitchen_report(
         for (t, v) in d.iter().enumerate() {
             rows.push(DivergenceRow::new(mode, t + 1, v));
         }
-        for (c, name) in CHANNELS
+        for (c, name) in channels()
             .iter()
             .enumerate()
             .filter(|(c, _)| [0, 1, 6, 7].contains(c))
@@ -206,17 +198,14 @@ pub fn write_kitchen_report(
             });
         }
     }
-    let csv = dir.join("divergence.csv");
-    crate::table::write_csv(&csv, &rows).map_err(|e| write_error(&csv)(Box::new(e)))?;
-    let fig = dir.join("divergence");
+    crate::table::write_csv(&dir.join("divergence.csv"), &rows)?;
     line_chart(
-        &fig,
+        &dir.join("divergence"),
         &format!("{rec} vs {oth} kitchen"),
         "env step (0.08 s)",
         "mean divergence (rad or m)",
         &series,
-    )
-    .map_err(|e| write_error(&fig)(Box::new(e)))?;
+    )?;
 
     let steps: usize = r.pairs.iter().map(|p| p.steps).sum();
     let (sa, sb): (f64, f64) = r
@@ -232,14 +221,8 @@ pub fn write_kitchen_report(
     )
     .expect("String write");
 
-    let json = dir.join("pairs.json");
-    std::fs::write(
-        &json,
-        serde_json::to_string_pretty(r).expect("report serialises"),
-    )
-    .map_err(|e| write_error(&json)(Box::new(e)))?;
-    let path = dir.join("report.md");
-    std::fs::write(&path, &md).map_err(|e| write_error(&path)(Box::new(e)))?;
+    write(dir.join("pairs.json"), &serde_json::to_string_pretty(r)?)?;
+    write(dir.join("report.md"), &md)?;
     Ok(md)
 }
 
