@@ -361,14 +361,22 @@ fn pairs_that_can_never_collide(m: &Model) -> std::collections::BTreeSet<(usize,
 #[test]
 fn the_contact_exclusions_are_exactly_the_pairs_that_can_never_collide() {
     let m = kitchen_model().unwrap();
+    let name = |b: usize| m.name(ObjKind::Body, b).unwrap_or_default();
+    // Arm-arm pairs follow their own rule (excluded where the links cannot touch), checked
+    // against the mesh kitchen in tests/kitchen_geometry.rs.
+    let arm_pair =
+        |&(a, b): &(usize, usize)| name(a).starts_with("panda0_") && name(b).starts_with("panda0_");
     let excluded: std::collections::BTreeSet<(usize, usize)> = m
         .excluded_pairs()
         .into_iter()
         .map(|(a, b)| (a.min(b), a.max(b)))
+        .filter(|p| !arm_pair(p))
         .collect();
     assert!(!excluded.is_empty());
-    let expected = pairs_that_can_never_collide(&m);
-    let name = |b: usize| m.name(ObjKind::Body, b).unwrap_or_default();
+    let expected: std::collections::BTreeSet<(usize, usize)> = pairs_that_can_never_collide(&m)
+        .into_iter()
+        .filter(|p| !arm_pair(p))
+        .collect();
     let missing: Vec<String> = expected
         .difference(&excluded)
         .map(|&(a, b)| format!("{} - {}", name(a), name(b)))

@@ -158,6 +158,7 @@ fn sample_fidelity() -> &'static KitchenFidelityReport {
         let config = KitchenFidelityConfig {
             dataset: samples("kitchen-4"),
             threads: 2,
+            pair_samples: 1000,
             ..KitchenFidelityConfig::default()
         };
         run_kitchen_fidelity(&config).unwrap()
@@ -195,7 +196,8 @@ fn the_fidelity_replay_reproduces_the_recording_in_its_own_scene_and_reports_bot
 }
 
 /// The knobs' base disks: for the same servo targets (open loop), a burner knob turns as far
-/// in the primitive scene as in the mesh scene, within 10 %.
+/// in the primitive scene as in the mesh scene: within 10 % over the sample's twists, within
+/// 25 % on each (a twist is a contact between two fingers and a tab, and single twists scatter).
 #[test]
 fn a_knob_turns_as_far_in_both_scenes_for_the_same_servo_targets() {
     let r = sample_fidelity();
@@ -207,17 +209,30 @@ fn a_knob_turns_as_far_in_both_scenes_for_the_same_servo_targets() {
         .filter(|e| e.0.ends_with("burner"))
         .map(|e| (e.1, e.2))
         .collect();
-    assert!(!twists.is_empty(), "the sample twists no knob");
-    for (primitive, mesh) in twists {
+    assert!(
+        twists.len() >= 3,
+        "the sample twists {} knobs",
+        twists.len()
+    );
+    for &(primitive, mesh) in &twists {
         assert!(
             primitive < -0.7,
             "the twist turned the knob only {primitive} rad"
         );
         assert!(
-            (primitive / mesh - 1.0).abs() < 0.1,
+            (primitive / mesh - 1.0).abs() < 0.25,
             "knob per twist: primitive {primitive:.3} rad, mesh {mesh:.3} rad"
         );
     }
+    let (p, m) = twists
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+    assert!(
+        (p / m - 1.0).abs() < 0.1,
+        "mean knob angle per twist: primitive {:.3} rad, mesh {:.3} rad",
+        p / twists.len() as f64,
+        m / twists.len() as f64
+    );
 }
 
 #[test]

@@ -1,48 +1,40 @@
 <!--
-  simpl Franka Kitchen: contact exclusions, included by scene.xml. Every body pair below has no
-  geom pair the contype/conaffinity classes let collide, so excluding it changes no contact and
-  only spares the broad phase's pair loop. KEEP IT IN SYNC with the classes (rule and reasons:
+  simpl Franka Kitchen: contact exclusions, included by scene.xml. Every body pair below either
+  has no geom pair the contype/conaffinity classes let collide, or is a pair of arm links that are
+  adjacent or cannot touch within the joint limits; excluding it changes no contact and only
+  spares the broad phase's pair loop. KEEP IT IN SYNC with the classes (rule and reasons:
   README.md; measurements: CHANGELOG.md).
 -->
 <mujoco model="kitchen_excludes">
   <contact>
-    <!-- arm - arm (robot geoms have conaffinity 0; MuJoCo only drops parent-child pairs, and only
-         at the geom level, after the broad phase): 36 pairs -->
+    <!-- arm - arm, adjacent links (MuJoCo drops parent-child pairs only at the geom level,
+         after the broad phase): 9 pairs -->
+    <exclude body1="panda0_link0" body2="panda0_link1"/>
     <exclude body1="panda0_link1" body2="panda0_link2"/>
+    <exclude body1="panda0_link2" body2="panda0_link3"/>
+    <exclude body1="panda0_link3" body2="panda0_link4"/>
+    <exclude body1="panda0_link4" body2="panda0_link5"/>
+    <exclude body1="panda0_link5" body2="panda0_link6"/>
+    <exclude body1="panda0_link6" body2="panda0_link7"/>
+    <exclude body1="panda0_link7" body2="panda0_leftfinger"/>
+    <exclude body1="panda0_link7" body2="panda0_rightfinger"/>
+    <!-- arm - arm, links that never touch within the joint limits (the mesh kitchen's hulls,
+         sampled; README.md): 16 pairs. The 20 pairs not listed collide, as in the mesh kitchen. -->
+    <exclude body1="panda0_link0" body2="panda0_link2"/>
+    <exclude body1="panda0_link0" body2="panda0_link3"/>
+    <exclude body1="panda0_link0" body2="panda0_link4"/>
     <exclude body1="panda0_link1" body2="panda0_link3"/>
     <exclude body1="panda0_link1" body2="panda0_link4"/>
-    <exclude body1="panda0_link1" body2="panda0_link5"/>
-    <exclude body1="panda0_link1" body2="panda0_link6"/>
-    <exclude body1="panda0_link1" body2="panda0_link7"/>
-    <exclude body1="panda0_link1" body2="panda0_leftfinger"/>
-    <exclude body1="panda0_link1" body2="panda0_rightfinger"/>
-    <exclude body1="panda0_link2" body2="panda0_link3"/>
     <exclude body1="panda0_link2" body2="panda0_link4"/>
-    <exclude body1="panda0_link2" body2="panda0_link5"/>
-    <exclude body1="panda0_link2" body2="panda0_link6"/>
-    <exclude body1="panda0_link2" body2="panda0_link7"/>
-    <exclude body1="panda0_link2" body2="panda0_leftfinger"/>
-    <exclude body1="panda0_link2" body2="panda0_rightfinger"/>
-    <exclude body1="panda0_link3" body2="panda0_link4"/>
     <exclude body1="panda0_link3" body2="panda0_link5"/>
     <exclude body1="panda0_link3" body2="panda0_link6"/>
     <exclude body1="panda0_link3" body2="panda0_link7"/>
     <exclude body1="panda0_link3" body2="panda0_leftfinger"/>
     <exclude body1="panda0_link3" body2="panda0_rightfinger"/>
-    <exclude body1="panda0_link4" body2="panda0_link5"/>
     <exclude body1="panda0_link4" body2="panda0_link6"/>
     <exclude body1="panda0_link4" body2="panda0_link7"/>
-    <exclude body1="panda0_link4" body2="panda0_leftfinger"/>
-    <exclude body1="panda0_link4" body2="panda0_rightfinger"/>
-    <exclude body1="panda0_link5" body2="panda0_link6"/>
-    <exclude body1="panda0_link5" body2="panda0_link7"/>
-    <exclude body1="panda0_link5" body2="panda0_leftfinger"/>
-    <exclude body1="panda0_link5" body2="panda0_rightfinger"/>
-    <exclude body1="panda0_link6" body2="panda0_link7"/>
     <exclude body1="panda0_link6" body2="panda0_leftfinger"/>
     <exclude body1="panda0_link6" body2="panda0_rightfinger"/>
-    <exclude body1="panda0_link7" body2="panda0_leftfinger"/>
-    <exclude body1="panda0_link7" body2="panda0_rightfinger"/>
     <exclude body1="panda0_leftfinger" body2="panda0_rightfinger"/>
     <!-- moving kitchen part - moving kitchen part (all kitchen geoms have contype 0): 36 pairs -->
     <exclude body1="knob1" body2="knob2"/>

@@ -9,15 +9,16 @@
   quaternion (w x y z) computed from the §1.3 values (euler values converted with MuJoCo's default
   eulerseq "xyz", intrinsic, and checked against MuJoCo 2.2.2's own conversion).
 
-  Collision: primitives only (capsules per link, a capsule hand, 3 capsules + 1 box per finger).
-  The reference uses convex link meshes (§1.3), which cost ~10x in MuJoCo 2.2.2 (Part 5); capsules
-  are the intended approximation (Part 4 item 6). Robot geoms have contype 1 / conaffinity 0, so no
-  robot-robot pair is ever tested, while robot-kitchen (conaffinity 1) and robot-kettle
-  (conaffinity 3) pairs are.
+  Collision: primitives only (capsules, cylinders and boxes per link, 3 capsules + 1 box per
+  finger). The reference uses convex link meshes (§1.3), which cost ~10x in MuJoCo 2.2.2 (Part 5);
+  primitives are the intended approximation (Part 4 item 6). The link-0, link-7 and hand shapes
+  are fitted to the reference's hulls; the other links' capsules are older and stand further off
+  (DEVIATION, gaps per link measured by `simpl fidelity --env kitchen`, README.md §Collision
+  shapes). Robot geoms meet the kitchen, the kettle and each other (contype 9 / conaffinity 8, see
+  panda_col); excludes.xml keeps only the link pairs that can touch within the joint limits.
 
-  Inertia: explicit <inertial> per body from the compiled-model table of §1.3 (mass, COM, principal
-  inertia). The table gives principal moments but not the principal axes (except for the fingers),
-  so the principal axes are taken aligned with the body frame (deviation, small).
+  Inertia: explicit <inertial> per body as the reference's model compiles it (mass, COM,
+  principal axes and moments; its link inertias come from the link meshes).
 -->
 <mujoco model="panda_kitchen_arm">
   <default>
@@ -40,16 +41,18 @@
       <default class="panda_visual">
         <geom contype="0" conaffinity="0" group="2" mass="0" rgba="0.95 0.95 0.95 1"/>
       </default>
-      <!-- Arm collision capsules: §1.3 panda_col is group 3. contype 1 / conaffinity 0 (instead of
-           the reference 1/1): collide with the kitchen and the kettle, never with the arm itself. -->
+      <!-- Arm collision shapes: §1.3 panda_col is group 3, contype 1 / conaffinity 1. Here contype
+           9 / conaffinity 8: bit 1 meets the kitchen and the kettle, bit 8 the arm itself, so the
+           kitchen's bits 2 and 4 never meet the arm; excludes.xml drops the link pairs that
+           cannot touch. -->
       <default class="panda_col">
-        <geom type="capsule" contype="1" conaffinity="0" group="3" condim="3" mass="0"
+        <geom type="capsule" contype="9" conaffinity="8" group="3" condim="3" mass="0"
               rgba="0.9 0.9 0.9 1"/>
       </default>
       <!-- §1.3 panda_finger geom class: friction (1 0.5 0.0001), solref (0.01 1),
            solimp (0.8 0.9 0.001), margin 0.001 m, condim 6, contype 1, conaffinity 0, group 3. -->
       <default class="panda_finger">
-        <geom contype="1" conaffinity="0" group="3" condim="6" margin="0.001" mass="0"
+        <geom contype="9" conaffinity="0" group="3" condim="6" margin="0.001" mass="0"
               friction="1 0.5 0.0001" solref="0.01 1" solimp="0.8 0.9 0.001" rgba="0.3 0.3 0.3 1"/>
       </default>
     </default>
@@ -70,28 +73,29 @@
     <body name="panda0_link0" childclass="panda" pos="0 0 1.8" quat="0.70738827 0 0 0.70682518">
       <!-- §1.3 compiled table: link0 2.91242 kg, COM (-0.02919,-0.00088,0.0566). Static (no joint),
            so it does not enter the dynamics. -->
-      <inertial pos="-0.02919 -0.00088 0.0566" mass="2.91242" diaginertia="0.012253 0.011364 0.008278"/>
-      <!-- No collision geom on link0: it is fixed to the world, sits above the oven top
-           (z >= 1.785 > 1.618) and nothing static is near it; a static geom here would only add
-           broad-phase pairs with the static kitchen every step. -->
+      <inertial pos="-0.0291898 -0.000879465 0.0566032" quat="0.00411744 0.564916 0.0132875 0.825031" mass="2.91242" diaginertia="0.0122527 0.011364 0.00827785"/>
+      <!-- Base: a cylinder and a box for the reference's link-0 hull (fitted; the gaps are in
+           README.md §Collision shapes). Static, so it meets only the arm (self-collision). -->
+      <geom name="panda0_link0_col0" class="panda_col" type="cylinder" pos="-0.0108 0 0.05655" size="0.0794 0.06395"/>
+      <geom name="panda0_link0_col1" class="panda_col" type="box" pos="-0.09985 0 0.0273" size="0.03375 0.0604 0.0283"/>
 
       <!-- §1.3: link1 at (0,0,0.333), identity; joint1 range [-2.8973, 2.8973], damping 100. -->
       <body name="panda0_link1" pos="0 0 0.333">
-        <inertial pos="0.00001 -0.03127 -0.06937" mass="2.7063" diaginertia="0.016029 0.015028 0.005332"/>
+        <inertial pos="1.1399e-05 -0.0312655 -0.0693733" quat="0.98466 0.174481 -0.000101815 0.000347662" mass="2.7063" diaginertia="0.0160285 0.0150276 0.00533183"/>
         <joint name="panda0_joint1" class="panda_arm" range="-2.8973 2.8973"/>
         <!-- vertical column up to the joint-2 axis (the sphere end covers the joint-2 housing) -->
         <geom name="panda0_link1_col" class="panda_col" fromto="0 0 -0.19  0 0 0" size="0.065"/>
 
         <!-- §1.3: link2 at 0, quat (0.707107,-0.707107,0,0); joint2 range [-1.7628, 1.7628]. -->
         <body name="panda0_link2" quat="0.707107 -0.707107 0 0">
-          <inertial pos="-0.00001 -0.07032 0.03118" mass="2.73046" diaginertia="0.016372 0.015353 0.005394"/>
+          <inertial pos="-1.31766e-05 -0.0703216 0.0311782" quat="0.57484 0.818266 -6.05764e-05 -6.61626e-05" mass="2.73046" diaginertia="0.0163724 0.0153528 0.0053937"/>
           <joint name="panda0_joint2" class="panda_arm" range="-1.7628 1.7628"/>
           <!-- upper arm from the joint-2 axis toward joint 3 at (0,-0.316,0) -->
           <geom name="panda0_link2_col" class="panda_col" fromto="0 0 0  0 -0.22 0" size="0.06"/>
 
           <!-- §1.3: link3 at (0,-0.316,0), quat (0.707107,0.707107,0,0); joint3 [-2.8973, 2.8973]. -->
           <body name="panda0_link3" pos="0 -0.316 0" quat="0.707107 0.707107 0 0">
-            <inertial pos="0.04435 0.02493 -0.03813" mass="2.04104" diaginertia="0.008705 0.008526 0.003659"/>
+            <inertial pos="0.0443483 0.0249283 -0.03813" quat="0.0615263 0.349824 0.234291 0.904956" mass="2.04104" diaginertia="0.0087048 0.00852619 0.00365919"/>
             <joint name="panda0_joint3" class="panda_arm" range="-2.8973 2.8973"/>
             <!-- top of the upper arm to the elbow (joint 4) housing at x 0.0825 -->
             <geom name="panda0_link3_col" class="panda_col" fromto="0 0 -0.1  0.0825 0.03 0" size="0.06"/>
@@ -99,7 +103,7 @@
             <!-- §1.3: link4 at (0.0825,0,0), quat (0.707107,0.707107,0,0); joint4 [-3.0718, -0.4]
                  (upper limit reduced from the real -0.0698). -->
             <body name="panda0_link4" pos="0.0825 0 0" quat="0.707107 0.707107 0 0">
-              <inertial pos="-0.03855 0.03953 0.02472" mass="2.08129" diaginertia="0.009007 0.008832 0.003773"/>
+              <inertial pos="-0.0385503 0.0395256 0.0247162" quat="0.813566 0.465041 0.309792 0.160858" mass="2.08129" diaginertia="0.00900688 0.00883179 0.00377335"/>
               <joint name="panda0_joint4" class="panda_arm" range="-3.0718 -0.4"/>
               <!-- elbow housing to the forearm root at x -0.0825 -->
               <geom name="panda0_link4_col" class="panda_col" fromto="0 0 0.03  -0.0825 0.1 0" size="0.06"/>
@@ -107,7 +111,7 @@
               <!-- §1.3: link5 at (-0.0825,0.384,0), quat (0.707107,-0.707107,0,0); joint5
                    [-2.8973, 2.8973], damping 10. -->
               <body name="panda0_link5" pos="-0.0825 0.384 0" quat="0.707107 -0.707107 0 0">
-                <inertial pos="-0.00006 0.03841 -0.10997" mass="3.00049" diaginertia="0.026186 0.025242 0.005348"/>
+                <inertial pos="-6.36776e-05 0.0384124 -0.10997" quat="0.990767 -0.135571 0.000963106 0.000694406" mass="3.00049" diaginertia="0.0261858 0.0252422 0.00534818"/>
                 <joint name="panda0_joint5" class="panda_forearm" range="-2.8973 2.8973"/>
                 <!-- forearm (thick lower part tapering toward the wrist) and the wrist (joint 6) housing -->
                 <geom name="panda0_link5_col0" class="panda_col" fromto="0 0 -0.27  0 0.06 -0.09" size="0.055"/>
@@ -117,7 +121,7 @@
                      frame turned +1.57 about the joint-6 axis), quat computed from that euler.
                      joint6 range [-1.6573, 2.1127]. -->
                 <body name="panda0_link6" quat="0.50039816 0.49999984 -0.49960184 0.49999984">
-                  <inertial pos="0.051 0.00693 0.00617" mass="1.3235" diaginertia="0.004018 0.003285 0.002079"/>
+                  <inertial pos="0.0510023 0.00693267 0.00616899" quat="-0.0460841 0.754362 0.044494 0.653325" mass="1.3235" diaginertia="0.00401813 0.00328514 0.00207945"/>
                   <joint name="panda0_joint6" class="panda_forearm" range="-1.6573 2.1127"/>
                   <!-- bar from the joint-6 axis to the joint-7 housing at x 0.088 -->
                   <geom name="panda0_link6_col" class="panda_col" fromto="0 0 0  0.088 0.02 0" size="0.055"/>
@@ -126,16 +130,16 @@
                        twist), quat computed from that euler. joint7 range [-2.8973, 2.8973]. -->
                   <body name="panda0_link7" pos="0.088 0 0" quat="0.65354129 0.65302107 -0.27049089 0.27070637">
                     <!-- §1.3: link7 + hand = 0.2 + 0.81909 = 1.01909 kg, COM (0.00168,0.00168,0.12076). -->
-                    <inertial pos="0.00168 0.00168 0.12076" mass="1.01909" diaginertia="0.003502 0.00286 0.001122"/>
+                    <inertial pos="0.00168209 0.00168489 0.120759" quat="0.265413 0.275796 0.665876 0.640392" mass="1.01909" diaginertia="0.00350182 0.00286042 0.00112231"/>
                     <joint name="panda0_joint7" class="panda_forearm" range="-2.8973 2.8973"/>
-                    <!-- flange cylinder -->
-                    <geom name="panda0_link7_col0" class="panda_col" fromto="0 0 0.03  0 0 0.085" size="0.048"/>
-                    <!-- Hand: §1.3 hand frame on link7 at (0,0,0.107), quat (0.92388,0,0,-0.382683)
-                         (yaw -pi/4). One capsule along the hand y axis, hand z 0.03, hand y ±0.07,
-                         radius 0.032 (hand ≈ 0.2 m wide, 0.065 m tall). Written in link7 coordinates:
-                         hand y axis = (0.70711, 0.70711, 0); 0.07·0.70711 = 0.049497. -->
-                    <geom name="panda0_hand_col" class="panda_col"
-                          fromto="-0.049497 -0.049497 0.137  0.049497 0.049497 0.137" size="0.032"/>
+                    <!-- Flange, the wedge under the hand's +y end, and the hand: three shapes fitted to
+                         the reference's link-7 and hand hulls (README.md §Collision shapes). The boxes
+                         are in the hand frame (yaw -pi/4, origin at z 0.107). -->
+                    <geom name="panda0_link7_col0" class="panda_col" type="cylinder" pos="0 0 0.0796" size="0.0447 0.0271"/>
+                    <geom name="panda0_link7_col1" class="panda_col" type="box" pos="0.0385 0.0385 0.0847"
+                          quat="0.92388 0 0 -0.382683" size="0.0302 0.0249 0.0213"/>
+                    <geom name="panda0_hand_col" class="panda_col" type="box" pos="0 0 0.13015"
+                          quat="0.92388 0 0 -0.382683" size="0.0197 0.0932 0.03805"/>
                     <!-- §1.3: site end_effector on link7 at (0,0,0.210), euler (0,0,-0.785398). -->
                     <site name="end_effector" pos="0 0 0.21" quat="0.92387956 0 0 -0.38268336" size="0.01"
                           rgba="1 0 0 1" group="2"/>

@@ -61,15 +61,12 @@
           <geom conaffinity="2"/>
         </default>
       </default>
-      <!-- §1.4: kettle collision condim 4, solimp (0.8 0.9 0.01), friction (1 0.005 0.0001).
-           DEVIATION: condim 3 here. The kettle stands on 4 box-corner contacts 0.24 m apart, so
-           sliding friction (mu 1) already resists yaw far more than the torsional term (0.005 m);
-           condim 4 costs 2 extra pyramid rows per contact (24 vs 16 rows at rest, measured
-           +2.6 us per step). Contacts with the fingers stay condim 6 (max of the two geoms).
-           contype 4 / conaffinity 1 here (the body box overrides contype to 6), see the header. -->
+      <!-- §1.4: kettle collision condim 4, margin 0.001 m, solimp (0.8 0.9 0.01), solref
+           (0.02 1), friction (1 0.005 0.0001). contype 4 / conaffinity 1 here (the body box
+           overrides contype to 6), see the header. -->
       <default class="kettle_col">
-        <geom contype="4" conaffinity="1" group="4" condim="3" friction="1 0.005 0.0001"
-              solimp="0.8 0.9 0.01" rgba="0.85 0.45 0.2 1"/>
+        <geom contype="4" conaffinity="1" group="4" condim="4" margin="0.001" friction="1 0.005 0.0001"
+              solimp="0.8 0.9 0.01" solref="0.02 1" rgba="0.85 0.45 0.2 1"/>
       </default>
       <!-- §1.4: oven class joints (knobs, burners, light): damping 2, armature 0.001,
            frictionloss 0 (the light switch and light slide set frictionloss 1 explicitly). -->

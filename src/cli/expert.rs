@@ -60,6 +60,9 @@ pub struct FidelityArgs {
     /// Kitchen: replay only the first this many trajectories (0: all).
     #[arg(long, default_value_t = 0)]
     episodes: usize,
+    /// Kitchen: arm configurations sampled to find the link pairs that can touch.
+    #[arg(long, default_value_t = 20_000)]
+    pair_samples: usize,
     /// Random start cells besides SiMPL's start.
     #[arg(long, default_value_t = 4)]
     starts: usize,
@@ -76,6 +79,7 @@ impl FidelityArgs {
                 recorded_in: self.recorded_in,
                 episodes: self.episodes,
                 threads: common.workers_or(0),
+                pair_samples: self.pair_samples,
             };
             let report = run_kitchen_fidelity(&config)?;
             println!("{}", write_kitchen_report(&self.out, &report)?);

@@ -255,6 +255,19 @@ impl Model {
         self.view3(self.raw().body_inertia, self.nbody())
     }
 
+    /// Per body, its centre of mass in the body frame, in metres.
+    pub fn body_ipos(&self) -> &[[f64; 3]] {
+        self.view3(self.raw().body_ipos, self.nbody())
+    }
+    /// Per body, the orientation (w x y z) of its principal inertia axes in the body frame.
+    pub fn body_iquat(&self) -> &[[f64; 4]] {
+        self.view_n(self.raw().body_iquat, self.nbody())
+    }
+    /// Per body, the id of its parent body (the world is its own parent).
+    pub fn body_parentid(&self) -> &[i32] {
+        self.view(self.raw().body_parentid, self.nbody())
+    }
+
     /// The type of joint `joint`.
     pub fn jnt_type(&self, joint: usize) -> JointType {
         match self.view(self.raw().jnt_type, self.njnt())[joint] as u32 {
@@ -309,6 +322,25 @@ impl Model {
     /// Per geom, its position in its body's frame, in metres.
     pub fn geom_pos(&self) -> &[[f64; 3]] {
         self.view3(self.raw().geom_pos, self.ngeom())
+    }
+    /// Per geom, its orientation (w x y z) in its body's frame.
+    pub fn geom_quat(&self) -> &[[f64; 4]] {
+        self.view_n(self.raw().geom_quat, self.ngeom())
+    }
+    /// Per geom, the mesh it draws or collides with, if it is a mesh geom.
+    pub fn geom_mesh(&self, geom: usize) -> Option<usize> {
+        let id = self.view(self.raw().geom_dataid, self.ngeom())[geom];
+        (self.geom_type(geom) == GeomType::Mesh && id >= 0).then_some(id as usize)
+    }
+    /// The vertices of mesh `mesh` in the frame MuJoCo compiled it to (the geom's frame), in
+    /// metres.
+    pub fn mesh_vertices(&self, mesh: usize) -> &[[f32; 3]] {
+        let nmesh = self.raw().nmesh as usize;
+        assert!(mesh < nmesh, "mesh {mesh} of {nmesh}");
+        let adr = self.view(self.raw().mesh_vertadr, nmesh)[mesh] as usize;
+        let num = self.view(self.raw().mesh_vertnum, nmesh)[mesh] as usize;
+        let all: &[[f32; 3]] = self.view_n(self.raw().mesh_vert, self.raw().nmeshvert as usize);
+        &all[adr..adr + num]
     }
     /// Per geom, the id of the body it belongs to.
     pub fn geom_bodyid(&self) -> &[i32] {

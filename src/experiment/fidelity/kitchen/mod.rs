@@ -8,8 +8,10 @@
 //! subtask's object moves (knob angle per twist, doors, kettle), how far the kettle moves when
 //! only brushed, and the speed of each scene in the same run.
 
+mod hull;
 mod replay;
 mod report;
+mod shapes;
 
 use std::path::PathBuf;
 
@@ -18,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 pub use replay::{Loop, Replay, replay};
 pub use report::write_kitchen_report;
+pub use shapes::{ShapeGap, TouchingPair, arm_bodies, shape_gaps, touching_pairs};
 
 use crate::data::{DataError, Dataset, Episode};
 use crate::env::EnvError;
@@ -38,6 +41,8 @@ pub struct KitchenFidelityConfig {
     pub episodes: usize,
     /// Threads; 0 uses every core.
     pub threads: usize,
+    /// Arm configurations sampled to find the link pairs that can touch.
+    pub pair_samples: usize,
 }
 
 impl KitchenFidelityConfig {
@@ -57,6 +62,7 @@ impl Default for KitchenFidelityConfig {
             recorded_in: KitchenSceneKind::Primitive,
             episodes: 0,
             threads: 0,
+            pair_samples: 20_000,
         }
     }
 }
@@ -235,11 +241,28 @@ fn compare(
     })
 }
 
+/// Link pairs penetrating less deeply than this (metres) do not count as touching: shallower
+/// overlaps are within the primitive shapes' approximation of the hulls.
+pub const TOUCH_DEPTH: f64 = 0.001;
+
+/// The arm's collision geometry in both scenes.
+#[derive(Debug, Clone, Serialize)]
+pub struct Geometry {
+    /// Per link, how far the primitive shapes stand from the mesh hulls.
+    pub gaps: Vec<ShapeGap>,
+    /// The link pairs that can touch in the primitive scene.
+    pub primitive_pairs: Vec<TouchingPair>,
+    /// The link pairs that can touch in the mesh scene.
+    pub mesh_pairs: Vec<TouchingPair>,
+}
+
 /// The comparison's results.
 #[derive(Debug, Clone, Serialize)]
 pub struct KitchenFidelityReport {
     /// What was compared.
     pub config: KitchenFidelityConfig,
+    /// The arm's collision geometry in both scenes.
+    pub geometry: Geometry,
     /// Every trajectory in both loop modes (open loop first).
     pub pairs: Vec<Pair>,
     /// Wall time of the whole comparison, in seconds.
@@ -289,7 +312,8 @@ pub fn run_kitchen_fidelity(
         .into_iter()
         .flat_map(|mode| (0..episodes.len()).map(move |i| (i, mode)))
         .collect();
-    let pairs = pool.build()?.install(|| {
+    let pool = pool.build()?;
+    let pairs = pool.install(|| {
         jobs.par_iter()
             .map(|&(i, mode)| {
                 let mut scenes = [
@@ -301,8 +325,29 @@ pub fn run_kitchen_fidelity(
             })
             .collect::<Result<Vec<_>, EnvError>>()
     })?;
+    let geometry = pool.install(|| -> Result<Geometry, EnvError> {
+        let by_kind = |k: KitchenSceneKind| {
+            if k == kinds[0] {
+                &models[0]
+            } else {
+                &models[1]
+            }
+        };
+        let pairs_in = |k: KitchenSceneKind| {
+            touching_pairs(by_kind(k), k, config.pair_samples, 0, TOUCH_DEPTH)
+        };
+        Ok(Geometry {
+            gaps: shape_gaps(
+                by_kind(KitchenSceneKind::Primitive),
+                by_kind(KitchenSceneKind::Mesh),
+            ),
+            primitive_pairs: pairs_in(KitchenSceneKind::Primitive).map_err(EnvError::from)?,
+            mesh_pairs: pairs_in(KitchenSceneKind::Mesh).map_err(EnvError::from)?,
+        })
+    })?;
     Ok(KitchenFidelityReport {
         config: config.clone(),
+        geometry,
         pairs,
         seconds: start.elapsed().as_secs_f64(),
     })

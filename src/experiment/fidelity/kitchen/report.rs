@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::super::report::{ReportError, write};
-use super::{KitchenFidelityReport, Loop, Pair, channels};
+use super::{Geometry, KitchenFidelityReport, Loop, Pair, TOUCH_DEPTH, arm_bodies, channels};
 use crate::env::kitchen::Subtask;
 use crate::plot::{Series, line_chart};
 
@@ -207,6 +207,12 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
         &series,
     )?;
 
+    md.push_str(&geometry_markdown(&r.geometry, r.config.pair_samples));
+    write(
+        dir.join("geometry.json"),
+        &serde_json::to_string_pretty(&r.geometry)?,
+    )?;
+
     let steps: usize = r.pairs.iter().map(|p| p.steps).sum();
     let (sa, sb): (f64, f64) = r
         .pairs
@@ -224,6 +230,74 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
     write(dir.join("pairs.json"), &serde_json::to_string_pretty(r)?)?;
     write(dir.join("report.md"), &md)?;
     Ok(md)
+}
+
+/// The collision-geometry section: per link the gaps between the two scenes' shapes, and the
+/// link pairs that can touch in each scene.
+fn geometry_markdown(g: &Geometry, samples: usize) -> String {
+    let mut md = String::from(
+        "\n## Collision geometry of the arm\n\nPer link (its own frame), the furthest point of the mesh scene's convex hulls outside every primitive shape of the primitive scene, and the furthest point of the primitive shapes outside every hull, in cm, with where it is.\n\n| link | mesh outside primitives | at (cm) | primitives outside mesh | at (cm) |\n|---|---|---|---|---|\n",
+    );
+    let cm = |p: [f64; 3]| {
+        format!(
+            "{:.1}, {:.1}, {:.1}",
+            100.0 * p[0],
+            100.0 * p[1],
+            100.0 * p[2]
+        )
+    };
+    for gap in &g.gaps {
+        writeln!(
+            md,
+            "| {} | {:.2} | {} | {:.2} | {} |",
+            gap.body.trim_start_matches("panda0_"),
+            100.0 * gap.mesh_outside_primitive,
+            cm(gap.mesh_worst_at),
+            100.0 * gap.primitive_outside_mesh,
+            cm(gap.primitive_worst_at)
+        )
+        .expect("String write");
+    }
+    writeln!(
+        md,
+        "\nArm link pairs that can touch: of {samples} arm configurations drawn uniformly within the joint limits, how many make the pair penetrate deeper than {:.0} mm, in each scene (– : never).\n\n| link pair | primitive scene | mesh scene | deepest, primitive / mesh (cm) |\n|---|---|---|---|",
+        1000.0 * TOUCH_DEPTH
+    )
+    .expect("String write");
+    let mut pairs: Vec<&(String, String)> = g
+        .primitive_pairs
+        .iter()
+        .chain(&g.mesh_pairs)
+        .map(|p| &p.bodies)
+        .collect();
+    let order = |b: &str| arm_bodies().iter().position(|a| *a == b);
+    pairs.sort_by_key(|(a, b)| (order(a), order(b)));
+    pairs.dedup();
+    let short = |b: &str| b.trim_start_matches("panda0_").to_string();
+    for bodies in pairs {
+        let find =
+            |list: &[super::TouchingPair]| list.iter().find(|p| &p.bodies == bodies).cloned();
+        let (p, m) = (find(&g.primitive_pairs), find(&g.mesh_pairs));
+        let count = |t: &Option<super::TouchingPair>| {
+            t.as_ref().map_or("–".into(), |t| t.count.to_string())
+        };
+        let deep = |t: &Option<super::TouchingPair>| {
+            t.as_ref()
+                .map_or("–".into(), |t| format!("{:.1}", 100.0 * t.deepest))
+        };
+        writeln!(
+            md,
+            "| {} – {} | {} | {} | {} / {} |",
+            short(&bodies.0),
+            short(&bodies.1),
+            count(&p),
+            count(&m),
+            deep(&p),
+            deep(&m)
+        )
+        .expect("String write");
+    }
+    md
 }
 
 /// One row of `divergence.csv`.
