@@ -268,7 +268,8 @@ fn urdf_forward_kinematics_matches_mujoco_within_a_millimetre() {
             .map(|[lo, hi]| rng.random_range(*lo..*hi))
             .collect();
         data.qpos_mut()[..7].copy_from_slice(&q);
-        data.forward().unwrap();
+        // kinematics only: a random configuration may put the arm deep into itself
+        data.kinematics().unwrap();
         let b = data.xpos()[base];
         let bq = data.xquat()[base];
         let world_base = Isometry3::from_parts(

@@ -21,8 +21,9 @@ fn the_link7_and_hand_shapes_lie_within_about_a_centimetre_of_the_mesh_hulls() {
     let names: Vec<&str> = gaps.iter().map(|g| g.body.as_str()).collect();
     assert_eq!(names, arm_bodies()[..8].to_vec());
     for g in &gaps {
+        // every link's shapes are fitted; the base is the loosest
         assert!(
-            g.mesh_outside_primitive.is_finite() && g.primitive_outside_mesh < 0.1,
+            g.mesh_outside_primitive < 0.025 && g.primitive_outside_mesh < 0.025,
             "{g:?}"
         );
     }
@@ -31,9 +32,6 @@ fn the_link7_and_hand_shapes_lie_within_about_a_centimetre_of_the_mesh_hulls() {
         link7.mesh_outside_primitive <= 0.012 && link7.primitive_outside_mesh <= 0.012,
         "{link7:?}"
     );
-    // the gap is two-sided: the older link-1 capsule overhangs its hull's end by 6 cm
-    let link1 = gaps.iter().find(|g| g.body == "panda0_link1").unwrap();
-    assert!(link1.primitive_outside_mesh > 0.05, "{link1:?}");
 }
 
 /// Whether any geom of body `a` may collide with one of body `b` by the bitmasks.
@@ -107,11 +105,23 @@ fn inertia_tensor(m: &Model, b: usize) -> nalgebra::Matrix3<f64> {
 }
 
 #[test]
-fn the_arm_has_the_mesh_kitchens_masses_centres_and_inertia_axes() {
+fn every_moving_body_has_the_mesh_kitchens_mass_centre_and_inertia_axes() {
     let primitive = kitchen_scene_model(KitchenSceneKind::Primitive).unwrap();
     let mesh = kitchen_scene_model(KitchenSceneKind::Mesh).unwrap();
-    for name in arm_bodies() {
-        let (p, m) = (body(&primitive, name), body(&mesh, name));
+    // the body each joint moves, in D4RL's joint order; the kettle (last) is one body here and
+    // a body with a child in the mesh kitchen, compared through its mass matrix elsewhere
+    let (ours, theirs) = (
+        KitchenSceneKind::Primitive.joints(),
+        KitchenSceneKind::Mesh.joints(),
+    );
+    let mut checked = BTreeSet::new();
+    for (a, b) in ours.iter().zip(&theirs).take(ours.len() - 1) {
+        let moved = |m: &Model, j: &str| m.jnt_bodyid()[m.id(ObjKind::Joint, j).unwrap()] as usize;
+        let (p, m) = (moved(&primitive, a), moved(&mesh, b));
+        let name = primitive.name(ObjKind::Body, p).unwrap();
+        if !checked.insert(name.clone()) {
+            continue;
+        }
         let rel = (primitive.body_mass()[p] - mesh.body_mass()[m]).abs() / mesh.body_mass()[m];
         assert!(rel < 1e-6, "{name} mass");
         for k in 0..3 {
@@ -125,7 +135,23 @@ fn the_arm_has_the_mesh_kitchens_masses_centres_and_inertia_axes() {
             err < 1e-4,
             "{name} inertia tensor off by {err:.2e}:\n{tp}\n{tm}"
         );
+        let (dp, dm) = (
+            primitive.jnt_dofadr()[primitive.id(ObjKind::Joint, a).unwrap()] as usize,
+            mesh.jnt_dofadr()[mesh.id(ObjKind::Joint, b).unwrap()] as usize,
+        );
+        assert_eq!(
+            primitive.dof_damping()[dp],
+            mesh.dof_damping()[dm],
+            "{a} damping"
+        );
+        assert_eq!(
+            primitive.dof_armature()[dp],
+            mesh.dof_armature()[dm],
+            "{a} armature"
+        );
     }
+    // links 1-7 and the fingers, and the 14 one-joint object bodies
+    assert_eq!(checked.len(), 9 + 14, "{checked:?}");
 }
 
 #[test]
@@ -151,4 +177,48 @@ fn the_kettle_makes_contact_as_in_the_mesh_kitchen() {
     let theirs = settings(&mesh, body(&mesh, "kettleroot"));
     assert_eq!(ours, theirs);
     assert_eq!(ours, BTreeSet::from([(4, 1000)]));
+}
+
+#[test]
+fn the_fingers_are_the_mesh_kitchens_primitives() {
+    let primitive = kitchen_scene_model(KitchenSceneKind::Primitive).unwrap();
+    let mesh = kitchen_scene_model(KitchenSceneKind::Mesh).unwrap();
+    // each collidable geom as (type, size, pos, quat), rounded to 1e-6, sorted
+    let shapes = |m: &Model, finger: &str| -> Vec<String> {
+        let b = body(m, finger);
+        let mut v: Vec<String> = (0..m.ngeom())
+            .filter(|&g| {
+                m.geom_bodyid()[g] as usize == b
+                    && (m.geom_contype()[g] != 0 || m.geom_conaffinity()[g] != 0)
+            })
+            .map(|g| {
+                let r = |x: &[f64]| {
+                    x.iter()
+                        .map(|v| format!("{:.6}", v + 0.0))
+                        .collect::<Vec<_>>()
+                };
+                // a capsule's quaternion is defined up to the sign and a turn about its axis;
+                // compare its axis instead
+                let q = m.geom_quat()[g];
+                let axis = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    q[0], q[1], q[2], q[3],
+                )) * nalgebra::Vector3::z();
+                let axis = if axis.x < 0.0 { -axis } else { axis };
+                format!(
+                    "{:?} {:?} {:?} {:?}",
+                    m.geom_type(g),
+                    r(&m.geom_size()[g]),
+                    r(&m.geom_pos()[g]),
+                    r(axis.as_slice())
+                )
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    for finger in ["panda0_leftfinger", "panda0_rightfinger"] {
+        let (ours, theirs) = (shapes(&primitive, finger), shapes(&mesh, finger));
+        assert_eq!(ours.len(), 13, "{finger}");
+        assert_eq!(ours, theirs, "{finger}");
+    }
 }

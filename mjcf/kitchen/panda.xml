@@ -9,12 +9,12 @@
   quaternion (w x y z) computed from the §1.3 values (euler values converted with MuJoCo's default
   eulerseq "xyz", intrinsic, and checked against MuJoCo 2.2.2's own conversion).
 
-  Collision: primitives only (capsules, cylinders and boxes per link, 3 capsules + 1 box per
-  finger). The reference uses convex link meshes (§1.3), which cost ~10x in MuJoCo 2.2.2 (Part 5);
-  primitives are the intended approximation (Part 4 item 6). The link-0, link-7 and hand shapes
-  are fitted to the reference's hulls; the other links' capsules are older and stand further off
-  (DEVIATION, gaps per link measured by `simpl fidelity --env kitchen`, README.md §Collision
-  shapes). Robot geoms meet the kitchen, the kettle and each other (contype 9 / conaffinity 8, see
+  Collision: primitives only (capsules, cylinders and boxes per link; the fingers are the
+  reference's own 12 capsules and a box each). The reference uses convex link meshes (§1.3), which
+  cost ~10x in MuJoCo 2.2.2 (Part 5); primitives are the intended approximation (Part 4 item 6).
+  DEVIATION: each link's shapes are fitted to the reference's hull and stand 1.1-2.1 cm off it
+  (per link, measured by `simpl fidelity --env kitchen`: README.md §Collision shapes).
+  Robot geoms meet the kitchen, the kettle and each other (contype 9 / conaffinity 8, see
   panda_col); excludes.xml keeps only the link pairs that can touch within the joint limits.
 
   Inertia: explicit <inertial> per body as the reference's model compiles it (mass, COM,
@@ -83,39 +83,39 @@
       <body name="panda0_link1" pos="0 0 0.333">
         <inertial pos="1.1399e-05 -0.0312655 -0.0693733" quat="0.98466 0.174481 -0.000101815 0.000347662" mass="2.7063" diaginertia="0.0160285 0.0150276 0.00533183"/>
         <joint name="panda0_joint1" class="panda_arm" range="-2.8973 2.8973"/>
-        <!-- vertical column up to the joint-2 axis (the sphere end covers the joint-2 housing) -->
-        <geom name="panda0_link1_col" class="panda_col" fromto="0 0 -0.19  0 0 0" size="0.065"/>
+        <!-- one capsule fitted to the reference's link-1 hull (README.md §Collision shapes) -->
+        <geom name="panda0_link1_col" class="panda_col" fromto="0.0004 -0.0013 -0.1385  -0.0002 -0.053 -0.0002" size="0.0652"/>
 
         <!-- §1.3: link2 at 0, quat (0.707107,-0.707107,0,0); joint2 range [-1.7628, 1.7628]. -->
         <body name="panda0_link2" quat="0.707107 -0.707107 0 0">
           <inertial pos="-1.31766e-05 -0.0703216 0.0311782" quat="0.57484 0.818266 -6.05764e-05 -6.61626e-05" mass="2.73046" diaginertia="0.0163724 0.0153528 0.0053937"/>
           <joint name="panda0_joint2" class="panda_arm" range="-1.7628 1.7628"/>
-          <!-- upper arm from the joint-2 axis toward joint 3 at (0,-0.316,0) -->
-          <geom name="panda0_link2_col" class="panda_col" fromto="0 0 0  0 -0.22 0" size="0.06"/>
+          <!-- one capsule fitted to the reference's link-2 hull -->
+          <geom name="panda0_link2_col" class="panda_col" fromto="0 0.0022 0.0539  0 -0.1415 0.0004" size="0.0641"/>
 
           <!-- §1.3: link3 at (0,-0.316,0), quat (0.707107,0.707107,0,0); joint3 [-2.8973, 2.8973]. -->
           <body name="panda0_link3" pos="0 -0.316 0" quat="0.707107 0.707107 0 0">
             <inertial pos="0.0443483 0.0249283 -0.03813" quat="0.0615263 0.349824 0.234291 0.904956" mass="2.04104" diaginertia="0.0087048 0.00852619 0.00365919"/>
             <joint name="panda0_joint3" class="panda_arm" range="-2.8973 2.8973"/>
-            <!-- top of the upper arm to the elbow (joint 4) housing at x 0.0825 -->
-            <geom name="panda0_link3_col" class="panda_col" fromto="0 0 -0.1  0.0825 0.03 0" size="0.06"/>
+            <!-- one capsule fitted to the reference's link-3 hull -->
+            <geom name="panda0_link3_col" class="panda_col" fromto="0.0001 0.0004 -0.0711  0.0817 0.0462 0.002" size="0.0622"/>
 
             <!-- §1.3: link4 at (0.0825,0,0), quat (0.707107,0.707107,0,0); joint4 [-3.0718, -0.4]
                  (upper limit reduced from the real -0.0698). -->
             <body name="panda0_link4" pos="0.0825 0 0" quat="0.707107 0.707107 0 0">
               <inertial pos="-0.0385503 0.0395256 0.0247162" quat="0.813566 0.465041 0.309792 0.160858" mass="2.08129" diaginertia="0.00900688 0.00883179 0.00377335"/>
               <joint name="panda0_joint4" class="panda_arm" range="-3.0718 -0.4"/>
-              <!-- elbow housing to the forearm root at x -0.0825 -->
-              <geom name="panda0_link4_col" class="panda_col" fromto="0 0 0.03  -0.0825 0.1 0" size="0.06"/>
+              <!-- one capsule fitted to the reference's link-4 hull -->
+              <geom name="panda0_link4_col" class="panda_col" fromto="0.0038 -0.0047 0.044  -0.0824 0.0791 0.0006" size="0.058"/>
 
               <!-- §1.3: link5 at (-0.0825,0.384,0), quat (0.707107,-0.707107,0,0); joint5
                    [-2.8973, 2.8973], damping 10. -->
               <body name="panda0_link5" pos="-0.0825 0.384 0" quat="0.707107 -0.707107 0 0">
                 <inertial pos="-6.36776e-05 0.0384124 -0.10997" quat="0.990767 -0.135571 0.000963106 0.000694406" mass="3.00049" diaginertia="0.0261858 0.0252422 0.00534818"/>
                 <joint name="panda0_joint5" class="panda_forearm" range="-2.8973 2.8973"/>
-                <!-- forearm (thick lower part tapering toward the wrist) and the wrist (joint 6) housing -->
-                <geom name="panda0_link5_col0" class="panda_col" fromto="0 0 -0.27  0 0.06 -0.09" size="0.055"/>
-                <geom name="panda0_link5_col1" class="panda_col" fromto="0 0.02 0  0 0.08 0" size="0.06"/>
+                <!-- forearm and wrist (joint 6) housing: two capsules fitted to the reference's link-5 hull -->
+                <geom name="panda0_link5_col0" class="panda_col" fromto="-0.0076 0.0033 -0.2235  -0.0009 0.0491 -0.0917" size="0.0554"/>
+                <geom name="panda0_link5_col1" class="panda_col" fromto="-0.0027 0.0407 -0.0261  0.0061 0.0861 -0.0004" size="0.0592"/>
 
                 <!-- §1.3: link6 at 0, euler (1.57, 0, 1.57) (non-standard frame: the standard Panda
                      frame turned +1.57 about the joint-6 axis), quat computed from that euler.
@@ -123,8 +123,8 @@
                 <body name="panda0_link6" quat="0.50039816 0.49999984 -0.49960184 0.49999984">
                   <inertial pos="0.0510023 0.00693267 0.00616899" quat="-0.0460841 0.754362 0.044494 0.653325" mass="1.3235" diaginertia="0.00401813 0.00328514 0.00207945"/>
                   <joint name="panda0_joint6" class="panda_forearm" range="-1.6573 2.1127"/>
-                  <!-- bar from the joint-6 axis to the joint-7 housing at x 0.088 -->
-                  <geom name="panda0_link6_col" class="panda_col" fromto="0 0 0  0.088 0.02 0" size="0.055"/>
+                  <!-- one capsule fitted to the reference's link-6 hull -->
+                  <geom name="panda0_link6_col" class="panda_col" fromto="0.018 -0.0018 0.014  0.0889 0.0105 -0.0009" size="0.0589"/>
 
                   <!-- §1.3: link7 at (0.088,0,0), euler (1.57, 0, 0.7854) (includes the pi/4 flange
                        twist), quat computed from that euler. joint7 range [-2.8973, 2.8973]. -->
@@ -155,15 +155,19 @@
                       <!-- §1.3 box: half (0.0185, 0.012, 0.0175) at (0, +0.014, 0.015), euler (+0.03,0,0) -->
                       <geom name="panda0_leftfinger_box" class="panda_finger" type="box" size="0.0185 0.012 0.0175"
                             pos="0 0.014 0.015" quat="0.9998875 0.014999438 0 0"/>
-                      <!-- §1.3: 6 crossed capsule pairs at z 0.035..0.0875 (radius 0.011..0.007), x ±0.009,
-                           y 0.006..0.015. Simplified to 3 capsules along x at the pad's mean y 0.0095,
-                           covering z 0.03..0.092 without gaps. -->
-                      <geom name="panda0_leftfinger_pad0" class="panda_finger" type="capsule"
-                            fromto="-0.009 0.0095 0.04  0.009 0.0095 0.04" size="0.0105"/>
-                      <geom name="panda0_leftfinger_pad1" class="panda_finger" type="capsule"
-                            fromto="-0.009 0.0095 0.0625  0.009 0.0095 0.0625" size="0.0085"/>
-                      <geom name="panda0_leftfinger_pad2" class="panda_finger" type="capsule"
-                            fromto="-0.009 0.0095 0.085  0.009 0.0095 0.085" size="0.0072"/>
+                      <!-- §1.3: 6 crossed capsule pairs, x ±0.009, z 0.035..0.0875, radius 0.011..0.007 -->
+                      <geom name="panda0_leftfinger_pad0" class="panda_finger" type="capsule" fromto="0.009 0.006 0.0875  -0.009 0.009 0.0875" size="0.007"/>
+                      <geom name="panda0_leftfinger_pad1" class="panda_finger" type="capsule" fromto="0.009 0.009 0.0875  -0.009 0.006 0.0875" size="0.007"/>
+                      <geom name="panda0_leftfinger_pad2" class="panda_finger" type="capsule" fromto="0.009 0.007 0.0775  -0.009 0.01 0.0775" size="0.0075"/>
+                      <geom name="panda0_leftfinger_pad3" class="panda_finger" type="capsule" fromto="0.009 0.01 0.0775  -0.009 0.007 0.0775" size="0.0075"/>
+                      <geom name="panda0_leftfinger_pad4" class="panda_finger" type="capsule" fromto="0.009 0.008 0.0675  -0.009 0.011 0.0675" size="0.0082"/>
+                      <geom name="panda0_leftfinger_pad5" class="panda_finger" type="capsule" fromto="0.009 0.011 0.0675  -0.009 0.008 0.0675" size="0.0082"/>
+                      <geom name="panda0_leftfinger_pad6" class="panda_finger" type="capsule" fromto="0.009 0.009 0.0575  -0.009 0.012 0.0575" size="0.009"/>
+                      <geom name="panda0_leftfinger_pad7" class="panda_finger" type="capsule" fromto="0.009 0.012 0.0575  -0.009 0.009 0.0575" size="0.009"/>
+                      <geom name="panda0_leftfinger_pad8" class="panda_finger" type="capsule" fromto="0.009 0.0105 0.0475  -0.009 0.0135 0.0475" size="0.01"/>
+                      <geom name="panda0_leftfinger_pad9" class="panda_finger" type="capsule" fromto="0.009 0.0135 0.0475  -0.009 0.0105 0.0475" size="0.01"/>
+                      <geom name="panda0_leftfinger_pad10" class="panda_finger" type="capsule" fromto="0.009 0.012 0.035  -0.009 0.015 0.035" size="0.011"/>
+                      <geom name="panda0_leftfinger_pad11" class="panda_finger" type="capsule" fromto="0.009 0.015 0.035  -0.009 0.012 0.035" size="0.011"/>
                     </body>
                     <body name="panda0_rightfinger" pos="0 0 0.1654" quat="0.92388 0 0 -0.382683">
                       <inertial pos="1.57863e-05 -0.0118731 0.0434103" quat="0.705868 -0.0310348 0.0314925 0.706962"
@@ -173,12 +177,18 @@
                       <!-- mirror (y -> -y) of the left finger -->
                       <geom name="panda0_rightfinger_box" class="panda_finger" type="box" size="0.0185 0.012 0.0175"
                             pos="0 -0.014 0.015" quat="0.9998875 -0.014999438 0 0"/>
-                      <geom name="panda0_rightfinger_pad0" class="panda_finger" type="capsule"
-                            fromto="-0.009 -0.0095 0.04  0.009 -0.0095 0.04" size="0.0105"/>
-                      <geom name="panda0_rightfinger_pad1" class="panda_finger" type="capsule"
-                            fromto="-0.009 -0.0095 0.0625  0.009 -0.0095 0.0625" size="0.0085"/>
-                      <geom name="panda0_rightfinger_pad2" class="panda_finger" type="capsule"
-                            fromto="-0.009 -0.0095 0.085  0.009 -0.0095 0.085" size="0.0072"/>
+                      <geom name="panda0_rightfinger_pad0" class="panda_finger" type="capsule" fromto="0.009 -0.006 0.0875  -0.009 -0.009 0.0875" size="0.007"/>
+                      <geom name="panda0_rightfinger_pad1" class="panda_finger" type="capsule" fromto="0.009 -0.009 0.0875  -0.009 -0.006 0.0875" size="0.007"/>
+                      <geom name="panda0_rightfinger_pad2" class="panda_finger" type="capsule" fromto="0.009 -0.007 0.0775  -0.009 -0.01 0.0775" size="0.0075"/>
+                      <geom name="panda0_rightfinger_pad3" class="panda_finger" type="capsule" fromto="0.009 -0.01 0.0775  -0.009 -0.007 0.0775" size="0.0075"/>
+                      <geom name="panda0_rightfinger_pad4" class="panda_finger" type="capsule" fromto="0.009 -0.008 0.0675  -0.009 -0.011 0.0675" size="0.0082"/>
+                      <geom name="panda0_rightfinger_pad5" class="panda_finger" type="capsule" fromto="0.009 -0.011 0.0675  -0.009 -0.008 0.0675" size="0.0082"/>
+                      <geom name="panda0_rightfinger_pad6" class="panda_finger" type="capsule" fromto="0.009 -0.009 0.0575  -0.009 -0.012 0.0575" size="0.009"/>
+                      <geom name="panda0_rightfinger_pad7" class="panda_finger" type="capsule" fromto="0.009 -0.012 0.0575  -0.009 -0.009 0.0575" size="0.009"/>
+                      <geom name="panda0_rightfinger_pad8" class="panda_finger" type="capsule" fromto="0.009 -0.0105 0.0475  -0.009 -0.0135 0.0475" size="0.01"/>
+                      <geom name="panda0_rightfinger_pad9" class="panda_finger" type="capsule" fromto="0.009 -0.0135 0.0475  -0.009 -0.0105 0.0475" size="0.01"/>
+                      <geom name="panda0_rightfinger_pad10" class="panda_finger" type="capsule" fromto="0.009 -0.012 0.035  -0.009 -0.015 0.035" size="0.011"/>
+                      <geom name="panda0_rightfinger_pad11" class="panda_finger" type="capsule" fromto="0.009 -0.015 0.035  -0.009 -0.012 0.035" size="0.011"/>
                     </body>
                   </body>
                 </body>

@@ -63,6 +63,12 @@ pub struct FidelityArgs {
     /// Kitchen: arm configurations sampled to find the link pairs that can touch.
     #[arg(long, default_value_t = 20_000)]
     pair_samples: usize,
+    /// Kitchen: random action sequences run in both scenes.
+    #[arg(long, default_value_t = 20)]
+    random_sequences: usize,
+    /// Kitchen: env steps of each random sequence.
+    #[arg(long, default_value_t = 200)]
+    random_steps: usize,
     /// Random start cells besides SiMPL's start.
     #[arg(long, default_value_t = 4)]
     starts: usize,
@@ -80,6 +86,9 @@ impl FidelityArgs {
                 episodes: self.episodes,
                 threads: common.workers_or(0),
                 pair_samples: self.pair_samples,
+                random_sequences: self.random_sequences,
+                random_steps: self.random_steps,
+                seed: common.seed_or(0),
             };
             let report = run_kitchen_fidelity(&config)?;
             println!("{}", write_kitchen_report(&self.out, &report)?);

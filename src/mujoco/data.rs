@@ -99,6 +99,18 @@ impl Data {
         self.run(ffi::mj_forward)
     }
 
+    /// Body, geom and site poses only (`mj_kinematics`).
+    pub fn kinematics(&mut self) -> Result<(), MujocoError> {
+        self.run(ffi::mj_kinematics)
+    }
+
+    /// Poses and contacts only (`mj_kinematics`, then `mj_collision`): no constraint rows, so a
+    /// configuration deep in penetration cannot overflow the constraint buffer.
+    pub fn collide(&mut self) -> Result<(), MujocoError> {
+        self.kinematics()?;
+        self.run(ffi::mj_collision)
+    }
+
     fn run(
         &mut self,
         call: unsafe extern "C-unwind" fn(*const ffi::mjModel, *mut ffi::mjData),

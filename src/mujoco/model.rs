@@ -277,6 +277,10 @@ impl Model {
             _ => JointType::Hinge,
         }
     }
+    /// Per joint, the id of the body it moves.
+    pub fn jnt_bodyid(&self) -> &[i32] {
+        self.view(self.raw().jnt_bodyid, self.njnt())
+    }
     /// Per joint, the index of its first coordinate in qpos.
     pub fn jnt_qposadr(&self) -> &[i32] {
         self.view(self.raw().jnt_qposadr, self.njnt())

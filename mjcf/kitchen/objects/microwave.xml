@@ -17,12 +17,18 @@
            anchor); microjoint about (0,0,1), range [-2.094, 0]; class microwave: damping 2,
            frictionloss 2, armature 0.01. -->
       <body name="microdoorroot" pos="-0.345 -0.176 0.192">
+        <inertial pos="0.308846 -0.0398462 0" quat="0.522609 0.522612 0.476316 0.476319" mass="0.26" diaginertia="0.00978552 0.00687808 0.00329021"/>
         <joint name="microjoint" class="cabinet_joint" type="hinge" axis="0 0 1" range="-2.094 0"/>
-        <!-- §1.4: door box half (0.259, 0.024, 0.185) at (0.259, -0.026, 0), 0.20 kg (+0.04 kg of the
-             two standoff capsules, which are left out as geoms) -->
-        <geom name="micro_door" class="kitchen_col_soft" type="box" size="0.259 0.024 0.185" pos="0.259 -0.026 0" mass="0.24" rgba="0.3 0.3 0.35 1"/>
+        <!-- §1.4: door box half (0.259, 0.024, 0.185) at (0.259, -0.026, 0), 0.20 kg; handle and its
+             two standoffs 0.02 kg each. The inertial is the reference's as it compiles (above). -->
+        <geom name="micro_door" class="kitchen_col_soft" type="box" size="0.259 0.024 0.185" pos="0.259 -0.026 0" mass="0.2" rgba="0.3 0.3 0.35 1"/>
         <!-- §1.4: handle capsule r 0.02, half-length 0.13 at (0.475, -0.108, 0) (vertical), 0.02 kg -->
         <geom name="micro_handle" class="kitchen_col_soft" type="capsule" size="0.02 0.13" pos="0.475 -0.108 0" mass="0.02" rgba="0.8 0.8 0.8 1"/>
+        <!-- §1.4: the standoffs, capsules r 0.02, half-length 0.03 at (0.475, -0.075, ±0.13), euler (1.57, 0, 0) -->
+        <geom name="micro_standoff0" class="kitchen_col_soft" type="capsule" size="0.02 0.03" pos="0.475 -0.075 0.13"
+              quat="0.70738827 0.70682518 0 0" mass="0.02" rgba="0.8 0.8 0.8 1"/>
+        <geom name="micro_standoff1" class="kitchen_col_soft" type="capsule" size="0.02 0.03" pos="0.475 -0.075 -0.13"
+              quat="0.70738827 0.70682518 0 0" mass="0.02" rgba="0.8 0.8 0.8 1"/>
         <!-- §1.4: microhandle_site world (-0.642, 0.492, 1.792): the handle centre; approach site. -->
         <site name="microhandle_site" pos="0.475 -0.108 0" size="0.01" group="2"/>
       </body>

@@ -9,6 +9,7 @@
 //! only brushed, and the speed of each scene in the same run.
 
 mod hull;
+mod random;
 mod replay;
 mod report;
 mod shapes;
@@ -18,6 +19,7 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+pub use random::{RandomRun, random_actions, run_random};
 pub use replay::{Loop, Replay, replay};
 pub use report::write_kitchen_report;
 pub use shapes::{ShapeGap, TouchingPair, arm_bodies, shape_gaps, touching_pairs};
@@ -43,6 +45,12 @@ pub struct KitchenFidelityConfig {
     pub threads: usize,
     /// Arm configurations sampled to find the link pairs that can touch.
     pub pair_samples: usize,
+    /// Random action sequences run in both scenes.
+    pub random_sequences: usize,
+    /// Env steps of each random sequence.
+    pub random_steps: usize,
+    /// Seed of the random sequences and of the configuration sampling.
+    pub seed: u64,
 }
 
 impl KitchenFidelityConfig {
@@ -63,6 +71,9 @@ impl Default for KitchenFidelityConfig {
             episodes: 0,
             threads: 0,
             pair_samples: 20_000,
+            random_sequences: 20,
+            random_steps: 200,
+            seed: 0,
         }
     }
 }
@@ -265,6 +276,8 @@ pub struct KitchenFidelityReport {
     pub geometry: Geometry,
     /// Every trajectory in both loop modes (open loop first).
     pub pairs: Vec<Pair>,
+    /// The random action sequences.
+    pub random: Vec<RandomRun>,
     /// Wall time of the whole comparison, in seconds.
     pub seconds: f64,
 }
@@ -334,7 +347,7 @@ pub fn run_kitchen_fidelity(
             }
         };
         let pairs_in = |k: KitchenSceneKind| {
-            touching_pairs(by_kind(k), k, config.pair_samples, 0, TOUCH_DEPTH)
+            touching_pairs(by_kind(k), k, config.pair_samples, config.seed, TOUCH_DEPTH)
         };
         Ok(Geometry {
             gaps: shape_gaps(
@@ -345,9 +358,22 @@ pub fn run_kitchen_fidelity(
             mesh_pairs: pairs_in(KitchenSceneKind::Mesh).map_err(EnvError::from)?,
         })
     })?;
+    let random = pool.install(|| {
+        (0..config.random_sequences as u64)
+            .into_par_iter()
+            .map(|sequence| {
+                let mut scenes = [
+                    KitchenScene::new(models[0].clone(), kinds[0])?,
+                    KitchenScene::new(models[1].clone(), kinds[1])?,
+                ];
+                run_random(&mut scenes, config.seed, sequence, config.random_steps)
+            })
+            .collect::<Result<Vec<_>, EnvError>>()
+    })?;
     Ok(KitchenFidelityReport {
         config: config.clone(),
         geometry,
+        random,
         pairs,
         seconds: start.elapsed().as_secs_f64(),
     })

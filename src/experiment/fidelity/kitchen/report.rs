@@ -34,10 +34,22 @@ pub fn agreement(
 
 /// Per step, the mean over trajectories (those still running) of each channel's divergence.
 pub fn mean_divergence(pairs: &[Pair], mode: Loop) -> Vec<[f64; 8]> {
-    let len = pairs.iter().map(|p| p.divergence.len()).max().unwrap_or(0);
-    let mut sums = vec![([0.0; 8], 0usize); len];
-    for p in pairs.iter().filter(|p| p.mode == mode) {
-        for (t, d) in p.divergence.iter().enumerate() {
+    mean_over(
+        pairs
+            .iter()
+            .filter(|p| p.mode == mode)
+            .map(|p| p.divergence.as_slice()),
+    )
+}
+
+/// Per step, the mean over runs (those still running) of each channel's divergence.
+fn mean_over<'a>(runs: impl Iterator<Item = &'a [[f64; 8]]>) -> Vec<[f64; 8]> {
+    let mut sums: Vec<([f64; 8], usize)> = Vec::new();
+    for run in runs {
+        if sums.len() < run.len() {
+            sums.resize(run.len(), ([0.0; 8], 0));
+        }
+        for (t, d) in run.iter().enumerate() {
             for (s, v) in sums[t].0.iter_mut().zip(d) {
                 *s += v;
             }
@@ -45,7 +57,6 @@ pub fn mean_divergence(pairs: &[Pair], mode: Loop) -> Vec<[f64; 8]> {
         }
     }
     sums.into_iter()
-        .take_while(|(_, n)| *n > 0)
         .map(|(s, n)| s.map(|v| v / n as f64))
         .collect()
 }
@@ -164,20 +175,25 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
         .expect("String write");
     }
 
-    md.push_str("## Divergence over time\n\nMean over trajectories of the largest arm-joint difference (rad) and of each object's difference between the two scenes.\n\n![divergence](divergence.png)\n\n| loop | step | ");
+    writeln!(md, "## Divergence over time\n\nMean over trajectories of the largest arm-joint difference (rad) and of each object's difference between the two scenes; `random`: {} random action sequences of {} steps (smooth random actions from the init state, each scene on its own state).\n\n![divergence](divergence.png)\n", r.random.len(), r.config.random_steps).expect("String write");
+    md.push_str("| loop | step | ");
     md.push_str(&channels().join(" | "));
     md.push_str(" |\n|---|---|");
     md.push_str(&"---|".repeat(channels().len()));
     md.push('\n');
     let mut rows = Vec::new();
     let mut series = Vec::new();
-    for mode in Loop::ALL {
-        let d = mean_divergence(&r.pairs, mode);
+    let random = mean_over(r.random.iter().map(|run| run.divergence.as_slice()));
+    let runs = [
+        (Loop::Open.name(), mean_divergence(&r.pairs, Loop::Open)),
+        (Loop::Closed.name(), mean_divergence(&r.pairs, Loop::Closed)),
+        ("random", random),
+    ];
+    for (mode, d) in &runs {
         for &t in &[10usize, 50, 100, 200, 300] {
             if let Some(v) = d.get(t - 1) {
                 let cells: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
-                writeln!(md, "| {} | {t} | {} |", mode.name(), cells.join(" | "))
-                    .expect("String write");
+                writeln!(md, "| {mode} | {t} | {} |", cells.join(" | ")).expect("String write");
             }
         }
         for (t, v) in d.iter().enumerate() {
@@ -189,7 +205,7 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
             .filter(|(c, _)| [0, 1, 6, 7].contains(c))
         {
             series.push(Series {
-                name: format!("{name} ({})", mode.name()),
+                name: format!("{name} ({mode})"),
                 points: d
                     .iter()
                     .enumerate()
@@ -317,9 +333,9 @@ struct DivergenceRow {
 }
 
 impl DivergenceRow {
-    fn new(mode: Loop, step: usize, v: &[f64; 8]) -> Self {
+    fn new(mode: &str, step: usize, v: &[f64; 8]) -> Self {
         DivergenceRow {
-            mode: mode.name().into(),
+            mode: mode.into(),
             step,
             arm: v[0],
             bottom_burner: v[1],

@@ -383,7 +383,7 @@ pub fn touching_pairs(
                     let [lo, hi] = model.jnt_range()[j];
                     data.qpos_mut()[model.jnt_qposadr()[j] as usize] = rng.random_range(lo..=hi);
                 }
-                data.forward()?;
+                data.collide()?;
                 let mut deepest: BTreeMap<(usize, usize), f64> = BTreeMap::new();
                 for c in data.contacts() {
                     let link = |g: usize| {
