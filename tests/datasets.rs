@@ -278,6 +278,40 @@ fn killed_generation_resumes_to_the_uninterrupted_result() {
 }
 
 #[test]
+fn a_dataset_recorded_under_other_physics_is_refused_and_one_without_a_digest_is_taken() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = small_maze(dir.path(), 3_000, 9, 1);
+    // the manifest records the maze model's digest
+    let digest = first.manifest.physics.clone().expect("a digest");
+    assert_eq!(digest.len(), 16, "{digest}");
+    let source = MazeSource::new(MazeDataConfig {
+        seed: 9,
+        transitions: 3_000,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    // the same physics again: reused as it is
+    generate(dir.path(), &source, target(3_000)).unwrap();
+    // a manifest from other physics is refused, naming the folder and both digests
+    let mut m = Manifest::load(dir.path()).unwrap();
+    m.physics = Some("0123456789abcdef".into());
+    m.save(dir.path()).unwrap();
+    let err = generate(dir.path(), &source, target(3_000))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(&dir.path().display().to_string())
+            && err.contains("0123456789abcdef")
+            && err.contains(&digest),
+        "{err}"
+    );
+    // a manifest written before digests were recorded is taken as it is
+    m.physics = None;
+    m.save(dir.path()).unwrap();
+    generate(dir.path(), &source, target(3_000)).unwrap();
+}
+
+#[test]
 fn windows_and_episode_split() {
     let dir = tempfile::tempdir().unwrap();
     let d = small_maze(dir.path(), 6_000, 2, 2);

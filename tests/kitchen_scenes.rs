@@ -172,6 +172,8 @@ fn the_fidelity_replay_reproduces_the_recording_in_its_own_scene_and_reports_bot
     let r = sample_fidelity();
     assert_eq!(r.config.other_scene(), KitchenSceneKind::Mesh);
     assert_eq!(r.pairs.len(), 8);
+    // the sample records the physics it was made with, which is today's primitive scene
+    assert_eq!(r.physics.0.as_ref(), Some(&r.physics.1));
     for p in &r.pairs {
         // Open and closed loop both replay the primitive recording bit for bit.
         assert_eq!(p.replay_error, 0.0, "{} {:?}", p.index, p.mode);
@@ -232,7 +234,10 @@ fn a_knob_turns_as_far_in_both_scenes_for_the_same_servo_targets() {
             primitive < -0.7,
             "the twist turned the knob only {primitive} rad"
         );
-        assert!(mesh < -0.7, "the twist turned the mesh knob only {mesh} rad");
+        assert!(
+            mesh < -0.7,
+            "the twist turned the mesh knob only {mesh} rad"
+        );
     }
     let (p, m) = twists
         .iter()

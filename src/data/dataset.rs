@@ -47,6 +47,10 @@ pub struct Manifest {
     pub crate_version: String,
     /// The per-step array sizes every shard shares.
     pub layout: StepLayout,
+    /// A digest of the physics the episodes come from (`env::physics_digest`); absent in
+    /// datasets written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physics: Option<String>,
     /// The shards, in episode-index order.
     pub shards: Vec<ShardInfo>,
     /// False while the generator is still adding shards.

@@ -33,6 +33,11 @@ pub trait EpisodeSource: Sync {
     fn layout(&self) -> StepLayout;
     /// Episode `index`, or `None` if the generator rejects it (too short, failed).
     fn episode(&self, index: u64) -> Result<Option<Episode>, Self::Error>;
+    /// A digest of the physics the episodes come from (`env::physics_digest`), recorded in the
+    /// manifest; a resumed or reused dataset must have the same.
+    fn physics(&self) -> Option<String> {
+        None
+    }
 }
 
 /// Rejected episodes in a row after which a run stops, instead of writing empty shards forever
@@ -67,6 +72,18 @@ pub enum GenerateError {
         dir: PathBuf,
         /// The existing dataset's generator and config.
         what: String,
+    },
+    /// The folder holds a dataset recorded under other physics (the model changed since).
+    #[error(
+        "{dir} was recorded with physics {recorded}, but the model now compiles to {now} (its MJCF changed since): delete that folder to record the dataset again, or give another --out"
+    )]
+    PhysicsChanged {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// The digest the manifest records.
+        recorded: String,
+        /// The digest of the model today.
+        now: String,
     },
     /// The source failed to make an episode.
     #[error("episode {index}: {source}")]
@@ -147,6 +164,16 @@ pub fn generate<S: EpisodeSource>(
                 what: format!("generator {} with config {}", m.generator, m.config),
             });
         }
+        // Datasets written before digests were recorded carry none and are taken as they are.
+        if let (Some(recorded), Some(now)) = (&m.physics, source.physics())
+            && *recorded != now
+        {
+            return Err(GenerateError::PhysicsChanged {
+                dir: dir.to_path_buf(),
+                recorded: recorded.clone(),
+                now,
+            });
+        }
         m
     } else {
         Manifest {
@@ -156,6 +183,7 @@ pub fn generate<S: EpisodeSource>(
             config: config.clone(),
             crate_version: env!("CARGO_PKG_VERSION").into(),
             layout: source.layout(),
+            physics: source.physics(),
             shards: Vec::new(),
             complete: false,
         }

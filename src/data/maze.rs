@@ -239,4 +239,7 @@ impl EpisodeSource for MazeSource {
         }
         Ok((episode.len() > cfg.drop_at_most).then_some(episode))
     }
+    fn physics(&self) -> Option<String> {
+        Some(crate::env::physics_digest(&self.model))
+    }
 }

@@ -178,3 +178,33 @@ pub fn check_action(space: &BoxSpace, action: &[f64]) -> Result<(), EnvError> {
         None => Ok(()),
     }
 }
+
+/// A digest of the physics `model` simulates: the first 16 hex digits of the SHA-256 of its
+/// compiled binary form. Recorded beside the data a model produced, so data recorded under other
+/// physics is told apart (any change to a geom, an inertia or an option changes it).
+pub fn physics_digest(model: &crate::mujoco::Model) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(model.to_mjb())[..8]
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+#[cfg(test)]
+mod digest_tests {
+    use super::physics_digest;
+    use crate::mujoco::Model;
+
+    fn model(mass: f64) -> Model {
+        Model::from_xml_str(&format!(
+            r#"<mujoco><worldbody><body><freejoint/><geom size="0.1" mass="{mass}"/></body></worldbody></mujoco>"#
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn equal_models_share_a_digest_and_any_change_moves_it() {
+        assert_eq!(physics_digest(&model(1.0)), physics_digest(&model(1.0)));
+        assert_ne!(physics_digest(&model(1.0)), physics_digest(&model(1.001)));
+    }
+}

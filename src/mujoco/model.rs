@@ -154,6 +154,24 @@ impl Model {
         &self.source
     }
 
+    /// The compiled model in MuJoCo's binary format (`mj_saveModel`): every size, option,
+    /// parameter and name the engine uses, so two models with equal bytes simulate alike.
+    pub fn to_mjb(&self) -> Vec<u8> {
+        // SAFETY: the model is valid; mj_sizeModel gives the exact byte count mj_saveModel
+        // writes into the buffer (no file: a NULL name).
+        let size = unsafe { ffi::mj_sizeModel(self.as_ptr()) }.max(0) as usize;
+        let mut buffer = vec![0u8; size];
+        unsafe {
+            ffi::mj_saveModel(
+                self.as_ptr(),
+                std::ptr::null(),
+                buffer.as_mut_ptr().cast(),
+                size as i32,
+            )
+        };
+        buffer
+    }
+
     /// Resolves a name to its id; callers do this once at load time, never per step.
     pub fn id(&self, kind: ObjKind, name: &str) -> Result<usize, MujocoError> {
         let unknown = || MujocoError::UnknownName {

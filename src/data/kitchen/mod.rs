@@ -404,6 +404,9 @@ impl EpisodeSource for KitchenSource {
     fn episode(&self, index: u64) -> Result<Option<Episode>, AttemptError> {
         self.attempts(index).map(Some)
     }
+    fn physics(&self) -> Option<String> {
+        Some(crate::env::physics_digest(&self.model))
+    }
 }
 
 /// Generates (or resumes) the kitchen dataset in `dir` on `threads` worker threads (None:

@@ -278,6 +278,9 @@ pub struct KitchenFidelityReport {
     pub pairs: Vec<Pair>,
     /// The random action sequences.
     pub random: Vec<RandomRun>,
+    /// The physics digest the dataset's manifest records (none in datasets written before
+    /// digests were), and the recording scene's today (`env::physics_digest`).
+    pub physics: (Option<String>, String),
     /// Wall time of the whole comparison, in seconds.
     pub seconds: f64,
 }
@@ -372,6 +375,10 @@ pub fn run_kitchen_fidelity(
     })?;
     Ok(KitchenFidelityReport {
         config: config.clone(),
+        physics: (
+            dataset.manifest.physics.clone(),
+            crate::env::physics_digest(&models[0]),
+        ),
         geometry,
         random,
         pairs,

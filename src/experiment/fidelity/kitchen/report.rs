@@ -93,12 +93,16 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
     writeln!(
         md,
         "Replayed in the {rec} scene, the recording is reproduced to {replay_error:.1e} (largest |qpos| difference over every step of every trajectory).{}\n",
-        if replay_error > 0.0 {
-            format!(
+        match (&r.physics.0, replay_error > 0.0) {
+            (Some(d), _) if *d != r.physics.1 => format!(
+                " **The dataset was recorded under other physics** (digest {d}; the {rec} scene compiles to {} today): the comparison below is of today's two scenes on the old actions; regenerate the dataset to compare on trajectories the {rec} scene really produces.",
+                r.physics.1
+            ),
+            (_, true) => format!(
                 " **The dataset was not recorded in this version of the {rec} scene** (its physics changed since): the comparison below is of today's two scenes on the old actions; regenerate the dataset to compare on trajectories the {rec} scene really produces."
-            )
-        } else {
-            String::new()
+            ),
+            (Some(d), false) => format!(" The dataset records physics {d}, the {rec} scene's digest today."),
+            (None, false) => String::new(),
         }
     )
     .expect("String write");
