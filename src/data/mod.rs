@@ -10,10 +10,9 @@ pub mod kitchen;
 pub mod maze;
 mod schema;
 mod store;
+mod windows;
 
-pub use dataset::{
-    Damage, DataError, Dataset, MANIFEST, Manifest, ShardInfo, WindowBatch, Windows,
-};
+pub use dataset::{Damage, DataError, Dataset, MANIFEST, Manifest, ShardInfo};
 pub use episode::{Episode, EpisodeMeta, StepLayout};
 pub use export::{ExportError, export_npz};
 pub use generate::{EpisodeSource, GenerateError, GenerateSummary, Target, generate};
@@ -22,3 +21,4 @@ pub use schema::{
     encode_step, step_size,
 };
 pub use store::{EpisodeWriter, FileContents, StoreError, read_episodes};
+pub use windows::{WindowBatch, Windows};
