@@ -329,6 +329,12 @@ pub fn run_kitchen_fidelity(
         .flat_map(|mode| (0..episodes.len()).map(move |i| (i, mode)))
         .collect();
     let pool = pool.build()?;
+    let bar = indicatif::ProgressBar::new(jobs.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template(
+            "kitchen fidelity {bar:30} {pos}/{len} replays {elapsed} (eta {eta})",
+        )
+        .expect("static template"),
+    );
     let pairs = pool.install(|| {
         jobs.par_iter()
             .map(|&(i, mode)| {
@@ -337,10 +343,13 @@ pub fn run_kitchen_fidelity(
                     KitchenScene::new(models[1].clone(), kinds[1])?,
                 ];
                 let (ep, task) = &episodes[i];
-                compare(ep, task, &mut scenes, mode)
+                let pair = compare(ep, task, &mut scenes, mode);
+                bar.inc(1);
+                pair
             })
             .collect::<Result<Vec<_>, EnvError>>()
     })?;
+    bar.finish_and_clear();
     let geometry = pool.install(|| -> Result<Geometry, EnvError> {
         let by_kind = |k: KitchenSceneKind| {
             if k == kinds[0] {
