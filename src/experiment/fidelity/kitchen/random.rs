@@ -13,9 +13,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
+use super::replay::env_step;
 use super::{Replay, divergence};
 use crate::env::EnvError;
-use crate::env::kitchen::{FRAME_SKIP, KitchenScene, QPOS_DIM, ROBOT_DOFS, servo_targets};
+use crate::env::kitchen::{KitchenScene, QPOS_DIM, ROBOT_DOFS};
 
 /// One random sequence run in both scenes.
 #[derive(Debug, Clone, Serialize)]
@@ -54,14 +55,7 @@ fn run_in(scene: &mut KitchenScene, actions: &[[f64; ROBOT_DOFS]]) -> Result<Rep
     let start = Instant::now();
     for (t, action) in actions.iter().enumerate() {
         let observed: [f64; ROBOT_DOFS] = std::array::from_fn(|i| scene.qpos()[i]);
-        let targets = servo_targets(&observed, action, &ctrl_range);
-        scene.data.ctrl_mut()[..ROBOT_DOFS].copy_from_slice(&targets);
-        for _ in 0..FRAME_SKIP {
-            scene
-                .data
-                .step()
-                .map_err(|source| EnvError::Physics { step: t, source })?;
-        }
+        env_step(scene, &observed, action, &ctrl_range, t)?;
         qpos.push(std::array::from_fn::<f64, QPOS_DIM, _>(|i| scene.qpos()[i]));
     }
     Ok(Replay {

@@ -51,6 +51,25 @@ pub struct Replay {
     pub seconds: f64,
 }
 
+/// One env step: D4RL's law on `observed`, then `FRAME_SKIP` physics steps.
+pub(super) fn env_step(
+    scene: &mut KitchenScene,
+    observed: &[f64; ROBOT_DOFS],
+    action: &[f64],
+    ctrl_range: &[[f64; 2]],
+    t: usize,
+) -> Result<(), EnvError> {
+    let targets = servo_targets(observed, action, ctrl_range);
+    scene.data.ctrl_mut()[..ROBOT_DOFS].copy_from_slice(&targets);
+    for _ in 0..FRAME_SKIP {
+        scene
+            .data
+            .step()
+            .map_err(|source| EnvError::Physics { step: t, source })?;
+    }
+    Ok(())
+}
+
 /// Replays `episode` (a trajectory of `task`) in `scene` from D4RL's init state.
 pub fn replay(
     scene: &mut KitchenScene,
@@ -74,14 +93,7 @@ pub fn replay(
                 std::array::from_fn(|i| scene.qpos()[i] + (obs[i] - recorded[i]))
             }
         };
-        let targets = servo_targets(&observed, action, &ctrl_range);
-        scene.data.ctrl_mut()[..ROBOT_DOFS].copy_from_slice(&targets);
-        for _ in 0..FRAME_SKIP {
-            scene
-                .data
-                .step()
-                .map_err(|source| EnvError::Physics { step: t, source })?;
-        }
+        env_step(scene, &observed, action, &ctrl_range, t)?;
         progress.update(scene.qpos(), t);
         qpos.push(std::array::from_fn(|i| scene.qpos()[i]));
     }
