@@ -34,6 +34,8 @@ enum Command {
     Train(cli::target::TrainArgs),
     MetaTrain(cli::meta::MetaTrainArgs),
     Adapt(cli::target::AdaptArgs),
+    Eval(cli::artefacts::EvalArgs),
+    Publish(cli::artefacts::PublishArgs),
     /// Generate, inspect or export offline datasets.
     Data {
         #[command(subcommand)]
@@ -87,6 +89,8 @@ fn run() -> anyhow::Result<()> {
         Command::Train(args) => args.run(&common),
         Command::MetaTrain(args) => args.run(&common),
         Command::Adapt(args) => args.run(&common),
+        Command::Eval(args) => args.run(&common),
+        Command::Publish(args) => args.run(&common),
         Command::Data { command } => cli::data::run(command, &common),
         Command::Profile(args) => args.run(&common),
         Command::Info(args) => args.run(&common),
@@ -190,6 +194,38 @@ mod tests {
             let e = args(&extra).err().expect("conflict").to_string();
             assert!(e.contains(extra[0]), "{e}");
         }
+    }
+
+    #[test]
+    fn artefacts_come_from_a_report_directory_or_from_files_never_both() {
+        let parse = |args: &[&str]| {
+            let mut v = vec!["simpl"];
+            v.extend_from_slice(args);
+            Cli::try_parse_from(v)
+        };
+        let from = ["adapt", "--from", "reports/maze-quick", "--out", "o"];
+        assert!(parse(&from).is_ok());
+        assert!(parse(&[&from[..], &["--goals", "mine.csv", "--seed", "1"]].concat()).is_ok());
+        let e = parse(&[&from[..], &["--skills", "s"]].concat())
+            .err()
+            .expect("both")
+            .to_string();
+        assert!(e.contains("--skills"), "{e}");
+        for args in [
+            vec!["adapt", "--out", "o"],
+            vec!["adapt", "--skills", "s", "--out", "o"],
+        ] {
+            let e = parse(&args).err().expect("no artefacts").to_string();
+            assert!(e.contains("--meta") || e.contains("--skills"), "{e}");
+        }
+        assert!(parse(&["adapt", "--skills", "s", "--meta", "m", "--out", "o"]).is_ok());
+        assert!(parse(&["train", "--from", "r", "--out", "o"]).is_ok());
+        assert!(parse(&["eval", "--from", "r", "--seeds", "0,1,2"]).is_ok());
+        assert!(
+            parse(&["eval", "--goals", "target"]).is_err(),
+            "--from is required"
+        );
+        assert!(parse(&["publish", "runs/maze-quick", "--out", "reports/maze-quick"]).is_ok());
     }
 
     #[test]

@@ -1,7 +1,9 @@
 //! Runs: presets, the pipeline stages, run directories and reports.
 
+pub mod artefacts;
 pub mod curves;
 pub mod episode_rows;
+pub mod evaluate;
 pub mod expert;
 pub mod fidelity;
 pub mod pipeline;

@@ -20,11 +20,13 @@ mod agent;
 mod config;
 mod env;
 mod run;
+mod zero_shot;
 
 pub use crate::env::EnvKind;
 pub use config::{Method, TargetConfig};
 use env::make_env;
 use run::TargetRun;
+pub use zero_shot::{ZeroShot, zero_shot};
 
 /// Why a target-task run could not be set up, run or resumed.
 #[derive(Debug, thiserror::Error)]

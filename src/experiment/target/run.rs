@@ -18,6 +18,7 @@ use crate::nn::seeding::seeded;
 use crate::resumable::{Restored, Resumable};
 use crate::rl::{PriorSac, ReplayBuffer, Sac, Transition, UpdateStats};
 use crate::rng;
+use crate::rollout::HlEpisode;
 use crate::skill::FrozenSkills;
 
 /// The learner of one run, its buffers, and the rows so far.
@@ -168,6 +169,36 @@ impl<'c> TargetRun<'c> {
         Ok(())
     }
 
+    /// Collects episode `episode` with the learner as it stands, storing and updating
+    /// nothing: the same streams as [`TargetRun::episode`], so the first such episode after
+    /// the conditioning ones is the fine-tuning run's first episode.
+    pub(super) fn evaluate(
+        &self,
+        env: &mut AnyEnv,
+        episode: usize,
+    ) -> Result<EpisodeRow, TargetError> {
+        let ep = collect(
+            &self.agent,
+            env,
+            self.skills.as_deref(),
+            self.run_seed,
+            episode,
+        )?;
+        Ok(episode_row(
+            &ep,
+            episode,
+            matches!(self.agent, Agent::Conditioning(_)),
+        ))
+    }
+
+    /// SiMPL's e*, once its conditioning episodes are done.
+    pub(super) fn e_star(&self) -> Option<&[f32]> {
+        match &self.agent {
+            Agent::Simpl(_, e) => Some(e),
+            _ => None,
+        }
+    }
+
     /// Runs episode `episode`: collects it, stores it (the conditioning context, or the replay
     /// buffer with e* appended for SiMPL), updates, and records its row.
     pub(super) fn episode(&mut self, env: &mut AnyEnv, episode: usize) -> Result<(), TargetError> {
@@ -180,16 +211,7 @@ impl<'c> TargetRun<'c> {
         )?;
         let n_transitions = ep.transitions.len();
         let conditioning = matches!(self.agent, Agent::Conditioning(_));
-        let row = EpisodeRow {
-            episode,
-            conditioning,
-            ret: ep.ret,
-            success: ep.success,
-            subtasks: ep.completed.len(),
-            completed: ep.completed.join("+"),
-            steps: ep.steps,
-            ..EpisodeRow::default()
-        };
+        let row = episode_row(&ep, episode, conditioning);
         match &self.agent {
             Agent::Conditioning(_) => self.context.push_episode(ep.transitions),
             Agent::Simpl(_, e) => self.replay.push_episode(
@@ -262,5 +284,19 @@ impl<'c> TargetRun<'c> {
         }
         run.save(&t, meta, &self.rows)?;
         Ok(())
+    }
+}
+
+/// An episode's outcome as a row (the learner's columns left at their defaults).
+fn episode_row(ep: &HlEpisode, episode: usize, conditioning: bool) -> EpisodeRow {
+    EpisodeRow {
+        episode,
+        conditioning,
+        ret: ep.ret,
+        success: ep.success,
+        subtasks: ep.completed.len(),
+        completed: ep.completed.join("+"),
+        steps: ep.steps,
+        ..EpisodeRow::default()
     }
 }

@@ -1,0 +1,115 @@
+//! `simpl publish` (a finished run's report and trained artefacts into a report directory)
+//! and `simpl eval` (the artefacts' zero-shot numbers on a task list).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use simpl::env::kitchen::KitchenTaskSet;
+use simpl::env::maze::GoalSet;
+use simpl::experiment::artefacts::{ARTEFACTS_DIR, MANIFEST, publish};
+use simpl::experiment::evaluate::{TaskChoice, eval_markdown, evaluate_zero_shot, retarget};
+use simpl::table::write_csv;
+
+use super::Common;
+use super::target::open_from;
+
+/// Copy a finished run's report (tables, figures, timings, configs; no checkpoints) into a
+/// report directory, with its trained artefacts and their sha256 manifest in `artefacts/`.
+#[derive(Args)]
+pub struct PublishArgs {
+    /// The run directory (`runs/<preset>`).
+    run: PathBuf,
+    /// The report directory (e.g. `reports/<preset>`).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl PublishArgs {
+    pub fn run(self, _: &Common) -> Result<()> {
+        let p = publish(&self.run, &self.out)
+            .with_context(|| format!("publishing {}", self.run.display()))?;
+        println!(
+            "{} report files ({:.1} MB) and {} artefacts in {}:",
+            p.report_files,
+            p.report_bytes as f64 / 1e6,
+            p.manifest.files.len(),
+            self.out.join(ARTEFACTS_DIR).display()
+        );
+        for f in &p.manifest.files {
+            println!(
+                "  {:<20} {:>10} bytes  sha256 {}",
+                f.name, f.bytes, f.sha256
+            );
+        }
+        println!(
+            "manifest: {}",
+            self.out.join(ARTEFACTS_DIR).join(MANIFEST).display()
+        );
+        Ok(())
+    }
+}
+
+/// Zero-shot SiMPL from trained artefacts: per task and seed, the conditioning episodes, e*,
+/// then evaluation episodes with e* frozen and no fine-tuning; a table of the results.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// A report directory (`artefacts/`, checked against the manifest) or a run directory.
+    #[arg(long)]
+    from: PathBuf,
+    /// A maze goal list (`target`, another bundled name or an `x,y` CSV): every goal is
+    /// evaluated [default: the preset's target tasks].
+    #[arg(long)]
+    goals: Option<GoalSet>,
+    /// A kitchen task list (`target`, `train` or a CSV): every task is evaluated.
+    #[arg(long, conflicts_with = "goals")]
+    tasks: Option<KitchenTaskSet>,
+    /// Only this task of the list.
+    #[arg(long)]
+    task: Option<usize>,
+    /// Seeds, comma-separated [default: the preset's target seeds].
+    #[arg(long, value_delimiter = ',')]
+    seeds: Option<Vec<u64>>,
+    /// Evaluation episodes per task and seed after the conditioning ones.
+    #[arg(long, default_value_t = 10)]
+    episodes: usize,
+    /// Also write `zero-shot.md` and `zero-shot.csv` here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl EvalArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let start = std::time::Instant::now();
+        let trained = open_from(&self.from)?;
+        let preset = trained.preset()?;
+        let choice = TaskChoice {
+            goals: self.goals.clone(),
+            kitchen_tasks: self.tasks.clone(),
+            task: self.task,
+            seeds: self.seeds.clone(),
+        };
+        let mut stage = retarget(&preset.target, &choice)?;
+        stage.threads = common.threads.unwrap_or(0);
+        let rows = evaluate_zero_shot(&trained, &stage, self.episodes, common.torch_device()?)?;
+        let goals = stage.goal_list()?;
+        let mut md = eval_markdown(&rows, stage.env, goals.as_deref());
+        md.push_str(&format!(
+            "\nArtefacts from `{}`{}; {:.0} s.\n",
+            self.from.display(),
+            trained.manifest().map_or(String::new(), |m| format!(
+                " (preset {}, sha256 checked)",
+                m.preset
+            )),
+            start.elapsed().as_secs_f64()
+        ));
+        println!("{md}");
+        if let Some(out) = &self.out {
+            simpl::files::create_dir_all(out).with_context(|| out.display().to_string())?;
+            let path = out.join("zero-shot.md");
+            std::fs::write(&path, &md).with_context(|| path.display().to_string())?;
+            write_csv(&out.join("zero-shot.csv"), &rows)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,214 @@
+//! Trained artefacts beside a report: a finished tiny run published into a report directory
+//! holds its skills, meta-trained networks and preset with a sha256 manifest; SiMPL runs from
+//! the report directory as from the run; a changed or missing artefact is refused with its
+//! name; the zero-shot evaluation's first episode is the fine-tuning run's episode 20.
+
+use std::path::Path;
+
+use simpl::experiment::Preset;
+use simpl::experiment::artefacts::{ArtefactError, TrainedArtefacts, publish};
+use simpl::experiment::evaluate::{TaskChoice, evaluate_zero_shot, retarget};
+use simpl::experiment::pipeline::run_pipeline;
+use simpl::experiment::target::{Method, zero_shot};
+use tch::Device;
+
+fn preset(goals: &Path) -> Preset {
+    let text = format!(
+        r#"
+name = "tiny"
+stages = ["data", "skills", "meta", "simpl"]
+
+[data]
+seed = 2
+transitions = 10_000
+
+[skills]
+lstm_embed = 32
+lstm_hidden = 32
+encoder_out = 32
+hidden = 64
+decoder_layers = 3
+prior_layers = 3
+batch = 64
+steps = 100
+validation_fraction = 0.2
+validate_every = 50
+checkpoint_every = 100
+threads = 1
+
+[meta]
+goals = {goals:?}
+horizon = 150
+epochs = 2
+enc_buffer = 500
+buffer = 500
+reuse_rate = 8.0
+checkpoint_every = 1
+threads = 1
+
+[meta.simpl]
+e_dim = 3
+hidden = [32, 32]
+batch = 32
+n_prior_batch = 1
+n_post_batch = 1
+post_context = 32
+
+[target]
+goals = {targets:?}
+tasks = [0, 2]
+seeds = [0]
+episodes = 22
+horizon = 150
+conditioning_episodes = 20
+
+[target.prior_sac]
+batch = 8
+"#,
+        goals = goals.display().to_string(),
+        targets = goals.with_file_name("targets.csv").display().to_string()
+    );
+    Preset::parse(&text, Path::new("tiny.toml")).unwrap()
+}
+
+#[test]
+fn a_published_report_carries_checked_artefacts_that_reproduce_its_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The dataset goes to `datasets/generated/` under the working directory.
+    std::env::set_current_dir(tmp.path()).unwrap();
+    let goals = tmp.path().join("near.csv");
+    std::fs::write(&goals, "x,y\n10,13\n8,10\n10,8\n").unwrap();
+    // Target goals a step or two from the start (10, 10), so that some episodes reach them.
+    let targets = tmp.path().join("targets.csv");
+    std::fs::write(&targets, "x,y\n10,11.3\n8,10\n11.2,10\n").unwrap();
+    let runs = tmp.path().join("runs");
+    run_pipeline(&preset(&goals), &runs, Device::Cpu).unwrap();
+    let run = runs.join("tiny");
+
+    let report = tmp.path().join("reports/tiny");
+    let published = publish(&run, &report).unwrap();
+    let names: Vec<&str> = published
+        .manifest
+        .files
+        .iter()
+        .map(|f| f.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        ["skills.safetensors", "meta.safetensors", "preset.toml"]
+    );
+    for f in &published.manifest.files {
+        let bytes = std::fs::read(report.join("artefacts").join(&f.name)).unwrap();
+        assert_eq!(bytes.len() as u64, f.bytes, "{}", f.name);
+    }
+    assert!(report.join("report.md").is_file());
+    assert!(
+        report
+            .join("targets/simpl-task2-seed0/metrics.csv")
+            .is_file()
+    );
+    assert!(
+        !report
+            .join("targets/simpl-task2-seed0/success.png")
+            .exists()
+    );
+    assert!(!report.join("skills/checkpoints").exists());
+    assert!(!report.join("meta/meta.safetensors").exists());
+
+    // The report directory's artefacts give the run's target runs again, row for row.
+    let trained = TrainedArtefacts::open(&report).unwrap();
+    assert!(trained.manifest().is_some());
+    let stage = trained.preset().unwrap().target;
+    let config = stage.config(Method::Simpl, 2, 0).unwrap();
+    let again = simpl::experiment::target::run_target_with(
+        &tmp.path().join("again"),
+        &config,
+        trained.for_target(),
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    // The pipeline's finished run, restored from its checkpoint.
+    let original = simpl::experiment::target::run_target_with(
+        &run.join("targets/simpl-task2-seed0"),
+        &config,
+        TrainedArtefacts::open(&run).unwrap().for_target(),
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    assert_eq!(original.len(), 22);
+    assert_eq!(again, original);
+
+    // Zero-shot: the conditioning episodes are the run's, and the first evaluation episode is
+    // its episode 20 (the same streams, before any update).
+    let z = zero_shot(&config, trained.for_target(), Device::Cpu, 3).unwrap();
+    assert_eq!(z.conditioning.len(), 20);
+    assert_eq!(z.evaluation.len(), 3);
+    for (a, b) in z.conditioning.iter().zip(&original) {
+        assert_eq!((a.ret, a.success, a.steps), (b.ret, b.success, b.steps));
+    }
+    let (e20, r20) = (&z.evaluation[0], &original[20]);
+    assert_eq!(
+        (e20.episode, e20.ret, e20.success, e20.steps),
+        (20, r20.ret, r20.success, r20.steps)
+    );
+    assert!(z.evaluation.iter().all(|r| !r.conditioning));
+    // The comparison means something only if episodes differ: near goals, some reached.
+    let outcomes: std::collections::BTreeSet<usize> = original.iter().map(|r| r.steps).collect();
+    assert!(outcomes.len() > 1, "every episode alike: {original:?}");
+    assert!(z.e_star.iter().all(|e| e.is_finite()) && z.e_star.len() == 3);
+    // Over the stage's tasks, on two workers: the same numbers as one by one.
+    let rows = evaluate_zero_shot(&trained, &stage, 3, Device::Cpu).unwrap();
+    assert_eq!(rows.len(), 2);
+    let two = rows.iter().find(|r| r.task == 2).unwrap();
+    let mean = z.evaluation.iter().filter(|r| r.success).count() as f64 / 3.0;
+    assert_eq!(two.score, mean);
+    assert_eq!(two.first_score, f64::from(u8::from(r20.success)));
+    // A goal list of one's own: every goal is a task.
+    let mine = tmp.path().join("mine.csv");
+    std::fs::write(&mine, "x,y\n10,13\n8,10\n").unwrap();
+    let choice = TaskChoice {
+        goals: Some(mine.display().to_string().parse().unwrap()),
+        ..TaskChoice::default()
+    };
+    let custom = retarget(&stage, &choice).unwrap();
+    assert_eq!(
+        evaluate_zero_shot(&trained, &custom, 1, Device::Cpu)
+            .unwrap()
+            .len(),
+        2
+    );
+
+    // A changed artefact is refused, naming the file.
+    let meta = report.join("artefacts/meta.safetensors");
+    let good = std::fs::read(&meta).unwrap();
+    let mut bad = good.clone();
+    let last = bad.len() - 1;
+    bad[last] ^= 1;
+    std::fs::write(&meta, &bad).unwrap();
+    let e = TrainedArtefacts::open(&report).unwrap_err();
+    assert!(matches!(e, ArtefactError::Tampered { .. }), "{e}");
+    assert!(e.to_string().contains("meta.safetensors"), "{e}");
+    // A missing one too.
+    std::fs::remove_file(&meta).unwrap();
+    let e = TrainedArtefacts::open(&report).unwrap_err().to_string();
+    assert!(
+        e.contains("meta.safetensors") && e.contains("missing"),
+        "{e}"
+    );
+    std::fs::write(&meta, &good).unwrap();
+    assert!(TrainedArtefacts::open(&report).is_ok());
+
+    // A run directory serves as well (nothing to check it against).
+    let from_run = TrainedArtefacts::open(&run).unwrap();
+    assert!(from_run.manifest().is_none() && from_run.meta().is_ok());
+    // A preset without a meta stage has no meta-trained networks: SiMPL says what is missing.
+    std::fs::remove_file(run.join("meta/meta.safetensors")).unwrap();
+    let e = TrainedArtefacts::open(&run)
+        .unwrap()
+        .meta()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("meta.safetensors") && e.contains("SiMPL"), "{e}");
+}
