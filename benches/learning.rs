@@ -114,26 +114,34 @@ fn bench(c: &mut Criterion) {
             b
         })
         .collect();
+    // The maze-quick preset's own update (1 prior + 5 posterior tasks, 64-wide encoder).
+    let quick = simpl::experiment::Preset::load("maze-quick").unwrap().meta.simpl;
+    let mut configs: Vec<(String, SimplConfig)> = vec![(
+        "simpl_meta_update_maze_quick".into(),
+        quick,
+    )];
     for (hidden, context) in [(128, 1024), (128, 2048), (256, 1024)] {
+        configs.push((
+            format!("simpl_meta_update_3x{hidden}_2x4+4x{context}_rows6x256"),
+            SimplConfig {
+                hidden: vec![hidden; 3],
+                batch: 256,
+                n_prior_batch: 2,
+                n_post_batch: 4,
+                post_context: context,
+                ..SimplConfig::maze()
+            },
+        ));
+    }
+    for (name, config) in configs {
         let dir = tempfile::tempdir().unwrap();
         let model = SkillModel::new(SkillConfig::default(), 4, 2, Device::Cpu);
         export_artefact(&model, &dir.path().join("skills.safetensors")).unwrap();
         let skills = Rc::new(
             FrozenSkills::load(&dir.path().join("skills.safetensors"), Device::Cpu).unwrap(),
         );
-        let config = SimplConfig {
-            hidden: vec![hidden; 3],
-            batch: 256,
-            n_prior_batch: 2,
-            n_post_batch: 4,
-            post_context: context,
-            ..SimplConfig::maze()
-        };
         let mut agent = SimplAgent::new(skills, buffers.len(), config, Device::Cpu);
-        group.bench_function(
-            format!("simpl_meta_update_3x{hidden}_2x4+4x{context}_rows6x256"),
-            |b| b.iter(|| agent.update(&buffers, &mut rng)),
-        );
+        group.bench_function(name, |b| b.iter(|| agent.update(&buffers, &mut rng)));
     }
     group.finish();
 }
