@@ -115,11 +115,12 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     // The maze-quick preset's own update (1 prior + 5 posterior tasks, 64-wide encoder).
-    let quick = simpl::experiment::Preset::load("maze-quick").unwrap().meta.simpl;
-    let mut configs: Vec<(String, SimplConfig)> = vec![(
-        "simpl_meta_update_maze_quick".into(),
-        quick,
-    )];
+    let quick = simpl::experiment::Preset::load("maze-quick")
+        .unwrap()
+        .meta
+        .simpl;
+    let mut configs: Vec<(String, SimplConfig)> =
+        vec![("simpl_meta_update_maze_quick".into(), quick)];
     for (hidden, context) in [(128, 1024), (128, 2048), (256, 1024)] {
         configs.push((
             format!("simpl_meta_update_3x{hidden}_2x4+4x{context}_rows6x256"),

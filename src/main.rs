@@ -36,6 +36,8 @@ enum Command {
     Adapt(cli::target::AdaptArgs),
     Eval(cli::artefacts::EvalArgs),
     Publish(cli::artefacts::PublishArgs),
+    /// Run a plan's grid of cells locally or on Slurm; its status; collect its report.
+    Sweep(cli::sweep::SweepArgs),
     /// Generate, inspect or export offline datasets.
     Data {
         #[command(subcommand)]
@@ -91,6 +93,7 @@ fn run() -> anyhow::Result<()> {
         Command::Adapt(args) => args.run(&common),
         Command::Eval(args) => args.run(&common),
         Command::Publish(args) => args.run(&common),
+        Command::Sweep(args) => args.run(&common),
         Command::Data { command } => cli::data::run(command, &common),
         Command::Profile(args) => args.run(&common),
         Command::Info(args) => args.run(&common),

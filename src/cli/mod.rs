@@ -14,6 +14,7 @@ pub mod info;
 pub mod meta;
 pub mod run;
 pub mod skills;
+pub mod sweep;
 pub mod target;
 
 /// Options every subcommand takes, given before or after its name.

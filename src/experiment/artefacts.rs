@@ -146,15 +146,16 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ArtefactError + '_ {
 }
 
 /// Whether a run directory's file belongs in its report: text, tables and figures, never the
-/// checkpoints or the networks outside `artefacts/`; of each target run (a folder with a
-/// `metrics.csv` under `targets/`) only its metrics and config.
+/// checkpoints or the networks outside `artefacts/`; of each target run only its metrics and
+/// config.
 fn is_report_file(relative: &Path) -> bool {
     let parts: Vec<&str> = relative.iter().filter_map(|p| p.to_str()).collect();
     if parts.contains(&"checkpoints") {
         return false;
     }
     let name = parts.last().copied().unwrap_or_default();
-    let target_run = parts.len() == 3 && parts[0] == "targets";
+    // `targets/<method>-task<T>-seed<S>/…`; `targets/<method>/` holds the stage's timing.
+    let target_run = parts.len() == 3 && parts[0] == "targets" && parts[1].contains("-task");
     if target_run {
         return name == "metrics.csv" || name == "config.toml";
     }

@@ -11,6 +11,7 @@ pub mod preset;
 pub mod run_dir;
 pub mod skills;
 pub mod subtask_report;
+pub mod sweep;
 pub mod target;
 pub mod target_report;
 pub mod targets;

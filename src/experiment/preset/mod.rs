@@ -325,8 +325,10 @@ impl Preset {
                 other => bad("data", other.to_string()),
             })?;
         }
+        // Without a `meta` stage, phase 3 starts from the run's `meta/meta.safetensors` (a
+        // sweep's cells get it from the shared phase-2 unit); with one, it must come first.
         if let Some(i) = self.stages.iter().position(|s| *s == Stage::Simpl)
-            && !self.stages[..i].contains(&Stage::Meta)
+            && self.stages[i..].contains(&Stage::Meta)
         {
             return Err(bad(
                 "stages",
