@@ -141,10 +141,79 @@ fn bench(c: &mut Criterion) {
         let skills = Rc::new(
             FrozenSkills::load(&dir.path().join("skills.safetensors"), Device::Cpu).unwrap(),
         );
-        let mut agent = SimplAgent::new(skills, buffers.len(), config, Device::Cpu);
+        let mut agent = SimplAgent::new(skills.clone(), buffers.len(), config.clone(), Device::Cpu);
+        if name == "simpl_meta_update_maze_quick" {
+            beside_pytorch(&mut agent, &buffers, &config, &skills, &mut rng);
+        }
         group.bench_function(name, |b| b.iter(|| agent.update(&buffers, &mut rng)));
     }
     group.finish();
+}
+
+/// The same update in PyTorch (`scripts/bench-torch`, the project's `.venv`), timed in this
+/// run beside ours: the median of 30 updates each, one thread each, and their ratio.
+fn beside_pytorch(
+    agent: &mut SimplAgent,
+    buffers: &[TaskBuffers],
+    config: &SimplConfig,
+    skills: &FrozenSkills,
+    rng: &mut simpl::rng::Rng,
+) {
+    let python = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/bench-torch");
+    if !python.is_file() {
+        println!(
+            "beside PyTorch: skipped, no {} (run scripts/setup)",
+            python.display()
+        );
+        return;
+    }
+    let sizes = &skills.sizes;
+    let shape = serde_json::json!({
+        "s": sizes.state_dim, "z": sizes.z_dim, "e": config.e_dim, "hidden": config.hidden,
+        "enc_hidden": config.encoder_hidden, "heads": 4, "points": 32,
+        "slope": config.encoder_head_slope, "prior_hidden": sizes.hidden,
+        "prior_layers": sizes.prior_layers, "batch": config.batch,
+        "n_prior": config.n_prior_batch, "n_post": config.n_post_batch,
+        "prior_ctx": config.prior_context, "post_ctx": config.post_context,
+        "buffer": 4096, "iters": 30,
+    });
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    for _ in 0..5 {
+        agent.update(buffers, rng);
+    }
+    let ours = median(
+        (0..30)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                agent.update(buffers, rng);
+                t.elapsed().as_secs_f64() * 1e3
+            })
+            .collect(),
+    );
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(shape.to_string())
+        .output();
+    let theirs = out.ok().and_then(|o| {
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).ok()?;
+        let ms: Vec<f64> = v["ms"]
+            .as_array()?
+            .iter()
+            .filter_map(|x| x.as_f64())
+            .collect();
+        Some((median(ms), v["torch"].as_str().unwrap_or("?").to_string()))
+    });
+    match theirs {
+        Some((t, version)) => println!(
+            "simpl_meta_update_maze_quick beside PyTorch {version}: ours {ours:.1} ms, PyTorch {t:.1} ms (medians of 30, one thread each): ratio {:.2}",
+            ours / t
+        ),
+        None => println!("beside PyTorch: {} gave no timings", script.display()),
+    }
 }
 
 criterion_group!(benches, bench);
