@@ -20,3 +20,19 @@ pub fn create_dir_all(path: &Path) -> io::Result<()> {
         other => other,
     }
 }
+
+/// Opens (creating it and its folder) the lock file `path` and takes an exclusive lock on it,
+/// waiting for any other holder; the lock is released when the file is dropped (or its
+/// process ends, however it ends).
+pub fn lock_exclusive(path: &Path) -> io::Result<std::fs::File> {
+    if let Some(parent) = path.parent() {
+        create_dir_all(parent)?;
+    }
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(path)?;
+    file.lock()?;
+    Ok(file)
+}

@@ -67,7 +67,7 @@ pub struct EvalArgs {
     /// Only this task of the list.
     #[arg(long)]
     task: Option<usize>,
-    /// Seeds, comma-separated [default: the preset's target seeds].
+    /// Seeds, comma-separated [default: `--seed`, else the preset's target seeds].
     #[arg(long, value_delimiter = ',')]
     seeds: Option<Vec<u64>>,
     /// Evaluation episodes per task and seed after the conditioning ones.
@@ -87,13 +87,18 @@ impl EvalArgs {
             goals: self.goals.clone(),
             kitchen_tasks: self.tasks.clone(),
             task: self.task,
-            seeds: self.seeds.clone(),
+            seeds: self.seeds.clone().or(common.seed.map(|s| vec![s])),
         };
         let mut stage = retarget(&preset.target, &choice)?;
-        stage.threads = common.threads.unwrap_or(0);
+        stage.threads = common.workers_or(stage.threads);
         let rows = evaluate_zero_shot(&trained, &stage, self.episodes, common.torch_device()?)?;
         let goals = stage.goal_list()?;
-        let mut md = eval_markdown(&rows, stage.env, goals.as_deref());
+        let mut md = eval_markdown(
+            &rows,
+            stage.env,
+            goals.as_deref(),
+            stage.conditioning_episodes,
+        );
         md.push_str(&format!(
             "\nArtefacts from `{}`{}; {:.0} s.\n",
             self.from.display(),

@@ -80,7 +80,9 @@ impl SweepArgs {
         match self.command {
             Some(SweepCommand::Status(p)) => {
                 let plan = p.load()?;
-                let record = status(&plan).ok();
+                let record = status(&plan)
+                    .map_err(|e| eprintln!("warning: no Slurm state ({e}); the markers only"))
+                    .ok();
                 println!("| unit | kind | state | log |\n|---|---|---|---|");
                 for u in &plan.units {
                     let (state, log) = match record

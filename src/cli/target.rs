@@ -157,7 +157,6 @@ impl TaskArgs {
             println!("task {task}: {} → {}", summary(&rows), self.out.display());
             return Ok(());
         }
-        stage.threads = common.threads.unwrap_or(0);
         let curve = run_targets(&self.out, method, &stage, artefacts, device)?;
         for run in &curve.runs {
             let tuned = &run.scores[curve.conditioning.min(run.scores.len())..];

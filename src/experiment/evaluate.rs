@@ -14,6 +14,7 @@ use super::curves::mean_std_se;
 use super::target::{EnvKind, TargetError, zero_shot};
 use super::targets::TargetStage;
 use super::task_lists::TargetTasks;
+use crate::env::EnvError;
 use crate::env::kitchen::KitchenTaskSet;
 use crate::env::maze::GoalSet;
 
@@ -66,10 +67,13 @@ pub fn retarget(stage: &TargetStage, choice: &TaskChoice) -> Result<TargetStage,
         out.tasks = TargetTasks::Every(list.clone());
     }
     if let Some(task) = choice.task {
-        let all = out.tasks.indices()?;
         let n = match (&out.tasks, out.env) {
             (TargetTasks::Indices(_), EnvKind::Maze) => out.goals.goals()?.len(),
-            _ => all.len(),
+            (TargetTasks::Indices(_), EnvKind::Kitchen) => KitchenTaskSet::TARGET
+                .tasks()
+                .map_err(EnvError::from)?
+                .len(),
+            (TargetTasks::Every(list), _) => list.tasks().map_err(EnvError::from)?.len(),
         };
         if task >= n {
             return Err(TargetError::Config(format!(
@@ -80,7 +84,7 @@ pub fn retarget(stage: &TargetStage, choice: &TaskChoice) -> Result<TargetStage,
         out.tasks = match out.tasks {
             TargetTasks::Every(list) if list != KitchenTaskSet::TARGET => {
                 return Err(TargetError::Config(format!(
-                    "task {task} of {list}: give the list and every task of it is evaluated"
+                    "task {task} of {list}: a kitchen task list runs every task of it; for one task, give a list of that task alone"
                 )));
             }
             _ => TargetTasks::Indices(vec![task]),
@@ -164,7 +168,12 @@ pub fn evaluate_zero_shot(
 
 /// The evaluation as markdown: overall mean ± standard error over the runs, then per task
 /// (mean over its seeds).
-pub fn eval_markdown(rows: &[EvalRow], env: EnvKind, goals: Option<&[[f64; 2]]>) -> String {
+pub fn eval_markdown(
+    rows: &[EvalRow],
+    env: EnvKind,
+    goals: Option<&[[f64; 2]]>,
+    conditioning: usize,
+) -> String {
     let what = match env {
         EnvKind::Maze => "success",
         EnvKind::Kitchen => "completed subtasks",
@@ -179,7 +188,7 @@ pub fn eval_markdown(rows: &[EvalRow], env: EnvKind, goals: Option<&[[f64; 2]]>)
         }
     };
     let mut out = format!(
-        "# Zero-shot evaluation\n\n{} runs (tasks × seeds), {} evaluation episodes each, {what} as mean ± standard error over the runs; the conditioning context held a reward in {} of them.\n\n| | {what} |\n|---|---|\n| conditioning episodes (e ~ p(e)) | {} |\n| episode 20 (the first with e*) | {} |\n| mean over the evaluation episodes | {} |\n\n",
+        "# Zero-shot evaluation\n\n{} runs (tasks × seeds), {} evaluation episodes each, {what} as mean ± standard error over the runs; the conditioning context held a reward in {} of them.\n\n| | {what} |\n|---|---|\n| conditioning episodes (e ~ p(e)) | {} |\n| episode {conditioning} (the first with e*) | {} |\n| mean over the evaluation episodes | {} |\n\n",
         rows.len(),
         rows.first().map_or(0, |r| r.episodes),
         rows.iter().filter(|r| r.context_rewarded).count(),
@@ -187,7 +196,7 @@ pub fn eval_markdown(rows: &[EvalRow], env: EnvKind, goals: Option<&[[f64; 2]]>)
         fmt(&col(|r| r.first_score)),
         fmt(&col(|r| r.score)),
     );
-    out.push_str("## Per task (mean over seeds)\n\n| task | goal | seeds | conditioning | episode 20 | evaluation |\n|---|---|---|---|---|---|\n");
+    out.push_str("## Per task (mean over seeds)\n\n| task | goal | seeds | conditioning | episode {conditioning} | evaluation |\n|---|---|---|---|---|---|\n");
     let mut tasks: Vec<usize> = rows.iter().map(|r| r.task).collect();
     tasks.dedup();
     for task in tasks {
@@ -278,7 +287,7 @@ mod tests {
             row(1, 0, 0.0, 0.1),
             row(1, 1, 0.0, 0.3),
         ];
-        let md = eval_markdown(&rows, EnvKind::Maze, Some(&[[12.0, 7.0], [1.0, 19.0]]));
+        let md = eval_markdown(&rows, EnvKind::Maze, Some(&[[12.0, 7.0], [1.0, 19.0]]), 20);
         assert!(
             md.contains("| episode 20 (the first with e*) | 0.500 ± 0.289 |"),
             "{md}"

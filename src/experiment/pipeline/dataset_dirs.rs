@@ -1,7 +1,7 @@
 //! Where a preset's datasets live: `datasets/generated/<name>`, one folder per generator
 //! config, shared by the runs that use it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::MazeDataConfig;
@@ -73,6 +73,18 @@ fn digest_if_changed<T: serde::Serialize + PartialEq>(config: &T, default: &T) -
             .map(|b| format!("{b:02x}"))
             .collect::<String>()
     )
+}
+
+/// An exclusive lock on a dataset folder of the shared cache (`<folder>.lock` beside it), held
+/// while the data stage writes or checks it, so that two runs (a sweep's units side by side)
+/// never write the same shards at once: the second waits, then finds the dataset complete.
+/// Released when dropped.
+pub fn dataset_lock(dir: &Path) -> Result<std::fs::File, super::PipelineError> {
+    let name = dir
+        .file_name()
+        .map_or_else(|| "dataset".into(), |n| n.to_string_lossy().into_owned());
+    let path = dir.with_file_name(format!("{name}.lock"));
+    crate::files::lock_exclusive(&path).map_err(|source| super::PipelineError::Io { path, source })
 }
 
 #[cfg(test)]

@@ -23,7 +23,7 @@ use crate::skill::{FrozenSkills, train_skills};
 
 mod beside;
 mod dataset_dirs;
-pub use dataset_dirs::{dataset_dir, kitchen_dataset_dir};
+pub use dataset_dirs::{dataset_dir, dataset_lock, kitchen_dataset_dir};
 mod report;
 mod targets_section;
 
@@ -98,6 +98,14 @@ pub enum PipelineError {
     /// SPiRL, running beside meta-training, failed (meta-training finished).
     #[error("SPiRL beside meta-training: {0}")]
     Beside(Box<PipelineError>),
+    /// The stages have `simpl` but not `meta`, and the run has no meta artefact to start from.
+    #[error(
+        "stages: \"simpl\" without \"meta\" starts from the run's {path}, which is not there: add \"meta\" before \"simpl\", or put a meta-trained artefact there"
+    )]
+    MissingMeta {
+        /// Where the artefact should be.
+        path: PathBuf,
+    },
     /// The report cannot be written.
     #[error("cannot write {path}: {source}")]
     Io {
@@ -200,6 +208,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             md(expert_markdown(&r).replacen("# ", "## ", 1))
         }
         Stage::Data if preset.env == EnvKind::Kitchen => {
+            let _lock = dataset_lock(&ctx.data_dir)?;
             let s = generate_kitchen(&ctx.data_dir, preset.kitchen_data.clone(), None)?;
             md(format!(
                 "## Kitchen dataset\n\n{} trajectories, {} transitions (mean length {:.0}) in `{}`; planner success {}/{} attempts.\n\n",
@@ -219,6 +228,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
                 shard_size: 256,
                 max_indices: u64::MAX,
             };
+            let _lock = dataset_lock(&ctx.data_dir)?;
             let s = generate(&ctx.data_dir, &source, target)?;
             md(format!(
                 "## Dataset\n\n{} episodes, {} transitions in `{}` ({} of {} shards reused from an earlier run).\n\n",
@@ -317,6 +327,15 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         targets_dir: run.path().join("targets"),
         device,
     };
+    // Phase 3 without phase 2 starts from the run's own meta artefact: say so before hours of
+    // other stages, not at the end.
+    let meta = ctx.meta_dir.join("meta.safetensors");
+    if preset.stages.contains(&Stage::Simpl)
+        && !preset.stages.contains(&Stage::Meta)
+        && !meta.is_file()
+    {
+        return Err(PipelineError::MissingMeta { path: meta });
+    }
     let beside = preset.stages.contains(&Stage::Meta) && preset.stages.contains(&Stage::Spirl);
     let stages: Vec<String> = preset.stages.iter().map(|&s| stage_name(s)).collect();
     let mut report = format!(
@@ -405,6 +424,21 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn simpl_without_meta_and_without_its_artefact_stops_before_any_stage() {
+        let dir = tempfile::tempdir().unwrap();
+        let preset = Preset::parse(
+            "name = \"p\"\nstages = [\"data\", \"simpl\"]\n",
+            Path::new("p.toml"),
+        )
+        .unwrap();
+        let e = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap_err();
+        assert!(matches!(e, PipelineError::MissingMeta { .. }), "{e}");
+        assert!(e.to_string().contains("meta.safetensors"), "{e}");
+        // Nothing ran: no dataset was started.
+        assert!(!dir.path().join("p/data/timing.json").exists());
+    }
 
     #[test]
     fn stage_dirs_are_distinct_and_named_as_presets_spell_stages() {

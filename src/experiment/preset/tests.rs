@@ -101,8 +101,15 @@ fn bad_phase_settings_name_the_problem() {
     assert!(zero.to_string().contains("post_context"), "{zero}");
     let small = Preset::parse("name = \"a\"\n[meta]\nenc_buffer = 10\n", p).unwrap_err();
     assert!(small.to_string().contains("enc_buffer"), "{small}");
-    let order = Preset::parse("name = \"a\"\nstages = [\"skills\", \"simpl\"]\n", p).unwrap_err();
+    let order = Preset::parse(
+        "name = \"a\"\nstages = [\"skills\", \"simpl\", \"meta\"]\n",
+        p,
+    )
+    .unwrap_err();
     assert!(order.to_string().contains("\"meta\""), "{order}");
+    // Without a meta stage, phase 3 starts from the run's meta artefact (the pipeline checks
+    // that it is there before any stage runs).
+    assert!(Preset::parse("name = \"a\"\nstages = [\"skills\", \"simpl\"]\n", p).is_ok());
     // The environment is the preset's, once: a section's own is refused, naming it.
     for (text, field) in [
         ("[meta]\nenv = \"kitchen\"\n", "meta.env"),

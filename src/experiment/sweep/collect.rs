@@ -30,21 +30,29 @@ pub enum CollectError {
         path: PathBuf,
     },
     /// The cell's task list cannot be read.
-    #[error("cell {cell}: {message}")]
+    #[error("cell {cell}: {source}")]
     Tasks {
         /// The cell.
         cell: String,
-        /// What is wrong.
-        message: String,
+        /// The task list's error.
+        #[source]
+        source: crate::env::EnvError,
     },
-    /// The report, table or figure cannot be written.
-    #[error("{path}: {message}")]
-    Write {
+    /// The report cannot be written.
+    #[error("{path}: {source}")]
+    Io {
         /// The file.
         path: PathBuf,
-        /// What went wrong.
-        message: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
     },
+    /// `summary.csv` cannot be written.
+    #[error(transparent)]
+    Table(#[from] crate::table::TableError),
+    /// The figure cannot be drawn.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
 }
 
 /// One line of `summary.csv`.
@@ -80,9 +88,9 @@ fn method_of(stage: Stage) -> Option<Method> {
 /// The curves of a finished cell, one per method it ran.
 fn cell_curves(cell: &Unit) -> Result<Vec<Curve>, CollectError> {
     let t = &cell.preset.target;
-    let tasks = t.tasks.indices().map_err(|e| CollectError::Tasks {
+    let tasks = t.tasks.indices().map_err(|source| CollectError::Tasks {
         cell: cell.name.clone(),
-        message: e.to_string(),
+        source,
     })?;
     let mut curves = Vec::new();
     for method in cell.preset.stages.iter().filter_map(|&s| method_of(s)) {
@@ -133,10 +141,66 @@ fn cell_curves(cell: &Unit) -> Result<Vec<Curve>, CollectError> {
     Ok(curves)
 }
 
+/// Axes whose values are seeds: cells that differ only in them are one setting.
+const SEED_AXES: [&str; 2] = ["seed", "target.seeds"];
+
+/// The cells pooled over their seeds: per setting (the other axes' values) and method, each
+/// seed's mean over its target tasks, then the mean over seeds ± its standard error.
+fn seed_table(groups: &[(String, &'static str, Vec<RunScores>)]) -> String {
+    let mut md = String::from(
+        "\n## Over seeds\n\nCells that differ only in their seeds pooled: per seed the mean over its target tasks, then the mean over seeds ± its standard error over seeds.\n\n| values | method | seeds | runs | episode 0 | episode 20 | episodes 20–60 |\n|---|---|---|---|---|---|---|\n",
+    );
+    for (values, method, runs) in groups {
+        let mut seeds: Vec<u64> = runs.iter().map(|r| r.seed).collect();
+        seeds.sort_unstable();
+        seeds.dedup();
+        let per_seed = |score: &dyn Fn(&RunScores) -> Option<f64>| -> Vec<f64> {
+            seeds
+                .iter()
+                .filter_map(|&s| {
+                    let v: Vec<f64> = runs
+                        .iter()
+                        .filter(|r| r.seed == s)
+                        .filter_map(score)
+                        .collect();
+                    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                })
+                .collect()
+        };
+        let at = |e: usize| move |r: &RunScores| r.scores.get(e).copied();
+        let window = |r: &RunScores| {
+            let w = r.scores.get(20..r.scores.len().min(61))?;
+            (!w.is_empty()).then(|| w.iter().sum::<f64>() / w.len() as f64)
+        };
+        let cell = |v: Vec<f64>| {
+            let (m, _, se) = mean_std_se(&v);
+            if v.is_empty() {
+                "–".to_string()
+            } else if se.is_nan() {
+                format!("{m:.3}")
+            } else {
+                format!("{m:.3} ± {se:.3}")
+            }
+        };
+        writeln!(
+            md,
+            "| {} | {method} | {} | {} | {} | {} | {} |",
+            if values.is_empty() { "–" } else { values },
+            seeds.len(),
+            runs.len(),
+            cell(per_seed(&at(0))),
+            cell(per_seed(&at(20))),
+            cell(per_seed(&window)),
+        )
+        .expect("writing to a string");
+    }
+    md
+}
+
 fn write(path: &Path, text: &str) -> Result<(), CollectError> {
-    std::fs::write(path, text).map_err(|e| CollectError::Write {
+    std::fs::write(path, text).map_err(|source| CollectError::Io {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source,
     })
 }
 
@@ -147,6 +211,7 @@ pub fn collect(plan: &Plan) -> Result<String, CollectError> {
     let finished: Vec<&Unit> = cells.iter().copied().filter(|c| is_done(c)).collect();
     let mut rows = Vec::new();
     let mut series = Vec::new();
+    let mut by_seed: Vec<(String, &'static str, Vec<RunScores>)> = Vec::new();
     for cell in &finished {
         let values = cell
             .values
@@ -154,7 +219,22 @@ pub fn collect(plan: &Plan) -> Result<String, CollectError> {
             .map(|(a, v)| format!("{a}={v}"))
             .collect::<Vec<_>>()
             .join("; ");
+        let others = cell
+            .values
+            .iter()
+            .filter(|(a, _)| !SEED_AXES.contains(&a.as_str()))
+            .map(|(a, v)| format!("{a}={v}"))
+            .collect::<Vec<_>>()
+            .join("; ");
         for c in cell_curves(cell)? {
+            let method = method_name(c.method);
+            match by_seed
+                .iter_mut()
+                .find(|(v, m, _)| *v == others && *m == method)
+            {
+                Some((_, _, runs)) => runs.extend(c.runs.iter().cloned()),
+                None => by_seed.push((others.clone(), method, c.runs.clone())),
+            }
             let at = |e: usize| c.at(e).map_or(f64::NAN, |x| x.0);
             let (window_mean, window_se) = match c.window(20, 60) {
                 Some((means, _)) => {
@@ -221,12 +301,10 @@ pub fn collect(plan: &Plan) -> Result<String, CollectError> {
         )
         .expect("writing to a string");
     }
+    md.push_str(&seed_table(&by_seed));
     md.push_str("\n![curves](curves.png)\n");
     let csv = plan.root.join("summary.csv");
-    write_csv(&csv, &rows).map_err(|e| CollectError::Write {
-        path: csv,
-        message: e.to_string(),
-    })?;
+    write_csv(&csv, &rows)?;
     if !series.is_empty() {
         let stem = plan.root.join("curves");
         line_chart(
@@ -238,11 +316,7 @@ pub fn collect(plan: &Plan) -> Result<String, CollectError> {
             "target-task episode",
             "score",
             &series,
-        )
-        .map_err(|e| CollectError::Write {
-            path: stem,
-            message: e.to_string(),
-        })?;
+        )?;
     }
     write(&plan.root.join("report.md"), &md)?;
     Ok(md)

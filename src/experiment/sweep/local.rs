@@ -99,6 +99,19 @@ fn spawn(cmd: &UnitCommand, plan: &Plan, unit: &Unit, threads: usize) -> Result<
         .map_err(spawn_err(&cmd.exe))
 }
 
+/// The children running; any still running when it is dropped (the sweep failed to start or
+/// watch one) are killed and waited for, not left behind.
+struct Running<'a>(Vec<(&'a Unit, Child)>);
+
+impl Drop for Running<'_> {
+    fn drop(&mut self) {
+        for (_, child) in &mut self.0 {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
 /// Runs every unfinished unit of `plan`, at most `jobs` at once; `threads` worker threads each.
 pub fn run_local(
     plan: &Plan,
@@ -110,40 +123,40 @@ pub fn run_local(
     let jobs = jobs.max(1);
     let mut pending: Vec<&Unit> = plan.units.iter().filter(|u| !is_done(u)).collect();
     let skipped = plan.units.len() - pending.len();
-    let mut running: Vec<(&Unit, Child)> = Vec::new();
+    let mut running = Running(Vec::new());
     let mut failed: Vec<&Unit> = Vec::new();
     let mut ran = 0;
     loop {
         // Start what is ready, in plan order.
         let mut i = 0;
-        while running.len() < jobs && i < pending.len() {
+        while running.0.len() < jobs && i < pending.len() {
             let unit = pending[i];
             let deps: Vec<&Unit> = plan.dependencies(unit).collect();
             if deps.iter().all(|d| is_done(d)) {
                 let child = spawn(cmd, plan, unit, threads)?;
                 tracing::info!("sweep {}: started {}", plan.name, unit.name);
-                running.push((unit, child));
+                running.0.push((unit, child));
                 pending.remove(i);
             } else {
                 i += 1;
             }
         }
-        if running.is_empty() {
+        if running.0.is_empty() {
             break;
         }
         std::thread::sleep(Duration::from_millis(100));
         let mut k = 0;
-        while k < running.len() {
-            let status = running[k]
+        while k < running.0.len() {
+            let status = running.0[k]
                 .1
                 .try_wait()
                 .map_err(|source| LocalError::Spawn {
-                    what: running[k].0.name.clone(),
+                    what: running.0[k].0.name.clone(),
                     source,
                 })?;
             match status {
                 Some(s) => {
-                    let (unit, _) = running.remove(k);
+                    let (unit, _) = running.0.remove(k);
                     if s.success() && is_done(unit) {
                         ran += 1;
                         tracing::info!("sweep {}: finished {}", plan.name, unit.name);

@@ -1,15 +1,11 @@
-//! Dotted-path overrides of a preset's TOML (`meta.simpl.post_context = 2048`): the path must
-//! name a field the preset has, and the value must be of that field's kind; and the labels a
-//! cell's name is made of.
+//! Dotted-path overrides of a preset's TOML (`meta.simpl.post_context = 2048`): a value must be
+//! of the kind the preset holds there; and the labels a cell's name is made of.
 
 use std::path::Path;
 
 /// Why a value cannot go to a dotted path.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OverrideError {
-    /// A section on the path does not exist.
-    #[error("the preset has no section {0}")]
-    NoSection(String),
     /// A part of the path is a value, not a section.
     #[error("{path} is {kind}, not a section")]
     NotASection {
@@ -17,14 +13,6 @@ pub enum OverrideError {
         path: String,
         /// What it is.
         kind: &'static str,
-    },
-    /// The field does not exist.
-    #[error("the preset has no field {path} (fields here: {known})")]
-    NoField {
-        /// The dotted path.
-        path: String,
-        /// The fields of its section.
-        known: String,
     },
     /// The value is of another kind than the field's.
     #[error("{given} given where the preset has {expected} ({current})")]
@@ -75,8 +63,10 @@ pub fn kind(v: &toml::Value) -> &'static str {
     }
 }
 
-/// Puts `value` at `path` (dotted) in `table`, which must already hold a value there of the
-/// same kind (an integer where a float is expected becomes a float).
+/// Puts `value` at `path` (dotted) in `table`. Where the preset already holds a value there,
+/// the new one must be of the same kind (an integer where a float is expected becomes a
+/// float); a field or section the written preset leaves at its default is added, and the
+/// preset's own parser (which refuses unknown fields) judges it.
 pub fn set_dotted(
     table: &mut toml::Table,
     path: &str,
@@ -92,28 +82,24 @@ pub fn set_dotted(
         } else {
             format!("{walked}.{part}")
         };
-        here = match here.get_mut(part) {
-            Some(toml::Value::Table(t)) => t,
-            Some(other) => {
+        here = match here
+            .entry(part)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        {
+            toml::Value::Table(t) => t,
+            other => {
                 return Err(OverrideError::NotASection {
                     path: walked,
                     kind: kind(other),
                 });
             }
-            None => return Err(OverrideError::NoSection(walked)),
         };
     }
-    let Some(old) = here.get(leaf) else {
-        let known: Vec<&str> = here.keys().map(String::as_str).collect();
-        return Err(OverrideError::NoField {
-            path: path.to_string(),
-            known: known.join(", "),
-        });
-    };
-    let new = match (old, value) {
-        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(*i as f64),
-        (o, v) if std::mem::discriminant(o) == std::mem::discriminant(v) => v.clone(),
-        (o, v) => {
+    let new = match (here.get(leaf), value) {
+        (None, v) => v.clone(),
+        (Some(toml::Value::Float(_)), toml::Value::Integer(i)) => toml::Value::Float(*i as f64),
+        (Some(o), v) if std::mem::discriminant(o) == std::mem::discriminant(v) => v.clone(),
+        (Some(o), v) => {
             return Err(OverrideError::WrongType {
                 given: kind(v),
                 expected: kind(o),

@@ -33,6 +33,26 @@ pub enum PlanError {
         /// What is wrong.
         message: String,
     },
+    /// The plan is not TOML of a plan's shape (an unknown key, a wrong type).
+    #[error("{path}: {source}")]
+    Toml {
+        /// The plan.
+        path: PathBuf,
+        /// The parse error.
+        #[source]
+        source: toml::de::Error,
+    },
+    /// An axis's value cannot go to its dotted path (a value of another kind than the field's).
+    #[error("{path}: axis {axis:?}: {source}")]
+    Override {
+        /// The plan.
+        path: PathBuf,
+        /// The axis.
+        axis: String,
+        /// Why.
+        #[source]
+        source: super::overrides::OverrideError,
+    },
     /// An axis names no field of the preset, or gives a value of another type.
     #[error("{path}: axis {axis:?}: {problem}")]
     Axis {
@@ -191,10 +211,14 @@ impl Plan {
             path: path.to_path_buf(),
             message,
         };
-        let file: PlanFile = toml::from_str(text).map_err(|e| parse(e.to_string()))?;
-        if file.name.is_empty() || file.name.contains(['/', '\\']) || file.name.starts_with('.') {
+        let file: PlanFile = toml::from_str(text).map_err(|source| PlanError::Toml {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let plain = |c: char| c.is_ascii_alphanumeric() || "._-".contains(c);
+        if file.name.is_empty() || !file.name.chars().all(plain) || file.name.starts_with('.') {
             return Err(parse(format!(
-                "name {:?} must be a plain folder name",
+                "name {:?} must be a folder name of letters, digits, `.`, `_` and `-` (it names Slurm jobs and log files too)",
                 file.name
             )));
         }
@@ -240,8 +264,20 @@ impl Plan {
                 ));
             } else {
                 for v in &values {
-                    set_dotted(&mut base_table.clone(), axis, v)
-                        .map_err(|e| axis_err(e.to_string()))?;
+                    let mut t = base_table.clone();
+                    set_dotted(&mut t, axis, v).map_err(|source| PlanError::Override {
+                        path: path.to_path_buf(),
+                        axis: axis.clone(),
+                        source,
+                    })?;
+                    // The preset's own parser names a field it does not have.
+                    let text = toml::to_string(&t).expect("a table serialises");
+                    if let Err(e) = Preset::parse(&text, path) {
+                        let unknown = e.to_string();
+                        if unknown.contains("unknown field") {
+                            return Err(axis_err(format!("{v}: {unknown}")));
+                        }
+                    }
                 }
             }
             axes.push((axis.clone(), values));
@@ -328,14 +364,19 @@ impl Plan {
                 .copied()
                 .filter(|s| UPSTREAM.contains(s))
                 .collect();
+            // Everything the phase-1 unit's stages read (its expert check and skill evaluation
+            // included: an axis over them makes units of their own), and only its env's data.
+            let data_section = match base.env {
+                crate::env::EnvKind::Maze => "data",
+                crate::env::EnvKind::Kitchen => "kitchen_data",
+            };
             let skills_key = key_of(
                 &table,
                 &[
                     "seed",
                     "env",
                     "expert",
-                    "data",
-                    "kitchen_data",
+                    data_section,
                     "skills",
                     "skill_eval",
                 ],

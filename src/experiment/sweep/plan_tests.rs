@@ -78,7 +78,7 @@ fn an_axis_must_name_a_field_and_keep_its_type() {
     let e = axis("meta.simpl.post_contxt", "[1]");
     assert!(
         e.contains("meta.simpl.post_contxt")
-            && e.contains("no field")
+            && e.contains("unknown field")
             && e.contains("post_context"),
         "{e}"
     );
@@ -88,7 +88,32 @@ fn an_axis_must_name_a_field_and_keep_its_type() {
         "{e}"
     );
     let e = axis("meta.nope.x", "[1]");
-    assert!(e.contains("no section meta.nope"), "{e}");
+    assert!(
+        e.contains("meta.nope.x") && e.contains("unknown field `nope`"),
+        "{e}"
+    );
+    let e = axis("meta.simpl.post_context.x", "[1]");
+    assert!(
+        e.contains("meta.simpl.post_context is an integer, not a section"),
+        "{e}"
+    );
+    // A field the written preset leaves at its default can be swept too.
+    let plan = parse(
+        "name = \"g\"\npreset = \"maze-quick\"\n[axes]\n\"target.prior_sac.target_kl\" = [1.0, 2.0]\n",
+    )
+    .unwrap();
+    let kls: Vec<f64> = plan
+        .cells()
+        .map(|c| {
+            c.preset
+                .target
+                .config(crate::experiment::target::Method::Spirl, 0, 0)
+                .unwrap()
+                .prior_sac
+                .target_kl
+        })
+        .collect();
+    assert_eq!(kls, vec![1.0, 2.0]);
     let e = axis("method", "[\"pearl\"]");
     assert!(
         e.contains("pearl") && e.contains("simpl, spirl or sac"),

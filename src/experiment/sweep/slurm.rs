@@ -32,13 +32,23 @@ pub enum SlurmError {
         /// The units in the queue.
         units: Vec<String>,
     },
-    /// A script or the job record cannot be written or read.
-    #[error("{path}: {message}")]
+    /// A script, a log folder or the job record cannot be written or read.
+    #[error("{path}: {source}")]
     File {
         /// The file.
         path: PathBuf,
-        /// What went wrong.
-        message: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The job record is not the JSON this code writes.
+    #[error("{path}: not a record of submitted arrays: {source}")]
+    Record {
+        /// The record.
+        path: PathBuf,
+        /// The parse error.
+        #[source]
+        source: serde_json::Error,
     },
 }
 
@@ -74,20 +84,17 @@ pub fn read_record(plan: &Plan) -> Result<JobRecord, SlurmError> {
     if !path.is_file() {
         return Ok(JobRecord::default());
     }
-    let text = std::fs::read_to_string(&path).map_err(|e| SlurmError::File {
+    let text = std::fs::read_to_string(&path).map_err(|source| SlurmError::File {
         path: path.clone(),
-        message: e.to_string(),
+        source,
     })?;
-    serde_json::from_str(&text).map_err(|e| SlurmError::File {
-        path,
-        message: e.to_string(),
-    })
+    serde_json::from_str(&text).map_err(|source| SlurmError::Record { path, source })
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), SlurmError> {
-    let err = |e: std::io::Error| SlurmError::File {
+    let err = |source: std::io::Error| SlurmError::File {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source,
     };
     if let Some(dir) = path.parent() {
         crate::files::create_dir_all(dir).map_err(err)?;
@@ -132,10 +139,13 @@ pub fn batch_script(plan: &Plan, level: usize, units_file: &Path, cmd: &UnitComm
         format!("#SBATCH --time={}", s.time),
         format!(
             "#SBATCH --output={}",
-            slurm_dir(plan)
-                .join("logs")
-                .join(format!("level{level}-%A_%a.out"))
-                .display()
+            shell_quote(
+                &slurm_dir(plan)
+                    .join("logs")
+                    .join(format!("level{level}-%A_%a.out"))
+                    .display()
+                    .to_string()
+            )
         ),
         "#SBATCH --open-mode=append".into(),
         "#SBATCH --requeue".into(),
@@ -172,7 +182,7 @@ pub fn batch_script(plan: &Plan, level: usize, units_file: &Path, cmd: &UnitComm
 
 fn shell_quote(s: &str) -> String {
     if s.chars()
-        .all(|c| c.is_ascii_alphanumeric() || "-_./=:,".contains(c))
+        .all(|c| c.is_ascii_alphanumeric() || "-_./=:,%".contains(c))
     {
         s.to_string()
     } else {
@@ -260,9 +270,9 @@ pub fn submit(plan: &Plan, cmd: &UnitCommand) -> Result<Vec<SubmittedArray>, Slu
     let mut record = read_record(plan)?;
     // Slurm opens each element's log itself and fails the element if its folder is missing.
     let logs = slurm_dir(plan).join("logs");
-    crate::files::create_dir_all(&logs).map_err(|e| SlurmError::File {
+    crate::files::create_dir_all(&logs).map_err(|source| SlurmError::File {
         path: logs.clone(),
-        message: e.to_string(),
+        source,
     })?;
     let mut submitted = Vec::new();
     let mut previous: Option<String> = None;
@@ -342,8 +352,10 @@ pub fn status(plan: &Plan) -> Result<Vec<UnitStatus>, SlurmError> {
                 "done".to_string()
             } else if let Some(q) = queued.get(&u.name) {
                 q.clone()
-            } else if last.is_some() {
+            } else if last.as_ref().is_some_and(|l| l.is_file()) {
                 "failed".to_string()
+            } else if last.is_some() {
+                "not run (its element never started: a dependency failed, or it was cancelled while pending)".to_string()
             } else {
                 "not submitted".to_string()
             };

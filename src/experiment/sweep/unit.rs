@@ -102,6 +102,13 @@ pub fn run_unit(
             .collect::<Vec<_>>()
             .join(", "),
     })?;
+    // One writer per unit: a second invocation (an orphan of a killed sweep still running, or
+    // the same unit submitted twice) waits here, then finds it finished.
+    let lock = unit.dir.join(".sweep.lock");
+    let _lock = crate::files::lock_exclusive(&lock).map_err(|source| UnitError::Io {
+        path: lock.clone(),
+        source,
+    })?;
     if is_done(unit) {
         return Ok(false);
     }
