@@ -333,27 +333,59 @@ pub struct UnitStatus {
     pub log: Option<PathBuf>,
 }
 
+/// The final states `sacct` knows of the plan's array elements (`123_4` → `TIMEOUT`), or none
+/// where the cluster keeps no accounting (as a one-node test cluster does not).
+fn accounted_states(record: &JobRecord) -> BTreeMap<String, String> {
+    let ids: Vec<&str> = record.arrays.iter().map(|a| a.job_id.as_str()).collect();
+    if ids.is_empty() {
+        return BTreeMap::new();
+    }
+    let args = [
+        "--noheader".to_string(),
+        "--parsable2".into(),
+        "--format=JobID,State".into(),
+        format!("--jobs={}", ids.join(",")),
+    ];
+    run("sacct", &args).map_or_else(
+        |_| BTreeMap::new(),
+        |out| {
+            out.lines()
+                .filter_map(|l| l.split_once('|'))
+                .filter(|(id, _)| !id.contains('.'))
+                .map(|(id, state)| (id.to_string(), state.to_string()))
+                .collect()
+        },
+    )
+}
+
 /// Every unit's state: finished (its marker), in the queue (`squeue`), or else failed if an
-/// array element ran it (its newest log named) and not submitted if none did.
+/// array element ran it (its newest log named, and `sacct`'s state where there is one), not
+/// run if its element never started, and not submitted if none was.
 pub fn status(plan: &Plan) -> Result<Vec<UnitStatus>, SlurmError> {
     let queued = queued_units(plan)?;
     let record = read_record(plan)?;
+    let accounted = accounted_states(&record);
     Ok(plan
         .units
         .iter()
         .map(|u| {
-            let last = record.arrays.iter().rev().find_map(|a| {
+            let element = record.arrays.iter().rev().find_map(|a| {
                 a.units
                     .iter()
                     .position(|n| *n == u.name)
-                    .map(|i| element_log(plan, a.level, &a.job_id, i))
+                    .map(|i| (format!("{}_{i}", a.job_id), element_log(plan, a.level, &a.job_id, i)))
             });
+            let why = element
+                .as_ref()
+                .and_then(|(id, _)| accounted.get(id))
+                .map_or(String::new(), |s| format!(" ({s})"));
+            let last = element.map(|(_, log)| log);
             let state = if is_done(u) {
                 "done".to_string()
             } else if let Some(q) = queued.get(&u.name) {
                 q.clone()
             } else if last.as_ref().is_some_and(|l| l.is_file()) {
-                "failed".to_string()
+                format!("failed{why}")
             } else if last.is_some() {
                 "not run (its element never started: a dependency failed, or it was cancelled while pending)".to_string()
             } else {
