@@ -5,11 +5,12 @@
 //! (CSV from any row type, the trailing mean) → `rng` (seeded streams) → `mujoco` (the FFI
 //! boundary, the one module allowed `unsafe_code`) → `env` → `planner` → `data` → `plot`
 //! (figures; reads only the maze layout) → `nn` → `resumable` (the run skeleton: config file,
-//! fingerprint, checkpointed rows) → `skill` → `rl` → `rollout` → `meta` → `experiment`.
+//! fingerprint, checkpointed rows) → `skill` → `rl` → `rollout` → `meta` → `baselines` (the paper's other comparison methods) → `experiment`.
 //! `tests/layers.rs` checks the order.
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod baselines;
 pub mod config;
 pub mod data;
 pub mod env;

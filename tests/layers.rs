@@ -21,6 +21,7 @@ const LAYERS: &[&str] = &[
     "rl",
     "rollout",
     "meta",
+    "baselines",
     "experiment",
 ];
 

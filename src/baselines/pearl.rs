@@ -1,0 +1,452 @@
+//! PEARL (Rakelly et al. 2019), the paper's off-policy meta-RL baseline on flat actions: a
+//! context encoder whose per-transition Gaussian factors multiply into the task posterior,
+//! and SAC conditioned on a task variable z drawn from it
+//! (`../shared/reference/algorithms.md` §C.3; the paper's appendix "Baselines").
+//!
+//! One update takes, for each of `meta_batch` sampled tasks t, a context c_t of `context`
+//! transitions (s, a, r, s′) from its encoder buffer and `batch` RL rows from its replay buffer:
+//!
+//! - posterior: every transition n gives Φ(c_n) = (μ_n, σ²_n = max(softplus(ρ_n), 1e-7));
+//!   q(z | c_t) = Π_n N(μ_n, σ²_n) ∝ N(μ, σ²) with σ² = 1 / Σ_n σ⁻²_n, μ = σ² Σ_n μ_n / σ²_n;
+//!   z_t ~ q(z | c_t), reparameterised, one per task, shared by its rows;
+//! - critics and encoder, one step on
+//!   L = ½ Σ_j mean (Q_j([s, z], a) − y)² + λ Σ_t KL(q(z | c_t) ‖ N(0, I)),
+//!   y = r + (1 − d)·γ·(min_j Q̄_j([s′, z̄], a′) − α log π(a′ | [s′, z̄])), a′ ~ π, z̄ = z
+//!   detached: the encoder learns from the TD error and the KL only;
+//! - policy, on [s, z̄]: L_π = mean(α log π(ã | ·) − min_j Q_j([s, z̄], ã)), ã ~ π
+//!   (tanh-Gaussian, reparameterised);
+//! - α toward the entropy target −dim A (both directions, from α₀ = 0.1), then Polyak:
+//!   Q̄ ← τ·Q + (1 − τ)·Q̄.
+//!
+//! The networks are PyTorch-initialised (`nn::init::torch_linear` through `ReluMlp`), as
+//! rlkit's are.
+
+use serde::{Deserialize, Serialize};
+use tch::nn::{Module, VarStore};
+use tch::{Device, Kind, Tensor};
+
+use crate::config::InvalidField;
+use crate::nn::seeding::standard_normal;
+use crate::nn::{Adam, DiagGaussian, ReluMlp};
+use crate::rl::{AutoCoef, Batch, TanhGaussianPolicy, TwinCritic};
+use crate::rng::Rng;
+
+/// PEARL's settings (oyster's `configs/default.py`, with SAC's twin critics and automatic α
+/// as the paper's baseline runs it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PearlConfig {
+    /// Width of the task variable z.
+    pub latent: usize,
+    /// Hidden widths of the policy and of each critic.
+    pub hidden: Vec<i64>,
+    /// Hidden widths of the context encoder.
+    pub encoder_hidden: Vec<i64>,
+    /// λ, the weight of the summed KL(q(z | c) ‖ N(0, I)).
+    pub kl_lambda: f64,
+    /// Tasks per update.
+    pub meta_batch: usize,
+    /// Transitions per context.
+    pub context: usize,
+    /// RL rows per task.
+    pub batch: usize,
+    /// Adam learning rate of every network.
+    pub lr: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Polyak rate τ.
+    pub tau: f64,
+    /// α at the start.
+    pub alpha_init: f64,
+    /// α's learning rate.
+    pub alpha_lr: f64,
+}
+
+impl Default for PearlConfig {
+    fn default() -> Self {
+        PearlConfig {
+            latent: 5,
+            hidden: vec![300; 3],
+            encoder_hidden: vec![200; 3],
+            kl_lambda: 0.1,
+            meta_batch: 16,
+            context: 64,
+            batch: 256,
+            lr: 3e-4,
+            gamma: 0.99,
+            tau: 0.005,
+            alpha_init: 0.1,
+            alpha_lr: 3e-4,
+        }
+    }
+}
+
+impl PearlConfig {
+    /// Checks every setting's range; an error names the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        for (field, n) in [
+            ("latent", self.latent),
+            ("meta_batch", self.meta_batch),
+            ("context", self.context),
+            ("batch", self.batch),
+        ] {
+            if n == 0 {
+                return Err(InvalidField::new(field, "must be at least 1"));
+            }
+        }
+        for (field, v) in [
+            ("kl_lambda", self.kl_lambda),
+            ("lr", self.lr),
+            ("alpha_init", self.alpha_init),
+            ("alpha_lr", self.alpha_lr),
+        ] {
+            if !(v.is_finite() && v >= 0.0) || (field != "kl_lambda" && v == 0.0) {
+                return Err(InvalidField::new(
+                    field,
+                    format!("must be positive, got {v}"),
+                ));
+            }
+        }
+        if !((0.0..1.0).contains(&self.gamma) && self.tau > 0.0 && self.tau <= 1.0) {
+            return Err(InvalidField::new(
+                "gamma",
+                format!(
+                    "γ must be in [0, 1) and τ in (0, 1], got {} and {}",
+                    self.gamma, self.tau
+                ),
+            ));
+        }
+        if self
+            .hidden
+            .iter()
+            .chain(&self.encoder_hidden)
+            .any(|&h| h < 1)
+        {
+            return Err(InvalidField::new("hidden", "widths must be positive"));
+        }
+        Ok(())
+    }
+}
+
+/// The product of N Gaussian factors per task: means and variances [T, N, L] → the
+/// normalised product's mean and variance [T, L].
+pub fn product_of_gaussians(mean: &Tensor, var: &Tensor) -> (Tensor, Tensor) {
+    let precision = var.reciprocal();
+    let var_q = precision
+        .sum_dim_intlist(1, false, Kind::Float)
+        .reciprocal();
+    let mean_q = &var_q * (mean * &precision).sum_dim_intlist(1, false, Kind::Float);
+    (mean_q, var_q)
+}
+
+/// Width of a context element: (s, a, r, s′).
+pub fn context_width(state_dim: usize, action_dim: usize) -> usize {
+    2 * state_dim + action_dim + 1
+}
+
+/// Contexts [T, N, 2S + A + 1] from transition batches.
+pub fn context_of(b: &Batch) -> Tensor {
+    Tensor::cat(&[&b.s, &b.a, &b.r, &b.s2], -1)
+}
+
+/// q(z | c): an MLP from each transition to (μ, ρ), multiplied over the context.
+pub struct ContextEncoder {
+    /// Its weights.
+    pub vs: VarStore,
+    mlp: ReluMlp,
+    latent: i64,
+}
+
+impl ContextEncoder {
+    /// An encoder of (s, a, r, s′) elements of width `input` into `latent`-wide posteriors.
+    pub fn new(input: usize, latent: usize, hidden: &[i64], device: Device) -> Self {
+        let vs = VarStore::new(device);
+        let mlp = ReluMlp::new(
+            &(vs.root() / "encoder"),
+            input as i64,
+            hidden,
+            2 * latent as i64,
+        );
+        ContextEncoder {
+            vs,
+            mlp,
+            latent: latent as i64,
+        }
+    }
+
+    /// q(z | c_t) for contexts [T, N, D]: a Gaussian [T, L].
+    pub fn posterior(&self, contexts: &Tensor) -> DiagGaussian {
+        let out = self.mlp.forward(contexts);
+        let mean = out.narrow(-1, 0, self.latent);
+        let var = out
+            .narrow(-1, self.latent, self.latent)
+            .softplus()
+            .clamp_min(1e-7);
+        let (m, v) = product_of_gaussians(&mean, &var);
+        DiagGaussian::new(m, &v.sqrt())
+    }
+}
+
+/// What one update measured.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PearlStats {
+    /// The critics' TD loss.
+    pub critic_loss: f64,
+    /// The policy loss.
+    pub policy_loss: f64,
+    /// Mean KL(q(z | c) ‖ N(0, I)) over the update's tasks.
+    pub kl: f64,
+    /// α during the update.
+    pub alpha: f64,
+    /// Mean min_j Q on the policy's actions.
+    pub q: f64,
+}
+
+/// The PEARL agent: context encoder, tanh-Gaussian policy π(a | s, z), twin critics Q(s, z, a).
+pub struct PearlAgent {
+    /// q(z | c).
+    pub encoder: ContextEncoder,
+    /// π(a | s, z).
+    pub policy: TanhGaussianPolicy,
+    /// Q(s, z, a), twice, with Polyak targets.
+    pub critic: TwinCritic,
+    encoder_opt: Adam,
+    policy_opt: Adam,
+    critic_opt: Adam,
+    /// Tuned toward the entropy target −dim A.
+    pub alpha: AutoCoef,
+    /// The settings it was built with.
+    pub config: PearlConfig,
+    device: Device,
+}
+
+impl PearlAgent {
+    /// A fresh agent; build it under `nn::seeding::seeded`.
+    pub fn new(state_dim: usize, action_dim: usize, config: PearlConfig, device: Device) -> Self {
+        let (s, a, l) = (state_dim, action_dim, config.latent);
+        let encoder = ContextEncoder::new(context_width(s, a), l, &config.encoder_hidden, device);
+        let policy = TanhGaussianPolicy::new(s + l, a, &config.hidden, device);
+        let critic = TwinCritic::new((s + l + a) as i64, &config.hidden, device);
+        PearlAgent {
+            encoder_opt: Adam::plain(&encoder.vs, config.lr),
+            policy_opt: Adam::plain(&policy.vs, config.lr),
+            critic_opt: Adam::plain(&critic.vs, config.lr),
+            alpha: AutoCoef::new(config.alpha_init, a as f64, config.alpha_lr, false),
+            encoder,
+            policy,
+            critic,
+            config,
+            device,
+        }
+    }
+
+    /// One update (the module doc's equations) on `contexts` [T, N, D] and each task's RL
+    /// rows (`rows[t]` of task t).
+    pub fn update(&mut self, contexts: &Tensor, rows: &[Batch], rng: &mut Rng) -> PearlStats {
+        let c = &self.config;
+        let (tasks, latent) = (rows.len() as i64, c.latent as i64);
+        assert_eq!(contexts.size()[0], tasks, "one context per task");
+        let q = self.encoder.posterior(&contexts.to_device(self.device));
+        let kl = q.kl(&DiagGaussian::standard(&q.mean));
+        let z = q.sample_with(&standard_normal(&[tasks, latent], rng, self.device));
+        let per_row: Vec<Tensor> = rows
+            .iter()
+            .enumerate()
+            .map(|(t, b)| {
+                z.get(t as i64)
+                    .unsqueeze(0)
+                    .expand([b.s.size()[0], latent], false)
+            })
+            .collect();
+        let z_rows = Tensor::cat(&per_row, 0);
+        let cat =
+            |f: &dyn Fn(&Batch) -> &Tensor| Tensor::cat(&rows.iter().map(f).collect::<Vec<_>>(), 0);
+        let (s, a, r, done, s2) = (
+            cat(&|b| &b.s),
+            cat(&|b| &b.a),
+            cat(&|b| &b.r),
+            cat(&|b| &b.done),
+            cat(&|b| &b.s2),
+        );
+        let n = s.size()[0];
+        let a_dim = self.policy.action_dim;
+        let alpha = self.alpha.value();
+        let z_fixed = z_rows.detach();
+        let eps2 = standard_normal(&[n, a_dim], rng, self.device);
+        let y = tch::no_grad(|| {
+            let x2 = Tensor::cat(&[&s2, &z_fixed], -1);
+            let d2 = self.policy.dist(&x2);
+            let u2 = d2.base.sample_with(&eps2);
+            let logp2 = d2.log_prob(&u2).unsqueeze(-1);
+            let q2 = self.critic.target_min(&Tensor::cat(&[&x2, &u2.tanh()], -1));
+            &r + (1.0 - &done) * c.gamma * (q2 - logp2 * alpha)
+        });
+        let (q1, q2) = self.critic.both(&Tensor::cat(&[&s, &z_rows, &a], -1));
+        let critic_loss =
+            ((&q1 - &y).square().mean(Kind::Float) + (&q2 - &y).square().mean(Kind::Float)) * 0.5;
+        let kl_loss = kl.sum(Kind::Float) * c.kl_lambda;
+        self.critic_opt.zero_grad();
+        self.encoder_opt.zero_grad();
+        (&critic_loss + &kl_loss).backward();
+        self.critic_opt.step();
+        self.encoder_opt.step();
+
+        let x = Tensor::cat(&[&s, &z_fixed], -1);
+        let eps = standard_normal(&[n, a_dim], rng, self.device);
+        let d = self.policy.dist(&x);
+        let u = d.base.sample_with(&eps);
+        let logp = d.log_prob(&u);
+        let q_pi = self
+            .critic
+            .min_for_policy(&Tensor::cat(&[&x, &u.tanh()], -1));
+        let policy_loss = (&logp * alpha).mean(Kind::Float) - q_pi.mean(Kind::Float);
+        self.policy_opt.backward_step(&policy_loss, None);
+        let log_pi = logp.detach().mean(Kind::Float).double_value(&[]);
+        self.alpha.update(log_pi);
+        self.critic.polyak(c.tau);
+        PearlStats {
+            critic_loss: critic_loss.double_value(&[]),
+            policy_loss: policy_loss.double_value(&[]),
+            kl: kl.mean(Kind::Float).double_value(&[]),
+            alpha,
+            q: q_pi.mean(Kind::Float).double_value(&[]),
+        }
+    }
+
+    /// z for acting: the posterior mean of a context [1, N, D], or a draw from the prior
+    /// N(0, I) when there is no context yet.
+    pub fn task_variable(&self, context: Option<&Tensor>, rng: &mut Rng) -> Tensor {
+        let latent = self.config.latent as i64;
+        match context {
+            Some(c) => tch::no_grad(|| self.encoder.posterior(&c.to_device(self.device)).mean),
+            None => standard_normal(&[1, latent], rng, self.device),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Kind;
+
+    #[test]
+    fn the_product_of_gaussians_is_the_closed_form() {
+        let mean = Tensor::from_slice(&[1.0f32, -2.0, 3.0, 0.5]).reshape([1, 2, 2]);
+        let var = Tensor::from_slice(&[0.5f32, 2.0, 1.5, 0.25]).reshape([1, 2, 2]);
+        let (m, v) = product_of_gaussians(&mean, &var);
+        let (m, v) = (
+            Vec::<f32>::try_from(m.flatten(0, -1)).unwrap(),
+            Vec::<f32>::try_from(v.flatten(0, -1)).unwrap(),
+        );
+        // Per dimension: σ² = 1 / (1/σ₁² + 1/σ₂²), μ = σ² (μ₁/σ₁² + μ₂/σ₂²).
+        let expect = |m1: f32, v1: f32, m2: f32, v2: f32| {
+            let var = 1.0 / (1.0 / v1 + 1.0 / v2);
+            (var * (m1 / v1 + m2 / v2), var)
+        };
+        for (d, (m1, v1, m2, v2)) in [(1.0, 0.5, 3.0, 1.5), (-2.0, 2.0, 0.5, 0.25)]
+            .into_iter()
+            .enumerate()
+        {
+            let (em, ev) = expect(m1, v1, m2, v2);
+            assert!(
+                (m[d] - em).abs() < 1e-6 && (v[d] - ev).abs() < 1e-6,
+                "{d}: {m:?} {v:?}"
+            );
+        }
+        // One factor is itself; the order of the factors does not matter.
+        let (m1, v1) = product_of_gaussians(&mean.narrow(1, 0, 1), &var.narrow(1, 0, 1));
+        assert!(m1.allclose(&mean.get(0).get(0).unsqueeze(0), 1e-6, 1e-6, false));
+        assert!(v1.allclose(&var.get(0).get(0).unsqueeze(0), 1e-6, 1e-6, false));
+        let (ms, vs) = product_of_gaussians(&mean.flip([1]), &var.flip([1]));
+        let (m0, v0) = product_of_gaussians(&mean, &var);
+        assert!(ms.allclose(&m0, 1e-6, 1e-6, false) && vs.allclose(&v0, 1e-6, 1e-6, false));
+        // More evidence narrows the posterior.
+        let many = product_of_gaussians(
+            &var.ones_like().repeat([1, 8, 1]),
+            &var.ones_like().repeat([1, 8, 1]),
+        )
+        .1;
+        assert!(many.allclose(
+            &(var.ones_like().narrow(1, 0, 1).squeeze_dim(1) / 16.0),
+            1e-6,
+            1e-6,
+            false
+        ));
+        let _ = Kind::Float;
+    }
+
+    fn toy_rows(rng: &mut Rng, tasks: usize, n: i64) -> (Tensor, Vec<Batch>) {
+        let rows: Vec<Batch> = (0..tasks)
+            .map(|t| Batch {
+                s: standard_normal(&[n, 2], rng, Device::Cpu),
+                a: standard_normal(&[n, 1], rng, Device::Cpu).tanh(),
+                r: Tensor::full([n, 1], 5.0 * t as f64, (Kind::Float, Device::Cpu)),
+                done: Tensor::zeros([n, 1], (Kind::Float, Device::Cpu)),
+                s2: standard_normal(&[n, 2], rng, Device::Cpu),
+            })
+            .collect();
+        let contexts = Tensor::stack(&rows.iter().map(context_of).collect::<Vec<_>>(), 0);
+        (contexts, rows)
+    }
+
+    #[test]
+    fn updates_fit_the_critic_and_teach_the_encoder_to_tell_tasks_apart() {
+        let mut rng = crate::rng::stream(0, "pearl-test", 0);
+        let config = PearlConfig {
+            hidden: vec![32, 32],
+            encoder_hidden: vec![32, 32],
+            batch: 32,
+            context: 32,
+            meta_batch: 2,
+            gamma: 0.0,
+            lr: 3e-3,
+            ..PearlConfig::default()
+        };
+        let mut agent =
+            crate::nn::seeding::seeded(1, || PearlAgent::new(2, 1, config, Device::Cpu));
+        // Two tasks whose rewards are 0 and 5 everywhere (PEARL's reward scale), told apart only by
+        // their contexts.
+        let (contexts, rows) = toy_rows(&mut rng, 2, 32);
+        let before = agent.encoder.vs.trainable_variables()[0].copy();
+        let first = agent.update(&contexts, &rows, &mut rng);
+        assert!(
+            !agent.encoder.vs.trainable_variables()[0].equal(&before),
+            "the TD error and the KL reach the encoder"
+        );
+        let mut last = first;
+        for _ in 0..500 {
+            last = agent.update(&contexts, &rows, &mut rng);
+        }
+        assert!(
+            last.critic_loss < 0.2 * first.critic_loss,
+            "{first:?} → {last:?}"
+        );
+        // With γ = 0 the critic answers each task's reward given its own z.
+        let z = agent.task_variable(Some(&contexts), &mut rng);
+        let x = Tensor::cat(
+            &[
+                &Tensor::zeros([2, 2], (Kind::Float, Device::Cpu)),
+                &z,
+                &Tensor::zeros([2, 1], (Kind::Float, Device::Cpu)),
+            ],
+            -1,
+        );
+        let q = Vec::<f32>::try_from(tch::no_grad(|| agent.critic.min(&x)).flatten(0, -1)).unwrap();
+        assert!(q[1] - q[0] > 3.0, "Q per task {q:?}");
+    }
+
+    #[test]
+    fn settings_out_of_range_name_their_field() {
+        assert!(PearlConfig::default().validate().is_ok());
+        let zero = PearlConfig {
+            context: 0,
+            ..PearlConfig::default()
+        };
+        assert_eq!(zero.validate().unwrap_err().field, "context");
+        let lr = PearlConfig {
+            lr: -1.0,
+            ..PearlConfig::default()
+        };
+        assert_eq!(lr.validate().unwrap_err().field, "lr");
+    }
+}
