@@ -25,10 +25,13 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{Module, VarStore};
 use tch::{Device, Kind, Tensor};
 
+use std::collections::BTreeMap;
+
 use crate::config::InvalidField;
+use crate::nn::checkpoint::{StateError, load_prefixed};
 use crate::nn::seeding::standard_normal;
 use crate::nn::{Adam, DiagGaussian, ReluMlp};
-use crate::rl::{AutoCoef, Batch, TanhGaussianPolicy, TwinCritic};
+use crate::rl::{AgentParts, AgentState, AutoCoef, Batch, TanhGaussianPolicy, TwinCritic};
 use crate::rng::Rng;
 
 /// PEARL's settings (oyster's `configs/default.py`, with SAC's twin critics and automatic α
@@ -313,6 +316,43 @@ impl PearlAgent {
         }
     }
 
+    /// Weights, optimiser moments and α, for a resumable checkpoint: the SAC parts as
+    /// `rl::AgentParts` writes them, the encoder under `encoder/` and `encoder_opt/`.
+    pub fn state(&mut self) -> AgentState {
+        let (mut t, meta) = self.parts().save();
+        t.extend(
+            self.encoder
+                .vs
+                .variables()
+                .into_iter()
+                .map(|(k, v)| (format!("encoder/{k}"), v)),
+        );
+        t.extend(self.encoder_opt.state_with_prefix("encoder_opt"));
+        (t, meta)
+    }
+
+    /// Restores the state written by `state`; a missing or mis-shaped entry is an error
+    /// naming it.
+    pub fn load_state(
+        &mut self,
+        t: &BTreeMap<String, Tensor>,
+        meta: &BTreeMap<String, String>,
+    ) -> Result<(), StateError> {
+        self.parts().load(t, meta)?;
+        load_prefixed(&self.encoder.vs, t, "encoder")?;
+        self.encoder_opt.load_state_with_prefix(t, "encoder_opt")
+    }
+
+    fn parts(&mut self) -> AgentParts<'_> {
+        AgentParts {
+            policy: &self.policy.vs,
+            critic: &mut self.critic,
+            policy_opt: &mut self.policy_opt,
+            critic_opt: &mut self.critic_opt,
+            alpha: &mut self.alpha,
+        }
+    }
+
     /// z for acting: the posterior mean of a context [1, N, D], or a draw from the prior
     /// N(0, I) when there is no context yet.
     pub fn task_variable(&self, context: Option<&Tensor>, rng: &mut Rng) -> Tensor {
@@ -433,6 +473,53 @@ mod tests {
         );
         let q = Vec::<f32>::try_from(tch::no_grad(|| agent.critic.min(&x)).flatten(0, -1)).unwrap();
         assert!(q[1] - q[0] > 3.0, "Q per task {q:?}");
+    }
+
+    #[test]
+    fn an_agent_restored_from_its_state_goes_on_exactly_as_the_original() {
+        let config = PearlConfig {
+            hidden: vec![16, 16],
+            encoder_hidden: vec![16],
+            batch: 16,
+            context: 16,
+            meta_batch: 2,
+            ..PearlConfig::default()
+        };
+        let mut rng = crate::rng::stream(0, "pearl-test", 1);
+        let (contexts, rows) = toy_rows(&mut rng, 2, 16);
+        let build = |seed| {
+            crate::nn::seeding::seeded(seed, || PearlAgent::new(2, 1, config.clone(), Device::Cpu))
+        };
+        let mut original = build(1);
+        for _ in 0..5 {
+            original.update(&contexts, &rows, &mut rng);
+        }
+        let (t, meta) = original.state();
+        let t: BTreeMap<String, Tensor> = t.into_iter().map(|(k, v)| (k, v.copy())).collect();
+        let mut restored = build(2);
+        restored.load_state(&t, &meta).unwrap();
+        let (mut r1, mut r2) = (rng.clone(), rng.clone());
+        for _ in 0..3 {
+            let a = original.update(&contexts, &rows, &mut r1);
+            let b = restored.update(&contexts, &rows, &mut r2);
+            assert_eq!(a, b);
+        }
+        let sorted = |a: &mut PearlAgent| a.state().0.into_iter().collect::<BTreeMap<_, _>>();
+        let (ta, tb) = (sorted(&mut original), sorted(&mut restored));
+        assert_eq!(ta.keys().collect::<Vec<_>>(), tb.keys().collect::<Vec<_>>());
+        for (k, v) in &ta {
+            assert!(v.equal(&tb[k]), "{k} differs after resuming");
+        }
+        let missing: BTreeMap<String, Tensor> = t
+            .iter()
+            .filter(|(k, _)| !k.starts_with("encoder/"))
+            .map(|(k, v)| (k.clone(), v.copy()))
+            .collect();
+        let e = build(3)
+            .load_state(&missing, &meta)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("encoder"), "{e}");
     }
 
     #[test]
