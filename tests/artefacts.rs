@@ -3,6 +3,8 @@
 //! the report directory as from the run; a changed or missing artefact is refused with its
 //! name; the zero-shot evaluation's first episode is the fine-tuning run's episode 20.
 
+mod common;
+
 use std::path::Path;
 
 use simpl::experiment::Preset;
@@ -18,42 +20,7 @@ fn preset(goals: &Path) -> Preset {
 name = "tiny"
 stages = ["data", "skills", "meta", "simpl"]
 
-[data]
-seed = 2
-transitions = 10_000
-
-[skills]
-lstm_embed = 32
-lstm_hidden = 32
-encoder_out = 32
-hidden = 64
-decoder_layers = 3
-prior_layers = 3
-batch = 64
-steps = 100
-validation_fraction = 0.2
-validate_every = 50
-checkpoint_every = 100
-threads = 1
-
-[meta]
-goals = {goals:?}
-horizon = 150
-epochs = 2
-enc_buffer = 500
-buffer = 500
-reuse_rate = 8.0
-checkpoint_every = 1
-threads = 1
-
-[meta.simpl]
-e_dim = 3
-hidden = [32, 32]
-batch = 32
-n_prior_batch = 1
-n_post_batch = 1
-post_context = 32
-
+{phases}
 [target]
 goals = {targets:?}
 tasks = [0, 2]
@@ -65,7 +32,7 @@ conditioning_episodes = 20
 [target.prior_sac]
 batch = 8
 "#,
-        goals = goals.display().to_string(),
+        phases = common::tiny_phases_32(goals),
         targets = goals.with_file_name("targets.csv").display().to_string()
     );
     Preset::parse(&text, Path::new("tiny.toml")).unwrap()

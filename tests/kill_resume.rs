@@ -8,6 +8,8 @@
 //! `scripts/soak --kill` repeats this with more kills and other seeds (`SIMPL_KILL_SEED`,
 //! `SIMPL_KILLS`); the default here is one short round.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -16,46 +18,7 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-const TINY: &str = r#"
-name = "tiny"
-stages = ["data", "skills", "meta", "spirl", "simpl"]
-
-[data]
-seed = 2
-transitions = 6_000
-
-[skills]
-lstm_embed = 16
-lstm_hidden = 16
-encoder_out = 16
-hidden = 32
-decoder_layers = 2
-prior_layers = 2
-batch = 32
-steps = 240
-validation_fraction = 0.2
-validate_every = 40
-checkpoint_every = 40
-threads = 1
-
-[meta]
-goals = "goals.csv"
-horizon = 60
-epochs = 4
-enc_buffer = 300
-buffer = 300
-reuse_rate = 4.0
-checkpoint_every = 1
-threads = 1
-
-[meta.simpl]
-e_dim = 3
-hidden = [16, 16]
-batch = 16
-n_prior_batch = 1
-n_post_batch = 1
-post_context = 16
-
+const TINY_TARGET: &str = r#"
 [target]
 tasks = [0]
 seeds = [0]
@@ -337,7 +300,7 @@ fn a_pipeline_killed_at_random_moments_ends_byte_identical_to_one_run_through() 
     let (reference, killed) = (tmp.path().join("reference"), tmp.path().join("killed"));
     for dir in [&reference, &killed] {
         std::fs::create_dir(dir).unwrap();
-        std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+        std::fs::write(dir.join("tiny.toml"), common::tiny_preset_16(TINY_TARGET)).unwrap();
         std::fs::write(dir.join("goals.csv"), "x,y\n10,13\n8,10\n10,8\n").unwrap();
     }
     let args = ["run", "--preset", "tiny.toml", "--out", "runs"];

@@ -2,6 +2,8 @@
 //! results as run alone, every stage's wall clock accumulates over invocations, and the
 //! report has the standard-error tables and the meta diagnostics.
 
+mod common;
+
 use std::path::Path;
 
 use simpl::experiment::Preset;
@@ -18,49 +20,14 @@ fn preset(goals: &Path) -> Preset {
 name = "tiny"
 stages = ["data", "skills", "meta", "spirl"]
 
-[data]
-seed = 2
-transitions = 10_000
-
-[skills]
-lstm_embed = 32
-lstm_hidden = 32
-encoder_out = 32
-hidden = 64
-decoder_layers = 3
-prior_layers = 3
-batch = 64
-steps = 200
-validation_fraction = 0.2
-validate_every = 100
-checkpoint_every = 200
-threads = 1
-
-[meta]
-goals = {goals:?}
-horizon = 150
-epochs = 2
-enc_buffer = 500
-buffer = 500
-reuse_rate = 8.0
-checkpoint_every = 1
-threads = 1
-
-[meta.simpl]
-e_dim = 3
-hidden = [32, 32]
-batch = 32
-n_prior_batch = 1
-n_post_batch = 1
-post_context = 32
-
+{phases}
 [target]
 tasks = [0, 7]
 seeds = [0]
 episodes = 22
 horizon = 150
 "#,
-        goals = goals.display().to_string()
+        phases = common::tiny_phases_32(goals)
     );
     Preset::parse(&text, Path::new("tiny.toml")).unwrap()
 }

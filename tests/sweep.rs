@@ -5,50 +5,13 @@
 //! backend, with one array element cancelled mid-run and resubmitted, collects the same report
 //! too.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-const TINY: &str = r#"
-name = "tiny"
-stages = ["data", "skills", "meta", "spirl", "simpl"]
-
-[data]
-seed = 2
-transitions = 6_000
-
-[skills]
-lstm_embed = 16
-lstm_hidden = 16
-encoder_out = 16
-hidden = 32
-decoder_layers = 2
-prior_layers = 2
-batch = 32
-steps = 120
-validation_fraction = 0.2
-validate_every = 40
-checkpoint_every = 40
-threads = 1
-
-[meta]
-goals = "goals.csv"
-horizon = 60
-epochs = 3
-enc_buffer = 300
-buffer = 300
-reuse_rate = 4.0
-checkpoint_every = 1
-threads = 1
-
-[meta.simpl]
-e_dim = 3
-hidden = [16, 16]
-batch = 16
-n_prior_batch = 1
-n_post_batch = 1
-post_context = 16
-
+const TINY_TARGET: &str = r#"
 [target]
 goals = "targets.csv"
 tasks = [0, 1]
@@ -79,7 +42,7 @@ time = "00:30:00"
 fn workspace() -> tempfile::TempDir {
     let tmp = tempfile::tempdir().unwrap();
     let p = tmp.path();
-    std::fs::write(p.join("tiny.toml"), TINY).unwrap();
+    std::fs::write(p.join("tiny.toml"), common::tiny_preset_16(TINY_TARGET)).unwrap();
     std::fs::write(p.join("goals.csv"), "x,y\n10,13\n8,10\n10,8\n").unwrap();
     std::fs::write(p.join("targets.csv"), "x,y\n10,11.3\n11.2,10\n").unwrap();
     std::fs::write(p.join("plan.toml"), PLAN).unwrap();

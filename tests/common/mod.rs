@@ -111,3 +111,96 @@ pub fn small_skills(steps: usize) -> SkillConfig {
         ..SkillConfig::default()
     }
 }
+
+/// The tiny preset of the pipeline-level tests that run the `simpl` binary (6k transitions,
+/// 16-wide networks, 4 meta epochs on `goals.csv` in the working directory) with the given
+/// `[target]` section.
+pub fn tiny_preset_16(target: &str) -> String {
+    format!(
+        "name = \"tiny\"\nstages = [\"data\", \"skills\", \"meta\", \"spirl\", \"simpl\"]\n{TINY_PHASES_16}\n{target}"
+    )
+}
+
+const TINY_PHASES_16: &str = r#"
+[data]
+seed = 2
+transitions = 6_000
+
+[skills]
+lstm_embed = 16
+lstm_hidden = 16
+encoder_out = 16
+hidden = 32
+decoder_layers = 2
+prior_layers = 2
+batch = 32
+steps = 240
+validation_fraction = 0.2
+validate_every = 40
+checkpoint_every = 40
+threads = 1
+
+[meta]
+goals = "goals.csv"
+horizon = 60
+epochs = 4
+enc_buffer = 300
+buffer = 300
+reuse_rate = 4.0
+checkpoint_every = 1
+threads = 1
+
+[meta.simpl]
+e_dim = 3
+hidden = [16, 16]
+batch = 16
+n_prior_batch = 1
+n_post_batch = 1
+post_context = 16
+
+"#;
+
+/// The phases (`[data]` to `[meta.simpl]`) of the tiny presets that the in-process pipeline
+/// tests run: 10k transitions, 32-wide networks, 2 meta epochs on the goals file `goals`.
+pub fn tiny_phases_32(goals: &Path) -> String {
+    format!(
+        r#"
+[data]
+seed = 2
+transitions = 10_000
+
+[skills]
+lstm_embed = 32
+lstm_hidden = 32
+encoder_out = 32
+hidden = 64
+decoder_layers = 3
+prior_layers = 3
+batch = 64
+steps = 200
+validation_fraction = 0.2
+validate_every = 100
+checkpoint_every = 200
+threads = 1
+
+[meta]
+goals = {goals:?}
+horizon = 150
+epochs = 2
+enc_buffer = 500
+buffer = 500
+reuse_rate = 8.0
+checkpoint_every = 1
+threads = 1
+
+[meta.simpl]
+e_dim = 3
+hidden = [32, 32]
+batch = 32
+n_prior_batch = 1
+n_post_batch = 1
+post_context = 32
+"#,
+        goals = goals.display().to_string()
+    )
+}

@@ -169,6 +169,12 @@ impl<'c> TargetRun<'c> {
         Ok(())
     }
 
+    /// Episode `episode` of the learner as it stands, from the run's streams for that episode.
+    fn collect(&self, env: &mut AnyEnv, episode: usize) -> Result<HlEpisode, TargetError> {
+        let skills = self.skills.as_deref();
+        Ok(collect(&self.agent, env, skills, self.run_seed, episode)?)
+    }
+
     /// Collects episode `episode` with the learner as it stands, storing and updating
     /// nothing: the same streams as [`TargetRun::episode`], so the first such episode after
     /// the conditioning ones is the fine-tuning run's first episode.
@@ -177,17 +183,11 @@ impl<'c> TargetRun<'c> {
         env: &mut AnyEnv,
         episode: usize,
     ) -> Result<EpisodeRow, TargetError> {
-        let ep = collect(
-            &self.agent,
-            env,
-            self.skills.as_deref(),
-            self.run_seed,
-            episode,
-        )?;
+        let conditioning = matches!(self.agent, Agent::Conditioning(_));
         Ok(episode_row(
-            &ep,
+            &self.collect(env, episode)?,
             episode,
-            matches!(self.agent, Agent::Conditioning(_)),
+            conditioning,
         ))
     }
 
@@ -202,13 +202,7 @@ impl<'c> TargetRun<'c> {
     /// Runs episode `episode`: collects it, stores it (the conditioning context, or the replay
     /// buffer with e* appended for SiMPL), updates, and records its row.
     pub(super) fn episode(&mut self, env: &mut AnyEnv, episode: usize) -> Result<(), TargetError> {
-        let ep = collect(
-            &self.agent,
-            env,
-            self.skills.as_deref(),
-            self.run_seed,
-            episode,
-        )?;
+        let ep = self.collect(env, episode)?;
         let n_transitions = ep.transitions.len();
         let conditioning = matches!(self.agent, Agent::Conditioning(_));
         let row = episode_row(&ep, episode, conditioning);
