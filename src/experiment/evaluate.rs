@@ -196,7 +196,9 @@ pub fn eval_markdown(
         fmt(&col(|r| r.first_score)),
         fmt(&col(|r| r.score)),
     );
-    out.push_str("## Per task (mean over seeds)\n\n| task | goal | seeds | conditioning | episode {conditioning} | evaluation |\n|---|---|---|---|---|---|\n");
+    out.push_str(&format!(
+        "## Per task (mean over seeds)\n\n| task | goal | seeds | conditioning | episode {conditioning} | evaluation |\n|---|---|---|---|---|---|\n"
+    ));
     let mut tasks: Vec<usize> = rows.iter().map(|r| r.task).collect();
     tasks.dedup();
     for task in tasks {
