@@ -115,13 +115,6 @@ pub struct EvalRow {
     pub episodes: usize,
 }
 
-fn score(env: EnvKind, success: bool, subtasks: usize) -> f64 {
-    match env {
-        EnvKind::Maze => f64::from(u8::from(success)),
-        EnvKind::Kitchen => subtasks as f64,
-    }
-}
-
 /// Evaluates every (task, seed) of `stage` zero-shot with `episodes` evaluation episodes each,
 /// in parallel on `stage.threads` workers (the results do not depend on them).
 pub fn evaluate_zero_shot(
@@ -147,7 +140,7 @@ pub fn evaluate_zero_shot(
             .map(|&(task, seed)| {
                 let config = stage.config(super::target::Method::Simpl, task, seed)?;
                 let z = zero_shot(&config, artefacts.for_target(), device, episodes)?;
-                let s = |r: &super::target::EpisodeRow| score(env, r.success, r.subtasks);
+                let s = |r: &super::target::EpisodeRow| super::targets::score(r, env);
                 let mean = |rows: &[super::target::EpisodeRow]| {
                     rows.iter().map(s).sum::<f64>() / rows.len().max(1) as f64
                 };

@@ -251,7 +251,8 @@ pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig,
     })
 }
 
-fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
+/// An episode's score: success in the maze, completed subtasks in the kitchen.
+pub(crate) fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
     match env {
         EnvKind::Maze => f64::from(u8::from(r.success)),
         EnvKind::Kitchen => r.subtasks as f64,

@@ -190,8 +190,17 @@ fn shell_quote(s: &str) -> String {
     }
 }
 
-/// The array job ids and indices of this plan's elements still in the queue, by unit.
-pub fn queued_units(plan: &Plan) -> Result<BTreeMap<String, String>, SlurmError> {
+/// An array element in Slurm's queue.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct QueuedElement {
+    /// `<array job id>_<index>`.
+    pub element: String,
+    /// Its state as `squeue` gives it (`pending`, `running`, …).
+    pub state: String,
+}
+
+/// This plan's elements still in the queue, by unit.
+pub fn queued_units(plan: &Plan) -> Result<BTreeMap<String, QueuedElement>, SlurmError> {
     let record = read_record(plan)?;
     if record.arrays.is_empty() {
         return Ok(BTreeMap::new());
@@ -233,7 +242,11 @@ pub fn queued_units(plan: &Plan) -> Result<BTreeMap<String, String>, SlurmError>
         };
         for i in indices {
             if let Some(u) = array.units.get(i) {
-                queued.insert(u.clone(), format!("{job}_{i} {}", state.to_lowercase()));
+                let element = QueuedElement {
+                    element: format!("{job}_{i}"),
+                    state: state.to_lowercase(),
+                };
+                queued.insert(u.clone(), element);
             }
         }
     }
@@ -383,7 +396,7 @@ pub fn status(plan: &Plan) -> Result<Vec<UnitStatus>, SlurmError> {
             let state = if is_done(u) {
                 "done".to_string()
             } else if let Some(q) = queued.get(&u.name) {
-                q.clone()
+                format!("{} {}", q.element, q.state)
             } else if last.as_ref().is_some_and(|l| l.is_file()) {
                 format!("failed{why}")
             } else if last.is_some() {
