@@ -39,6 +39,10 @@ fn filled(state: usize, action: usize, n: usize) -> ReplayBuffer {
 }
 
 fn bench(c: &mut Criterion) {
+    // The allocator settings `simpl` runs with (SIMPL_MALLOC=system for glibc's defaults).
+    if let Some(e) = simpl::malloc::reexec_with_tuned_malloc() {
+        println!("going on with glibc's malloc defaults: {e}");
+    }
     tch::set_num_threads(1);
     let mut rng = simpl::rng::stream(0, "bench", 0);
     let mut group = c.benchmark_group("updates");
@@ -67,8 +71,19 @@ fn bench(c: &mut Criterion) {
     export_artefact(&model, &dir.path().join("skills.safetensors")).unwrap();
     let skills =
         Rc::new(FrozenSkills::load(&dir.path().join("skills.safetensors"), Device::Cpu).unwrap());
-    let mut agent = PriorSac::new(skills, 0, PriorSacConfig::default(), Device::Cpu);
+    let prior_sac = PriorSacConfig::default();
+    let sizes = skills.sizes;
+    let mut agent = PriorSac::new(skills, 0, prior_sac.clone(), Device::Cpu);
     let replay = filled(4, 10, 4096);
+    let shape = serde_json::json!({
+        "kind": "prior_sac", "s": sizes.state_dim, "z": sizes.z_dim, "hidden": prior_sac.hidden,
+        "prior_hidden": sizes.hidden, "prior_layers": sizes.prior_layers, "batch": 256,
+        "buffer": 4096,
+    });
+    beside_pytorch("prior_sac_update_batch256_3x256_maze", shape, || {
+        let batch = replay.sample(256, &mut rng, Device::Cpu);
+        agent.update(&batch, &mut rng);
+    });
     group.bench_function("prior_sac_update_batch256_3x256_maze", |b| {
         b.iter(|| {
             let batch = replay.sample(256, &mut rng, Device::Cpu);
@@ -87,6 +102,18 @@ fn bench(c: &mut Criterion) {
     let mut opt = Adam::radam(&skill.vs, 1e-3);
     let obs = Tensor::randn([128, 10, 60], (Kind::Float, Device::Cpu));
     let actions = Tensor::randn([128, 10, 9], (Kind::Float, Device::Cpu));
+    let sc = &skill.config;
+    let shape = serde_json::json!({
+        "kind": "skill", "s": 60, "a": 9, "z": sc.z_dim, "hidden": sc.hidden,
+        "lstm_embed": sc.lstm_embed, "lstm_hidden": sc.lstm_hidden,
+        "encoder_out": sc.encoder_out, "decoder_layers": sc.decoder_layers,
+        "prior_layers": sc.prior_layers, "batch": 128, "horizon": 10, "beta": sc.beta,
+    });
+    beside_pytorch("skill_model_step_batch128_kitchen", shape, || {
+        let eps = standard_normal(&[128, 10], &mut rng, Device::Cpu);
+        let losses = skill.losses(&obs, &actions, true, Some(&eps));
+        opt.backward_step(&losses.total, None);
+    });
     group.bench_function("skill_model_step_batch128_kitchen", |b| {
         b.iter(|| {
             let eps = standard_normal(&[128, 10], &mut rng, Device::Cpu);
@@ -143,77 +170,97 @@ fn bench(c: &mut Criterion) {
         );
         let mut agent = SimplAgent::new(skills.clone(), buffers.len(), config.clone(), Device::Cpu);
         if name == "simpl_meta_update_maze_quick" {
-            beside_pytorch(&mut agent, &buffers, &config, &skills, &mut rng);
+            let sizes = &skills.sizes;
+            let shape = serde_json::json!({
+                "kind": "simpl", "s": sizes.state_dim, "z": sizes.z_dim, "e": config.e_dim,
+                "hidden": config.hidden, "enc_hidden": config.encoder_hidden, "heads": 4,
+                "points": 32, "slope": config.encoder_head_slope, "prior_hidden": sizes.hidden,
+                "prior_layers": sizes.prior_layers, "batch": config.batch,
+                "n_prior": config.n_prior_batch, "n_post": config.n_post_batch,
+                "prior_ctx": config.prior_context, "post_ctx": config.post_context,
+                "buffer": 4096,
+            });
+            beside_pytorch(&name, shape, || {
+                agent.update(&buffers, &mut rng);
+            });
         }
         group.bench_function(name, |b| b.iter(|| agent.update(&buffers, &mut rng)));
     }
     group.finish();
 }
 
-/// The same update in PyTorch (`scripts/bench-torch`, the project's `.venv`), timed in this
-/// run beside ours: the median of 30 updates each, one thread each, and their ratio.
-fn beside_pytorch(
-    agent: &mut SimplAgent,
-    buffers: &[TaskBuffers],
-    config: &SimplConfig,
-    skills: &FrozenSkills,
-    rng: &mut simpl::rng::Rng,
-) {
+/// The same step in PyTorch (`scripts/bench-torch`, the project's `.venv`), timed in this run
+/// beside ours, one thread each: three rounds of 30 of ours then 30 of PyTorch's, alternated so
+/// that a load elsewhere on the machine falls on both; each round's ratio of medians, and the
+/// median of the three.
+fn beside_pytorch(name: &str, shape: serde_json::Value, mut ours: impl FnMut()) {
     let python = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/bench-torch");
     if !python.is_file() {
         println!(
-            "beside PyTorch: skipped, no {} (run scripts/setup)",
+            "{name} beside PyTorch: skipped, no {} (run scripts/setup)",
             python.display()
         );
         return;
     }
-    let sizes = &skills.sizes;
-    let shape = serde_json::json!({
-        "s": sizes.state_dim, "z": sizes.z_dim, "e": config.e_dim, "hidden": config.hidden,
-        "enc_hidden": config.encoder_hidden, "heads": 4, "points": 32,
-        "slope": config.encoder_head_slope, "prior_hidden": sizes.hidden,
-        "prior_layers": sizes.prior_layers, "batch": config.batch,
-        "n_prior": config.n_prior_batch, "n_post": config.n_post_batch,
-        "prior_ctx": config.prior_context, "post_ctx": config.post_context,
-        "buffer": 4096, "iters": 30,
-    });
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
+    let mut shape = shape;
+    shape["iters"] = 30.into();
     for _ in 0..5 {
-        agent.update(buffers, rng);
+        ours();
     }
-    let ours = median(
-        (0..30)
-            .map(|_| {
-                let t = std::time::Instant::now();
-                agent.update(buffers, rng);
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect(),
+    let mut rounds = Vec::new();
+    let mut version = String::from("?");
+    for _ in 0..3 {
+        let mine = median(
+            (0..30)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    ours();
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .collect(),
+        );
+        // PyTorch as its users run it: the allocator's defaults (ours may be tuned).
+        let out = std::process::Command::new(&python)
+            .env_remove("GLIBC_TUNABLES")
+            .arg(&script)
+            .arg(shape.to_string())
+            .output();
+        let theirs = out.ok().and_then(|o| {
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).ok()?;
+            version = v["torch"].as_str().unwrap_or("?").to_string();
+            let ms: Vec<f64> = v["ms"]
+                .as_array()?
+                .iter()
+                .filter_map(|x| x.as_f64())
+                .collect();
+            (!ms.is_empty()).then(|| median(ms))
+        });
+        match theirs {
+            Some(t) => rounds.push((mine, t)),
+            None => {
+                println!(
+                    "{name} beside PyTorch: {} gave no timings",
+                    script.display()
+                );
+                return;
+            }
+        }
+    }
+    let ratios: Vec<f64> = rounds.iter().map(|(m, t)| m / t).collect();
+    let shown: Vec<String> = rounds
+        .iter()
+        .map(|(m, t)| format!("{m:.1}/{t:.1}"))
+        .collect();
+    println!(
+        "{name} beside PyTorch {version}: ratio {:.2} (ours/PyTorch ms, medians of 30 per round, one thread each: {})",
+        median(ratios),
+        shown.join(", ")
     );
-    let out = std::process::Command::new(&python)
-        .arg(&script)
-        .arg(shape.to_string())
-        .output();
-    let theirs = out.ok().and_then(|o| {
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).ok()?;
-        let ms: Vec<f64> = v["ms"]
-            .as_array()?
-            .iter()
-            .filter_map(|x| x.as_f64())
-            .collect();
-        Some((median(ms), v["torch"].as_str().unwrap_or("?").to_string()))
-    });
-    match theirs {
-        Some((t, version)) => println!(
-            "simpl_meta_update_maze_quick beside PyTorch {version}: ours {ours:.1} ms, PyTorch {t:.1} ms (medians of 30, one thread each): ratio {:.2}",
-            ours / t
-        ),
-        None => println!("beside PyTorch: {} gave no timings", script.display()),
-    }
 }
 
 criterion_group!(benches, bench);

@@ -1,6 +1,7 @@
 //! simpl: Skill-based Meta-Reinforcement Learning (SiMPL) on full MuJoCo physics.
 //!
-//! Layers, each importing only those before it: `files` (file-system calls with clear errors) →
+//! Layers, each importing only those before it: `malloc` (the C allocator's settings) → `files`
+//! (file-system calls with clear errors) →
 //! `config` (the invalid-field error) → `table`
 //! (CSV from any row type, the trailing mean) → `rng` (seeded streams) → `mujoco` (the FFI
 //! boundary, the one module allowed `unsafe_code`) → `env` → `planner` → `data` → `plot`
@@ -16,6 +17,7 @@ pub mod data;
 pub mod env;
 pub mod experiment;
 pub mod files;
+pub mod malloc;
 pub mod meta;
 pub mod mujoco;
 pub mod nn;

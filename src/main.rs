@@ -48,6 +48,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Before anything allocates: glibc reads its malloc settings only at start-up.
+    if let Some(e) = simpl::malloc::reexec_with_tuned_malloc() {
+        eprintln!("simpl: going on with glibc's malloc defaults: cannot re-execute itself ({e})");
+    }
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

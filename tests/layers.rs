@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 /// Bottom to top, as `src/lib.rs` documents it.
 const LAYERS: &[&str] = &[
+    "malloc",
     "files",
     "config",
     "table",

@@ -21,6 +21,17 @@ impl InfoArgs {
         let device = common.torch_device()?;
         let backend = Backend::probe(device);
         println!("libtorch: {}", serde_json::to_string(&backend)?);
+        let malloc = match simpl::malloc::current() {
+            simpl::malloc::MallocSettings::Tuned => {
+                format!("tuned ({})", simpl::malloc::TUNABLES)
+            }
+            simpl::malloc::MallocSettings::OptedOut => {
+                "glibc's defaults (SIMPL_MALLOC=system)".to_string()
+            }
+            simpl::malloc::MallocSettings::User(t) => format!("the user's GLIBC_TUNABLES ({t})"),
+            simpl::malloc::MallocSettings::Default => "glibc's defaults".to_string(),
+        };
+        println!("malloc: {malloc}");
         Ok(())
     }
 }

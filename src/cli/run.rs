@@ -28,6 +28,7 @@ impl RunArgs {
             preset.expert.threads = n;
             preset.meta.threads = n;
             preset.target.threads = n;
+            preset.data_threads = n;
         }
         // Phase 1 keeps the preset's libtorch threads: they change its results (its
         // checkpoint refuses another number).

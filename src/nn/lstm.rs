@@ -51,30 +51,42 @@ impl LstmEncoder {
 
     /// Per-step outputs for `x` of shape [batch, time, input]: [batch, time, output].
     pub fn forward(&self, x: &Tensor) -> Tensor {
+        let hidden = self.hidden_states(x);
+        Tensor::stack(
+            &hidden
+                .iter()
+                .map(|h| self.output.forward(h))
+                .collect::<Vec<_>>(),
+            1,
+        )
+    }
+
+    /// The output of the last step: [batch, output]. Only that step's output layer runs: the
+    /// others would feed nothing (SPiRL computes and drops them; the result is the same).
+    pub fn last(&self, x: &Tensor) -> Tensor {
+        let hidden = self.hidden_states(x);
+        self.output
+            .forward(hidden.last().expect("a sequence of at least one step"))
+    }
+
+    /// The cell's hidden state after each step.
+    fn hidden_states(&self, x: &Tensor) -> Vec<Tensor> {
         let (batch, time) = (x.size()[0], x.size()[1]);
         let e = self.embed.forward(x);
         let zeros = Tensor::zeros([batch, self.hidden], (e.kind(), e.device()));
         let (mut h, mut c) = (zeros.shallow_clone(), zeros);
-        let mut outs = Vec::with_capacity(time as usize);
+        let mut hidden = Vec::with_capacity(time as usize);
         for t in 0..time {
-            let (h2, c2) = e.select(1, t).lstm_cell(
+            (h, c) = e.select(1, t).lstm_cell(
                 &[&h, &c],
                 &self.w_ih,
                 &self.w_hh,
                 Some(&self.b_ih),
                 Some(&self.b_hh),
             );
-            (h, c) = (h2, c2);
-            outs.push(self.output.forward(&h));
+            hidden.push(h.shallow_clone());
         }
-        Tensor::stack(&outs, 1)
-    }
-
-    /// The output of the last step: [batch, output].
-    pub fn last(&self, x: &Tensor) -> Tensor {
-        let out = self.forward(x);
-        let time = out.size()[1];
-        out.select(1, time - 1)
+        hidden
     }
 
     /// The forget-gate bias slices (for tests of the initialisation).

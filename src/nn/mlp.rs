@@ -6,9 +6,16 @@ use tch::nn::{self, Module, ModuleT};
 
 use super::init::{batch_norm1d, torch_linear, xavier_linear};
 
-/// LeakyReLU with SPiRL's slope 0.2.
+/// LeakyReLU with SPiRL's slope 0.2 (tch's `leaky_relu` has no slope argument). Under autograd
+/// it is x times a constant per-element slope (1 or 0.2, exactly): `maximum(x, 0.2x)`'s
+/// backward costs about 7× as much (docs/performance.md); the values and gradients are the same.
 pub fn leaky_relu_02(x: &Tensor) -> Tensor {
-    x.maximum(&(x * 0.2))
+    if x.requires_grad() {
+        let slope = tch::no_grad(|| x.gt(0.0).to_kind(x.kind()) * 0.8 + 0.2);
+        x * slope
+    } else {
+        x.maximum(&(x * 0.2))
+    }
 }
 
 /// SPiRL's `Predictor`: Linear(in → h) + LeakyReLU(0.2), then (layers − 1) × [Linear(h → h,

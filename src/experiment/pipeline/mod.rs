@@ -46,6 +46,15 @@ pub enum PipelineError {
     /// The kitchen dataset's settings or generator failed.
     #[error("data stage: {0}")]
     KitchenData(#[from] crate::data::kitchen::KitchenDataError),
+    /// The data stage's worker pool could not be started.
+    #[error("data stage: cannot start {threads} worker threads (`data_threads`)")]
+    Threads {
+        /// The preset's `data_threads`.
+        threads: usize,
+        /// Why rayon refused.
+        #[source]
+        source: rayon::ThreadPoolBuildError,
+    },
     /// Writing the dataset's shards failed.
     #[error(transparent)]
     Generate(#[from] crate::data::GenerateError),
@@ -209,7 +218,8 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         }
         Stage::Data if preset.env == EnvKind::Kitchen => {
             let _lock = dataset_lock(&ctx.data_dir)?;
-            let s = generate_kitchen(&ctx.data_dir, preset.kitchen_data.clone(), None)?;
+            let threads = (preset.data_threads > 0).then_some(preset.data_threads);
+            let s = generate_kitchen(&ctx.data_dir, preset.kitchen_data.clone(), threads)?;
             md(format!(
                 "## Kitchen dataset\n\n{} trajectories, {} transitions (mean length {:.0}) in `{}`; planner success {}/{} attempts.\n\n",
                 s.generate.episodes,
@@ -229,7 +239,17 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
                 max_indices: u64::MAX,
             };
             let _lock = dataset_lock(&ctx.data_dir)?;
-            let s = generate(&ctx.data_dir, &source, target)?;
+            let mut pool = rayon::ThreadPoolBuilder::new();
+            if preset.data_threads > 0 {
+                pool = pool.num_threads(preset.data_threads);
+            }
+            let s = pool
+                .build()
+                .map_err(|source| PipelineError::Threads {
+                    threads: preset.data_threads,
+                    source,
+                })?
+                .install(|| generate(&ctx.data_dir, &source, target))?;
             md(format!(
                 "## Dataset\n\n{} episodes, {} transitions in `{}` ({} of {} shards reused from an earlier run).\n\n",
                 s.episodes,

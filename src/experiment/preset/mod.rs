@@ -171,6 +171,10 @@ pub struct Preset {
     /// The kitchen dataset (used when `env` is the kitchen).
     #[serde(default)]
     pub kitchen_data: KitchenDataConfig,
+    /// Worker threads of the data stage, maze or kitchen (0: every core); the dataset is the
+    /// same whatever the number.
+    #[serde(default)]
+    pub data_threads: usize,
     /// Phase 1 (the skill model).
     #[serde(default)]
     pub skills: SkillConfig,
