@@ -1,0 +1,116 @@
+//! One environment: reset and step with the GIL released, observations as NumPy arrays.
+
+use std::sync::Mutex;
+
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use simpl::env::Env;
+
+use crate::{info_dict, to_py};
+
+/// One simpl environment. `None` once it has been moved into a vector environment.
+#[pyclass(module = "simpl_gym._native")]
+pub struct NativeEnv {
+    env: Mutex<Option<Box<dyn Env>>>,
+    kind: &'static str,
+}
+
+/// A step's result as Python gets it: observation, reward, terminated, truncated, info.
+type StepTuple<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    f64,
+    bool,
+    bool,
+    Bound<'py, PyDict>,
+);
+
+impl NativeEnv {
+    pub(crate) fn new(env: Box<dyn Env>, kind: &'static str) -> Self {
+        NativeEnv {
+            env: Mutex::new(Some(env)),
+            kind,
+        }
+    }
+
+    /// The environment, taken out (for a vector environment).
+    pub(crate) fn take(&self) -> PyResult<Box<dyn Env>> {
+        self.lock()?.take().ok_or_else(|| {
+            PyRuntimeError::new_err(format!(
+                "this {} environment was moved into a vector environment",
+                self.kind
+            ))
+        })
+    }
+
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Option<Box<dyn Env>>>> {
+        self.env
+            .lock()
+            .map_err(|_| PyRuntimeError::new_err("the environment panicked in an earlier call"))
+    }
+
+    fn with<T>(&self, f: impl FnOnce(&mut Box<dyn Env>) -> PyResult<T>) -> PyResult<T> {
+        let mut guard = self.lock()?;
+        match guard.as_mut() {
+            Some(env) => f(env),
+            None => Err(PyRuntimeError::new_err(format!(
+                "this {} environment was moved into a vector environment",
+                self.kind
+            ))),
+        }
+    }
+}
+
+#[pymethods]
+impl NativeEnv {
+    /// Which environment this is: point-maze, light-point-maze, ant-maze or kitchen.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.kind
+    }
+
+    /// The observation space's bounds (low, high).
+    fn observation_bounds(&self) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        self.with(|e| {
+            let s = e.observation_space();
+            Ok((s.low.clone(), s.high.clone()))
+        })
+    }
+
+    /// The action space's bounds (low, high).
+    fn action_bounds(&self) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        self.with(|e| {
+            let s = e.action_space();
+            Ok((s.low.clone(), s.high.clone()))
+        })
+    }
+
+    /// Starts an episode; a seed reseeds the environment's random stream, None continues it.
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let (obs, info) = self.with(|env| py.allow_threads(|| env.reset(seed)).map_err(to_py))?;
+        Ok((obs.into_pyarray(py), info_dict(py, &info)?))
+    }
+
+    /// One control step.
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<StepTuple<'py>> {
+        let action = action.as_slice()?.to_vec();
+        let step = self.with(|env| py.allow_threads(|| env.step(&action)).map_err(to_py))?;
+        Ok((
+            step.obs.into_pyarray(py),
+            step.reward,
+            step.terminated,
+            step.truncated,
+            info_dict(py, &step.info)?,
+        ))
+    }
+}

@@ -1,0 +1,265 @@
+//! N environments stepped inside Rust on a thread pool, the GIL released, results as NumPy
+//! arrays: the native half of `simpl_gym.vector.SimplVectorEnv`.
+//!
+//! Autoreset is gymnasium's "next-step" mode: an environment whose episode ended on the last
+//! step is reset by this step instead of stepped (its action is ignored), and reports the reset
+//! observation with reward 0 and neither terminated nor truncated.
+
+use std::sync::Mutex;
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+use simpl::env::{Env, EnvError, Info};
+
+use crate::single::NativeEnv;
+use crate::{to_py_with, truncation_reason};
+
+struct Slot {
+    env: Box<dyn Env>,
+    /// The episode ended on the last step: the next step resets it.
+    ended: bool,
+}
+
+/// N environments of the same spaces.
+#[pyclass(module = "simpl_gym._native")]
+pub struct NativeVecEnv {
+    slots: Mutex<Vec<Slot>>,
+    pool: rayon::ThreadPool,
+    obs_dim: usize,
+    action_dim: usize,
+}
+
+/// What one environment gave this step.
+struct Outcome {
+    obs: Vec<f64>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    info: Info,
+}
+
+type VecStep<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyDict>,
+);
+
+/// Every outcome, or the first failing environment's error naming it.
+fn all_ok(results: Vec<Result<Outcome, EnvError>>) -> PyResult<Vec<Outcome>> {
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| r.map_err(|e| to_py_with(e, &format!("environment {i}: "))))
+        .collect()
+}
+
+impl NativeVecEnv {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Vec<Slot>>> {
+        self.slots
+            .lock()
+            .map_err(|_| PyRuntimeError::new_err("an environment panicked in an earlier call"))
+    }
+
+    /// The outcomes as arrays and the info dict of arrays (gymnasium's vector-info layout: each
+    /// key with a `_key` mask, here always true).
+    fn arrays<'py>(&self, py: Python<'py>, outcomes: &[Outcome]) -> PyResult<VecStep<'py>> {
+        let n = outcomes.len();
+        let mut obs = Array2::<f64>::zeros((n, self.obs_dim));
+        for (i, o) in outcomes.iter().enumerate() {
+            obs.row_mut(i)
+                .iter_mut()
+                .zip(&o.obs)
+                .for_each(|(d, s)| *d = *s);
+        }
+        let rewards: Array1<f64> = outcomes.iter().map(|o| o.reward).collect();
+        let terminated: Array1<bool> = outcomes.iter().map(|o| o.terminated).collect();
+        let truncated: Array1<bool> = outcomes.iter().map(|o| o.truncated).collect();
+        let infos = PyDict::new(py);
+        let all = Array1::from_elem(n, true).into_pyarray(py);
+        let success: Array1<bool> = outcomes.iter().map(|o| o.info.success).collect();
+        let distance: Array1<f64> = outcomes
+            .iter()
+            .map(|o| o.info.goal_distance.unwrap_or(f64::NAN))
+            .collect();
+        let elapsed: Array1<i64> = outcomes
+            .iter()
+            .map(|o| o.info.elapsed_steps as i64)
+            .collect();
+        let completed: Array1<i64> = outcomes
+            .iter()
+            .map(|o| o.info.completed.len() as i64)
+            .collect();
+        let reasons: Vec<Option<String>> = outcomes
+            .iter()
+            .map(|o| o.info.truncation.as_ref().map(truncation_reason))
+            .collect();
+        infos.set_item("success", success.into_pyarray(py))?;
+        infos.set_item("goal_distance", distance.into_pyarray(py))?;
+        infos.set_item("elapsed_steps", elapsed.into_pyarray(py))?;
+        infos.set_item("completed_count", completed.into_pyarray(py))?;
+        infos.set_item("truncation", reasons)?;
+        for key in [
+            "success",
+            "goal_distance",
+            "elapsed_steps",
+            "completed_count",
+            "truncation",
+        ] {
+            infos.set_item(format!("_{key}"), all.clone())?;
+        }
+        Ok((
+            obs.into_pyarray(py),
+            rewards.into_pyarray(py),
+            terminated.into_pyarray(py),
+            truncated.into_pyarray(py),
+            infos,
+        ))
+    }
+}
+
+#[pymethods]
+impl NativeVecEnv {
+    /// Moves the given environments (all of the same spaces) into one vector environment
+    /// stepped on `threads` worker threads (0: every core).
+    #[new]
+    #[pyo3(signature = (envs, threads = 0))]
+    fn new(envs: Vec<PyRef<'_, NativeEnv>>, threads: usize) -> PyResult<Self> {
+        if envs.is_empty() {
+            return Err(PyValueError::new_err(
+                "a vector environment needs at least one environment",
+            ));
+        }
+        let taken = envs
+            .iter()
+            .map(|e| e.take())
+            .collect::<PyResult<Vec<_>>>()?;
+        let (obs_dim, action_dim) = (
+            taken[0].observation_space().dim(),
+            taken[0].action_space().dim(),
+        );
+        for (i, e) in taken.iter().enumerate() {
+            if e.observation_space() != taken[0].observation_space()
+                || e.action_space() != taken[0].action_space()
+            {
+                return Err(PyValueError::new_err(format!(
+                    "environment {i}'s spaces differ from environment 0's"
+                )));
+            }
+        }
+        let mut pool = rayon::ThreadPoolBuilder::new();
+        if threads > 0 {
+            pool = pool.num_threads(threads);
+        }
+        let pool = pool
+            .build()
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot start {threads} threads: {e}")))?;
+        Ok(NativeVecEnv {
+            slots: Mutex::new(
+                taken
+                    .into_iter()
+                    .map(|env| Slot { env, ended: false })
+                    .collect(),
+            ),
+            pool,
+            obs_dim,
+            action_dim,
+        })
+    }
+
+    /// How many environments.
+    fn __len__(&self) -> PyResult<usize> {
+        Ok(self.lock()?.len())
+    }
+
+    /// Resets every environment (seed i + `seed` for environment i, or each one's own stream).
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>)> {
+        let mut guard = self.lock()?;
+        let slots: &mut Vec<Slot> = &mut guard;
+        let results: Vec<Result<Outcome, EnvError>> = py.allow_threads(|| {
+            self.pool.install(|| {
+                slots
+                    .par_iter_mut()
+                    .enumerate()
+                    .map(|(i, slot)| {
+                        slot.ended = false;
+                        let (obs, info) = slot.env.reset(seed.map(|s| s + i as u64))?;
+                        Ok(Outcome {
+                            obs,
+                            reward: 0.0,
+                            terminated: false,
+                            truncated: false,
+                            info,
+                        })
+                    })
+                    .collect()
+            })
+        });
+        let outcomes = all_ok(results)?;
+        let (obs, _, _, _, infos) = self.arrays(py, &outcomes)?;
+        Ok((obs, infos))
+    }
+
+    /// One step of every environment: `actions` is [N, action dim].
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<VecStep<'py>> {
+        let actions = actions.as_array();
+        let mut guard = self.lock()?;
+        let slots: &mut Vec<Slot> = &mut guard;
+        if actions.nrows() != slots.len() || actions.ncols() != self.action_dim {
+            return Err(PyValueError::new_err(format!(
+                "actions have shape ({}, {}), the vector environment takes ({}, {})",
+                actions.nrows(),
+                actions.ncols(),
+                slots.len(),
+                self.action_dim
+            )));
+        }
+        let rows: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
+        let results: Vec<Result<Outcome, EnvError>> = py.allow_threads(|| {
+            self.pool.install(|| {
+                slots
+                    .par_iter_mut()
+                    .zip(rows.par_iter())
+                    .map(|(slot, action)| {
+                        if slot.ended {
+                            slot.ended = false;
+                            let (obs, info) = slot.env.reset(None)?;
+                            return Ok(Outcome {
+                                obs,
+                                reward: 0.0,
+                                terminated: false,
+                                truncated: false,
+                                info,
+                            });
+                        }
+                        let step = slot.env.step(action)?;
+                        slot.ended = step.done();
+                        Ok(Outcome {
+                            obs: step.obs,
+                            reward: step.reward,
+                            terminated: step.terminated,
+                            truncated: step.truncated,
+                            info: step.info,
+                        })
+                    })
+                    .collect()
+            })
+        });
+        let outcomes = all_ok(results)?;
+        self.arrays(py, &outcomes)
+    }
+}
