@@ -50,6 +50,7 @@ fn synthetic(index: u64, steps: usize) -> Episode {
         steps,
         subtask_completions: vec![("kettle".into(), 3)],
         extra: BTreeMap::new(),
+        final_obs: vec![(index as f64).sqrt(), -1.0 / 3.0, f64::MIN_POSITIVE],
     };
     let mut ep = Episode::new(meta, layout);
     for t in 0..steps {

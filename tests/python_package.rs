@@ -1,7 +1,9 @@
 //! The Python package (`python/`, `simpl_gym`) against the Rust API: this test records a
 //! trajectory of each registered environment through the Rust API (fixed seed, seeded random
 //! actions) and runs the package's Python tests with them, which replay the same seed and
-//! actions through gymnasium and compare every observation, reward and flag exactly.
+//! actions through gymnasium and compare every observation, reward and flag exactly; it also
+//! generates a small maze dataset, which the Python tests export to Minari and check against
+//! the MCAP shards, and exports it once more through `simpl data export --format minari`.
 //!
 //! Ignored by plain `cargo test`: it needs the package built into `.venv` (`maturin develop`),
 //! which `scripts/test` does before running it with `--ignored`.
@@ -90,16 +92,66 @@ fn the_python_package_steps_the_same_trajectories_as_the_rust_api() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("trajectories.json");
     std::fs::write(&file, serde_json::to_string(&cases).unwrap()).unwrap();
+    let dataset = dir.path().join("maze");
+    let simpl = |args: &[&std::ffi::OsStr]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_simpl"))
+            .args(args)
+            .env("MINARI_DATASETS_PATH", dir.path().join("minari"))
+            .output()
+            .unwrap()
+    };
+    let made = simpl(&[
+        "data".as_ref(),
+        "maze".as_ref(),
+        "--out".as_ref(),
+        dataset.as_os_str(),
+        "--transitions".as_ref(),
+        "3000".as_ref(),
+        "--seed".as_ref(),
+        "5".as_ref(),
+    ]);
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
     let out = std::process::Command::new(&python)
         .args(["-m", "unittest", "discover", "-v", "-s"])
         .arg(root.join("python/tests"))
         .env("SIMPL_RUST_TRAJECTORIES", &file)
+        .env("SIMPL_TEST_DATASET", &dataset)
         .output()
         .unwrap();
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "the Python tests failed:\n{log}");
+    for test in [
+        "test_trajectories_equal_the_rust_apis",
+        "test_every_array_equals_the_mcap_source",
+    ] {
+        assert!(log.contains(test), "{test} did not run:\n{log}");
+    }
     assert!(
-        log.contains("test_trajectories_equal_the_rust_apis") && !log.contains("skipped"),
-        "the trajectory comparison did not run:\n{log}"
+        !log.contains("skipped"),
+        "a Python test was skipped:\n{log}"
+    );
+    let exported = simpl(&[
+        "data".as_ref(),
+        "export".as_ref(),
+        dataset.as_os_str(),
+        "--format".as_ref(),
+        "minari".as_ref(),
+        "--out".as_ref(),
+        "simpl/cli-v0".as_ref(),
+    ]);
+    assert!(
+        exported.status.success(),
+        "{}",
+        String::from_utf8_lossy(&exported.stderr)
+    );
+    assert!(String::from_utf8_lossy(&exported.stdout).contains("→ Minari dataset 'simpl/cli-v0'"));
+    assert!(
+        dir.path()
+            .join("minari/simpl/cli-v0/data/main_data.hdf5")
+            .is_file()
     );
 }

@@ -8,6 +8,7 @@
 //! the Rust environment truncates the episode and `info["truncation"]` says why.
 #![deny(unsafe_code)]
 
+mod dataset;
 mod make;
 mod single;
 mod vector;
@@ -78,6 +79,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(make::light_point_maze, m)?)?;
     m.add_function(wrap_pyfunction!(make::ant_maze, m)?)?;
     m.add_function(wrap_pyfunction!(make::kitchen, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::read_dataset, m)?)?;
     m.add("SUBTASKS", make::subtask_names())?;
     m.add("LAYOUTS", simpl::env::maze::LAYOUT_NAMES.to_vec())?;
     Ok(())

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use simpl::data::maze::{MazeDataConfig, MazeSource};
@@ -48,15 +48,79 @@ pub enum DataCommand {
         #[arg(long)]
         partial: bool,
     },
-    /// Export a dataset as a D4RL-style .npz.
+    /// Export a dataset as a D4RL-style .npz, or as a Minari dataset (through the Python
+    /// package: `--out` is then the Minari dataset id, written under MINARI_DATASETS_PATH or
+    /// ~/.minari/datasets).
     Export {
         dataset: PathBuf,
+        /// The .npz file, or the Minari dataset id (`namespace/name-v0`).
         #[arg(long)]
         out: PathBuf,
+        #[arg(long, value_enum, default_value_t = ExportFormat::Npz)]
+        format: ExportFormat,
         /// Export what is readable of a damaged dataset (the damage is listed).
         #[arg(long)]
         partial: bool,
     },
+}
+
+/// What `data export` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// D4RL-style arrays in one .npz (float32, as D4RL's).
+    Npz,
+    /// A Minari dataset (float64, each episode with its final observation), written by the
+    /// Python package `simpl_gym` in the project's `.venv`.
+    Minari,
+}
+
+/// The Python that has `simpl_gym`: `SIMPL_PYTHON`, else the project's `.venv`.
+fn package_python() -> PathBuf {
+    std::env::var_os("SIMPL_PYTHON").map_or_else(
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"),
+        PathBuf::from,
+    )
+}
+
+/// Runs the Python package's Minari exporter on `dataset`, as dataset id `id`.
+fn export_minari(dataset: &std::path::Path, id: &std::path::Path, partial: bool) -> Result<()> {
+    if partial {
+        bail!("--partial is for npz exports: a Minari dataset is written from a whole dataset");
+    }
+    let python = package_python();
+    let probe = std::process::Command::new(&python)
+        .args(["-c", "import simpl_gym.minari_export, minari"])
+        .output();
+    match probe {
+        Ok(out) if out.status.success() => {}
+        Ok(out) => bail!(
+            "the Minari export runs through the Python package, which {} cannot import ({}): run scripts/setup",
+            python.display(),
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+                .trim()
+        ),
+        Err(e) => bail!(
+            "the Minari export runs through the Python package: cannot run {} ({e}); run scripts/setup or set SIMPL_PYTHON",
+            python.display()
+        ),
+    }
+    let status = std::process::Command::new(&python)
+        .args(["-m", "simpl_gym.minari_export"])
+        .arg(dataset)
+        .arg(id)
+        .status()
+        .with_context(|| format!("running {}", python.display()))?;
+    if !status.success() {
+        bail!(
+            "the Minari export of {} as {} failed (above)",
+            dataset.display(),
+            id.display()
+        );
+    }
+    Ok(())
 }
 
 /// The dataset; with `partial`, what is readable of it, the damage printed to stderr.
@@ -161,6 +225,13 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
         DataCommand::Export {
             dataset,
             out,
+            format: ExportFormat::Minari,
+            partial,
+        } => export_minari(&dataset, &out, partial)?,
+        DataCommand::Export {
+            dataset,
+            out,
+            format: ExportFormat::Npz,
             partial,
         } => {
             let d = load(&dataset, partial)?;

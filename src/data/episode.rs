@@ -38,6 +38,10 @@ pub struct EpisodeMeta {
     /// Source-specific facts (e.g. the maze goal as `goal_x`, `goal_y`).
     #[serde(default)]
     pub extra: BTreeMap<String, String>,
+    /// The observation after the last step's action (obs_dim values), which the per-step arrays
+    /// do not hold; empty in datasets recorded before it was kept (Minari's episodes need it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub final_obs: Vec<f64>,
 }
 
 /// An episode of T steps: `obs[t]`, the action taken there, the reward received, whether the

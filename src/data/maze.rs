@@ -219,6 +219,7 @@ impl EpisodeSource for MazeSource {
                 ("goal_y".to_string(), goal[1].to_string()),
             ]
             .into(),
+            final_obs: Vec::new(),
         };
         let mut episode = Episode::new(meta, self.layout());
         loop {
@@ -232,10 +233,12 @@ impl EpisodeSource for MazeSource {
             let timeout = !solved && t + 1 >= cfg.max_steps;
             let (qpos, qvel) = (env.scene().position(), env.scene().velocity());
             episode.push(&obs, &action, 0.0, solved, timeout, &qpos, &qvel);
+            obs = env.step(&action)?.obs;
             if solved || timeout {
+                // The last action is recorded and stepped: `obs` is the final observation.
+                episode.meta.final_obs = obs;
                 break;
             }
-            obs = env.step(&action)?.obs;
         }
         Ok((episode.len() > cfg.drop_at_most).then_some(episode))
     }

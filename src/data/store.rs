@@ -417,6 +417,15 @@ pub fn read_episodes(path: &Path) -> Result<FileContents, StoreError> {
                             ));
                             break;
                         }
+                        if !meta.final_obs.is_empty() && meta.final_obs.len() != layout.obs_dim {
+                            damage = Some(format!(
+                                "episode {} has a final observation of {} values, the step schema's observations have {}",
+                                meta.index,
+                                meta.final_obs.len(),
+                                layout.obs_dim
+                            ));
+                            break;
+                        }
                         ep.meta = meta;
                         episodes.push(ep);
                     }
@@ -461,5 +470,6 @@ fn placeholder_meta(index: u64) -> EpisodeMeta {
         steps: 0,
         subtask_completions: Vec::new(),
         extra: BTreeMap::new(),
+        final_obs: Vec::new(),
     }
 }

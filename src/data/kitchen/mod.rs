@@ -253,6 +253,7 @@ impl KitchenSource {
             steps: 0,
             subtask_completions: Vec::new(),
             extra: BTreeMap::new(),
+            final_obs: Vec::new(),
         };
         let mut episode = Episode::new(meta, LAYOUT);
         let mut ik_steps = Vec::new();
@@ -291,6 +292,7 @@ impl KitchenSource {
             );
             strokes.push((ts.stroke, ts.let_go));
             ik_steps.push(ts.ik);
+            episode.meta.final_obs.clone_from(&step.obs);
             if step.terminated {
                 success = true;
                 break;

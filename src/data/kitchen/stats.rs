@@ -209,6 +209,7 @@ mod tests {
                 .iter()
                 .map(|(k, v)| (k.to_string(), v.to_string()))
                 .collect(),
+            final_obs: Vec::new(),
         };
         Episode::new(meta, LAYOUT)
     }
