@@ -97,6 +97,34 @@ impl NativeEnv {
         Ok((obs.into_pyarray(py), info_dict(py, &info)?))
     }
 
+    /// Env steps per second of `steps` steps run entirely inside Rust (uniform random actions
+    /// from a seeded stream, reset at each episode's end): the speed without Python, beside
+    /// which `scripts/bench-python` puts the Python-stepped rates.
+    #[pyo3(signature = (steps, seed = 0))]
+    fn rust_steps_per_second(&self, py: Python<'_>, steps: usize, seed: u64) -> PyResult<f64> {
+        self.with(|env| {
+            py.allow_threads(|| {
+                let mut rng = simpl::rng::stream(seed, "python-bench", 0);
+                let space = env.action_space().clone();
+                env.reset(Some(seed))?;
+                let start = std::time::Instant::now();
+                for _ in 0..steps {
+                    let action: Vec<f64> = space
+                        .low
+                        .iter()
+                        .zip(&space.high)
+                        .map(|(lo, hi)| rand::Rng::random_range(&mut rng, *lo..*hi))
+                        .collect();
+                    if env.step(&action)?.done() {
+                        env.reset(None)?;
+                    }
+                }
+                Ok(steps as f64 / start.elapsed().as_secs_f64())
+            })
+            .map_err(to_py)
+        })
+    }
+
     /// One control step.
     fn step<'py>(
         &self,
