@@ -28,13 +28,16 @@ __all__ = [
 ]
 
 _IDS = {
-    "simpl/PointMaze-v0": "PointMazeEnv",
-    "simpl/LightPointMaze-v0": "LightPointMazeEnv",
-    "simpl/AntMaze-v0": "AntMazeEnv",
-    "simpl/Kitchen-v0": "KitchenEnv",
+    "simpl/PointMaze-v0": ("PointMazeEnv", "point_maze_vec"),
+    "simpl/LightPointMaze-v0": ("LightPointMazeEnv", "light_point_maze_vec"),
+    "simpl/AntMaze-v0": ("AntMazeEnv", "ant_maze_vec"),
+    "simpl/Kitchen-v0": ("KitchenEnv", "kitchen_vec"),
 }
 
-for _id, _cls in _IDS.items():
+for _id, (_cls, _vec) in _IDS.items():
     if _id not in gymnasium.registry:
         # The environments end their own episodes (time limit or physics): no TimeLimit wrapper.
-        gymnasium.register(id=_id, entry_point=f"simpl_gym.envs:{_cls}")
+        # gymnasium.make_vec(id, n, vectorization_mode="vector_entry_point") gives the Rust
+        # vector environment.
+        gymnasium.register(id=_id, entry_point=f"simpl_gym.envs:{_cls}",
+                           vector_entry_point=f"simpl_gym.vector:{_vec}")

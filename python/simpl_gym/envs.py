@@ -26,6 +26,7 @@ class SimplEnv(gymnasium.Env):
     def __init__(self, native: "_native.NativeEnv"):
         super().__init__()
         self._native = native
+        self._reset_once = False
         self.observation_space = _box(native.observation_bounds())
         self.action_space = _box(native.action_bounds())
 
@@ -36,13 +37,22 @@ class SimplEnv(gymnasium.Env):
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
-        if seed is not None and seed < 0:
-            raise ValueError(f"seed must be non-negative, got {seed}")
-        obs, info = self._native.reset(seed)
-        return obs, info
+        if options:
+            raise ValueError(f"reset takes no options (got {sorted(options)}): the task is set "
+                             "when the environment is made")
+        if seed is None and not self._reset_once:
+            # gymnasium seeds an unseeded first reset from entropy (np_random): so does the
+            # environment's own stream.
+            seed = int(self.np_random.integers(2**63 - 1))
+        self._reset_once = True
+        return self._native.reset(seed)
 
     def step(self, action):
-        action = np.ascontiguousarray(action, dtype=np.float64).reshape(-1)
+        action = np.ascontiguousarray(action, dtype=np.float64)
+        # A 1-D action of the wrong length reaches Rust, whose error names both lengths.
+        if action.ndim != 1:
+            raise ValueError(f"action has shape {action.shape}, the action space has "
+                             f"{self.action_space.shape}")
         return self._native.step(action)
 
 
@@ -53,7 +63,8 @@ class PointMazeEnv(SimplEnv):
 
     def __init__(self, layout: str = "simpl-seed0", goal: Optional[Sequence[float]] = None,
                  start: Optional[Sequence[float]] = None, horizon: Optional[int] = None):
-        super().__init__(_native.point_maze(layout, _pair(goal), _pair(start), horizon))
+        super().__init__(_native.point_maze(layout, _pair("goal", goal), _pair("start", start),
+                                            _horizon(horizon)))
 
 
 class LightPointMazeEnv(SimplEnv):
@@ -61,7 +72,8 @@ class LightPointMazeEnv(SimplEnv):
 
     def __init__(self, layout: str = "simpl-seed0", goal: Optional[Sequence[float]] = None,
                  start: Optional[Sequence[float]] = None, horizon: Optional[int] = None):
-        super().__init__(_native.light_point_maze(layout, _pair(goal), _pair(start), horizon))
+        super().__init__(_native.light_point_maze(layout, _pair("goal", goal),
+                                                  _pair("start", start), _horizon(horizon)))
 
 
 class AntMazeEnv(SimplEnv):
@@ -70,7 +82,7 @@ class AntMazeEnv(SimplEnv):
 
     def __init__(self, layout: str = "ant-umaze", goal: Optional[Sequence[float]] = None,
                  horizon: Optional[int] = None):
-        super().__init__(_native.ant_maze(layout, _pair(goal), horizon))
+        super().__init__(_native.ant_maze(layout, _pair("goal", goal), _horizon(horizon)))
 
 
 class KitchenEnv(SimplEnv):
@@ -82,14 +94,23 @@ class KitchenEnv(SimplEnv):
     def __init__(self, tasks: Optional[Sequence[Any]] = None, crediting: str = "ordered",
                  scene: str = "primitive", horizon: Optional[int] = None,
                  observation_noise: bool = True):
+        if isinstance(tasks, str):
+            raise ValueError(f"tasks is a list of subtasks (indices or names), got the string "
+                             f"{tasks!r}")
         super().__init__(_native.kitchen(None if tasks is None else list(tasks), crediting,
-                                         scene, horizon, observation_noise))
+                                         scene, _horizon(horizon), observation_noise))
 
 
-def _pair(xy: Optional[Sequence[float]]):
+def _pair(name: str, xy: Optional[Sequence[float]]):
     if xy is None:
         return None
     xy = [float(v) for v in xy]
     if len(xy) != 2:
-        raise ValueError(f"expected two coordinates (x, y), got {len(xy)}")
+        raise ValueError(f"{name} takes two coordinates (x, y), got {len(xy)}")
     return (xy[0], xy[1])
+
+
+def _horizon(horizon: Optional[int]):
+    if horizon is not None and (int(horizon) != horizon or horizon < 1):
+        raise ValueError(f"horizon must be a positive whole number of steps, got {horizon!r}")
+    return None if horizon is None else int(horizon)

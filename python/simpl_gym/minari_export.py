@@ -8,7 +8,7 @@ its config; the env spec recreates our environment through this package (the phy
 spaces; each episode's own goal or subtask order is in its ``meta`` info)."""
 
 import json
-import re
+import shutil
 import sys
 import warnings
 
@@ -16,8 +16,6 @@ import gymnasium
 import numpy as np
 
 from . import _native
-
-_ID = re.compile(r"^([\w.-]+/)?[\w.-]+-v\d+$")
 
 
 def _spec(manifest: dict) -> gymnasium.envs.registration.EnvSpec:
@@ -27,6 +25,11 @@ def _spec(manifest: dict) -> gymnasium.envs.registration.EnvSpec:
         return gymnasium.make("simpl/PointMaze-v0", **kwargs).spec
     if manifest["env"] == "kitchen":
         env = config["env"]
+        for key, default in (("noise_ratio", 0.1), ("goal_vector", "kitchen-mixed")):
+            if env.get(key, default) != default:
+                raise ValueError(f"the dataset's kitchen {key} is {env[key]!r}: the Python "
+                                 f"package's kitchen has only {default!r}, so no env spec "
+                                 "could recreate it")
         kwargs = {
             "crediting": env["crediting"],
             "scene": env.get("scene", "primitive"),
@@ -42,12 +45,18 @@ def export(dataset_dir: str, dataset_id: str):
     (``minari.MinariDataset``). An existing dataset of that id is an error."""
     import minari
     from minari.data_collector import EpisodeBuffer
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.storage import get_dataset_path
 
-    if not _ID.match(dataset_id):
-        raise ValueError(
-            f"Minari dataset ids look like 'namespace/name-v0' or 'name-v0', got {dataset_id!r}")
-    if dataset_id in minari.list_local_datasets():
-        raise FileExistsError(f"a Minari dataset {dataset_id!r} already exists; delete it first")
+    try:
+        parse_dataset_id(dataset_id)
+    except (ValueError, AssertionError, TypeError):
+        raise ValueError(f"{dataset_id!r} is not a Minari dataset id: ids look like "
+                         "(namespace/)name-vN, e.g. simpl/maze-v0") from None
+    path = get_dataset_path(dataset_id)
+    if path.exists():
+        raise FileExistsError(f"a Minari dataset {dataset_id!r} already exists at {path}; "
+                              "delete it first")
     manifest_text, episodes = _native.read_dataset(str(dataset_dir))
     manifest = json.loads(manifest_text)
     spec = _spec(manifest)
@@ -71,10 +80,15 @@ def export(dataset_dir: str, dataset_id: str):
         "simpl_version": manifest["crate_version"],
         "episode_meta": [json.loads(ep["meta"]) for ep in episodes],
     })
-    with warnings.catch_warnings():
-        # Minari asks for a contact e-mail and a code link; a generated dataset has neither.
-        warnings.filterwarnings("ignore", message=".*(author_email|code_permalink).*")
-        return _create(minari, dataset_id, buffers, spec, env, manifest, description)
+    try:
+        with warnings.catch_warnings():
+            # Minari asks for a contact e-mail and a code link; a generated dataset has neither.
+            warnings.filterwarnings("ignore", message=".*(author_email|code_permalink).*")
+            return _create(minari, dataset_id, buffers, spec, env, manifest, description)
+    except BaseException:
+        # No half-written dataset left behind to block the next attempt.
+        shutil.rmtree(path, ignore_errors=True)
+        raise
 
 
 def _create(minari, dataset_id, buffers, spec, env, manifest, description):
@@ -98,8 +112,8 @@ def main(argv):
         return 2
     try:
         dataset = export(argv[0], argv[1])
-    except (ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
+    except Exception as e:  # noqa: BLE001 - every failure becomes one line naming it
+        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     print(f"{dataset.total_episodes} episodes, {dataset.total_steps} steps → Minari dataset "
           f"{argv[1]!r} in {dataset.spec.data_path}")

@@ -18,15 +18,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use simpl::env::{EnvError, Info, Truncation};
 
-/// The Rust error as the Python exception of its kind, with the message and its causes.
-pub(crate) fn to_py(e: EnvError) -> PyErr {
-    to_py_with(e, "")
-}
-
-/// As [`to_py`], the message after `prefix` (which environment of a vector one).
-pub(crate) fn to_py_with(e: EnvError, prefix: &str) -> PyErr {
-    let mut message = format!("{prefix}{e}");
-    let mut source = std::error::Error::source(&e);
+/// The Rust error's message with its causes (each once).
+pub(crate) fn message(e: &EnvError) -> String {
+    let mut message = e.to_string();
+    let mut source = std::error::Error::source(e);
     while let Some(s) = source {
         let text = s.to_string();
         if !message.contains(&text) {
@@ -35,13 +30,25 @@ pub(crate) fn to_py_with(e: EnvError, prefix: &str) -> PyErr {
         }
         source = s.source();
     }
+    message
+}
+
+/// The Rust error as the Python exception of its kind, with the message and its causes.
+/// Needs no GIL (the exception is built lazily).
+pub(crate) fn to_py(e: EnvError) -> PyErr {
+    to_py_with(e, "")
+}
+
+/// As [`to_py`], the message after `prefix` (which environment of a vector one).
+pub(crate) fn to_py_with(e: EnvError, prefix: &str) -> PyErr {
+    let text = format!("{prefix}{}", message(&e));
     match e {
         EnvError::ActionLength { .. }
         | EnvError::NonFiniteAction { .. }
         | EnvError::Layout(_)
         | EnvError::Goals(_)
-        | EnvError::Config(_) => PyValueError::new_err(message),
-        _ => PyRuntimeError::new_err(message),
+        | EnvError::Config(_) => PyValueError::new_err(text),
+        _ => PyRuntimeError::new_err(text),
     }
 }
 

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use simpl::env::{Env, EnvError, Info};
 
 use crate::single::NativeEnv;
-use crate::{to_py_with, truncation_reason};
+use crate::{message, to_py_with, truncation_reason};
 
 struct Slot {
     env: Box<dyn Env>,
@@ -27,7 +27,8 @@ struct Slot {
 /// N environments of the same spaces.
 #[pyclass(module = "simpl_gym._native")]
 pub struct NativeVecEnv {
-    slots: Mutex<Vec<Slot>>,
+    /// The environments, and why the last step failed (then every call but reset refuses).
+    slots: Mutex<(Vec<Slot>, Option<String>)>,
     pool: rayon::ThreadPool,
     obs_dim: usize,
     action_dim: usize,
@@ -50,17 +51,23 @@ type VecStep<'py> = (
     Bound<'py, PyDict>,
 );
 
-/// Every outcome, or the first failing environment's error naming it.
-fn all_ok(results: Vec<Result<Outcome, EnvError>>) -> PyResult<Vec<Outcome>> {
+/// Every outcome, or the first failing environment's error naming it (its message, and the
+/// exception), built without the GIL.
+fn all_ok(results: Vec<Result<Outcome, EnvError>>) -> Result<Vec<Outcome>, (String, PyErr)> {
     results
         .into_iter()
         .enumerate()
-        .map(|(i, r)| r.map_err(|e| to_py_with(e, &format!("environment {i}: "))))
+        .map(|(i, r)| {
+            r.map_err(|e| {
+                let prefix = format!("environment {i}: ");
+                (format!("{prefix}{}", message(&e)), to_py_with(e, &prefix))
+            })
+        })
         .collect()
 }
 
 impl NativeVecEnv {
-    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Vec<Slot>>> {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, (Vec<Slot>, Option<String>)>> {
         self.slots
             .lock()
             .map_err(|_| PyRuntimeError::new_err("an environment panicked in an earlier call"))
@@ -81,7 +88,6 @@ impl NativeVecEnv {
         let terminated: Array1<bool> = outcomes.iter().map(|o| o.terminated).collect();
         let truncated: Array1<bool> = outcomes.iter().map(|o| o.truncated).collect();
         let infos = PyDict::new(py);
-        let all = Array1::from_elem(n, true).into_pyarray(py);
         let success: Array1<bool> = outcomes.iter().map(|o| o.info.success).collect();
         let distance: Array1<f64> = outcomes
             .iter()
@@ -95,6 +101,10 @@ impl NativeVecEnv {
             .iter()
             .map(|o| o.info.completed.len() as i64)
             .collect();
+        let completed_subtasks: Vec<Vec<&str>> = outcomes
+            .iter()
+            .map(|o| o.info.completed.iter().map(|(name, _)| *name).collect())
+            .collect();
         let reasons: Vec<Option<String>> = outcomes
             .iter()
             .map(|o| o.info.truncation.as_ref().map(truncation_reason))
@@ -103,15 +113,20 @@ impl NativeVecEnv {
         infos.set_item("goal_distance", distance.into_pyarray(py))?;
         infos.set_item("elapsed_steps", elapsed.into_pyarray(py))?;
         infos.set_item("completed_count", completed.into_pyarray(py))?;
+        infos.set_item("completed_subtasks", completed_subtasks)?;
         infos.set_item("truncation", reasons)?;
         for key in [
             "success",
             "goal_distance",
             "elapsed_steps",
             "completed_count",
+            "completed_subtasks",
             "truncation",
         ] {
-            infos.set_item(format!("_{key}"), all.clone())?;
+            infos.set_item(
+                format!("_{key}"),
+                Array1::from_elem(n, true).into_pyarray(py),
+            )?;
         }
         Ok((
             obs.into_pyarray(py),
@@ -126,7 +141,7 @@ impl NativeVecEnv {
 #[pymethods]
 impl NativeVecEnv {
     /// Moves the given environments (all of the same spaces) into one vector environment
-    /// stepped on `threads` worker threads (0: every core).
+    /// stepped on `threads` worker threads (0: every core). Nothing is moved unless all can be.
     #[new]
     #[pyo3(signature = (envs, threads = 0))]
     fn new(envs: Vec<PyRef<'_, NativeEnv>>, threads: usize) -> PyResult<Self> {
@@ -135,20 +150,18 @@ impl NativeVecEnv {
                 "a vector environment needs at least one environment",
             ));
         }
-        let taken = envs
+        let spaces = envs
             .iter()
-            .map(|e| e.take())
+            .map(|e| e.spaces())
             .collect::<PyResult<Vec<_>>>()?;
-        let (obs_dim, action_dim) = (
-            taken[0].observation_space().dim(),
-            taken[0].action_space().dim(),
-        );
-        for (i, e) in taken.iter().enumerate() {
-            if e.observation_space() != taken[0].observation_space()
-                || e.action_space() != taken[0].action_space()
-            {
+        for (i, (obs, act)) in spaces.iter().enumerate() {
+            if (obs, act) != (&spaces[0].0, &spaces[0].1) {
                 return Err(PyValueError::new_err(format!(
-                    "environment {i}'s spaces differ from environment 0's"
+                    "environment {i}'s spaces (observation {}, action {}) differ from environment 0's ({}, {})",
+                    obs.dim(),
+                    act.dim(),
+                    spaces[0].0.dim(),
+                    spaces[0].1.dim()
                 )));
             }
         }
@@ -156,44 +169,51 @@ impl NativeVecEnv {
         if threads > 0 {
             pool = pool.num_threads(threads);
         }
-        let pool = pool
-            .build()
-            .map_err(|e| PyRuntimeError::new_err(format!("cannot start {threads} threads: {e}")))?;
+        let pool = pool.build().map_err(|e| {
+            PyRuntimeError::new_err(format!("cannot start {threads} worker threads: {e}"))
+        })?;
+        let taken = envs
+            .iter()
+            .map(|e| e.take())
+            .collect::<PyResult<Vec<_>>>()?;
         Ok(NativeVecEnv {
-            slots: Mutex::new(
+            slots: Mutex::new((
                 taken
                     .into_iter()
                     .map(|env| Slot { env, ended: false })
                     .collect(),
-            ),
+                None,
+            )),
             pool,
-            obs_dim,
-            action_dim,
+            obs_dim: spaces[0].0.dim(),
+            action_dim: spaces[0].1.dim(),
         })
     }
 
     /// How many environments.
     fn __len__(&self) -> PyResult<usize> {
-        Ok(self.lock()?.len())
+        Ok(self.lock()?.0.len())
     }
 
-    /// Resets every environment (seed i + `seed` for environment i, or each one's own stream).
+    /// Resets every environment: environment i with seed `seed + i`, or each from its own
+    /// stream when `seed` is None.
     #[pyo3(signature = (seed = None))]
     fn reset<'py>(
         &self,
         py: Python<'py>,
         seed: Option<u64>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>)> {
-        let mut guard = self.lock()?;
-        let slots: &mut Vec<Slot> = &mut guard;
-        let results: Vec<Result<Outcome, EnvError>> = py.allow_threads(|| {
-            self.pool.install(|| {
+        let outcomes = py.allow_threads(|| {
+            let mut guard = self.lock()?;
+            let (slots, broken) = &mut *guard;
+            *broken = None;
+            let results: Vec<Result<Outcome, EnvError>> = self.pool.install(|| {
                 slots
                     .par_iter_mut()
                     .enumerate()
                     .map(|(i, slot)| {
                         slot.ended = false;
-                        let (obs, info) = slot.env.reset(seed.map(|s| s + i as u64))?;
+                        let (obs, info) = slot.env.reset(seed.map(|s| s.wrapping_add(i as u64)))?;
                         Ok(Outcome {
                             obs,
                             reward: 0.0,
@@ -203,34 +223,51 @@ impl NativeVecEnv {
                         })
                     })
                     .collect()
+            });
+            all_ok(results).map_err(|(why, err)| {
+                *broken = Some(why);
+                err
             })
-        });
-        let outcomes = all_ok(results)?;
+        })?;
         let (obs, _, _, _, infos) = self.arrays(py, &outcomes)?;
         Ok((obs, infos))
     }
 
-    /// One step of every environment: `actions` is [N, action dim].
+    /// One step of every environment: `actions` is [N, action dim], every entry finite (checked
+    /// before any environment steps). If an environment fails mid-step the others have stepped:
+    /// the vector environment then refuses to step until it is reset.
     fn step<'py>(
         &self,
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<VecStep<'py>> {
         let actions = actions.as_array();
-        let mut guard = self.lock()?;
-        let slots: &mut Vec<Slot> = &mut guard;
-        if actions.nrows() != slots.len() || actions.ncols() != self.action_dim {
-            return Err(PyValueError::new_err(format!(
-                "actions have shape ({}, {}), the vector environment takes ({}, {})",
-                actions.nrows(),
-                actions.ncols(),
-                slots.len(),
-                self.action_dim
-            )));
-        }
         let rows: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
-        let results: Vec<Result<Outcome, EnvError>> = py.allow_threads(|| {
-            self.pool.install(|| {
+        let (n, width) = (actions.nrows(), actions.ncols());
+        let outcomes = py.allow_threads(|| {
+            let mut guard = self.lock()?;
+            let (slots, broken) = &mut *guard;
+            if let Some(why) = broken {
+                return Err(PyRuntimeError::new_err(format!(
+                    "an earlier step failed ({why}): call reset"
+                )));
+            }
+            if n != slots.len() || width != self.action_dim {
+                return Err(PyValueError::new_err(format!(
+                    "actions have shape ({n}, {width}), the vector environment takes ({}, {})",
+                    slots.len(),
+                    self.action_dim
+                )));
+            }
+            for (i, row) in rows.iter().enumerate() {
+                if let Some(j) = row.iter().position(|a| !a.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "environment {i}: action[{j}] is {}: actions must be finite",
+                        row[j]
+                    )));
+                }
+            }
+            let results: Vec<Result<Outcome, EnvError>> = self.pool.install(|| {
                 slots
                     .par_iter_mut()
                     .zip(rows.par_iter())
@@ -257,9 +294,12 @@ impl NativeVecEnv {
                         })
                     })
                     .collect()
+            });
+            all_ok(results).map_err(|(why, err)| {
+                *broken = Some(why);
+                err
             })
-        });
-        let outcomes = all_ok(results)?;
+        })?;
         self.arrays(py, &outcomes)
     }
 }

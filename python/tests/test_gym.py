@@ -22,14 +22,31 @@ class Checker(unittest.TestCase):
     def test_every_registered_environment_passes_check_env(self):
         for env_id in IDS:
             with self.subTest(env_id), warnings.catch_warnings():
-                # Unbounded observation boxes (positions, velocities) are warned about, not wrong.
-                warnings.simplefilter("ignore", UserWarning)
+                # Unbounded observation boxes (velocities) are warned about, not wrong; any
+                # other warning of the checker fails the test.
+                warnings.simplefilter("error")
+                warnings.filterwarnings("ignore", message=".*Box observation space (minimum|maximum) value is.*")
                 env = gymnasium.make(env_id)
                 check_env(env.unwrapped, skip_render_check=True)
                 obs, info = env.reset(seed=3)
                 self.assertIn(obs, env.observation_space)
                 for key in ("success", "goal_distance", "elapsed_steps", "completed_subtasks"):
                     self.assertIn(key, info)
+
+    def test_random_rollouts_stay_in_the_observation_space(self):
+        for env in (simpl_gym.PointMazeEnv(), simpl_gym.LightPointMazeEnv()):
+            env.action_space.seed(1)
+            obs, _ = env.reset(seed=1)
+            for _ in range(2000):
+                obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+                self.assertIn(obs, env.observation_space)
+                if terminated or truncated:
+                    obs, _ = env.reset()
+
+    def test_fresh_environments_start_from_different_streams(self):
+        a, _ = simpl_gym.PointMazeEnv().reset()
+        b, _ = simpl_gym.PointMazeEnv().reset()
+        self.assertFalse(np.array_equal(a, b))
 
     def test_a_seed_repeats_an_episode_and_no_seed_continues_the_stream(self):
         env = simpl_gym.KitchenEnv()
@@ -62,6 +79,10 @@ class Errors(unittest.TestCase):
             env.step(np.zeros(3))
         with self.assertRaisesRegex(ValueError, r"action\[1\] is NaN: actions must be finite"):
             env.step(np.array([0.0, np.nan]))
+        with self.assertRaisesRegex(ValueError, r"action has shape \(1, 2\), the action space has \(2,\)"):
+            env.step(np.zeros((1, 2)))
+        with self.assertRaisesRegex(ValueError, "reset takes no options"):
+            env.reset(options={"goal": (1, 1)})
         # The episode is as it was: a good action still steps.
         env.step(np.zeros(2))
 
@@ -76,6 +97,12 @@ class Errors(unittest.TestCase):
             simpl_gym.KitchenEnv(tasks=["kettle", "kettle"])
         with self.assertRaisesRegex(ValueError, "crediting must be"):
             simpl_gym.KitchenEnv(crediting="sometimes")
+        with self.assertRaisesRegex(ValueError, "tasks is a list of subtasks"):
+            simpl_gym.KitchenEnv(tasks="kettle")
+        with self.assertRaisesRegex(ValueError, "goal takes two coordinates"):
+            simpl_gym.PointMazeEnv(goal=(1, 2, 3))
+        with self.assertRaisesRegex(ValueError, "horizon must be a positive whole number"):
+            simpl_gym.PointMazeEnv(horizon=-5)
 
 
 class Vector(unittest.TestCase):
@@ -104,14 +131,43 @@ class Vector(unittest.TestCase):
                 np.testing.assert_array_equal(obs[i], o)
                 self.assertEqual((rewards[i], terminated[i], truncated[i]), (r, te, tr))
         self.assertTrue(infos["_success"].all())
+        infos["_success"][0] = False
+        self.assertTrue(infos["_goal_distance"][0], "each key has its own mask")
+        self.assertEqual(infos["truncation"].dtype, object)
+        self.assertEqual(len(infos["completed_subtasks"]), 3)
+
+    def test_unseeded_sub_environments_differ_and_make_vec_gives_the_rust_vector_env(self):
+        vec = gymnasium.make_vec("simpl/PointMaze-v0", num_envs=3,
+                                 vectorization_mode="vector_entry_point")
+        self.assertIsInstance(vec, simpl_gym.SimplVectorEnv)
+        obs, _ = vec.reset()
+        self.assertEqual(len({tuple(o) for o in obs}), 3)
+
+    def test_a_bad_row_steps_no_environment(self):
+        make = lambda: simpl_gym.PointMazeEnv(layout="umaze", goal=(3, 3), start=(1, 1))
+        vec = simpl_gym.SimplVectorEnv([make, make])
+        single = make()
+        obs, _ = vec.reset(seed=4)
+        single.reset(seed=4)
+        with self.assertRaisesRegex(ValueError, r"environment 1: action\[0\] is NaN"):
+            vec.step(np.array([[0.5, 0.5], [np.nan, 0.0]]))
+        with self.assertRaisesRegex(ValueError, r"actions have shape \(2, 1\)"):
+            vec.step(np.zeros((2, 1)))
+        obs, *_ = vec.step(np.array([[0.5, 0.5], [0.0, 0.0]]))
+        expected, *_ = single.step(np.array([0.5, 0.5]))
+        np.testing.assert_array_equal(obs[0], expected)
 
     def test_a_moved_env_and_mismatched_spaces_are_errors(self):
         env = simpl_gym.PointMazeEnv()
         simpl_gym.SimplVectorEnv([lambda: env])
         with self.assertRaisesRegex(RuntimeError, "moved into a vector environment"):
             env.reset(seed=0)
-        with self.assertRaisesRegex(ValueError, "environment 1's spaces differ"):
-            simpl_gym.SimplVectorEnv([simpl_gym.PointMazeEnv, simpl_gym.KitchenEnv])
+        kept = simpl_gym.PointMazeEnv()
+        with self.assertRaisesRegex(ValueError, r"environment 1's spaces \(observation 60, action 9\) differ"):
+            simpl_gym.SimplVectorEnv([lambda: kept, simpl_gym.KitchenEnv])
+        kept.reset(seed=0)  # nothing was moved
+        with self.assertRaisesRegex(TypeError, "without wrappers"):
+            simpl_gym.SimplVectorEnv([lambda: gymnasium.wrappers.TimeLimit(simpl_gym.PointMazeEnv(), 5)])
 
 
 @unittest.skipUnless(os.environ.get("SIMPL_RUST_TRAJECTORIES"), "tests/python_package.rs provides them")

@@ -83,7 +83,7 @@ class MinariRoundTrip(unittest.TestCase):
             self.assertEqual(env.unwrapped.observation_space, dataset.observation_space)
             with self.assertRaisesRegex(FileExistsError, "already exists"):
                 minari_export.export(str(source), "simpl/roundtrip-v0")
-            with self.assertRaisesRegex(ValueError, "Minari dataset ids look like"):
+            with self.assertRaisesRegex(ValueError, "is not a Minari dataset id"):
                 minari_export.export(str(source), "no version")
 
 

@@ -64,9 +64,11 @@ impl<P: PointMassPhysics> MazeEnv<P> {
         Ok(MazeEnv {
             physics,
             layout,
+            // The velocity is clipped to VELOCITY_LIMIT before each step, so the step itself can
+            // carry it past the limit (up to 5.23 in the maze data): unbounded, as D4RL's.
             observation_space: BoxSpace::new(
-                vec![-1.0, -1.0, -VELOCITY_LIMIT, -VELOCITY_LIMIT],
-                vec![rows, cols, VELOCITY_LIMIT, VELOCITY_LIMIT],
+                vec![-1.0, -1.0, f64::NEG_INFINITY, f64::NEG_INFINITY],
+                vec![rows, cols, f64::INFINITY, f64::INFINITY],
             ),
             action_space: BoxSpace::uniform(2, -1.0, 1.0),
             rng: rng::stream(0, "maze-reset", 0),
