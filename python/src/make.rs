@@ -58,6 +58,19 @@ fn maze_task(
     Ok(task)
 }
 
+/// The layout and SiMPL's task on it, shared by both point mazes.
+fn maze(
+    layout: &str,
+    goal: Option<[f64; 2]>,
+    start: Option<[f64; 2]>,
+    horizon: Option<usize>,
+) -> PyResult<(Arc<Layout>, MazeTask)> {
+    Ok((
+        Arc::new(self::layout(layout)?),
+        maze_task(goal, start, horizon)?,
+    ))
+}
+
 /// The point maze on MuJoCo.
 #[pyfunction]
 #[pyo3(signature = (layout = "simpl-seed0", goal = None, start = None, horizon = None))]
@@ -68,8 +81,7 @@ pub(crate) fn point_maze(
     start: Option<[f64; 2]>,
     horizon: Option<usize>,
 ) -> PyResult<NativeEnv> {
-    let layout = Arc::new(self::layout(layout)?);
-    let task = maze_task(goal, start, horizon)?;
+    let (layout, task) = maze(layout, goal, start, horizon)?;
     let env = py
         .allow_threads(|| PointMazeEnv::new(layout, task))
         .map_err(to_py)?;
@@ -85,8 +97,7 @@ pub(crate) fn light_point_maze(
     start: Option<[f64; 2]>,
     horizon: Option<usize>,
 ) -> PyResult<NativeEnv> {
-    let layout = Arc::new(self::layout(layout)?);
-    let task = maze_task(goal, start, horizon)?;
+    let (layout, task) = maze(layout, goal, start, horizon)?;
     let env = LightMazeEnv::light(layout, task, LightParams::default()).map_err(to_py)?;
     Ok(NativeEnv::new(Box::new(env), "light-point-maze"))
 }

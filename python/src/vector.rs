@@ -43,6 +43,29 @@ struct Outcome {
     info: Info,
 }
 
+impl Outcome {
+    /// A reset's outcome: its observation, reward 0, neither terminated nor truncated.
+    fn reset((obs, info): (Vec<f64>, Info)) -> Self {
+        Outcome {
+            obs,
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
+            info,
+        }
+    }
+
+    fn step(step: simpl::env::Step) -> Self {
+        Outcome {
+            obs: step.obs,
+            reward: step.reward,
+            terminated: step.terminated,
+            truncated: step.truncated,
+            info: step.info,
+        }
+    }
+}
+
 type VecStep<'py> = (
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray1<f64>>,
@@ -213,14 +236,9 @@ impl NativeVecEnv {
                     .enumerate()
                     .map(|(i, slot)| {
                         slot.ended = false;
-                        let (obs, info) = slot.env.reset(seed.map(|s| s.wrapping_add(i as u64)))?;
-                        Ok(Outcome {
-                            obs,
-                            reward: 0.0,
-                            terminated: false,
-                            truncated: false,
-                            info,
-                        })
+                        Ok(Outcome::reset(
+                            slot.env.reset(seed.map(|s| s.wrapping_add(i as u64)))?,
+                        ))
                     })
                     .collect()
             });
@@ -274,24 +292,11 @@ impl NativeVecEnv {
                     .map(|(slot, action)| {
                         if slot.ended {
                             slot.ended = false;
-                            let (obs, info) = slot.env.reset(None)?;
-                            return Ok(Outcome {
-                                obs,
-                                reward: 0.0,
-                                terminated: false,
-                                truncated: false,
-                                info,
-                            });
+                            return Ok(Outcome::reset(slot.env.reset(None)?));
                         }
                         let step = slot.env.step(action)?;
                         slot.ended = step.done();
-                        Ok(Outcome {
-                            obs: step.obs,
-                            reward: step.reward,
-                            terminated: step.terminated,
-                            truncated: step.truncated,
-                            info: step.info,
-                        })
+                        Ok(Outcome::step(step))
                     })
                     .collect()
             });
