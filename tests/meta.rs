@@ -277,6 +277,7 @@ fn target_learning_conditions_on_exactly_twenty_episodes() {
     let artefacts = Artefacts {
         skills: Some(&skills_path),
         meta: Some(&meta_path),
+        pearl: None,
     };
     let rows =
         run_target_with(&dir.path().join("t"), &config, artefacts, Device::Cpu, None).unwrap();
@@ -337,6 +338,7 @@ fn two_target_tasks_of_one_seed_share_no_random_stream() {
         let artefacts = Artefacts {
             skills: Some(&skills_path),
             meta: None,
+            pearl: None,
         };
         run_target_with(&out, &config, artefacts, Device::Cpu, None).unwrap()
     };

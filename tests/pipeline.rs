@@ -81,6 +81,7 @@ fn spirl_beside_meta_matches_spirl_alone_and_time_accumulates() {
     let artefacts = Artefacts {
         skills: Some(&skills),
         meta: None,
+        pearl: None,
     };
     let two = tmp.path().join("two-workers");
     let stage = TargetStage {

@@ -456,6 +456,7 @@ fn spirl_and_sac_run_on_a_kitchen_target_task() {
     let artefacts = simpl::experiment::target::Artefacts {
         skills: Some(&report.artefact),
         meta: Some(&m.artefact),
+        pearl: None,
     };
     let rows = simpl::experiment::target::run_target_with(
         &dir.path().join("simpl"),

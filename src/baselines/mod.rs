@@ -1,6 +1,11 @@
 //! The paper's comparison methods beyond SAC and SPiRL (which live in `rl` and run through the
-//! target-task runner): PEARL's context encoder and agent.
+//! target-task runner): PEARL's context encoder and agent, and its meta-training.
 
 pub mod pearl;
+pub mod pearl_meta;
 
 pub use pearl::{ContextEncoder, PearlAgent, PearlConfig, PearlStats, product_of_gaussians};
+pub use pearl_meta::{
+    PEARL_ARTEFACT, PearlMetaConfig, PearlMetaError, PearlMetaReport, PearlMetaRow,
+    PearlMetaSettings, TrainingTasks, load_pearl_artefact, pearl_meta_train, run_pearl_meta,
+};

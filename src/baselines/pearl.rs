@@ -18,8 +18,9 @@
 //! - α toward the entropy target −dim A (both directions, from α₀ = 0.1), then Polyak:
 //!   Q̄ ← τ·Q + (1 − τ)·Q̄.
 //!
-//! The networks are PyTorch-initialised (`nn::init::torch_linear` through `ReluMlp`), as
-//! rlkit's are.
+//! Rewards enter the TD target scaled by ρ (`reward_scale`, oyster's 5); contexts carry them
+//! unscaled. Every network starts as rlkit's do (`ReluMlp::rlkit_init`: hidden weights
+//! U(±1/√fan_out), biases 0.1, output layers U(±3e-3), the policy's heads U(±1e-3)).
 
 use serde::{Deserialize, Serialize};
 use tch::nn::{Module, VarStore};
@@ -63,6 +64,8 @@ pub struct PearlConfig {
     pub alpha_init: f64,
     /// α's learning rate.
     pub alpha_lr: f64,
+    /// ρ, the factor on rewards in the TD target (oyster's `reward_scale`).
+    pub reward_scale: f64,
 }
 
 impl Default for PearlConfig {
@@ -80,6 +83,7 @@ impl Default for PearlConfig {
             tau: 0.005,
             alpha_init: 0.1,
             alpha_lr: 3e-4,
+            reward_scale: 5.0,
         }
     }
 }
@@ -102,6 +106,7 @@ impl PearlConfig {
             ("lr", self.lr),
             ("alpha_init", self.alpha_init),
             ("alpha_lr", self.alpha_lr),
+            ("reward_scale", self.reward_scale),
         ] {
             if !(v.is_finite() && v >= 0.0) || (field != "kl_lambda" && v == 0.0) {
                 return Err(InvalidField::new(
@@ -164,17 +169,23 @@ impl ContextEncoder {
     /// An encoder of (s, a, r, s′) elements of width `input` into `latent`-wide posteriors.
     pub fn new(input: usize, latent: usize, hidden: &[i64], device: Device) -> Self {
         let vs = VarStore::new(device);
-        let mlp = ReluMlp::new(
+        let mut mlp = ReluMlp::new(
             &(vs.root() / "encoder"),
             input as i64,
             hidden,
             2 * latent as i64,
         );
+        mlp.rlkit_init(3e-3);
         ContextEncoder {
             vs,
             mlp,
             latent: latent as i64,
         }
+    }
+
+    /// The network's layers, input first (for tests of the initialisation).
+    pub fn layer_tensors(&self) -> Vec<(Tensor, Option<Tensor>)> {
+        self.mlp.layer_tensors()
     }
 
     /// q(z | c_t) for contexts [T, N, D]: a Gaussian [T, L].
@@ -205,6 +216,24 @@ pub struct PearlStats {
     pub q: f64,
 }
 
+impl PearlStats {
+    /// The mean of each statistic over `all` (zeros for none).
+    pub fn mean(all: &[PearlStats]) -> PearlStats {
+        if all.is_empty() {
+            return PearlStats::default();
+        }
+        let n = all.len() as f64;
+        let avg = |f: fn(&PearlStats) -> f64| all.iter().map(f).sum::<f64>() / n;
+        PearlStats {
+            critic_loss: avg(|s| s.critic_loss),
+            policy_loss: avg(|s| s.policy_loss),
+            kl: avg(|s| s.kl),
+            alpha: avg(|s| s.alpha),
+            q: avg(|s| s.q),
+        }
+    }
+}
+
 /// The PEARL agent: context encoder, tanh-Gaussian policy π(a | s, z), twin critics Q(s, z, a).
 pub struct PearlAgent {
     /// q(z | c).
@@ -228,8 +257,10 @@ impl PearlAgent {
     pub fn new(state_dim: usize, action_dim: usize, config: PearlConfig, device: Device) -> Self {
         let (s, a, l) = (state_dim, action_dim, config.latent);
         let encoder = ContextEncoder::new(context_width(s, a), l, &config.encoder_hidden, device);
-        let policy = TanhGaussianPolicy::new(s + l, a, &config.hidden, device);
-        let critic = TwinCritic::new((s + l + a) as i64, &config.hidden, device);
+        let mut policy = TanhGaussianPolicy::new(s + l, a, &config.hidden, device);
+        policy.rlkit_init();
+        let mut critic = TwinCritic::new((s + l + a) as i64, &config.hidden, device);
+        critic.rlkit_init();
         PearlAgent {
             encoder_opt: Adam::plain(&encoder.vs, config.lr),
             policy_opt: Adam::plain(&policy.vs, config.lr),
@@ -282,7 +313,7 @@ impl PearlAgent {
             let u2 = d2.base.sample_with(&eps2);
             let logp2 = d2.log_prob(&u2).unsqueeze(-1);
             let q2 = self.critic.target_min(&Tensor::cat(&[&x2, &u2.tanh()], -1));
-            &r + (1.0 - &done) * c.gamma * (q2 - logp2 * alpha)
+            &r * c.reward_scale + (1.0 - &done) * c.gamma * (q2 - logp2 * alpha)
         });
         let (q1, q2) = self.critic.both(&Tensor::cat(&[&s, &z_rows, &a], -1));
         let critic_loss =

@@ -169,3 +169,45 @@ fn settings_out_of_range_name_their_field() {
     };
     assert_eq!(lr.validate().unwrap_err().field, "lr");
 }
+
+#[test]
+fn every_network_starts_as_rlkits_do() {
+    let agent = crate::nn::seeding::seeded(0, || {
+        PearlAgent::new(4, 2, PearlConfig::default(), Device::Cpu)
+    });
+    let check = |layers: Vec<(Tensor, Option<Tensor>)>, last_bound: f64, what: &str| {
+        let last = layers.len() - 1;
+        for (i, (w, b)) in layers.into_iter().enumerate() {
+            let b = b.expect("every layer has a bias");
+            let max_w = w.abs().max().double_value(&[]);
+            if i < last {
+                // rlkit's fanin_init reads size(0) of the [out, in] weight.
+                let bound = 1.0 / (w.size()[0] as f64).sqrt();
+                assert!(
+                    max_w <= bound + 1e-7 && max_w > 0.8 * bound,
+                    "{what} {i}: {max_w} vs {bound}"
+                );
+                assert!(
+                    b.eq(0.1).all().int64_value(&[]) == 1,
+                    "{what} {i}: bias not 0.1"
+                );
+            } else {
+                let max_b = b.abs().max().double_value(&[]);
+                assert!(
+                    max_w <= last_bound && max_w > 0.5 * last_bound,
+                    "{what} out: {max_w}"
+                );
+                assert!(max_b <= last_bound, "{what} out bias: {max_b}");
+            }
+        }
+    };
+    check(agent.policy.layer_tensors(), 1e-3, "policy");
+    let [q1, q2] = agent.critic.layer_tensors();
+    check(q1, 3e-3, "q1");
+    check(q2, 3e-3, "q2");
+    check(agent.encoder.layer_tensors(), 3e-3, "encoder");
+    // The first hidden layer of the policy (300 wide): its bound is 1/√300, not PyTorch's
+    // 1/√fan_in = 1/√9.
+    let first = &agent.policy.layer_tensors()[0].0;
+    assert_eq!(first.size(), [300, 4 + 5]);
+}

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use simpl::baselines::{PearlMetaConfig, TrainingTasks, run_pearl_meta};
 use simpl::env::kitchen::KitchenSceneKind;
 use simpl::experiment::Preset;
 use simpl::meta::run_meta;
@@ -27,6 +28,53 @@ pub struct MetaTrainArgs {
     /// The kitchen model the episodes run in [default: the preset's `meta.kitchen_scene`].
     #[arg(long, value_enum)]
     scene: Option<KitchenSceneKind>,
+}
+
+/// PEARL's meta-training on a preset's training tasks (`[meta]`'s) with its `[pearl]`
+/// settings (resumes from `--out`'s checkpoint).
+#[derive(Args)]
+pub struct PearlMetaTrainArgs {
+    /// A preset whose `[meta]` tasks, `[pearl]` table and seed to use.
+    #[arg(long, default_value = "maze-quick")]
+    preset: String,
+    #[arg(long)]
+    out: PathBuf,
+    /// Overrides the preset's epochs.
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// The kitchen model the episodes run in [default: the preset's `meta.kitchen_scene`].
+    #[arg(long, value_enum)]
+    scene: Option<KitchenSceneKind>,
+}
+
+impl PearlMetaTrainArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let preset = Preset::load(&self.preset)?;
+        let mut config = PearlMetaConfig {
+            training: TrainingTasks::of_meta(&preset.meta),
+            settings: preset.pearl,
+        };
+        if let Some(n) = self.epochs {
+            config.settings.epochs = n;
+        }
+        if let Some(scene) = self.scene {
+            config.training.kitchen_scene = scene;
+        }
+        config.settings.threads = common.workers_or(config.settings.threads);
+        let device = common.torch_device()?;
+        let seed = common.seed_or(preset.seed);
+        let r = run_pearl_meta(&self.out, &config, seed, device, None)?;
+        let last = r.rows.last();
+        println!(
+            "{} epochs in {:.0} s; last posterior-episode return {:.2}, z spread {:.4} → {}",
+            r.rows.len(),
+            r.seconds,
+            last.map_or(f64::NAN, |l| l.post_return),
+            last.map_or(f64::NAN, |l| l.z_spread),
+            r.artefact.display()
+        );
+        Ok(())
+    }
 }
 
 impl MetaTrainArgs {

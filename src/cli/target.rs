@@ -201,7 +201,7 @@ fn summary(rows: &[EpisodeRow]) -> String {
     )
 }
 
-/// Train SAC or SPiRL on target tasks (resumes from the run directory's checkpoint).
+/// Train SAC, SPiRL, PEARL or PEARL-ft on target tasks (resumes from the run directory's checkpoint).
 #[derive(Args)]
 pub struct TrainArgs {
     #[arg(long, default_value = "spirl")]
@@ -211,6 +211,9 @@ pub struct TrainArgs {
     /// The skills artefact (SPiRL) [with `--from`: the directory's].
     #[arg(long, conflicts_with = "from")]
     skills: Option<PathBuf>,
+    /// PEARL's meta-trained artefact, `pearl.safetensors` (PEARL, PEARL-ft).
+    #[arg(long, conflicts_with = "from")]
+    pearl: Option<PathBuf>,
 }
 
 impl TrainArgs {
@@ -218,9 +221,16 @@ impl TrainArgs {
         if self.method == Method::Simpl {
             bail!("SiMPL's target runs are `simpl adapt` (they need the meta-trained artefact)");
         }
+        if self.method.is_pearl() && (self.pearl.is_none() || self.task.from.is_some()) {
+            bail!(
+                "--method {:?} needs --pearl PATH (PEARL's pearl.safetensors) and no --from (report directories do not carry PEARL's artefact)",
+                self.method
+            );
+        }
         let artefacts = Artefacts {
             skills: self.skills.as_deref(),
-            meta: None,
+            pearl: self.pearl.as_deref(),
+            ..Artefacts::default()
         };
         self.task.run(self.method, common, artefacts, None)
     }
@@ -247,6 +257,7 @@ impl AdaptArgs {
         let artefacts = Artefacts {
             skills: self.skills.as_deref(),
             meta: self.meta.as_deref(),
+            ..Artefacts::default()
         };
         self.task
             .run(Method::Simpl, common, artefacts, self.conditioning)

@@ -375,6 +375,7 @@ impl TrainedArtefacts {
         Artefacts {
             skills: Some(&self.skills),
             meta: self.meta.as_deref(),
+            pearl: None,
         }
     }
 }

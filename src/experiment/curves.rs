@@ -83,5 +83,7 @@ pub fn method_name(method: Method) -> &'static str {
         Method::Sac => "SAC",
         Method::Spirl => "SPiRL",
         Method::Simpl => "SiMPL",
+        Method::Pearl => "PEARL",
+        Method::PearlFt => "PEARL-ft",
     }
 }

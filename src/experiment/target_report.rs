@@ -350,6 +350,15 @@ pub const PAPER_KITCHEN_SPIRL: &[(usize, f64)] = &[(0, 0.6), (20, 1.0), (100, 2.
 /// SAC's kitchen completed subtasks in the paper, as (target-task episode, subtasks) points.
 pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];
 
+/// PEARL's maze success in the paper (meta-test, no fine-tuning): ≈0 throughout.
+pub const PAPER_MAZE_PEARL: &[(usize, f64)] = &[(20, 0.0), (200, 0.0)];
+/// PEARL-ft's maze success in the paper: ≈0–0.07 until episode 350.
+pub const PAPER_MAZE_PEARL_FT: &[(usize, f64)] = &[(20, 0.0), (200, 0.05)];
+/// PEARL's kitchen completed subtasks in the paper: ≈0–0.15 throughout.
+pub const PAPER_KITCHEN_PEARL: &[(usize, f64)] = &[(20, 0.1), (200, 0.1)];
+/// PEARL-ft's kitchen completed subtasks in the paper: ≈0–0.15 throughout.
+pub const PAPER_KITCHEN_PEARL_FT: &[(usize, f64)] = &[(20, 0.1), (200, 0.1)];
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -103,7 +103,8 @@ impl TargetStage {
             conditioning_episodes: self.conditioning_episodes,
             ..TargetConfig::paper(method, self.env)
         };
-        if method == Method::Sac {
+        // PEARL-ft fine-tunes with the SAC baseline's settings.
+        if matches!(method, Method::Sac | Method::PearlFt) {
             config.updates_per_transition = self.sac_updates_per_transition;
         }
         if !self.baseline_hidden.is_empty() && method != Method::Simpl {

@@ -10,6 +10,7 @@
 //! | [`torch_linear`] | weight and bias U(±1/√fan_in) (PyTorch's `nn.Linear`) | SiMPL's MLPs (policies, critics), the Set Transformer, the LSTM's embedding and output, the skill encoder head |
 //! | [`xavier_linear`] | weight N(0, 2/(fan_in + fan_out)), bias 0 (SPiRL's `init_weights_xavier`) | SPiRL's `Predictor` (skill decoder, skill prior) |
 //! | [`batch_norm1d`] | scale 1, shift 0, running mean 0, running variance 1 (PyTorch's `BatchNorm1d`) | SPiRL's `Predictor` blocks |
+//! | `ReluMlp::rlkit_init` (`mlp.rs`) | hidden weights U(±1/√fan_out), hidden biases 0.1, output weight and bias U(±3e-3) (policy heads U(±1e-3)): rlkit's `fanin_init` | PEARL's encoder, policy and critics |
 //! | LSTM cell (`lstm.rs`) | U(±1/√hidden) for every weight and bias (PyTorch's `LSTMCell`) | skill encoder |
 
 use tch::nn;

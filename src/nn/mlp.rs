@@ -95,6 +95,44 @@ impl Module for ReluMlp {
 }
 
 impl ReluMlp {
+    /// Re-initialises every layer as rlkit (PEARL's reference, oyster) does: hidden weights
+    /// U(±1/√size(0)), which for a `[out, in]` weight is 1/√fan_out (rlkit's `fanin_init`
+    /// reads the first size), hidden biases 0.1, and the output layer's weight and bias
+    /// U(±`last_bound`). Draws from libtorch's generator: call it under `seeding::seeded`.
+    pub fn rlkit_init(&mut self, last_bound: f64) {
+        let last = self.layers.len() - 1;
+        tch::no_grad(|| {
+            for (i, l) in self.layers.iter_mut().enumerate() {
+                let b = if i < last {
+                    1.0 / (l.ws.size()[0] as f64).sqrt()
+                } else {
+                    last_bound
+                };
+                let _ = l.ws.uniform_(-b, b);
+                if let Some(bias) = l.bs.as_mut() {
+                    if i < last {
+                        let _ = bias.fill_(0.1);
+                    } else {
+                        let _ = bias.uniform_(-last_bound, last_bound);
+                    }
+                }
+            }
+        });
+    }
+
+    /// The layers' weights and biases, input first (for tests of the initialisation).
+    pub fn layer_tensors(&self) -> Vec<(Tensor, Option<Tensor>)> {
+        self.layers
+            .iter()
+            .map(|l| {
+                (
+                    l.ws.shallow_clone(),
+                    l.bs.as_ref().map(Tensor::shallow_clone),
+                )
+            })
+            .collect()
+    }
+
     /// Zeroes the output layer, so the network starts out as the constant 0 (a residual on
     /// top of something else then starts as exactly that something).
     pub fn zero_output(&mut self) {

@@ -77,6 +77,20 @@ impl TwinCritic {
         self.target_vs.copy(&self.vs)
     }
 
+    /// Both Q-functions initialised as rlkit's (output layer U(±3e-3), see
+    /// [`ReluMlp::rlkit_init`]); the targets restart equal to them.
+    pub fn rlkit_init(&mut self) {
+        for q in &mut self.q {
+            q.rlkit_init(3e-3);
+        }
+        self.target_vs.copy(&self.vs).expect("same architecture");
+    }
+
+    /// The online Q-functions' layers, input first (for tests of the initialisation).
+    pub fn layer_tensors(&self) -> [Vec<(Tensor, Option<Tensor>)>; 2] {
+        [self.q[0].layer_tensors(), self.q[1].layer_tensors()]
+    }
+
     /// target ← τ·online + (1 − τ)·target.
     pub fn polyak(&mut self, tau: f64) {
         let online = self.vs.variables();

@@ -94,6 +94,17 @@ impl TanhGaussianPolicy {
         }
     }
 
+    /// Initialised as rlkit's `TanhGaussianPolicy`: hidden layers by rlkit's rule, the mean
+    /// and log σ heads U(±1e-3) (see [`ReluMlp::rlkit_init`]).
+    pub fn rlkit_init(&mut self) {
+        self.mlp.rlkit_init(1e-3);
+    }
+
+    /// The network's layers, input first (for tests of the initialisation).
+    pub fn layer_tensors(&self) -> Vec<(Tensor, Option<Tensor>)> {
+        self.mlp.layer_tensors()
+    }
+
     /// π(· | s) for states [B, S].
     pub fn dist(&self, s: &Tensor) -> TanhGaussian {
         TanhGaussian {

@@ -75,6 +75,13 @@ impl ReplayBuffer {
         self.episodes.len()
     }
 
+    /// Empties the buffer (PEARL clears a task's encoder buffer before collecting its new
+    /// prior episodes).
+    pub fn clear(&mut self) {
+        self.episodes.clear();
+        self.len = 0;
+    }
+
     /// Adds an episode, then evicts whole oldest episodes while over capacity (the newest
     /// episode is always kept).
     pub fn push_episode(&mut self, episode: Vec<Transition>) {
@@ -114,6 +121,12 @@ impl ReplayBuffer {
             picked.insert(i, &self.episodes[ep_i][i - offset]);
         }
         let rows: Vec<&Transition> = order.iter().map(|i| picked[i]).collect();
+        stack(&rows, self.state_dim, self.action_dim, device)
+    }
+
+    /// Every transition (oldest first) as one batch.
+    pub fn all(&self, device: Device) -> Batch {
+        let rows: Vec<&Transition> = self.transitions().collect();
         stack(&rows, self.state_dim, self.action_dim, device)
     }
 

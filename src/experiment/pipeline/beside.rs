@@ -80,6 +80,7 @@ pub(super) fn meta_beside_spirl(ctx: &Ctx<'_>) -> Result<Beside, PipelineError> 
             let artefacts = Artefacts {
                 skills: Some(&ctx.skills),
                 meta: None,
+                pearl: None,
             };
             let result = run_targets_one_by_one(
                 &ctx.targets_dir,

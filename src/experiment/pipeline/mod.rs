@@ -15,6 +15,9 @@ use super::target::Artefacts;
 use super::target::{EnvKind, Method};
 use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
+use crate::baselines::{
+    PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport, TrainingTasks, run_pearl_meta,
+};
 use crate::data::kitchen::generate_kitchen;
 use crate::data::maze::MazeSource;
 use crate::data::{Dataset, Target, generate};
@@ -82,6 +85,9 @@ pub enum PipelineError {
     /// Phase 2 (meta-training) failed.
     #[error("meta-training stage: {0}")]
     Meta(#[from] crate::meta::MetaError),
+    /// PEARL's meta-training failed.
+    #[error("pearl-meta stage: {0}")]
+    PearlMeta(#[from] Box<crate::baselines::PearlMetaError>),
     /// The kitchen task list the report labels its tables with cannot be read.
     #[error("report: {0}")]
     TaskList(#[from] crate::env::kitchen::TaskFileError),
@@ -115,6 +121,15 @@ pub enum PipelineError {
         /// Where the artefact should be.
         path: PathBuf,
     },
+    /// The stages have `pearl` or `pearl-ft` but not `pearl-meta`, and the run has no PEARL
+    /// artefact to start from.
+    #[error(
+        "stages: PEARL's target runs without \"pearl-meta\" start from the run's {path}, which is not there: add \"pearl-meta\" before them"
+    )]
+    MissingPearl {
+        /// Where the artefact should be.
+        path: PathBuf,
+    },
     /// The report cannot be written.
     #[error("cannot write {path}: {source}")]
     Io {
@@ -138,6 +153,9 @@ pub fn stage_dir(run: &Path, stage: Stage) -> PathBuf {
         Stage::Simpl => run.join("targets").join("simpl"),
         Stage::Spirl => run.join("targets").join("spirl"),
         Stage::Sac => run.join("targets").join("sac"),
+        Stage::PearlMeta => run.join("pearl"),
+        Stage::Pearl => run.join("targets").join("pearl"),
+        Stage::PearlFt => run.join("targets").join("pearl-ft"),
     }
 }
 
@@ -161,6 +179,7 @@ pub(super) struct Ctx<'a> {
     data_dir: PathBuf,
     skills: PathBuf,
     meta_dir: PathBuf,
+    pearl_dir: PathBuf,
     targets_dir: PathBuf,
     device: Device,
 }
@@ -168,9 +187,11 @@ pub(super) struct Ctx<'a> {
 impl Ctx<'_> {
     fn target_method(&self, method: Method, stage: &TargetStage) -> Result<Curve, PipelineError> {
         let meta = self.meta_dir.join("meta.safetensors");
+        let pearl = self.pearl_dir.join(PEARL_ARTEFACT);
         let artefacts = Artefacts {
-            skills: (method != Method::Sac).then_some(self.skills.as_path()),
+            skills: method.uses_skills().then_some(self.skills.as_path()),
             meta: (method == Method::Simpl).then_some(meta.as_path()),
+            pearl: method.is_pearl().then_some(pearl.as_path()),
         };
         Ok(run_targets(
             &self.targets_dir,
@@ -190,6 +211,21 @@ impl Ctx<'_> {
             self.device,
             None,
         )?)
+    }
+
+    fn pearl_meta(&self) -> Result<PearlMetaReport, PipelineError> {
+        let config = PearlMetaConfig {
+            training: TrainingTasks::of_meta(&self.preset.meta),
+            settings: self.preset.pearl.clone(),
+        };
+        run_pearl_meta(
+            &self.pearl_dir,
+            &config,
+            self.preset.seed,
+            self.device,
+            None,
+        )
+        .map_err(|e| Box::new(e).into())
     }
 }
 
@@ -287,10 +323,12 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
                 last.map_or(f64::NAN, |m| m.prior_nll),
             ))
         }
-        Stage::Spirl | Stage::Sac | Stage::Simpl => {
+        Stage::Spirl | Stage::Sac | Stage::Simpl | Stage::Pearl | Stage::PearlFt => {
             let method = match stage {
                 Stage::Spirl => Method::Spirl,
                 Stage::Sac => Method::Sac,
+                Stage::Pearl => Method::Pearl,
+                Stage::PearlFt => Method::PearlFt,
                 _ => Method::Simpl,
             };
             Ok(StageOutput {
@@ -303,6 +341,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             meta: Some(ctx.meta()?),
             ..StageOutput::default()
         }),
+        Stage::PearlMeta => md(pearl_meta_markdown(&ctx.pearl_meta()?)),
         Stage::SkillEval if preset.env == EnvKind::Kitchen => {
             let frozen = FrozenSkills::load(&ctx.skills, device)?;
             let md_text = evaluate_kitchen_skills(
@@ -331,6 +370,44 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
     }
 }
 
+/// The report's section on PEARL's meta-training: returns and success under the prior and
+/// the posterior z, the encoder's spread across tasks, α, at a few epochs.
+fn pearl_meta_markdown(r: &PearlMetaReport) -> String {
+    let mut s = String::from(
+        "## PEARL meta-training\n\nFlat actions, no offline data, on SiMPL's training tasks (metrics in `pearl/metrics.csv`).\n\n| epoch | prior return | posterior return | prior success | posterior success | contexts with a reward | z spread across tasks | KL(q ‖ p) | α | mean Q |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let n = r.rows.len();
+    let mut shown: Vec<usize> = [0, 10, n / 2, n.saturating_sub(1)]
+        .into_iter()
+        .filter(|&e| e < n)
+        .collect();
+    shown.dedup();
+    for e in shown {
+        let row = &r.rows[e];
+        s.push_str(&format!(
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {:.4} | {:.3} | {:.4} | {:.2} |\n",
+            row.epoch,
+            row.prior_return,
+            row.post_return,
+            row.prior_success,
+            row.post_success,
+            row.informed_share,
+            row.z_spread,
+            row.stats.kl,
+            row.stats.alpha,
+            row.stats.q
+        ));
+    }
+    s.push_str(&format!(
+        "\n{} epochs{} in {:.0} s this invocation.\n\n![returns](pearl/returns.png)\n\n",
+        n,
+        r.resumed_from
+            .map_or(String::new(), |e| format!(" (resumed at epoch {e})")),
+        r.seconds
+    ));
+    s
+}
+
 /// Runs every stage of the preset; returns the markdown report it wrote.
 pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<String, PipelineError> {
     let run = RunDir::create(out, preset)?;
@@ -344,6 +421,7 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         },
         skills: run.path().join("skills").join("skills.safetensors"),
         meta_dir: run.path().join("meta"),
+        pearl_dir: run.path().join("pearl"),
         targets_dir: run.path().join("targets"),
         device,
     };
@@ -355,6 +433,16 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         && !meta.is_file()
     {
         return Err(PipelineError::MissingMeta { path: meta });
+    }
+    let pearl = ctx.pearl_dir.join(PEARL_ARTEFACT);
+    if preset
+        .stages
+        .iter()
+        .any(|s| matches!(s, Stage::Pearl | Stage::PearlFt))
+        && !preset.stages.contains(&Stage::PearlMeta)
+        && !pearl.is_file()
+    {
+        return Err(PipelineError::MissingPearl { path: pearl });
     }
     let beside = preset.stages.contains(&Stage::Meta) && preset.stages.contains(&Stage::Spirl);
     let stages: Vec<String> = preset.stages.iter().map(|&s| stage_name(s)).collect();
@@ -424,9 +512,15 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
     if !curves.is_empty() {
         // The paper's order, whatever order the stages ran in.
         curves.sort_by_key(|c| {
-            [Method::Simpl, Method::Spirl, Method::Sac]
-                .iter()
-                .position(|m| *m == c.method)
+            [
+                Method::Simpl,
+                Method::Spirl,
+                Method::PearlFt,
+                Method::Pearl,
+                Method::Sac,
+            ]
+            .iter()
+            .position(|m| *m == c.method)
         });
         report.push_str(&targets_markdown(
             &ctx.preset.target,
@@ -472,6 +566,9 @@ mod tests {
             Stage::Simpl,
             Stage::Spirl,
             Stage::Sac,
+            Stage::PearlMeta,
+            Stage::Pearl,
+            Stage::PearlFt,
         ];
         let mut dirs: Vec<PathBuf> = stages.iter().map(|&s| stage_dir(run, s)).collect();
         dirs.push(overlap_dir(run));

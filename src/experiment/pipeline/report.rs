@@ -4,7 +4,8 @@ use std::fmt::Write as _;
 
 use crate::experiment::target::{EnvKind, Method};
 use crate::experiment::target_report::{
-    PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL, PAPER_KITCHEN_SPIRL, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL,
+    PAPER_KITCHEN_PEARL, PAPER_KITCHEN_PEARL_FT, PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL,
+    PAPER_KITCHEN_SPIRL, PAPER_MAZE_PEARL, PAPER_MAZE_PEARL_FT, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL,
     PAPER_MAZE_SPIRL,
 };
 use crate::experiment::timing::{HEARTBEAT, StageTiming};
@@ -201,16 +202,20 @@ fn config_tasks(config: &MetaConfig) -> usize {
 }
 
 /// The paper's curves for the table (docs/reference.md §D, read off the published figures).
-pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]); 3] {
+pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]); 5] {
     match env {
         EnvKind::Maze => [
             (Method::Simpl, PAPER_MAZE_SIMPL),
             (Method::Spirl, PAPER_MAZE_SPIRL),
+            (Method::PearlFt, PAPER_MAZE_PEARL_FT),
+            (Method::Pearl, PAPER_MAZE_PEARL),
             (Method::Sac, PAPER_MAZE_SAC),
         ],
         EnvKind::Kitchen => [
             (Method::Simpl, PAPER_KITCHEN_SIMPL),
             (Method::Spirl, PAPER_KITCHEN_SPIRL),
+            (Method::PearlFt, PAPER_KITCHEN_PEARL_FT),
+            (Method::Pearl, PAPER_KITCHEN_PEARL),
             (Method::Sac, PAPER_KITCHEN_SAC),
         ],
     }

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::target::EnvKind;
 use super::targets::TargetStage;
+use crate::baselines::PearlMetaSettings;
 use crate::config::InvalidField;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::{MazeDataConfig, MazeDataError};
@@ -137,6 +138,12 @@ pub enum Stage {
     Meta,
     /// Phase 3: SiMPL target-task learning (conditioning, then fine-tuning).
     Simpl,
+    /// PEARL's meta-training on SiMPL's training tasks (flat actions, no offline data).
+    PearlMeta,
+    /// PEARL's meta-test on the target tasks (conditioning, then z* frozen, no updates).
+    Pearl,
+    /// PEARL-ft on the target tasks (conditioning, then SAC from PEARL's networks).
+    PearlFt,
 }
 
 fn maze() -> EnvKind {
@@ -184,9 +191,12 @@ pub struct Preset {
     /// Phase 2 (meta-training).
     #[serde(default)]
     pub meta: MetaConfig,
-    /// Target tasks and seeds for the SiMPL, SPiRL and SAC stages.
+    /// Target tasks and seeds for the SiMPL, SPiRL, SAC and PEARL stages.
     #[serde(default)]
     pub target: TargetStage,
+    /// PEARL's meta-training (its training tasks, horizon and scene are `[meta]`'s).
+    #[serde(default)]
+    pub pearl: PearlMetaSettings,
 }
 
 /// Where named presets live: `presets/` of the crate.
@@ -339,12 +349,33 @@ impl Preset {
                 "\"simpl\" (phase 3) needs \"meta\" (phase 2) before it".into(),
             ));
         }
+        self.pearl
+            .validate()
+            .map_err(|e| invalid(e.within("pearl")))?;
+        for needs in [Stage::Pearl, Stage::PearlFt] {
+            if let Some(i) = self.stages.iter().position(|s| *s == needs)
+                && self.stages[i..].contains(&Stage::PearlMeta)
+            {
+                return Err(bad(
+                    "stages",
+                    format!(
+                        "\"{}\" needs \"pearl-meta\" (PEARL's meta-training) before it",
+                        if needs == Stage::Pearl {
+                            "pearl"
+                        } else {
+                            "pearl-ft"
+                        }
+                    ),
+                ));
+            }
+        }
         let t = &self.target;
-        if self.stages.contains(&Stage::Simpl) && t.conditioning_episodes >= t.episodes {
+        let conditions = |s: &Stage| matches!(s, Stage::Simpl | Stage::Pearl | Stage::PearlFt);
+        if self.stages.iter().any(conditions) && t.conditioning_episodes >= t.episodes {
             return Err(bad(
                 "target.conditioning_episodes",
                 format!(
-                    "({}) must be fewer than `episodes` ({}): SiMPL fine-tunes after conditioning",
+                    "({}) must be fewer than `episodes` ({}): SiMPL and PEARL act on what they inferred after conditioning",
                     t.conditioning_episodes, t.episodes
                 ),
             ));

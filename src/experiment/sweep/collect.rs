@@ -81,6 +81,8 @@ fn method_of(stage: Stage) -> Option<Method> {
         Stage::Simpl => Some(Method::Simpl),
         Stage::Spirl => Some(Method::Spirl),
         Stage::Sac => Some(Method::Sac),
+        Stage::Pearl => Some(Method::Pearl),
+        Stage::PearlFt => Some(Method::PearlFt),
         _ => None,
     }
 }

@@ -2,6 +2,7 @@
 
 use tch::Tensor;
 
+use crate::baselines::PearlAgent;
 use crate::env::EnvError;
 use crate::env::any::AnyEnv;
 use crate::meta::SimplAgent;
@@ -18,14 +19,24 @@ pub(super) enum Agent {
     Conditioning(Box<SimplAgent>),
     /// SiMPL fine-tuning with e* frozen (appended to every state).
     Simpl(Box<PriorSac>, Vec<f32>),
+    /// PEARL's meta-trained agent: conditioning while z* is `None` (PEARL-ft too), then
+    /// PEARL's meta-test with z* frozen, without updates.
+    Pearl(Box<PearlAgent>, Option<Vec<f32>>),
+    /// PEARL-ft: SAC on [s, z*] from PEARL's networks.
+    PearlFt(Box<Sac>, Vec<f32>),
 }
 
 impl Agent {
+    /// Whether the agent is still in its conditioning episodes (SiMPL, PEARL).
+    pub(super) fn conditioning(&self) -> bool {
+        matches!(self, Agent::Conditioning(_) | Agent::Pearl(_, None))
+    }
+
     pub(super) fn sac_parts(&mut self) -> Option<&mut dyn Checkpointed> {
         match self {
             Agent::Spirl(a) | Agent::Simpl(a, _) => Some(a.as_mut()),
-            Agent::Sac(a) => Some(a.as_mut()),
-            Agent::Conditioning(_) => None,
+            Agent::Sac(a) | Agent::PearlFt(a, _) => Some(a.as_mut()),
+            Agent::Conditioning(_) | Agent::Pearl(..) => None,
         }
     }
 }
@@ -72,7 +83,7 @@ pub(super) fn collect(
                 )
             }))
         }
-        Agent::Sac(_) => None,
+        Agent::Sac(_) | Agent::Pearl(..) | Agent::PearlFt(..) => None,
     };
     match (agent, env) {
         (_, env) if skill_policy.is_some() => {
@@ -92,8 +103,32 @@ pub(super) fn collect(
             let mut act = |obs: &[f64]| a.policy.act_one(obs, &mut noise);
             flat_episode(env, env_seed, &mut act)
         }
+        (Agent::Pearl(p, None), env) => {
+            // A fresh z ~ N(0, I) for each conditioning episode.
+            let mut zr = rng::stream(seed, "pearl-condition-z", episode as u64);
+            let z =
+                Vec::<f32>::try_from(p.task_variable(None, &mut zr).flatten(0, -1)).expect("f32 z");
+            let mut act = |obs: &[f64]| p.policy.act_one(&with_task(obs, &z), &mut noise);
+            flat_episode(env, env_seed, &mut act)
+        }
+        (Agent::Pearl(p, Some(z)), env) => {
+            let mut act = |obs: &[f64]| p.policy.act_one(&with_task(obs, z), &mut noise);
+            flat_episode(env, env_seed, &mut act)
+        }
+        (Agent::PearlFt(a, z), env) => {
+            let mut act = |obs: &[f64]| a.policy.act_one(&with_task(obs, z), &mut noise);
+            flat_episode(env, env_seed, &mut act)
+        }
         _ => unreachable!("every skill method has a skill policy"),
     }
+}
+
+/// An observation with a task variable appended.
+fn with_task(obs: &[f64], z: &[f32]) -> Vec<f64> {
+    obs.iter()
+        .copied()
+        .chain(z.iter().map(|&v| f64::from(v)))
+        .collect()
 }
 
 /// A skill selector: states [M, S] and the rollout's noise stream → skills [M, Z].

@@ -18,6 +18,24 @@ pub enum Method {
     /// SiMPL phase 3: conditioning episodes with the meta-trained agent under e ~ p(e), then
     /// prior-regularised SAC from the meta-trained networks with e* frozen.
     Simpl,
+    /// PEARL meta-test: conditioning episodes under z ~ N(0, I), then the meta-trained policy
+    /// with z* = E[q(z | their transitions)] frozen, without updates.
+    Pearl,
+    /// PEARL-ft: PEARL's conditioning, then flat SAC (the SAC baseline's settings) from
+    /// PEARL's policy, critics and α with z* frozen.
+    PearlFt,
+}
+
+impl Method {
+    /// Whether the method starts from PEARL's meta-trained artefact.
+    pub fn is_pearl(self) -> bool {
+        matches!(self, Method::Pearl | Method::PearlFt)
+    }
+
+    /// Whether the method acts on the phase-1 skills.
+    pub fn uses_skills(self) -> bool {
+        matches!(self, Method::Spirl | Method::Simpl)
+    }
 }
 
 /// A target-task run's settings: the method, the task, the episode budget, replay and
@@ -114,12 +132,15 @@ impl TargetConfig {
                 ..PriorSacConfig::default()
             },
         };
+        // The paper's SAC baseline (and PEARL-ft's fine-tuning) samples 4096 maze and 1024
+        // kitchen transitions per gradient step.
         let sac = SacConfig {
             hidden: if env == EnvKind::Kitchen {
                 vec![128; 5]
             } else {
                 vec![256; 3]
             },
+            batch: if env == EnvKind::Kitchen { 1024 } else { 4096 },
             ..SacConfig::default()
         };
         TargetConfig {

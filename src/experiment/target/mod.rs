@@ -50,6 +50,9 @@ pub enum TargetError {
     /// The meta-trained artefact could not be loaded (SiMPL).
     #[error(transparent)]
     Meta(#[from] crate::meta::MetaError),
+    /// PEARL's meta-trained artefact could not be loaded (PEARL, PEARL-ft).
+    #[error(transparent)]
+    Pearl(#[from] Box<crate::baselines::PearlMetaError>),
     /// A goal list could not be named, read or used.
     #[error(transparent)]
     Goals(#[from] crate::env::maze::GoalsError),
@@ -71,6 +74,8 @@ pub struct Artefacts<'a> {
     pub skills: Option<&'a Path>,
     /// `meta.safetensors` of phase 2 (SiMPL).
     pub meta: Option<&'a Path>,
+    /// `pearl.safetensors` of PEARL's meta-training (PEARL, PEARL-ft).
+    pub pearl: Option<&'a Path>,
 }
 
 /// Runs (or resumes) a target-task run in `dir`. `skills` is required for SPiRL.
@@ -83,7 +88,7 @@ pub fn run_target(
 ) -> Result<Vec<EpisodeRow>, TargetError> {
     let artefacts = Artefacts {
         skills: skills_path,
-        meta: None,
+        ..Artefacts::default()
     };
     run_target_with(dir, config, artefacts, device, stop_after)
 }

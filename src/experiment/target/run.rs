@@ -10,13 +10,15 @@ use tch::Device;
 use super::agent::{Agent, collect};
 use super::config::{Method, TargetConfig};
 use super::{Artefacts, EpisodeRow, TargetError};
+use crate::baselines::{load_pearl_artefact, pearl::context_of};
 use crate::env::Env;
 use crate::env::any::AnyEnv;
+use crate::meta::adapt::CopyError;
 use crate::meta::{fine_tune_agent, load_meta_artefact, task_embedding, with_embedding};
 use crate::nn::checkpoint::StateError;
 use crate::nn::seeding::seeded;
 use crate::resumable::{Restored, Resumable};
-use crate::rl::{PriorSac, ReplayBuffer, Sac, Transition, UpdateStats};
+use crate::rl::{PriorSac, ReplayBuffer, Sac, SacConfig, Transition, UpdateStats};
 use crate::rng;
 use crate::rollout::HlEpisode;
 use crate::skill::FrozenSkills;
@@ -33,8 +35,13 @@ pub(super) struct TargetRun<'c> {
     batch: usize,
     /// The fine-tuning (or SAC) replay buffer.
     replay: ReplayBuffer,
-    /// SiMPL's conditioning transitions: only the encoder sees them.
+    /// SiMPL's and PEARL's conditioning transitions: only the encoder sees them.
     context: ReplayBuffer,
+    /// The environment's observation width.
+    state_dim: usize,
+    /// PEARL's reward scale ρ, by which PEARL-ft's rows scale their rewards (its critics
+    /// were trained on ρ·r); 1 for every other method.
+    reward_scale: f32,
     pub(super) rows: Vec<EpisodeRow>,
 }
 
@@ -48,13 +55,13 @@ impl<'c> TargetRun<'c> {
     ) -> Result<Self, TargetError> {
         let (state_dim, action_dim) = (env.observation_space().dim(), env.action_space().dim());
         let skills = match config.method {
-            Method::Spirl | Method::Simpl => {
+            m if m.uses_skills() => {
                 let p = artefacts.skills.ok_or_else(|| {
                     TargetError::Config(format!("{:?} needs a skills artefact", config.method))
                 })?;
                 Some(Rc::new(FrozenSkills::load(p, device)?))
             }
-            Method::Sac => None,
+            _ => None,
         };
         if let Some(s) = &skills
             && s.sizes.state_dim != state_dim
@@ -75,6 +82,26 @@ impl<'c> TargetRun<'c> {
             }
             _ => None,
         };
+        let pearl = if config.method.is_pearl() {
+            let p = artefacts.pearl.ok_or_else(|| {
+                TargetError::Config(format!(
+                    "{:?} needs PEARL's meta-trained artefact (pearl.safetensors)",
+                    config.method
+                ))
+            })?;
+            let agent = load_pearl_artefact(p, device).map_err(Box::new)?;
+            if agent.policy.action_dim as usize != action_dim {
+                return Err(TargetError::Config(format!(
+                    "PEARL's artefact acts with {}-d actions, the env takes {action_dim}",
+                    agent.policy.action_dim
+                )));
+            }
+            Some(agent)
+        } else {
+            None
+        };
+        let latent = pearl.as_ref().map_or(0, |p| p.config.latent);
+        let reward_scale = pearl.as_ref().map_or(1.0, |p| p.config.reward_scale as f32);
         let e_dim = meta_agent.as_ref().map_or(0, |m| m.config.e_dim);
         let run_seed = config.run_seed();
         let (agent, batch, replay) = seeded(run_seed, || match (config.method, &skills) {
@@ -93,6 +120,11 @@ impl<'c> TargetRun<'c> {
                 config.prior_sac.batch,
                 ReplayBuffer::new(config.buffer, state_dim + e_dim, s.sizes.z_dim),
             ),
+            (Method::Pearl | Method::PearlFt, _) => (
+                Agent::Pearl(Box::new(pearl.expect("loaded above")), None),
+                config.sac.batch,
+                ReplayBuffer::new(config.buffer, state_dim + latent, action_dim),
+            ),
             _ => (
                 Agent::Sac(Box::new(Sac::new(
                     state_dim,
@@ -104,7 +136,8 @@ impl<'c> TargetRun<'c> {
                 ReplayBuffer::new(config.buffer, state_dim, action_dim),
             ),
         });
-        let z_dim = skills.as_ref().map_or(0, |s| s.sizes.z_dim);
+        // Skill methods condition on high-level transitions, PEARL on flat ones.
+        let context_actions = skills.as_ref().map_or(action_dim, |s| s.sizes.z_dim);
         let mut run = TargetRun {
             config,
             device,
@@ -113,7 +146,9 @@ impl<'c> TargetRun<'c> {
             agent,
             batch,
             replay,
-            context: ReplayBuffer::new(usize::MAX, state_dim, z_dim),
+            context: ReplayBuffer::new(usize::MAX, state_dim, context_actions),
+            reward_scale,
+            state_dim,
             rows: Vec::new(),
         };
         if config.conditioning_episodes == 0 {
@@ -125,6 +160,9 @@ impl<'c> TargetRun<'c> {
     /// SiMPL after its conditioning episodes: e* = E[q(e | all their transitions)], then the
     /// policy and critics conditioned on it, to fine-tune.
     fn finish_conditioning(&mut self) -> Result<(), TargetError> {
+        if let Agent::Pearl(..) = &self.agent {
+            return self.finish_pearl_conditioning();
+        }
         let Agent::Conditioning(m) = &self.agent else {
             return Ok(());
         };
@@ -135,6 +173,47 @@ impl<'c> TargetRun<'c> {
             fine_tune_agent(m, skills, &self.config.prior_sac)
         })?;
         self.agent = Agent::Simpl(Box::new(tuned), e);
+        Ok(())
+    }
+
+    /// PEARL after its conditioning episodes: z* = E[q(z | all their transitions)] (the prior
+    /// mean 0 if there were none); PEARL then acts with it, PEARL-ft fine-tunes SAC on
+    /// [s, z*] from PEARL's policy, critics and α.
+    fn finish_pearl_conditioning(&mut self) -> Result<(), TargetError> {
+        let Agent::Pearl(p, None) = &self.agent else {
+            return Ok(());
+        };
+        let latent = p.config.latent;
+        let z = if self.context.is_empty() {
+            vec![0.0; latent]
+        } else {
+            let c = context_of(&self.context.all(self.device)).unsqueeze(0);
+            // The posterior mean draws nothing: the stream is never read.
+            let mut unused = rng::stream(self.run_seed, "pearl-z-star", 0);
+            Vec::<f32>::try_from(
+                p.task_variable(Some(&c), &mut unused)
+                    .to_device(Device::Cpu)
+                    .flatten(0, -1),
+            )
+            .expect("f32 z*")
+        };
+        if self.config.method == Method::PearlFt {
+            let config = SacConfig {
+                hidden: p.config.hidden.clone(),
+                alpha_init: p.alpha.value(),
+                ..self.config.sac.clone()
+            };
+            let (inputs, a_dim) = (self.state_dim + latent, p.policy.action_dim as usize);
+            let mut sac = seeded(self.run_seed, || {
+                Sac::new(inputs, a_dim, config, self.device)
+            });
+            let copy = |network: &'static str| move |source| CopyError { network, source };
+            sac.policy.vs.copy(&p.policy.vs).map_err(copy("policy"))?;
+            sac.critic.copy_from(&p.critic).map_err(copy("critics"))?;
+            self.agent = Agent::PearlFt(Box::new(sac), z);
+        } else if let Agent::Pearl(_, slot) = &mut self.agent {
+            *slot = Some(z);
+        }
         Ok(())
     }
 
@@ -151,7 +230,7 @@ impl<'c> TargetRun<'c> {
         self.rows = restored
             .rows
             .ok_or_else(|| bad(StateError::Missing("rows".into())))?;
-        if let Agent::Conditioning(_) = self.agent {
+        if self.agent.conditioning() {
             self.context.load_tensors(t, "context").map_err(bad)?;
             if self.rows.len() >= self.config.conditioning_episodes {
                 self.finish_conditioning()?;
@@ -161,7 +240,8 @@ impl<'c> TargetRun<'c> {
             a.load_state(t, meta).map_err(bad)?;
             self.replay.load_tensors(t, "replay").map_err(bad)?;
         }
-        if let Agent::Simpl(_, e) = &mut self.agent
+        if let Agent::Simpl(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) =
+            &mut self.agent
             && meta.contains_key("e_star")
         {
             *e = StateError::json(meta, "e_star").map_err(bad)?;
@@ -183,7 +263,7 @@ impl<'c> TargetRun<'c> {
         env: &mut AnyEnv,
         episode: usize,
     ) -> Result<EpisodeRow, TargetError> {
-        let conditioning = matches!(self.agent, Agent::Conditioning(_));
+        let conditioning = self.agent.conditioning();
         Ok(episode_row(
             &self.collect(env, episode)?,
             episode,
@@ -204,10 +284,26 @@ impl<'c> TargetRun<'c> {
     pub(super) fn episode(&mut self, env: &mut AnyEnv, episode: usize) -> Result<(), TargetError> {
         let ep = self.collect(env, episode)?;
         let n_transitions = ep.transitions.len();
-        let conditioning = matches!(self.agent, Agent::Conditioning(_));
+        let conditioning = self.agent.conditioning();
         let row = episode_row(&ep, episode, conditioning);
         match &self.agent {
-            Agent::Conditioning(_) => self.context.push_episode(ep.transitions),
+            Agent::Conditioning(_) | Agent::Pearl(_, None) => {
+                self.context.push_episode(ep.transitions)
+            }
+            // PEARL's meta-test learns nothing on the target task.
+            Agent::Pearl(..) => {}
+            Agent::PearlFt(_, z) => {
+                let rho = self.reward_scale;
+                self.replay.push_episode(
+                    ep.transitions
+                        .into_iter()
+                        .map(|t| Transition {
+                            r: t.r * rho,
+                            ..with_embedding(t, z)
+                        })
+                        .collect(),
+                )
+            }
             Agent::Simpl(_, e) => self.replay.push_episode(
                 ep.transitions
                     .into_iter()
@@ -216,15 +312,17 @@ impl<'c> TargetRun<'c> {
             ),
             _ => self.replay.push_episode(ep.transitions),
         }
-        let (updates, last) = if !conditioning && self.replay.len() >= self.batch {
+        let learns = !conditioning && !matches!(self.agent, Agent::Pearl(..));
+        let (updates, last) = if learns && self.replay.len() >= self.batch {
             self.update(n_transitions, episode)
         } else {
             (0, UpdateStats::default())
         };
         let alpha = match &self.agent {
             Agent::Spirl(a) | Agent::Simpl(a, _) => a.alpha.value(),
-            Agent::Sac(a) => a.alpha.value(),
+            Agent::Sac(a) | Agent::PearlFt(a, _) => a.alpha.value(),
             Agent::Conditioning(m) => m.policy_post_reg.value(),
+            Agent::Pearl(p, _) => p.alpha.value(),
         };
         self.rows.push(EpisodeRow {
             buffer: self.replay.len(),
@@ -253,8 +351,10 @@ impl<'c> TargetRun<'c> {
             let b = self.replay.sample(self.batch, &mut urng, self.device);
             last = match &mut self.agent {
                 Agent::Spirl(a) | Agent::Simpl(a, _) => a.update(&b, &mut urng),
-                Agent::Sac(a) => a.update(&b, &mut urng),
-                Agent::Conditioning(_) => unreachable!("no updates while conditioning"),
+                Agent::Sac(a) | Agent::PearlFt(a, _) => a.update(&b, &mut urng),
+                Agent::Conditioning(_) | Agent::Pearl(..) => {
+                    unreachable!("no updates while conditioning, nor in PEARL's meta-test")
+                }
             };
         }
         (updates, last)
@@ -267,10 +367,10 @@ impl<'c> TargetRun<'c> {
             Some(a) => a.state(),
             None => (Vec::new(), BTreeMap::new()),
         };
-        if self.config.method == Method::Simpl {
+        if self.config.method == Method::Simpl || self.config.method.is_pearl() {
             t.extend(self.context.to_tensors("context"));
         }
-        if let Agent::Simpl(_, e) = &self.agent {
+        if let Agent::Simpl(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) = &self.agent {
             meta.insert("e_star".into(), serde_json::to_string(e).expect("e*"));
         }
         if self.agent.sac_parts().is_some() {
