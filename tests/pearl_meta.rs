@@ -127,6 +127,21 @@ fn pearl_learns_to_tell_two_tasks_apart_and_resumes_exactly() {
         std::fs::read(split.join(PEARL_ARTEFACT)).unwrap(),
         std::fs::read(whole.join(PEARL_ARTEFACT)).unwrap()
     );
+    // Without posterior episodes the posterior columns are NaN, and the run still resumes.
+    let prior_only = PearlMetaConfig {
+        training: line_tasks(),
+        settings: PearlMetaSettings {
+            posterior_episodes: 0,
+            checkpoint_every: 1,
+            ..settings(2)
+        },
+    };
+    let p = dir.path().join("prior-only");
+    pearl_meta_train(&p, &mut lines(), &prior_only, 3, Device::Cpu, Some(1)).unwrap();
+    let rows = pearl_meta_train(&p, &mut lines(), &prior_only, 3, Device::Cpu, None)
+        .unwrap()
+        .rows;
+    assert!(rows.len() == 2 && rows.iter().all(|r| r.post_return.is_nan()));
     // Another seed is refused in the same directory.
     let e = pearl_meta_train(&split, &mut lines(), &config, 4, Device::Cpu, None).unwrap_err();
     assert!(e.to_string().contains("seed"), "{e}");

@@ -4,17 +4,21 @@
 //! (`../shared/reference/algorithms.md` §C.3; the paper's appendix "Baselines").
 //!
 //! One update takes, for each of `meta_batch` sampled tasks t, a context c_t of `context`
-//! transitions (s, a, r, s′) from its encoder buffer and `batch` RL rows from its replay buffer:
+//! transitions (s, a, r) from its encoder buffer (with s′ too if `next_obs_in_context`, which
+//! oyster turns on only where tasks differ in their dynamics) and `batch` RL rows from its
+//! replay buffer:
 //!
 //! - posterior: every transition n gives Φ(c_n) = (μ_n, σ²_n = max(softplus(ρ_n), 1e-7));
 //!   q(z | c_t) = Π_n N(μ_n, σ²_n) ∝ N(μ, σ²) with σ² = 1 / Σ_n σ⁻²_n, μ = σ² Σ_n μ_n / σ²_n;
 //!   z_t ~ q(z | c_t), reparameterised, one per task, shared by its rows;
 //! - critics and encoder, one step on
-//!   L = ½ Σ_j mean (Q_j([s, z], a) − y)² + λ Σ_t KL(q(z | c_t) ‖ N(0, I)),
-//!   y = r + (1 − d)·γ·(min_j Q̄_j([s′, z̄], a′) − α log π(a′ | [s′, z̄])), a′ ~ π, z̄ = z
+//!   L = Σ_j mean (Q_j([s, z], a) − y)² + λ Σ_t KL(q(z | c_t) ‖ N(0, I)) (oyster's sum of
+//!   the two critics' losses, no ½: the ratio to the KL is what the encoder sees),
+//!   y = ρ·r + (1 − d)·γ·(min_j Q̄_j([s′, z̄], a′) − α log π(a′ | [s′, z̄])), a′ ~ π, z̄ = z
 //!   detached: the encoder learns from the TD error and the KL only;
-//! - policy, on [s, z̄]: L_π = mean(α log π(ã | ·) − min_j Q_j([s, z̄], ã)), ã ~ π
-//!   (tanh-Gaussian, reparameterised);
+//! - policy, on [s, z̄]: L_π = mean(α log π(ã | ·) − min_j Q_j([s, z̄], ã)) + w_μ mean(μ²) +
+//!   w_σ mean((log σ)²), ã ~ π (tanh-Gaussian, reparameterised; rlkit's pre-activation
+//!   regularisers, 1e-3 each);
 //! - α toward the entropy target −dim A (both directions, from α₀ = 0.1), then Polyak:
 //!   Q̄ ← τ·Q + (1 − τ)·Q̄.
 //!
@@ -66,6 +70,13 @@ pub struct PearlConfig {
     pub alpha_lr: f64,
     /// ρ, the factor on rewards in the TD target (oyster's `reward_scale`).
     pub reward_scale: f64,
+    /// Whether context transitions carry s′ (oyster's `use_next_obs_in_context`, off by
+    /// default: our tasks differ in their rewards only).
+    pub next_obs_in_context: bool,
+    /// w_μ, the weight of mean(μ²) in the policy loss (rlkit's `policy_mean_reg_weight`).
+    pub policy_mean_reg: f64,
+    /// w_σ, the weight of mean((log σ)²) in the policy loss (`policy_std_reg_weight`).
+    pub policy_std_reg: f64,
 }
 
 impl Default for PearlConfig {
@@ -84,6 +95,9 @@ impl Default for PearlConfig {
             alpha_init: 0.1,
             alpha_lr: 3e-4,
             reward_scale: 5.0,
+            next_obs_in_context: false,
+            policy_mean_reg: 1e-3,
+            policy_std_reg: 1e-3,
         }
     }
 }
@@ -107,8 +121,11 @@ impl PearlConfig {
             ("alpha_init", self.alpha_init),
             ("alpha_lr", self.alpha_lr),
             ("reward_scale", self.reward_scale),
+            ("policy_mean_reg", self.policy_mean_reg),
+            ("policy_std_reg", self.policy_std_reg),
         ] {
-            if !(v.is_finite() && v >= 0.0) || (field != "kl_lambda" && v == 0.0) {
+            let may_be_zero = matches!(field, "kl_lambda" | "policy_mean_reg" | "policy_std_reg");
+            if !(v.is_finite() && v >= 0.0) || (!may_be_zero && v == 0.0) {
                 return Err(InvalidField::new(
                     field,
                     format!("must be positive, got {v}"),
@@ -147,14 +164,18 @@ pub fn product_of_gaussians(mean: &Tensor, var: &Tensor) -> (Tensor, Tensor) {
     (mean_q, var_q)
 }
 
-/// Width of a context element: (s, a, r, s′).
-pub fn context_width(state_dim: usize, action_dim: usize) -> usize {
-    2 * state_dim + action_dim + 1
+/// Width of a context element: (s, a, r), and s′ with `next_obs`.
+pub fn context_width(state_dim: usize, action_dim: usize, next_obs: bool) -> usize {
+    state_dim * (1 + usize::from(next_obs)) + action_dim + 1
 }
 
-/// Contexts [T, N, 2S + A + 1] from transition batches.
-pub fn context_of(b: &Batch) -> Tensor {
-    Tensor::cat(&[&b.s, &b.a, &b.r, &b.s2], -1)
+/// A context [N, D] from a transition batch: (s, a, r), and s′ with `next_obs`.
+pub fn context_of(b: &Batch, next_obs: bool) -> Tensor {
+    if next_obs {
+        Tensor::cat(&[&b.s, &b.a, &b.r, &b.s2], -1)
+    } else {
+        Tensor::cat(&[&b.s, &b.a, &b.r], -1)
+    }
 }
 
 /// q(z | c): an MLP from each transition to (μ, ρ), multiplied over the context.
@@ -256,7 +277,8 @@ impl PearlAgent {
     /// A fresh agent; build it under `nn::seeding::seeded`.
     pub fn new(state_dim: usize, action_dim: usize, config: PearlConfig, device: Device) -> Self {
         let (s, a, l) = (state_dim, action_dim, config.latent);
-        let encoder = ContextEncoder::new(context_width(s, a), l, &config.encoder_hidden, device);
+        let width = context_width(s, a, config.next_obs_in_context);
+        let encoder = ContextEncoder::new(width, l, &config.encoder_hidden, device);
         let mut policy = TanhGaussianPolicy::new(s + l, a, &config.hidden, device);
         policy.rlkit_init();
         let mut critic = TwinCritic::new((s + l + a) as i64, &config.hidden, device);
@@ -317,7 +339,7 @@ impl PearlAgent {
         });
         let (q1, q2) = self.critic.both(&Tensor::cat(&[&s, &z_rows, &a], -1));
         let critic_loss =
-            ((&q1 - &y).square().mean(Kind::Float) + (&q2 - &y).square().mean(Kind::Float)) * 0.5;
+            (&q1 - &y).square().mean(Kind::Float) + (&q2 - &y).square().mean(Kind::Float);
         let kl_loss = kl.sum(Kind::Float) * c.kl_lambda;
         self.critic_opt.zero_grad();
         self.encoder_opt.zero_grad();
@@ -333,7 +355,9 @@ impl PearlAgent {
         let q_pi = self
             .critic
             .min_for_policy(&Tensor::cat(&[&x, &u.tanh()], -1));
-        let policy_loss = (&logp * alpha).mean(Kind::Float) - q_pi.mean(Kind::Float);
+        let policy_loss = (&logp * alpha).mean(Kind::Float) - q_pi.mean(Kind::Float)
+            + d.base.mean.square().mean(Kind::Float) * c.policy_mean_reg
+            + d.base.log_std.square().mean(Kind::Float) * c.policy_std_reg;
         self.policy_opt.backward_step(&policy_loss, None);
         let log_pi = logp.detach().mean(Kind::Float).double_value(&[]);
         self.alpha.update(log_pi);
@@ -382,6 +406,11 @@ impl PearlAgent {
             critic_opt: &mut self.critic_opt,
             alpha: &mut self.alpha,
         }
+    }
+
+    /// A context [N, D] of the agent's width from a transition batch.
+    pub fn context(&self, b: &Batch) -> Tensor {
+        context_of(b, self.config.next_obs_in_context)
     }
 
     /// z for acting: the posterior mean of a context [1, N, D], or a draw from the prior

@@ -59,7 +59,13 @@ fn toy_rows(rng: &mut Rng, tasks: usize, n: i64) -> (Tensor, Vec<Batch>) {
             s2: standard_normal(&[n, 2], rng, Device::Cpu),
         })
         .collect();
-    let contexts = Tensor::stack(&rows.iter().map(context_of).collect::<Vec<_>>(), 0);
+    let contexts = Tensor::stack(
+        &rows
+            .iter()
+            .map(|b| context_of(b, false))
+            .collect::<Vec<_>>(),
+        0,
+    );
     (contexts, rows)
 }
 

@@ -91,6 +91,13 @@ impl TwinCritic {
         [self.q[0].layer_tensors(), self.q[1].layer_tensors()]
     }
 
+    /// Starts from another critic's online and target weights (PEARL-ft continues PEARL's
+    /// critics, targets included).
+    pub fn copy_with_targets_from(&mut self, other: &TwinCritic) -> Result<(), tch::TchError> {
+        self.vs.copy(&other.vs)?;
+        self.target_vs.copy(&other.target_vs)
+    }
+
     /// target ← τ·online + (1 − τ)·target.
     pub fn polyak(&mut self, tau: f64) {
         let online = self.vs.variables();

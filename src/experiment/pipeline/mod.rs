@@ -28,10 +28,13 @@ mod beside;
 mod dataset_dirs;
 pub use dataset_dirs::{dataset_dir, dataset_lock, kitchen_dataset_dir};
 mod report;
+mod stage_dirs;
 mod targets_section;
+pub use stage_dirs::stage_dir;
+use stage_dirs::{overlap_dir, stage_name};
 
 use beside::meta_beside_spirl;
-use report::{TimingRow, meta_markdown, reconstruction_mse, timing_markdown};
+use report::{TimingRow, meta_markdown, pearl_meta_markdown, reconstruction_mse, timing_markdown};
 use targets_section::targets_markdown;
 
 /// Why a stage of `simpl run` failed.
@@ -139,37 +142,6 @@ pub enum PipelineError {
         #[source]
         source: std::io::Error,
     },
-}
-
-/// The directory whose `timing.json` holds a stage's wall clock: the stage's own output
-/// directory in the run where it has one.
-pub fn stage_dir(run: &Path, stage: Stage) -> PathBuf {
-    match stage {
-        Stage::Expert => run.join("expert"),
-        Stage::Data => run.join("data"),
-        Stage::Skills => run.join("skills"),
-        Stage::SkillEval => run.join("skills").join("eval"),
-        Stage::Meta => run.join("meta"),
-        Stage::Simpl => run.join("targets").join("simpl"),
-        Stage::Spirl => run.join("targets").join("spirl"),
-        Stage::Sac => run.join("targets").join("sac"),
-        Stage::PearlMeta => run.join("pearl"),
-        Stage::Pearl => run.join("targets").join("pearl"),
-        Stage::PearlFt => run.join("targets").join("pearl-ft"),
-    }
-}
-
-/// The stage as presets spell it (`skill-eval`).
-fn stage_name(stage: Stage) -> String {
-    serde_json::to_value(stage)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .expect("stages serialise as strings")
-}
-
-/// Where the wall clock of meta-training and SPiRL running side by side is kept.
-fn overlap_dir(run: &Path) -> PathBuf {
-    run.join("meta-and-spirl")
 }
 
 /// The run's paths and settings every stage reads.
@@ -370,44 +342,6 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
     }
 }
 
-/// The report's section on PEARL's meta-training: returns and success under the prior and
-/// the posterior z, the encoder's spread across tasks, α, at a few epochs.
-fn pearl_meta_markdown(r: &PearlMetaReport) -> String {
-    let mut s = String::from(
-        "## PEARL meta-training\n\nFlat actions, no offline data, on SiMPL's training tasks (metrics in `pearl/metrics.csv`).\n\n| epoch | prior return | posterior return | prior success | posterior success | contexts with a reward | z spread across tasks | KL(q ‖ p) | α | mean Q |\n|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    let n = r.rows.len();
-    let mut shown: Vec<usize> = [0, 10, n / 2, n.saturating_sub(1)]
-        .into_iter()
-        .filter(|&e| e < n)
-        .collect();
-    shown.dedup();
-    for e in shown {
-        let row = &r.rows[e];
-        s.push_str(&format!(
-            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {:.4} | {:.3} | {:.4} | {:.2} |\n",
-            row.epoch,
-            row.prior_return,
-            row.post_return,
-            row.prior_success,
-            row.post_success,
-            row.informed_share,
-            row.z_spread,
-            row.stats.kl,
-            row.stats.alpha,
-            row.stats.q
-        ));
-    }
-    s.push_str(&format!(
-        "\n{} epochs{} in {:.0} s this invocation.\n\n![returns](pearl/returns.png)\n\n",
-        n,
-        r.resumed_from
-            .map_or(String::new(), |e| format!(" (resumed at epoch {e})")),
-        r.seconds
-    ));
-    s
-}
-
 /// Runs every stage of the preset; returns the markdown report it wrote.
 pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<String, PipelineError> {
     let run = RunDir::create(out, preset)?;
@@ -536,46 +470,5 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn simpl_without_meta_and_without_its_artefact_stops_before_any_stage() {
-        let dir = tempfile::tempdir().unwrap();
-        let preset = Preset::parse(
-            "name = \"p\"\nstages = [\"data\", \"simpl\"]\n",
-            Path::new("p.toml"),
-        )
-        .unwrap();
-        let e = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap_err();
-        assert!(matches!(e, PipelineError::MissingMeta { .. }), "{e}");
-        assert!(e.to_string().contains("meta.safetensors"), "{e}");
-        // Nothing ran: no dataset was started.
-        assert!(!dir.path().join("p/data/timing.json").exists());
-    }
-
-    #[test]
-    fn stage_dirs_are_distinct_and_named_as_presets_spell_stages() {
-        let run = Path::new("runs/x");
-        let stages = [
-            Stage::Expert,
-            Stage::Data,
-            Stage::Skills,
-            Stage::SkillEval,
-            Stage::Meta,
-            Stage::Simpl,
-            Stage::Spirl,
-            Stage::Sac,
-            Stage::PearlMeta,
-            Stage::Pearl,
-            Stage::PearlFt,
-        ];
-        let mut dirs: Vec<PathBuf> = stages.iter().map(|&s| stage_dir(run, s)).collect();
-        dirs.push(overlap_dir(run));
-        let n = dirs.len();
-        dirs.sort();
-        dirs.dedup();
-        assert_eq!(dirs.len(), n);
-        assert_eq!(stage_name(Stage::SkillEval), "skill-eval");
-    }
-}
+#[path = "tests.rs"]
+mod tests;

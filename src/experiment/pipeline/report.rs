@@ -2,6 +2,7 @@
 
 use std::fmt::Write as _;
 
+use crate::baselines::PearlMetaReport;
 use crate::experiment::target::{EnvKind, Method};
 use crate::experiment::target_report::{
     PAPER_KITCHEN_PEARL, PAPER_KITCHEN_PEARL_FT, PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL,
@@ -259,6 +260,44 @@ pub(super) fn timing_markdown(rows: &[TimingRow], whole: &StageTiming) -> String
     )
     .expect("String write");
     md
+}
+
+/// The report's section on PEARL's meta-training: returns and success under the prior and
+/// the posterior z, the encoder's spread across tasks, α, at a few epochs.
+pub(super) fn pearl_meta_markdown(r: &PearlMetaReport) -> String {
+    let mut s = String::from(
+        "## PEARL meta-training\n\nFlat actions, no offline data, on SiMPL's training tasks (metrics in `pearl/metrics.csv`).\n\n| epoch | prior return | posterior return | prior success | posterior success | contexts with a reward | z spread across tasks | KL(q ‖ p) | α | mean Q |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let n = r.rows.len();
+    let mut shown: Vec<usize> = [0, 10, n / 2, n.saturating_sub(1)]
+        .into_iter()
+        .filter(|&e| e < n)
+        .collect();
+    shown.dedup();
+    for e in shown {
+        let row = &r.rows[e];
+        s.push_str(&format!(
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {:.4} | {:.3} | {:.4} | {:.2} |\n",
+            row.epoch,
+            row.prior_return,
+            row.post_return,
+            row.prior_success,
+            row.post_success,
+            row.informed_share,
+            row.z_spread,
+            row.stats.kl,
+            row.stats.alpha,
+            row.stats.q
+        ));
+    }
+    s.push_str(&format!(
+        "\n{} epochs{} in {:.0} s this invocation.\n\n![returns](pearl/returns.png)\n\n",
+        n,
+        r.resumed_from
+            .map_or(String::new(), |e| format!(" (resumed at epoch {e})")),
+        r.seconds
+    ));
+    s
 }
 
 #[cfg(test)]

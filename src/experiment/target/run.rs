@@ -10,7 +10,7 @@ use tch::Device;
 use super::agent::{Agent, collect};
 use super::config::{Method, TargetConfig};
 use super::{Artefacts, EpisodeRow, TargetError};
-use crate::baselines::{load_pearl_artefact, pearl::context_of};
+use crate::baselines::load_pearl_artefact;
 use crate::env::Env;
 use crate::env::any::AnyEnv;
 use crate::meta::adapt::CopyError;
@@ -187,7 +187,7 @@ impl<'c> TargetRun<'c> {
         let z = if self.context.is_empty() {
             vec![0.0; latent]
         } else {
-            let c = context_of(&self.context.all(self.device)).unsqueeze(0);
+            let c = p.context(&self.context.all(self.device)).unsqueeze(0);
             // The posterior mean draws nothing: the stream is never read.
             let mut unused = rng::stream(self.run_seed, "pearl-z-star", 0);
             Vec::<f32>::try_from(
@@ -209,7 +209,9 @@ impl<'c> TargetRun<'c> {
             });
             let copy = |network: &'static str| move |source| CopyError { network, source };
             sac.policy.vs.copy(&p.policy.vs).map_err(copy("policy"))?;
-            sac.critic.copy_from(&p.critic).map_err(copy("critics"))?;
+            sac.critic
+                .copy_with_targets_from(&p.critic)
+                .map_err(copy("critics"))?;
             self.agent = Agent::PearlFt(Box::new(sac), z);
         } else if let Agent::Pearl(_, slot) = &mut self.agent {
             *slot = Some(z);

@@ -11,7 +11,11 @@
 //! - then `gradient_steps` updates ([`PearlAgent::update`]), each on `meta_batch` tasks drawn
 //!   with replacement, a context of `context` transitions and `batch` RL rows per task.
 //!
-//! Episodes of the epoch's tasks run in lockstep (one batched policy call per step, the
+//! Where this departs from oyster: budgets are whole episodes, not steps (a maze episode is
+//! 2000 steps); the epoch's tasks are drawn without replacement, since they run in lockstep, one
+//! environment each; and every posterior-phase episode acts on the posterior (oyster's first
+//! trajectory of that phase still has the prior z its `clear_z` left, an artefact of its step
+//! budget). Episodes of the epoch's tasks run in lockstep (one batched policy call per step, the
 //! environments stepped in parallel). Every stream is keyed on (seed, purpose, epoch), so a
 //! run resumes exactly and does not depend on the thread count.
 
@@ -21,160 +25,26 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::seq::index::sample as sample_indices;
-use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
-use super::pearl::{PearlAgent, PearlConfig, PearlStats, context_of};
+use super::pearl::{PearlAgent, PearlStats};
 use crate::config::InvalidField;
-use crate::env::any::{AnyEnv, TaskSpec, build_envs};
-use crate::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
-use crate::env::maze::GoalSet;
-use crate::env::{Env, EnvError, EnvKind};
-use crate::meta::MetaConfig;
-use crate::nn::checkpoint::nan_as_null;
+use crate::env::{Env, EnvError};
 use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::nn::one_torch_thread;
 use crate::nn::seeding::{seeded, standard_normal};
-use crate::plot::{OutputError, Series, line_chart};
-use crate::resumable::{Resumable, ResumeError, RunConfig};
+use crate::plot::OutputError;
+use crate::resumable::{Resumable, ResumeError};
 use crate::rl::ReplayBuffer;
 use crate::rng;
 use crate::rollout::{HlEpisode, flat_episodes};
-use crate::table::write_csv;
 
-/// The training tasks a meta-trained baseline shares with SiMPL: `[meta]`'s environment,
-/// goal or task list, horizon and scene.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrainingTasks {
-    /// Maze or kitchen.
-    pub env: EnvKind,
-    /// The maze's training goals.
-    pub goals: GoalSet,
-    /// The kitchen's training tasks.
-    pub tasks: KitchenTaskSet,
-    /// Low-level time limit per episode; 0 keeps the task's.
-    pub horizon: usize,
-    /// The kitchen model the episodes run in.
-    pub kitchen_scene: KitchenSceneKind,
-}
+mod config;
+mod metrics;
 
-impl TrainingTasks {
-    /// SiMPL's training tasks, as `[meta]` sets them.
-    pub fn of_meta(meta: &MetaConfig) -> Self {
-        TrainingTasks {
-            env: meta.env,
-            goals: meta.goals.clone(),
-            tasks: meta.tasks.clone(),
-            horizon: meta.horizon,
-            kitchen_scene: meta.kitchen_scene,
-        }
-    }
-
-    /// One environment per training task.
-    pub fn envs(&self) -> Result<Vec<AnyEnv>, EnvError> {
-        let specs = match self.env {
-            EnvKind::Maze => TaskSpec::maze_goals(&self.goals)?,
-            EnvKind::Kitchen => TaskSpec::kitchen_tasks(&self.tasks)?,
-        };
-        build_envs(&specs, self.horizon, self.kitchen_scene)
-    }
-}
-
-/// PEARL meta-training's schedule and buffers (`[pearl]` in a preset) and the agent's
-/// settings (`[pearl.agent]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PearlMetaSettings {
-    /// Meta-training epochs (oyster: 500 iterations).
-    pub epochs: usize,
-    /// Warm-up episodes per task under z ~ N(0, I) (oyster: 2000 steps per task).
-    pub initial_episodes: usize,
-    /// Tasks that collect data each epoch (oyster: 5).
-    pub tasks_per_epoch: usize,
-    /// Episodes per collecting task under z ~ N(0, I), into both buffers (oyster: 400 steps).
-    pub prior_episodes: usize,
-    /// Episodes per collecting task under z ~ q(z | c), into the RL buffer (oyster: 400 steps).
-    pub posterior_episodes: usize,
-    /// Gradient steps per epoch (oyster: 2000).
-    pub gradient_steps: usize,
-    /// Per-task capacity of the encoder buffer, in transitions.
-    pub enc_buffer: usize,
-    /// Per-task capacity of the RL buffer, in transitions (oyster: 10⁶).
-    pub buffer: usize,
-    /// Checkpoint (and write the metrics and plots) every this many epochs.
-    pub checkpoint_every: usize,
-    /// Threads stepping the environments; 0 uses every core.
-    pub threads: usize,
-    /// The agent: networks, batches, λ, α, ρ.
-    pub agent: PearlConfig,
-}
-
-impl Default for PearlMetaSettings {
-    fn default() -> Self {
-        PearlMetaSettings {
-            epochs: 500,
-            initial_episodes: 1,
-            tasks_per_epoch: 5,
-            prior_episodes: 1,
-            posterior_episodes: 1,
-            gradient_steps: 2000,
-            enc_buffer: 20_000,
-            buffer: 100_000,
-            checkpoint_every: 10,
-            threads: 0,
-            agent: PearlConfig {
-                // The paper's baseline averages its gradients over 20 tasks.
-                meta_batch: 20,
-                ..PearlConfig::default()
-            },
-        }
-    }
-}
-
-impl PearlMetaSettings {
-    /// Rejects values meta-training cannot run with, naming the field.
-    pub fn validate(&self) -> Result<(), InvalidField> {
-        self.agent.validate().map_err(|e| e.within("agent"))?;
-        for (field, n) in [
-            ("epochs", self.epochs),
-            ("initial_episodes", self.initial_episodes),
-            ("tasks_per_epoch", self.tasks_per_epoch),
-            ("prior_episodes", self.prior_episodes),
-            ("gradient_steps", self.gradient_steps),
-            ("enc_buffer", self.enc_buffer),
-            ("buffer", self.buffer),
-            ("checkpoint_every", self.checkpoint_every),
-        ] {
-            if n == 0 {
-                return Err(InvalidField::new(field, "must be at least 1"));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// A PEARL meta-training run's config: the training tasks and the settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PearlMetaConfig {
-    /// SiMPL's training tasks.
-    pub training: TrainingTasks,
-    /// Schedule, buffers and agent.
-    pub settings: PearlMetaSettings,
-}
-
-impl RunConfig for PearlMetaConfig {
-    const KIND: &'static str = "pearl-meta-training/1";
-
-    /// Everything but `epochs` and `threads`.
-    fn fingerprint(&self) -> String {
-        let mut c = self.clone();
-        c.settings.epochs = 0;
-        c.settings.threads = 0;
-        serde_json::to_string(&c).expect("config serialises")
-    }
-}
+pub use config::{PearlMetaConfig, PearlMetaSettings, TrainingTasks};
+use metrics::write_outputs;
+pub use metrics::{PEARL_ARTEFACT, PearlMetaReport, PearlMetaRow};
 
 /// Why PEARL's meta-training, or loading its artefact, failed.
 #[derive(Debug, thiserror::Error)]
@@ -216,55 +86,6 @@ pub enum PearlMetaError {
     Run(#[from] ResumeError),
 }
 
-/// One epoch's metrics (a row of `metrics.csv`).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct PearlMetaRow {
-    /// The epoch's index, from 0.
-    pub epoch: usize,
-    /// Mean return of this epoch's z ~ N(0, I) episodes.
-    pub prior_return: f64,
-    /// Mean return of this epoch's z ~ q(z | c) episodes.
-    pub post_return: f64,
-    /// Success share of the prior episodes.
-    pub prior_success: f64,
-    /// Success share of the posterior episodes.
-    pub post_success: f64,
-    /// Share of the posterior contexts that held a non-zero reward.
-    pub informed_share: f64,
-    /// Spread of the posterior means across the epoch's tasks (mean over z's dimensions of
-    /// the standard deviation over tasks): 0 when the encoder does not tell tasks apart.
-    #[serde(default = "nan_as_null::nan", with = "nan_as_null")]
-    pub z_spread: f64,
-    /// Transitions collected this epoch.
-    pub transitions: usize,
-    /// Gradient steps this epoch.
-    pub gradient_steps: usize,
-    /// Mean statistics of this epoch's updates.
-    pub stats: PearlStats,
-    /// Wall-clock seconds of this epoch's rollouts.
-    pub rollout_seconds: f64,
-    /// Wall-clock seconds of this epoch's updates.
-    pub update_seconds: f64,
-    /// Wall-clock seconds of the run by the end of this epoch, over all its sessions.
-    pub seconds: f64,
-}
-
-/// What a PEARL meta-training call produced.
-#[derive(Debug, Clone)]
-pub struct PearlMetaReport {
-    /// One row per epoch done so far, including those before a resume.
-    pub rows: Vec<PearlMetaRow>,
-    /// `pearl.safetensors`, written once every epoch is done.
-    pub artefact: PathBuf,
-    /// Epochs done by the checkpoint this call resumed from, if it resumed.
-    pub resumed_from: Option<usize>,
-    /// Wall-clock seconds of this invocation.
-    pub seconds: f64,
-}
-
-/// The artefact's name in a PEARL meta-training directory.
-pub const PEARL_ARTEFACT: &str = "pearl.safetensors";
-
 /// Runs (or resumes) PEARL's meta-training of `config` in `dir`.
 pub fn run_pearl_meta(
     dir: &Path,
@@ -291,6 +112,7 @@ fn episode_seeds(seed: u64, purpose: &str, round: u64, n: usize) -> Vec<u64> {
 
 /// Contexts [T, N, D] from the encoder buffers of `tasks`, and whether each held a reward.
 fn contexts(
+    agent: &PearlAgent,
     data: &[TaskData],
     tasks: &[usize],
     n: usize,
@@ -305,7 +127,10 @@ fn contexts(
         .iter()
         .map(|b| b.r.abs().sum(Kind::Float).double_value(&[]) > 0.0)
         .collect();
-    let c = Tensor::stack(&batches.iter().map(context_of).collect::<Vec<_>>(), 0);
+    let c = Tensor::stack(
+        &batches.iter().map(|b| agent.context(b)).collect::<Vec<_>>(),
+        0,
+    );
     (c, informed)
 }
 
@@ -333,10 +158,11 @@ fn rollout<E: Env>(
     let zs = zs.index_select(0, &Tensor::from_slice(&order));
     let seeds: Vec<u64> = order.iter().map(|&i| seeds[i as usize]).collect();
     let a_dim = agent.policy.action_dim;
+    let device = agent.policy.vs.device();
     let mut act = |s: &Tensor, idx: &[usize]| {
         let rows = Tensor::from_slice(&idx.iter().map(|&i| i as i64).collect::<Vec<_>>());
-        let x = Tensor::cat(&[s, &zs.index_select(0, &rows)], -1);
-        let eps = standard_normal(&[idx.len() as i64, a_dim], noise, Device::Cpu);
+        let x = Tensor::cat(&[s, &zs.index_select(0, &rows)], -1).to_device(device);
+        let eps = standard_normal(&[idx.len() as i64, a_dim], noise, device);
         agent.policy.act(&x, &eps)
     };
     let eps = flat_episodes(&mut chosen, &seeds, &mut act, pool)?;
@@ -479,7 +305,8 @@ pub fn pearl_meta_train<E: Env>(
             let zs = if prior {
                 standard_normal(&[k as i64, latent], &mut zr, Device::Cpu)
             } else {
-                let (ctx, held) = contexts(&data, &chosen, c.agent.context, &mut zr, device);
+                let (ctx, held) =
+                    contexts(&agent, &data, &chosen, c.agent.context, &mut zr, device);
                 informed.extend(held);
                 let q = tch::no_grad(|| agent.encoder.posterior(&ctx));
                 spread.push(
@@ -521,7 +348,14 @@ pub fn pearl_meta_train<E: Env>(
                 let batch_tasks: Vec<usize> = (0..c.agent.meta_batch)
                     .map(|_| rand::Rng::random_range(&mut urng, 0..tasks))
                     .collect();
-                let (ctx, _) = contexts(&data, &batch_tasks, c.agent.context, &mut urng, device);
+                let (ctx, _) = contexts(
+                    &agent,
+                    &data,
+                    &batch_tasks,
+                    c.agent.context,
+                    &mut urng,
+                    device,
+                );
                 let rl: Vec<_> = batch_tasks
                     .iter()
                     .map(|&t| data[t].rl.sample(c.agent.batch, &mut urng, device))
@@ -577,29 +411,6 @@ pub fn pearl_meta_train<E: Env>(
         resumed_from,
         seconds: started.elapsed().as_secs_f64(),
     })
-}
-
-/// `metrics.csv` and the returns plot.
-fn write_outputs(dir: &Path, rows: &[PearlMetaRow]) -> Result<(), OutputError> {
-    write_csv(&dir.join("metrics.csv"), rows)?;
-    if rows.is_empty() {
-        return Ok(());
-    }
-    let series = |name: &str, f: &dyn Fn(&PearlMetaRow) -> f64| Series {
-        name: name.to_string(),
-        points: rows.iter().map(|r| (r.epoch as f64, f(r))).collect(),
-    };
-    line_chart(
-        &dir.join("returns"),
-        "PEARL meta-training returns (mean over the epoch's tasks)",
-        "epoch",
-        "return",
-        &[
-            series("z ~ q(z | c) (posterior)", &|r| r.post_return),
-            series("z ~ N(0, I) (prior)", &|r| r.prior_return),
-        ],
-    )?;
-    Ok(())
 }
 
 /// Loads the agent a finished PEARL meta-training wrote, with the settings it was trained

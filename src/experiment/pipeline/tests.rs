@@ -1,0 +1,42 @@
+//! The pipeline's own checks: stage order and artefacts before any stage runs, stage directories.
+use super::*;
+
+#[test]
+fn simpl_without_meta_and_without_its_artefact_stops_before_any_stage() {
+    let dir = tempfile::tempdir().unwrap();
+    let preset = Preset::parse(
+        "name = \"p\"\nstages = [\"data\", \"simpl\"]\n",
+        Path::new("p.toml"),
+    )
+    .unwrap();
+    let e = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap_err();
+    assert!(matches!(e, PipelineError::MissingMeta { .. }), "{e}");
+    assert!(e.to_string().contains("meta.safetensors"), "{e}");
+    // Nothing ran: no dataset was started.
+    assert!(!dir.path().join("p/data/timing.json").exists());
+}
+
+#[test]
+fn stage_dirs_are_distinct_and_named_as_presets_spell_stages() {
+    let run = Path::new("runs/x");
+    let stages = [
+        Stage::Expert,
+        Stage::Data,
+        Stage::Skills,
+        Stage::SkillEval,
+        Stage::Meta,
+        Stage::Simpl,
+        Stage::Spirl,
+        Stage::Sac,
+        Stage::PearlMeta,
+        Stage::Pearl,
+        Stage::PearlFt,
+    ];
+    let mut dirs: Vec<PathBuf> = stages.iter().map(|&s| stage_dir(run, s)).collect();
+    dirs.push(overlap_dir(run));
+    let n = dirs.len();
+    dirs.sort();
+    dirs.dedup();
+    assert_eq!(dirs.len(), n);
+    assert_eq!(stage_name(Stage::SkillEval), "skill-eval");
+}
