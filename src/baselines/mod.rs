@@ -1,9 +1,12 @@
 //! The paper's comparison methods beyond SAC and SPiRL (which live in `rl` and run through the
-//! target-task runner): PEARL's context encoder and agent, and its meta-training.
+//! target-task runner): PEARL's context encoder and agent, and its meta-training; BC+PEARL's
+//! settings (SiMPL's machinery over the behaviour-cloning policy).
 
+pub mod bc_pearl;
 pub mod pearl;
 pub mod pearl_meta;
 
+pub use bc_pearl::BcPearlSettings;
 pub use pearl::{ContextEncoder, PearlAgent, PearlConfig, PearlStats, product_of_gaussians};
 pub use pearl_meta::{
     PEARL_ARTEFACT, PearlMetaConfig, PearlMetaError, PearlMetaReport, PearlMetaRow,

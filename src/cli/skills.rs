@@ -9,7 +9,7 @@ use simpl::env::EnvKind;
 use simpl::experiment::Preset;
 use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
 use simpl::skill::eval::ArmResult;
-use simpl::skill::{FrozenSkills, SkillConfig, SkillTrainReport, train_skills};
+use simpl::skill::{FrozenSkills, SkillConfig, SkillTrainReport, Split, train_bc, train_skills};
 
 use super::Common;
 
@@ -17,6 +17,16 @@ use super::Common;
 pub enum SkillsCommand {
     /// Train on a dataset (resumes from the run directory's checkpoint).
     Train {
+        #[arg(long, default_value = "maze-quick")]
+        preset: String,
+        #[arg(long)]
+        dataset: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Train the behaviour-cloning policy (BC+PEARL's prior) on a dataset, with the preset's
+    /// `[bc]` settings (resumes from the run directory's checkpoint).
+    Bc {
         #[arg(long, default_value = "maze-quick")]
         preset: String,
         #[arg(long)]
@@ -55,6 +65,31 @@ impl SkillsCommand {
                 };
                 let report = train_skills(&out, &data, &config, seed, device, None)?;
                 print_skill_report(&report);
+            }
+            SkillsCommand::Bc {
+                preset,
+                dataset,
+                out,
+            } => {
+                let preset = Preset::load(&preset)?;
+                let device = common.torch_device()?;
+                let data = Dataset::load(&dataset)?;
+                preset.check_dataset(&data)?;
+                let seed = common.seed_or(preset.seed);
+                let r = train_bc(&out, &data, &preset.bc, seed, device, None)?;
+                let val: Vec<_> = r
+                    .rows
+                    .iter()
+                    .filter(|m| m.split == Split::Validation)
+                    .collect();
+                println!(
+                    "{} steps in {:.0} s; validation NLL {:.3} → {:.3} → {}",
+                    preset.bc.steps,
+                    r.seconds,
+                    val.first().map_or(f64::NAN, |m| m.nll),
+                    val.last().map_or(f64::NAN, |m| m.nll),
+                    r.artefact.display()
+                );
             }
             SkillsCommand::Eval {
                 preset,

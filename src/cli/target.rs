@@ -221,6 +221,11 @@ impl TrainArgs {
         if self.method == Method::Simpl {
             bail!("SiMPL's target runs are `simpl adapt` (they need the meta-trained artefact)");
         }
+        if self.method == Method::BcPearl {
+            bail!(
+                "BC+PEARL's target runs are `simpl adapt --skills RUN/bc/bc.safetensors --meta RUN/bc-pearl/meta.safetensors` (SiMPL's phase 3 over the BC policy's flat artefact)"
+            );
+        }
         if self.method.is_pearl() && (self.pearl.is_none() || self.task.from.is_some()) {
             bail!(
                 "--method {:?} needs --pearl PATH (PEARL's pearl.safetensors) and no --from (report directories do not carry PEARL's artefact)",

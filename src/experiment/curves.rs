@@ -85,5 +85,6 @@ pub fn method_name(method: Method) -> &'static str {
         Method::Simpl => "SiMPL",
         Method::Pearl => "PEARL",
         Method::PearlFt => "PEARL-ft",
+        Method::BcPearl => "BC+PEARL",
     }
 }

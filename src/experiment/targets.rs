@@ -107,7 +107,7 @@ impl TargetStage {
         if matches!(method, Method::Sac | Method::PearlFt) {
             config.updates_per_transition = self.sac_updates_per_transition;
         }
-        if !self.baseline_hidden.is_empty() && method != Method::Simpl {
+        if !self.baseline_hidden.is_empty() && !method.is_simpl_like() {
             config.prior_sac.hidden = self.baseline_hidden.clone();
             config.sac.hidden = self.baseline_hidden.clone();
         }

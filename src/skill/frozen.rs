@@ -1,6 +1,11 @@
 //! The frozen skill artefact that phases 2 and 3 build on: the decoder and the prior with
 //! their sizes, in one safetensors file, used in inference mode (BatchNorm running statistics,
 //! no gradients).
+//!
+//! A *flat* artefact (header `decoder = identity`, horizon 1, z = the action, no decoder
+//! layers) holds a behaviour-cloning policy p(a | s) as its prior: SiMPL's machinery then runs
+//! over raw actions regularised toward it (the paper's BC+PEARL). Its decoder passes z through
+//! (the environments clip actions to their box).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -16,6 +21,9 @@ use crate::nn::{DiagGaussian, SpirlMlp};
 
 /// The `kind` entry of a skill artefact's header, checked on load.
 pub const ARTEFACT_KIND: &str = "simpl-skills/1";
+
+/// The header's `decoder` value of a flat artefact.
+const IDENTITY: &str = "identity";
 
 /// Why a skill artefact could not be written or loaded.
 #[derive(Debug, thiserror::Error)]
@@ -50,11 +58,13 @@ pub struct SkillSizes {
     pub decoder_layers: usize,
     /// Hidden layers of the skill prior.
     pub prior_layers: usize,
+    /// Whether the decoder is the identity (a flat, behaviour-cloning artefact).
+    pub identity_decoder: bool,
 }
 
 impl SkillSizes {
     fn to_metadata(self) -> BTreeMap<String, String> {
-        BTreeMap::from([
+        let mut meta = BTreeMap::from([
             ("kind".to_string(), ARTEFACT_KIND.to_string()),
             ("horizon".to_string(), self.horizon.to_string()),
             ("z_dim".to_string(), self.z_dim.to_string()),
@@ -66,7 +76,11 @@ impl SkillSizes {
                 self.decoder_layers.to_string(),
             ),
             ("prior_layers".to_string(), self.prior_layers.to_string()),
-        ])
+        ]);
+        if self.identity_decoder {
+            meta.insert("decoder".to_string(), IDENTITY.to_string());
+        }
+        meta
     }
 
     fn from_metadata(meta: &BTreeMap<String, String>, path: &Path) -> Result<Self, FrozenError> {
@@ -94,7 +108,24 @@ impl SkillSizes {
             hidden: get("hidden")?,
             decoder_layers: get("decoder_layers")?,
             prior_layers: get("prior_layers")?,
+            identity_decoder: match meta.get("decoder").map(String::as_str) {
+                None => false,
+                Some(IDENTITY) => true,
+                Some(other) => {
+                    return Err(bad(format!(
+                        "header decoder = {other:?}, expected {IDENTITY:?} or none"
+                    )));
+                }
+            },
         };
+        if sizes.identity_decoder
+            && (sizes.horizon != 1 || sizes.z_dim != sizes.action_dim || sizes.decoder_layers != 0)
+        {
+            return Err(bad(format!(
+                "an identity decoder needs horizon 1, z_dim = action_dim and no decoder layers; the header has horizon {}, z_dim {}, action_dim {}, decoder_layers {}",
+                sizes.horizon, sizes.z_dim, sizes.action_dim, sizes.decoder_layers
+            )));
+        }
         // The sizes build the networks before any tensor is checked against them.
         for (key, v, most) in [
             ("horizon", sizes.horizon, MAX_HORIZON),
@@ -105,7 +136,8 @@ impl SkillSizes {
             ("decoder_layers", sizes.decoder_layers, MAX_LAYERS),
             ("prior_layers", sizes.prior_layers, MAX_LAYERS),
         ] {
-            if v == 0 || v > most {
+            let none_allowed = key == "decoder_layers" && sizes.identity_decoder;
+            if (v == 0 && !none_allowed) || v > most {
                 return Err(bad(format!("header {key} = {v}, expected 1..={most}")));
             }
         }
@@ -123,6 +155,7 @@ pub fn export_artefact(model: &SkillModel, path: &Path) -> Result<(), FrozenErro
         hidden: model.config.hidden,
         decoder_layers: model.config.decoder_layers,
         prior_layers: model.config.prior_layers,
+        identity_decoder: false,
     };
     let mut tensors: Vec<(String, Tensor)> = model
         .vs
@@ -140,7 +173,8 @@ pub struct FrozenSkills {
     vs: nn::VarStore,
     /// The sizes read from the artefact's header.
     pub sizes: SkillSizes,
-    decoder: SpirlMlp,
+    /// `None` for the identity decoder of a flat artefact.
+    decoder: Option<SpirlMlp>,
     prior: SpirlMlp,
     device: Device,
 }
@@ -176,7 +210,8 @@ impl FrozenSkills {
             sizes.z_dim as i64,
             sizes.hidden as i64,
         );
-        let decoder = SpirlMlp::new(&(&root / "decoder"), s + z, h, sizes.decoder_layers, a);
+        let decoder = (!sizes.identity_decoder)
+            .then(|| SpirlMlp::new(&(&root / "decoder"), s + z, h, sizes.decoder_layers, a));
         let prior = SpirlMlp::new(&(&root / "prior"), s, h, sizes.prior_layers, 2 * z);
         FrozenSkills {
             vs,
@@ -206,11 +241,43 @@ impl FrozenSkills {
         tch::no_grad(|| DiagGaussian::from_params(&self.prior.forward_t(states, false)))
     }
 
-    /// The decoder's action for states [N, S] and skills [N, Z]: deterministic.
+    /// The decoder's action for states [N, S] and skills [N, Z]: deterministic (z itself for
+    /// a flat artefact).
     pub fn decode(&self, states: &Tensor, z: &Tensor) -> Tensor {
-        tch::no_grad(|| {
-            self.decoder
-                .forward_t(&Tensor::cat(&[states, z], -1), false)
-        })
+        match &self.decoder {
+            Some(d) => tch::no_grad(|| d.forward_t(&Tensor::cat(&[states, z], -1), false)),
+            None => z.detach().copy(),
+        }
+    }
+
+    /// Writes a flat artefact: the behaviour-cloning policy p(a | s) (a `SpirlMlp` built under
+    /// `prior` in `vs`, `prior_layers` hidden layers of `hidden`) as the prior, the identity as
+    /// the decoder.
+    pub fn export_flat(
+        vs: &nn::VarStore,
+        state_dim: usize,
+        action_dim: usize,
+        hidden: usize,
+        prior_layers: usize,
+        path: &Path,
+    ) -> Result<(), FrozenError> {
+        let sizes = SkillSizes {
+            horizon: 1,
+            z_dim: action_dim,
+            state_dim,
+            action_dim,
+            hidden,
+            decoder_layers: 0,
+            prior_layers,
+            identity_decoder: true,
+        };
+        let mut tensors: Vec<(String, Tensor)> = vs
+            .variables()
+            .into_iter()
+            .filter(|(name, _)| name.starts_with("prior."))
+            .collect();
+        tensors.sort_by(|a, b| a.0.cmp(&b.0));
+        save_tensors(path, &tensors, &sizes.to_metadata())?;
+        Ok(())
     }
 }

@@ -1,10 +1,12 @@
 //! Phase 1 of SiMPL: skill extraction from the offline data (SPiRL's closed-loop skill model).
 
+pub mod bc;
 pub mod eval;
 mod frozen;
 mod model;
 mod train;
 
+pub use bc::{BC_ARTEFACT, BcConfig, BcReport, BcRow, train_bc};
 pub use frozen::{ARTEFACT_KIND, FrozenError, FrozenSkills, SkillSizes, export_artefact};
 pub use model::{Losses, SkillConfig, SkillModel};
 pub use train::{MetricRow, SkillError, SkillTrainReport, Split, train_skills};

@@ -345,7 +345,7 @@ impl RunConfig for SkillConfig {
 
 /// What identifies a dataset for resumption: its env, generator, config and counts (not its
 /// folder, which may move).
-fn dataset_identity(dataset: &Dataset) -> String {
+pub(super) fn dataset_identity(dataset: &Dataset) -> String {
     let m = &dataset.manifest;
     // FNV-1a: a short, stable digest of the generator's config.
     let digest = m

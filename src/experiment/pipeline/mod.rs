@@ -21,12 +21,14 @@ use crate::baselines::{
 use crate::data::kitchen::generate_kitchen;
 use crate::data::maze::MazeSource;
 use crate::data::{Dataset, Target, generate};
-use crate::meta::{MetaReport, run_meta};
-use crate::skill::{FrozenSkills, train_skills};
+use crate::meta::{MetaConfig, MetaReport, run_meta};
+use crate::skill::{BC_ARTEFACT, FrozenSkills, train_bc, train_skills};
 
 mod beside;
 mod dataset_dirs;
+mod error;
 pub use dataset_dirs::{dataset_dir, dataset_lock, kitchen_dataset_dir};
+pub use error::PipelineError;
 mod report;
 mod stage_dirs;
 mod targets_section;
@@ -34,115 +36,10 @@ pub use stage_dirs::stage_dir;
 use stage_dirs::{overlap_dir, stage_name};
 
 use beside::meta_beside_spirl;
-use report::{TimingRow, meta_markdown, pearl_meta_markdown, reconstruction_mse, timing_markdown};
+use report::{
+    TimingRow, bc_markdown, meta_markdown, pearl_meta_markdown, reconstruction_mse, timing_markdown,
+};
 use targets_section::targets_markdown;
-
-/// Why a stage of `simpl run` failed.
-#[derive(Debug, thiserror::Error)]
-pub enum PipelineError {
-    /// The expert stage's environment failed.
-    #[error("expert stage: {0}")]
-    Expert(#[from] super::expert::ExpertError),
-    /// The run directory or its files cannot be written.
-    #[error(transparent)]
-    RunDir(#[from] super::run_dir::RunDirError),
-    /// The maze dataset's settings or generator failed.
-    #[error("data stage: {0}")]
-    MazeData(#[from] crate::data::maze::MazeDataError),
-    /// The kitchen dataset's settings or generator failed.
-    #[error("data stage: {0}")]
-    KitchenData(#[from] crate::data::kitchen::KitchenDataError),
-    /// The data stage's worker pool could not be started.
-    #[error("data stage: cannot start {threads} worker threads (`data_threads`)")]
-    Threads {
-        /// The preset's `data_threads`.
-        threads: usize,
-        /// Why rayon refused.
-        #[source]
-        source: rayon::ThreadPoolBuildError,
-    },
-    /// Writing the dataset's shards failed.
-    #[error(transparent)]
-    Generate(#[from] crate::data::GenerateError),
-    /// The dataset cannot be read back for phase 1.
-    #[error(transparent)]
-    Dataset(#[from] crate::data::DataError),
-    /// The preset does not fit what a stage found (a dataset of another environment).
-    #[error(transparent)]
-    Preset(#[from] super::preset::PresetError),
-    /// Phase 1 (skill training) failed.
-    #[error(transparent)]
-    Skills(#[from] crate::skill::SkillError),
-    /// The skills artefact cannot be loaded.
-    #[error(transparent)]
-    Frozen(#[from] crate::skill::FrozenError),
-    /// The skill evaluation stage failed.
-    #[error(transparent)]
-    SkillEval(#[from] super::skills::SkillEvalError),
-    /// A target-task run (SiMPL, SPiRL or SAC) failed.
-    #[error(transparent)]
-    Target(#[from] super::target::TargetError),
-    /// The target curves' table or figure cannot be written.
-    #[error(transparent)]
-    Curves(#[from] crate::plot::OutputError),
-    /// Phase 2 (meta-training) failed.
-    #[error("meta-training stage: {0}")]
-    Meta(#[from] crate::meta::MetaError),
-    /// PEARL's meta-training failed.
-    #[error("pearl-meta stage: {0}")]
-    PearlMeta(#[from] Box<crate::baselines::PearlMetaError>),
-    /// The kitchen task list the report labels its tables with cannot be read.
-    #[error("report: {0}")]
-    TaskList(#[from] crate::env::kitchen::TaskFileError),
-    /// A stage's `timing.json` cannot be read or written.
-    #[error("stage timing: {0}")]
-    Timing(#[from] super::timing::TimingError),
-    /// A stage running on its own thread panicked.
-    #[error("{what} panicked: {message}")]
-    Panicked {
-        /// Which stage.
-        what: &'static str,
-        /// The panic's message.
-        message: String,
-    },
-    /// Meta-training and SPiRL, running side by side, both failed.
-    #[error("meta-training failed: {meta}; SPiRL beside it failed too: {spirl}")]
-    Both {
-        /// Meta-training's error.
-        meta: Box<PipelineError>,
-        /// SPiRL's error.
-        spirl: Box<PipelineError>,
-    },
-    /// SPiRL, running beside meta-training, failed (meta-training finished).
-    #[error("SPiRL beside meta-training: {0}")]
-    Beside(Box<PipelineError>),
-    /// The stages have `simpl` but not `meta`, and the run has no meta artefact to start from.
-    #[error(
-        "stages: \"simpl\" without \"meta\" starts from the run's {path}, which is not there: add \"meta\" before \"simpl\", or put a meta-trained artefact there"
-    )]
-    MissingMeta {
-        /// Where the artefact should be.
-        path: PathBuf,
-    },
-    /// The stages have `pearl` or `pearl-ft` but not `pearl-meta`, and the run has no PEARL
-    /// artefact to start from.
-    #[error(
-        "stages: PEARL's target runs without \"pearl-meta\" start from the run's {path}, which is not there: add \"pearl-meta\" before them"
-    )]
-    MissingPearl {
-        /// Where the artefact should be.
-        path: PathBuf,
-    },
-    /// The report cannot be written.
-    #[error("cannot write {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-}
 
 /// The run's paths and settings every stage reads.
 pub(super) struct Ctx<'a> {
@@ -152,17 +49,26 @@ pub(super) struct Ctx<'a> {
     skills: PathBuf,
     meta_dir: PathBuf,
     pearl_dir: PathBuf,
+    bc_dir: PathBuf,
+    bc_pearl_dir: PathBuf,
     targets_dir: PathBuf,
     device: Device,
 }
 
 impl Ctx<'_> {
     fn target_method(&self, method: Method, stage: &TargetStage) -> Result<Curve, PipelineError> {
-        let meta = self.meta_dir.join("meta.safetensors");
+        let (skills, meta) = if method == Method::BcPearl {
+            (
+                self.bc_dir.join(BC_ARTEFACT),
+                self.bc_pearl_dir.join("meta.safetensors"),
+            )
+        } else {
+            (self.skills.clone(), self.meta_dir.join("meta.safetensors"))
+        };
         let pearl = self.pearl_dir.join(PEARL_ARTEFACT);
         let artefacts = Artefacts {
-            skills: method.uses_skills().then_some(self.skills.as_path()),
-            meta: (method == Method::Simpl).then_some(meta.as_path()),
+            skills: method.uses_skills().then_some(skills.as_path()),
+            meta: method.is_simpl_like().then_some(meta.as_path()),
             pearl: method.is_pearl().then_some(pearl.as_path()),
         };
         Ok(run_targets(
@@ -183,6 +89,20 @@ impl Ctx<'_> {
             self.device,
             None,
         )?)
+    }
+
+    /// BC+PEARL's meta-training: SiMPL's over the BC policy's flat artefact.
+    fn bc_pearl_meta(&self) -> Result<(MetaReport, MetaConfig), PipelineError> {
+        let config = self.preset.bc_pearl.meta_config(&self.preset.meta);
+        let r = run_meta(
+            &self.bc_pearl_dir,
+            &config,
+            &self.bc_dir.join(BC_ARTEFACT),
+            self.preset.seed,
+            self.device,
+            None,
+        )?;
+        Ok((r, config))
     }
 
     fn pearl_meta(&self) -> Result<PearlMetaReport, PipelineError> {
@@ -206,7 +126,8 @@ impl Ctx<'_> {
 struct StageOutput {
     markdown: Option<String>,
     curve: Option<Curve>,
-    meta: Option<MetaReport>,
+    /// A meta-training's report, its config, and the directory its figures are in.
+    meta: Option<(MetaReport, MetaConfig, &'static str)>,
 }
 
 fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> {
@@ -295,12 +216,18 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
                 last.map_or(f64::NAN, |m| m.prior_nll),
             ))
         }
-        Stage::Spirl | Stage::Sac | Stage::Simpl | Stage::Pearl | Stage::PearlFt => {
+        Stage::Spirl
+        | Stage::Sac
+        | Stage::Simpl
+        | Stage::Pearl
+        | Stage::PearlFt
+        | Stage::BcPearl => {
             let method = match stage {
                 Stage::Spirl => Method::Spirl,
                 Stage::Sac => Method::Sac,
                 Stage::Pearl => Method::Pearl,
                 Stage::PearlFt => Method::PearlFt,
+                Stage::BcPearl => Method::BcPearl,
                 _ => Method::Simpl,
             };
             Ok(StageOutput {
@@ -310,9 +237,22 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         }
         // Its section needs the stage's accumulated time: the caller writes it.
         Stage::Meta => Ok(StageOutput {
-            meta: Some(ctx.meta()?),
+            meta: Some((ctx.meta()?, preset.meta.clone(), "meta")),
             ..StageOutput::default()
         }),
+        Stage::BcPearlMeta => {
+            let (r, config) = ctx.bc_pearl_meta()?;
+            Ok(StageOutput {
+                meta: Some((r, config, "bc-pearl")),
+                ..StageOutput::default()
+            })
+        }
+        Stage::Bc => {
+            let dataset = Dataset::load(&ctx.data_dir)?;
+            preset.check_dataset(&dataset)?;
+            let r = train_bc(&ctx.bc_dir, &dataset, &preset.bc, preset.seed, device, None)?;
+            md(bc_markdown(&r, &preset.bc))
+        }
         Stage::PearlMeta => md(pearl_meta_markdown(&ctx.pearl_meta()?)),
         Stage::SkillEval if preset.env == EnvKind::Kitchen => {
             let frozen = FrozenSkills::load(&ctx.skills, device)?;
@@ -356,6 +296,8 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         skills: run.path().join("skills").join("skills.safetensors"),
         meta_dir: run.path().join("meta"),
         pearl_dir: run.path().join("pearl"),
+        bc_dir: run.path().join("bc"),
+        bc_pearl_dir: run.path().join("bc-pearl"),
         targets_dir: run.path().join("targets"),
         device,
     };
@@ -368,15 +310,31 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
     {
         return Err(PipelineError::MissingMeta { path: meta });
     }
-    let pearl = ctx.pearl_dir.join(PEARL_ARTEFACT);
-    if preset
-        .stages
-        .iter()
-        .any(|s| matches!(s, Stage::Pearl | Stage::PearlFt))
-        && !preset.stages.contains(&Stage::PearlMeta)
-        && !pearl.is_file()
-    {
-        return Err(PipelineError::MissingPearl { path: pearl });
+    for (stage, maker, path) in [
+        (
+            Stage::Pearl,
+            Stage::PearlMeta,
+            ctx.pearl_dir.join(PEARL_ARTEFACT),
+        ),
+        (
+            Stage::PearlFt,
+            Stage::PearlMeta,
+            ctx.pearl_dir.join(PEARL_ARTEFACT),
+        ),
+        (Stage::BcPearlMeta, Stage::Bc, ctx.bc_dir.join(BC_ARTEFACT)),
+        (
+            Stage::BcPearl,
+            Stage::BcPearlMeta,
+            ctx.bc_pearl_dir.join("meta.safetensors"),
+        ),
+    ] {
+        if preset.stages.contains(&stage) && !preset.stages.contains(&maker) && !path.is_file() {
+            return Err(PipelineError::MissingArtefact {
+                stage: stage_name(stage),
+                maker: stage_name(maker),
+                path,
+            });
+        }
     }
     let beside = preset.stages.contains(&Stage::Meta) && preset.stages.contains(&Stage::Spirl);
     let stages: Vec<String> = preset.stages.iter().map(|&s| stage_name(s)).collect();
@@ -430,8 +388,18 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                 if let Some(md) = output.markdown {
                     report.push_str(&md);
                 }
-                if let Some(r) = output.meta {
-                    report.push_str(&meta_markdown(&r, &preset.meta, &timing));
+                if let Some((r, config, figures)) = output.meta {
+                    let md = meta_markdown(&r, &config, &timing);
+                    report.push_str(&if figures == "meta" {
+                        md
+                    } else {
+                        md.replacen(
+                            "## Meta-training (phase 2)",
+                            "## BC+PEARL meta-training (SiMPL's over raw actions and the BC policy)",
+                            1,
+                        )
+                        .replace("(meta/", &format!("({figures}/"))
+                    });
                 }
                 curves.extend(output.curve);
                 tracing::info!("stage {stage:?} done in {:.1} s", timing.last_seconds);
@@ -448,6 +416,7 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         curves.sort_by_key(|c| {
             [
                 Method::Simpl,
+                Method::BcPearl,
                 Method::Spirl,
                 Method::PearlFt,
                 Method::Pearl,

@@ -11,6 +11,7 @@ use crate::experiment::target_report::{
 };
 use crate::experiment::timing::{HEARTBEAT, StageTiming};
 use crate::meta::{MetaConfig, MetaReport, MetaRow};
+use crate::skill::{BcConfig, BcReport, BcRow, Split};
 
 /// The rows of the diagnostics table: epochs 0, 10, 60 and the last one, as far as they ran.
 fn diagnostic_rows(rows: &[MetaRow]) -> Vec<&MetaRow> {
@@ -298,6 +299,27 @@ pub(super) fn pearl_meta_markdown(r: &PearlMetaReport) -> String {
         r.seconds
     ));
     s
+}
+
+/// The report's section on the BC policy: validation NLL and action error, first and last.
+pub(super) fn bc_markdown(r: &BcReport, config: &BcConfig) -> String {
+    let val: Vec<&BcRow> = r
+        .rows
+        .iter()
+        .filter(|row| row.split == Split::Validation)
+        .collect();
+    let (first, last) = (val.first(), val.last());
+    format!(
+        "## Behaviour-cloning policy (BC+PEARL's prior)\n\n{} steps at batch {}{}: validation −log p(a | s) {:.3} → {:.3}, mean squared action error {:.4} → {:.4} (metrics in `bc/metrics.csv`).\n\n![nll](bc/nll.png)\n\n",
+        config.steps,
+        config.batch,
+        r.resumed_from
+            .map_or(String::new(), |s| format!(" (resumed at step {s})")),
+        first.map_or(f64::NAN, |m| m.nll),
+        last.map_or(f64::NAN, |m| m.nll),
+        first.map_or(f64::NAN, |m| m.mse),
+        last.map_or(f64::NAN, |m| m.mse),
+    )
 }
 
 #[cfg(test)]

@@ -20,6 +20,9 @@ pub fn stage_dir(run: &Path, stage: Stage) -> PathBuf {
         Stage::PearlMeta => run.join("pearl"),
         Stage::Pearl => run.join("targets").join("pearl"),
         Stage::PearlFt => run.join("targets").join("pearl-ft"),
+        Stage::Bc => run.join("bc"),
+        Stage::BcPearlMeta => run.join("bc-pearl"),
+        Stage::BcPearl => run.join("targets").join("bc-pearl"),
     }
 }
 

@@ -31,6 +31,9 @@ fn stage_dirs_are_distinct_and_named_as_presets_spell_stages() {
         Stage::PearlMeta,
         Stage::Pearl,
         Stage::PearlFt,
+        Stage::Bc,
+        Stage::BcPearlMeta,
+        Stage::BcPearl,
     ];
     let mut dirs: Vec<PathBuf> = stages.iter().map(|&s| stage_dir(run, s)).collect();
     dirs.push(overlap_dir(run));

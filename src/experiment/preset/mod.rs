@@ -12,15 +12,15 @@ use serde::{Deserialize, Serialize};
 
 use super::target::EnvKind;
 use super::targets::TargetStage;
-use crate::baselines::PearlMetaSettings;
+use crate::baselines::{BcPearlSettings, PearlMetaSettings};
 use crate::config::InvalidField;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::{MazeDataConfig, MazeDataError};
 use crate::env::maze::GoalSet;
 use crate::meta::MetaConfig;
 use crate::planner::waypoint::WaypointConfig;
-use crate::skill::SkillConfig;
 use crate::skill::eval::SkillEvalConfig;
+use crate::skill::{BcConfig, SkillConfig};
 
 /// Why a preset cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -144,6 +144,12 @@ pub enum Stage {
     Pearl,
     /// PEARL-ft on the target tasks (conditioning, then SAC from PEARL's networks).
     PearlFt,
+    /// The behaviour-cloning policy on the offline dataset (BC+PEARL's prior).
+    Bc,
+    /// BC+PEARL's meta-training: SiMPL's over raw actions, regularised toward the BC policy.
+    BcPearlMeta,
+    /// BC+PEARL on the target tasks (SiMPL's phase 3 over raw actions).
+    BcPearl,
 }
 
 fn maze() -> EnvKind {
@@ -197,6 +203,12 @@ pub struct Preset {
     /// PEARL's meta-training (its training tasks, horizon and scene are `[meta]`'s).
     #[serde(default)]
     pub pearl: PearlMetaSettings,
+    /// The behaviour-cloning policy (BC+PEARL's prior).
+    #[serde(default)]
+    pub bc: BcConfig,
+    /// BC+PEARL's meta-training (its training tasks, horizon and scene are `[meta]`'s).
+    #[serde(default)]
+    pub bc_pearl: BcPearlSettings,
 }
 
 /// Where named presets live: `presets/` of the crate.
@@ -352,25 +364,37 @@ impl Preset {
         self.pearl
             .validate()
             .map_err(|e| invalid(e.within("pearl")))?;
-        for needs in [Stage::Pearl, Stage::PearlFt] {
+        self.bc.validate().map_err(|e| invalid(e.within("bc")))?;
+        self.bc_pearl
+            .meta_config(&self.meta)
+            .validate()
+            .map_err(|e| invalid(e.within("bc_pearl")))?;
+        for (needs, first) in [
+            (Stage::Pearl, Stage::PearlMeta),
+            (Stage::PearlFt, Stage::PearlMeta),
+            (Stage::BcPearlMeta, Stage::Bc),
+            (Stage::BcPearl, Stage::BcPearlMeta),
+        ] {
             if let Some(i) = self.stages.iter().position(|s| *s == needs)
-                && self.stages[i..].contains(&Stage::PearlMeta)
+                && self.stages[i..].contains(&first)
             {
                 return Err(bad(
                     "stages",
                     format!(
-                        "\"{}\" needs \"pearl-meta\" (PEARL's meta-training) before it",
-                        if needs == Stage::Pearl {
-                            "pearl"
-                        } else {
-                            "pearl-ft"
-                        }
+                        "{} needs {} before it",
+                        serde_json::to_string(&needs).expect("stage name"),
+                        serde_json::to_string(&first).expect("stage name")
                     ),
                 ));
             }
         }
         let t = &self.target;
-        let conditions = |s: &Stage| matches!(s, Stage::Simpl | Stage::Pearl | Stage::PearlFt);
+        let conditions = |s: &Stage| {
+            matches!(
+                s,
+                Stage::Simpl | Stage::Pearl | Stage::PearlFt | Stage::BcPearl
+            )
+        };
         if self.stages.iter().any(conditions) && t.conditioning_episodes >= t.episodes {
             return Err(bad(
                 "target.conditioning_episodes",

@@ -83,6 +83,7 @@ fn method_of(stage: Stage) -> Option<Method> {
         Stage::Sac => Some(Method::Sac),
         Stage::Pearl => Some(Method::Pearl),
         Stage::PearlFt => Some(Method::PearlFt),
+        Stage::BcPearl => Some(Method::BcPearl),
         _ => None,
     }
 }

@@ -24,6 +24,9 @@ pub enum Method {
     /// PEARL-ft: PEARL's conditioning, then flat SAC (the SAC baseline's settings) from
     /// PEARL's policy, critics and α with z* frozen.
     PearlFt,
+    /// BC+PEARL: SiMPL's phase 3 over raw actions, from SiMPL's meta-training over the
+    /// behaviour-cloning policy's flat artefact (its prior is the BC policy).
+    BcPearl,
 }
 
 impl Method {
@@ -32,9 +35,14 @@ impl Method {
         matches!(self, Method::Pearl | Method::PearlFt)
     }
 
-    /// Whether the method acts on the phase-1 skills.
+    /// Whether the method acts through a skill artefact (phase 1's, or BC+PEARL's flat one).
     pub fn uses_skills(self) -> bool {
-        matches!(self, Method::Spirl | Method::Simpl)
+        matches!(self, Method::Spirl | Method::Simpl | Method::BcPearl)
+    }
+
+    /// Whether the method is SiMPL's phase 3 (on skills, or BC+PEARL's flat artefact).
+    pub fn is_simpl_like(self) -> bool {
+        matches!(self, Method::Simpl | Method::BcPearl)
     }
 }
 
@@ -110,12 +118,12 @@ impl TargetConfig {
     /// kitchen, α only increasing (its start comes from meta-training).
     pub fn paper(method: Method, env: EnvKind) -> Self {
         let prior_sac = match (method, env) {
-            (Method::Simpl, EnvKind::Maze) => PriorSacConfig {
+            (Method::Simpl | Method::BcPearl, EnvKind::Maze) => PriorSacConfig {
                 kl_clip: 5.0,
                 only_increase: true,
                 ..PriorSacConfig::default()
             },
-            (Method::Simpl, EnvKind::Kitchen) => PriorSacConfig {
+            (Method::Simpl | Method::BcPearl, EnvKind::Kitchen) => PriorSacConfig {
                 target_kl: 5.0,
                 kl_clip: 20.0,
                 only_increase: true,

@@ -72,7 +72,7 @@ impl<'c> TargetRun<'c> {
             )));
         }
         let meta_agent = match (config.method, &skills) {
-            (Method::Simpl, Some(s)) => {
+            (m, Some(s)) if m.is_simpl_like() => {
                 let p = artefacts.meta.ok_or_else(|| {
                     TargetError::Config(
                         "SiMPL needs a meta-trained artefact (meta.safetensors)".into(),
@@ -115,7 +115,7 @@ impl<'c> TargetRun<'c> {
                 config.prior_sac.batch,
                 ReplayBuffer::new(config.buffer, state_dim, s.sizes.z_dim),
             ),
-            (Method::Simpl, Some(s)) => (
+            (m, Some(s)) if m.is_simpl_like() => (
                 Agent::Conditioning(Box::new(meta_agent.expect("loaded above"))),
                 config.prior_sac.batch,
                 ReplayBuffer::new(config.buffer, state_dim + e_dim, s.sizes.z_dim),
@@ -369,7 +369,7 @@ impl<'c> TargetRun<'c> {
             Some(a) => a.state(),
             None => (Vec::new(), BTreeMap::new()),
         };
-        if self.config.method == Method::Simpl || self.config.method.is_pearl() {
+        if self.config.method.is_simpl_like() || self.config.method.is_pearl() {
             t.extend(self.context.to_tensors("context"));
         }
         if let Agent::Simpl(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) = &self.agent {
