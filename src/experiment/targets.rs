@@ -40,8 +40,9 @@ pub struct TargetStage {
     pub kitchen_scene: KitchenSceneKind,
     /// Runs in parallel; 0 uses every core.
     pub threads: usize,
-    /// Flat SAC's gradient steps per low-level transition (the paper's 1 costs 2000 updates
-    /// per maze episode; quick presets lower it).
+    /// Gradient steps per low-level transition of the methods that act on raw actions (SAC,
+    /// PEARL-ft's SAC, BC+PEARL's fine-tuning): the paper's 1 costs 2000 updates per maze
+    /// episode; quick presets lower it.
     pub sac_updates_per_transition: f64,
     /// SiMPL's conditioning episodes (the paper's 20).
     pub conditioning_episodes: usize,
@@ -103,8 +104,9 @@ impl TargetStage {
             conditioning_episodes: self.conditioning_episodes,
             ..TargetConfig::paper(method, self.env)
         };
-        // PEARL-ft fine-tunes with the SAC baseline's settings.
-        if matches!(method, Method::Sac | Method::PearlFt) {
+        // The raw-action learners: SAC, PEARL-ft (the SAC baseline's settings) and BC+PEARL
+        // (one transition per low-level step).
+        if matches!(method, Method::Sac | Method::PearlFt | Method::BcPearl) {
             config.updates_per_transition = self.sac_updates_per_transition;
         }
         if !self.baseline_hidden.is_empty() && !method.is_simpl_like() {
