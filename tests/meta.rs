@@ -278,6 +278,7 @@ fn target_learning_conditions_on_exactly_twenty_episodes() {
         skills: Some(&skills_path),
         meta: Some(&meta_path),
         pearl: None,
+        mtrl: None,
     };
     let rows =
         run_target_with(&dir.path().join("t"), &config, artefacts, Device::Cpu, None).unwrap();
@@ -339,6 +340,7 @@ fn two_target_tasks_of_one_seed_share_no_random_stream() {
             skills: Some(&skills_path),
             meta: None,
             pearl: None,
+            mtrl: None,
         };
         run_target_with(&out, &config, artefacts, Device::Cpu, None).unwrap()
     };

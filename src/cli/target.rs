@@ -201,7 +201,7 @@ fn summary(rows: &[EpisodeRow]) -> String {
     )
 }
 
-/// Train SAC, SPiRL, PEARL or PEARL-ft on target tasks (resumes from the run directory's checkpoint).
+/// Train SAC, SPiRL, PEARL, PEARL-ft, BC+PEARL or MTRL on target tasks (resumes from the run directory's checkpoint).
 #[derive(Args)]
 pub struct TrainArgs {
     #[arg(long, default_value = "spirl")]
@@ -214,6 +214,13 @@ pub struct TrainArgs {
     /// PEARL's meta-trained artefact, `pearl.safetensors` (PEARL, PEARL-ft).
     #[arg(long, conflicts_with = "from")]
     pearl: Option<PathBuf>,
+    /// BC+PEARL's meta-trained artefact, `RUN/bc-pearl/meta.safetensors` (with `--skills
+    /// RUN/bc/bc.safetensors`).
+    #[arg(long, conflicts_with = "from")]
+    meta: Option<PathBuf>,
+    /// MTRL's distilled policy, `RUN/mtrl/distill/mtrl.safetensors` (with `--skills`).
+    #[arg(long, conflicts_with = "from")]
+    mtrl: Option<PathBuf>,
 }
 
 impl TrainArgs {
@@ -221,10 +228,21 @@ impl TrainArgs {
         if self.method == Method::Simpl {
             bail!("SiMPL's target runs are `simpl adapt` (they need the meta-trained artefact)");
         }
-        if self.method == Method::BcPearl {
-            bail!(
-                "BC+PEARL's target runs are `simpl adapt --skills RUN/bc/bc.safetensors --meta RUN/bc-pearl/meta.safetensors` (SiMPL's phase 3 over the BC policy's flat artefact)"
-            );
+        for (method, given, what) in [
+            (
+                Method::BcPearl,
+                self.meta.is_some(),
+                "--meta RUN/bc-pearl/meta.safetensors",
+            ),
+            (
+                Method::Mtrl,
+                self.mtrl.is_some(),
+                "--mtrl RUN/mtrl/distill/mtrl.safetensors",
+            ),
+        ] {
+            if self.method == method && (!given || self.task.from.is_some()) {
+                bail!("--method {method:?} needs {what} and --skills, and no --from");
+            }
         }
         if self.method.is_pearl() && (self.pearl.is_none() || self.task.from.is_some()) {
             bail!(
@@ -235,7 +253,8 @@ impl TrainArgs {
         let artefacts = Artefacts {
             skills: self.skills.as_deref(),
             pearl: self.pearl.as_deref(),
-            ..Artefacts::default()
+            meta: self.meta.as_deref(),
+            mtrl: self.mtrl.as_deref(),
         };
         self.task.run(self.method, common, artefacts, None)
     }

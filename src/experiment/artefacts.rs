@@ -376,6 +376,7 @@ impl TrainedArtefacts {
             skills: Some(&self.skills),
             meta: self.meta.as_deref(),
             pearl: None,
+            mtrl: None,
         }
     }
 }

@@ -86,5 +86,6 @@ pub fn method_name(method: Method) -> &'static str {
         Method::Pearl => "PEARL",
         Method::PearlFt => "PEARL-ft",
         Method::BcPearl => "BC+PEARL",
+        Method::Mtrl => "MTRL",
     }
 }

@@ -350,6 +350,10 @@ pub const PAPER_KITCHEN_SPIRL: &[(usize, f64)] = &[(0, 0.6), (20, 1.0), (100, 2.
 /// SAC's kitchen completed subtasks in the paper, as (target-task episode, subtasks) points.
 pub const PAPER_KITCHEN_SAC: &[(usize, f64)] = &[(0, 0.1), (200, 0.1)];
 
+/// MTRL's maze success in the paper: ≈0.3 at episode 0, ≈0.8 at 200.
+pub const PAPER_MAZE_MTRL: &[(usize, f64)] = &[(0, 0.3), (200, 0.8)];
+/// MTRL's kitchen completed subtasks in the paper: ≈0.8 at 0, ≈1.0 at 50, ≈2.0 at 100.
+pub const PAPER_KITCHEN_MTRL: &[(usize, f64)] = &[(0, 0.8), (100, 2.0), (200, 2.2)];
 /// PEARL's maze success in the paper (meta-test, no fine-tuning): ≈0 throughout.
 pub const PAPER_MAZE_PEARL: &[(usize, f64)] = &[(20, 0.0), (200, 0.0)];
 /// PEARL-ft's maze success in the paper: ≈0–0.07 until episode 350.

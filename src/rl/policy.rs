@@ -21,6 +21,8 @@ pub struct PriorResidualPolicy {
     mlp: ReluMlp,
     prior: Rc<FrozenSkills>,
     state_dim: i64,
+    input: i64,
+    hidden: Vec<i64>,
     /// Width of the skill z.
     pub z_dim: i64,
 }
@@ -37,8 +39,20 @@ impl PriorResidualPolicy {
             mlp,
             prior,
             state_dim: s,
+            input: s + extra as i64,
+            hidden: hidden.to_vec(),
             z_dim: z,
         }
+    }
+
+    /// The width appended to the state (the task embedding; 0 for SPiRL).
+    pub fn extra(&self) -> usize {
+        (self.input - self.state_dim) as usize
+    }
+
+    /// The residual MLP's hidden widths.
+    pub fn hidden(&self) -> &[i64] {
+        &self.hidden
     }
 
     /// The prior p(z | s) for inputs [B, S + E] (only the state part is seen).

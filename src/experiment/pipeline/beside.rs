@@ -81,6 +81,7 @@ pub(super) fn meta_beside_spirl(ctx: &Ctx<'_>) -> Result<Beside, PipelineError> 
                 skills: Some(&ctx.skills),
                 meta: None,
                 pearl: None,
+                mtrl: None,
             };
             let result = run_targets_one_by_one(
                 &ctx.targets_dir,

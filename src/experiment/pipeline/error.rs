@@ -56,6 +56,9 @@ pub enum PipelineError {
     /// PEARL's meta-training failed.
     #[error("pearl-meta stage: {0}")]
     PearlMeta(#[from] Box<crate::baselines::PearlMetaError>),
+    /// MTRL's distillation failed.
+    #[error("mtrl-distill stage: {0}")]
+    Mtrl(#[from] Box<crate::baselines::MtrlError>),
     /// The kitchen task list the report labels its tables with cannot be read.
     #[error("report: {0}")]
     TaskList(#[from] crate::env::kitchen::TaskFileError),

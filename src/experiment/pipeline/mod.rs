@@ -16,7 +16,7 @@ use super::target::{EnvKind, Method};
 use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
 use crate::baselines::{
-    PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport, TrainingTasks, run_pearl_meta,
+    MTRL_ARTEFACT, PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport, TrainingTasks, run_pearl_meta,
 };
 use crate::data::kitchen::generate_kitchen;
 use crate::data::maze::MazeSource;
@@ -27,6 +27,7 @@ use crate::skill::{BC_ARTEFACT, FrozenSkills, train_bc, train_skills};
 mod beside;
 mod dataset_dirs;
 mod error;
+mod mtrl_stages;
 pub use dataset_dirs::{dataset_dir, dataset_lock, kitchen_dataset_dir};
 pub use error::PipelineError;
 mod report;
@@ -51,6 +52,7 @@ pub(super) struct Ctx<'a> {
     pearl_dir: PathBuf,
     bc_dir: PathBuf,
     bc_pearl_dir: PathBuf,
+    mtrl_dir: PathBuf,
     targets_dir: PathBuf,
     device: Device,
 }
@@ -66,10 +68,12 @@ impl Ctx<'_> {
             (self.skills.clone(), self.meta_dir.join("meta.safetensors"))
         };
         let pearl = self.pearl_dir.join(PEARL_ARTEFACT);
+        let mtrl = self.mtrl_dir.join("distill").join(MTRL_ARTEFACT);
         let artefacts = Artefacts {
             skills: method.uses_skills().then_some(skills.as_path()),
             meta: method.is_simpl_like().then_some(meta.as_path()),
             pearl: method.is_pearl().then_some(pearl.as_path()),
+            mtrl: (method == Method::Mtrl).then_some(mtrl.as_path()),
         };
         Ok(run_targets(
             &self.targets_dir,
@@ -221,8 +225,10 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         | Stage::Simpl
         | Stage::Pearl
         | Stage::PearlFt
-        | Stage::BcPearl => {
+        | Stage::BcPearl
+        | Stage::Mtrl => {
             let method = match stage {
+                Stage::Mtrl => Method::Mtrl,
                 Stage::Spirl => Method::Spirl,
                 Stage::Sac => Method::Sac,
                 Stage::Pearl => Method::Pearl,
@@ -254,6 +260,8 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             md(bc_markdown(&r, &preset.bc))
         }
         Stage::PearlMeta => md(pearl_meta_markdown(&ctx.pearl_meta()?)),
+        Stage::MtrlExperts => md(mtrl_stages::run_experts(ctx)?),
+        Stage::MtrlDistill => md(mtrl_stages::run_distill(ctx)?),
         Stage::SkillEval if preset.env == EnvKind::Kitchen => {
             let frozen = FrozenSkills::load(&ctx.skills, device)?;
             let md_text = evaluate_kitchen_skills(
@@ -298,6 +306,7 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         pearl_dir: run.path().join("pearl"),
         bc_dir: run.path().join("bc"),
         bc_pearl_dir: run.path().join("bc-pearl"),
+        mtrl_dir: run.path().join("mtrl"),
         targets_dir: run.path().join("targets"),
         device,
     };
@@ -326,6 +335,12 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
             Stage::BcPearl,
             Stage::BcPearlMeta,
             ctx.bc_pearl_dir.join("meta.safetensors"),
+        ),
+        (Stage::BcPearl, Stage::Bc, ctx.bc_dir.join(BC_ARTEFACT)),
+        (
+            Stage::Mtrl,
+            Stage::MtrlDistill,
+            ctx.mtrl_dir.join("distill").join(MTRL_ARTEFACT),
         ),
     ] {
         if preset.stages.contains(&stage) && !preset.stages.contains(&maker) && !path.is_file() {
@@ -418,6 +433,7 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                 Method::Simpl,
                 Method::BcPearl,
                 Method::Spirl,
+                Method::Mtrl,
                 Method::PearlFt,
                 Method::Pearl,
                 Method::Sac,

@@ -5,9 +5,9 @@ use std::fmt::Write as _;
 use crate::baselines::PearlMetaReport;
 use crate::experiment::target::{EnvKind, Method};
 use crate::experiment::target_report::{
-    PAPER_KITCHEN_PEARL, PAPER_KITCHEN_PEARL_FT, PAPER_KITCHEN_SAC, PAPER_KITCHEN_SIMPL,
-    PAPER_KITCHEN_SPIRL, PAPER_MAZE_PEARL, PAPER_MAZE_PEARL_FT, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL,
-    PAPER_MAZE_SPIRL,
+    PAPER_KITCHEN_MTRL, PAPER_KITCHEN_PEARL, PAPER_KITCHEN_PEARL_FT, PAPER_KITCHEN_SAC,
+    PAPER_KITCHEN_SIMPL, PAPER_KITCHEN_SPIRL, PAPER_MAZE_MTRL, PAPER_MAZE_PEARL,
+    PAPER_MAZE_PEARL_FT, PAPER_MAZE_SAC, PAPER_MAZE_SIMPL, PAPER_MAZE_SPIRL,
 };
 use crate::experiment::timing::{HEARTBEAT, StageTiming};
 use crate::meta::{MetaConfig, MetaReport, MetaRow};
@@ -204,11 +204,12 @@ fn config_tasks(config: &MetaConfig) -> usize {
 }
 
 /// The paper's curves for the table (docs/reference.md §D, read off the published figures).
-pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]); 5] {
+pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]); 6] {
     match env {
         EnvKind::Maze => [
             (Method::Simpl, PAPER_MAZE_SIMPL),
             (Method::Spirl, PAPER_MAZE_SPIRL),
+            (Method::Mtrl, PAPER_MAZE_MTRL),
             (Method::PearlFt, PAPER_MAZE_PEARL_FT),
             (Method::Pearl, PAPER_MAZE_PEARL),
             (Method::Sac, PAPER_MAZE_SAC),
@@ -216,6 +217,7 @@ pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]);
         EnvKind::Kitchen => [
             (Method::Simpl, PAPER_KITCHEN_SIMPL),
             (Method::Spirl, PAPER_KITCHEN_SPIRL),
+            (Method::Mtrl, PAPER_KITCHEN_MTRL),
             (Method::PearlFt, PAPER_KITCHEN_PEARL_FT),
             (Method::Pearl, PAPER_KITCHEN_PEARL),
             (Method::Sac, PAPER_KITCHEN_SAC),

@@ -23,6 +23,9 @@ pub fn stage_dir(run: &Path, stage: Stage) -> PathBuf {
         Stage::Bc => run.join("bc"),
         Stage::BcPearlMeta => run.join("bc-pearl"),
         Stage::BcPearl => run.join("targets").join("bc-pearl"),
+        Stage::MtrlExperts => run.join("mtrl").join("experts"),
+        Stage::MtrlDistill => run.join("mtrl").join("distill"),
+        Stage::Mtrl => run.join("targets").join("mtrl"),
     }
 }
 

@@ -34,6 +34,9 @@ fn stage_dirs_are_distinct_and_named_as_presets_spell_stages() {
         Stage::Bc,
         Stage::BcPearlMeta,
         Stage::BcPearl,
+        Stage::MtrlExperts,
+        Stage::MtrlDistill,
+        Stage::Mtrl,
     ];
     let mut dirs: Vec<PathBuf> = stages.iter().map(|&s| stage_dir(run, s)).collect();
     dirs.push(overlap_dir(run));

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::target::EnvKind;
 use super::targets::TargetStage;
-use crate::baselines::{BcPearlSettings, PearlMetaSettings};
+use crate::baselines::{BcPearlSettings, MtrlSettings, PearlMetaSettings};
 use crate::config::InvalidField;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::{MazeDataConfig, MazeDataError};
@@ -150,6 +150,12 @@ pub enum Stage {
     BcPearlMeta,
     /// BC+PEARL on the target tasks (SiMPL's phase 3 over raw actions).
     BcPearl,
+    /// MTRL's experts: SPiRL on each training task.
+    MtrlExperts,
+    /// MTRL's shared task-conditioned policy, distilled from the experts.
+    MtrlDistill,
+    /// MTRL on the target tasks (SPiRL's learner from the distilled policy).
+    Mtrl,
 }
 
 fn maze() -> EnvKind {
@@ -209,6 +215,9 @@ pub struct Preset {
     /// BC+PEARL's meta-training (its training tasks, horizon and scene are `[meta]`'s).
     #[serde(default)]
     pub bc_pearl: BcPearlSettings,
+    /// MTRL's experts and distillation (on `[meta]`'s training tasks).
+    #[serde(default)]
+    pub mtrl: MtrlSettings,
 }
 
 /// Where named presets live: `presets/` of the crate.
@@ -365,6 +374,9 @@ impl Preset {
             .validate()
             .map_err(|e| invalid(e.within("pearl")))?;
         self.bc.validate().map_err(|e| invalid(e.within("bc")))?;
+        self.mtrl
+            .validate()
+            .map_err(|e| invalid(e.within("mtrl")))?;
         self.bc_pearl
             .meta_config(&self.meta)
             .validate()
@@ -374,6 +386,9 @@ impl Preset {
             (Stage::PearlFt, Stage::PearlMeta),
             (Stage::BcPearlMeta, Stage::Bc),
             (Stage::BcPearl, Stage::BcPearlMeta),
+            (Stage::BcPearl, Stage::Bc),
+            (Stage::MtrlDistill, Stage::MtrlExperts),
+            (Stage::Mtrl, Stage::MtrlDistill),
         ] {
             if let Some(i) = self.stages.iter().position(|s| *s == needs)
                 && self.stages[i..].contains(&first)

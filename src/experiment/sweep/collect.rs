@@ -84,6 +84,7 @@ fn method_of(stage: Stage) -> Option<Method> {
         Stage::Pearl => Some(Method::Pearl),
         Stage::PearlFt => Some(Method::PearlFt),
         Stage::BcPearl => Some(Method::BcPearl),
+        Stage::Mtrl => Some(Method::Mtrl),
         _ => None,
     }
 }

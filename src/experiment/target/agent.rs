@@ -17,8 +17,9 @@ pub(super) enum Agent {
     Sac(Box<Sac>),
     /// SiMPL before e* is known: the meta-trained agent.
     Conditioning(Box<SimplAgent>),
-    /// SiMPL fine-tuning with e* frozen (appended to every state).
-    Simpl(Box<PriorSac>, Vec<f32>),
+    /// Prior-regularised SAC with a fixed task vector appended to every state: SiMPL's
+    /// fine-tuning with e* (and BC+PEARL's), MTRL's with the mean task vector.
+    Conditioned(Box<PriorSac>, Vec<f32>),
     /// PEARL's meta-trained agent: conditioning while z* is `None` (PEARL-ft too), then
     /// PEARL's meta-test with z* frozen, without updates.
     Pearl(Box<PearlAgent>, Option<Vec<f32>>),
@@ -34,7 +35,7 @@ impl Agent {
 
     pub(super) fn sac_parts(&mut self) -> Option<&mut dyn Checkpointed> {
         match self {
-            Agent::Spirl(a) | Agent::Simpl(a, _) => Some(a.as_mut()),
+            Agent::Spirl(a) | Agent::Conditioned(a, _) => Some(a.as_mut()),
             Agent::Sac(a) | Agent::PearlFt(a, _) => Some(a.as_mut()),
             Agent::Conditioning(_) | Agent::Pearl(..) => None,
         }
@@ -59,7 +60,7 @@ pub(super) fn collect(
                     .act(s, &standard_normal(&[s.size()[0], z], noise, s.device()))
             }))
         }
-        Agent::Simpl(a, e) => {
+        Agent::Conditioned(a, e) => {
             let z = a.z_dim();
             let e = Tensor::from_slice(e).reshape([1, -1]);
             Some(Box::new(move |s: &Tensor, noise: &mut rng::Rng| {

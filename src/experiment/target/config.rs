@@ -27,6 +27,9 @@ pub enum Method {
     /// BC+PEARL: SiMPL's phase 3 over raw actions, from SiMPL's meta-training over the
     /// behaviour-cloning policy's flat artefact (its prior is the BC policy).
     BcPearl,
+    /// MTRL: SPiRL's learner starting from the policy distilled from the training tasks'
+    /// experts, conditioned on the mean task vector (critics and α fresh).
+    Mtrl,
 }
 
 impl Method {
@@ -37,7 +40,10 @@ impl Method {
 
     /// Whether the method acts through a skill artefact (phase 1's, or BC+PEARL's flat one).
     pub fn uses_skills(self) -> bool {
-        matches!(self, Method::Spirl | Method::Simpl | Method::BcPearl)
+        matches!(
+            self,
+            Method::Spirl | Method::Simpl | Method::BcPearl | Method::Mtrl
+        )
     }
 
     /// Whether the method is SiMPL's phase 3 (on skills, or BC+PEARL's flat artefact).

@@ -53,6 +53,9 @@ pub enum TargetError {
     /// PEARL's meta-trained artefact could not be loaded (PEARL, PEARL-ft).
     #[error(transparent)]
     Pearl(#[from] Box<crate::baselines::PearlMetaError>),
+    /// MTRL's distilled policy could not be loaded.
+    #[error(transparent)]
+    Mtrl(#[from] Box<crate::baselines::MtrlError>),
     /// A goal list could not be named, read or used.
     #[error(transparent)]
     Goals(#[from] crate::env::maze::GoalsError),
@@ -76,6 +79,8 @@ pub struct Artefacts<'a> {
     pub meta: Option<&'a Path>,
     /// `pearl.safetensors` of PEARL's meta-training (PEARL, PEARL-ft).
     pub pearl: Option<&'a Path>,
+    /// `mtrl.safetensors` of MTRL's distillation.
+    pub mtrl: Option<&'a Path>,
 }
 
 /// Runs (or resumes) a target-task run in `dir`. `skills` is required for SPiRL.

@@ -10,7 +10,7 @@ use tch::Device;
 use super::agent::{Agent, collect};
 use super::config::{Method, TargetConfig};
 use super::{Artefacts, EpisodeRow, TargetError};
-use crate::baselines::load_pearl_artefact;
+use crate::baselines::{load_mtrl_artefact, load_pearl_artefact, mean_task_vector};
 use crate::env::Env;
 use crate::env::any::AnyEnv;
 use crate::meta::adapt::CopyError;
@@ -18,7 +18,7 @@ use crate::meta::{fine_tune_agent, load_meta_artefact, task_embedding, with_embe
 use crate::nn::checkpoint::StateError;
 use crate::nn::seeding::seeded;
 use crate::resumable::{Restored, Resumable};
-use crate::rl::{PriorSac, ReplayBuffer, Sac, SacConfig, Transition, UpdateStats};
+use crate::rl::{PriorSac, PriorSacConfig, ReplayBuffer, Sac, SacConfig, Transition, UpdateStats};
 use crate::rng;
 use crate::rollout::HlEpisode;
 use crate::skill::FrozenSkills;
@@ -74,9 +74,10 @@ impl<'c> TargetRun<'c> {
         let meta_agent = match (config.method, &skills) {
             (m, Some(s)) if m.is_simpl_like() => {
                 let p = artefacts.meta.ok_or_else(|| {
-                    TargetError::Config(
-                        "SiMPL needs a meta-trained artefact (meta.safetensors)".into(),
-                    )
+                    TargetError::Config(format!(
+                        "{:?} needs a meta-trained artefact (meta.safetensors)",
+                        config.method
+                    ))
                 })?;
                 Some(load_meta_artefact(p, s.clone(), device)?)
             }
@@ -100,6 +101,15 @@ impl<'c> TargetRun<'c> {
         } else {
             None
         };
+        let mtrl = match (config.method, &skills) {
+            (Method::Mtrl, Some(s)) => {
+                let p = artefacts.mtrl.ok_or_else(|| {
+                    TargetError::Config("MTRL needs its distilled policy (mtrl.safetensors)".into())
+                })?;
+                Some(load_mtrl_artefact(p, s.clone(), device).map_err(Box::new)?)
+            }
+            _ => None,
+        };
         let latent = pearl.as_ref().map_or(0, |p| p.config.latent);
         let reward_scale = pearl.as_ref().map_or(1.0, |p| p.config.reward_scale as f32);
         let e_dim = meta_agent.as_ref().map_or(0, |m| m.config.e_dim);
@@ -120,6 +130,25 @@ impl<'c> TargetRun<'c> {
                 config.prior_sac.batch,
                 ReplayBuffer::new(config.buffer, state_dim + e_dim, s.sizes.z_dim),
             ),
+            (Method::Mtrl, Some(s)) => {
+                let shared = mtrl.as_ref().expect("loaded above");
+                let tasks = shared.extra();
+                let prior_sac = PriorSacConfig {
+                    hidden: shared.hidden().to_vec(),
+                    ..config.prior_sac.clone()
+                };
+                let mut agent = PriorSac::new(s.clone(), tasks, prior_sac, device);
+                agent
+                    .policy
+                    .vs
+                    .copy(&shared.vs)
+                    .expect("the same residual architecture");
+                (
+                    Agent::Conditioned(Box::new(agent), mean_task_vector(tasks)),
+                    config.prior_sac.batch,
+                    ReplayBuffer::new(config.buffer, state_dim + tasks, s.sizes.z_dim),
+                )
+            }
             (Method::Pearl | Method::PearlFt, _) => (
                 Agent::Pearl(Box::new(pearl.expect("loaded above")), None),
                 config.sac.batch,
@@ -172,7 +201,7 @@ impl<'c> TargetRun<'c> {
         let tuned = seeded(self.run_seed, || {
             fine_tune_agent(m, skills, &self.config.prior_sac)
         })?;
-        self.agent = Agent::Simpl(Box::new(tuned), e);
+        self.agent = Agent::Conditioned(Box::new(tuned), e);
         Ok(())
     }
 
@@ -242,7 +271,7 @@ impl<'c> TargetRun<'c> {
             a.load_state(t, meta).map_err(bad)?;
             self.replay.load_tensors(t, "replay").map_err(bad)?;
         }
-        if let Agent::Simpl(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) =
+        if let Agent::Conditioned(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) =
             &mut self.agent
             && meta.contains_key("e_star")
         {
@@ -276,7 +305,7 @@ impl<'c> TargetRun<'c> {
     /// SiMPL's e*, once its conditioning episodes are done.
     pub(super) fn e_star(&self) -> Option<&[f32]> {
         match &self.agent {
-            Agent::Simpl(_, e) => Some(e),
+            Agent::Conditioned(_, e) => Some(e),
             _ => None,
         }
     }
@@ -306,7 +335,7 @@ impl<'c> TargetRun<'c> {
                         .collect(),
                 )
             }
-            Agent::Simpl(_, e) => self.replay.push_episode(
+            Agent::Conditioned(_, e) => self.replay.push_episode(
                 ep.transitions
                     .into_iter()
                     .map(|t| with_embedding(t, e))
@@ -321,7 +350,7 @@ impl<'c> TargetRun<'c> {
             (0, UpdateStats::default())
         };
         let alpha = match &self.agent {
-            Agent::Spirl(a) | Agent::Simpl(a, _) => a.alpha.value(),
+            Agent::Spirl(a) | Agent::Conditioned(a, _) => a.alpha.value(),
             Agent::Sac(a) | Agent::PearlFt(a, _) => a.alpha.value(),
             Agent::Conditioning(m) => m.policy_post_reg.value(),
             Agent::Pearl(p, _) => p.alpha.value(),
@@ -352,7 +381,7 @@ impl<'c> TargetRun<'c> {
         for _ in 0..updates {
             let b = self.replay.sample(self.batch, &mut urng, self.device);
             last = match &mut self.agent {
-                Agent::Spirl(a) | Agent::Simpl(a, _) => a.update(&b, &mut urng),
+                Agent::Spirl(a) | Agent::Conditioned(a, _) => a.update(&b, &mut urng),
                 Agent::Sac(a) | Agent::PearlFt(a, _) => a.update(&b, &mut urng),
                 Agent::Conditioning(_) | Agent::Pearl(..) => {
                     unreachable!("no updates while conditioning, nor in PEARL's meta-test")
@@ -372,7 +401,9 @@ impl<'c> TargetRun<'c> {
         if self.config.method.is_simpl_like() || self.config.method.is_pearl() {
             t.extend(self.context.to_tensors("context"));
         }
-        if let Agent::Simpl(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) = &self.agent {
+        if let Agent::Conditioned(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) =
+            &self.agent
+        {
             meta.insert("e_star".into(), serde_json::to_string(e).expect("e*"));
         }
         if self.agent.sac_parts().is_some() {
