@@ -46,6 +46,14 @@ pub enum SkillsCommand {
     },
 }
 
+/// The preset and the dataset it trains on, checked against each other.
+fn preset_and_dataset(preset: &str, dataset: &std::path::Path) -> Result<(Preset, Dataset)> {
+    let preset = Preset::load(preset)?;
+    let data = Dataset::load(dataset)?;
+    preset.check_dataset(&data)?;
+    Ok((preset, data))
+}
+
 impl SkillsCommand {
     pub fn run(self, common: &Common) -> Result<()> {
         match self {
@@ -54,11 +62,8 @@ impl SkillsCommand {
                 dataset,
                 out,
             } => {
-                let preset = Preset::load(&preset)?;
-                let device = common.torch_device()?;
-                let data = Dataset::load(&dataset)?;
-                preset.check_dataset(&data)?;
-                let seed = common.seed_or(preset.seed);
+                let (preset, data) = preset_and_dataset(&preset, &dataset)?;
+                let (device, seed) = (common.torch_device()?, common.seed_or(preset.seed));
                 let config = SkillConfig {
                     threads: common.threads.unwrap_or(preset.skills.threads),
                     ..preset.skills
@@ -71,11 +76,8 @@ impl SkillsCommand {
                 dataset,
                 out,
             } => {
-                let preset = Preset::load(&preset)?;
-                let device = common.torch_device()?;
-                let data = Dataset::load(&dataset)?;
-                preset.check_dataset(&data)?;
-                let seed = common.seed_or(preset.seed);
+                let (preset, data) = preset_and_dataset(&preset, &dataset)?;
+                let (device, seed) = (common.torch_device()?, common.seed_or(preset.seed));
                 let r = train_bc(&out, &data, &preset.bc, seed, device, None)?;
                 let val: Vec<_> = r
                     .rows
