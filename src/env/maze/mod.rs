@@ -13,7 +13,7 @@ pub use ant::{
     AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_xml,
 };
 pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
-pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals};
+pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, ablation_goals, parse_goals};
 pub use layout::{Cell, LAYOUT_NAMES, Layout, LayoutError};
 pub use point::{
     PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, WALL_HALF_SIZE, point_maze_model,
