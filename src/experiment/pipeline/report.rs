@@ -294,11 +294,10 @@ pub(super) fn pearl_meta_markdown(r: &PearlMetaReport) -> String {
         ));
     }
     s.push_str(&format!(
-        "\n{} epochs{} in {:.0} s this invocation.\n\n![returns](pearl/returns.png)\n\n",
+        "\n{} epochs{} (the wall clock is in the timing table below).\n\n![returns](pearl/returns.png)\n\n",
         n,
         r.resumed_from
             .map_or(String::new(), |e| format!(" (resumed at epoch {e})")),
-        r.seconds
     ));
     s
 }
