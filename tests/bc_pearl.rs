@@ -135,32 +135,10 @@ stages = ["data", "bc", "bc-pearl-meta", "bc-pearl"]
 [data]
 seed = 2
 transitions = 6_000
-[bc]
-steps = 100
-batch = 32
-hidden = 16
-layers = 2
-validation_fraction = 0.2
-validate_every = 50
-checkpoint_every = 50
 [meta]
 goals = "{goals}"
 horizon = 40
-[bc_pearl]
-epochs = 2
-enc_buffer = 200
-buffer = 200
-reuse_rate = 2.0
-checkpoint_every = 1
-threads = 1
-[bc_pearl.simpl]
-e_dim = 2
-hidden = [16, 16]
-encoder_hidden = 16
-batch = 16
-n_prior_batch = 1
-n_post_batch = 1
-post_context = 16
+{baselines}
 [target]
 tasks = [7]
 seeds = [0]
@@ -168,7 +146,8 @@ episodes = 3
 horizon = 40
 conditioning_episodes = 2
 "#,
-        goals = goals.display()
+        goals = goals.display(),
+        baselines = common::TINY_BASELINES
     );
     let preset = Preset::parse(&text, Path::new("bc-tiny.toml")).unwrap();
     let report = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap();

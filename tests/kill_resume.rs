@@ -311,56 +311,6 @@ fn a_pipeline_killed_at_random_moments_ends_byte_identical_to_one_run_through() 
     assert_same_files(&reference, &killed);
 }
 
-/// The baselines' stages on the tiny preset: PEARL's meta-training and PEARL-ft, the BC policy,
-/// BC+PEARL's meta-training and target runs, MTRL's experts, distillation and target runs.
-const TINY_BASELINES: &str = r#"
-[pearl]
-epochs = 3
-tasks_per_epoch = 2
-gradient_steps = 3
-enc_buffer = 200
-buffer = 1000
-checkpoint_every = 1
-threads = 1
-[pearl.agent]
-latent = 2
-hidden = [16, 16]
-encoder_hidden = [16]
-meta_batch = 2
-context = 8
-batch = 16
-[bc]
-steps = 60
-batch = 32
-hidden = 16
-layers = 2
-validation_fraction = 0.2
-validate_every = 20
-checkpoint_every = 20
-[bc_pearl]
-epochs = 3
-enc_buffer = 200
-buffer = 200
-reuse_rate = 1.0
-checkpoint_every = 1
-threads = 1
-[bc_pearl.simpl]
-e_dim = 2
-hidden = [16, 16]
-encoder_hidden = 16
-batch = 16
-n_prior_batch = 1
-n_post_batch = 1
-post_context = 16
-[mtrl]
-expert_episodes = 3
-steps = 30
-tasks_per_step = 2
-batch = 16
-hidden = [16, 16]
-checkpoint_every = 10
-"#;
-
 #[test]
 fn the_baselines_killed_at_random_moments_end_byte_identical_to_one_run_through() {
     let kills = env_u64("SIMPL_KILLS", 4);
@@ -368,7 +318,8 @@ fn the_baselines_killed_at_random_moments_end_byte_identical_to_one_run_through(
     let tmp = tempfile::tempdir().unwrap();
     let (reference, killed) = (tmp.path().join("reference"), tmp.path().join("killed"));
     let preset = common::tiny_preset_16(&format!(
-        "{TINY_BASELINES}\n{TINY_TARGET}\nsac_updates_per_transition = 0.05\n[target.sac]\nbatch = 16\n"
+        "{}\n{TINY_TARGET}\nsac_updates_per_transition = 0.05\n[target.sac]\nbatch = 16\n",
+        common::TINY_BASELINES
     ))
     .replace(
         r#"stages = ["data", "skills", "meta", "spirl", "simpl"]"#,

@@ -153,13 +153,7 @@ fn the_pipeline_runs_mtrl_from_the_experts_to_the_target_tasks() {
         r#"name = "mtrl-tiny"
 stages = ["data", "skills", "mtrl-experts", "mtrl-distill", "mtrl"]
 {}
-[mtrl]
-expert_episodes = 3
-steps = 20
-tasks_per_step = 2
-batch = 16
-hidden = [16, 16]
-checkpoint_every = 10
+{}
 [target]
 tasks = [7]
 seeds = [0]
@@ -169,7 +163,8 @@ baseline_hidden = [16, 16]
 [target.prior_sac]
 batch = 16
 "#,
-        common::tiny_phases_32(&goals).replace("horizon = 150", "horizon = 60")
+        common::tiny_phases_32(&goals).replace("horizon = 150", "horizon = 60"),
+        common::TINY_BASELINES
     );
     let preset = Preset::parse(&text, Path::new("mtrl-tiny.toml")).unwrap();
     let report = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap();

@@ -297,20 +297,7 @@ stages = ["pearl-meta", "pearl", "pearl-ft"]
 [meta]
 goals = "{}"
 horizon = 40
-[pearl]
-epochs = 2
-initial_episodes = 1
-tasks_per_epoch = 2
-gradient_steps = 2
-enc_buffer = 200
-buffer = 1000
-[pearl.agent]
-latent = 2
-hidden = [16, 16]
-encoder_hidden = [16]
-meta_batch = 2
-context = 8
-batch = 16
+{}
 [target]
 tasks = [7]
 seeds = [0]
@@ -321,7 +308,8 @@ sac_updates_per_transition = 0.05
 [target.sac]
 batch = 16
 "#,
-        goals.display()
+        goals.display(),
+        common::TINY_BASELINES
     );
     let preset = Preset::parse(&text, Path::new("pearl-tiny.toml")).unwrap();
     let report = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap();

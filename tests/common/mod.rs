@@ -204,3 +204,54 @@ post_context = 32
         goals = goals.display().to_string()
     )
 }
+
+/// The baselines' sections of the tiny presets (`[pearl]`, `[bc]`, `[bc_pearl]`, `[mtrl]`):
+/// PEARL's meta-training, the BC policy, BC+PEARL's meta-training and MTRL's experts and
+/// distillation in seconds, on `[meta]`'s goals.
+pub const TINY_BASELINES: &str = r#"
+[pearl]
+epochs = 3
+tasks_per_epoch = 2
+gradient_steps = 3
+enc_buffer = 200
+buffer = 1000
+checkpoint_every = 1
+threads = 1
+[pearl.agent]
+latent = 2
+hidden = [16, 16]
+encoder_hidden = [16]
+meta_batch = 2
+context = 8
+batch = 16
+[bc]
+steps = 60
+batch = 32
+hidden = 16
+layers = 2
+validation_fraction = 0.2
+validate_every = 20
+checkpoint_every = 20
+[bc_pearl]
+epochs = 3
+enc_buffer = 200
+buffer = 200
+reuse_rate = 1.0
+checkpoint_every = 1
+threads = 1
+[bc_pearl.simpl]
+e_dim = 2
+hidden = [16, 16]
+encoder_hidden = 16
+batch = 16
+n_prior_batch = 1
+n_post_batch = 1
+post_context = 16
+[mtrl]
+expert_episodes = 3
+steps = 30
+tasks_per_step = 2
+batch = 16
+hidden = [16, 16]
+checkpoint_every = 10
+"#;

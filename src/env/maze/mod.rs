@@ -1,5 +1,6 @@
 //! Mazes: layouts, goal lists, tasks, the MuJoCo point maze and the ant maze.
 
+mod ablation;
 mod ant;
 mod env;
 mod goals;
@@ -8,12 +9,13 @@ mod point;
 mod task;
 mod walls;
 
+pub use ablation::ablation_goals;
 pub use ant::{
     ANT_ACTION_DIM, ANT_CELL_SIZE, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, AntGoal,
     AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_xml,
 };
 pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
-pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, ablation_goals, parse_goals};
+pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals};
 pub use layout::{Cell, LAYOUT_NAMES, Layout, LayoutError};
 pub use point::{
     PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, WALL_HALF_SIZE, point_maze_model,
