@@ -69,6 +69,11 @@ fn bc_fits_the_datasets_actions_resumes_exactly_and_exports_a_flat_artefact() {
     );
     assert!(last.nll < first.nll - 0.3, "{first:?} → {last:?}");
     assert!(last.mse < first.mse, "{first:?} → {last:?}");
+    assert!(
+        val.iter()
+            .all(|r| r.min_std > 0.0 && r.min_std <= 2f64.exp()),
+        "{val:?}"
+    );
 
     // Stopped at step 250 (checkpointed there) and resumed: the same rows and artefact.
     let split = dir.path().join("split");

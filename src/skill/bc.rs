@@ -122,6 +122,10 @@ pub struct BcRow {
     /// Mean squared error of the policy's mean action, per action dimension.
     #[serde(with = "nan_as_null")]
     pub mse: f64,
+    /// The smallest σ of the policy over the pairs and action dimensions: BC+PEARL's residual
+    /// policy cannot go below 0.001, so a BC σ under it keeps KL(π ‖ p) from reaching 0.
+    #[serde(with = "nan_as_null")]
+    pub min_std: f64,
 }
 
 /// What a BC training call produced.
@@ -143,11 +147,14 @@ pub const BC_ARTEFACT: &str = "bc.safetensors";
 const VALIDATION_PAIRS: usize = 4096;
 
 /// p(a | s) and the mean squared error of its mean, for states [B, S] and actions [B, A].
-fn losses(net: &SpirlMlp, s: &Tensor, a: &Tensor, train: bool) -> (Tensor, Tensor) {
+/// −log p(a | s), the mean action's squared error and the smallest σ, for states [B, S] and
+/// actions [B, A].
+fn losses(net: &SpirlMlp, s: &Tensor, a: &Tensor, train: bool) -> (Tensor, Tensor, f64) {
     let p = DiagGaussian::from_params(&net.forward_t(s, train));
     let nll = -p.log_prob(a).mean(Kind::Float);
     let mse = (&p.mean - a).square().mean(Kind::Float);
-    (nll, mse)
+    let min_std = p.log_std.min().exp().double_value(&[]);
+    (nll, mse, min_std)
 }
 
 fn pairs(batch: &crate::data::WindowBatch, s: usize, a: usize, device: Device) -> (Tensor, Tensor) {
@@ -247,7 +254,7 @@ pub fn train_bc(
             &mut rng::stream(seed, "bc-batch", step as u64),
         );
         let (s, a) = pairs(&batch, s_dim, a_dim, device);
-        let (nll, mse) = losses(&net, &s, &a, true);
+        let (nll, mse, min_std) = losses(&net, &s, &a, true);
         opt.backward_step(&nll, None);
         step += 1;
         let nll = nll.double_value(&[]);
@@ -260,13 +267,15 @@ pub fn train_bc(
                 split: Split::Train,
                 nll,
                 mse: mse.double_value(&[]),
+                min_std,
             });
-            let (v_nll, v_mse) = tch::no_grad(|| losses(&net, &val_s, &val_a, false));
+            let (v_nll, v_mse, v_min_std) = tch::no_grad(|| losses(&net, &val_s, &val_a, false));
             rows.push(BcRow {
                 step,
                 split: Split::Validation,
                 nll: v_nll.double_value(&[]),
                 mse: v_mse.double_value(&[]),
+                min_std: v_min_std,
             });
             bar.set_message(format!("validation nll {:.3}", v_nll.double_value(&[])));
         }

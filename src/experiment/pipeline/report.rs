@@ -311,7 +311,7 @@ pub(super) fn bc_markdown(r: &BcReport, config: &BcConfig) -> String {
         .collect();
     let (first, last) = (val.first(), val.last());
     format!(
-        "## Behaviour-cloning policy (BC+PEARL's prior)\n\n{} steps at batch {}{}: validation −log p(a | s) {:.3} → {:.3}, mean squared action error {:.4} → {:.4} (metrics in `bc/metrics.csv`).\n\n![nll](bc/nll.png)\n\n",
+        "## Behaviour-cloning policy (BC+PEARL's prior)\n\n{} steps at batch {}{}: validation −log p(a | s) {:.3} → {:.3}, mean squared action error {:.4} → {:.4}, smallest σ of the policy on the validation states {:.4} (BC+PEARL's residual policy has a floor of 0.001; metrics in `bc/metrics.csv`).\n\n![nll](bc/nll.png)\n\n",
         config.steps,
         config.batch,
         r.resumed_from
@@ -320,6 +320,7 @@ pub(super) fn bc_markdown(r: &BcReport, config: &BcConfig) -> String {
         last.map_or(f64::NAN, |m| m.nll),
         first.map_or(f64::NAN, |m| m.mse),
         last.map_or(f64::NAN, |m| m.mse),
+        last.map_or(f64::NAN, |m| m.min_std),
     )
 }
 
