@@ -83,6 +83,17 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+impl Series {
+    /// The series of `rows`, one vertex (x(row), y(row)) per row (a training log's column
+    /// against its epoch or step).
+    pub fn of<R>(name: &str, rows: &[R], x: impl Fn(&R) -> f64, y: impl Fn(&R) -> f64) -> Self {
+        Series {
+            name: name.to_string(),
+            points: rows.iter().map(|r| (x(r), y(r))).collect(),
+        }
+    }
+}
+
 fn draw_err(path: &Path) -> impl FnOnce(DrawError) -> PlotError + '_ {
     move |source| PlotError::Draw {
         path: path.to_path_buf(),

@@ -128,7 +128,7 @@ pub struct MtrlDistillConfig {
 impl RunConfig for MtrlDistillConfig {
     const KIND: &'static str = "mtrl-distillation/1";
 
-    /// Everything but the step count and the experts' episode count (already spent).
+    /// Everything but the step count: a finished distillation can be extended.
     fn fingerprint(&self) -> String {
         let mut c = self.clone();
         c.settings.steps = 0;
@@ -328,10 +328,7 @@ pub fn distill(
         bar.set_position(step as u64);
     }
     bar.finish_and_clear();
-    let series = |name: &str, f: fn(&MtrlRow) -> f64| Series {
-        name: name.to_string(),
-        points: rows.iter().map(|r| (r.step as f64, f(r))).collect(),
-    };
+    let series = |name: &str, f: fn(&MtrlRow) -> f64| Series::of(name, &rows, |r| r.step as f64, f);
     line_chart(
         &dir.join("kl"),
         "MTRL distillation",

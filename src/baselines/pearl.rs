@@ -413,14 +413,19 @@ impl PearlAgent {
         context_of(b, self.config.next_obs_in_context)
     }
 
-    /// z for acting: the posterior mean of a context [1, N, D], or a draw from the prior
-    /// N(0, I) when there is no context yet.
-    pub fn task_variable(&self, context: Option<&Tensor>, rng: &mut Rng) -> Tensor {
-        let latent = self.config.latent as i64;
-        match context {
-            Some(c) => tch::no_grad(|| self.encoder.posterior(&c.to_device(self.device)).mean),
-            None => standard_normal(&[1, latent], rng, self.device),
-        }
+    /// z* = E[q(z | c)] for contexts [T, N, D]: [T, L], on the host.
+    pub fn posterior_mean(&self, contexts: &Tensor) -> Tensor {
+        tch::no_grad(|| {
+            self.encoder
+                .posterior(&contexts.to_device(self.device))
+                .mean
+        })
+        .to_device(Device::Cpu)
+    }
+
+    /// z ~ N(0, I) for acting before there is a context: [1, L], on the host.
+    pub fn prior_sample(&self, rng: &mut Rng) -> Tensor {
+        standard_normal(&[1, self.config.latent as i64], rng, Device::Cpu)
     }
 }
 

@@ -101,7 +101,7 @@ fn updates_fit_the_critic_and_teach_the_encoder_to_tell_tasks_apart() {
         "{first:?} → {last:?}"
     );
     // With γ = 0 the critic answers each task's reward given its own z.
-    let z = agent.task_variable(Some(&contexts), &mut rng);
+    let z = agent.posterior_mean(&contexts);
     let x = Tensor::cat(
         &[
             &Tensor::zeros([2, 2], (Kind::Float, Device::Cpu)),

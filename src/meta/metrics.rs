@@ -188,10 +188,8 @@ pub fn write_outputs(dir: &Path, rows: &[MetaRow], env: EnvKind) -> Result<(), O
     if rows.is_empty() {
         return Ok(());
     }
-    let series = |name: &str, f: &dyn Fn(&MetaRow) -> f64| Series {
-        name: name.to_string(),
-        points: rows.iter().map(|r| (r.epoch as f64, f(r))).collect(),
-    };
+    let series =
+        |name: &str, f: &dyn Fn(&MetaRow) -> f64| Series::of(name, rows, |r| r.epoch as f64, f);
     line_chart(
         &dir.join("returns"),
         "Meta-training returns (mean over training tasks)",

@@ -68,9 +68,8 @@ pub(super) fn write_outputs(dir: &Path, rows: &[PearlMetaRow]) -> Result<(), Out
     if rows.is_empty() {
         return Ok(());
     }
-    let series = |name: &str, f: &dyn Fn(&PearlMetaRow) -> f64| Series {
-        name: name.to_string(),
-        points: rows.iter().map(|r| (r.epoch as f64, f(r))).collect(),
+    let series = |name: &str, f: &dyn Fn(&PearlMetaRow) -> f64| {
+        Series::of(name, rows, |r| r.epoch as f64, f)
     };
     line_chart(
         &dir.join("returns"),

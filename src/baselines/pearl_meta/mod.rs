@@ -110,7 +110,7 @@ fn episode_seeds(seed: u64, purpose: &str, round: u64, n: usize) -> Vec<u64> {
     (0..n).map(|_| rand::RngCore::next_u64(&mut r)).collect()
 }
 
-/// Contexts [T, N, D] from the encoder buffers of `tasks`, and whether each held a reward.
+/// Contexts [T, N, D] from the encoder buffers of `tasks`.
 fn contexts(
     agent: &PearlAgent,
     data: &[TaskData],
@@ -118,20 +118,22 @@ fn contexts(
     n: usize,
     r: &mut rng::Rng,
     device: Device,
-) -> (Tensor, Vec<bool>) {
-    let batches: Vec<_> = tasks
+) -> Tensor {
+    let sets: Vec<Tensor> = tasks
         .iter()
-        .map(|&t| data[t].enc.sample(n, r, device))
+        .map(|&t| agent.context(&data[t].enc.sample(n, r, device)))
         .collect();
-    let informed = batches
-        .iter()
-        .map(|b| b.r.abs().sum(Kind::Float).double_value(&[]) > 0.0)
-        .collect();
-    let c = Tensor::stack(
-        &batches.iter().map(|b| agent.context(b)).collect::<Vec<_>>(),
-        0,
-    );
-    (c, informed)
+    Tensor::stack(&sets, 0)
+}
+
+/// Whether each context [T, N, D] holds a non-zero reward (its column follows s and a).
+fn holds_reward(contexts: &Tensor, state_dim: usize, action_dim: usize) -> Vec<bool> {
+    let r = contexts.narrow(-1, (state_dim + action_dim) as i64, 1);
+    let held = r
+        .abs()
+        .sum_dim_intlist(&[1i64, 2][..], false, Kind::Float)
+        .gt(0.0);
+    Vec::<bool>::try_from(held.to_device(Device::Cpu)).expect("bool per context")
 }
 
 /// One episode in each of the `tasks`' environments, in lockstep, task `tasks[i]` acting
@@ -305,9 +307,8 @@ pub fn pearl_meta_train<E: Env>(
             let zs = if prior {
                 standard_normal(&[k as i64, latent], &mut zr, Device::Cpu)
             } else {
-                let (ctx, held) =
-                    contexts(&agent, &data, &chosen, c.agent.context, &mut zr, device);
-                informed.extend(held);
+                let ctx = contexts(&agent, &data, &chosen, c.agent.context, &mut zr, device);
+                informed.extend(holds_reward(&ctx, s_dim, a_dim));
                 let q = tch::no_grad(|| agent.encoder.posterior(&ctx));
                 spread.push(
                     q.mean
@@ -348,7 +349,7 @@ pub fn pearl_meta_train<E: Env>(
                 let batch_tasks: Vec<usize> = (0..c.agent.meta_batch)
                     .map(|_| rand::Rng::random_range(&mut urng, 0..tasks))
                     .collect();
-                let (ctx, _) = contexts(
+                let ctx = contexts(
                     &agent,
                     &data,
                     &batch_tasks,

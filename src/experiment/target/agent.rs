@@ -107,8 +107,7 @@ pub(super) fn collect(
         (Agent::Pearl(p, None), env) => {
             // A fresh z ~ N(0, I) for each conditioning episode.
             let mut zr = rng::stream(seed, "pearl-condition-z", episode as u64);
-            let z =
-                Vec::<f32>::try_from(p.task_variable(None, &mut zr).flatten(0, -1)).expect("f32 z");
+            let z = Vec::<f32>::try_from(p.prior_sample(&mut zr).flatten(0, -1)).expect("f32 z");
             let mut act = |obs: &[f64]| p.policy.act_one(&with_task(obs, &z), &mut noise);
             flat_episode(env, env_seed, &mut act)
         }

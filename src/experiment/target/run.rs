@@ -217,14 +217,7 @@ impl<'c> TargetRun<'c> {
             vec![0.0; latent]
         } else {
             let c = p.context(&self.context.all(self.device)).unsqueeze(0);
-            // The posterior mean draws nothing: the stream is never read.
-            let mut unused = rng::stream(self.run_seed, "pearl-z-star", 0);
-            Vec::<f32>::try_from(
-                p.task_variable(Some(&c), &mut unused)
-                    .to_device(Device::Cpu)
-                    .flatten(0, -1),
-            )
-            .expect("f32 z*")
+            Vec::<f32>::try_from(p.posterior_mean(&c).flatten(0, -1)).expect("f32 z*")
         };
         if self.config.method == Method::PearlFt {
             let config = SacConfig {
