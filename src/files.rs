@@ -36,3 +36,14 @@ pub fn lock_exclusive(path: &Path) -> io::Result<std::fs::File> {
     file.lock()?;
     Ok(file)
 }
+
+/// The sha256 of a file's bytes, lowercase hex, and its size.
+pub fn sha256(path: &Path) -> io::Result<(String, u64)> {
+    use sha2::{Digest, Sha256};
+    let bytes = std::fs::read(path)?;
+    let hex = Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    Ok((hex, bytes.len() as u64))
+}

@@ -14,7 +14,6 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use super::preset::{Preset, PresetError};
 use super::target::Artefacts;
@@ -127,15 +126,10 @@ pub struct Published {
 
 /// The sha256 of a file, lowercase hex, and its size.
 pub fn sha256_file(path: &Path) -> Result<(String, u64), ArtefactError> {
-    let bytes = fs::read(path).map_err(|source| ArtefactError::Io {
+    crate::files::sha256(path).map_err(|source| ArtefactError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
-    let hex = Sha256::digest(&bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
-    Ok((hex, bytes.len() as u64))
+    })
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ArtefactError + '_ {

@@ -133,6 +133,38 @@ impl ReluMlp {
             .collect()
     }
 
+    /// The forward pass with other weights in the layers' places: `params` lists each
+    /// layer's weight and bias, input first, as [`ReluMlp::parameters`] gives them (MAML runs
+    /// the network on adapted weights θ' that are functions of θ).
+    pub fn forward_with(&self, x: &Tensor, params: &[Tensor]) -> Tensor {
+        assert_eq!(
+            params.len(),
+            2 * self.layers.len(),
+            "a weight and a bias per layer"
+        );
+        let last = self.layers.len() - 1;
+        (0..self.layers.len()).fold(x.shallow_clone(), |h, i| {
+            let y = h.linear(&params[2 * i], Some(&params[2 * i + 1]));
+            if i < last { y.relu() } else { y }
+        })
+    }
+
+    /// Each layer's weight and bias, input first (the layers' own tensors: gradients and
+    /// in-place changes reach the network).
+    pub fn parameters(&self) -> Vec<Tensor> {
+        self.layers
+            .iter()
+            .flat_map(|l| {
+                [
+                    l.ws.shallow_clone(),
+                    l.bs.as_ref()
+                        .expect("ReluMlp layers have biases")
+                        .shallow_clone(),
+                ]
+            })
+            .collect()
+    }
+
     /// Zeroes the output layer, so the network starts out as the constant 0 (a residual on
     /// top of something else then starts as exactly that something).
     pub fn zero_output(&mut self) {

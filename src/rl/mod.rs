@@ -1,14 +1,16 @@
 //! Reinforcement learning: replay, twin critics, auto-tuned coefficients, SAC and
-//! prior-regularised SAC over skills.
+//! prior-regularised SAC over skills; REINFORCE and TRPO's step (BC+MAML).
 #![warn(missing_docs)]
 
 pub mod coef;
 pub mod critic;
 pub mod policy;
 pub mod prior_sac;
+pub mod reinforce;
 pub mod replay;
 pub mod sac;
 pub mod state;
+pub mod trpo;
 
 pub use coef::AutoCoef;
 pub use critic::TwinCritic;

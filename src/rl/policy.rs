@@ -70,10 +70,40 @@ impl PriorResidualPolicy {
     pub fn dist_and_prior(&self, x: &Tensor) -> (DiagGaussian, DiagGaussian) {
         let p = self.prior(x);
         let out = self.mlp.forward(x);
+        (Self::on_prior(&p, &out), p)
+    }
+
+    /// π(· | x) and the prior with the residual MLP's weights replaced by `params` (as
+    /// [`PriorResidualPolicy::parameters`] lists them): MAML's adapted policies.
+    pub fn dist_and_prior_with(
+        &self,
+        x: &Tensor,
+        params: &[Tensor],
+    ) -> (DiagGaussian, DiagGaussian) {
+        let p = self.prior(x);
+        (self.dist_on_prior(x, &p, params), p)
+    }
+
+    /// π(· | x) on an already computed prior p(· | s), with the residual weights `params`.
+    pub fn dist_on_prior(
+        &self,
+        x: &Tensor,
+        prior: &DiagGaussian,
+        params: &[Tensor],
+    ) -> DiagGaussian {
+        Self::on_prior(prior, &self.mlp.forward_with(x, params))
+    }
+
+    /// The residual MLP's weights and biases, input layer first.
+    pub fn parameters(&self) -> Vec<Tensor> {
+        self.mlp.parameters()
+    }
+
+    fn on_prior(p: &DiagGaussian, out: &Tensor) -> DiagGaussian {
         let parts = out.chunk(2, -1);
         let mean = &p.mean + &parts[0];
         let std = (p.std().expm1().log() + &parts[1]).softplus() + 0.001;
-        (DiagGaussian::new(mean, &std), p)
+        DiagGaussian::new(mean, &std)
     }
 
     /// z = μ + σ·eps, without gradients (for rollouts).

@@ -1,0 +1,259 @@
+//! Trust-region policy optimisation's step (Schulman et al., 2015), as rllab's conjugate-gradient
+//! optimiser takes it for MAML's outer loop:
+//!
+//! minimise L(θ) subject to KL(θ) ≤ δ, with g = ∇L(θ₀) and H the Hessian of the KL at θ₀
+//! (the Fisher matrix; KL(θ₀) = 0 and ∇KL(θ₀) = 0):
+//!
+//! - s ≈ H⁻¹g by `cg_iters` steps of conjugate gradient on (H + `damping`·I), each product Hv
+//!   exact by double back-propagation (Pearlmutter's trick: Hv = ∇(∇KL · v));
+//! - the full step Δ = √(2δ / (sᵀHs)) · s, the largest step along s whose quadratic KL model
+//!   reaches δ;
+//! - a backtracking line search θ = θ₀ − βᵏΔ, β = `backtrack_ratio`, k = 0 … `max_backtracks`
+//!   − 1: the first θ with L(θ) < L(θ₀) and KL(θ) ≤ δ is taken; if none is, θ stays θ₀.
+//!
+//! rllab's defaults: 10 CG iterations, damping 1e-5, β = 0.8, 15 backtracks; MAML's δ = 0.01.
+
+#![warn(missing_docs)]
+
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor};
+
+use crate::config::InvalidField;
+
+/// The step's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrpoConfig {
+    /// δ, the bound on the mean KL between the old and the new policy (MAML: 0.01).
+    pub max_kl: f64,
+    /// Conjugate-gradient iterations.
+    pub cg_iters: usize,
+    /// Added to H's diagonal in conjugate gradient.
+    pub damping: f64,
+    /// β, the line search's shrink factor.
+    pub backtrack_ratio: f64,
+    /// Step sizes the line search tries.
+    pub max_backtracks: usize,
+}
+
+impl Default for TrpoConfig {
+    fn default() -> Self {
+        TrpoConfig {
+            max_kl: 0.01,
+            cg_iters: 10,
+            damping: 1e-5,
+            backtrack_ratio: 0.8,
+            max_backtracks: 15,
+        }
+    }
+}
+
+impl TrpoConfig {
+    /// Rejects settings the step cannot run with, naming the field.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        if !(self.max_kl.is_finite() && self.max_kl > 0.0) {
+            return Err(InvalidField::new("max_kl", "must be positive"));
+        }
+        if !(self.damping.is_finite() && self.damping >= 0.0) {
+            return Err(InvalidField::new("damping", "must be 0 or more"));
+        }
+        if !(self.backtrack_ratio > 0.0 && self.backtrack_ratio < 1.0) {
+            return Err(InvalidField::new("backtrack_ratio", "must lie in (0, 1)"));
+        }
+        for (field, n) in [
+            ("cg_iters", self.cg_iters),
+            ("max_backtracks", self.max_backtracks),
+        ] {
+            if n == 0 {
+                return Err(InvalidField::new(field, "must be at least 1"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrpoStats {
+    /// L(θ₀).
+    pub loss_before: f64,
+    /// L at the accepted θ (L(θ₀) when no step was accepted).
+    pub loss_after: f64,
+    /// KL(θ₀ ‖ θ) at the accepted θ.
+    pub kl: f64,
+    /// The line search's k at the accepted θ (`max_backtracks` when none was accepted).
+    pub backtracks: usize,
+    /// Whether θ moved.
+    pub accepted: bool,
+}
+
+fn flat(ts: &[Tensor]) -> Tensor {
+    Tensor::cat(&ts.iter().map(|t| t.flatten(0, -1)).collect::<Vec<_>>(), 0)
+}
+
+fn dot(a: &Tensor, b: &Tensor) -> f64 {
+    (a * b).sum(Kind::Double).double_value(&[])
+}
+
+/// Solves A x = b for a symmetric positive-definite A given as its product `av`, by
+/// `iters` steps of conjugate gradient from x = 0 (stopping early once rᵀr < 1e-10).
+pub fn conjugate_gradient(
+    av: &mut dyn FnMut(&Tensor) -> Tensor,
+    b: &Tensor,
+    iters: usize,
+) -> Tensor {
+    let mut x = b.zeros_like();
+    let mut r = b.copy();
+    let mut p = b.copy();
+    let mut rr = dot(&r, &r);
+    for _ in 0..iters {
+        if rr < 1e-10 {
+            break;
+        }
+        let ap = av(&p);
+        let alpha = rr / dot(&p, &ap);
+        x += &p * alpha;
+        r -= &ap * alpha;
+        let rr_new = dot(&r, &r);
+        p = &r + &p * (rr_new / rr);
+        rr = rr_new;
+    }
+    x
+}
+
+/// Writes the flat vector `v` into `params`, in place (outside autograd).
+fn set_flat(params: &[Tensor], v: &Tensor) {
+    tch::no_grad(|| {
+        let mut at = 0;
+        for p in params {
+            let n = p.numel() as i64;
+            let mut p = p.shallow_clone();
+            p.copy_(&v.narrow(0, at, n).view_as(&p));
+            at += n;
+        }
+    });
+}
+
+/// One TRPO step on `params` (leaf tensors with gradients), which `loss` and `kl` read: `kl()`
+/// is KL(π_θ₀ ‖ π_θ) with π_θ₀ fixed when the step starts (0 at θ₀).
+pub fn trpo_step(
+    params: &[Tensor],
+    loss: &mut dyn FnMut() -> Tensor,
+    kl: &mut dyn FnMut() -> Tensor,
+    c: &TrpoConfig,
+) -> TrpoStats {
+    let l0 = loss();
+    let loss_before = l0.double_value(&[]);
+    let g = flat(&Tensor::run_backward(&[&l0], params, false, false));
+    let kl_grads = flat(&Tensor::run_backward(&[kl()], params, true, true));
+    let mut fvp = |v: &Tensor| {
+        let gv = (&kl_grads * v).sum(Kind::Float);
+        flat(&Tensor::run_backward(&[gv], params, true, false)) + v * c.damping
+    };
+    let s = conjugate_gradient(&mut fvp, &g, c.cg_iters);
+    let shs = dot(&s, &fvp(&s));
+    let full = &s * (2.0 * c.max_kl / (shs + 1e-8)).sqrt();
+    let theta0 = tch::no_grad(|| flat(params).copy());
+    for k in 0..c.max_backtracks {
+        let ratio = c.backtrack_ratio.powi(k as i32);
+        set_flat(params, &(&theta0 - &full * ratio));
+        // Not under `no_grad`: a loss may itself differentiate (MAML's inner step).
+        let (l, d) = (loss().double_value(&[]), kl().double_value(&[]));
+        if l.is_finite() && d.is_finite() && l < loss_before && d <= c.max_kl {
+            return TrpoStats {
+                loss_before,
+                loss_after: l,
+                kl: d,
+                backtracks: k,
+                accepted: true,
+            };
+        }
+    }
+    set_flat(params, &theta0);
+    TrpoStats {
+        loss_before,
+        loss_after: loss_before,
+        kl: 0.0,
+        backtracks: c.max_backtracks,
+        accepted: false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::gaussian::DiagGaussian;
+    use tch::Device;
+
+    #[test]
+    fn conjugate_gradient_solves_a_positive_definite_system() {
+        let a =
+            Tensor::from_slice(&[4.0f64, 1.0, 0.0, 1.0, 3.0, 0.5, 0.0, 0.5, 2.0]).reshape([3, 3]);
+        let b = Tensor::from_slice(&[1.0f64, 2.0, 3.0]);
+        let x = conjugate_gradient(&mut |v| a.mv(v), &b, 3);
+        let residual = (a.mv(&x) - &b).abs().max().double_value(&[]);
+        assert!(residual < 1e-9, "residual {residual}");
+    }
+
+    /// A Gaussian policy over one action with state-independent mean θ_μ and log σ θ_σ, and
+    /// the surrogate −E[ratio · A] with A = a on samples of the old policy (it pays to move
+    /// the mean up): the step keeps KL ≤ δ, moves to the trust region's edge (the surrogate is
+    /// linear, so the full step is taken) and lowers the surrogate.
+    #[test]
+    fn the_step_respects_its_kl_bound_and_improves_the_surrogate() {
+        tch::manual_seed(3);
+        let n = 4096;
+        let mu = Tensor::zeros([1], (Kind::Float, Device::Cpu)).set_requires_grad(true);
+        let log_std = Tensor::zeros([1], (Kind::Float, Device::Cpu)).set_requires_grad(true);
+        let params = [mu.shallow_clone(), log_std.shallow_clone()];
+        let dist = |mu: &Tensor, ls: &Tensor| DiagGaussian {
+            mean: mu.reshape([1, 1]).expand([n, 1], false),
+            log_std: ls.reshape([1, 1]).expand([n, 1], false),
+        };
+        let old = tch::no_grad(|| dist(&mu.copy(), &log_std.copy()));
+        let actions = tch::no_grad(|| old.rsample());
+        let old_logp = old.log_prob(&actions);
+        let adv = actions.squeeze_dim(-1);
+        let c = TrpoConfig::default();
+        let mut loss = || {
+            let ratio = (dist(&mu, &log_std).log_prob(&actions) - &old_logp).exp();
+            -(ratio * &adv).mean(Kind::Float)
+        };
+        let mut kl = || old.kl(&dist(&mu, &log_std)).mean(Kind::Float);
+        let stats = trpo_step(&params, &mut loss, &mut kl, &c);
+        assert!(stats.accepted);
+        assert!(stats.loss_after < stats.loss_before - 0.05, "{stats:?}");
+        let kl_now = tch::no_grad(|| kl().double_value(&[]));
+        assert!(kl_now <= c.max_kl + 1e-9, "KL {kl_now}");
+        assert!(
+            kl_now > 0.5 * c.max_kl,
+            "KL {kl_now}: the step stopped short"
+        );
+        assert!(mu.double_value(&[0]) > 0.05);
+
+        // A bound ten times tighter: a smaller step, still inside it.
+        let before = mu.double_value(&[0]);
+        let tight = TrpoConfig { max_kl: 0.001, ..c };
+        let old2 = tch::no_grad(|| dist(&mu.copy(), &log_std.copy()));
+        let mut kl2 = || old2.kl(&dist(&mu, &log_std)).mean(Kind::Float);
+        let s2 = trpo_step(&params, &mut loss, &mut kl2, &tight);
+        let moved = mu.double_value(&[0]) - before;
+        assert!(
+            s2.kl <= tight.max_kl + 1e-9 && moved > 0.0 && moved < before,
+            "{s2:?}"
+        );
+    }
+
+    #[test]
+    fn a_step_that_cannot_improve_is_not_taken() {
+        // L(θ) = θ² at θ = 0: no descent direction, so θ stays.
+        let theta = Tensor::zeros([1], (Kind::Float, Device::Cpu)).set_requires_grad(true);
+        let params = [theta.shallow_clone()];
+        let mut loss =
+            || (&theta * &theta).sum(Kind::Float) + 1e-3 * (&theta).sum(Kind::Float).abs();
+        let mut kl = || (&theta * &theta).sum(Kind::Float);
+        let stats = trpo_step(&params, &mut loss, &mut kl, &TrpoConfig::default());
+        assert!(!stats.accepted);
+        assert_eq!(theta.double_value(&[0]), 0.0);
+    }
+}

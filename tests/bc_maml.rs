@@ -1,0 +1,231 @@
+//! BC+MAML: the inner REINFORCE step adapts toward each task, meta-training improves what one
+//! step reaches and resumes exactly, and the target runs learn from the artefact.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+
+use common::toy::PointLine;
+use simpl::baselines::{
+    AdaptationConfig, BC_MAML_ARTEFACT, BcMamlConfig, BcMamlRow, BcMamlSettings, MamlLearner,
+    TrainingTasks, bc_maml_meta_train, load_bc_maml_artefact,
+};
+use simpl::env::EnvKind;
+use simpl::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
+use simpl::env::maze::GoalSet;
+use simpl::nn::SpirlMlp;
+use simpl::rl::trpo::TrpoConfig;
+use simpl::rollout::flat_episode;
+use simpl::skill::FrozenSkills;
+use tch::{Device, Tensor, nn};
+
+/// A flat BC artefact for the 1-D line whose policy is N(0, 0.5²) whatever the state.
+fn bc_artefact(dir: &Path) -> PathBuf {
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _ = SpirlMlp::new(&(vs.root() / "prior"), 1, 16, 2, 2);
+    tch::no_grad(|| {
+        for (name, mut t) in vs.variables() {
+            if name.starts_with("prior.output") {
+                let _ = t.zero_();
+                if name.ends_with("bias") {
+                    let _ = t.get(1).fill_(0.5f64.ln());
+                }
+            }
+        }
+    });
+    let path = dir.join("bc.safetensors");
+    FrozenSkills::export_flat(&vs, 1, 1, 16, 2, &path).unwrap();
+    path
+}
+
+fn tasks() -> TrainingTasks {
+    TrainingTasks {
+        env: EnvKind::Maze,
+        goals: GoalSet::Train10,
+        tasks: KitchenTaskSet::TRAIN,
+        horizon: 20,
+        kitchen_scene: KitchenSceneKind::Primitive,
+    }
+}
+
+fn lines() -> Vec<PointLine> {
+    vec![
+        PointLine::new(-0.5, 20).unwrap(),
+        PointLine::new(0.5, 20).unwrap(),
+    ]
+}
+
+fn settings(iterations: usize) -> BcMamlSettings {
+    BcMamlSettings {
+        iterations,
+        meta_batch: 2,
+        hidden: vec![32, 32],
+        adaptation: AdaptationConfig {
+            fast_batch: 8,
+            fast_lr: 0.1,
+            gamma: 0.9,
+            kl_coef: 1e-3,
+        },
+        trpo: TrpoConfig {
+            max_kl: 0.02,
+            ..TrpoConfig::default()
+        },
+        checkpoint_every: 2,
+        threads: 1,
+    }
+}
+
+fn config(iterations: usize, bc: &Path) -> BcMamlConfig {
+    BcMamlConfig {
+        training: tasks(),
+        settings: settings(iterations),
+        bc_sha256: simpl::files::sha256(bc).unwrap().0,
+    }
+}
+
+fn mean_action(learner: &MamlLearner) -> f64 {
+    let s = Tensor::from_slice(&[0.0f32, 0.2, -0.2, 0.4]).reshape([4, 1]);
+    let (pi, _) = learner
+        .policy
+        .dist_and_prior_with(&s, &learner.policy.parameters());
+    pi.mean.mean(tch::Kind::Float).double_value(&[])
+}
+
+#[test]
+fn one_reinforce_step_moves_the_policy_toward_each_tasks_goal() {
+    let dir = tempfile::tempdir().unwrap();
+    let bc = Rc::new(FrozenSkills::load(&bc_artefact(dir.path()), Device::Cpu).unwrap());
+    for goal in [-0.5, 0.5] {
+        let start = simpl::nn::seeding::seeded(1, || {
+            simpl::rl::PriorResidualPolicy::new(bc.clone(), 0, &[32, 32], Device::Cpu)
+        });
+        let adaptation = settings(1).adaptation;
+        let mut learner = MamlLearner::new(
+            bc.clone(),
+            &[32, 32],
+            &start.parameters(),
+            adaptation.clone(),
+            Device::Cpu,
+        )
+        .unwrap();
+        assert!(
+            mean_action(&learner).abs() < 1e-6,
+            "starts at the BC policy"
+        );
+        let mut env = PointLine::new(goal, 20).unwrap();
+        let mut noise = simpl::rng::stream(5, "test", 0);
+        let mut stepped = None;
+        for e in 0..adaptation.fast_batch {
+            let ep =
+                flat_episode(&mut env, e as u64, &mut |o| learner.act_one(o, &mut noise)).unwrap();
+            stepped = learner.push_episode(ep);
+            assert_eq!(stepped.is_some(), e + 1 == adaptation.fast_batch);
+        }
+        let moved = mean_action(&learner);
+        assert!(moved * goal > 0.02, "goal {goal}: mean action {moved}");
+        assert!(
+            stepped.unwrap().kl_to_bc < 1e-4,
+            "the batch was the BC policy's"
+        );
+    }
+}
+
+fn learning(rows: &[BcMamlRow]) -> Vec<(u64, u64, u64, u64, usize)> {
+    rows.iter()
+        .map(|r| {
+            (
+                r.pre_return.to_bits(),
+                r.post_return.to_bits(),
+                r.trpo.loss_after.to_bits(),
+                r.adaptation_kl.to_bits(),
+                r.env_steps,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let bc = bc_artefact(dir.path());
+    let frozen = || Rc::new(FrozenSkills::load(&bc, Device::Cpu).unwrap());
+    let learned = dir.path().join("learned");
+    let r = bc_maml_meta_train(
+        &learned,
+        &mut lines(),
+        frozen(),
+        &config(30, &bc),
+        2,
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    assert!(learned.join(BC_MAML_ARTEFACT).is_file() && learned.join("success.png").is_file());
+    let mean = |rows: &[BcMamlRow], f: fn(&BcMamlRow) -> f64| {
+        rows.iter().map(f).sum::<f64>() / rows.len() as f64
+    };
+    let (first, last) = (&r.rows[..5], &r.rows[25..]);
+    let (post0, post1) = (
+        mean(first, |r| r.post_return),
+        mean(last, |r| r.post_return),
+    );
+    let accepted = r.rows.iter().filter(|r| r.trpo.accepted).count();
+    println!("adapted return {post0:.2} → {post1:.2}; {accepted} of 30 outer steps accepted");
+    assert!(post1 > post0 + 0.5, "{post0} → {post1}");
+    assert!(r.rows.iter().all(|r| r.trpo.kl <= 0.02 + 1e-9));
+    assert!(accepted >= 15, "{accepted} accepted");
+    assert_eq!(r.rows.last().unwrap().env_steps, 30 * 2 * 2 * 8 * 20);
+
+    // Stopped after 3 outer steps (checkpoint at 2) and resumed: the same rows and artefact.
+    let whole = dir.path().join("whole");
+    let a = bc_maml_meta_train(
+        &whole,
+        &mut lines(),
+        frozen(),
+        &config(5, &bc),
+        2,
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    let split = dir.path().join("split");
+    bc_maml_meta_train(
+        &split,
+        &mut lines(),
+        frozen(),
+        &config(5, &bc),
+        2,
+        Device::Cpu,
+        Some(3),
+    )
+    .unwrap();
+    let b = bc_maml_meta_train(
+        &split,
+        &mut lines(),
+        frozen(),
+        &config(5, &bc),
+        2,
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    assert_eq!(b.resumed_from, Some(3));
+    assert_eq!(learning(&a.rows), learning(&b.rows));
+    assert_eq!(
+        std::fs::read(split.join(BC_MAML_ARTEFACT)).unwrap(),
+        std::fs::read(whole.join(BC_MAML_ARTEFACT)).unwrap()
+    );
+    // Another BC policy cannot resume the run.
+    let mut other = config(5, &bc);
+    other.bc_sha256 = "0".repeat(64);
+    let e = bc_maml_meta_train(&split, &mut lines(), frozen(), &other, 2, Device::Cpu, None)
+        .err()
+        .expect("a different BC policy");
+    assert!(e.to_string().contains("config"), "{e}");
+
+    // The artefact loads as a target-task learner with the meta-trained weights.
+    let learner =
+        load_bc_maml_artefact(&whole.join(BC_MAML_ARTEFACT), frozen(), Device::Cpu).unwrap();
+    assert_eq!(learner.config, settings(5).adaptation);
+}
