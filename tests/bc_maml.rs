@@ -220,12 +220,101 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
     let mut other = config(5, &bc);
     other.bc_sha256 = "0".repeat(64);
     let e = bc_maml_meta_train(&split, &mut lines(), frozen(), &other, 2, Device::Cpu, None)
-        .err()
-        .expect("a different BC policy");
+        .expect_err("a different BC policy");
     assert!(e.to_string().contains("config"), "{e}");
 
     // The artefact loads as a target-task learner with the meta-trained weights.
     let learner =
         load_bc_maml_artefact(&whole.join(BC_MAML_ARTEFACT), frozen(), Device::Cpu).unwrap();
     assert_eq!(learner.config, settings(5).adaptation);
+}
+
+#[test]
+fn the_pipeline_runs_bc_maml_from_the_dataset_to_the_target_tasks_and_its_runs_resume() {
+    use simpl::experiment::Preset;
+    use simpl::experiment::pipeline::run_pipeline;
+    use simpl::experiment::target::{Artefacts, Method, read_rows, run_target_with};
+    let dir = tempfile::tempdir().unwrap();
+    let goals = dir.path().join("goals.csv");
+    std::fs::write(&goals, "x,y\n12,7\n7,8\n").unwrap();
+    // The dataset goes to datasets/generated/ under the working directory.
+    std::env::set_current_dir(dir.path()).unwrap();
+    let text = format!(
+        r#"name = "maml-tiny"
+stages = ["data", "bc", "bc-maml-meta", "bc-maml"]
+[data]
+seed = 2
+transitions = 6_000
+[meta]
+goals = "{goals}"
+horizon = 40
+{baselines}
+[target]
+tasks = [7]
+seeds = [0]
+episodes = 5
+horizon = 40
+"#,
+        goals = goals.display(),
+        baselines = common::TINY_BASELINES
+    );
+    let preset = Preset::parse(&text, Path::new("maml-tiny.toml")).unwrap();
+    let report = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap();
+    let run = dir.path().join("maml-tiny");
+    let artefact = run.join("bc-maml").join(BC_MAML_ARTEFACT);
+    assert!(artefact.is_file());
+    assert!(report.contains("## BC+MAML meta-training"), "{report}");
+    assert!(report.contains("(bc-maml/success.png)"), "{report}");
+    assert!(report.contains("| BC+MAML |"), "{report}");
+    let rows = read_rows(&run.join("targets/bcmaml-task7-seed0/metrics.csv")).unwrap();
+    // A REINFORCE step after every second episode.
+    let updates: Vec<f64> = rows.iter().map(|r| r["updates"]).collect();
+    assert_eq!(updates, vec![0.0, 1.0, 0.0, 1.0, 0.0]);
+
+    // A target run stopped after three episodes (one pending for the next step) and resumed
+    // ends as one run straight through.
+    let config = preset.target.config(Method::BcMaml, 7, 0).unwrap();
+    let bc = run.join("bc").join("bc.safetensors");
+    let artefacts = || Artefacts {
+        skills: Some(&bc),
+        maml: Some(&artefact),
+        ..Artefacts::default()
+    };
+    let whole = run_target_with(
+        &dir.path().join("whole"),
+        &config,
+        artefacts(),
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    let split = dir.path().join("split");
+    run_target_with(&split, &config, artefacts(), Device::Cpu, Some(3)).unwrap();
+    let resumed = run_target_with(&split, &config, artefacts(), Device::Cpu, None).unwrap();
+    let key = |rows: &[simpl::experiment::target::EpisodeRow]| -> Vec<(u64, u64)> {
+        rows.iter()
+            .map(|r| (r.ret.to_bits(), r.policy_loss.to_bits()))
+            .collect()
+    };
+    assert_eq!(key(&whole), key(&resumed));
+    let returns: Vec<f64> = rows.iter().map(|r| r["return"]).collect();
+    let whole_returns: Vec<f64> = whole.iter().map(|r| r.ret).collect();
+    assert_eq!(returns.len(), 5);
+    for (a, b) in returns.iter().zip(&whole_returns) {
+        assert!(
+            (a - b).abs() < 1e-9,
+            "the pipeline's run and this one: {a} vs {b}"
+        );
+    }
+    // Without its artefact the target stage says which stage makes it.
+    let alone = Preset::parse(
+        &text.replace(
+            r#"stages = ["data", "bc", "bc-maml-meta", "bc-maml"]"#,
+            r#"stages = ["bc-maml"]"#,
+        ),
+        Path::new("p.toml"),
+    )
+    .unwrap();
+    let e = run_pipeline(&alone, &dir.path().join("other"), Device::Cpu).unwrap_err();
+    assert!(e.to_string().contains("bc-maml-meta"), "{e}");
 }

@@ -277,8 +277,7 @@ fn target_learning_conditions_on_exactly_twenty_episodes() {
     let artefacts = Artefacts {
         skills: Some(&skills_path),
         meta: Some(&meta_path),
-        pearl: None,
-        mtrl: None,
+        ..Artefacts::default()
     };
     let rows =
         run_target_with(&dir.path().join("t"), &config, artefacts, Device::Cpu, None).unwrap();
@@ -338,9 +337,7 @@ fn two_target_tasks_of_one_seed_share_no_random_stream() {
         let out = dir.path().join(format!("{name}-t{task}-s{seed}"));
         let artefacts = Artefacts {
             skills: Some(&skills_path),
-            meta: None,
-            pearl: None,
-            mtrl: None,
+            ..Artefacts::default()
         };
         run_target_with(&out, &config, artefacts, Device::Cpu, None).unwrap()
     };

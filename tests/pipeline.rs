@@ -82,6 +82,7 @@ fn spirl_beside_meta_matches_spirl_alone_and_time_accumulates() {
         skills: Some(&skills),
         meta: None,
         pearl: None,
+        maml: None,
         mtrl: None,
     };
     let two = tmp.path().join("two-workers");

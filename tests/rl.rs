@@ -457,6 +457,7 @@ fn spirl_and_sac_run_on_a_kitchen_target_task() {
         skills: Some(&report.artefact),
         meta: Some(&m.artefact),
         pearl: None,
+        maml: None,
         mtrl: None,
     };
     let rows = simpl::experiment::target::run_target_with(

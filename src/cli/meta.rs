@@ -1,10 +1,11 @@
-//! `simpl meta-train`: phase 2 on a preset's training tasks.
+//! `simpl meta-train`: phase 2 on a preset's training tasks; PEARL's and BC+MAML's
+//! meta-training on them.
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use simpl::baselines::{PearlMetaConfig, TrainingTasks, run_pearl_meta};
+use simpl::baselines::{PearlMetaConfig, TrainingTasks, run_bc_maml_meta, run_pearl_meta};
 use simpl::env::kitchen::KitchenSceneKind;
 use simpl::experiment::Preset;
 use simpl::meta::run_meta;
@@ -96,6 +97,50 @@ impl MetaTrainArgs {
             r.warmup_episodes,
             r.seconds,
             last.map_or(f64::NAN, |l| l.post_return),
+            r.artefact.display()
+        );
+        Ok(())
+    }
+}
+
+/// BC+MAML's meta-training on a preset's training tasks (`[meta]`'s) with its `[bc_maml]`
+/// settings, over a BC policy (resumes from `--out`'s checkpoint).
+#[derive(Args)]
+pub struct BcMamlMetaTrainArgs {
+    /// A preset whose `[meta]` tasks, `[bc_maml]` table and seed to use.
+    #[arg(long, default_value = "maze-quick")]
+    preset: String,
+    /// The BC policy's artefact (`RUN/bc/bc.safetensors`, from `simpl skills bc`).
+    #[arg(long)]
+    bc: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Overrides the preset's outer steps.
+    #[arg(long)]
+    iterations: Option<usize>,
+}
+
+impl BcMamlMetaTrainArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let preset = Preset::load(&self.preset)?;
+        let mut settings = preset.bc_maml;
+        if let Some(n) = self.iterations {
+            settings.iterations = n;
+        }
+        settings.threads = common.workers_or(settings.threads);
+        let device = common.torch_device()?;
+        let seed = common.seed_or(preset.seed);
+        let training = TrainingTasks::of_meta(&preset.meta);
+        let r = run_bc_maml_meta(
+            &self.out, &training, &settings, &self.bc, seed, device, None,
+        )?;
+        let last = r.rows.last();
+        println!(
+            "{} outer steps in {:.0} s; last success before / after adaptation {:.3} / {:.3} → {}",
+            r.rows.len(),
+            r.seconds,
+            last.map_or(f64::NAN, |l| l.pre_success),
+            last.map_or(f64::NAN, |l| l.post_success),
             r.artefact.display()
         );
         Ok(())

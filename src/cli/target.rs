@@ -201,7 +201,7 @@ fn summary(rows: &[EpisodeRow]) -> String {
     )
 }
 
-/// Train SAC, SPiRL, PEARL, PEARL-ft, BC+PEARL or MTRL on target tasks (resumes from the run directory's checkpoint).
+/// Train SAC, SPiRL, PEARL, PEARL-ft, BC+PEARL, MTRL or BC+MAML on target tasks (resumes from the run directory's checkpoint).
 #[derive(Args)]
 pub struct TrainArgs {
     #[arg(long, default_value = "spirl")]
@@ -221,6 +221,10 @@ pub struct TrainArgs {
     /// MTRL's distilled policy, `RUN/mtrl/distill/mtrl.safetensors` (with `--skills`).
     #[arg(long, conflicts_with = "from")]
     mtrl: Option<PathBuf>,
+    /// BC+MAML's meta-trained policy, `RUN/bc-maml/bc-maml.safetensors` (with `--skills
+    /// RUN/bc/bc.safetensors`).
+    #[arg(long, conflicts_with = "from")]
+    maml: Option<PathBuf>,
 }
 
 impl TrainArgs {
@@ -239,6 +243,11 @@ impl TrainArgs {
                 self.mtrl.is_some(),
                 "--mtrl RUN/mtrl/distill/mtrl.safetensors",
             ),
+            (
+                Method::BcMaml,
+                self.maml.is_some(),
+                "--maml RUN/bc-maml/bc-maml.safetensors",
+            ),
         ] {
             if self.method == method && (!given || self.task.from.is_some()) {
                 bail!("--method {method:?} needs {what} and --skills, and no --from");
@@ -255,6 +264,7 @@ impl TrainArgs {
             pearl: self.pearl.as_deref(),
             meta: self.meta.as_deref(),
             mtrl: self.mtrl.as_deref(),
+            maml: self.maml.as_deref(),
         };
         self.task.run(self.method, common, artefacts, None)
     }

@@ -369,8 +369,7 @@ impl TrainedArtefacts {
         Artefacts {
             skills: Some(&self.skills),
             meta: self.meta.as_deref(),
-            pearl: None,
-            mtrl: None,
+            ..Artefacts::default()
         }
     }
 }

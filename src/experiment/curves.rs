@@ -87,5 +87,6 @@ pub fn method_name(method: Method) -> &'static str {
         Method::PearlFt => "PEARL-ft",
         Method::BcPearl => "BC+PEARL",
         Method::Mtrl => "MTRL",
+        Method::BcMaml => "BC+MAML",
     }
 }

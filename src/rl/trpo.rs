@@ -249,8 +249,7 @@ mod tests {
         // L(θ) = θ² at θ = 0: no descent direction, so θ stays.
         let theta = Tensor::zeros([1], (Kind::Float, Device::Cpu)).set_requires_grad(true);
         let params = [theta.shallow_clone()];
-        let mut loss =
-            || (&theta * &theta).sum(Kind::Float) + 1e-3 * (&theta).sum(Kind::Float).abs();
+        let mut loss = || (&theta * &theta).sum(Kind::Float) + 1e-3 * theta.sum(Kind::Float).abs();
         let mut kl = || (&theta * &theta).sum(Kind::Float);
         let stats = trpo_step(&params, &mut loss, &mut kl, &TrpoConfig::default());
         assert!(!stats.accepted);

@@ -254,4 +254,12 @@ tasks_per_step = 2
 batch = 16
 hidden = [16, 16]
 checkpoint_every = 10
+[bc_maml]
+iterations = 2
+meta_batch = 2
+hidden = [16]
+checkpoint_every = 1
+threads = 1
+[bc_maml.adaptation]
+fast_batch = 2
 "#;

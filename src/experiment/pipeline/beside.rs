@@ -79,9 +79,7 @@ pub(super) fn meta_beside_spirl(ctx: &Ctx<'_>) -> Result<Beside, PipelineError> 
             let clock = StageClock::start(&stage_dir(ctx.run.path(), Stage::Spirl))?;
             let artefacts = Artefacts {
                 skills: Some(&ctx.skills),
-                meta: None,
-                pearl: None,
-                mtrl: None,
+                ..Artefacts::default()
             };
             let result = run_targets_one_by_one(
                 &ctx.targets_dir,

@@ -59,6 +59,9 @@ pub enum PipelineError {
     /// MTRL's distillation failed.
     #[error("mtrl-distill stage: {0}")]
     Mtrl(#[from] Box<crate::baselines::MtrlError>),
+    /// BC+MAML's meta-training failed.
+    #[error("bc-maml-meta stage: {0}")]
+    BcMaml(#[from] Box<crate::baselines::BcMamlError>),
     /// The kitchen task list the report labels its tables with cannot be read.
     #[error("report: {0}")]
     TaskList(#[from] crate::env::kitchen::TaskFileError),

@@ -16,7 +16,8 @@ use super::target::{EnvKind, Method};
 use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
 use crate::baselines::{
-    MTRL_ARTEFACT, PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport, TrainingTasks, run_pearl_meta,
+    BC_MAML_ARTEFACT, MTRL_ARTEFACT, PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport,
+    TrainingTasks, run_pearl_meta,
 };
 use crate::data::kitchen::generate_kitchen;
 use crate::data::maze::MazeSource;
@@ -27,6 +28,7 @@ use crate::skill::{BC_ARTEFACT, FrozenSkills, train_bc, train_skills};
 mod beside;
 mod dataset_dirs;
 mod error;
+mod maml_stages;
 mod mtrl_stages;
 pub use dataset_dirs::{dataset_dir, dataset_lock, kitchen_dataset_dir};
 pub use error::PipelineError;
@@ -52,6 +54,7 @@ pub(super) struct Ctx<'a> {
     pearl_dir: PathBuf,
     bc_dir: PathBuf,
     bc_pearl_dir: PathBuf,
+    bc_maml_dir: PathBuf,
     mtrl_dir: PathBuf,
     targets_dir: PathBuf,
     device: Device,
@@ -59,7 +62,7 @@ pub(super) struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn target_method(&self, method: Method, stage: &TargetStage) -> Result<Curve, PipelineError> {
-        let (skills, meta) = if method == Method::BcPearl {
+        let (skills, meta) = if matches!(method, Method::BcPearl | Method::BcMaml) {
             (
                 self.bc_dir.join(BC_ARTEFACT),
                 self.bc_pearl_dir.join("meta.safetensors"),
@@ -69,11 +72,13 @@ impl Ctx<'_> {
         };
         let pearl = self.pearl_dir.join(PEARL_ARTEFACT);
         let mtrl = self.mtrl_dir.join("distill").join(MTRL_ARTEFACT);
+        let maml = self.bc_maml_dir.join(BC_MAML_ARTEFACT);
         let artefacts = Artefacts {
             skills: method.uses_skills().then_some(skills.as_path()),
             meta: method.is_simpl_like().then_some(meta.as_path()),
             pearl: method.is_pearl().then_some(pearl.as_path()),
             mtrl: (method == Method::Mtrl).then_some(mtrl.as_path()),
+            maml: (method == Method::BcMaml).then_some(maml.as_path()),
         };
         Ok(run_targets(
             &self.targets_dir,
@@ -226,9 +231,11 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         | Stage::Pearl
         | Stage::PearlFt
         | Stage::BcPearl
+        | Stage::BcMaml
         | Stage::Mtrl => {
             let method = match stage {
                 Stage::Mtrl => Method::Mtrl,
+                Stage::BcMaml => Method::BcMaml,
                 Stage::Spirl => Method::Spirl,
                 Stage::Sac => Method::Sac,
                 Stage::Pearl => Method::Pearl,
@@ -262,6 +269,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         Stage::PearlMeta => md(pearl_meta_markdown(&ctx.pearl_meta()?)),
         Stage::MtrlExperts => md(mtrl_stages::run_experts(ctx)?),
         Stage::MtrlDistill => md(mtrl_stages::run_distill(ctx)?),
+        Stage::BcMamlMeta => md(maml_stages::run_bc_maml_meta_stage(ctx)?),
         Stage::SkillEval if preset.env == EnvKind::Kitchen => {
             let frozen = FrozenSkills::load(&ctx.skills, device)?;
             let md_text = evaluate_kitchen_skills(
@@ -306,6 +314,7 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         pearl_dir: run.path().join("pearl"),
         bc_dir: run.path().join("bc"),
         bc_pearl_dir: run.path().join("bc-pearl"),
+        bc_maml_dir: run.path().join("bc-maml"),
         mtrl_dir: run.path().join("mtrl"),
         targets_dir: run.path().join("targets"),
         device,
@@ -337,6 +346,12 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
             ctx.bc_pearl_dir.join("meta.safetensors"),
         ),
         (Stage::BcPearl, Stage::Bc, ctx.bc_dir.join(BC_ARTEFACT)),
+        (
+            Stage::BcMaml,
+            Stage::BcMamlMeta,
+            ctx.bc_maml_dir.join(BC_MAML_ARTEFACT),
+        ),
+        (Stage::BcMamlMeta, Stage::Bc, ctx.bc_dir.join(BC_ARTEFACT)),
         (
             Stage::Mtrl,
             Stage::MtrlDistill,
@@ -432,6 +447,7 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
             [
                 Method::Simpl,
                 Method::BcPearl,
+                Method::BcMaml,
                 Method::Spirl,
                 Method::Mtrl,
                 Method::PearlFt,

@@ -26,6 +26,8 @@ pub fn stage_dir(run: &Path, stage: Stage) -> PathBuf {
         Stage::MtrlExperts => run.join("mtrl").join("experts"),
         Stage::MtrlDistill => run.join("mtrl").join("distill"),
         Stage::Mtrl => run.join("targets").join("mtrl"),
+        Stage::BcMamlMeta => run.join("bc-maml"),
+        Stage::BcMaml => run.join("targets").join("bc-maml"),
     }
 }
 

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::target::EnvKind;
 use super::targets::TargetStage;
-use crate::baselines::{BcPearlSettings, MtrlSettings, PearlMetaSettings};
+use crate::baselines::{BcMamlSettings, BcPearlSettings, MtrlSettings, PearlMetaSettings};
 use crate::config::InvalidField;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::{MazeDataConfig, MazeDataError};
@@ -156,6 +156,10 @@ pub enum Stage {
     MtrlDistill,
     /// MTRL on the target tasks (SPiRL's learner from the distilled policy).
     Mtrl,
+    /// BC+MAML's meta-training: MAML (REINFORCE inside, TRPO outside) over the BC policy.
+    BcMamlMeta,
+    /// BC+MAML on the target tasks (REINFORCE steps from the meta-trained policy).
+    BcMaml,
 }
 
 fn maze() -> EnvKind {
@@ -218,6 +222,9 @@ pub struct Preset {
     /// MTRL's experts and distillation (on `[meta]`'s training tasks).
     #[serde(default)]
     pub mtrl: MtrlSettings,
+    /// BC+MAML's meta-training and adaptation (on `[meta]`'s training tasks).
+    #[serde(default)]
+    pub bc_maml: BcMamlSettings,
 }
 
 /// Where named presets live: `presets/` of the crate.
@@ -377,6 +384,9 @@ impl Preset {
         self.mtrl
             .validate()
             .map_err(|e| invalid(e.within("mtrl")))?;
+        self.bc_maml
+            .validate()
+            .map_err(|e| invalid(e.within("bc_maml")))?;
         self.bc_pearl
             .meta_config(&self.meta)
             .validate()
@@ -389,6 +399,9 @@ impl Preset {
             (Stage::BcPearl, Stage::Bc),
             (Stage::MtrlDistill, Stage::MtrlExperts),
             (Stage::Mtrl, Stage::MtrlDistill),
+            (Stage::BcMamlMeta, Stage::Bc),
+            (Stage::BcMaml, Stage::BcMamlMeta),
+            (Stage::BcMaml, Stage::Bc),
         ] {
             if let Some(i) = self.stages.iter().position(|s| *s == needs)
                 && self.stages[i..].contains(&first)

@@ -2,7 +2,7 @@
 
 use tch::Tensor;
 
-use crate::baselines::PearlAgent;
+use crate::baselines::{MamlLearner, PearlAgent};
 use crate::env::EnvError;
 use crate::env::any::AnyEnv;
 use crate::meta::SimplAgent;
@@ -25,6 +25,8 @@ pub(super) enum Agent {
     Pearl(Box<PearlAgent>, Option<Vec<f32>>),
     /// PEARL-ft: SAC on [s, z*] from PEARL's networks.
     PearlFt(Box<Sac>, Vec<f32>),
+    /// BC+MAML: the meta-trained policy, adapting by REINFORCE steps.
+    Maml(Box<MamlLearner>),
 }
 
 impl Agent {
@@ -37,7 +39,7 @@ impl Agent {
         match self {
             Agent::Spirl(a) | Agent::Conditioned(a, _) => Some(a.as_mut()),
             Agent::Sac(a) | Agent::PearlFt(a, _) => Some(a.as_mut()),
-            Agent::Conditioning(_) | Agent::Pearl(..) => None,
+            Agent::Conditioning(_) | Agent::Pearl(..) | Agent::Maml(_) => None,
         }
     }
 }
@@ -84,7 +86,7 @@ pub(super) fn collect(
                 )
             }))
         }
-        Agent::Sac(_) | Agent::Pearl(..) | Agent::PearlFt(..) => None,
+        Agent::Sac(_) | Agent::Pearl(..) | Agent::PearlFt(..) | Agent::Maml(_) => None,
     };
     match (agent, env) {
         (_, env) if skill_policy.is_some() => {
@@ -113,6 +115,10 @@ pub(super) fn collect(
         }
         (Agent::Pearl(p, Some(z)), env) => {
             let mut act = |obs: &[f64]| p.policy.act_one(&with_task(obs, z), &mut noise);
+            flat_episode(env, env_seed, &mut act)
+        }
+        (Agent::Maml(m), env) => {
+            let mut act = |obs: &[f64]| m.act_one(obs, &mut noise);
             flat_episode(env, env_seed, &mut act)
         }
         (Agent::PearlFt(a, z), env) => {

@@ -30,6 +30,9 @@ pub enum Method {
     /// MTRL: SPiRL's learner starting from the policy distilled from the training tasks'
     /// experts, conditioned on the mean task vector (critics and α fresh).
     Mtrl,
+    /// BC+MAML: the policy MAML meta-trained over the BC policy, a REINFORCE step after every
+    /// `fast_batch` episodes (its meta-training's adaptation).
+    BcMaml,
 }
 
 impl Method {
@@ -38,11 +41,12 @@ impl Method {
         matches!(self, Method::Pearl | Method::PearlFt)
     }
 
-    /// Whether the method acts through a skill artefact (phase 1's, or BC+PEARL's flat one).
+    /// Whether the method acts through a skill artefact (phase 1's, or the BC policy's flat one
+    /// of BC+PEARL and BC+MAML).
     pub fn uses_skills(self) -> bool {
         matches!(
             self,
-            Method::Spirl | Method::Simpl | Method::BcPearl | Method::Mtrl
+            Method::Spirl | Method::Simpl | Method::BcPearl | Method::Mtrl | Method::BcMaml
         )
     }
 

@@ -56,6 +56,9 @@ pub enum TargetError {
     /// MTRL's distilled policy could not be loaded.
     #[error(transparent)]
     Mtrl(#[from] Box<crate::baselines::MtrlError>),
+    /// BC+MAML's meta-trained policy could not be loaded.
+    #[error(transparent)]
+    BcMaml(#[from] Box<crate::baselines::BcMamlError>),
     /// A goal list could not be named, read or used.
     #[error(transparent)]
     Goals(#[from] crate::env::maze::GoalsError),
@@ -81,6 +84,8 @@ pub struct Artefacts<'a> {
     pub pearl: Option<&'a Path>,
     /// `mtrl.safetensors` of MTRL's distillation.
     pub mtrl: Option<&'a Path>,
+    /// `bc-maml.safetensors` of BC+MAML's meta-training.
+    pub maml: Option<&'a Path>,
 }
 
 /// Runs (or resumes) a target-task run in `dir`. `skills` is required for SPiRL.

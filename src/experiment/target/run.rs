@@ -10,7 +10,9 @@ use tch::Device;
 use super::agent::{Agent, collect};
 use super::config::{Method, TargetConfig};
 use super::{Artefacts, EpisodeRow, TargetError};
-use crate::baselines::{load_mtrl_artefact, load_pearl_artefact, mean_task_vector};
+use crate::baselines::{
+    load_bc_maml_artefact, load_mtrl_artefact, load_pearl_artefact, mean_task_vector,
+};
 use crate::env::Env;
 use crate::env::any::AnyEnv;
 use crate::meta::adapt::CopyError;
@@ -110,6 +112,17 @@ impl<'c> TargetRun<'c> {
             }
             _ => None,
         };
+        let maml = match (config.method, &skills) {
+            (Method::BcMaml, Some(s)) => {
+                let p = artefacts.maml.ok_or_else(|| {
+                    TargetError::Config(
+                        "BC+MAML needs its meta-trained policy (bc-maml.safetensors)".into(),
+                    )
+                })?;
+                Some(load_bc_maml_artefact(p, s.clone(), device).map_err(Box::new)?)
+            }
+            _ => None,
+        };
         let latent = pearl.as_ref().map_or(0, |p| p.config.latent);
         let reward_scale = pearl.as_ref().map_or(1.0, |p| p.config.reward_scale as f32);
         let e_dim = meta_agent.as_ref().map_or(0, |m| m.config.e_dim);
@@ -149,6 +162,12 @@ impl<'c> TargetRun<'c> {
                     ReplayBuffer::new(config.buffer, state_dim + tasks, s.sizes.z_dim),
                 )
             }
+            // On-policy: no replay, a step after every `fast_batch` episodes.
+            (Method::BcMaml, _) => (
+                Agent::Maml(Box::new(maml.expect("loaded above"))),
+                1,
+                ReplayBuffer::new(1, state_dim, action_dim),
+            ),
             (Method::Pearl | Method::PearlFt, _) => (
                 Agent::Pearl(Box::new(pearl.expect("loaded above")), None),
                 config.sac.batch,
@@ -264,6 +283,9 @@ impl<'c> TargetRun<'c> {
             a.load_state(t, meta).map_err(bad)?;
             self.replay.load_tensors(t, "replay").map_err(bad)?;
         }
+        if let Agent::Maml(m) = &mut self.agent {
+            m.load_state(t, meta).map_err(bad)?;
+        }
         if let Agent::Conditioned(_, e) | Agent::Pearl(_, Some(e)) | Agent::PearlFt(_, e) =
             &mut self.agent
             && meta.contains_key("e_star")
@@ -310,6 +332,17 @@ impl<'c> TargetRun<'c> {
         let n_transitions = ep.transitions.len();
         let conditioning = self.agent.conditioning();
         let row = episode_row(&ep, episode, conditioning);
+        if let Agent::Maml(m) = &mut self.agent {
+            let step = m.push_episode(ep);
+            self.rows.push(EpisodeRow {
+                updates: usize::from(step.is_some()),
+                alpha: m.config.kl_coef,
+                kl: step.map_or(f64::NAN, |s| s.kl_to_bc),
+                policy_loss: step.map_or(f64::NAN, |s| s.loss),
+                ..row
+            });
+            return Ok(());
+        }
         match &self.agent {
             Agent::Conditioning(_) | Agent::Pearl(_, None) => {
                 self.context.push_episode(ep.transitions)
@@ -347,6 +380,7 @@ impl<'c> TargetRun<'c> {
             Agent::Sac(a) | Agent::PearlFt(a, _) => a.alpha.value(),
             Agent::Conditioning(m) => m.policy_post_reg.value(),
             Agent::Pearl(p, _) => p.alpha.value(),
+            Agent::Maml(_) => unreachable!("recorded above"),
         };
         self.rows.push(EpisodeRow {
             buffer: self.replay.len(),
@@ -376,8 +410,8 @@ impl<'c> TargetRun<'c> {
             last = match &mut self.agent {
                 Agent::Spirl(a) | Agent::Conditioned(a, _) => a.update(&b, &mut urng),
                 Agent::Sac(a) | Agent::PearlFt(a, _) => a.update(&b, &mut urng),
-                Agent::Conditioning(_) | Agent::Pearl(..) => {
-                    unreachable!("no updates while conditioning, nor in PEARL's meta-test")
+                Agent::Conditioning(_) | Agent::Pearl(..) | Agent::Maml(_) => {
+                    unreachable!("no updates while conditioning, in PEARL's meta-test or BC+MAML")
                 }
             };
         }
@@ -387,9 +421,11 @@ impl<'c> TargetRun<'c> {
     /// Writes the checkpoint: the learner, its replay buffer, SiMPL's conditioning context
     /// (e* is recomputed from it on resumption, bit for bit) and e*, and the rows.
     pub(super) fn save(&mut self, run: &Resumable) -> Result<(), TargetError> {
-        let (mut t, mut meta) = match self.agent.sac_parts() {
-            Some(a) => a.state(),
-            None => (Vec::new(), BTreeMap::new()),
+        let (mut t, mut meta) = match &mut self.agent {
+            Agent::Maml(m) => m.state(),
+            other => other
+                .sac_parts()
+                .map_or_else(|| (Vec::new(), BTreeMap::new()), |a| a.state()),
         };
         if self.config.method.is_simpl_like() || self.config.method.is_pearl() {
             t.extend(self.context.to_tensors("context"));
