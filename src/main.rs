@@ -24,6 +24,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Run(cli::run::RunArgs),
+    Ablation(cli::run::AblationArgs),
     Expert(cli::expert::ExpertArgs),
     Fidelity(cli::expert::FidelityArgs),
     /// Phase 1: train the skill model, or evaluate a trained one.
@@ -97,6 +98,7 @@ fn run() -> anyhow::Result<()> {
         Command::Train(args) => args.run(&common),
         Command::MetaTrain(args) => args.run(&common),
         Command::PearlMetaTrain(args) => args.run(&common),
+        Command::Ablation(args) => args.run(),
         Command::BcMamlMetaTrain(args) => args.run(&common),
         Command::Adapt(args) => args.run(&common),
         Command::Eval(args) => args.run(&common),

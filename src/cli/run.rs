@@ -1,4 +1,4 @@
-//! `simpl run`: a preset's whole pipeline.
+//! `simpl run`: a preset's whole pipeline; `simpl ablation`: the meta-RL ablation's report from runs.
 
 use std::path::PathBuf;
 
@@ -36,6 +36,39 @@ impl RunArgs {
         let report = run_pipeline(&preset, &self.out, device)?;
         println!("{report}");
         println!("results in {}", self.out.join(&preset.name).display());
+        Ok(())
+    }
+}
+
+/// The meta-RL ablation's report: the meta-training success of SiMPL, PEARL, BC+PEARL and
+/// BC+MAML against environment steps, from one run directory per training distribution.
+#[derive(Args)]
+pub struct AblationArgs {
+    /// A distribution's label and its run directory, `LABEL=DIR` (e.g. `easy=runs/maze-ablation-easy-quick`); repeat for each.
+    #[arg(long = "run", required = true, value_parser = label_and_dir)]
+    runs: Vec<(String, PathBuf)>,
+    /// Where `report.md`, `ablation.csv` and the figures go.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn label_and_dir(s: &str) -> Result<(String, PathBuf), String> {
+    let (label, dir) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected LABEL=DIR"))?;
+    if label.is_empty() || label.contains(['/', '\\']) {
+        return Err(format!(
+            "{s:?}: the label names a figure file, so it cannot be empty or hold a slash"
+        ));
+    }
+    Ok((label.to_string(), PathBuf::from(dir)))
+}
+
+impl AblationArgs {
+    pub fn run(self) -> Result<()> {
+        let report = simpl::experiment::ablation::ablation_report(&self.runs, &self.out)?;
+        println!("{report}");
+        println!("results in {}", self.out.display());
         Ok(())
     }
 }

@@ -1,5 +1,6 @@
 //! Runs: presets, the pipeline stages, run directories and reports.
 
+pub mod ablation;
 pub mod artefacts;
 pub mod curves;
 pub mod episode_rows;
