@@ -14,8 +14,9 @@ pub struct AdaptationConfig {
     /// Episodes per task behind each REINFORCE step (MAML's `fast_batch_size`: 20 on its point
     /// task of 100 steps; a maze episode is 2000).
     pub fast_batch: usize,
-    /// α, the REINFORCE step's size (MAML: 0.5 on its normalised point task; the residual here
-    /// starts at the BC policy, and a step of 0.5 on 2000-step episodes throws it far off).
+    /// α, the REINFORCE step's size (MAML: 0.5 on its normalised point task). On the maze the
+    /// BC policy's σ is small and positions are unnormalised (up to 20): a step of 0.1 moved the
+    /// policy by KL ≈ 5000 nats, one of 0.001 by ≈ 0.2.
     pub fast_lr: f64,
     /// γ of the returns (rllab's default 0.99).
     pub gamma: f64,
@@ -27,7 +28,7 @@ impl Default for AdaptationConfig {
     fn default() -> Self {
         AdaptationConfig {
             fast_batch: 20,
-            fast_lr: 0.1,
+            fast_lr: 1e-3,
             gamma: 0.99,
             kl_coef: 1e-3,
         }
