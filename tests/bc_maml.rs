@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 use common::toy::PointLine;
+use simpl::baselines::maml::{TaskBatch, adapted};
 use simpl::baselines::{
     AdaptationConfig, BC_MAML_ARTEFACT, BcMamlConfig, BcMamlRow, BcMamlSettings, MamlLearner,
     TrainingTasks, bc_maml_meta_train, load_bc_maml_artefact,
@@ -223,10 +224,26 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
         .expect_err("a different BC policy");
     assert!(e.to_string().contains("config"), "{e}");
 
-    // The artefact loads as a target-task learner with the meta-trained weights.
-    let learner =
-        load_bc_maml_artefact(&whole.join(BC_MAML_ARTEFACT), frozen(), Device::Cpu).unwrap();
+    // The artefact loads as a target-task learner with the meta-trained weights, over the BC
+    // policy it was meta-trained over only.
+    let artefact = whole.join(BC_MAML_ARTEFACT);
+    let learner = load_bc_maml_artefact(&artefact, frozen(), &bc, Device::Cpu).unwrap();
     assert_eq!(learner.config, settings(5).adaptation);
+    let (stored, _) = simpl::nn::checkpoint::load_tensors(&artefact).unwrap();
+    for (i, p) in learner.policy.parameters().iter().enumerate() {
+        assert!(p.equal(&stored[&format!("theta{i}")]), "theta{i}");
+    }
+    // Meta-training moved the output layer off its zero start.
+    let out = &learner.policy.parameters()[4];
+    assert!(out.abs().sum(tch::Kind::Float).double_value(&[]) > 0.0);
+    let other = dir.path().join("other-bc.safetensors");
+    let mut bytes = std::fs::read(&bc).unwrap();
+    bytes.push(b' ');
+    std::fs::write(&other, bytes).unwrap();
+    let Err(e) = load_bc_maml_artefact(&artefact, frozen(), &other, Device::Cpu) else {
+        panic!("another BC policy was accepted");
+    };
+    assert!(e.to_string().contains("another BC policy"), "{e}");
 }
 
 #[test]
@@ -317,4 +334,94 @@ horizon = 40
     .unwrap();
     let e = run_pipeline(&alone, &dir.path().join("other"), Device::Cpu).unwrap_err();
     assert!(e.to_string().contains("bc-maml-meta"), "{e}");
+}
+
+/// MAML's outer gradient goes through the inner step: d/dθ of the post-update surrogate at
+/// θ' = θ − α∇L_pre(θ) matches a central finite difference along a direction, and differs from
+/// the first-order gradient (the surrogate's gradient at θ' with θ' treated as θ's copy).
+#[test]
+fn the_outer_gradient_is_second_order_through_the_inner_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let bc = Rc::new(FrozenSkills::load(&bc_artefact(dir.path()), Device::Cpu).unwrap());
+    let policy = simpl::nn::seeding::seeded(4, || {
+        simpl::rl::PriorResidualPolicy::new(bc.clone(), 0, &[8], Device::Cpu)
+    });
+    tch::manual_seed(5);
+    tch::no_grad(|| {
+        for p in policy.parameters() {
+            p.shallow_clone().copy_(&(p.randn_like() * 0.2));
+        }
+    });
+    let batch = || {
+        let states = Tensor::randn([64, 1], (tch::Kind::Float, Device::Cpu)) * 0.5;
+        TaskBatch {
+            prior: policy.prior(&states),
+            actions: Tensor::randn([64, 1], (tch::Kind::Float, Device::Cpu)) * 0.5,
+            advantages: Tensor::randn([64], (tch::Kind::Float, Device::Cpu)),
+            states,
+            kl_to_bc: 0.0,
+        }
+    };
+    let (pre, post) = (batch(), batch());
+    let surrogate = |fast: &[Tensor]| {
+        let pi = policy.dist_on_prior(&post.states, &post.prior, fast);
+        -(pi.log_prob(&post.actions) * &post.advantages).mean(tch::Kind::Float)
+    };
+    let outer = |theta: &[Tensor]| surrogate(&adapted(&policy, theta, &pre, 0.5, true));
+    let theta = policy.parameters();
+    // Along the output layer only: the hidden ReLUs' kinks then stay where they are, except
+    // for what the inner step moves, and the finite difference stays smooth.
+    let n = theta.len();
+    let v: Vec<Tensor> = theta
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if i + 2 >= n {
+                p.randn_like()
+            } else {
+                p.zeros_like()
+            }
+        })
+        .collect();
+    let along = |g: &[Tensor]| -> f64 {
+        g.iter()
+            .zip(&v)
+            .map(|(g, v)| (g * v).sum(tch::Kind::Float).double_value(&[]))
+            .sum()
+    };
+    let second = along(&Tensor::run_backward(
+        &[outer(&theta)],
+        &theta,
+        false,
+        false,
+    ));
+    let fast: Vec<Tensor> = adapted(&policy, &theta, &pre, 0.5, false)
+        .into_iter()
+        .map(|t| t.set_requires_grad(true))
+        .collect();
+    let first = along(&Tensor::run_backward(
+        &[surrogate(&fast)],
+        &fast,
+        false,
+        false,
+    ));
+    let h = 1e-2;
+    let shifted = |sign: f64| -> f64 {
+        let t: Vec<Tensor> = theta
+            .iter()
+            .zip(&v)
+            .map(|(p, v)| (p.detach() + v * (sign * h)).set_requires_grad(true))
+            .collect();
+        outer(&t).double_value(&[])
+    };
+    let fd = (shifted(1.0) - shifted(-1.0)) / (2.0 * h);
+    println!("second-order {second:.5}, finite difference {fd:.5}, first-order {first:.5}");
+    assert!(
+        (second - fd).abs() < 0.02 * fd.abs().max(0.1),
+        "{second} vs {fd}"
+    );
+    assert!(
+        (first - fd).abs() > 0.1 * fd.abs().max(0.1),
+        "first-order {first} vs {fd}"
+    );
 }

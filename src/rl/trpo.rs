@@ -12,6 +12,10 @@
 //!   − 1: the first θ with L(θ) < L(θ₀) and KL(θ) ≤ δ is taken; if none is, θ stays θ₀.
 //!
 //! rllab's defaults: 10 CG iterations, damping 1e-5, β = 0.8, 15 backtracks; MAML's δ = 0.01.
+//! Where this departs from the optimiser MAML's `maml_trpo` builds: its Hessian-vector products
+//! are finite differences of ∇KL (rllab's `FiniteDifferenceHvp`), here they are exact; a
+//! non-finite full step is not replaced by a step of 1 (every trial then fails and θ stays);
+//! and CG tests its residual before each iteration, not after it (which differs only when g ≈ 0).
 
 #![warn(missing_docs)]
 
@@ -242,6 +246,53 @@ mod tests {
             s2.kl <= tight.max_kl + 1e-9 && moved > 0.0 && moved < before,
             "{s2:?}"
         );
+    }
+
+    #[test]
+    fn a_step_whose_every_trial_fails_leaves_theta_where_it_was() {
+        // L = θ + 10⁴θ² and a very flat KL: the full step is ≈ 41 long and every trial of the
+        // line search (down to 0.8¹⁴ of it) raises L, so θ must be restored.
+        let theta = Tensor::from_slice(&[0.0f64]).set_requires_grad(true);
+        let params = [theta.shallow_clone()];
+        let mut loss = || (&theta + &theta * &theta * 1e4).sum(Kind::Double);
+        let mut kl = || (&theta * &theta * 1e-6).sum(Kind::Double);
+        let stats = trpo_step(&params, &mut loss, &mut kl, &TrpoConfig::default());
+        assert!(!stats.accepted && stats.backtracks == 15, "{stats:?}");
+        assert_eq!(theta.double_value(&[0]), 0.0);
+        assert_eq!(stats.loss_after, stats.loss_before);
+    }
+
+    /// The Hessian-vector product the step uses matches a finite difference of ∇KL.
+    #[test]
+    fn the_kl_hessian_vector_product_matches_finite_differences() {
+        let theta = Tensor::from_slice(&[0.3f64, -0.2]).set_requires_grad(true);
+        let kl_at = |t: &Tensor| {
+            let x = t.get(0);
+            let y = t.get(1);
+            (&x * &x * &y * &y + (&x * 2.0).exp() + &y * &y * &y).sum(Kind::Double)
+        };
+        let v = Tensor::from_slice(&[0.7f64, 1.1]);
+        let grads = flat(&Tensor::run_backward(
+            &[kl_at(&theta)],
+            &[&theta],
+            true,
+            true,
+        ));
+        let hv = flat(&Tensor::run_backward(
+            &[(&grads * &v).sum(Kind::Double)],
+            &[&theta],
+            true,
+            false,
+        ));
+        let grad_at = |t: &Tensor| {
+            let t = t.detach().set_requires_grad(true);
+            flat(&Tensor::run_backward(&[kl_at(&t)], &[&t], false, false))
+        };
+        let h = 1e-6;
+        let fd = (grad_at(&(&theta.detach() + &v * h)) - grad_at(&(&theta.detach() - &v * h)))
+            / (2.0 * h);
+        let err = (hv - fd).abs().max().double_value(&[]);
+        assert!(err < 1e-6, "Hv differs from the finite difference by {err}");
     }
 
     #[test]

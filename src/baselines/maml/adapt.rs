@@ -251,6 +251,7 @@ impl MamlLearner {
                     .into_iter()
                     .zip(a)
                     .zip(r)
+                    // The adaptation reads s, a and r only (`task_batch`).
                     .map(|((s, a), r)| crate::rl::Transition {
                         s2: s.clone(),
                         s,

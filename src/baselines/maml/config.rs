@@ -38,8 +38,9 @@ impl Default for AdaptationConfig {
 impl AdaptationConfig {
     /// Rejects values the adaptation cannot run with, naming the field.
     pub fn validate(&self) -> Result<(), InvalidField> {
-        if self.fast_batch == 0 {
-            return Err(InvalidField::new("fast_batch", "must be at least 1"));
+        // Each (step, round) keys its own random streams as step·1024 + round.
+        if self.fast_batch == 0 || self.fast_batch > 1024 {
+            return Err(InvalidField::new("fast_batch", "must lie in 1..=1024"));
         }
         if !(self.fast_lr.is_finite() && self.fast_lr > 0.0) {
             return Err(InvalidField::new("fast_lr", "must be positive"));

@@ -83,6 +83,14 @@ pub enum BcMamlError {
         /// The environments'.
         env: (usize, usize),
     },
+    /// The BC policy given is not the one the artefact was meta-trained over.
+    #[error("{artefact} was meta-trained over another BC policy than {bc} (its sha256 differs)")]
+    OtherBc {
+        /// The BC+MAML artefact.
+        artefact: PathBuf,
+        /// The BC policy given.
+        bc: PathBuf,
+    },
     /// The rollout thread pool could not be built.
     #[error("cannot start the rollout threads: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),

@@ -358,11 +358,12 @@ pub fn bc_maml_meta_train<E: Env>(
     })
 }
 
-/// The learner a finished BC+MAML meta-training wrote, over the BC policy `bc`, for
-/// target-task runs.
+/// The learner a finished BC+MAML meta-training wrote, over the BC policy `bc` (read from
+/// `bc_path`, which must be the artefact it was meta-trained over), for target-task runs.
 pub fn load_bc_maml_artefact(
     path: &Path,
     bc: Rc<FrozenSkills>,
+    bc_path: &Path,
     device: Device,
 ) -> Result<MamlLearner, BcMamlError> {
     let (t, meta): (BTreeMap<String, Tensor>, BTreeMap<String, String>) = load_tensors(path)?;
@@ -371,6 +372,16 @@ pub fn load_bc_maml_artefact(
         source,
     };
     let config: BcMamlConfig = StateError::json(&meta, "config").map_err(corrupt)?;
+    let (bc_sha256, _) = crate::files::sha256(bc_path).map_err(|source| BcMamlError::Io {
+        path: bc_path.to_path_buf(),
+        source,
+    })?;
+    if bc_sha256 != config.bc_sha256 {
+        return Err(BcMamlError::OtherBc {
+            artefact: path.to_path_buf(),
+            bc: bc_path.to_path_buf(),
+        });
+    }
     let s = &config.settings;
     let n = 2 * (s.hidden.len() + 1);
     let theta: Vec<Tensor> = (0..n)

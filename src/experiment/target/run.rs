@@ -119,7 +119,8 @@ impl<'c> TargetRun<'c> {
                         "BC+MAML needs its meta-trained policy (bc-maml.safetensors)".into(),
                     )
                 })?;
-                Some(load_bc_maml_artefact(p, s.clone(), device).map_err(Box::new)?)
+                let bc = artefacts.skills.expect("loaded above");
+                Some(load_bc_maml_artefact(p, s.clone(), bc, device).map_err(Box::new)?)
             }
             _ => None,
         };
