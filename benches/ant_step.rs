@@ -1,5 +1,6 @@
 //! Ant-maze `Env::step` against a bare loop of 5 `mj_step`s on the same compiled model (one
-//! core). Target: the Env reaches at least 0.8 of the bare loop.
+//! core). Target: the Env reaches at least 0.8 of the bare loop. Then the bare loop on the
+//! cell-box walls against the merged ones.
 
 mod common;
 
@@ -8,7 +9,8 @@ use std::cell::RefCell;
 use common::{BareDriver, EnvDriver};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use simpl::env::maze::{
-    ANT_FRAME_SKIP, ANT_TORQUE, AntMazeEnv, AntMazeTask, Layout, ant_maze_model,
+    ANT_FRAME_SKIP, ANT_TORQUE, AntMazeEnv, AntMazeTask, Layout, WallGeometry, ant_maze_model,
+    ant_maze_model_with,
 };
 
 const BLOCK: usize = 100;
@@ -20,6 +22,13 @@ fn bench(c: &mut Criterion) {
     let horizon = task.horizon;
     let env = AntMazeEnv::with_model(model.clone(), &layout, task).unwrap();
     let env = RefCell::new(EnvDriver::new(env, 0));
+    let merged = RefCell::new(BareDriver::new(
+        ant_maze_model_with(&layout, WallGeometry::Merged).unwrap(),
+        ANT_FRAME_SKIP,
+        ANT_TORQUE,
+        horizon,
+        |_| {},
+    ));
     let bare = RefCell::new(BareDriver::new(
         model,
         ANT_FRAME_SKIP,
@@ -33,6 +42,13 @@ fn bench(c: &mut Criterion) {
         || bare.borrow_mut().block(BLOCK),
         "Env::step",
         || env.borrow_mut().block(BLOCK),
+    );
+    common::paired(
+        "ant maze walls (1 core)",
+        "cell boxes",
+        || bare.borrow_mut().block(BLOCK),
+        "merged boxes",
+        || merged.borrow_mut().block(BLOCK),
     );
     let mut group = c.benchmark_group("ant_maze");
     group.throughput(Throughput::Elements(BLOCK as u64));

@@ -1,5 +1,6 @@
 //! Point-maze `Env::step` against a bare `mj_step` loop on the same compiled model (one core).
-//! Target: the Env reaches at least 0.8 of the bare loop.
+//! Target: the Env reaches at least 0.8 of the bare loop. Then the bare loop on the cell-box
+//! walls against the merged ones (one box per maximal rectangle of wall cells).
 
 mod common;
 
@@ -8,7 +9,9 @@ use std::sync::Arc;
 
 use common::{BareDriver, EnvDriver};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use simpl::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
+use simpl::env::maze::{
+    GoalSet, Layout, MazeTask, PointMazeEnv, WallGeometry, point_maze_model, point_maze_model_with,
+};
 
 const BLOCK: usize = 1000;
 
@@ -16,9 +19,12 @@ fn bench(c: &mut Criterion) {
     let layout = Arc::new(Layout::simpl());
     let model = point_maze_model(&layout).unwrap();
     let goal = GoalSet::Target.goals().unwrap()[8];
-    let env = PointMazeEnv::with_model(model.clone(), layout, MazeTask::simpl(goal)).unwrap();
+    let env =
+        PointMazeEnv::with_model(model.clone(), layout.clone(), MazeTask::simpl(goal)).unwrap();
     let env = RefCell::new(EnvDriver::new(env, 0));
     let start = |d: &mut simpl::mujoco::Data| d.qpos_mut().copy_from_slice(&[10.0, 10.0]);
+    let merged = point_maze_model_with(&layout, WallGeometry::Merged).unwrap();
+    let merged = RefCell::new(BareDriver::new(merged, 1, 1.0, 2000, start));
     let bare = RefCell::new(BareDriver::new(model, 1, 1.0, 2000, start));
     common::paired(
         "point maze (1 core)",
@@ -26,6 +32,13 @@ fn bench(c: &mut Criterion) {
         || bare.borrow_mut().block(BLOCK),
         "Env::step",
         || env.borrow_mut().block(BLOCK),
+    );
+    common::paired(
+        "point maze walls (1 core)",
+        "cell boxes",
+        || bare.borrow_mut().block(BLOCK),
+        "merged boxes",
+        || merged.borrow_mut().block(BLOCK),
     );
     let mut group = c.benchmark_group("point_maze");
     group.throughput(Throughput::Elements(BLOCK as u64));

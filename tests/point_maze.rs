@@ -253,3 +253,63 @@ fn waypoint_expert_reaches_every_target_goal() {
         assert!(steps < 2000);
     }
 }
+
+/// Merged wall boxes (one per maximal rectangle of wall cells) keep the maze: far fewer geoms,
+/// every bare cell centre still free and every wall cell centre still inside a box, and the
+/// waypoint expert reaches every goal of every goal list on both, as on the cell boxes.
+#[test]
+fn merged_walls_keep_the_maze_and_the_experts_success_on_every_goal_list() {
+    use simpl::env::maze::{GOAL_SET_NAMES, WallGeometry, point_maze_model_with};
+    let layout = Arc::new(Layout::simpl());
+    let cells = point_maze_model(&layout).unwrap();
+    let merged = point_maze_model_with(&layout, WallGeometry::Merged).unwrap();
+    let walls = layout.walls().count();
+    let boxes = simpl::env::maze::wall_rectangles(&layout).len();
+    assert_eq!(cells.ngeom() - merged.ngeom(), walls - boxes);
+    println!("SiMPL maze: {walls} wall cells, {boxes} merged boxes");
+    // A particle placed in a wall cell overlaps a wall in both; in a free cell, in neither.
+    for model in [&cells, &merged] {
+        let mut env =
+            PointMazeEnv::with_model(model.clone(), layout.clone(), MazeTask::simpl([1.0, 1.0]))
+                .unwrap();
+        for r in 0..layout.rows() {
+            for c in 0..layout.cols() {
+                // qpos (r, c) is where the task's start puts cell (r, c), 0.2 off its centre.
+                env.reset_to([r as f64, c as f64], [0.0, 0.0]).unwrap();
+                let free = layout.is_free(r as i64, c as i64);
+                assert_eq!(env.scene().touches_wall(), !free, "cell ({r}, {c})");
+            }
+        }
+    }
+    let mut episodes = 0;
+    for name in GOAL_SET_NAMES {
+        let goals = name.parse::<GoalSet>().unwrap().goals().unwrap();
+        for (i, &goal) in goals.iter().enumerate() {
+            let mut outcome = Vec::new();
+            for model in [&cells, &merged] {
+                let mut env =
+                    PointMazeEnv::with_model(model.clone(), layout.clone(), MazeTask::simpl(goal))
+                        .unwrap();
+                let mut expert =
+                    WaypointExpert::new((*layout).clone(), WaypointConfig::default(), i as u64);
+                let (mut obs, _) = env.reset(Some(i as u64)).unwrap();
+                let success = loop {
+                    let (a, _) = expert.act(&obs, goal);
+                    let s = env.step(&a).unwrap();
+                    if s.done() {
+                        break s.terminated && s.info.success;
+                    }
+                    obs = s.obs;
+                };
+                outcome.push(success);
+            }
+            assert_eq!(
+                outcome,
+                vec![true, true],
+                "{name} goal {goal:?}: cells, merged"
+            );
+            episodes += 1;
+        }
+    }
+    assert!(episodes > 100);
+}

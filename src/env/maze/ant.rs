@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::layout::Layout;
 use super::task::Reward;
-use super::walls::{WALL_MARKER, wall_geoms};
+use super::walls::{WALL_MARKER, WallGeometry, wall_geoms};
 use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
 use crate::mujoco::{Data, Model, MujocoError, ObjKind};
 use crate::rng::{self, Rng};
@@ -63,6 +63,11 @@ impl AntMazeFrame {
 
 /// The MJCF of an ant maze: one 4 × 4 × 2 m box per wall cell.
 pub fn ant_maze_xml(layout: &Layout) -> String {
+    ant_maze_xml_with(layout, WallGeometry::Cells)
+}
+
+/// The MJCF of an ant maze with its walls built as `geometry` says.
+pub fn ant_maze_xml_with(layout: &Layout, geometry: WallGeometry) -> String {
     let frame = AntMazeFrame::of(layout);
     let centre = |r, c| {
         let [x, y] = frame.cell_centre(r, c);
@@ -73,14 +78,23 @@ pub fn ant_maze_xml(layout: &Layout) -> String {
         [ANT_CELL_SIZE / 2.0, ANT_CELL_SIZE / 2.0, 1.0],
         centre,
         r#"contype="1" conaffinity="1" rgba="0.7 0.5 0.3 1""#,
+        geometry,
     );
     ANT_TEMPLATE.replace(WALL_MARKER, &walls)
 }
 
 /// Compiles the ant maze of a layout (through the VFS; no file is written).
 pub fn ant_maze_model(layout: &Layout) -> Result<Arc<Model>, MujocoError> {
+    ant_maze_model_with(layout, WallGeometry::Cells)
+}
+
+/// Compiles the ant maze of a layout with its walls built as `geometry` says.
+pub fn ant_maze_model_with(
+    layout: &Layout,
+    geometry: WallGeometry,
+) -> Result<Arc<Model>, MujocoError> {
     let name = format!("antmaze[{}].xml", layout.name());
-    Model::from_xml_str_with_assets(&name, &ant_maze_xml(layout), &[]).map(Arc::new)
+    Model::from_xml_str_with_assets(&name, &ant_maze_xml_with(layout, geometry), &[]).map(Arc::new)
 }
 
 /// Where the goal of an episode is.

@@ -12,13 +12,15 @@ mod walls;
 pub use ablation::ablation_goals;
 pub use ant::{
     ANT_ACTION_DIM, ANT_CELL_SIZE, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, AntGoal,
-    AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_xml,
+    AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_model_with, ant_maze_xml,
+    ant_maze_xml_with,
 };
 pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
 pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals};
 pub use layout::{Cell, LAYOUT_NAMES, Layout, LayoutError};
 pub use point::{
     PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, WALL_HALF_SIZE, point_maze_model,
-    point_maze_xml,
+    point_maze_model_with, point_maze_xml, point_maze_xml_with,
 };
 pub use task::{MazeTask, Reward, SIMPL_START, Start};
+pub use walls::{WallGeometry, WallRect, wall_rectangles};

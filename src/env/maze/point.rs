@@ -5,7 +5,7 @@ use std::sync::Arc;
 use super::env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
 use super::layout::Layout;
 use super::task::MazeTask;
-use super::walls::{WALL_MARKER, wall_geoms};
+use super::walls::{WALL_MARKER, WallGeometry, wall_geoms};
 use crate::env::EnvError;
 use crate::mujoco::{Data, Model, MujocoError, ObjKind};
 
@@ -19,15 +19,35 @@ pub const WALL_HALF_SIZE: [f64; 3] = [0.5, 0.5, 0.2];
 
 /// The MJCF for a layout: the template with one box per wall cell.
 pub fn point_maze_xml(layout: &Layout) -> String {
+    point_maze_xml_with(layout, WallGeometry::Cells)
+}
+
+/// The MJCF for a layout with its walls built as `geometry` says.
+pub fn point_maze_xml_with(layout: &Layout, geometry: WallGeometry) -> String {
     let centre = |r: usize, c: usize| [r as f64 + 1.0, c as f64 + 1.0, 0.0];
-    let walls = wall_geoms(layout, WALL_HALF_SIZE, centre, r#"conaffinity="1""#);
+    let walls = wall_geoms(
+        layout,
+        WALL_HALF_SIZE,
+        centre,
+        r#"conaffinity="1""#,
+        geometry,
+    );
     TEMPLATE.replace(WALL_MARKER, &walls)
 }
 
 /// Compiles the point maze of a layout (through the VFS; no file is written).
 pub fn point_maze_model(layout: &Layout) -> Result<Arc<Model>, MujocoError> {
+    point_maze_model_with(layout, WallGeometry::Cells)
+}
+
+/// Compiles the point maze of a layout with its walls built as `geometry` says.
+pub fn point_maze_model_with(
+    layout: &Layout,
+    geometry: WallGeometry,
+) -> Result<Arc<Model>, MujocoError> {
     let name = format!("pointmaze[{}].xml", layout.name());
-    Model::from_xml_str_with_assets(&name, &point_maze_xml(layout), &[]).map(Arc::new)
+    Model::from_xml_str_with_assets(&name, &point_maze_xml_with(layout, geometry), &[])
+        .map(Arc::new)
 }
 
 /// Ids resolved once at load.
