@@ -6,15 +6,12 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-use common::toy::PointLine;
+use common::toy::{PointLine, line_tasks, two_lines};
 use simpl::baselines::maml::{TaskBatch, adapted};
 use simpl::baselines::{
     AdaptationConfig, BC_MAML_ARTEFACT, BcMamlConfig, BcMamlRow, BcMamlSettings, MamlLearner,
-    TrainingTasks, bc_maml_meta_train, load_bc_maml_artefact,
+    bc_maml_meta_train, load_bc_maml_artefact,
 };
-use simpl::env::EnvKind;
-use simpl::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
-use simpl::env::maze::GoalSet;
 use simpl::nn::SpirlMlp;
 use simpl::rl::trpo::TrpoConfig;
 use simpl::rollout::flat_episode;
@@ -40,23 +37,6 @@ fn bc_artefact(dir: &Path) -> PathBuf {
     path
 }
 
-fn tasks() -> TrainingTasks {
-    TrainingTasks {
-        env: EnvKind::Maze,
-        goals: GoalSet::Train10,
-        tasks: KitchenTaskSet::TRAIN,
-        horizon: 20,
-        kitchen_scene: KitchenSceneKind::Primitive,
-    }
-}
-
-fn lines() -> Vec<PointLine> {
-    vec![
-        PointLine::new(-0.5, 20).unwrap(),
-        PointLine::new(0.5, 20).unwrap(),
-    ]
-}
-
 fn settings(iterations: usize) -> BcMamlSettings {
     BcMamlSettings {
         iterations,
@@ -79,7 +59,7 @@ fn settings(iterations: usize) -> BcMamlSettings {
 
 fn config(iterations: usize, bc: &Path) -> BcMamlConfig {
     BcMamlConfig {
-        training: tasks(),
+        training: line_tasks(),
         settings: settings(iterations),
         bc_sha256: simpl::files::sha256(bc).unwrap().0,
     }
@@ -154,7 +134,7 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
     let learned = dir.path().join("learned");
     let r = bc_maml_meta_train(
         &learned,
-        &mut lines(),
+        &mut two_lines(),
         frozen(),
         &config(30, &bc),
         2,
@@ -182,7 +162,7 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
     let whole = dir.path().join("whole");
     let a = bc_maml_meta_train(
         &whole,
-        &mut lines(),
+        &mut two_lines(),
         frozen(),
         &config(5, &bc),
         2,
@@ -193,7 +173,7 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
     let split = dir.path().join("split");
     bc_maml_meta_train(
         &split,
-        &mut lines(),
+        &mut two_lines(),
         frozen(),
         &config(5, &bc),
         2,
@@ -203,7 +183,7 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
     .unwrap();
     let b = bc_maml_meta_train(
         &split,
-        &mut lines(),
+        &mut two_lines(),
         frozen(),
         &config(5, &bc),
         2,
@@ -220,8 +200,16 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
     // Another BC policy cannot resume the run.
     let mut other = config(5, &bc);
     other.bc_sha256 = "0".repeat(64);
-    let e = bc_maml_meta_train(&split, &mut lines(), frozen(), &other, 2, Device::Cpu, None)
-        .expect_err("a different BC policy");
+    let e = bc_maml_meta_train(
+        &split,
+        &mut two_lines(),
+        frozen(),
+        &other,
+        2,
+        Device::Cpu,
+        None,
+    )
+    .expect_err("a different BC policy");
     assert!(e.to_string().contains("config"), "{e}");
 
     // The artefact loads as a target-task learner with the meta-trained weights, over the BC
@@ -252,28 +240,11 @@ fn the_pipeline_runs_bc_maml_from_the_dataset_to_the_target_tasks_and_its_runs_r
     use simpl::experiment::pipeline::run_pipeline;
     use simpl::experiment::target::{Artefacts, Method, read_rows, run_target_with};
     let dir = tempfile::tempdir().unwrap();
-    let goals = dir.path().join("goals.csv");
-    std::fs::write(&goals, "x,y\n12,7\n7,8\n").unwrap();
-    // The dataset goes to datasets/generated/ under the working directory.
-    std::env::set_current_dir(dir.path()).unwrap();
-    let text = format!(
-        r#"name = "maml-tiny"
-stages = ["data", "bc", "bc-maml-meta", "bc-maml"]
-[data]
-seed = 2
-transitions = 6_000
-[meta]
-goals = "{goals}"
-horizon = 40
-{baselines}
-[target]
-tasks = [7]
-seeds = [0]
-episodes = 5
-horizon = 40
-"#,
-        goals = goals.display(),
-        baselines = common::TINY_BASELINES
+    let text = common::tiny_bc_preset(
+        dir.path(),
+        "maml-tiny",
+        r#"["data", "bc", "bc-maml-meta", "bc-maml"]"#,
+        "episodes = 5",
     );
     let preset = Preset::parse(&text, Path::new("maml-tiny.toml")).unwrap();
     let report = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap();

@@ -129,30 +129,11 @@ fn a_flat_artefact_must_have_horizon_one_and_z_equal_to_the_action() {
 #[test]
 fn the_pipeline_runs_bc_pearl_from_the_dataset_to_the_target_tasks() {
     let dir = tempfile::tempdir().unwrap();
-    let goals = dir.path().join("goals.csv");
-    std::fs::write(&goals, "x,y\n12,7\n7,8\n").unwrap();
-    // The dataset goes to datasets/generated/ under the working directory (the other tests
-    // of this binary use absolute paths only).
-    std::env::set_current_dir(dir.path()).unwrap();
-    let text = format!(
-        r#"name = "bc-tiny"
-stages = ["data", "bc", "bc-pearl-meta", "bc-pearl"]
-[data]
-seed = 2
-transitions = 6_000
-[meta]
-goals = "{goals}"
-horizon = 40
-{baselines}
-[target]
-tasks = [7]
-seeds = [0]
-episodes = 3
-horizon = 40
-conditioning_episodes = 2
-"#,
-        goals = goals.display(),
-        baselines = common::TINY_BASELINES
+    let text = common::tiny_bc_preset(
+        dir.path(),
+        "bc-tiny",
+        r#"["data", "bc", "bc-pearl-meta", "bc-pearl"]"#,
+        "episodes = 3\nconditioning_episodes = 2",
     );
     let preset = Preset::parse(&text, Path::new("bc-tiny.toml")).unwrap();
     let report = run_pipeline(&preset, dir.path(), Device::Cpu).unwrap();

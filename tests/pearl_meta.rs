@@ -5,13 +5,12 @@ mod common;
 
 use std::path::Path;
 
-use common::toy::PointLine;
+use common::toy::{PointLine, line_tasks, two_lines};
 use simpl::baselines::{
     PEARL_ARTEFACT, PearlConfig, PearlMetaConfig, PearlMetaRow, PearlMetaSettings, TrainingTasks,
     load_pearl_artefact, pearl_meta_train, run_pearl_meta,
 };
 use simpl::env::EnvKind;
-use simpl::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
 use simpl::env::maze::GoalSet;
 use simpl::experiment::target::{Artefacts, Method, TargetConfig, run_target_with};
 use tch::Device;
@@ -44,24 +43,6 @@ fn settings(epochs: usize) -> PearlMetaSettings {
     }
 }
 
-/// The training tasks' description for the run's config (the envs are built by the test).
-fn line_tasks() -> TrainingTasks {
-    TrainingTasks {
-        env: EnvKind::Maze,
-        goals: GoalSet::Train10,
-        tasks: KitchenTaskSet::TRAIN,
-        horizon: 20,
-        kitchen_scene: KitchenSceneKind::Primitive,
-    }
-}
-
-fn lines() -> Vec<PointLine> {
-    vec![
-        PointLine::new(-0.5, 20).unwrap(),
-        PointLine::new(0.5, 20).unwrap(),
-    ]
-}
-
 fn learning(rows: &[PearlMetaRow]) -> Vec<(f64, f64, f64, f64, f64, usize)> {
     rows.iter()
         .map(|r| {
@@ -85,7 +66,7 @@ fn pearl_learns_to_tell_two_tasks_apart_and_resumes_exactly() {
     };
     let dir = tempfile::tempdir().unwrap();
     let learned = dir.path().join("learned");
-    let r = pearl_meta_train(&learned, &mut lines(), &config, 3, Device::Cpu, None).unwrap();
+    let r = pearl_meta_train(&learned, &mut two_lines(), &config, 3, Device::Cpu, None).unwrap();
     assert_eq!(r.rows.len(), 60);
     assert!(learned.join(PEARL_ARTEFACT).is_file());
     assert!(learned.join("metrics.csv").is_file() && learned.join("returns.png").is_file());
@@ -115,11 +96,11 @@ fn pearl_learns_to_tell_two_tasks_apart_and_resumes_exactly() {
         settings: settings(10),
     };
     let whole = dir.path().join("whole");
-    let r = pearl_meta_train(&whole, &mut lines(), &config, 3, Device::Cpu, None).unwrap();
+    let r = pearl_meta_train(&whole, &mut two_lines(), &config, 3, Device::Cpu, None).unwrap();
     let split = dir.path().join("split");
-    let a = pearl_meta_train(&split, &mut lines(), &config, 3, Device::Cpu, Some(7)).unwrap();
+    let a = pearl_meta_train(&split, &mut two_lines(), &config, 3, Device::Cpu, Some(7)).unwrap();
     assert_eq!(a.rows.len(), 7);
-    let mut fresh = lines();
+    let mut fresh = two_lines();
     let b = pearl_meta_train(&split, &mut fresh, &config, 3, Device::Cpu, None).unwrap();
     assert_eq!(b.resumed_from, Some(7));
     assert_eq!(learning(&b.rows), learning(&r.rows));
@@ -137,13 +118,13 @@ fn pearl_learns_to_tell_two_tasks_apart_and_resumes_exactly() {
         },
     };
     let p = dir.path().join("prior-only");
-    pearl_meta_train(&p, &mut lines(), &prior_only, 3, Device::Cpu, Some(1)).unwrap();
-    let rows = pearl_meta_train(&p, &mut lines(), &prior_only, 3, Device::Cpu, None)
+    pearl_meta_train(&p, &mut two_lines(), &prior_only, 3, Device::Cpu, Some(1)).unwrap();
+    let rows = pearl_meta_train(&p, &mut two_lines(), &prior_only, 3, Device::Cpu, None)
         .unwrap()
         .rows;
     assert!(rows.len() == 2 && rows.iter().all(|r| r.post_return.is_nan()));
     // Another seed is refused in the same directory.
-    let e = pearl_meta_train(&split, &mut lines(), &config, 4, Device::Cpu, None).unwrap_err();
+    let e = pearl_meta_train(&split, &mut two_lines(), &config, 4, Device::Cpu, None).unwrap_err();
     assert!(e.to_string().contains("seed"), "{e}");
 }
 

@@ -263,3 +263,31 @@ threads = 1
 [bc_maml.adaptation]
 fast_batch = 2
 "#;
+
+/// The preset text of a tiny pipeline run over the BC policy in `dir`: a two-goal training list,
+/// a 6k-transition dataset, 40-step episodes, [`TINY_BASELINES`], and target task 7 on seed 0
+/// with the `[target]` lines `target`. The working directory becomes `dir`: the data stage
+/// writes its dataset under `datasets/generated/` there.
+pub fn tiny_bc_preset(dir: &Path, name: &str, stages: &str, target: &str) -> String {
+    let goals = dir.join("goals.csv");
+    std::fs::write(&goals, "x,y\n12,7\n7,8\n").unwrap();
+    std::env::set_current_dir(dir).unwrap();
+    format!(
+        r#"name = "{name}"
+stages = {stages}
+[data]
+seed = 2
+transitions = 6_000
+[meta]
+goals = "{goals}"
+horizon = 40
+{TINY_BASELINES}
+[target]
+tasks = [7]
+seeds = [0]
+horizon = 40
+{target}
+"#,
+        goals = goals.display(),
+    )
+}

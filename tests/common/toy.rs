@@ -63,3 +63,24 @@ impl Env for PointLine {
         })
     }
 }
+
+/// Two 1-D tasks that only the reward tells apart (goals ∓0.5, 20 steps): the meta-RL tests'
+/// training tasks.
+pub fn two_lines() -> Vec<PointLine> {
+    vec![
+        PointLine::new(-0.5, 20).unwrap(),
+        PointLine::new(0.5, 20).unwrap(),
+    ]
+}
+
+/// The description a meta-training run's config records for [`two_lines`] (the tests build
+/// the environments themselves).
+pub fn line_tasks() -> simpl::baselines::TrainingTasks {
+    simpl::baselines::TrainingTasks {
+        env: simpl::env::EnvKind::Maze,
+        goals: simpl::env::maze::GoalSet::Train10,
+        tasks: simpl::env::kitchen::KitchenTaskSet::TRAIN,
+        horizon: 20,
+        kitchen_scene: simpl::env::kitchen::KitchenSceneKind::Primitive,
+    }
+}

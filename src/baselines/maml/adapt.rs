@@ -231,10 +231,7 @@ impl MamlLearner {
         t: &BTreeMap<String, Tensor>,
         meta: &BTreeMap<String, String>,
     ) -> Result<(), StateError> {
-        let n = self.policy.parameters().len();
-        let theta: Vec<Tensor> = (0..n)
-            .map(|i| get(t, &format!("theta{i}")))
-            .collect::<Result<_, _>>()?;
+        let theta = stored_theta(t, self.policy.parameters().len())?;
         set_parameters(&self.policy, &theta)?;
         let pending: usize = StateError::json(meta, "pending")?;
         self.pending = (0..pending)
@@ -268,6 +265,14 @@ impl MamlLearner {
             .collect::<Result<_, StateError>>()?;
         Ok(())
     }
+}
+
+/// θ's `n` tensors as a checkpoint or artefact stores them (`theta0`, `theta1`, …).
+pub(super) fn stored_theta(
+    t: &BTreeMap<String, Tensor>,
+    n: usize,
+) -> Result<Vec<Tensor>, StateError> {
+    (0..n).map(|i| get(t, &format!("theta{i}"))).collect()
 }
 
 fn get(t: &BTreeMap<String, Tensor>, key: &str) -> Result<Tensor, StateError> {

@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand::seq::index::sample as sample_indices;
 use tch::{Device, Kind, Tensor};
 
-use super::adapt::{act_with, adapted, dist_on, set_parameters, task_batch};
+use super::adapt::{act_with, adapted, dist_on, set_parameters, stored_theta, task_batch};
 use super::config::BcMamlConfig;
 use super::metrics::{BC_MAML_ARTEFACT, BcMamlReport, BcMamlRow, write_outputs};
 use super::{BcMamlError, MamlLearner};
@@ -174,16 +174,7 @@ pub fn bc_maml_meta_train<E: Env>(
     let mut resumed_from = None;
     if let Some(restored) = run_dir.restore::<BcMamlConfig, BcMamlRow>()? {
         let bad = |source: StateError| run_dir.corrupt(source);
-        let stored: Vec<Tensor> = (0..theta.len())
-            .map(|i| {
-                restored
-                    .tensors
-                    .get(&format!("theta{i}"))
-                    .map(Tensor::shallow_clone)
-                    .ok_or_else(|| StateError::Missing(format!("theta{i}")))
-            })
-            .collect::<Result<_, _>>()
-            .map_err(bad)?;
+        let stored = stored_theta(&restored.tensors, theta.len()).map_err(bad)?;
         set_parameters(&policy, &stored).map_err(bad)?;
         rows = restored
             .rows
@@ -384,13 +375,6 @@ pub fn load_bc_maml_artefact(
     }
     let s = &config.settings;
     let n = 2 * (s.hidden.len() + 1);
-    let theta: Vec<Tensor> = (0..n)
-        .map(|i| {
-            t.get(&format!("theta{i}"))
-                .map(Tensor::shallow_clone)
-                .ok_or_else(|| StateError::Missing(format!("theta{i}")))
-        })
-        .collect::<Result<_, _>>()
-        .map_err(corrupt)?;
+    let theta = stored_theta(&t, n).map_err(corrupt)?;
     MamlLearner::new(bc, &s.hidden, &theta, s.adaptation.clone(), device).map_err(corrupt)
 }

@@ -2,6 +2,7 @@
 
 use std::fmt::Write;
 
+use super::report::shown_rows;
 use super::{Ctx, PipelineError};
 use crate::baselines::{BcMamlReport, TrainingTasks, run_bc_maml_meta};
 use crate::skill::BC_ARTEFACT;
@@ -27,12 +28,7 @@ fn bc_maml_markdown(r: &BcMamlReport, meta_batch: usize) -> String {
         "## BC+MAML meta-training\n\nMAML over the BC policy on SiMPL's training tasks, {meta_batch} tasks per outer step: success before and after each task's REINFORCE step, the KL to the BC policy, how far the inner step moves (KL(π_θ ‖ π_θ')), and the TRPO step (metrics in `bc-maml/metrics.csv`).\n\n| step | env steps | success before / after | return before / after | KL(π ‖ π_BC) | KL(π_θ ‖ π_θ') | surrogate before → after | KL of the step | accepted |\n|---|---|---|---|---|---|---|---|---|\n"
     );
     let n = r.rows.len();
-    let mut shown: Vec<usize> = [0, 10, n / 2, n.saturating_sub(1)]
-        .into_iter()
-        .filter(|&e| e < n)
-        .collect();
-    shown.dedup();
-    for i in shown {
+    for i in shown_rows(n) {
         let row = &r.rows[i];
         writeln!(
             s,

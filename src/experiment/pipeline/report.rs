@@ -265,6 +265,18 @@ pub(super) fn timing_markdown(rows: &[TimingRow], whole: &StageTiming) -> String
     md
 }
 
+/// The rows a training log's table shows of `n`: the first, the 11th, the middle one and the
+/// last (those that exist, each once).
+pub(super) fn shown_rows(n: usize) -> Vec<usize> {
+    let mut shown: Vec<usize> = [0, 10, n / 2, n.saturating_sub(1)]
+        .into_iter()
+        .filter(|&e| e < n)
+        .collect();
+    shown.sort_unstable();
+    shown.dedup();
+    shown
+}
+
 /// The report's section on PEARL's meta-training: returns and success under the prior and
 /// the posterior z, the encoder's spread across tasks, α, at a few epochs.
 pub(super) fn pearl_meta_markdown(r: &PearlMetaReport) -> String {
@@ -272,12 +284,7 @@ pub(super) fn pearl_meta_markdown(r: &PearlMetaReport) -> String {
         "## PEARL meta-training\n\nFlat actions, no offline data, on SiMPL's training tasks (metrics in `pearl/metrics.csv`).\n\n| epoch | prior return | posterior return | prior success | posterior success | contexts with a reward | z spread across tasks | KL(q ‖ p) | α | mean Q |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let n = r.rows.len();
-    let mut shown: Vec<usize> = [0, 10, n / 2, n.saturating_sub(1)]
-        .into_iter()
-        .filter(|&e| e < n)
-        .collect();
-    shown.dedup();
-    for e in shown {
+    for e in shown_rows(n) {
         let row = &r.rows[e];
         s.push_str(&format!(
             "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {:.4} | {:.3} | {:.4} | {:.2} |\n",
