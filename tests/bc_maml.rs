@@ -159,38 +159,23 @@ fn meta_training_improves_the_adapted_return_and_resumes_exactly() {
     assert_eq!(r.rows.last().unwrap().env_steps, 30 * 2 * 2 * 8 * 20);
 
     // Stopped after 3 outer steps (checkpoint at 2) and resumed: the same rows and artefact.
+    let run = |out: &Path, stop: Option<usize>| {
+        bc_maml_meta_train(
+            out,
+            &mut two_lines(),
+            frozen(),
+            &config(5, &bc),
+            2,
+            Device::Cpu,
+            stop,
+        )
+        .unwrap()
+    };
     let whole = dir.path().join("whole");
-    let a = bc_maml_meta_train(
-        &whole,
-        &mut two_lines(),
-        frozen(),
-        &config(5, &bc),
-        2,
-        Device::Cpu,
-        None,
-    )
-    .unwrap();
+    let a = run(&whole, None);
     let split = dir.path().join("split");
-    bc_maml_meta_train(
-        &split,
-        &mut two_lines(),
-        frozen(),
-        &config(5, &bc),
-        2,
-        Device::Cpu,
-        Some(3),
-    )
-    .unwrap();
-    let b = bc_maml_meta_train(
-        &split,
-        &mut two_lines(),
-        frozen(),
-        &config(5, &bc),
-        2,
-        Device::Cpu,
-        None,
-    )
-    .unwrap();
+    run(&split, Some(3));
+    let b = run(&split, None);
     assert_eq!(b.resumed_from, Some(3));
     assert_eq!(learning(&a.rows), learning(&b.rows));
     assert_eq!(

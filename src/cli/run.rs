@@ -52,14 +52,14 @@ pub struct AblationArgs {
     out: PathBuf,
 }
 
-fn label_and_dir(s: &str) -> Result<(String, PathBuf), String> {
-    let (label, dir) = s
-        .split_once('=')
-        .ok_or_else(|| format!("{s:?}: expected LABEL=DIR"))?;
+fn label_and_dir(s: &str) -> Result<(String, PathBuf)> {
+    let Some((label, dir)) = s.split_once('=') else {
+        anyhow::bail!("{s:?}: expected LABEL=DIR");
+    };
     if label.is_empty() || label.contains(['/', '\\']) {
-        return Err(format!(
+        anyhow::bail!(
             "{s:?}: the label names a figure file, so it cannot be empty or hold a slash"
-        ));
+        );
     }
     Ok((label.to_string(), PathBuf::from(dir)))
 }
