@@ -138,18 +138,19 @@ fn set_flat(params: &[Tensor], v: &Tensor) {
     });
 }
 
-/// One TRPO step on `params` (leaf tensors with gradients), which `loss` and `kl` read: `kl()`
-/// is KL(π_θ₀ ‖ π_θ) with π_θ₀ fixed when the step starts (0 at θ₀).
+/// One TRPO step on `params` (leaf tensors with gradients), which `objective` reads: it
+/// returns (L(θ), KL(π_θ₀ ‖ π_θ)), π_θ₀ fixed when the step starts (KL 0 at θ₀), from one
+/// evaluation, so that work both share (MAML's inner steps) is done once per trial.
 pub fn trpo_step(
     params: &[Tensor],
-    loss: &mut dyn FnMut() -> Tensor,
-    kl: &mut dyn FnMut() -> Tensor,
+    objective: &mut dyn FnMut() -> (Tensor, Tensor),
     c: &TrpoConfig,
 ) -> TrpoStats {
-    let l0 = loss();
+    let (l0, kl0) = objective();
     let loss_before = l0.double_value(&[]);
-    let g = flat(&Tensor::run_backward(&[&l0], params, false, false));
-    let kl_grads = flat(&Tensor::run_backward(&[kl()], params, true, true));
+    // Both graphs are kept: the Hessian-vector products below go back through them.
+    let kl_grads = flat(&Tensor::run_backward(&[kl0], params, true, true));
+    let g = flat(&Tensor::run_backward(&[&l0], params, true, false));
     let mut fvp = |v: &Tensor| {
         let gv = (&kl_grads * v).sum(Kind::Float);
         flat(&Tensor::run_backward(&[gv], params, true, false)) + v * c.damping
@@ -162,7 +163,8 @@ pub fn trpo_step(
         let ratio = c.backtrack_ratio.powi(k as i32);
         set_flat(params, &(&theta0 - &full * ratio));
         // Not under `no_grad`: a loss may itself differentiate (MAML's inner step).
-        let (l, d) = (loss().double_value(&[]), kl().double_value(&[]));
+        let (l, d) = objective();
+        let (l, d) = (l.double_value(&[]), d.double_value(&[]));
         if l.is_finite() && d.is_finite() && l < loss_before && d <= c.max_kl {
             return TrpoStats {
                 loss_before,
@@ -219,12 +221,12 @@ mod tests {
         let old_logp = old.log_prob(&actions);
         let adv = actions.squeeze_dim(-1);
         let c = TrpoConfig::default();
-        let mut loss = || {
+        let loss = || {
             let ratio = (dist(&mu, &log_std).log_prob(&actions) - &old_logp).exp();
             -(ratio * &adv).mean(Kind::Float)
         };
-        let mut kl = || old.kl(&dist(&mu, &log_std)).mean(Kind::Float);
-        let stats = trpo_step(&params, &mut loss, &mut kl, &c);
+        let kl = || old.kl(&dist(&mu, &log_std)).mean(Kind::Float);
+        let stats = trpo_step(&params, &mut || (loss(), kl()), &c);
         assert!(stats.accepted);
         assert!(stats.loss_after < stats.loss_before - 0.05, "{stats:?}");
         let kl_now = tch::no_grad(|| kl().double_value(&[]));
@@ -239,8 +241,8 @@ mod tests {
         let before = mu.double_value(&[0]);
         let tight = TrpoConfig { max_kl: 0.001, ..c };
         let old2 = tch::no_grad(|| dist(&mu.copy(), &log_std.copy()));
-        let mut kl2 = || old2.kl(&dist(&mu, &log_std)).mean(Kind::Float);
-        let s2 = trpo_step(&params, &mut loss, &mut kl2, &tight);
+        let kl2 = || old2.kl(&dist(&mu, &log_std)).mean(Kind::Float);
+        let s2 = trpo_step(&params, &mut || (loss(), kl2()), &tight);
         let moved = mu.double_value(&[0]) - before;
         assert!(
             s2.kl <= tight.max_kl + 1e-9 && moved > 0.0 && moved < before,
@@ -254,9 +256,9 @@ mod tests {
         // line search (down to 0.8¹⁴ of it) raises L, so θ must be restored.
         let theta = Tensor::from_slice(&[0.0f64]).set_requires_grad(true);
         let params = [theta.shallow_clone()];
-        let mut loss = || (&theta + &theta * &theta * 1e4).sum(Kind::Double);
-        let mut kl = || (&theta * &theta * 1e-6).sum(Kind::Double);
-        let stats = trpo_step(&params, &mut loss, &mut kl, &TrpoConfig::default());
+        let loss = || (&theta + &theta * &theta * 1e4).sum(Kind::Double);
+        let kl = || (&theta * &theta * 1e-6).sum(Kind::Double);
+        let stats = trpo_step(&params, &mut || (loss(), kl()), &TrpoConfig::default());
         assert!(!stats.accepted && stats.backtracks == 15, "{stats:?}");
         assert_eq!(theta.double_value(&[0]), 0.0);
         assert_eq!(stats.loss_after, stats.loss_before);
@@ -300,9 +302,9 @@ mod tests {
         // L(θ) = θ² at θ = 0: no descent direction, so θ stays.
         let theta = Tensor::zeros([1], (Kind::Float, Device::Cpu)).set_requires_grad(true);
         let params = [theta.shallow_clone()];
-        let mut loss = || (&theta * &theta).sum(Kind::Float) + 1e-3 * theta.sum(Kind::Float).abs();
-        let mut kl = || (&theta * &theta).sum(Kind::Float);
-        let stats = trpo_step(&params, &mut loss, &mut kl, &TrpoConfig::default());
+        let loss = || (&theta * &theta).sum(Kind::Float) + 1e-3 * theta.sum(Kind::Float).abs();
+        let kl = || (&theta * &theta).sum(Kind::Float);
+        let stats = trpo_step(&params, &mut || (loss(), kl()), &TrpoConfig::default());
         assert!(!stats.accepted);
         assert_eq!(theta.double_value(&[0]), 0.0);
     }

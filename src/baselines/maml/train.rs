@@ -267,32 +267,24 @@ pub fn bc_maml_meta_train<E: Env>(
                     .double_value(&[])
             }))
         });
-        let mut loss = || {
-            let per_task: Vec<Tensor> = pre_batches
-                .iter()
-                .zip(&post_batches)
-                .zip(&old)
-                .map(|((pre_b, post_b), (_, old_logp))| {
-                    let fast = adapted(&policy, &theta, pre_b, a.fast_lr, true);
-                    let logp = dist_on(&policy, &fast, post_b).log_prob(&post_b.actions);
-                    -((logp - old_logp).exp() * &post_b.advantages).mean(Kind::Float)
-                })
-                .collect();
-            Tensor::stack(&per_task, 0).mean(Kind::Float)
+        // Per task: θ'_i(θ) once, then its surrogate and its KL to the policy that acted.
+        let mut objective = || {
+            let (mut surrogates, mut kls) = (Vec::new(), Vec::new());
+            for ((pre_b, post_b), (old_d, old_logp)) in
+                pre_batches.iter().zip(&post_batches).zip(&old)
+            {
+                let fast = adapted(&policy, &theta, pre_b, a.fast_lr, true);
+                let pi = dist_on(&policy, &fast, post_b);
+                let ratio = (pi.log_prob(&post_b.actions) - old_logp).exp();
+                surrogates.push(-(ratio * &post_b.advantages).mean(Kind::Float));
+                kls.push(old_d.kl(&pi));
+            }
+            (
+                Tensor::stack(&surrogates, 0).mean(Kind::Float),
+                Tensor::cat(&kls, 0).mean(Kind::Float),
+            )
         };
-        let mut kl = || {
-            let per_state: Vec<Tensor> = pre_batches
-                .iter()
-                .zip(&post_batches)
-                .zip(&old)
-                .map(|((pre_b, post_b), (old_d, _))| {
-                    let fast = adapted(&policy, &theta, pre_b, a.fast_lr, true);
-                    old_d.kl(&dist_on(&policy, &fast, post_b))
-                })
-                .collect();
-            Tensor::cat(&per_state, 0).mean(Kind::Float)
-        };
-        let trpo = trpo_step(&theta, &mut loss, &mut kl, &c.trpo);
+        let trpo = trpo_step(&theta, &mut objective, &c.trpo);
         update_seconds += clock.elapsed().as_secs_f64();
         let all = |eps: &[Vec<HlEpisode>], f: &dyn Fn(&HlEpisode) -> f64| {
             mean(eps.iter().flatten().map(f))
