@@ -60,13 +60,13 @@ fn generate_bindings(header: &Path, include_dir: &Path) {
     let bindings = bindgen::Builder::default()
         .header(header.display().to_string())
         .clang_arg(format!("-I{}", include_dir.display()))
-        .allowlist_function("mj_.*|mju_.*|mjv_default.*")
+        .allowlist_function("mj_.*|mju_.*|mjv_.*|mjr_.*")
         .allowlist_type("mj.*")
         .allowlist_var("mj.*")
         // The error and warning hooks are declared by hand in `ffi.rs` with the C-unwind ABI,
         // which lets the Rust handler unwind out of MuJoCo instead of letting it call exit().
         .blocklist_item("mju_user_error|mju_user_warning")
-        .override_abi(bindgen::Abi::CUnwind, "mj_.*|mju_.*")
+        .override_abi(bindgen::Abi::CUnwind, "mj_.*|mju_.*|mjv_.*|mjr_.*")
         .derive_default(false)
         .layout_tests(false)
         .generate_comments(false)

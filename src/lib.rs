@@ -5,7 +5,7 @@
 //! `config` (the invalid-field error) → `table`
 //! (CSV from any row type, the trailing mean) → `rng` (seeded streams) → `mujoco` (the FFI
 //! boundary, the one module allowed `unsafe_code`) → `env` → `planner` → `data` → `plot`
-//! (figures; reads only the maze layout) → `nn` → `resumable` (the run skeleton: config file,
+//! (figures; reads only the maze layout) → `video` (rendered frames to PNG, GIF, MP4) → `nn` → `resumable` (the run skeleton: config file,
 //! fingerprint, checkpointed rows) → `skill` → `rl` → `rollout` → `meta` → `baselines` (the paper's other comparison methods) → `experiment`.
 //! `tests/layers.rs` checks the order.
 #![deny(unsafe_code)]
@@ -29,3 +29,4 @@ pub mod rng;
 pub mod rollout;
 pub mod skill;
 pub mod table;
+pub mod video;

@@ -39,6 +39,7 @@ enum Command {
     Adapt(cli::target::AdaptArgs),
     Eval(cli::artefacts::EvalArgs),
     Publish(cli::artefacts::PublishArgs),
+    Render(cli::render::RenderArgs),
     /// Run a plan's grid of cells locally or on Slurm; its status; collect its report.
     Sweep(cli::sweep::SweepArgs),
     /// Generate, inspect or export offline datasets.
@@ -103,6 +104,7 @@ fn run() -> anyhow::Result<()> {
         Command::Adapt(args) => args.run(&common),
         Command::Eval(args) => args.run(&common),
         Command::Publish(args) => args.run(&common),
+        Command::Render(args) => args.run(&common),
         Command::Sweep(args) => args.run(&common),
         Command::Data { command } => cli::data::run(command, &common),
         Command::Profile(args) => args.run(&common),

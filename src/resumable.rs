@@ -77,6 +77,14 @@ pub enum ResumeError {
         #[source]
         source: toml::ser::Error,
     },
+    /// A run directory's `config.toml` is missing, unreadable, or not a run of this kind.
+    #[error("{path}: {message}")]
+    NotARun {
+        /// The config file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// The checkpoint file cannot be read or written.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
@@ -102,6 +110,42 @@ pub enum ResumeError {
     /// `metrics.csv` cannot be written.
     #[error(transparent)]
     Table(#[from] TableError),
+}
+
+/// The config and seed a run directory's `config.toml` records, for reading the run it
+/// describes; a file of another kind of run is an error naming the kind.
+pub fn read_run_config<C: RunConfig>(dir: &Path) -> Result<(C, u64), ResumeError> {
+    #[derive(serde::Deserialize)]
+    struct Recorded<C> {
+        seed: toml::Value,
+        config: C,
+    }
+    let path = dir.join("config.toml");
+    let not_a_run = |message: String| ResumeError::NotARun {
+        path: path.clone(),
+        message,
+    };
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| not_a_run(format!("{e}: is {} a run directory?", dir.display())))?;
+    let kind: String = toml::from_str::<toml::Table>(&text)
+        .map_err(|e| not_a_run(e.to_string()))?
+        .get("kind")
+        .and_then(|k| k.as_str().map(str::to_string))
+        .unwrap_or_default();
+    if !kind_matches(&kind, C::KIND) {
+        return Err(not_a_run(format!(
+            "a run of kind {kind:?}, not {:?}",
+            C::KIND
+        )));
+    }
+    let recorded: Recorded<C> = toml::from_str(&text).map_err(|e| not_a_run(e.to_string()))?;
+    let seed = match &recorded.seed {
+        toml::Value::Integer(i) => u64::try_from(*i).ok(),
+        toml::Value::String(s) => s.parse().ok(),
+        _ => None,
+    }
+    .ok_or_else(|| not_a_run(format!("seed {} is not a u64", recorded.seed)))?;
+    Ok((recorded.config, seed))
 }
 
 /// The content of `config.toml`.
@@ -166,6 +210,14 @@ impl Resumable {
         std::fs::write(&path, &self.config_toml)
             .map_err(|source| ResumeError::Io { path, source })?;
         Ok(restored)
+    }
+
+    /// The checkpoint's state, or `None` for a run without one, leaving the directory as it
+    /// is (for reading a run, not resuming it).
+    pub fn peek<C: RunConfig, R: DeserializeOwned>(
+        &self,
+    ) -> Result<Option<Restored<R>>, ResumeError> {
+        self.read_checkpoint::<C, R>()
     }
 
     fn read_checkpoint<C: RunConfig, R: DeserializeOwned>(

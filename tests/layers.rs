@@ -16,6 +16,7 @@ const LAYERS: &[&str] = &[
     "planner",
     "data",
     "plot",
+    "video",
     "nn",
     "resumable",
     "skill",

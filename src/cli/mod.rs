@@ -12,6 +12,7 @@ pub mod data;
 pub mod expert;
 pub mod info;
 pub mod meta;
+pub mod render;
 pub mod run;
 pub mod skills;
 pub mod sweep;

@@ -95,6 +95,16 @@ pub fn build_envs(
         .collect()
 }
 
+impl AnyEnv {
+    /// The MuJoCo state being simulated (for rendering and inspection).
+    pub fn physics(&self) -> &crate::mujoco::Data {
+        match self {
+            AnyEnv::Maze(e) => e.scene().data(),
+            AnyEnv::Kitchen(e) => &e.scene().data,
+        }
+    }
+}
+
 impl Env for AnyEnv {
     fn observation_space(&self) -> &BoxSpace {
         match self {

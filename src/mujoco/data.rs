@@ -71,6 +71,17 @@ impl Data {
         &self.model
     }
 
+    pub(super) fn as_mut_ptr(&mut self) -> *mut ffi::mjData {
+        self.ptr.as_ptr()
+    }
+
+    /// Copies `other`'s whole state into this one; the models must have the same sizes
+    /// (checked by the caller with `Model::same_sizes`).
+    pub(super) fn copy_state_from(&mut self, other: &Data) {
+        // SAFETY: both data belong to models of identical sizes, so their buffers match.
+        unsafe { ffi::mj_copyData(self.ptr.as_ptr(), self.model.as_ptr(), other.ptr.as_ptr()) };
+    }
+
     pub(super) fn raw_timers(&self) -> &[ffi::mjTimerStat] {
         &self.raw().timer
     }

@@ -146,6 +146,10 @@ pub enum MujocoError {
     /// A step or forward pass on a `Data` an engine error left invalid, before any reset.
     #[error("the simulation state is invalid after an engine error; call reset first")]
     Poisoned,
+    /// Offscreen rendering could not be set up or draw (no EGL/OpenGL, a bad image size, a
+    /// state of another model).
+    #[error("offscreen rendering: {0}")]
+    Render(String),
     /// The in-memory virtual file system refused a file (a NUL byte in a name, over 2 GiB, full, or
     /// added twice).
     #[error("virtual file system: {0}")]

@@ -22,6 +22,8 @@ pub enum ObjKind {
     Equality,
     /// A keyframe (`mjOBJ_KEY`).
     Key,
+    /// A camera (`mjOBJ_CAMERA`).
+    Camera,
 }
 
 impl ObjKind {
@@ -35,6 +37,7 @@ impl ObjKind {
             ObjKind::Sensor => ffi::mjOBJ_SENSOR,
             ObjKind::Equality => ffi::mjOBJ_EQUALITY,
             ObjKind::Key => ffi::mjOBJ_KEY,
+            ObjKind::Camera => ffi::mjOBJ_CAMERA,
         }
     }
 
@@ -49,6 +52,7 @@ impl ObjKind {
             ObjKind::Sensor => "sensor",
             ObjKind::Equality => "equality",
             ObjKind::Key => "keyframe",
+            ObjKind::Camera => "camera",
         }
     }
 }

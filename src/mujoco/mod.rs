@@ -7,17 +7,20 @@
 #![warn(missing_docs)]
 
 mod data;
+mod egl;
 mod error;
 mod ffi;
 mod kinds;
 mod model;
 mod profile;
+mod render;
 mod vfs;
 
 pub use data::{Contact, Data};
 pub use error::{MujocoError, Warning};
 pub use model::{GeomType, Integrator, JointType, Model, ObjKind};
 pub use profile::{TIMER_NAMES, enable_timers};
+pub use render::{Camera, Frame, Marker, RenderSettings, Renderer};
 
 /// The linked library's version (e.g. 222 for 2.2.2).
 pub fn version() -> i32 {

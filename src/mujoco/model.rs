@@ -149,6 +149,72 @@ impl Model {
         self.ptr.as_ptr()
     }
 
+    /// A copy of this model drawn at another offscreen size, multisampling and free-camera
+    /// field of view, with some geoms recoloured (rendering settings only: it simulates
+    /// exactly as this model).
+    pub(super) fn with_visual(
+        &self,
+        offscreen: [i32; 3],
+        fovy: Option<f64>,
+        paint: &[(usize, [f32; 4])],
+    ) -> Result<Model, MujocoError> {
+        if let Some((geom, _)) = paint.iter().find(|(g, _)| *g >= self.ngeom()) {
+            return Err(MujocoError::Render(format!(
+                "geom {geom} to paint: model {} has {} geoms",
+                self.source,
+                self.ngeom()
+            )));
+        }
+        // SAFETY: mj_copyModel with a NULL destination allocates a deep copy of a valid model.
+        let raw = guarded(|| unsafe { ffi::mj_copyModel(std::ptr::null_mut(), self.as_ptr()) })?;
+        let mut ptr = NonNull::new(raw)
+            .ok_or_else(|| MujocoError::Engine("mj_copyModel returned NULL".into()))?;
+        // SAFETY: the copy is owned here and not yet shared; only visual fields change, and
+        // every painted geom index was checked against ngeom above.
+        unsafe {
+            let m = ptr.as_mut();
+            m.vis.global.offwidth = offscreen[0];
+            m.vis.global.offheight = offscreen[1];
+            m.vis.quality.offsamples = offscreen[2];
+            if let Some(f) = fovy {
+                m.vis.global.fovy = f as f32;
+            }
+            for &(geom, rgba) in paint {
+                // An rgba only shows on a geom without a material.
+                *m.geom_matid.add(geom) = -1;
+                std::ptr::copy_nonoverlapping(rgba.as_ptr(), m.geom_rgba.add(4 * geom), 4);
+            }
+        }
+        Ok(Model {
+            ptr,
+            source: self.source.clone(),
+        })
+    }
+
+    /// Whether `other` has this model's state sizes (a state of one can be copied into the other).
+    pub(super) fn same_sizes(&self, other: &Model) -> bool {
+        let (a, b) = (self.raw(), other.raw());
+        (
+            a.nq,
+            a.nv,
+            a.nu,
+            a.na,
+            a.nbody,
+            a.ngeom,
+            a.nmocap,
+            a.nsensordata,
+        ) == (
+            b.nq,
+            b.nv,
+            b.nu,
+            b.na,
+            b.nbody,
+            b.ngeom,
+            b.nmocap,
+            b.nsensordata,
+        )
+    }
+
     /// Where the model came from (a path or a VFS name), for error messages.
     pub fn source(&self) -> &str {
         &self.source

@@ -11,7 +11,6 @@ use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
-use super::target::Artefacts;
 use super::target::{EnvKind, Method};
 use super::targets::{Curve, TargetStage, run_targets};
 use super::timing::StageClock;
@@ -35,7 +34,7 @@ pub use error::PipelineError;
 mod report;
 mod stage_dirs;
 mod targets_section;
-pub use stage_dirs::stage_dir;
+pub use stage_dirs::{MethodArtefacts, stage_dir};
 use stage_dirs::{overlap_dir, stage_name};
 
 use beside::meta_beside_spirl;
@@ -62,29 +61,12 @@ pub(super) struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn target_method(&self, method: Method, stage: &TargetStage) -> Result<Curve, PipelineError> {
-        let (skills, meta) = if matches!(method, Method::BcPearl | Method::BcMaml) {
-            (
-                self.bc_dir.join(BC_ARTEFACT),
-                self.bc_pearl_dir.join("meta.safetensors"),
-            )
-        } else {
-            (self.skills.clone(), self.meta_dir.join("meta.safetensors"))
-        };
-        let pearl = self.pearl_dir.join(PEARL_ARTEFACT);
-        let mtrl = self.mtrl_dir.join("distill").join(MTRL_ARTEFACT);
-        let maml = self.bc_maml_dir.join(BC_MAML_ARTEFACT);
-        let artefacts = Artefacts {
-            skills: method.uses_skills().then_some(skills.as_path()),
-            meta: method.is_simpl_like().then_some(meta.as_path()),
-            pearl: method.is_pearl().then_some(pearl.as_path()),
-            mtrl: (method == Method::Mtrl).then_some(mtrl.as_path()),
-            maml: (method == Method::BcMaml).then_some(maml.as_path()),
-        };
+        let artefacts = MethodArtefacts::of(self.run.path(), method);
         Ok(run_targets(
             &self.targets_dir,
             method,
             stage,
-            artefacts,
+            artefacts.for_target(),
             self.device,
         )?)
     }

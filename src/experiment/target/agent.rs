@@ -3,8 +3,7 @@
 use tch::Tensor;
 
 use crate::baselines::{MamlLearner, PearlAgent};
-use crate::env::EnvError;
-use crate::env::any::AnyEnv;
+use crate::env::{Env, EnvError};
 use crate::meta::SimplAgent;
 use crate::nn::seeding::standard_normal;
 use crate::rl::{Checkpointed, PriorSac, Sac};
@@ -45,9 +44,9 @@ impl Agent {
 }
 
 /// One episode of `agent`; `seed` is the run's (seed, task) seed.
-pub(super) fn collect(
+pub(super) fn collect<E: Env>(
     agent: &Agent,
-    env: &mut AnyEnv,
+    env: &mut E,
     skills: Option<&FrozenSkills>,
     seed: u64,
     episode: usize,

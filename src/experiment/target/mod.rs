@@ -19,12 +19,14 @@ pub use crate::experiment::episode_rows::{EpisodeRow, read_rows};
 mod agent;
 mod config;
 mod env;
+mod film;
 mod run;
 mod zero_shot;
 
 pub use crate::env::EnvKind;
 pub use config::{Method, TargetConfig};
 use env::make_env;
+pub use film::{Film, FilmError, FilmSettings, FilmedEpisode, Look, default_look, film_target_run};
 use run::TargetRun;
 pub use zero_shot::{ZeroShot, zero_shot};
 

@@ -297,7 +297,7 @@ impl<'c> TargetRun<'c> {
     }
 
     /// Episode `episode` of the learner as it stands, from the run's streams for that episode.
-    fn collect(&self, env: &mut AnyEnv, episode: usize) -> Result<HlEpisode, TargetError> {
+    fn collect<E: Env>(&self, env: &mut E, episode: usize) -> Result<HlEpisode, TargetError> {
         let skills = self.skills.as_deref();
         Ok(collect(&self.agent, env, skills, self.run_seed, episode)?)
     }
@@ -305,9 +305,9 @@ impl<'c> TargetRun<'c> {
     /// Collects episode `episode` with the learner as it stands, storing and updating
     /// nothing: the same streams as [`TargetRun::episode`], so the first such episode after
     /// the conditioning ones is the fine-tuning run's first episode.
-    pub(super) fn evaluate(
+    pub(super) fn evaluate<E: Env>(
         &self,
-        env: &mut AnyEnv,
+        env: &mut E,
         episode: usize,
     ) -> Result<EpisodeRow, TargetError> {
         let conditioning = self.agent.conditioning();
