@@ -136,6 +136,34 @@ pub fn read_png(path: &Path) -> Result<Frame, VideoError> {
     })
 }
 
+/// The smallest rectangle (x, y, width, height) holding every pixel where `b` differs from
+/// `a` (one pixel when none does: GIF frames cannot be empty).
+fn changed_rect(a: &Frame, b: &Frame) -> (usize, usize, usize, usize) {
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for y in 0..b.height {
+        for x in 0..b.width {
+            if a.pixel(x, y) != b.pixel(x, y) {
+                (x0, y0) = (x0.min(x), y0.min(y));
+                (x1, y1) = (x1.max(x), y1.max(y));
+            }
+        }
+    }
+    if x0 == usize::MAX {
+        return (0, 0, 1, 1);
+    }
+    (x0, y0, x1 - x0 + 1, y1 - y0 + 1)
+}
+
+/// The RGB bytes of a rectangle of `frame`.
+fn crop(frame: &Frame, x: usize, y: usize, w: usize, h: usize) -> Vec<u8> {
+    (y..y + h)
+        .flat_map(|row| {
+            let start = 3 * (row * frame.width + x);
+            frame.rgb[start..start + 3 * w].iter().copied()
+        })
+        .collect()
+}
+
 enum Sink {
     Gif(Box<gif::Encoder<BufWriter<File>>>),
     Mp4(Child),
@@ -149,6 +177,8 @@ pub struct VideoWriter {
     frames: usize,
     fps: f64,
     ffmpeg: String,
+    /// The last GIF frame, which the next one is stored as a change of.
+    last: Option<Frame>,
 }
 
 impl VideoWriter {
@@ -182,6 +212,7 @@ impl VideoWriter {
             frames: 0,
             fps,
             ffmpeg: ffmpeg.to_string(),
+            last: None,
         })
     }
 
@@ -256,14 +287,20 @@ impl VideoWriter {
         let path = &self.path;
         match self.sink.as_mut().expect("opened above") {
             Sink::Gif(encoder) => {
-                let mut f = gif::Frame::from_rgb_speed(
-                    frame.width as u16,
-                    frame.height as u16,
-                    &frame.rgb,
-                    10,
-                );
+                // Only the rectangle that changed since the last frame is stored (the rest
+                // is kept on screen), which shrinks a mostly static scene several times over.
+                let (x, y, w, h) = match &self.last {
+                    Some(last) => changed_rect(last, frame),
+                    None => (0, 0, frame.width, frame.height),
+                };
+                let rgb = crop(frame, x, y, w, h);
+                let mut f = gif::Frame::from_rgb_speed(w as u16, h as u16, &rgb, 10);
+                f.left = x as u16;
+                f.top = y as u16;
+                f.dispose = gif::DisposalMethod::Keep;
                 f.delay = (100.0 / self.fps).round().max(1.0) as u16;
                 encoder.write_frame(&f).map_err(|e| codec(path, e))?;
+                self.last = Some(frame.clone());
             }
             Sink::Mp4(child) => {
                 let stdin = child.stdin.as_mut().expect("stdin piped");

@@ -260,9 +260,16 @@ fn videos_and_stills_are_written_whole_or_not_at_all() {
     for shade in [0, 80, 160] {
         video.push(&frame(12, 9, shade)).unwrap();
     }
+    // A frame unchanged but for two pixels is stored as the rectangle spanning them.
+    let mut changed = frame(12, 9, 160);
+    for (x, y) in [(3, 2), (6, 7)] {
+        changed.rgb[3 * (y * 12 + x)] ^= 0xff;
+    }
+    video.push(&changed).unwrap();
+    video.push(&changed).unwrap();
     let err = video.push(&frame(10, 9, 0)).unwrap_err();
     assert!(
-        matches!(err, VideoError::FrameSize { index: 3, .. }),
+        matches!(err, VideoError::FrameSize { index: 5, .. }),
         "{err}"
     );
     assert!(!gif.exists(), "nothing under the final name before finish");
@@ -272,12 +279,13 @@ fn videos_and_stills_are_written_whole_or_not_at_all() {
     let mut decoder = options
         .read_info(std::fs::File::open(&gif).unwrap())
         .unwrap();
-    let mut frames = 0;
+    let mut rects = Vec::new();
     while let Some(f) = decoder.read_next_frame().unwrap() {
-        assert_eq!((f.width, f.height, f.delay), (12, 9, 10));
-        frames += 1;
+        assert_eq!(f.delay, 10);
+        rects.push((f.left, f.top, f.width, f.height));
     }
-    assert_eq!(frames, 3);
+    let whole = (0, 0, 12, 9);
+    assert_eq!(rects, [whole, whole, whole, (3, 2, 4, 6), (0, 0, 1, 1)]);
     assert!(!dir.path().join("clip.gif.partial").exists());
 
     let bad = VideoWriter::create(&dir.path().join("clip.avi"), 10.0);
