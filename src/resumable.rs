@@ -168,6 +168,11 @@ impl Resumable {
             path: checkpoints,
             source,
         })?;
+        Self::reader(dir, config, seed)
+    }
+
+    /// The run in `dir` for reading ([`Resumable::peek`]): nothing is created or written.
+    pub fn reader<C: RunConfig>(dir: &Path, config: &C, seed: u64) -> Result<Self, ResumeError> {
         let file = ConfigFile {
             kind: C::KIND,
             seed: i64::try_from(seed)

@@ -89,9 +89,9 @@ fn create(path: &Path) -> Result<BufWriter<File>, VideoError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         crate::files::create_dir_all(parent).map_err(io(parent))?;
     }
-    Ok(BufWriter::new(
-        File::create(partial(path)).map_err(io(path))?,
-    ))
+    let temporary = partial(path);
+    let file = File::create(&temporary).map_err(io(&temporary))?;
+    Ok(BufWriter::new(file))
 }
 
 fn commit(path: &Path) -> Result<(), VideoError> {
@@ -199,11 +199,25 @@ impl VideoWriter {
                 found: ext,
             });
         }
-        if !(fps > 0.0 && fps <= 100.0) {
+        // GIF delays are whole centiseconds, and viewers slow delays under 2 to 10.
+        if !(fps > 0.0 && fps <= 50.0) {
             return Err(codec(
                 path,
-                format!("{fps} frames a second: expected (0, 100]"),
+                format!("{fps} frames a second: expected (0, 50]"),
             ));
+        }
+        if ext == "mp4" {
+            // Found out before any frame is rendered, not after an episode.
+            Command::new(ffmpeg)
+                .arg("-version")
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .status()
+                .map_err(|source| VideoError::NoFfmpeg {
+                    path: path.to_path_buf(),
+                    program: ffmpeg.to_string(),
+                    source,
+                })?;
         }
         Ok(VideoWriter {
             path: path.to_path_buf(),
@@ -298,7 +312,7 @@ impl VideoWriter {
                 f.left = x as u16;
                 f.top = y as u16;
                 f.dispose = gif::DisposalMethod::Keep;
-                f.delay = (100.0 / self.fps).round().max(1.0) as u16;
+                f.delay = (100.0 / self.fps).round().max(2.0) as u16;
                 encoder.write_frame(&f).map_err(|e| codec(path, e))?;
                 self.last = Some(frame.clone());
             }
@@ -337,6 +351,22 @@ impl VideoWriter {
                 commit(&path)?;
                 Ok(path)
             }
+        }
+    }
+}
+
+impl Drop for VideoWriter {
+    /// A video dropped before `finish` (an error, a panic) leaves no partial file and no
+    /// encoder running.
+    fn drop(&mut self) {
+        if let Some(sink) = self.sink.take() {
+            if let Sink::Mp4(mut child) = sink {
+                let _ = child.kill();
+                let _ = child.wait();
+            } else {
+                drop(sink);
+            }
+            let _ = std::fs::remove_file(partial(&self.path));
         }
     }
 }

@@ -15,7 +15,7 @@ use simpl::env::{Env, EnvKind};
 use simpl::experiment::target::{
     FilmSettings, Method, TargetConfig, default_look, film_target_run, run_target,
 };
-use simpl::mujoco::{Camera, Frame, Marker, MujocoError, ObjKind, RenderSettings, Renderer};
+use simpl::mujoco::{Camera, Frame, Marker, MujocoError, RenderSettings, Renderer};
 use simpl::video::{VideoError, VideoWriter, read_png, write_png};
 use tch::Device;
 
@@ -213,7 +213,13 @@ fn rendering_refuses_what_it_cannot_draw() {
         missing,
         Err(MujocoError::UnknownName { kind: "camera", .. })
     ));
-    assert_eq!(ObjKind::Camera, ObjKind::Camera);
+    // Text MuJoCo's overlay cannot take as it is (non-ASCII, over its 500-byte buffer) is
+    // drawn filtered and cut, not passed through.
+    let long = format!("45° — {}", "x".repeat(2000));
+    let frame = renderer
+        .render(own.data(), &camera, &[], Some(&long))
+        .unwrap();
+    assert_eq!(frame.rgb.len(), 16 * 16 * 3);
 }
 
 #[test]
@@ -227,14 +233,18 @@ fn a_renderer_moves_between_threads() {
         zoom: 1.0,
     };
     let here = renderer.render(scene.data(), &camera, &[], None).unwrap();
+    let away = camera.clone();
     let (there, renderer) = std::thread::spawn(move || {
-        let frame = renderer.render(scene.data(), &camera, &[], None).unwrap();
+        let frame = renderer.render(scene.data(), &away, &[], None).unwrap();
         (frame, renderer)
     })
     .join()
     .unwrap();
     assert_eq!(here, there);
-    drop(renderer);
+    let mut renderer = renderer;
+    let scene = PointMazeScene::new(model.clone()).unwrap();
+    let back = renderer.render(scene.data(), &camera, &[], None).unwrap();
+    assert_eq!(back, here, "the context was released by the other thread");
 }
 
 fn frame(w: usize, h: usize, shade: u8) -> Frame {
@@ -293,10 +303,17 @@ fn videos_and_stills_are_written_whole_or_not_at_all() {
     let empty = VideoWriter::create(&dir.path().join("none.gif"), 10.0).unwrap();
     assert!(empty.finish().is_err());
     let mp4 = dir.path().join("clip.mp4");
-    let mut video = VideoWriter::create_with(&mp4, 10.0, "/nonexistent/ffmpeg").unwrap();
-    let err = video.push(&frame(8, 8, 0)).unwrap_err();
+    let err = VideoWriter::create_with(&mp4, 10.0, "/nonexistent/ffmpeg")
+        .err()
+        .expect("no ffmpeg there");
     assert!(err.to_string().contains("/nonexistent/ffmpeg"), "{err}");
     assert!(err.to_string().contains("apt-get install ffmpeg"), "{err}");
+    // A video dropped before `finish` leaves nothing behind.
+    let dropped = dir.path().join("dropped.gif");
+    let mut video = VideoWriter::create(&dropped, 10.0).unwrap();
+    video.push(&frame(4, 4, 0)).unwrap();
+    drop(video);
+    assert!(!dropped.exists() && !dir.path().join("dropped.gif.partial").exists());
 }
 
 #[test]

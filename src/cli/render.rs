@@ -11,9 +11,10 @@ use simpl::resumable::read_run_config;
 
 use super::Common;
 
-/// Film a target run's policy as its last checkpoint holds it (the episodes it would collect
-/// next, nothing stored or updated): offscreen MuJoCo frames with the episode's progress,
-/// success and completed subtasks written over them.
+/// Film a target run's policy as its last checkpoint holds it (the episode it would collect
+/// next, then the following episodes' streams with the learner frozen; nothing stored or
+/// updated): offscreen MuJoCo frames with the episode's progress, success and completed
+/// subtasks written over them.
 #[derive(Args)]
 pub struct RenderArgs {
     /// The target-run directory (e.g. `runs/maze-quick/targets/simpl-task0-seed0`).

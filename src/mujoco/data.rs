@@ -75,11 +75,20 @@ impl Data {
         self.ptr.as_ptr()
     }
 
-    /// Copies `other`'s whole state into this one; the models must have the same sizes
-    /// (checked by the caller with `Model::same_sizes`).
-    pub(super) fn copy_state_from(&mut self, other: &Data) {
-        // SAFETY: both data belong to models of identical sizes, so their buffers match.
-        unsafe { ffi::mj_copyData(self.ptr.as_ptr(), self.model.as_ptr(), other.ptr.as_ptr()) };
+    /// Copies `other`'s whole state into this one. The caller guarantees that this state's
+    /// model is a copy (`mj_copyModel`) of `other`'s, so every size matches.
+    pub(super) fn copy_state_from(&mut self, other: &Data) -> Result<(), MujocoError> {
+        // SAFETY: a model copy has every size of the original, so both buffers and stacks
+        // have the same layout; MuJoCo's own checks (a stack in use) raise an error, caught.
+        guarded(|| unsafe {
+            ffi::mj_copyData(self.ptr.as_ptr(), self.model.as_ptr(), other.ptr.as_ptr())
+        })?;
+        Ok(())
+    }
+
+    /// Whether an engine error left this state invalid (it refuses steps until reset).
+    pub(super) fn is_poisoned(&self) -> bool {
+        self.poisoned
     }
 
     pub(super) fn raw_timers(&self) -> &[ffi::mjTimerStat] {

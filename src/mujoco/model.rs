@@ -25,7 +25,7 @@ unsafe impl Sync for Model {}
 
 impl Drop for Model {
     fn drop(&mut self) {
-        // SAFETY: ptr came from mj_loadXML and is dropped exactly once.
+        // SAFETY: ptr came from mj_loadXML or mj_copyModel and is dropped exactly once.
         unsafe { ffi::mj_deleteModel(self.ptr.as_ptr()) }
     }
 }
@@ -189,30 +189,6 @@ impl Model {
             ptr,
             source: self.source.clone(),
         })
-    }
-
-    /// Whether `other` has this model's state sizes (a state of one can be copied into the other).
-    pub(super) fn same_sizes(&self, other: &Model) -> bool {
-        let (a, b) = (self.raw(), other.raw());
-        (
-            a.nq,
-            a.nv,
-            a.nu,
-            a.na,
-            a.nbody,
-            a.ngeom,
-            a.nmocap,
-            a.nsensordata,
-        ) == (
-            b.nq,
-            b.nv,
-            b.nu,
-            b.na,
-            b.nbody,
-            b.ngeom,
-            b.nmocap,
-            b.nsensordata,
-        )
     }
 
     /// Where the model came from (a path or a VFS name), for error messages.

@@ -115,6 +115,9 @@ pub struct Renderer {
     scratch: Data,
     /// The model with this renderer's offscreen size and field of view.
     model: Arc<Model>,
+    /// The model the rendered states belong to: only its states are drawn (the copy's buffers
+    /// match its sizes exactly, and its geometry is what the copy shows).
+    source: Arc<Model>,
     settings: RenderSettings,
     gl: GlContext,
 }
@@ -126,9 +129,26 @@ unsafe impl Send for Renderer {}
 /// Geoms a scene holds at most (the kitchen's visual and collision geoms fit many times).
 const MAX_GEOMS: i32 = 10_000;
 
+/// MuJoCo's overlay indexes a 127-entry width table by byte and copies at most 499 bytes of
+/// text into a 500-byte buffer: only printable ASCII and newlines go to it, 499 at most.
+fn overlay_text(text: &str) -> CString {
+    let bytes: Vec<u8> = text
+        .bytes()
+        .map(|b| {
+            if b == b'\n' || (0x20..0x7f).contains(&b) {
+                b
+            } else {
+                b'?'
+            }
+        })
+        .take(499)
+        .collect();
+    CString::new(bytes).expect("no NUL survives the filter")
+}
+
 impl Renderer {
-    /// A renderer of `model`'s states at the given size.
-    pub fn new(model: &Model, settings: RenderSettings) -> Result<Self, MujocoError> {
+    /// A renderer of the states of `model` at the given size.
+    pub fn new(model: &Arc<Model>, settings: RenderSettings) -> Result<Self, MujocoError> {
         let side = 1..=8192;
         if !side.contains(&settings.width) || !side.contains(&settings.height) {
             return Err(MujocoError::Render(format!(
@@ -136,51 +156,62 @@ impl Renderer {
                 settings.width, settings.height
             )));
         }
-        let mut gl = GlContext::headless()?;
+        let gl = GlContext::headless()?;
         let offscreen = [settings.width, settings.height, settings.samples].map(|v| v as i32);
-        let model = Arc::new(model.with_visual(offscreen, settings.fovy, &settings.paint)?);
+        let copy = Arc::new(model.with_visual(offscreen, settings.fovy, &settings.paint)?);
         // Text a tenth of the image's height or less.
         let font = if settings.height >= 480 {
             ffi::mjFONTSCALE_150
         } else {
             ffi::mjFONTSCALE_100
         };
-        let scratch = Data::new(model.clone())?;
-        let current = gl.current()?;
         // SAFETY: the structs are plain C data that MuJoCo's default functions fill in before
-        // any use; make functions allocate their buffers for this model in the current context.
-        let (scene, context, option) = unsafe {
+        // any use; freeing defaulted ones is a no-op, so `Drop` is right from here on.
+        let (scene, context, mut option) = unsafe {
             let mut scene: Box<ffi::mjvScene> = Box::new(std::mem::zeroed());
             let mut context: Box<ffi::mjrContext> = Box::new(std::mem::zeroed());
             let mut option: ffi::mjvOption = std::mem::zeroed();
             ffi::mjv_defaultScene(scene.as_mut());
             ffi::mjr_defaultContext(context.as_mut());
             ffi::mjv_defaultOption(&mut option);
-            for (shown, &on) in option.geomgroup.iter_mut().zip(&settings.geom_groups) {
-                *shown = u8::from(on);
-            }
-            option.sitegroup.fill(u8::from(settings.sites));
-            guarded(|| ffi::mjv_makeScene(model.as_ptr(), scene.as_mut(), MAX_GEOMS))?;
-            guarded(|| ffi::mjr_makeContext(model.as_ptr(), context.as_mut(), font as i32))?;
-            guarded(|| ffi::mjr_setBuffer(ffi::mjFB_OFFSCREEN as i32, context.as_mut()))?;
             (scene, context, option)
         };
-        drop(current);
-        if context.offWidth < settings.width as i32 || context.offHeight < settings.height as i32 {
-            return Err(MujocoError::Render(format!(
-                "the offscreen buffer is {}x{}, smaller than the {}x{} asked for",
-                context.offWidth, context.offHeight, settings.width, settings.height
-            )));
+        for (shown, &on) in option.geomgroup.iter_mut().zip(&settings.geom_groups) {
+            *shown = u8::from(on);
         }
-        Ok(Renderer {
+        option.sitegroup.fill(u8::from(settings.sites));
+        let mut renderer = Renderer {
             scene,
             context,
             option,
-            scratch,
-            model,
+            scratch: Data::new(copy.clone())?,
+            model: copy,
+            source: model.clone(),
             settings,
             gl,
-        })
+        };
+        let r = &mut renderer;
+        let m = r.model.as_ptr();
+        let (scene, context) = (r.scene.as_mut(), r.context.as_mut());
+        let current = r.gl.current()?;
+        // SAFETY: the make functions allocate the scene's and context's buffers for this
+        // model, the context's GL objects in the GL context current on this thread; on an
+        // error, `Drop` frees whatever was made.
+        unsafe {
+            guarded(|| ffi::mjv_makeScene(m, scene, MAX_GEOMS))?;
+            guarded(|| ffi::mjr_makeContext(m, context, font as i32))?;
+            guarded(|| ffi::mjr_setBuffer(ffi::mjFB_OFFSCREEN as i32, context))?;
+        }
+        drop(current);
+        let (w, h) = (renderer.settings.width, renderer.settings.height);
+        let c = &renderer.context;
+        if c.offWidth < w as i32 || c.offHeight < h as i32 {
+            return Err(MujocoError::Render(format!(
+                "the offscreen buffer is {}x{}, smaller than the {w}x{h} asked for",
+                c.offWidth, c.offHeight
+            )));
+        }
+        Ok(renderer)
     }
 
     /// The OpenGL implementation rendering (EGL's vendor, e.g. "Mesa Project").
@@ -202,14 +233,17 @@ impl Renderer {
         markers: &[Marker],
         overlay: Option<&str>,
     ) -> Result<Frame, MujocoError> {
-        if !data.model().same_sizes(&self.model) {
+        if !Arc::ptr_eq(data.model(), &self.source) {
             return Err(MujocoError::Render(format!(
                 "the state is of model {}, the renderer draws {}",
                 data.model().source(),
-                self.model.source()
+                self.source.source()
             )));
         }
-        self.scratch.copy_state_from(data);
+        if data.is_poisoned() {
+            return Err(MujocoError::Poisoned);
+        }
+        self.scratch.copy_state_from(data)?;
         let mut cam = self.camera(camera)?;
         let (w, h) = (self.settings.width, self.settings.height);
         let viewport = ffi::mjrRect {
@@ -218,15 +252,15 @@ impl Renderer {
             width: w as i32,
             height: h as i32,
         };
-        let text = overlay
-            .map(|t| CString::new(t.replace('\0', " ")).expect("NULs replaced"))
-            .unwrap_or_default();
+        let text = overlay.map(overlay_text).unwrap_or_default();
         let mut rgb = vec![0u8; 3 * w * h];
         let (model, scratch) = (self.model.as_ptr(), self.scratch.as_mut_ptr());
         let (scene, context, option) = (self.scene.as_mut(), self.context.as_mut(), &self.option);
         let _current = self.gl.current()?;
         // SAFETY: the scene and context were made for this model, the context is current on
-        // this thread, and `rgb` holds exactly the viewport's 3·w·h bytes.
+        // this thread, markers go only into the scene's free geom slots, the overlay text is
+        // what MuJoCo's overlay can take, and `rgb` holds the viewport's 3·w·h bytes (MuJoCo's
+        // context packs rows without padding: GL_PACK_ALIGNMENT 1).
         guarded(|| unsafe {
             ffi::mjv_updateScene(
                 model,
@@ -280,8 +314,11 @@ impl Renderer {
 
     fn camera(&self, camera: &Camera) -> Result<ffi::mjvCamera, MujocoError> {
         // SAFETY: mjv_defaultCamera fills every field of the zeroed struct.
-        let mut cam: ffi::mjvCamera = unsafe { std::mem::zeroed() };
-        unsafe { ffi::mjv_defaultCamera(&mut cam) };
+        let mut cam: ffi::mjvCamera = unsafe {
+            let mut cam = std::mem::zeroed();
+            ffi::mjv_defaultCamera(&mut cam);
+            cam
+        };
         match camera {
             Camera::Free {
                 lookat,

@@ -214,6 +214,17 @@ impl Layout {
         })
     }
 
+    /// A layout of `rows × cols` cells given row-major (generated layouts).
+    pub(crate) fn from_cells(name: &str, rows: usize, cols: usize, cells: Vec<Cell>) -> Self {
+        assert_eq!(cells.len(), rows * cols, "a {rows}x{cols} layout");
+        Layout {
+            name: name.into(),
+            rows,
+            cols,
+            cells,
+        }
+    }
+
     /// A built-in layout by name (see `LAYOUT_NAMES`).
     pub fn named(name: &str) -> Result<Self, LayoutError> {
         if name == "simpl-seed0" {

@@ -6,6 +6,7 @@ mod env;
 mod goals;
 mod layout;
 mod point;
+mod random_layout;
 mod task;
 mod walls;
 
@@ -22,5 +23,6 @@ pub use point::{
     PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, WALL_HALF_SIZE, point_maze_model,
     point_maze_model_with, point_maze_xml, point_maze_xml_with,
 };
+pub use random_layout::{RandomLayout, RandomLayoutError};
 pub use task::{MazeTask, Reward, SIMPL_START, Start};
 pub use walls::{WallGeometry, WallRect, wall_rectangles};

@@ -1,6 +1,7 @@
-//! `simpl render`: a target run's policy as its last checkpoint holds it, filmed offscreen. The
-//! filmed episodes are the ones the run would collect next (its streams for those episode
-//! indices), collected without storing or updating anything, so filming never changes the run.
+//! `simpl render`: a target run's policy as its last checkpoint holds it, filmed offscreen.
+//! The first filmed episode is the one the run would collect next; later ones use the next
+//! episode indices' random streams with the learner frozen at the checkpoint (the run itself
+//! would have updated in between). Nothing is stored, updated or written in the run.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -28,7 +29,7 @@ pub struct FilmSettings {
     pub width: usize,
     /// Frame height in pixels.
     pub height: usize,
-    /// A frame every `every` low-level steps (and at each episode's first and last step).
+    /// A frame every `every` low-level steps (and of the reset state and the last step).
     pub every: usize,
     /// Playback frames per second.
     pub fps: f64,
@@ -81,6 +82,12 @@ pub enum FilmError {
     /// A setting is unusable.
     #[error("render settings: {0}")]
     Settings(String),
+    /// The run has no checkpoint to film (a published report keeps none).
+    #[error("{path} does not exist: film a run directory with a checkpoint (reports keep none)")]
+    NoCheckpoint {
+        /// Where the checkpoint was looked for.
+        path: PathBuf,
+    },
 }
 
 /// How an environment is filmed: its camera, recoloured geoms and markers.
@@ -186,10 +193,13 @@ pub fn film_target_run(
     one_torch_thread();
     let mut env = make_env(&config)?;
     let mut run = TargetRun::new(&config, &env, artefacts, device)?;
-    let run_dir = Resumable::open(dir, &config, seed)?;
-    if let Some(restored) = run_dir.peek::<TargetConfig, EpisodeRow>()? {
-        run.restore(&run_dir, restored)?;
-    }
+    let run_dir = Resumable::reader(dir, &config, seed)?;
+    let Some(restored) = run_dir.peek::<TargetConfig, EpisodeRow>()? else {
+        return Err(FilmError::NoCheckpoint {
+            path: run_dir.checkpoint_path(),
+        });
+    };
+    run.restore(&run_dir, restored)?;
     let mut look = default_look(&env);
     if let Some(camera) = &settings.camera {
         look.camera = camera.clone();

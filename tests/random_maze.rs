@@ -1,0 +1,88 @@
+//! Random maze layouts (the sampler SPiRL's and SiMPL's mazes were drawn with): deterministic
+//! by seed, bordered, connected, about a quarter wall.
+
+use simpl::env::maze::{Layout, RandomLayout};
+
+fn connected(layout: &Layout) -> bool {
+    let free = layout.free_cells();
+    let from = free[0];
+    let dist = layout.bfs_distances(from);
+    free.iter()
+        .all(|&(r, c)| dist[r * layout.cols() + c].is_some())
+}
+
+#[test]
+fn random_layouts_are_deterministic_bordered_and_connected() {
+    for size in [20, 40] {
+        let sampler = RandomLayout {
+            size,
+            ..RandomLayout::default()
+        };
+        let mut distinct = std::collections::BTreeSet::new();
+        for seed in 0..25 {
+            let layout = sampler.sample(seed).unwrap();
+            assert_eq!(layout, sampler.sample(seed).unwrap(), "seed {seed} repeats");
+            assert_eq!((layout.rows(), layout.cols()), (size + 2, size + 2));
+            assert_eq!(layout.name(), format!("random{size}-s{seed}"));
+            for i in 0..size + 2 {
+                for (r, c) in [(0, i), (size + 1, i), (i, 0), (i, size + 1)] {
+                    assert!(!layout.is_free(r as i64, c as i64), "border ({r}, {c})");
+                }
+            }
+            assert!(connected(&layout), "size {size} seed {seed}:\n{layout}");
+            let inside = (size * size) as f64;
+            let walls = layout.walls().count() - 4 * (size + 1);
+            let share = walls as f64 / inside;
+            // The sampler stops at 25 %; filled pockets add a little.
+            assert!(
+                (0.25..0.45).contains(&share),
+                "wall share {share:.3} (seed {seed})"
+            );
+            // Parses back from its text.
+            assert_eq!(
+                Layout::parse(layout.name(), &layout.to_string()).unwrap(),
+                layout
+            );
+            distinct.insert(layout.to_string());
+        }
+        assert_eq!(distinct.len(), 25, "every seed draws its own maze");
+    }
+}
+
+#[test]
+fn random_layout_settings_are_checked() {
+    for (bad, field) in [
+        (
+            RandomLayout {
+                size: 3,
+                ..Default::default()
+            },
+            "size",
+        ),
+        (
+            RandomLayout {
+                min_len_frac: 0.6,
+                max_len_frac: 0.5,
+                ..Default::default()
+            },
+            "wall lengths",
+        ),
+        (
+            RandomLayout {
+                coverage_frac: 0.9,
+                ..Default::default()
+            },
+            "coverage",
+        ),
+        (
+            RandomLayout {
+                temp: f64::NAN,
+                ..Default::default()
+            },
+            "temp",
+        ),
+    ] {
+        let err = bad.sample(0).unwrap_err();
+        assert!(err.to_string().contains(field), "{err}");
+    }
+}
