@@ -60,19 +60,34 @@ struct Egl {
 const PACKAGES: &str =
     "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri, as scripts/setup does";
 
+/// Why libEGL could not be loaded.
+#[derive(Debug, thiserror::Error)]
+enum EglLoad {
+    #[error("cannot load libEGL.so.1 ({0})")]
+    Library(#[source] libloading::Error),
+    #[error("libEGL.so.1 lacks {name} ({source})")]
+    Symbol {
+        name: &'static str,
+        #[source]
+        source: libloading::Error,
+    },
+}
+
 fn egl() -> Result<&'static Egl, MujocoError> {
-    static EGL: OnceLock<Result<Egl, String>> = OnceLock::new();
+    static EGL: OnceLock<Result<Egl, EglLoad>> = OnceLock::new();
     EGL.get_or_init(|| {
         // SAFETY: loading the system's libEGL runs its initialisers, which have no
         // preconditions; each symbol is read with the signature of the EGL 1.5 specification.
         unsafe {
-            let library = libloading::Library::new("libEGL.so.1")
-                .map_err(|e| format!("cannot load libEGL.so.1 ({e})"))?;
+            let library = libloading::Library::new("libEGL.so.1").map_err(EglLoad::Library)?;
             macro_rules! symbol {
                 ($name:literal) => {
                     *library
                         .get(concat!($name, "\0").as_bytes())
-                        .map_err(|e| format!("libEGL.so.1 lacks {} ({e})", $name))?
+                        .map_err(|source| EglLoad::Symbol {
+                            name: $name,
+                            source,
+                        })?
                 };
             }
             Ok(Egl {

@@ -149,46 +149,21 @@ impl Model {
         self.ptr.as_ptr()
     }
 
-    /// A copy of this model drawn at another offscreen size, multisampling and free-camera
-    /// field of view, with some geoms recoloured (rendering settings only: it simulates
-    /// exactly as this model).
-    pub(super) fn with_visual(
-        &self,
-        offscreen: [i32; 3],
-        fovy: Option<f64>,
-        paint: &[(usize, [f32; 4])],
-    ) -> Result<Model, MujocoError> {
-        if let Some((geom, _)) = paint.iter().find(|(g, _)| *g >= self.ngeom()) {
-            return Err(MujocoError::Render(format!(
-                "geom {geom} to paint: model {} has {} geoms",
-                self.source,
-                self.ngeom()
-            )));
-        }
+    /// A deep copy (`mj_copyModel`), owned by the caller and not yet shared.
+    pub(super) fn deep_copy(&self) -> Result<Model, MujocoError> {
         // SAFETY: mj_copyModel with a NULL destination allocates a deep copy of a valid model.
         let raw = guarded(|| unsafe { ffi::mj_copyModel(std::ptr::null_mut(), self.as_ptr()) })?;
-        let mut ptr = NonNull::new(raw)
+        let ptr = NonNull::new(raw)
             .ok_or_else(|| MujocoError::Engine("mj_copyModel returned NULL".into()))?;
-        // SAFETY: the copy is owned here and not yet shared; only visual fields change, and
-        // every painted geom index was checked against ngeom above.
-        unsafe {
-            let m = ptr.as_mut();
-            m.vis.global.offwidth = offscreen[0];
-            m.vis.global.offheight = offscreen[1];
-            m.vis.quality.offsamples = offscreen[2];
-            if let Some(f) = fovy {
-                m.vis.global.fovy = f as f32;
-            }
-            for &(geom, rgba) in paint {
-                // An rgba only shows on a geom without a material.
-                *m.geom_matid.add(geom) = -1;
-                std::ptr::copy_nonoverlapping(rgba.as_ptr(), m.geom_rgba.add(4 * geom), 4);
-            }
-        }
         Ok(Model {
             ptr,
             source: self.source.clone(),
         })
+    }
+
+    /// The model for changing settings before it is shared (`&mut self`: nobody else holds it).
+    pub(super) fn as_mut_ptr(&mut self) -> *mut ffi::mjModel {
+        self.ptr.as_ptr()
     }
 
     /// Where the model came from (a path or a VFS name), for error messages.

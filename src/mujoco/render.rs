@@ -146,6 +146,42 @@ fn overlay_text(text: &str) -> CString {
     CString::new(bytes).expect("no NUL survives the filter")
 }
 
+/// A copy of `model` drawn at another offscreen size and multisampling (`offscreen`: width,
+/// height, samples), free-camera field of view, with some geoms recoloured: rendering
+/// settings only, it simulates exactly as `model`.
+fn render_copy(
+    model: &Model,
+    offscreen: [i32; 3],
+    fovy: Option<f64>,
+    paint: &[(usize, [f32; 4])],
+) -> Result<Model, MujocoError> {
+    if let Some((geom, _)) = paint.iter().find(|(g, _)| *g >= model.ngeom()) {
+        return Err(MujocoError::Render(format!(
+            "geom {geom} to paint: model {} has {} geoms",
+            model.source(),
+            model.ngeom()
+        )));
+    }
+    let mut copy = model.deep_copy()?;
+    // SAFETY: the copy is owned here and not yet shared; only visual fields change, and every
+    // painted geom index was checked against ngeom above.
+    unsafe {
+        let m = &mut *copy.as_mut_ptr();
+        m.vis.global.offwidth = offscreen[0];
+        m.vis.global.offheight = offscreen[1];
+        m.vis.quality.offsamples = offscreen[2];
+        if let Some(f) = fovy {
+            m.vis.global.fovy = f as f32;
+        }
+        for &(geom, rgba) in paint {
+            // An rgba only shows on a geom without a material.
+            *m.geom_matid.add(geom) = -1;
+            std::ptr::copy_nonoverlapping(rgba.as_ptr(), m.geom_rgba.add(4 * geom), 4);
+        }
+    }
+    Ok(copy)
+}
+
 impl Renderer {
     /// A renderer of the states of `model` at the given size.
     pub fn new(model: &Arc<Model>, settings: RenderSettings) -> Result<Self, MujocoError> {
@@ -158,7 +194,12 @@ impl Renderer {
         }
         let gl = GlContext::headless()?;
         let offscreen = [settings.width, settings.height, settings.samples].map(|v| v as i32);
-        let copy = Arc::new(model.with_visual(offscreen, settings.fovy, &settings.paint)?);
+        let copy = Arc::new(render_copy(
+            model,
+            offscreen,
+            settings.fovy,
+            &settings.paint,
+        )?);
         // Text a tenth of the image's height or less.
         let font = if settings.height >= 480 {
             ffi::mjFONTSCALE_150
