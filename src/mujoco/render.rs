@@ -260,11 +260,6 @@ impl Renderer {
         self.gl.vendor()
     }
 
-    /// The image size.
-    pub fn size(&self) -> (usize, usize) {
-        (self.settings.width, self.settings.height)
-    }
-
     /// `data`'s state seen from `camera`, with `markers` added to the scene and optional text
     /// in the top-left corner (one line per `\n`).
     pub fn render(
