@@ -1,6 +1,7 @@
 //! Mazes: layouts, goal lists, tasks, the MuJoCo point maze and the ant maze.
 
 mod ablation;
+mod agent_view;
 mod ant;
 mod env;
 mod goals;
@@ -11,6 +12,7 @@ mod task;
 mod walls;
 
 pub use ablation::ablation_goals;
+pub use agent_view::{AGENT_RADIUS, AGENT_RGB, AgentView, FLOOR_RGB, Shade, WALL_RGB};
 pub use ant::{
     ANT_ACTION_DIM, ANT_CELL_SIZE, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, AntGoal,
     AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_model_with, ant_maze_xml,

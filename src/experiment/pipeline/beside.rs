@@ -48,7 +48,7 @@ pub(super) struct Beside {
 }
 
 /// Meta-training on one thread and SPiRL's target runs, one at a time on one worker, on
-/// another. Neither reads what the other writes, and each target run draws from its own
+/// another. The two share the process's CPU time, which only the pair's clock counts. Neither reads what the other writes, and each target run draws from its own
 /// seeded streams, so the results are those of running them one after the other. libtorch's
 /// thread count is not touched here: both loops set it to one (`one_torch_thread`), the same
 /// value, so there is no set-and-restore to race.
@@ -69,14 +69,14 @@ pub(super) fn meta_beside_spirl(ctx: &Ctx<'_>) -> Result<Beside, PipelineError> 
                 stop: &stop,
                 armed: true,
             };
-            let clock = StageClock::start(&stage_dir(ctx.run.path(), Stage::Meta))?;
+            let clock = StageClock::start_wall_only(&stage_dir(ctx.run.path(), Stage::Meta))?;
             let report = ctx.meta()?;
             let timing = clock.finish()?;
             guard.armed = false;
             Ok((report, timing))
         });
         let spirl = s.spawn(|| -> Result<Option<(Curve, StageTiming)>, PipelineError> {
-            let clock = StageClock::start(&stage_dir(ctx.run.path(), Stage::Spirl))?;
+            let clock = StageClock::start_wall_only(&stage_dir(ctx.run.path(), Stage::Spirl))?;
             let artefacts = Artefacts {
                 skills: Some(&ctx.skills),
                 ..Artefacts::default()

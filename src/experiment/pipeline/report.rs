@@ -238,13 +238,21 @@ pub(super) struct TimingRow {
 /// invocation that worked on it.
 pub(super) fn timing_markdown(rows: &[TimingRow], whole: &StageTiming) -> String {
     let mut md = String::from(
-        "## Wall-clock time\n\n| stage | this invocation (s) | total over invocations (s) | invocations |\n|---|---|---|---|\n",
+        "## Wall-clock time\n\n| stage | this invocation (s) | total over invocations (s) | invocations | CPU (s) | cores busy |\n|---|---|---|---|---|---|\n",
     );
+    let cpu = |t: &StageTiming| match t.utilisation() {
+        Some(u) => format!("{:.0} | {u:.2}", t.cpu_seconds),
+        None => "– | –".into(),
+    };
     for r in rows {
         writeln!(
             md,
-            "| {} | {:.0} | {:.0} | {} |",
-            r.label, r.timing.last_seconds, r.timing.seconds, r.timing.invocations
+            "| {} | {:.0} | {:.0} | {} | {} |",
+            r.label,
+            r.timing.last_seconds,
+            r.timing.seconds,
+            r.timing.invocations,
+            cpu(&r.timing)
         )
         .expect("String write");
     }
@@ -255,10 +263,11 @@ pub(super) fn timing_markdown(rows: &[TimingRow], whole: &StageTiming) -> String
         .sum();
     writeln!(
         md,
-        "| sum of the stages | | {sum:.0} | |\n| `simpl run` as a whole | {:.0} | {:.0} | {} |\n\nTotals add up every invocation that worked on a stage, including ones that were killed (each running stage records its time every {} s in its `timing.json`). Stages run side by side count once in the sum, by their overlapped wall clock.",
+        "| sum of the stages | | {sum:.0} | | | |\n| `simpl run` as a whole | {:.0} | {:.0} | {} | {} |\n\nTotals add up every invocation that worked on a stage, including ones that were killed (each running stage records its time every {} s in its `timing.json`). Stages run side by side count once in the sum, by their overlapped wall clock. Cores busy is the process's CPU seconds (every thread, user and system) over the wall seconds of the invocations that measured them (records from before CPU time was kept have none); stages side by side share the process, so only their pair's row has it.",
         whole.last_seconds,
         whole.seconds,
         whole.invocations,
+        cpu(whole),
         HEARTBEAT.as_secs()
     )
     .expect("String write");
@@ -418,5 +427,42 @@ mod tests {
     fn reconstruction_nll_converts_to_mean_squared_error() {
         assert!(reconstruction_mse(0.5 * (2.0 * std::f64::consts::PI).ln()).abs() < 1e-12);
         assert!((reconstruction_mse(0.9584) - 0.0790).abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_timing_table_says_how_many_cores_each_stage_kept_busy() {
+        let t = |seconds: f64, cpu: f64, cpu_wall: f64| StageTiming {
+            seconds,
+            invocations: 1,
+            last_seconds: seconds,
+            finished: true,
+            cpu_seconds: cpu,
+            cpu_wall_seconds: cpu_wall,
+        };
+        let rows = [
+            TimingRow {
+                label: "skills".into(),
+                timing: t(100.0, 190.0, 100.0),
+                in_sum: true,
+            },
+            TimingRow {
+                label: "meta (beside spirl)".into(),
+                timing: t(50.0, 0.0, 0.0),
+                in_sum: false,
+            },
+        ];
+        let md = timing_markdown(&rows, &t(160.0, 250.0, 160.0));
+        assert!(
+            md.contains("| skills | 100 | 100 | 1 | 190 | 1.90 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| meta (beside spirl) | 50 | 50 | 1 | – | – |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| `simpl run` as a whole | 160 | 160 | 1 | 250 | 1.56 |"),
+            "{md}"
+        );
     }
 }

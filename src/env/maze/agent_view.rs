@@ -1,0 +1,160 @@
+//! The agent-centred top-down image of a maze (SPiRL's image maze observes 32 × 32 pixels
+//! centred on the agent): drawn by MuJoCo's renderer from the physics scene, or by a pure-Rust
+//! rasteriser of the layout, its lightweight counterpart. Both paint walls, floor and agent
+//! in the same three colours; `tests/agent_view.rs` compares them pixel by pixel.
+//!
+//! Geometry (the point maze's MJCF): wall cell (r, c) is a box of half-size 0.5 × 0.5 × 0.2
+//! centred at world (r + 1, c + 1, 0); the agent is a sphere of radius 0.1 at z = 0; the floor
+//! is at z = −0.1. Image right is world +x, image up world +y.
+
+use crate::mujoco::{Camera, Model, ObjKind, RenderSettings};
+
+use super::layout::Layout;
+use super::point::WALL_HALF_SIZE;
+
+/// Wall colour (RGB): blue, told apart from the floor and the agent by hue under any light.
+pub const WALL_RGB: [u8; 3] = [40, 60, 170];
+/// Floor colour (RGB): light grey.
+pub const FLOOR_RGB: [u8; 3] = [200, 200, 200];
+/// Agent colour (RGB): red.
+pub const AGENT_RGB: [u8; 3] = [220, 40, 40];
+/// The agent's radius (the point maze's sphere).
+pub const AGENT_RADIUS: f64 = 0.1;
+
+/// Height of the camera above the wall tops: far enough that MuJoCo's perspective camera is
+/// nearly orthographic (a wall's side shows at most 0.3 · 4.3 / 50 m ≈ 0.14 px at the corners
+/// of the default view).
+const CAMERA_HEIGHT: f64 = 50.0;
+
+/// What the agent sees: `pixels` × `pixels` RGB, `span` metres a side, centred on the agent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentView {
+    /// Pixels a side.
+    pub pixels: usize,
+    /// Metres a side (the maze's cells are 1 m).
+    pub span: f64,
+}
+
+impl Default for AgentView {
+    /// 32 pixels over 6 cells: the agent sees three cells each way, about one skill's reach.
+    fn default() -> Self {
+        AgentView {
+            pixels: 32,
+            span: 6.0,
+        }
+    }
+}
+
+/// What a pixel shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shade {
+    /// A wall's top.
+    Wall,
+    /// The floor (also beyond the layout, where the ground plane goes on).
+    Floor,
+    /// The agent.
+    Agent,
+}
+
+impl Shade {
+    /// Its colour.
+    pub fn rgb(self) -> [u8; 3] {
+        match self {
+            Shade::Wall => WALL_RGB,
+            Shade::Floor => FLOOR_RGB,
+            Shade::Agent => AGENT_RGB,
+        }
+    }
+
+    /// The shade of a rendered pixel, by hue: lighting scales the painted colours but keeps
+    /// blue walls blue and the red agent red.
+    pub fn of_rendered(p: [u8; 3]) -> Shade {
+        let [r, g, b] = p.map(i32::from);
+        if r > g + 60 && r > b + 60 {
+            Shade::Agent
+        } else if b > r + 40 && b > g + 40 {
+            Shade::Wall
+        } else {
+            Shade::Floor
+        }
+    }
+}
+
+impl AgentView {
+    /// The world point at the centre of pixel (`col`, `row`) when the agent is at `agent`
+    /// (world x, y).
+    pub fn pixel_centre(&self, agent: [f64; 2], col: usize, row: usize) -> [f64; 2] {
+        let n = self.pixels as f64;
+        [
+            agent[0] + ((col as f64 + 0.5) / n - 0.5) * self.span,
+            agent[1] + (0.5 - (row as f64 + 0.5) / n) * self.span,
+        ]
+    }
+
+    /// What the world point `p` shows from above, the agent at `agent`.
+    pub fn shade_at(layout: &Layout, agent: [f64; 2], p: [f64; 2]) -> Shade {
+        if (p[0] - agent[0]).hypot(p[1] - agent[1]) <= AGENT_RADIUS {
+            return Shade::Agent;
+        }
+        // Cell (r, c) covers world x in r + 1 ± 0.5 and y in c + 1 ± 0.5.
+        let [hx, hy, _] = WALL_HALF_SIZE;
+        debug_assert!(hx == 0.5 && hy == 0.5, "wall boxes fill their cells");
+        let (r, c) = ((p[0] - 1.0).round(), (p[1] - 1.0).round());
+        let inside = r >= 0.0 && c >= 0.0 && r < layout.rows() as f64 && c < layout.cols() as f64;
+        if inside && !layout.is_free(r as i64, c as i64) {
+            Shade::Wall
+        } else {
+            Shade::Floor
+        }
+    }
+
+    /// The lightweight image: each pixel the shade at its centre (row-major from the top
+    /// left, RGB).
+    pub fn rasterise(&self, layout: &Layout, agent: [f64; 2]) -> Vec<u8> {
+        let mut rgb = Vec::with_capacity(self.pixels * self.pixels * 3);
+        for row in 0..self.pixels {
+            for col in 0..self.pixels {
+                let p = self.pixel_centre(agent, col, row);
+                rgb.extend_from_slice(&Self::shade_at(layout, agent, p).rgb());
+            }
+        }
+        rgb
+    }
+
+    /// The camera MuJoCo draws this view from: straight down onto the agent from high above,
+    /// the wall tops (z = 0.2) in focus.
+    pub fn camera(&self, agent: [f64; 2]) -> Camera {
+        Camera::Free {
+            lookat: [agent[0], agent[1], WALL_HALF_SIZE[2]],
+            distance: CAMERA_HEIGHT,
+            azimuth: 90.0,
+            elevation: -90.0,
+        }
+    }
+
+    /// How MuJoCo draws it for a point maze `model`: the field of view that spans `span` at the
+    /// wall tops, the three colours painted, one sample per pixel (as the rasteriser).
+    pub fn render_settings(&self, model: &Model) -> RenderSettings {
+        let rgba = |c: [u8; 3]| [c[0], c[1], c[2]].map(|v| f32::from(v) / 255.0);
+        let paint = (0..model.ngeom())
+            .filter_map(|g| {
+                let name = model.name(ObjKind::Geom, g)?;
+                let c = match name.as_str() {
+                    "ground" => FLOOR_RGB,
+                    "particle_geom" => AGENT_RGB,
+                    n if n.starts_with("wall_") => WALL_RGB,
+                    _ => return None,
+                };
+                let [r, g_, b] = rgba(c);
+                Some((g, [r, g_, b, 1.0]))
+            })
+            .collect();
+        let fovy = 2.0 * (self.span / 2.0 / CAMERA_HEIGHT).atan().to_degrees();
+        RenderSettings {
+            samples: 0,
+            fovy: Some(fovy),
+            paint,
+            ..RenderSettings::new(self.pixels, self.pixels)
+        }
+    }
+}
