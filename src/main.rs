@@ -38,6 +38,7 @@ enum Command {
     BcMamlMetaTrain(cli::meta::BcMamlMetaTrainArgs),
     Adapt(cli::target::AdaptArgs),
     Eval(cli::artefacts::EvalArgs),
+    FewEpisode(cli::artefacts::FewEpisodeArgs),
     Publish(cli::artefacts::PublishArgs),
     Render(cli::render::RenderArgs),
     /// Run a plan's grid of cells locally or on Slurm; its status; collect its report.
@@ -103,6 +104,7 @@ fn run() -> anyhow::Result<()> {
         Command::BcMamlMetaTrain(args) => args.run(&common),
         Command::Adapt(args) => args.run(&common),
         Command::Eval(args) => args.run(&common),
+        Command::FewEpisode(args) => args.run(&common),
         Command::Publish(args) => args.run(&common),
         Command::Render(args) => args.run(&common),
         Command::Sweep(args) => args.run(&common),

@@ -10,7 +10,9 @@ use std::path::Path;
 use simpl::experiment::Preset;
 use simpl::experiment::artefacts::{ArtefactError, TrainedArtefacts, publish};
 use simpl::experiment::evaluate::{TaskChoice, evaluate_zero_shot, retarget};
+use simpl::experiment::few_episode::{FewEpisodeStudy, run_few_episode_study};
 use simpl::experiment::pipeline::run_pipeline;
+use simpl::experiment::target::read_rows;
 use simpl::experiment::target::{Method, zero_shot};
 use tch::Device;
 
@@ -146,6 +148,52 @@ fn a_published_report_carries_checked_artefacts_that_reproduce_its_runs() {
             .len(),
         2
     );
+
+    // The few-episode study: SiMPL conditioned on 1 and on 5 episodes, SPiRL beside it.
+    let study_dir = tmp.path().join("few");
+    let study = FewEpisodeStudy {
+        conditioning: vec![1, 5],
+        episodes: 7,
+        baselines: vec![Method::Spirl],
+    };
+    let lines = run_few_episode_study(&study_dir, &trained, &stage, &study, Device::Cpu).unwrap();
+    assert_eq!(lines.len(), 3);
+    for (k, name) in [(1, "simpl-k1"), (5, "simpl-k5"), (0, "spirl")] {
+        for task in [0, 2] {
+            let method = if k == 0 { "spirl" } else { "simpl" };
+            let rows =
+                read_rows(&study_dir.join(format!("{name}/{method}-task{task}-seed0/metrics.csv")))
+                    .unwrap();
+            assert_eq!(rows.len(), 7, "{name} task {task}");
+            // The count is honoured: exactly the first k episodes are conditioning episodes.
+            let flags: Vec<bool> = rows.iter().map(|r| r["conditioning"] == 1.0).collect();
+            assert_eq!(flags, (0..7).map(|e| e < k).collect::<Vec<_>>(), "{name}");
+        }
+    }
+    // Episode 0 is drawn from the same streams before any update, whatever k.
+    let (k1, k5) = (&lines[0].curve, &lines[1].curve);
+    assert_eq!((k1.conditioning, k5.conditioning), (1, 5));
+    assert_eq!(k1.runs[0].scores[0], k5.runs[0].scores[0]);
+    let md = std::fs::read_to_string(study_dir.join("few-episode.md")).unwrap();
+    let (m5, _, se5) = k5.at(5).unwrap();
+    assert!(md.contains(&format!("| 5 | {m5:.2} ± {se5:.2} |")), "{md}");
+    for f in [
+        "few-episode.csv",
+        "few-episode.png",
+        "few-episode-curves.svg",
+    ] {
+        assert!(study_dir.join(f).is_file(), "{f}");
+    }
+    // Run again, it reads the finished runs back.
+    let again = run_few_episode_study(&study_dir, &trained, &stage, &study, Device::Cpu).unwrap();
+    assert_eq!(again[1].curve.runs[1].scores, k5.runs[1].scores);
+    // A count that leaves nothing to score is refused.
+    let bad = FewEpisodeStudy {
+        conditioning: vec![7],
+        ..study.clone()
+    };
+    let e = run_few_episode_study(&study_dir, &trained, &stage, &bad, Device::Cpu).unwrap_err();
+    assert!(e.to_string().contains("conditioning on 7"), "{e}");
 
     // A changed artefact is refused, naming the file.
     let meta = report.join("artefacts/meta.safetensors");

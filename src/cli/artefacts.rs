@@ -1,5 +1,6 @@
-//! `simpl publish` (a finished run's report and trained artefacts into a report directory)
-//! and `simpl eval` (the artefacts' zero-shot numbers on a task list).
+//! `simpl publish` (a finished run's report and trained artefacts into a report directory),
+//! `simpl eval` (the artefacts' zero-shot numbers on a task list) and `simpl few-episode`
+//! (the methods after only a few episodes of experience, from the artefacts).
 
 use std::path::PathBuf;
 
@@ -9,6 +10,8 @@ use simpl::env::kitchen::KitchenTaskSet;
 use simpl::env::maze::GoalSet;
 use simpl::experiment::artefacts::{ARTEFACTS_DIR, MANIFEST, publish};
 use simpl::experiment::evaluate::{TaskChoice, eval_markdown, evaluate_zero_shot, retarget};
+use simpl::experiment::few_episode::{FewEpisodeStudy, run_few_episode_study};
+use simpl::experiment::target::Method;
 use simpl::table::write_csv;
 
 use super::Common;
@@ -115,6 +118,72 @@ impl EvalArgs {
             std::fs::write(&path, &md).with_context(|| path.display().to_string())?;
             write_csv(&out.join("zero-shot.csv"), &rows)?;
         }
+        Ok(())
+    }
+}
+
+/// The few-episode study from trained artefacts: SiMPL conditioned on each of `--conditioning`
+/// episodes then fine-tuned, SPiRL and SAC beside it, every run `--episodes` long on the
+/// artefacts' target tasks; `few-episode.md`, `.csv` and figures in `--out`. Resumable: a
+/// finished run is read back, an unfinished one resumes from its checkpoint.
+#[derive(Args)]
+pub struct FewEpisodeArgs {
+    /// A report directory (`artefacts/`, checked against the manifest) or a run directory.
+    #[arg(long)]
+    from: PathBuf,
+    /// SiMPL's conditioning counts, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,5,10,20")]
+    conditioning: Vec<usize>,
+    /// Episodes per run (0 to N − 1), the same for every method.
+    #[arg(long, default_value_t = 21)]
+    episodes: usize,
+    /// Baselines beside SiMPL, comma-separated (`spirl`, `sac`; `none` for SiMPL alone).
+    #[arg(long, value_delimiter = ',', default_value = "spirl,sac")]
+    baselines: Vec<String>,
+    /// Seeds, comma-separated [default: the preset's target seeds].
+    #[arg(long, value_delimiter = ',')]
+    seeds: Option<Vec<u64>>,
+    /// The study's directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl FewEpisodeArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let start = std::time::Instant::now();
+        let trained = open_from(&self.from)?;
+        let preset = trained.preset()?;
+        let choice = TaskChoice {
+            seeds: self.seeds.clone(),
+            ..TaskChoice::default()
+        };
+        let mut stage = retarget(&preset.target, &choice)?;
+        stage.threads = common.workers_or(stage.threads);
+        let baselines = self
+            .baselines
+            .iter()
+            .filter(|b| b.as_str() != "none")
+            .map(|b| match b.as_str() {
+                "spirl" => Ok(Method::Spirl),
+                "sac" => Ok(Method::Sac),
+                other => anyhow::bail!("--baselines {other}: spirl, sac or none"),
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let study = FewEpisodeStudy {
+            conditioning: self.conditioning.clone(),
+            episodes: self.episodes,
+            baselines,
+        };
+        simpl::files::create_dir_all(&self.out).with_context(|| self.out.display().to_string())?;
+        let lines =
+            run_few_episode_study(&self.out, &trained, &stage, &study, common.torch_device()?)?;
+        println!(
+            "{} lines, {} runs each, in {:.0} s: {}",
+            lines.len(),
+            lines.first().map_or(0, |l| l.curve.runs.len()),
+            start.elapsed().as_secs_f64(),
+            self.out.join("few-episode.md").display()
+        );
         Ok(())
     }
 }

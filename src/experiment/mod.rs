@@ -6,6 +6,7 @@ pub mod curves;
 pub mod episode_rows;
 pub mod evaluate;
 pub mod expert;
+pub mod few_episode;
 pub mod fidelity;
 pub mod pipeline;
 pub mod preset;
