@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::overrides::{sanitize, set_dotted, value_label};
+use super::slurm::SlurmSettings;
 use crate::experiment::preset::{Preset, PresetError, Stage};
 
 /// Why a plan cannot be read or expanded.
@@ -74,34 +75,6 @@ pub enum PlanError {
         #[source]
         source: Box<PresetError>,
     },
-}
-
-/// Slurm resources of each array element.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SlurmSettings {
-    /// `--partition` (empty: the cluster's default).
-    pub partition: String,
-    /// `--time` per array element.
-    pub time: String,
-    /// `--cpus-per-task` (also the unit's worker threads).
-    pub cpus_per_task: usize,
-    /// `--mem` per array element.
-    pub mem: String,
-    /// Further `#SBATCH` options, one per entry (e.g. `--account=lab`).
-    pub extra: Vec<String>,
-}
-
-impl Default for SlurmSettings {
-    fn default() -> Self {
-        SlurmSettings {
-            partition: String::new(),
-            time: "24:00:00".into(),
-            cpus_per_task: 2,
-            mem: "8G".into(),
-            extra: Vec::new(),
-        }
-    }
 }
 
 /// A plan as written.
@@ -328,11 +301,19 @@ impl Plan {
             let mut values = Vec::new();
             let mut label = Vec::new();
             for ((axis, vals), &i) in self.axes.iter().zip(&combo) {
-                let v = &vals[i];
                 if axis == METHOD_AXIS {
-                    let m: Stage = v.clone().try_into().expect("checked when parsed");
-                    stages = vec![m];
-                } else {
+                    stages = vec![vals[i].clone().try_into().expect("checked when parsed")];
+                }
+            }
+            for ((axis, vals), &i) in self.axes.iter().zip(&combo) {
+                let v = &vals[i];
+                // Only SiMPL's target runs read phase 2: a baseline's cell is the same run
+                // whatever `[meta]` says, so it is neither set nor named, and runs once.
+                let reads = axis != "meta" && !axis.starts_with("meta.");
+                if axis != METHOD_AXIS && !reads && !stages.contains(&Stage::Simpl) {
+                    continue;
+                }
+                if axis != METHOD_AXIS {
                     set_dotted(&mut table, axis, v).expect("checked when parsed");
                 }
                 values.push((axis.clone(), v.to_string()));
@@ -429,6 +410,14 @@ impl Plan {
         }
         let mut units: Vec<Unit> = shared.into_values().collect();
         units.sort_by(|a, b| (a.kind, &a.name).cmp(&(b.kind, &b.name)));
+        let mut seen: BTreeMap<String, Preset> = BTreeMap::new();
+        cells.retain(|c| match seen.get(&c.name) {
+            Some(p) => p != &c.preset,
+            None => {
+                seen.insert(c.name.clone(), c.preset.clone());
+                true
+            }
+        });
         let mut seen = std::collections::BTreeSet::new();
         for c in &cells {
             if !seen.insert(c.name.clone()) {

@@ -20,7 +20,19 @@ method = ["simpl", "spirl"]
     )
     .unwrap();
     let cells: Vec<&Unit> = plan.cells().collect();
-    assert_eq!(cells.len(), 8);
+    // SiMPL: 2 contexts × 2 seeds; SPiRL does not read `[meta]`: one cell per seed.
+    assert_eq!(cells.len(), 6);
+    let spirl: Vec<&str> = cells
+        .iter()
+        .filter(|c| c.preset.stages == [Stage::Spirl])
+        .map(|c| c.name.as_str())
+        .collect();
+    assert_eq!(spirl, ["method-spirl_seeds-0", "method-spirl_seeds-1"]);
+    let base = Preset::load("maze-quick").unwrap();
+    for c in cells.iter().filter(|c| c.preset.stages == [Stage::Spirl]) {
+        assert_eq!(c.preset.meta, base.meta, "{}", c.name);
+        assert!(c.values.iter().all(|(axis, _)| !axis.starts_with("meta.")));
+    }
     let of = |k: UnitKind| plan.units.iter().filter(|u| u.kind == k).count();
     // Nothing touches phase 1; the context size touches phase 2 only.
     assert_eq!((of(UnitKind::Skills), of(UnitKind::Meta)), (1, 2));
@@ -132,4 +144,60 @@ fn an_axis_must_name_a_field_and_keep_its_type() {
     let plan = parse(ok).unwrap();
     let rates: Vec<f64> = plan.cells().map(|c| c.preset.meta.reuse_rate).collect();
     assert_eq!(rates, vec![8.0, 16.5]);
+}
+
+#[test]
+fn the_task_distribution_plans_expand_into_their_panels() {
+    use crate::env::maze::GoalSet;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("plans");
+    let load =
+        |name: &str| Plan::load(&root.join(format!("{name}.toml")), Path::new("runs")).unwrap();
+    let count = |p: &Plan, k: UnitKind| p.units.iter().filter(|u| u.kind == k).count();
+
+    // Sparser: three meta-trainings on one phase 1; SiMPL per distribution, SPiRL once.
+    let sparse = load("maze-taskdist-sparse");
+    assert_eq!(count(&sparse, UnitKind::Skills), 1);
+    assert_eq!(count(&sparse, UnitKind::Meta), 3);
+    let mut goals: Vec<String> = sparse
+        .cells()
+        .filter(|c| c.preset.stages == [Stage::Simpl])
+        .map(|c| c.preset.meta.goals.to_string())
+        .collect();
+    goals.sort();
+    assert_eq!(goals, ["train10", "train20", "train40"]);
+    assert_eq!(sparse.cells().count(), 4);
+    for c in sparse.cells() {
+        assert_eq!(c.preset.target.goals, GoalSet::Target, "{}", c.name);
+    }
+    assert_eq!(GoalSet::Train10.goals().unwrap().len(), 10);
+    assert_eq!(GoalSet::Train20.goals().unwrap().len(), 20);
+
+    // Alignment: one meta-training on the narrow top goals; SiMPL and SPiRL on either edge.
+    let align = load("maze-taskdist-align");
+    assert_eq!(count(&align, UnitKind::Meta), 1);
+    assert_eq!(align.cells().count(), 4);
+    let targets: std::collections::BTreeSet<String> = align
+        .cells()
+        .map(|c| c.preset.target.goals.to_string())
+        .collect();
+    assert_eq!(
+        targets.into_iter().collect::<Vec<_>>(),
+        ["narrow-bottom-target", "narrow-top-target"]
+    );
+    // The narrow lists: 10 goals each, training and top targets along the top edge, bottom
+    // targets along the bottom one.
+    for (set, top) in [
+        (GoalSet::NarrowTrain, true),
+        (GoalSet::NarrowTopTarget, true),
+        (GoalSet::NarrowBottomTarget, false),
+    ] {
+        let goals = set.goals().unwrap();
+        assert_eq!(goals.len(), 10, "{set}");
+        assert!(
+            goals
+                .iter()
+                .all(|g| if top { g[1] >= 17.0 } else { g[1] <= 3.0 }),
+            "{set}: {goals:?}"
+        );
+    }
 }

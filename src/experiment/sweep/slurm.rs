@@ -13,6 +13,34 @@ use super::local::UnitCommand;
 use super::plan::{Plan, Unit, UnitKind};
 use super::unit::is_done;
 
+/// Slurm resources of each array element.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SlurmSettings {
+    /// `--partition` (empty: the cluster's default).
+    pub partition: String,
+    /// `--time` per array element.
+    pub time: String,
+    /// `--cpus-per-task` (also the unit's worker threads).
+    pub cpus_per_task: usize,
+    /// `--mem` per array element.
+    pub mem: String,
+    /// Further `#SBATCH` options, one per entry (e.g. `--account=lab`).
+    pub extra: Vec<String>,
+}
+
+impl Default for SlurmSettings {
+    fn default() -> Self {
+        SlurmSettings {
+            partition: String::new(),
+            time: "24:00:00".into(),
+            cpus_per_task: 2,
+            mem: "8G".into(),
+            extra: Vec::new(),
+        }
+    }
+}
+
 /// Why the Slurm backend failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SlurmError {
