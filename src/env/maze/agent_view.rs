@@ -135,20 +135,11 @@ impl AgentView {
     /// How MuJoCo draws it for a point maze `model`: the field of view that spans `span` at the
     /// wall tops, the three colours painted, one sample per pixel (as the rasteriser).
     pub fn render_settings(&self, model: &Model) -> RenderSettings {
-        let rgba = |c: [u8; 3]| [c[0], c[1], c[2]].map(|v| f32::from(v) / 255.0);
-        let paint = (0..model.ngeom())
-            .filter_map(|g| {
-                let name = model.name(ObjKind::Geom, g)?;
-                let c = match name.as_str() {
-                    "ground" => FLOOR_RGB,
-                    "particle_geom" => AGENT_RGB,
-                    n if n.starts_with("wall_") => WALL_RGB,
-                    _ => return None,
-                };
-                let [r, g_, b] = rgba(c);
-                Some((g, [r, g_, b, 1.0]))
-            })
-            .collect();
+        let rgba = |c: [u8; 3]| {
+            let [r, g, b] = c.map(|v| f32::from(v) / 255.0);
+            [r, g, b, 1.0]
+        };
+        let paint = maze_paint(model, rgba(FLOOR_RGB), rgba(AGENT_RGB), rgba(WALL_RGB));
         let fovy = 2.0 * (self.span / 2.0 / CAMERA_HEIGHT).atan().to_degrees();
         RenderSettings {
             samples: 0,
@@ -157,4 +148,25 @@ impl AgentView {
             ..RenderSettings::new(self.pixels, self.pixels)
         }
     }
+}
+
+/// A point maze `model`'s geoms painted by what they are: the ground `floor`, the agent
+/// `agent`, every wall box `wall` (RGBA), as [`RenderSettings::paint`] takes them.
+pub fn maze_paint(
+    model: &Model,
+    floor: [f32; 4],
+    agent: [f32; 4],
+    wall: [f32; 4],
+) -> Vec<(usize, [f32; 4])> {
+    (0..model.ngeom())
+        .filter_map(|g| {
+            let rgba = match model.name(ObjKind::Geom, g)?.as_str() {
+                "ground" => floor,
+                "particle_geom" => agent,
+                n if n.starts_with("wall_") => wall,
+                _ => return None,
+            };
+            Some((g, rgba))
+        })
+        .collect()
 }

@@ -13,9 +13,9 @@ use super::env::make_env;
 use super::run::TargetRun;
 use super::{Artefacts, EpisodeRow, TargetError};
 use crate::env::any::AnyEnv;
-use crate::env::maze::{PARTICLE_OFFSET, PointMassPhysics};
+use crate::env::maze::{PARTICLE_OFFSET, PointMassPhysics, maze_paint};
 use crate::env::{BoxSpace, Env, EnvError, Info, Step};
-use crate::mujoco::{Camera, Frame, Marker, MujocoError, ObjKind, RenderSettings, Renderer};
+use crate::mujoco::{Camera, Frame, Marker, MujocoError, RenderSettings, Renderer};
 use crate::nn::one_torch_thread;
 use crate::resumable::{Resumable, ResumeError, read_run_config};
 use crate::video::{VideoError, VideoWriter};
@@ -114,19 +114,7 @@ const GOAL: [f32; 4] = [0.1, 0.65, 0.2, 0.8];
 pub fn default_look(env: &AnyEnv) -> Look {
     match env {
         AnyEnv::Maze(maze) => {
-            let model = maze.scene().data().model();
-            let paint = (0..model.ngeom())
-                .filter_map(|g| {
-                    let name = model.name(ObjKind::Geom, g)?;
-                    let rgba = match name.as_str() {
-                        "ground" => FLOOR,
-                        "particle_geom" => AGENT,
-                        n if n.starts_with("wall_") => WALL,
-                        _ => return None,
-                    };
-                    Some((g, rgba))
-                })
-                .collect();
+            let paint = maze_paint(maze.scene().data().model(), FLOOR, AGENT, WALL);
             let task = maze.task();
             let goal = [
                 task.goal[0] + PARTICLE_OFFSET[0],
