@@ -120,11 +120,10 @@ fn assert_agree(what: &str, comparisons: &[Comparison], must_see_agent: bool) {
 fn the_rendered_view_and_the_rasterised_view_agree_pixel_by_pixel() {
     let simpl = Arc::new(Layout::simpl());
     let view = AgentView::default();
-    assert_agree(
-        "SiMPL maze",
-        &compare(&simpl, &view, &free_positions(&simpl, 12, 1)),
-        false,
-    );
+    // The agent lies between the central pixel centres: not drawn at this scale.
+    let default = compare(&simpl, &view, &free_positions(&simpl, 12, 1));
+    assert!(default.iter().all(|c| c.counts[Shade::Agent as usize] == 0));
+    assert_agree("SiMPL maze", &default, false);
     // Closer in: the agent's disk spans several pixels.
     let close = AgentView {
         pixels: 32,
@@ -135,10 +134,15 @@ fn the_rendered_view_and_the_rasterised_view_agree_pixel_by_pixel() {
         &compare(&simpl, &close, &free_positions(&simpl, 6, 2)),
         true,
     );
-    // A random layout, and a corner view that sees past the layout (the floor goes on there).
+    // A random layout, and a view from its first free cell (row-major), near the corner,
+    // that sees past the layout (the floor goes on there).
     let random = Arc::new(RandomLayout::default().sample(7).unwrap());
     let mut positions = free_positions(&random, 6, 3);
-    positions.push([-PARTICLE_OFFSET[0] + 1.0, -PARTICLE_OFFSET[1] + 1.0]);
+    let (r, c) = random.free_cells()[0];
+    positions.push([
+        r as f64 + 1.0 - PARTICLE_OFFSET[0],
+        c as f64 + 1.0 - PARTICLE_OFFSET[1],
+    ]);
     assert_agree("random layout", &compare(&random, &view, &positions), false);
 }
 

@@ -1,7 +1,9 @@
 //! The agent-centred top-down image of a maze (SPiRL's image maze observes 32 × 32 pixels
 //! centred on the agent): drawn by MuJoCo's renderer from the physics scene, or by a pure-Rust
 //! rasteriser of the layout, its lightweight counterpart. Both paint walls, floor and agent
-//! in the same three colours; `tests/agent_view.rs` compares them pixel by pixel.
+//! in the same three colours; `tests/agent_view.rs` compares them pixel by pixel. At the
+//! default scale the agent (radius 0.1 m) lies between the four central pixel centres, so
+//! neither draws it: the view is centred on it, so its pixels would say nothing anyway.
 //!
 //! Geometry (the point maze's MJCF): wall cell (r, c) is a box of half-size 0.5 × 0.5 × 0.2
 //! centred at world (r + 1, c + 1, 0); the agent is a sphere of radius 0.1 at z = 0; the floor
@@ -93,16 +95,16 @@ impl AgentView {
 
     /// What the world point `p` shows from above, the agent at `agent`.
     pub fn shade_at(layout: &Layout, agent: [f64; 2], p: [f64; 2]) -> Shade {
-        if (p[0] - agent[0]).hypot(p[1] - agent[1]) <= AGENT_RADIUS {
-            return Shade::Agent;
-        }
-        // Cell (r, c) covers world x in r + 1 ± 0.5 and y in c + 1 ± 0.5.
+        // Cell (r, c) covers world x in r + 1 ± 0.5 and y in c + 1 ± 0.5; a wall's top
+        // (z 0.2) hides the agent (top at z 0.1) should it overlap one.
         let [hx, hy, _] = WALL_HALF_SIZE;
         debug_assert!(hx == 0.5 && hy == 0.5, "wall boxes fill their cells");
         let (r, c) = ((p[0] - 1.0).round(), (p[1] - 1.0).round());
         let inside = r >= 0.0 && c >= 0.0 && r < layout.rows() as f64 && c < layout.cols() as f64;
         if inside && !layout.is_free(r as i64, c as i64) {
             Shade::Wall
+        } else if (p[0] - agent[0]).hypot(p[1] - agent[1]) <= AGENT_RADIUS {
+            Shade::Agent
         } else {
             Shade::Floor
         }
