@@ -137,9 +137,9 @@ pub struct FewEpisodeArgs {
     /// Episodes per run (0 to N − 1), the same for every method.
     #[arg(long, default_value_t = 21)]
     episodes: usize,
-    /// Baselines beside SiMPL, comma-separated (`spirl`, `sac`; `none` for SiMPL alone).
-    #[arg(long, value_delimiter = ',', default_value = "spirl,sac")]
-    baselines: Vec<String>,
+    /// Baselines beside SiMPL, comma-separated (`spirl`, `sac`).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "spirl,sac")]
+    baselines: Vec<Method>,
     /// Seeds, comma-separated [default: the preset's target seeds].
     #[arg(long, value_delimiter = ',')]
     seeds: Option<Vec<u64>>,
@@ -159,20 +159,11 @@ impl FewEpisodeArgs {
         };
         let mut stage = retarget(&preset.target, &choice)?;
         stage.threads = common.workers_or(stage.threads);
-        let baselines = self
-            .baselines
-            .iter()
-            .filter(|b| b.as_str() != "none")
-            .map(|b| match b.as_str() {
-                "spirl" => Ok(Method::Spirl),
-                "sac" => Ok(Method::Sac),
-                other => anyhow::bail!("--baselines {other}: spirl, sac or none"),
-            })
-            .collect::<Result<Vec<_>>>()?;
+        // The study refuses a method it does not run, naming it.
         let study = FewEpisodeStudy {
             conditioning: self.conditioning.clone(),
             episodes: self.episodes,
-            baselines,
+            baselines: self.baselines.clone(),
         };
         simpl::files::create_dir_all(&self.out).with_context(|| self.out.display().to_string())?;
         let lines =

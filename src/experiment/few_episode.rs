@@ -18,6 +18,7 @@ use tch::Device;
 use super::artefacts::{ArtefactError, TrainedArtefacts};
 use super::curves::{Curve, mean_std_se, method_name};
 use super::target::{Artefacts, EnvKind, Method, TargetError};
+use super::target_report::pm;
 use super::targets::{TargetStage, run_targets};
 use crate::plot::{Band, PlotError, Series, band_chart, line_chart};
 use crate::table::{TableError, write_csv};
@@ -195,8 +196,7 @@ fn score_name(env: EnvKind) -> &'static str {
 
 fn cell(curve: &Curve, episode: usize) -> String {
     match curve.at(episode) {
-        Some((m, _, se)) if se.is_finite() => format!("{m:.2} ± {se:.2}"),
-        Some((m, _, _)) => format!("{m:.2}"),
+        Some((m, _, se)) => pm(m, se),
         None => "–".into(),
     }
 }
@@ -277,11 +277,7 @@ fn write_report(
         let after = match line.curve.window(k, last) {
             Some((means, _)) => {
                 let (m, _, se) = mean_std_se(&means);
-                if se.is_finite() {
-                    format!("{m:.2} ± {se:.2}")
-                } else {
-                    format!("{m:.2}")
-                }
+                pm(m, se)
             }
             None => "–".into(),
         };

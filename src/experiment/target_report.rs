@@ -61,7 +61,8 @@ pub fn margin(a: &Curve, b: &Curve, first: usize, last: usize) -> Option<Margin>
     })
 }
 
-fn pm(mean: f64, se: f64) -> String {
+/// `mean ± se` to two decimals, the mean alone when there is no standard error (one run).
+pub(crate) fn pm(mean: f64, se: f64) -> String {
     if se.is_nan() {
         format!("{mean:.2}")
     } else {
