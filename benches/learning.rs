@@ -39,10 +39,12 @@ fn filled(state: usize, action: usize, n: usize) -> ReplayBuffer {
 }
 
 fn bench(c: &mut Criterion) {
-    // The allocator settings `simpl` runs with (SIMPL_MALLOC=system for glibc's defaults).
-    if let Some(e) = simpl::malloc::reexec_with_tuned_malloc() {
-        println!("going on with glibc's malloc defaults: {e}");
+    // The allocator settings and numerics `simpl` runs with (SIMPL_MALLOC=system for glibc's
+    // defaults, SIMPL_NUMERICS=native for the machine's own code paths).
+    if let Some(e) = simpl::startup::reexec_with_settings() {
+        println!("going on with glibc's malloc defaults and native numerics: {e}");
     }
+    println!("numerics: {}", simpl::numerics::label());
     tch::set_num_threads(1);
     let mut rng = simpl::rng::stream(0, "bench", 0);
     let mut group = c.benchmark_group("updates");

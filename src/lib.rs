@@ -1,6 +1,7 @@
 //! simpl: Skill-based Meta-Reinforcement Learning (SiMPL) on full MuJoCo physics.
 //!
-//! Layers, each importing only those before it: `malloc` (the C allocator's settings) → `files`
+//! Layers, each importing only those before it: `malloc` (the C allocator's settings) →
+//! `numerics` (the networks' floating-point code paths) → `startup` (both set by re-executing) → `files`
 //! (file-system calls with clear errors) →
 //! `config` (the invalid-field error) → `table`
 //! (CSV from any row type, the trailing mean) → `rng` (seeded streams) → `mujoco` (the FFI
@@ -21,6 +22,7 @@ pub mod malloc;
 pub mod meta;
 pub mod mujoco;
 pub mod nn;
+pub mod numerics;
 pub mod planner;
 pub mod plot;
 pub mod resumable;
@@ -28,5 +30,6 @@ pub mod rl;
 pub mod rng;
 pub mod rollout;
 pub mod skill;
+pub mod startup;
 pub mod table;
 pub mod video;

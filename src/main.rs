@@ -53,9 +53,12 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    // Before anything allocates: glibc reads its malloc settings only at start-up.
-    if let Some(e) = simpl::malloc::reexec_with_tuned_malloc() {
-        eprintln!("simpl: going on with glibc's malloc defaults: cannot re-execute itself ({e})");
+    // Before anything allocates or loads libtorch: glibc, MKL, ATen and oneDNN read their
+    // settings only at start-up.
+    if let Some(e) = simpl::startup::reexec_with_settings() {
+        eprintln!(
+            "simpl: going on with glibc's malloc defaults and the machine's own numerics: cannot re-execute itself ({e})"
+        );
     }
     match run() {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,10 +8,8 @@
 //! only where memory comes from (docs/performance.md, "The allocator").
 //!
 //! glibc reads these settings (`GLIBC_TUNABLES`) once, before `main`, so a process that lacks
-//! them replaces itself by the same program with them set ([`reexec_with_tuned_malloc`]).
+//! them replaces itself by the same program with them set (`crate::startup`).
 //! `SIMPL_MALLOC=system` keeps glibc's defaults.
-
-use std::ffi::OsString;
 
 /// The tunables: the largest mmap threshold glibc accepts, and a trim threshold of 1 GiB.
 pub const TUNABLES: &str =
@@ -29,7 +27,7 @@ pub enum MallocSettings {
     OptedOut,
     /// The user's own `GLIBC_TUNABLES` already set malloc thresholds; they are kept.
     User(String),
-    /// glibc's defaults (the process was not started through [`reexec_with_tuned_malloc`]).
+    /// glibc's defaults (the process was not started through `crate::startup`'s re-execution).
     Default,
 }
 
@@ -63,41 +61,14 @@ pub fn tuned_value(existing: Option<&str>) -> String {
     }
 }
 
-/// Replaces this process by the same program and arguments with [`TUNABLES`] set, unless they
-/// are in effect, the user chose malloc settings of their own, or `SIMPL_MALLOC=system`. Returns
-/// only if nothing needed doing or the replacement failed (then with why: the process goes on
-/// with glibc's defaults).
-pub fn reexec_with_tuned_malloc() -> Option<std::io::Error> {
+/// The `GLIBC_TUNABLES` value this process should be re-executed with: `None` if [`TUNABLES`]
+/// are in effect, the user chose malloc settings of their own, `SIMPL_MALLOC=system`, or glibc
+/// is not the C library.
+pub fn missing_tunables() -> Option<String> {
     if current() != MallocSettings::Default || !cfg!(all(target_os = "linux", target_env = "gnu")) {
         return None;
     }
-    let exe = match std::env::current_exe() {
-        Ok(exe) => exe,
-        Err(e) => return Some(e),
-    };
-    let args: Vec<OsString> = std::env::args_os().collect();
-    let value = tuned_value(std::env::var("GLIBC_TUNABLES").ok().as_deref());
-    exec(exe, &args, value)
-}
-
-#[cfg(unix)]
-fn exec(exe: std::path::PathBuf, args: &[OsString], value: String) -> Option<std::io::Error> {
-    use std::os::unix::process::CommandExt;
-    let mut command = std::process::Command::new(exe);
-    if let Some(arg0) = args.first() {
-        command.arg0(arg0);
-    }
-    Some(
-        command
-            .args(args.iter().skip(1))
-            .env("GLIBC_TUNABLES", value)
-            .exec(),
-    )
-}
-
-#[cfg(not(unix))]
-fn exec(_: std::path::PathBuf, _: &[OsString], _: String) -> Option<std::io::Error> {
-    None
+    Some(tuned_value(std::env::var("GLIBC_TUNABLES").ok().as_deref()))
 }
 
 #[cfg(test)]

@@ -12,6 +12,8 @@
 //! - **Rows live in the checkpoint**, written in one atomic rename with the state they describe,
 //!   so a kill between two checkpoints never leaves rows and state disagreeing. `metrics.csv` is
 //!   an output for people and tools; a resumed run never reads it.
+//! - The **numerics** label (`crate::numerics`) is recorded beside the git revision; resuming
+//!   under another one warns, since the rest of the run then differs from one run through.
 #![warn(missing_docs)]
 
 use std::collections::BTreeMap;
@@ -156,6 +158,8 @@ struct ConfigFile<'c, C> {
     seed: toml::Value,
     git_revision: String,
     simpl_version: &'static str,
+    /// The networks' code paths (`crate::numerics`): runs compute alike only under one label.
+    numerics: String,
     config: &'c C,
 }
 
@@ -179,6 +183,7 @@ impl Resumable {
                 .map_or_else(|_| toml::Value::from(seed.to_string()), toml::Value::from),
             git_revision: git_revision(),
             simpl_version: env!("CARGO_PKG_VERSION"),
+            numerics: crate::numerics::label(),
             config,
         };
         let config_toml = toml::to_string_pretty(&file).map_err(|source| ResumeError::Config {
@@ -259,6 +264,15 @@ impl Resumable {
         {
             return Err(mismatch("seed"));
         }
+        // Under other code paths the run goes on, but no longer as one run through would.
+        let now = crate::numerics::label();
+        if let Some(then) = meta.get("numerics").filter(|then| **then != now) {
+            tracing::warn!(
+                "{} was written under numerics {then} and resumes under {now}: from here on the run \
+                 differs from one run through (set SIMPL_NUMERICS or the pinned variables as they were)",
+                path.display()
+            );
+        }
         let rows = if meta.contains_key("rows") {
             Some(StateError::json(&meta, "rows").map_err(|source| self.corrupt(source))?)
         } else {
@@ -283,6 +297,7 @@ impl Resumable {
         meta.insert("fingerprint".into(), self.fingerprint.clone());
         meta.insert("seed".into(), self.seed.to_string());
         meta.insert("git_revision".into(), git_revision());
+        meta.insert("numerics".into(), crate::numerics::label());
         meta.insert(
             "rows".into(),
             serde_json::to_string(rows).expect("rows serialise"),
@@ -378,6 +393,10 @@ mod tests {
         assert!(run.restore::<Toy, Row>().unwrap().is_none());
         let toml = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
         assert!(toml.contains("git_revision = "), "{toml}");
+        assert!(
+            toml.contains(&format!("numerics = \"{}\"", crate::numerics::label())),
+            "{toml}"
+        );
         assert!(
             toml.contains("kind = \"toy/1\"") && toml.contains("seed = 7"),
             "{toml}"

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 /// Bottom to top, as `src/lib.rs` documents it.
 const LAYERS: &[&str] = &[
     "malloc",
+    "numerics",
+    "startup",
     "files",
     "config",
     "table",

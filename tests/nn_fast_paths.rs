@@ -76,7 +76,11 @@ fn simpl_info(env: &[(&str, &str)]) -> String {
     command
         .arg("info")
         .env_remove("GLIBC_TUNABLES")
-        .env_remove("SIMPL_MALLOC");
+        .env_remove("SIMPL_MALLOC")
+        .env_remove("SIMPL_NUMERICS");
+    for (k, _) in simpl::numerics::PINS {
+        command.env_remove(k);
+    }
     for (k, v) in env {
         command.env(k, v);
     }
@@ -104,6 +108,21 @@ fn the_command_line_runs_with_the_tuned_allocator_unless_told_not_to() {
     let user = simpl_info(&[("GLIBC_TUNABLES", "glibc.malloc.arena_max=2")]);
     assert!(
         user.contains("malloc: the user's GLIBC_TUNABLES (glibc.malloc.arena_max=2)"),
+        "{user}"
+    );
+}
+
+#[test]
+fn the_command_line_pins_the_networks_code_paths_unless_told_not_to() {
+    let pinned = simpl_info(&[]);
+    assert!(pinned.contains("numerics: avx2\n"), "{pinned}");
+    let native = simpl_info(&[("SIMPL_NUMERICS", "native")]);
+    assert!(native.contains("numerics: native ("), "{native}");
+    // Pinning touches nothing else: the allocator is still tuned.
+    assert!(native.contains("malloc: tuned"), "{native}");
+    let user = simpl_info(&[("MKL_CBWR", "COMPATIBLE")]);
+    assert!(
+        user.contains("numerics: user (MKL_CBWR=COMPATIBLE)"),
         "{user}"
     );
 }

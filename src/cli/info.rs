@@ -32,6 +32,7 @@ impl InfoArgs {
             simpl::malloc::MallocSettings::Default => "glibc's defaults".to_string(),
         };
         println!("malloc: {malloc}");
+        println!("numerics: {}", simpl::numerics::label());
         Ok(())
     }
 }

@@ -1,0 +1,156 @@
+//! The floating-point code paths every `simpl` process's networks run on.
+//!
+//! libtorch's CPU kernels choose their code by the machine: MKL's GEMM blocks by the caches'
+//! sizes, ATen vectorises its element-wise ops and reductions at the widest ISA it finds, and
+//! oneDNN (the LSTM) compiles for it. The same seed and binary then give different runs on
+//! different machines: `reports/maze-quick`'s SPiRL task 0 seed 0 reached its goal at step 1084 in
+//! episode 0 on the machine that made the report and failed on an AVX-512 AMD EPYC
+//! (docs/reliability.md, "Numerics across machines"). Pinning all three to AVX2 (MKL's
+//! conditional-numerical-reproducibility branch, which also fixes the cache sizes it blocks by)
+//! makes a run a function of its seed, its thread counts and its binary on every x86-64 CPU with
+//! AVX2. `SIMPL_NUMERICS=native` keeps each library's own choice.
+//!
+//! The libraries read these variables once, when they load, so a process that lacks them
+//! replaces itself by the same program with them set (`crate::startup`).
+
+/// The variables and values of the pinned code paths.
+pub const PINS: [(&str, &str); 3] = [
+    ("MKL_CBWR", "AVX2"),
+    ("ATEN_CPU_CAPABILITY", "avx2"),
+    ("ONEDNN_MAX_CPU_ISA", "AVX2"),
+];
+
+/// The variable that turns the pinning off (`native`).
+pub const OPT_OUT: &str = "SIMPL_NUMERICS";
+
+/// The code paths of this process's networks.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Numerics {
+    /// Every variable of [`PINS`] holds its value.
+    Pinned,
+    /// `SIMPL_NUMERICS=native`, a CPU without AVX2, or a process not started through the
+    /// re-execution, with no pin set: the libraries choose by the machine (named by its CPU).
+    Native {
+        /// The CPU's model name.
+        cpu: String,
+    },
+    /// The user set some of [`PINS`]'s variables to values of their own; they are kept.
+    User(Vec<(String, String)>),
+}
+
+impl Numerics {
+    /// One line for `config.toml`, checkpoints and `simpl info`: `avx2`, `native (<cpu>)` or
+    /// `user (VAR=value, …)`. Two runs with the same label compute alike.
+    pub fn label(&self) -> String {
+        match self {
+            Numerics::Pinned => "avx2".into(),
+            Numerics::Native { cpu } => format!("native ({cpu})"),
+            Numerics::User(vars) => {
+                let vars: Vec<String> = vars.iter().map(|(k, v)| format!("{k}={v}")).collect();
+                format!("user ({})", vars.join(", "))
+            }
+        }
+    }
+}
+
+/// The code paths given this process's environment.
+pub fn current() -> Numerics {
+    let vars: Vec<(String, Option<String>)> = PINS
+        .iter()
+        .map(|(k, _)| (k.to_string(), std::env::var(k).ok()))
+        .collect();
+    numerics_for(&vars, cpu_model)
+}
+
+/// The label of [`current`], asked once per process.
+pub fn label() -> String {
+    static LABEL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    LABEL.get_or_init(|| current().label()).clone()
+}
+
+fn numerics_for(vars: &[(String, Option<String>)], cpu: impl Fn() -> String) -> Numerics {
+    let pinned = vars
+        .iter()
+        .zip(PINS)
+        .all(|((_, v), (_, pin))| v.as_deref() == Some(pin));
+    if pinned {
+        return Numerics::Pinned;
+    }
+    let set: Vec<(String, String)> = vars
+        .iter()
+        .filter_map(|(k, v)| v.clone().map(|v| (k.clone(), v)))
+        .collect();
+    if set.is_empty() {
+        Numerics::Native { cpu: cpu() }
+    } else {
+        Numerics::User(set)
+    }
+}
+
+/// The variables a re-executed process gets: none if the user opted out, set any of them, or
+/// the CPU lacks AVX2 (then each library's own choice is all there is).
+pub fn missing_pins() -> Vec<(&'static str, &'static str)> {
+    let opted_out = std::env::var_os(OPT_OUT).is_some_and(|v| v == "native");
+    let user_set = PINS.iter().any(|(k, _)| std::env::var_os(k).is_some());
+    if opted_out || user_set || !has_avx2() {
+        return Vec::new();
+    }
+    PINS.to_vec()
+}
+
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The CPU's model name from `/proc/cpuinfo`, or `unknown CPU`.
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find_map(|l| l.strip_prefix("model name"))
+                .and_then(|rest| rest.split_once(':'))
+                .map(|(_, name)| name.trim().to_string())
+        })
+        .filter(|name| !name.is_empty())
+        .unwrap_or_else(|| "unknown CPU".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vars(values: [Option<&str>; 3]) -> Vec<(String, Option<String>)> {
+        PINS.iter()
+            .zip(values)
+            .map(|((k, _), v)| (k.to_string(), v.map(str::to_string)))
+            .collect()
+    }
+
+    #[test]
+    fn the_environment_names_the_code_paths() {
+        let cpu = || "Test CPU".to_string();
+        assert_eq!(
+            numerics_for(&vars([Some("AVX2"), Some("avx2"), Some("AVX2")]), cpu),
+            Numerics::Pinned
+        );
+        assert_eq!(Numerics::Pinned.label(), "avx2");
+        let native = numerics_for(&vars([None, None, None]), cpu);
+        assert_eq!(native.label(), "native (Test CPU)");
+        let user = numerics_for(&vars([Some("COMPATIBLE"), None, None]), cpu);
+        assert_eq!(user.label(), "user (MKL_CBWR=COMPATIBLE)");
+        // One pin changed is not the pinned code path.
+        let one_off = numerics_for(&vars([Some("AVX2"), Some("avx512"), Some("AVX2")]), cpu);
+        assert!(
+            matches!(one_off, Numerics::User(ref v) if v.len() == 3),
+            "{one_off:?}"
+        );
+    }
+}
