@@ -8,7 +8,7 @@
 //! only where memory comes from (docs/performance.md, "The allocator").
 //!
 //! glibc reads these settings (`GLIBC_TUNABLES`) once, before `main`, so a process that lacks
-//! them replaces itself by the same program with them set (`crate::startup`).
+//! them replaces itself by the same program with them set (`src/startup.rs`).
 //! `SIMPL_MALLOC=system` keeps glibc's defaults.
 
 /// The tunables: the largest mmap threshold glibc accepts, and a trim threshold of 1 GiB.
@@ -27,7 +27,8 @@ pub enum MallocSettings {
     OptedOut,
     /// The user's own `GLIBC_TUNABLES` already set malloc thresholds; they are kept.
     User(String),
-    /// glibc's defaults (the process was not started through `crate::startup`'s re-execution).
+    /// glibc's defaults (the process was not started through the re-execution of
+    /// `src/startup.rs`).
     Default,
 }
 

@@ -11,7 +11,7 @@
 //! AVX2. `SIMPL_NUMERICS=native` keeps each library's own choice.
 //!
 //! The libraries read these variables once, when they load, so a process that lacks them
-//! replaces itself by the same program with them set (`crate::startup`).
+//! replaces itself by the same program with them set (`src/startup.rs`).
 
 /// The variables and values of the pinned code paths.
 pub const PINS: [(&str, &str); 3] = [
@@ -66,6 +66,19 @@ pub fn current() -> Numerics {
 pub fn label() -> String {
     static LABEL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     LABEL.get_or_init(|| current().label()).clone()
+}
+
+/// Warns when the checkpoint at `path` was written under other numerics than this process's:
+/// the run goes on, but from there on differs from one run through.
+pub fn warn_if_written_under_another(path: &std::path::Path, written: Option<&String>) {
+    let now = label();
+    if let Some(then) = written.filter(|then| **then != now) {
+        tracing::warn!(
+            "{} was written under numerics {then} and resumes under {now}: from here on the run \
+             differs from one run through (set SIMPL_NUMERICS or the pinned variables as they were)",
+            path.display()
+        );
+    }
 }
 
 fn numerics_for(vars: &[(String, Option<String>)], cpu: impl Fn() -> String) -> Numerics {

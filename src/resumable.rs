@@ -264,15 +264,7 @@ impl Resumable {
         {
             return Err(mismatch("seed"));
         }
-        // Under other code paths the run goes on, but no longer as one run through would.
-        let now = crate::numerics::label();
-        if let Some(then) = meta.get("numerics").filter(|then| **then != now) {
-            tracing::warn!(
-                "{} was written under numerics {then} and resumes under {now}: from here on the run \
-                 differs from one run through (set SIMPL_NUMERICS or the pinned variables as they were)",
-                path.display()
-            );
-        }
+        crate::numerics::warn_if_written_under_another(&path, meta.get("numerics"));
         let rows = if meta.contains_key("rows") {
             Some(StateError::json(&meta, "rows").map_err(|source| self.corrupt(source))?)
         } else {
