@@ -40,6 +40,7 @@ enum Command {
     Eval(cli::artefacts::EvalArgs),
     FewEpisode(cli::artefacts::FewEpisodeArgs),
     Publish(cli::artefacts::PublishArgs),
+    Carry(cli::artefacts::CarryArgs),
     Render(cli::render::RenderArgs),
     /// Run a plan's grid of cells locally or on Slurm; its status; collect its report.
     Sweep(cli::sweep::SweepArgs),
@@ -109,6 +110,7 @@ fn run() -> anyhow::Result<()> {
         Command::Eval(args) => args.run(&common),
         Command::FewEpisode(args) => args.run(&common),
         Command::Publish(args) => args.run(&common),
+        Command::Carry(args) => args.run(&common),
         Command::Render(args) => args.run(&common),
         Command::Sweep(args) => args.run(&common),
         Command::Data { command } => cli::data::run(command, &common),

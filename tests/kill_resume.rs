@@ -340,6 +340,95 @@ fn the_baselines_killed_at_random_moments_end_byte_identical_to_one_run_through(
 }
 
 #[test]
+fn a_run_carried_with_its_finished_stages_sealed_goes_on_to_what_one_run_through_gives() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (reference, first, carried) = (
+        tmp.path().join("reference"),
+        tmp.path().join("first"),
+        tmp.path().join("carried"),
+    );
+    let full = common::tiny_preset_16(TINY_TARGET);
+    let phases = r#"stages = ["data", "skills", "meta", "spirl", "simpl"]"#;
+    let partial = full.replace(phases, r#"stages = ["data", "skills", "meta", "spirl"]"#);
+    assert_ne!(partial, full, "the stages line was replaced");
+    for (dir, preset) in [(&reference, &full), (&first, &partial), (&carried, &full)] {
+        std::fs::create_dir(dir).unwrap();
+        std::fs::write(dir.join("tiny.toml"), preset).unwrap();
+        std::fs::write(dir.join("goals.csv"), "x,y\n10,13\n8,10\n10,8\n").unwrap();
+    }
+    let args = ["run", "--preset", "tiny.toml", "--out", "runs"];
+    run_through(&reference, &args);
+    // One machine runs the first stages; the next carries them and runs SiMPL's phase 3.
+    run_through(&first, &args);
+    let (from, to) = (first.join("runs/tiny"), carried.join("runs/tiny"));
+    run_through(
+        tmp.path(),
+        &[
+            "carry",
+            from.to_str().unwrap(),
+            "--to",
+            to.to_str().unwrap(),
+        ],
+    );
+    let sealed = [
+        PathBuf::from("runs/tiny/meta/checkpoints/latest.safetensors"),
+        PathBuf::from("runs/tiny/targets/spirl-task0-seed0/checkpoints/latest.safetensors"),
+    ];
+    for rel in &sealed {
+        let (tensors, meta) = simpl::nn::checkpoint::load_tensors(&carried.join(rel)).unwrap();
+        let names: Vec<&String> = tensors.keys().collect();
+        assert!(
+            names == ["sealed"] && meta["sealed"] == "true",
+            "{}: {names:?}",
+            rel.display()
+        );
+        let size = |dir: &Path| std::fs::metadata(dir.join(rel)).unwrap().len();
+        assert!(size(&carried) * 10 < size(&first), "{}", rel.display());
+    }
+    run_through(&carried, &args);
+    // Every file but the sealed checkpoints is what one run through left, and those hold its
+    // metadata and rows.
+    let (mut a, mut b) = (files(&reference), files(&carried));
+    for rel in &sealed {
+        let (_, mut meta) = simpl::nn::checkpoint::load_tensors(&carried.join(rel)).unwrap();
+        meta.remove("sealed");
+        let (_, kept) = simpl::nn::checkpoint::load_tensors(&reference.join(rel)).unwrap();
+        let clockless = |m: &BTreeMap<String, String>| {
+            m.iter()
+                .map(|(k, v)| {
+                    (
+                        k.clone(),
+                        without_clock(serde_json::Value::String(v.clone())),
+                    )
+                })
+                .collect::<BTreeMap<_, _>>()
+        };
+        assert_eq!(clockless(&meta), clockless(&kept), "{}", rel.display());
+        a.remove(rel);
+        b.remove(rel);
+    }
+    let differ: Vec<&PathBuf> = a.keys().filter(|k| b.get(*k) != Some(&a[*k])).collect();
+    assert!(
+        differ.is_empty() && a.len() == b.len(),
+        "files that differ: {differ:?}"
+    );
+    // A sealed stage refuses to run on, naming its checkpoint.
+    let longer = full.replace("episodes = 8", "episodes = 9");
+    std::fs::write(carried.join("tiny.toml"), longer).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_simpl"))
+        .args(args)
+        .current_dir(&carried)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("is sealed"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("spirl-task0-seed0"), "{stderr}");
+}
+
+#[test]
 fn a_kitchen_dataset_killed_at_random_moments_ends_byte_identical() {
     let kills = env_u64("SIMPL_KILLS", 3);
     let seed = env_u64("SIMPL_KILL_SEED", 1);

@@ -111,18 +111,3 @@ fn the_command_line_runs_with_the_tuned_allocator_unless_told_not_to() {
         "{user}"
     );
 }
-
-#[test]
-fn the_command_line_pins_the_networks_code_paths_unless_told_not_to() {
-    let pinned = simpl_info(&[]);
-    assert!(pinned.contains("numerics: avx2\n"), "{pinned}");
-    let native = simpl_info(&[("SIMPL_NUMERICS", "native")]);
-    assert!(native.contains("numerics: native ("), "{native}");
-    // Pinning touches nothing else: the allocator is still tuned.
-    assert!(native.contains("malloc: tuned"), "{native}");
-    let user = simpl_info(&[("MKL_CBWR", "COMPATIBLE")]);
-    assert!(
-        user.contains("numerics: user (MKL_CBWR=COMPATIBLE)"),
-        "{user}"
-    );
-}

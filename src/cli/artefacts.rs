@@ -53,6 +53,40 @@ impl PublishArgs {
     }
 }
 
+/// Copy a run directory for another machine, every finished stage's checkpoints sealed
+/// (metadata and rows, no networks or replay buffers): the copy resumes the run where it stood,
+/// reads its finished stages back as they were, and cannot extend them.
+#[derive(Args)]
+pub struct CarryArgs {
+    /// The run directory (`runs/<preset>`).
+    run: PathBuf,
+    /// A new (or empty) directory for the copy, e.g. `carry/<preset>`.
+    #[arg(long)]
+    to: PathBuf,
+}
+
+impl CarryArgs {
+    pub fn run(self, _: &Common) -> Result<()> {
+        let stages = simpl::experiment::carry::carry(&self.run, &self.to)
+            .with_context(|| format!("carrying {}", self.run.display()))?;
+        for s in &stages {
+            if s.finished {
+                println!(
+                    "  {:<14} finished: {} checkpoints sealed, {:.1} MB -> {:.3} MB",
+                    s.stage,
+                    s.sealed,
+                    s.bytes_before as f64 / 1e6,
+                    s.bytes_after as f64 / 1e6
+                );
+            } else {
+                println!("  {:<14} unfinished: copied whole", s.stage);
+            }
+        }
+        println!("{} carried to {}", self.run.display(), self.to.display());
+        Ok(())
+    }
+}
+
 /// Zero-shot SiMPL from trained artefacts: per task and seed, the conditioning episodes, e*,
 /// then evaluation episodes with e* frozen and no fine-tuning; a table of the results.
 #[derive(Args)]

@@ -2,6 +2,7 @@
 
 pub mod ablation;
 pub mod artefacts;
+pub mod carry;
 pub mod curves;
 pub mod episode_rows;
 pub mod evaluate;

@@ -237,9 +237,27 @@ pub fn meta_train<E: Env>(
     let mut rows: Vec<MetaRow> = Vec::new();
     let mut warmup_episodes = 0;
     let mut resumed_from = None;
+    let end = stop_after.map_or(config.epochs, |s| s.min(config.epochs));
     if let Some(restored) = run_dir.restore::<MetaConfig, MetaRow>()? {
-        let (t, meta) = (&restored.tensors, &restored.meta);
         let bad = |source: StateError| run_dir.corrupt(source);
+        if restored.is_sealed() {
+            let warmup_episodes =
+                StateError::json(&restored.meta, "warmup_episodes").map_err(bad)?;
+            let rows = run_dir.sealed_rows(restored, end)?;
+            write_outputs(dir, &rows, config.env)?;
+            let artefact = dir.join("meta.safetensors");
+            if rows.len() >= config.epochs {
+                run_dir.sealed_artefact(&artefact)?;
+            }
+            return Ok(MetaReport {
+                resumed_from: Some(rows.len()),
+                rows,
+                warmup_episodes,
+                artefact,
+                seconds: started.elapsed().as_secs_f64(),
+            });
+        }
+        let (t, meta) = (&restored.tensors, &restored.meta);
         agent.load_state(t, meta).map_err(bad)?;
         for (i, b) in buffers.iter_mut().enumerate() {
             b.enc.load_tensors(t, &format!("enc{i}")).map_err(bad)?;
@@ -324,7 +342,6 @@ pub fn meta_train<E: Env>(
         save(&agent, &buffers, &rows, warmup_episodes)?;
     }
 
-    let end = stop_after.map_or(config.epochs, |s| s.min(config.epochs));
     let bar = ProgressBar::new(config.epochs as u64).with_style(
         ProgressStyle::with_template("meta-train {bar:30} {pos}/{len} epochs {msg} eta {eta}")
             .expect("static template"),

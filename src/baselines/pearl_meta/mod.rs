@@ -226,6 +226,21 @@ pub fn pearl_meta_train<E: Env>(
     let mut rows: Vec<PearlMetaRow> = Vec::new();
     let mut resumed_from = None;
     if let Some(restored) = run_dir.restore::<PearlMetaConfig, PearlMetaRow>()? {
+        if restored.is_sealed() {
+            let rows =
+                run_dir.sealed_rows(restored, stop_after.map_or(c.epochs, |s| s.min(c.epochs)))?;
+            write_outputs(dir, &rows)?;
+            let artefact = dir.join(PEARL_ARTEFACT);
+            if rows.len() >= c.epochs {
+                run_dir.sealed_artefact(&artefact)?;
+            }
+            return Ok(PearlMetaReport {
+                resumed_from: Some(rows.len()),
+                rows,
+                artefact,
+                seconds: started.elapsed().as_secs_f64(),
+            });
+        }
         let (t, meta) = (&restored.tensors, &restored.meta);
         let bad = |source: StateError| run_dir.corrupt(source);
         agent.load_state(t, meta).map_err(bad)?;

@@ -119,11 +119,15 @@ pub fn run_target_with(
     let run_dir = Resumable::open(dir, config, config.seed)?;
     let mut env = make_env(config)?;
     let mut run = TargetRun::new(config, &env, artefacts, device)?;
+    let end = stop_after.map_or(config.episodes, |s| s.min(config.episodes));
     if let Some(restored) = run_dir.restore::<TargetConfig, EpisodeRow>()? {
-        run.restore(&run_dir, restored)?;
+        if restored.is_sealed() {
+            run.rows = run_dir.sealed_rows(restored, end)?;
+        } else {
+            run.restore(&run_dir, restored)?;
+        }
     }
     let start = run.rows.len();
-    let end = stop_after.map_or(config.episodes, |s| s.min(config.episodes));
     let bar = ProgressBar::new(config.episodes as u64).with_style(
         ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} episodes eta {eta}")
             .expect("static template"),

@@ -14,6 +14,8 @@
 //!   an output for people and tools; a resumed run never reads it.
 //! - The **numerics** label (`crate::numerics`) is recorded beside the git revision; resuming
 //!   under another one warns, since the rest of the run then differs from one run through.
+//! - A finished run's checkpoint can be **sealed** (`seal`): its metadata and rows without
+//!   tensors, read back as the finished run and refused as the start of a longer one.
 #![warn(missing_docs)]
 
 use std::collections::BTreeMap;
@@ -25,6 +27,9 @@ use tch::Tensor;
 
 use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
 use crate::table::{TableError, write_csv};
+
+mod seal;
+pub use seal::{SEALED, Sealing, seal_checkpoint};
 
 /// A stage's config, as the skeleton needs it.
 pub trait RunConfig: Serialize + DeserializeOwned {
@@ -112,6 +117,28 @@ pub enum ResumeError {
     /// `metrics.csv` cannot be written.
     #[error(transparent)]
     Table(#[from] TableError),
+    /// A sealed checkpoint (a finished run without its state) was asked to go on.
+    #[error(
+        "{path} is sealed: a finished run of {done} carried without its state, which cannot run on to {wanted}; run it from an unsealed checkpoint, or remove its directory to start it afresh"
+    )]
+    Sealed {
+        /// The checkpoint.
+        path: PathBuf,
+        /// Rows the sealed run holds.
+        done: usize,
+        /// Rows asked for.
+        wanted: usize,
+    },
+    /// A sealed run's artefact is missing, and its state to write it again is gone.
+    #[error(
+        "{path} is sealed but its artefact {artefact} is missing; carry the artefact with the run, or remove its directory to start it afresh"
+    )]
+    SealedArtefact {
+        /// The checkpoint.
+        path: PathBuf,
+        /// The missing artefact.
+        artefact: PathBuf,
+    },
 }
 
 /// The config and seed a run directory's `config.toml` records, for reading the run it
