@@ -12,6 +12,7 @@ const MUJOCO_VERSION: i64 = 222;
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
+    git_revision();
     println!("cargo:rerun-if-env-changed=MUJOCO_INCLUDE");
     let header = env::var("MUJOCO_INCLUDE")
         .map(|dir| PathBuf::from(dir).join("mujoco.h"))
@@ -77,6 +78,51 @@ fn generate_bindings(header: &Path, include_dir: &Path) {
     bindings
         .write_to_file(&out)
         .unwrap_or_else(|e| fail(&format!("cannot write {}: {e}", out.display())));
+}
+
+/// The checkout's revision, baked into the binary (`SIMPL_GIT_REVISION`): a copy of the binary
+/// kept for a long run records the commit it was built from, not whichever is checked out when
+/// it runs. `-dirty` when the sources it is built from differ from that commit.
+fn git_revision() {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let built_from = ["src", "build.rs", "Cargo.toml", "Cargo.lock", "mjcf"];
+    for dir in [
+        git(&["rev-parse", "--git-dir"]),
+        git(&["rev-parse", "--git-common-dir"]),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        for file in ["HEAD", "refs/heads", "packed-refs"] {
+            println!(
+                "cargo:rerun-if-changed={}",
+                Path::new(&dir).join(file).display()
+            );
+        }
+    }
+    for path in built_from {
+        println!("cargo:rerun-if-changed={path}");
+    }
+    let revision = match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(head) => {
+            let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--"];
+            status.extend(built_from);
+            if git(&status).is_some_and(|s| !s.is_empty()) {
+                format!("{head}-dirty")
+            } else {
+                head
+            }
+        }
+        None => "unknown".into(),
+    };
+    println!("cargo:rustc-env=SIMPL_GIT_REVISION={revision}");
 }
 
 /// torch-sys links libtorch dynamically but does not record where it lives; an rpath to the

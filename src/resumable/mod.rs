@@ -348,29 +348,10 @@ fn kind_matches(stored: &str, kind: &str) -> bool {
 /// The kind tag of phase-1 (skill model) runs.
 pub const SKILLS_KIND: &str = "simpl-skill-training/1";
 
-/// The git revision of the crate's checkout, `-dirty` when it has uncommitted changes, or
-/// `unknown` outside a checkout; asked once per process.
+/// The git revision the binary was built from (`build.rs`), `-dirty` when its sources had
+/// uncommitted changes, or `unknown` outside a checkout.
 pub fn git_revision() -> String {
-    static REVISION: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    REVISION
-        .get_or_init(|| {
-            let git = |args: &[&str]| {
-                std::process::Command::new("git")
-                    .args(args)
-                    .current_dir(env!("CARGO_MANIFEST_DIR"))
-                    .output()
-                    .ok()
-                    .filter(|o| o.status.success())
-            };
-            let Some(head) = git(&["rev-parse", "--short=12", "HEAD"]) else {
-                return "unknown".into();
-            };
-            let head = String::from_utf8_lossy(&head.stdout).trim().to_string();
-            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
-                .is_some_and(|o| !o.stdout.is_empty());
-            if dirty { format!("{head}-dirty") } else { head }
-        })
-        .clone()
+    env!("SIMPL_GIT_REVISION").to_string()
 }
 
 #[cfg(test)]
