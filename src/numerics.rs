@@ -7,8 +7,10 @@
 //! episode 0 on the machine that made the report and failed on an AVX-512 AMD EPYC
 //! (docs/reliability.md, "Numerics across machines"). Pinning all three to AVX2 (MKL's
 //! conditional-numerical-reproducibility branch, which also fixes the cache sizes it blocks by)
-//! makes a run a function of its seed, its thread counts and its binary on every x86-64 CPU with
-//! AVX2. `SIMPL_NUMERICS=native` keeps each library's own choice.
+//! takes the machine out of the choice, so that a run depends on its seed, thread counts and
+//! binary on any x86-64 CPU with AVX2; that it does on a second CPU model is still to be
+//! measured. GPU kernels are not covered. `SIMPL_NUMERICS=native` keeps each library's own
+//! choice.
 //!
 //! The libraries read these variables once, when they load, so a process that lacks them
 //! replaces itself by the same program with them set (`src/startup.rs`).
@@ -34,20 +36,27 @@ pub enum Numerics {
         /// The CPU's model name.
         cpu: String,
     },
-    /// The user set some of [`PINS`]'s variables to values of their own; they are kept.
-    User(Vec<(String, String)>),
+    /// Some of [`PINS`]'s variables hold values of the user's own (they are kept; the others
+    /// are pinned unless `SIMPL_NUMERICS=native`): what they leave to the libraries depends on
+    /// the CPU, so the label names it.
+    User {
+        /// Every variable of [`PINS`] that is set, with its value.
+        vars: Vec<(String, String)>,
+        /// The CPU's model name.
+        cpu: String,
+    },
 }
 
 impl Numerics {
     /// One line for `config.toml`, checkpoints and `simpl info`: `avx2`, `native (<cpu>)` or
-    /// `user (VAR=value, …)`. Two runs with the same label compute alike.
+    /// `user (VAR=value, …; <cpu>)`. Runs under different labels do not compute alike.
     pub fn label(&self) -> String {
         match self {
             Numerics::Pinned => "avx2".into(),
             Numerics::Native { cpu } => format!("native ({cpu})"),
-            Numerics::User(vars) => {
+            Numerics::User { vars, cpu } => {
                 let vars: Vec<String> = vars.iter().map(|(k, v)| format!("{k}={v}")).collect();
-                format!("user ({})", vars.join(", "))
+                format!("user ({}; {cpu})", vars.join(", "))
             }
         }
     }
@@ -59,7 +68,7 @@ pub fn current() -> Numerics {
         .iter()
         .map(|(k, _)| (k.to_string(), std::env::var(k).ok()))
         .collect();
-    numerics_for(&vars, cpu_model)
+    numerics_for(&vars, has_avx2(), cpu_model)
 }
 
 /// The label of [`current`], asked once per process.
@@ -72,7 +81,9 @@ pub fn label() -> String {
 /// the run goes on, but from there on differs from one run through.
 pub fn warn_if_written_under_another(path: &std::path::Path, written: Option<&String>) {
     let now = label();
-    if let Some(then) = written.filter(|then| **then != now) {
+    // Checkpoints from before the label was recorded ran each library's own code paths.
+    let then = written.map_or("unrecorded (native, before the pinning)", String::as_str);
+    if then != now {
         tracing::warn!(
             "{} was written under numerics {then} and resumes under {now}: from here on the run \
              differs from one run through (set SIMPL_NUMERICS or the pinned variables as they were)",
@@ -81,7 +92,15 @@ pub fn warn_if_written_under_another(path: &std::path::Path, written: Option<&St
     }
 }
 
-fn numerics_for(vars: &[(String, Option<String>)], cpu: impl Fn() -> String) -> Numerics {
+fn numerics_for(
+    vars: &[(String, Option<String>)],
+    avx2: bool,
+    cpu: impl Fn() -> String,
+) -> Numerics {
+    // Without AVX2 the libraries fall back to their own paths whatever the variables say.
+    if !avx2 {
+        return Numerics::Native { cpu: cpu() };
+    }
     let pinned = vars
         .iter()
         .zip(PINS)
@@ -96,19 +115,23 @@ fn numerics_for(vars: &[(String, Option<String>)], cpu: impl Fn() -> String) -> 
     if set.is_empty() {
         Numerics::Native { cpu: cpu() }
     } else {
-        Numerics::User(set)
+        Numerics::User {
+            vars: set,
+            cpu: cpu(),
+        }
     }
 }
 
-/// The variables a re-executed process gets: none if the user opted out, set any of them, or
-/// the CPU lacks AVX2 (then each library's own choice is all there is).
+/// The variables a re-executed process gets: those of [`PINS`] the user left unset, or none if
+/// the user opted out or the CPU lacks AVX2 (then each library's own choice is all there is).
 pub fn missing_pins() -> Vec<(&'static str, &'static str)> {
     let opted_out = std::env::var_os(OPT_OUT).is_some_and(|v| v == "native");
-    let user_set = PINS.iter().any(|(k, _)| std::env::var_os(k).is_some());
-    if opted_out || user_set || !has_avx2() {
+    if opted_out || !has_avx2() {
         return Vec::new();
     }
-    PINS.to_vec()
+    PINS.into_iter()
+        .filter(|(k, _)| std::env::var_os(k).is_none())
+        .collect()
 }
 
 fn has_avx2() -> bool {
@@ -150,20 +173,24 @@ mod tests {
     #[test]
     fn the_environment_names_the_code_paths() {
         let cpu = || "Test CPU".to_string();
-        assert_eq!(
-            numerics_for(&vars([Some("AVX2"), Some("avx2"), Some("AVX2")]), cpu),
-            Numerics::Pinned
-        );
+        let pins = vars([Some("AVX2"), Some("avx2"), Some("AVX2")]);
+        assert_eq!(numerics_for(&pins, true, cpu), Numerics::Pinned);
         assert_eq!(Numerics::Pinned.label(), "avx2");
-        let native = numerics_for(&vars([None, None, None]), cpu);
+        // Inherited pins on a CPU without AVX2 do not pin anything.
+        assert_eq!(numerics_for(&pins, false, cpu).label(), "native (Test CPU)");
+        let native = numerics_for(&vars([None, None, None]), true, cpu);
         assert_eq!(native.label(), "native (Test CPU)");
-        let user = numerics_for(&vars([Some("COMPATIBLE"), None, None]), cpu);
-        assert_eq!(user.label(), "user (MKL_CBWR=COMPATIBLE)");
+        let user = numerics_for(&vars([Some("COMPATIBLE"), None, None]), true, cpu);
+        assert_eq!(user.label(), "user (MKL_CBWR=COMPATIBLE; Test CPU)");
         // One pin changed is not the pinned code path.
-        let one_off = numerics_for(&vars([Some("AVX2"), Some("avx512"), Some("AVX2")]), cpu);
-        assert!(
-            matches!(one_off, Numerics::User(ref v) if v.len() == 3),
-            "{one_off:?}"
+        let one_off = numerics_for(
+            &vars([Some("AVX2"), Some("avx512"), Some("AVX2")]),
+            true,
+            cpu,
+        );
+        assert_eq!(
+            one_off.label(),
+            "user (MKL_CBWR=AVX2, ATEN_CPU_CAPABILITY=avx512, ONEDNN_MAX_CPU_ISA=AVX2; Test CPU)"
         );
     }
 }

@@ -385,6 +385,13 @@ fn a_run_carried_with_its_finished_stages_sealed_goes_on_to_what_one_run_through
         let size = |dir: &Path| std::fs::metadata(dir.join(rel)).unwrap().len();
         assert!(size(&carried) * 10 < size(&first), "{}", rel.display());
     }
+    // The sealed stages' tables are written again from their checkpoints' rows.
+    for rel in [
+        "runs/tiny/meta/metrics.csv",
+        "runs/tiny/targets/spirl-task0-seed0/metrics.csv",
+    ] {
+        std::fs::remove_file(carried.join(rel)).unwrap();
+    }
     run_through(&carried, &args);
     // Every file but the sealed checkpoints is what one run through left, and those hold its
     // metadata and rows.
@@ -426,6 +433,10 @@ fn a_run_carried_with_its_finished_stages_sealed_goes_on_to_what_one_run_through
         "{stderr}"
     );
     assert!(stderr.contains("spirl-task0-seed0"), "{stderr}");
+    // The refused run leaves the sealed run's record as it was.
+    let record =
+        std::fs::read_to_string(carried.join("runs/tiny/targets/spirl-task0-seed0/config.toml"));
+    assert!(record.unwrap().contains("episodes = 8"));
 }
 
 #[test]

@@ -55,11 +55,16 @@ fn the_command_line_pins_the_networks_code_paths_unless_told_not_to() {
     assert!(native.contains("numerics: native ("), "{native}");
     // Opting out of the pinning leaves the allocator tuned.
     assert!(native.contains("malloc: tuned"), "{native}");
+    // A variable the user set is kept; the others are pinned beside it.
     let user = info(&[("MKL_CBWR", "COMPATIBLE")]);
-    assert!(
-        user.contains("numerics: user (MKL_CBWR=COMPATIBLE)"),
-        "{user}"
-    );
+    if pinnable() {
+        assert!(
+            user.contains(
+                "numerics: user (MKL_CBWR=COMPATIBLE, ATEN_CPU_CAPABILITY=avx2, ONEDNN_MAX_CPU_ISA=AVX2; "
+            ),
+            "{user}"
+        );
+    }
 }
 
 #[test]

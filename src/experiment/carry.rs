@@ -3,7 +3,8 @@
 //! fresh machine needs to resume the run costs kilobytes per finished stage, not the replay
 //! buffers it no longer needs.
 //!
-//! A stage is finished when its `timing.json` says so. Sealed are the checkpoints of SiMPL's,
+//! A stage is finished when its `timing.json` says so, a run of it when its rows reach the
+//! length its `config.toml` asks for. Sealed are the checkpoints of SiMPL's,
 //! PEARL's and BC+PEARL's meta-training and of every target-run stage; the rest are small
 //! (phase 1, the BC policy, BC+MAML, MTRL's distillation) or still read by a later stage (MTRL's
 //! experts, whose replay buffers the distillation learns from), and are copied whole. Unfinished
@@ -14,6 +15,7 @@ use std::path::{Path, PathBuf};
 use super::pipeline::stage_dir;
 use super::preset::Stage;
 use super::timing::{TimingError, read_timing};
+use crate::nn::checkpoint::{CheckpointError, load_tensors};
 use crate::resumable::{ResumeError, seal_checkpoint};
 
 /// What carrying did to one stage.
@@ -40,6 +42,14 @@ pub enum CarryError {
     /// The destination exists and is not empty: nothing is written over.
     #[error("{0} exists and is not empty; carry into a new directory")]
     Occupied(PathBuf),
+    /// The destination lies inside the run, which the copy would then copy again.
+    #[error("{to} lies inside the run {run}; carry it outside")]
+    Inside {
+        /// The run.
+        run: PathBuf,
+        /// The destination.
+        to: PathBuf,
+    },
     /// A file cannot be copied.
     #[error("cannot copy {from} to {to}: {source}")]
     Copy {
@@ -57,6 +67,18 @@ pub enum CarryError {
     /// A checkpoint cannot be sealed.
     #[error(transparent)]
     Seal(#[from] ResumeError),
+    /// A checkpoint cannot be read.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    /// A run's `config.toml` is not TOML.
+    #[error("{path}: {source}")]
+    Config {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error.
+        #[source]
+        source: toml::de::Error,
+    },
 }
 
 /// The stages whose checkpoints a finished stage no longer needs, with the run directories
@@ -84,6 +106,13 @@ pub fn carry(run: &Path, dest: &Path) -> Result<Vec<CarriedStage>, CarryError> {
     if std::fs::read_dir(dest).is_ok_and(|mut d| d.next().is_some()) {
         return Err(CarryError::Occupied(dest.to_path_buf()));
     }
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    if absolute(dest).starts_with(absolute(run)) {
+        return Err(CarryError::Inside {
+            run: run.to_path_buf(),
+            to: dest.to_path_buf(),
+        });
+    }
     copy_tree(run, dest)?;
     let mut rows = Vec::new();
     for stage in SEALABLE {
@@ -104,6 +133,9 @@ pub fn carry(run: &Path, dest: &Path) -> Result<Vec<CarriedStage>, CarryError> {
         };
         if finished {
             for checkpoint in stage_checkpoints(dest, stage, &dir) {
+                if !reached_its_length(&checkpoint)? {
+                    continue;
+                }
                 let sealing = seal_checkpoint(&checkpoint)?;
                 row.sealed += 1;
                 row.bytes_before += sealing.before;
@@ -145,6 +177,33 @@ fn stage_checkpoints(run: &Path, stage: Stage, dir: &Path) -> Vec<PathBuf> {
     found
 }
 
+/// Whether the checkpoint's rows reach the length (`episodes` or `epochs`) its run's
+/// `config.toml` asks for: a run left short (a seed dropped from the preset, a run stopped
+/// early) keeps its state.
+fn reached_its_length(checkpoint: &Path) -> Result<bool, CarryError> {
+    let Some(run) = checkpoint.parent().and_then(Path::parent) else {
+        return Ok(false);
+    };
+    let path = run.join("config.toml");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(false);
+    };
+    let table: toml::Table = toml::from_str(&text).map_err(|source| CarryError::Config {
+        path: path.clone(),
+        source,
+    })?;
+    let length = table
+        .get("config")
+        .and_then(|c| c.get("episodes").or_else(|| c.get("epochs")))
+        .and_then(toml::Value::as_integer);
+    let (_, meta) = load_tensors(checkpoint)?;
+    let rows = meta
+        .get("rows")
+        .and_then(|r| serde_json::from_str::<Vec<serde_json::Value>>(r).ok())
+        .map_or(0, |r| r.len());
+    Ok(length.is_some_and(|n| n >= 0 && rows >= n as usize))
+}
+
 fn copy_tree(from: &Path, to: &Path) -> Result<(), CarryError> {
     let err = |from: &Path, to: &Path| {
         let (from, to) = (from.to_path_buf(), to.to_path_buf());
@@ -156,6 +215,8 @@ fn copy_tree(from: &Path, to: &Path) -> Result<(), CarryError> {
         let (src, dst) = (entry.path(), to.join(entry.file_name()));
         if entry.file_type().map_err(err(&src, &dst))?.is_dir() {
             copy_tree(&src, &dst)?;
+        } else if src.extension().is_some_and(|e| e == "tmp") {
+            // A write a kill interrupted: never read, possibly a whole checkpoint's size.
         } else {
             std::fs::copy(&src, &dst).map_err(err(&src, &dst))?;
         }

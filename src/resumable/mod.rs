@@ -25,10 +25,12 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use tch::Tensor;
 
-use crate::nn::checkpoint::{CheckpointError, StateError, load_tensors, save_tensors};
-use crate::table::{TableError, write_csv};
+use crate::nn::checkpoint::{StateError, load_tensors, save_tensors};
+use crate::table::write_csv;
 
+mod error;
 mod seal;
+pub use error::ResumeError;
 pub use seal::{SEALED, Sealing, seal_checkpoint};
 
 /// A stage's config, as the skeleton needs it.
@@ -61,84 +63,6 @@ pub struct Restored<R> {
     /// The rows logged before the checkpoint; `None` for a checkpoint written before rows were
     /// kept in checkpoints.
     pub rows: Option<Vec<R>>,
-}
-
-/// Why a run directory cannot be opened, resumed or checkpointed.
-#[derive(Debug, thiserror::Error)]
-pub enum ResumeError {
-    /// The directory or its config file cannot be written.
-    #[error("cannot write {path}: {source}")]
-    Io {
-        /// The file or directory.
-        path: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The config has a value TOML cannot hold (e.g. an integer above 2⁶³ − 1).
-    #[error("cannot write the config to {path}: {source}")]
-    Config {
-        /// The config file.
-        path: PathBuf,
-        /// The serialiser's error.
-        #[source]
-        source: toml::ser::Error,
-    },
-    /// A run directory's `config.toml` is missing, unreadable, or not a run of this kind.
-    #[error("{path}: {message}")]
-    NotARun {
-        /// The config file.
-        path: PathBuf,
-        /// What is wrong with it.
-        message: String,
-    },
-    /// The checkpoint file cannot be read or written.
-    #[error(transparent)]
-    Checkpoint(#[from] CheckpointError),
-    /// The checkpoint belongs to another run.
-    #[error(
-        "{path} was written by a run with another {what}; use another run directory (or the same {what})"
-    )]
-    Mismatch {
-        /// The checkpoint.
-        path: PathBuf,
-        /// What differs: `kind`, `config` or `seed`.
-        what: &'static str,
-    },
-    /// The checkpoint's state does not fit the run restoring it.
-    #[error("{path}: {source}")]
-    Corrupt {
-        /// The checkpoint.
-        path: PathBuf,
-        /// What does not fit.
-        #[source]
-        source: StateError,
-    },
-    /// `metrics.csv` cannot be written.
-    #[error(transparent)]
-    Table(#[from] TableError),
-    /// A sealed checkpoint (a finished run without its state) was asked to go on.
-    #[error(
-        "{path} is sealed: a finished run of {done} carried without its state, which cannot run on to {wanted}; run it from an unsealed checkpoint, or remove its directory to start it afresh"
-    )]
-    Sealed {
-        /// The checkpoint.
-        path: PathBuf,
-        /// Rows the sealed run holds.
-        done: usize,
-        /// Rows asked for.
-        wanted: usize,
-    },
-    /// A sealed run's artefact is missing, and its state to write it again is gone.
-    #[error(
-        "{path} is sealed but its artefact {artefact} is missing; carry the artefact with the run, or remove its directory to start it afresh"
-    )]
-    SealedArtefact {
-        /// The checkpoint.
-        path: PathBuf,
-        /// The missing artefact.
-        artefact: PathBuf,
-    },
 }
 
 /// The config and seed a run directory's `config.toml` records, for reading the run it
@@ -243,9 +167,13 @@ impl Resumable {
         &self,
     ) -> Result<Option<Restored<R>>, ResumeError> {
         let restored = self.read_checkpoint::<C, R>()?;
-        let path = self.dir.join("config.toml");
-        std::fs::write(&path, &self.config_toml)
-            .map_err(|source| ResumeError::Io { path, source })?;
+        // A sealed run is read back, not run: its config.toml keeps describing the run (binary,
+        // numerics, length) that computed it.
+        if !restored.as_ref().is_some_and(Restored::is_sealed) {
+            let path = self.dir.join("config.toml");
+            std::fs::write(&path, &self.config_toml)
+                .map_err(|source| ResumeError::Io { path, source })?;
+        }
         Ok(restored)
     }
 
@@ -291,7 +219,9 @@ impl Resumable {
         {
             return Err(mismatch("seed"));
         }
-        crate::numerics::warn_if_written_under_another(&path, meta.get("numerics"));
+        if meta.get(SEALED).is_none_or(|v| v != "true") {
+            crate::numerics::warn_if_written_under_another(&path, meta.get("numerics"));
+        }
         let rows = if meta.contains_key("rows") {
             Some(StateError::json(&meta, "rows").map_err(|source| self.corrupt(source))?)
         } else {

@@ -187,6 +187,12 @@ pub fn film_target_run(
             path: run_dir.checkpoint_path(),
         });
     };
+    if restored.is_sealed() {
+        return Err(ResumeError::SealedState {
+            path: run_dir.checkpoint_path(),
+        }
+        .into());
+    }
     run.restore(&run_dir, restored)?;
     let mut look = default_look(&env);
     if let Some(camera) = &settings.camera {
