@@ -71,6 +71,22 @@ fn a_published_report_carries_checked_artefacts_that_reproduce_its_runs() {
         assert_eq!(bytes.len() as u64, f.bytes, "{}", f.name);
     }
     assert!(report.join("report.md").is_file());
+    // The qualitative figure: the first task's paths at the recorded episodes.
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(
+        md.contains("### Paths on task 0, seed 0") && md.contains("](targets/paths-simpl.png)"),
+        "{md}"
+    );
+    assert!(report.join("targets/paths-simpl.png").is_file());
+    let paths =
+        simpl::experiment::target::paths::read_paths(&run.join("targets/simpl-task0-seed0"))
+            .unwrap();
+    assert_eq!(paths.keys().copied().collect::<Vec<_>>(), [0, 20, 21]);
+    // An episode of 150 steps in skills of 10: its 15 segments' starts and the last end.
+    assert!(
+        paths.values().all(|p| p.len() >= 2 && p.len() <= 16),
+        "{paths:?}"
+    );
     assert!(
         report
             .join("targets/simpl-task2-seed0/metrics.csv")

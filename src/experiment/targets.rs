@@ -290,11 +290,16 @@ fn run_job(
     (task, seed): (usize, u64),
 ) -> Result<Vec<EpisodeRow>, TargetError> {
     let config = stage.config(method, task, seed)?;
-    let run = dir.join(format!(
+    let run = dir.join(run_dir_name(method, task, seed));
+    run_target_with(&run, &config, artefacts, device, None)
+}
+
+/// The directory name of `method`'s run on `task` with `seed` in a stage's targets folder.
+pub fn run_dir_name(method: Method, task: usize, seed: u64) -> String {
+    format!(
         "{}-task{task}-seed{seed}",
         format!("{method:?}").to_lowercase()
-    ));
-    run_target_with(&run, &config, artefacts, device, None)
+    )
 }
 
 fn curve(

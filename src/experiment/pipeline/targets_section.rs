@@ -6,12 +6,16 @@ use std::path::Path;
 
 use super::PipelineError;
 use super::report::paper_numbers;
+use crate::env::maze::{Layout, PARTICLE_OFFSET};
+use crate::experiment::curves::method_name;
 use crate::experiment::subtask_report::kitchen_subtask_section;
+use crate::experiment::target::paths::read_paths;
 use crate::experiment::target::{EnvKind, Method, TargetError};
 use crate::experiment::target_report::{
     TaskLabels, marks_table, per_task_table, window_table, write_curves,
 };
-use crate::experiment::targets::{Curve, TargetStage};
+use crate::experiment::targets::{Curve, TargetStage, run_dir_name};
+use crate::plot::{Series, maze_paths};
 
 /// The target-task section: mean ± standard error at the paper's episodes, the figure, the
 /// mean over episodes 20–60 with SiMPL's margin over SPiRL, and the per-task table.
@@ -88,5 +92,54 @@ pub(super) fn targets_markdown(
     if t.env == EnvKind::Kitchen {
         md.push_str(&kitchen_subtask_section(curves, &kitchen_tasks, t.episodes));
     }
+    if let (Some(&task), Some(&seed)) = (tasks.first(), t.seeds.first()) {
+        md.push_str(&paths_section(targets_dir, curves, task, seed, &labels)?);
+    }
     Ok(md)
+}
+
+/// The paper's qualitative figure: each method's paths on the first task and seed at the
+/// recorded episodes (`target::paths`), drawn over the maze; empty without recorded paths.
+fn paths_section(
+    targets_dir: &Path,
+    curves: &[Curve],
+    task: usize,
+    seed: u64,
+    labels: &[String],
+) -> Result<String, PipelineError> {
+    let mut md = String::new();
+    for c in curves {
+        let dir = targets_dir.join(run_dir_name(c.method, task, seed));
+        let recorded = read_paths(&dir).map_err(TargetError::from)?;
+        if recorded.is_empty() {
+            continue;
+        }
+        let series: Vec<Series> = recorded
+            .into_iter()
+            .map(|(episode, points)| Series {
+                name: format!("episode {episode}"),
+                points,
+            })
+            .collect();
+        let name = method_name(c.method);
+        let stem = format!("paths-{}", format!("{:?}", c.method).to_lowercase());
+        let goal = labels
+            .get(task)
+            .map_or(String::new(), |l| format!(", goal {l}"));
+        maze_paths(
+            &targets_dir.join(&stem),
+            &format!("{name} on task {task}{goal}, seed {seed}"),
+            &Layout::simpl(),
+            1.0 - PARTICLE_OFFSET[0],
+            &series,
+        )
+        .map_err(TargetError::from)?;
+        writeln!(md, "![{name}'s paths](targets/{stem}.png)").expect("String write");
+    }
+    if md.is_empty() {
+        return Ok(md);
+    }
+    Ok(format!(
+        "### Paths on task {task}, seed {seed}\n\nThe paper's qualitative figure: the states each method's run visited on the recorded episodes (0, 20, 100 and the last), over the maze's walls.\n\n{md}\n"
+    ))
 }

@@ -20,6 +20,7 @@ mod agent;
 mod config;
 mod env;
 mod film;
+pub mod paths;
 mod run;
 mod zero_shot;
 
@@ -70,6 +71,9 @@ pub enum TargetError {
     /// The run directory could not be opened, resumed or saved to.
     #[error(transparent)]
     Run(#[from] ResumeError),
+    /// The maze paths of recorded episodes could not be written.
+    #[error(transparent)]
+    Paths(#[from] paths::PathsError),
     /// The runs' worker threads could not start.
     #[error("cannot start the target runs' threads: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
@@ -139,6 +143,10 @@ pub fn run_target_with(
     bar.set_position(start as u64);
     for episode in start..end {
         run.episode(&mut env, episode)?;
+        // Before the checkpoint: a resumed run records the episode again, to the same file.
+        if config.env == EnvKind::Maze && paths::recorded(episode, config.episodes) {
+            paths::record(dir, episode, &run.last_path)?;
+        }
         bar.inc(1);
         let done = episode + 1;
         if done % config.checkpoint_every == 0 || done == end {

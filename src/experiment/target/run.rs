@@ -45,6 +45,8 @@ pub(super) struct TargetRun<'c> {
     /// were trained on ρ·r); 1 for every other method.
     reward_scale: f32,
     pub(super) rows: Vec<EpisodeRow>,
+    /// The (x, y) states of the last episode collected (the maze's; `paths`).
+    pub(super) last_path: Vec<(f64, f64)>,
 }
 
 impl<'c> TargetRun<'c> {
@@ -199,6 +201,7 @@ impl<'c> TargetRun<'c> {
             reward_scale,
             state_dim,
             rows: Vec::new(),
+            last_path: Vec::new(),
         };
         if config.conditioning_episodes == 0 {
             run.finish_conditioning()?;
@@ -330,6 +333,7 @@ impl<'c> TargetRun<'c> {
     /// buffer with e* appended for SiMPL), updates, and records its row.
     pub(super) fn episode(&mut self, env: &mut AnyEnv, episode: usize) -> Result<(), TargetError> {
         let ep = self.collect(env, episode)?;
+        self.last_path = super::paths::path_of(&ep);
         let n_transitions = ep.transitions.len();
         let conditioning = self.agent.conditioning();
         let row = episode_row(&ep, episode, conditioning);
