@@ -368,6 +368,7 @@ fn a_run_carried_with_its_finished_stages_sealed_goes_on_to_what_one_run_through
             from.to_str().unwrap(),
             "--to",
             to.to_str().unwrap(),
+            "--without-figures",
         ],
     );
     let sealed = [
@@ -385,6 +386,10 @@ fn a_run_carried_with_its_finished_stages_sealed_goes_on_to_what_one_run_through
         let size = |dir: &Path| std::fs::metadata(dir.join(rel)).unwrap().len();
         assert!(size(&carried) * 10 < size(&first), "{}", rel.display());
     }
+    assert!(
+        !to.join("targets/curves.png").exists(),
+        "figures are left out"
+    );
     // The sealed stages' tables are written again from their checkpoints' rows.
     for rel in [
         "runs/tiny/meta/metrics.csv",

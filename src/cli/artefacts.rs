@@ -63,11 +63,15 @@ pub struct CarryArgs {
     /// A new (or empty) directory for the copy, e.g. `carry/<preset>`.
     #[arg(long)]
     to: PathBuf,
+    /// Leave out the PNG and SVG figures: each stage draws them again when the run reads it
+    /// back (a third of a maze run's size).
+    #[arg(long)]
+    without_figures: bool,
 }
 
 impl CarryArgs {
     pub fn run(self, _: &Common) -> Result<()> {
-        let stages = simpl::experiment::carry::carry(&self.run, &self.to)
+        let stages = simpl::experiment::carry::carry(&self.run, &self.to, !self.without_figures)
             .with_context(|| format!("carrying {}", self.run.display()))?;
         for s in &stages {
             if s.finished {

@@ -97,9 +97,9 @@ const SEALABLE: [Stage; 11] = [
     Stage::BcMaml,
 ];
 
-/// Copies the run in `run` to `dest` (new or empty) and seals the checkpoints of its finished
-/// stages there; the source is left as it was. Returns one row per sealable stage the run has.
-pub fn carry(run: &Path, dest: &Path) -> Result<Vec<CarriedStage>, CarryError> {
+/// Copies the run in `run` to `dest` (new or empty), its figures only if `figures`, and seals
+/// the checkpoints of its finished stages there; the source is left as it was. Returns one row per sealable stage the run has.
+pub fn carry(run: &Path, dest: &Path, figures: bool) -> Result<Vec<CarriedStage>, CarryError> {
     if !run.join("config.toml").is_file() {
         return Err(CarryError::NotARun(run.to_path_buf()));
     }
@@ -113,7 +113,7 @@ pub fn carry(run: &Path, dest: &Path) -> Result<Vec<CarriedStage>, CarryError> {
             to: dest.to_path_buf(),
         });
     }
-    copy_tree(run, dest)?;
+    copy_tree(run, dest, figures)?;
     let mut rows = Vec::new();
     for stage in SEALABLE {
         let dir = stage_dir(dest, stage);
@@ -204,7 +204,9 @@ fn reached_its_length(checkpoint: &Path) -> Result<bool, CarryError> {
     Ok(length.is_some_and(|n| n >= 0 && rows >= n as usize))
 }
 
-fn copy_tree(from: &Path, to: &Path) -> Result<(), CarryError> {
+/// Copies `from` into `to`, without interrupted writes, and without PNG and SVG figures unless
+/// `figures` (every stage draws them again when the run reads it back).
+fn copy_tree(from: &Path, to: &Path, figures: bool) -> Result<(), CarryError> {
     let err = |from: &Path, to: &Path| {
         let (from, to) = (from.to_path_buf(), to.to_path_buf());
         move |source| CarryError::Copy { from, to, source }
@@ -214,9 +216,10 @@ fn copy_tree(from: &Path, to: &Path) -> Result<(), CarryError> {
         let entry = entry.map_err(err(from, to))?;
         let (src, dst) = (entry.path(), to.join(entry.file_name()));
         if entry.file_type().map_err(err(&src, &dst))?.is_dir() {
-            copy_tree(&src, &dst)?;
+            copy_tree(&src, &dst, figures)?;
         } else if src.extension().is_some_and(|e| e == "tmp") {
             // A write a kill interrupted: never read, possibly a whole checkpoint's size.
+        } else if !figures && src.extension().is_some_and(|e| e == "png" || e == "svg") {
         } else {
             std::fs::copy(&src, &dst).map_err(err(&src, &dst))?;
         }
