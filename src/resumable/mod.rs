@@ -41,6 +41,13 @@ pub trait RunConfig: Serialize + DeserializeOwned {
     /// The config without the fields a resumed run may change (its length; thread counts that
     /// leave results bit-identical).
     fn fingerprint(&self) -> String;
+
+    /// A stored fingerprint as this version writes it, if the config type canonicalises (so a
+    /// checkpoint written before a field was left out of the fingerprint still resumes).
+    fn canonical(stored: &str) -> Option<String> {
+        let _ = stored;
+        None
+    }
 }
 
 /// A run directory that can be resumed.
@@ -210,7 +217,10 @@ impl Resumable {
                 .and_then(|j| serde_json::from_str::<C>(j).ok())
                 .map(|c| c.fingerprint())
         });
-        if stored.as_deref() != Some(self.fingerprint.as_str()) {
+        let same = stored.as_deref().is_some_and(|s| {
+            s == self.fingerprint || C::canonical(s).is_some_and(|c| c == self.fingerprint)
+        });
+        if !same {
             return Err(mismatch("config"));
         }
         if meta

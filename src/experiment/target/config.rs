@@ -179,13 +179,79 @@ impl TargetConfig {
 impl crate::resumable::RunConfig for TargetConfig {
     const KIND: &'static str = "simpl-target-run/1";
 
-    /// Everything but the episode count, so a finished run can be extended.
+    /// Everything but the episode count (so a finished run can be extended) and the learner
+    /// settings its method never reads, left at their defaults (so a SPiRL run resumes under
+    /// a preset that changes only the SAC baseline's batch).
     fn fingerprint(&self) -> String {
+        let uses_sac = matches!(self.method, Method::Sac | Method::Pearl | Method::PearlFt);
+        let uses_prior_sac = matches!(
+            self.method,
+            Method::Spirl | Method::Simpl | Method::BcPearl | Method::Mtrl
+        );
+        let defaults = TargetConfig::default();
         serde_json::to_string(&TargetConfig {
             episodes: 0,
+            sac: if uses_sac {
+                self.sac.clone()
+            } else {
+                defaults.sac
+            },
+            prior_sac: if uses_prior_sac {
+                self.prior_sac.clone()
+            } else {
+                defaults.prior_sac
+            },
             ..self.clone()
         })
         .expect("config serialises")
+    }
+
+    fn canonical(stored: &str) -> Option<String> {
+        serde_json::from_str::<TargetConfig>(stored)
+            .ok()
+            .map(|c| crate::resumable::RunConfig::fingerprint(&c))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::resumable::RunConfig;
+
+    #[test]
+    fn a_run_is_fingerprinted_by_the_settings_its_method_reads() {
+        let spirl = TargetConfig::paper(Method::Spirl, EnvKind::Maze);
+        let other_sac = TargetConfig {
+            sac: SacConfig {
+                batch: 1024,
+                ..spirl.sac.clone()
+            },
+            ..spirl.clone()
+        };
+        assert_eq!(spirl.fingerprint(), other_sac.fingerprint());
+        // A checkpoint's fingerprint from before unread settings were left out still matches.
+        let legacy = serde_json::to_string(&TargetConfig {
+            episodes: 0,
+            ..other_sac.clone()
+        })
+        .unwrap();
+        assert_ne!(legacy, spirl.fingerprint());
+        assert_eq!(TargetConfig::canonical(&legacy), Some(spirl.fingerprint()));
+        // SAC reads its own settings, and SPiRL its prior-regularised ones.
+        let sac = TargetConfig::paper(Method::Sac, EnvKind::Maze);
+        let sac_1024 = TargetConfig {
+            method: Method::Sac,
+            ..other_sac.clone()
+        };
+        assert_ne!(sac.fingerprint(), sac_1024.fingerprint());
+        let tighter = TargetConfig {
+            prior_sac: PriorSacConfig {
+                target_kl: 2.0,
+                ..spirl.prior_sac.clone()
+            },
+            ..spirl.clone()
+        };
+        assert_ne!(spirl.fingerprint(), tighter.fingerprint());
     }
 }
 
