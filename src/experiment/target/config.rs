@@ -213,6 +213,14 @@ impl crate::resumable::RunConfig for TargetConfig {
     }
 }
 
+impl TargetConfig {
+    /// The seed every random stream and network initialisation of this run derives from:
+    /// keyed by the task as well as the seed (`rng::task_seed`).
+    pub fn run_seed(&self) -> u64 {
+        rng::task_seed(self.seed, self.task as u64)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -252,13 +260,5 @@ mod tests {
             ..spirl.clone()
         };
         assert_ne!(spirl.fingerprint(), tighter.fingerprint());
-    }
-}
-
-impl TargetConfig {
-    /// The seed every random stream and network initialisation of this run derives from:
-    /// keyed by the task as well as the seed (`rng::task_seed`).
-    pub fn run_seed(&self) -> u64 {
-        rng::task_seed(self.seed, self.task as u64)
     }
 }
