@@ -12,7 +12,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::pipeline::stage_dir;
+use super::pipeline::{stage_dir, stage_name};
 use super::preset::Stage;
 use super::timing::{TimingError, read_timing};
 use crate::nn::checkpoint::{CheckpointError, load_tensors};
@@ -122,10 +122,7 @@ pub fn carry(run: &Path, dest: &Path, figures: bool) -> Result<Vec<CarriedStage>
         }
         let finished = read_timing(&dir)?.finished;
         let mut row = CarriedStage {
-            stage: serde_json::to_value(stage)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default(),
+            stage: stage_name(stage),
             finished,
             sealed: 0,
             bytes_before: 0,

@@ -34,8 +34,8 @@ pub use error::PipelineError;
 mod report;
 mod stage_dirs;
 mod targets_section;
-pub use stage_dirs::{MethodArtefacts, stage_dir};
-use stage_dirs::{overlap_dir, stage_name};
+use stage_dirs::overlap_dir;
+pub use stage_dirs::{MethodArtefacts, stage_dir, stage_name};
 
 use beside::meta_beside_spirl;
 use report::{

@@ -35,7 +35,7 @@ pub fn stage_dir(run: &Path, stage: Stage) -> PathBuf {
 }
 
 /// The stage as presets spell it (`skill-eval`).
-pub(super) fn stage_name(stage: Stage) -> String {
+pub fn stage_name(stage: Stage) -> String {
     serde_json::to_value(stage)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))
