@@ -134,7 +134,8 @@ pub fn missing_pins() -> Vec<(&'static str, &'static str)> {
         .collect()
 }
 
-fn has_avx2() -> bool {
+/// Whether this CPU can run the pinned code paths (x86-64 with AVX2 and FMA).
+pub fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")

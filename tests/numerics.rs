@@ -31,16 +31,8 @@ fn info(env: &[(&str, &str)]) -> String {
     String::from_utf8(simpl(&["info"], env).stdout).unwrap()
 }
 
-/// Whether this CPU runs the pinned code paths (x86-64 with AVX2 and FMA).
 fn pinnable() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    simpl::numerics::has_avx2()
 }
 
 #[test]

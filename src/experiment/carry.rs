@@ -15,7 +15,6 @@ use std::path::{Path, PathBuf};
 use super::pipeline::{stage_dir, stage_name};
 use super::preset::Stage;
 use super::timing::{TimingError, read_timing};
-use crate::nn::checkpoint::{CheckpointError, load_tensors};
 use crate::resumable::{ResumeError, seal_checkpoint};
 
 /// What carrying did to one stage.
@@ -67,9 +66,6 @@ pub enum CarryError {
     /// A checkpoint cannot be sealed.
     #[error(transparent)]
     Seal(#[from] ResumeError),
-    /// A checkpoint cannot be read.
-    #[error(transparent)]
-    Checkpoint(#[from] CheckpointError),
     /// A run's `config.toml` is not TOML.
     #[error("{path}: {source}")]
     Config {
@@ -130,10 +126,12 @@ pub fn carry(run: &Path, dest: &Path, figures: bool) -> Result<Vec<CarriedStage>
         };
         if finished {
             for checkpoint in stage_checkpoints(dest, stage, &dir) {
-                if !reached_its_length(&checkpoint)? {
+                let Some(length) = run_length(&checkpoint)? else {
                     continue;
-                }
-                let sealing = seal_checkpoint(&checkpoint)?;
+                };
+                let Some(sealing) = seal_checkpoint(&checkpoint, length)? else {
+                    continue;
+                };
                 row.sealed += 1;
                 row.bytes_before += sealing.before;
                 row.bytes_after += sealing.after;
@@ -174,31 +172,25 @@ fn stage_checkpoints(run: &Path, stage: Stage, dir: &Path) -> Vec<PathBuf> {
     found
 }
 
-/// Whether the checkpoint's rows reach the length (`episodes` or `epochs`) its run's
-/// `config.toml` asks for: a run left short (a seed dropped from the preset, a run stopped
-/// early) keeps its state.
-fn reached_its_length(checkpoint: &Path) -> Result<bool, CarryError> {
+/// The length (`episodes` or `epochs`) the checkpoint's run asks for in its `config.toml`; a
+/// run without one is copied whole.
+fn run_length(checkpoint: &Path) -> Result<Option<usize>, CarryError> {
     let Some(run) = checkpoint.parent().and_then(Path::parent) else {
-        return Ok(false);
+        return Ok(None);
     };
     let path = run.join("config.toml");
     let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(false);
+        return Ok(None);
     };
     let table: toml::Table = toml::from_str(&text).map_err(|source| CarryError::Config {
         path: path.clone(),
         source,
     })?;
-    let length = table
+    Ok(table
         .get("config")
         .and_then(|c| c.get("episodes").or_else(|| c.get("epochs")))
-        .and_then(toml::Value::as_integer);
-    let (_, meta) = load_tensors(checkpoint)?;
-    let rows = meta
-        .get("rows")
-        .and_then(|r| serde_json::from_str::<Vec<serde_json::Value>>(r).ok())
-        .map_or(0, |r| r.len());
-    Ok(length.is_some_and(|n| n >= 0 && rows >= n as usize))
+        .and_then(toml::Value::as_integer)
+        .and_then(|n| usize::try_from(n).ok()))
 }
 
 /// Copies `from` into `to`, without interrupted writes, and without PNG and SVG figures unless

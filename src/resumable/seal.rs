@@ -26,9 +26,10 @@ pub struct Sealing {
 }
 
 /// Rewrites the checkpoint at `path` without its tensors (but a one-byte marker) and marked
-/// sealed (atomically: the old file stays whole until the new one is in place). Sealing a
-/// sealed checkpoint changes nothing.
-pub fn seal_checkpoint(path: &Path) -> Result<Sealing, ResumeError> {
+/// sealed (atomically: the old file stays whole until the new one is in place), if its rows
+/// reach `length` (a run left short keeps its state: `None`). Sealing a sealed checkpoint
+/// changes nothing.
+pub fn seal_checkpoint(path: &Path, length: usize) -> Result<Option<Sealing>, ResumeError> {
     let size = |path: &Path| {
         std::fs::metadata(path)
             .map(|m| m.len())
@@ -39,16 +40,23 @@ pub fn seal_checkpoint(path: &Path) -> Result<Sealing, ResumeError> {
     };
     let before = size(path)?;
     let (_, mut meta) = load_tensors(path)?;
+    let rows = meta
+        .get("rows")
+        .and_then(|r| serde_json::from_str::<Vec<serde_json::Value>>(r).ok())
+        .map_or(0, |r| r.len());
+    if rows < length {
+        return Ok(None);
+    }
     if meta.get(SEALED).is_none_or(|v| v != "true") {
         meta.insert(SEALED.into(), "true".into());
         // One marker tensor: safetensors 0.3 writes a header it cannot parse for none.
         let marker = tch::Tensor::from_slice(&[1u8]);
         save_tensors(path, &[(SEALED.to_string(), marker)], &meta)?;
     }
-    Ok(Sealing {
+    Ok(Some(Sealing {
         before,
         after: size(path)?,
-    })
+    }))
 }
 
 impl<R> Restored<R> {
