@@ -182,6 +182,47 @@ fn the_kitchen_skill_model_trains_on_generated_kitchen_data() {
     assert!(last < 0.8 * first, "train MSE {first} → {last}");
     let frozen = FrozenSkills::load(&report.artefact, Device::Cpu).unwrap();
     assert_eq!((frozen.sizes.state_dim, frozen.sizes.action_dim), (60, 9));
+    reconstruction_probe(run.path(), &d, &frozen);
+}
+
+/// The reconstruction probe on the kitchen run above: the whole model loads from the checkpoint
+/// (its decoder is the artefact's), every arm follows every trajectory, and the skills read
+/// from the data reproduce its actions better than the prior's.
+fn reconstruction_probe(run: &Path, d: &Dataset, frozen: &FrozenSkills) {
+    use simpl::experiment::skill_reconstruction::{ReconstructionArm, reconstruct};
+    let model = simpl::skill::load_trained_model(run, 60, 9, Device::Cpu).unwrap();
+    let cpu = (Kind::Float, Device::Cpu);
+    let (s, z) = (Tensor::randn([5, 60], cpu), Tensor::randn([5, 10], cpu));
+    let ours = tch::no_grad(|| model.decode(&s.unsqueeze(1), &z, false)).squeeze_dim(1);
+    assert!(ours.allclose(&frozen.decode(&s, &z), 1e-6, 1e-6, false));
+
+    let episodes: Vec<_> = d.episodes.iter().collect();
+    let mut mse = std::collections::BTreeMap::new();
+    for arm in ReconstructionArm::ALL {
+        let r = reconstruct(&model, &episodes, arm, 4).unwrap();
+        assert_eq!(r.episodes, 3);
+        // Each trajectory's first subtask is due from the start, and each later one once the
+        // one before it is done: due = done + the trajectories that stopped short of 4.
+        let done: usize = r.per_subtask.values().map(|c| c.done).sum();
+        let due: usize = r.per_subtask.values().map(|c| c.due).sum();
+        assert!(due >= 3 && due - done <= 3, "{arm:?}: {:?}", r.per_subtask);
+        assert!(r.per_subtask.values().all(|c| c.done <= c.due));
+        assert!((r.mean_completed - done as f64 / 3.0).abs() < 1e-12);
+        let again = reconstruct(&model, &episodes, arm, 4).unwrap();
+        assert_eq!(
+            (again.per_subtask, again.action_mse),
+            (r.per_subtask, r.action_mse)
+        );
+        mse.insert(format!("{arm:?}"), r.action_mse);
+    }
+    assert!(mse["RecordedStates"] < mse["Prior"], "{mse:?}");
+
+    // A model of other widths is refused, naming them.
+    let maze_model = simpl::skill::SkillModel::new(tiny(1), 4, 2, Device::Cpu);
+    let err = reconstruct(&maze_model, &episodes, ReconstructionArm::Prior, 0)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("4-d states") && err.contains("60"), "{err}");
 }
 
 #[test]

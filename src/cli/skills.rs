@@ -7,9 +7,12 @@ use clap::Subcommand;
 use simpl::data::Dataset;
 use simpl::env::EnvKind;
 use simpl::experiment::Preset;
+use simpl::experiment::skill_reconstruction::reconstruction_report;
 use simpl::experiment::skills::{evaluate_kitchen_skills, evaluate_skills};
 use simpl::skill::eval::ArmResult;
-use simpl::skill::{FrozenSkills, SkillConfig, SkillTrainReport, Split, train_bc, train_skills};
+use simpl::skill::{
+    FrozenSkills, SkillConfig, SkillTrainReport, Split, load_trained_model, train_bc, train_skills,
+};
 
 use super::Common;
 
@@ -41,6 +44,21 @@ pub enum SkillsCommand {
         /// A skills.safetensors artefact.
         #[arg(long)]
         skills: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Kitchen: follow dataset trajectories with the skills the encoder reads from them, decoded
+    /// closed loop and from the recorded states (what phase 1 can do, apart from the prior).
+    Reconstruct {
+        /// A phase-1 run directory (its checkpoint holds the encoder).
+        #[arg(long)]
+        run: PathBuf,
+        /// The kitchen dataset it was trained on.
+        #[arg(long)]
+        dataset: PathBuf,
+        /// Trajectories probed, spread evenly over the dataset.
+        #[arg(long, default_value_t = 48)]
+        episodes: usize,
         #[arg(long)]
         out: PathBuf,
     },
@@ -115,6 +133,24 @@ impl SkillsCommand {
                 } else {
                     print_eval(&evaluate_skills(&frozen, &preset.skill_eval, seed, &out)?);
                 }
+            }
+            SkillsCommand::Reconstruct {
+                run,
+                dataset,
+                episodes,
+                out,
+            } => {
+                let data = Dataset::load(&dataset)?;
+                let layout = data.manifest.layout;
+                let model = load_trained_model(
+                    &run,
+                    layout.obs_dim,
+                    layout.action_dim,
+                    common.torch_device()?,
+                )?;
+                let (_, md) =
+                    reconstruction_report(&model, &data, episodes, common.seed_or(0), &out)?;
+                println!("{md}");
             }
         }
         Ok(())

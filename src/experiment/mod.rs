@@ -12,6 +12,7 @@ pub mod fidelity;
 pub mod pipeline;
 pub mod preset;
 pub mod run_dir;
+pub mod skill_reconstruction;
 pub mod skills;
 pub mod subtask_report;
 pub mod sweep;

@@ -390,6 +390,27 @@ fn save_checkpoint(
     Ok(())
 }
 
+/// The whole skill model (encoder included, which the frozen artefact leaves out) as a phase-1
+/// run directory's checkpoint holds it, for probes that need q(z | s, a); sizes from its
+/// `config.toml`, observation and action widths from the dataset it was trained on.
+pub fn load_trained_model(
+    dir: &Path,
+    state_dim: usize,
+    action_dim: usize,
+    device: Device,
+) -> Result<SkillModel, SkillError> {
+    let (config, _seed) = crate::resumable::read_run_config::<SkillConfig>(dir)?;
+    let path = dir.join("checkpoints").join("latest.safetensors");
+    let (tensors, _meta) = crate::nn::checkpoint::load_tensors(&path)?;
+    let weights: BTreeMap<String, Tensor> = tensors
+        .into_iter()
+        .filter(|(k, _)| !k.starts_with("optim/"))
+        .collect();
+    let model = SkillModel::new(config, state_dim, action_dim, device);
+    load_into_var_store(&model.vs, &weights, &path)?;
+    Ok(model)
+}
+
 /// The rows of a checkpoint written before rows were kept in checkpoints: re-read from its
 /// `metrics.csv` up to `step` (later rows belong to work the checkpoint lost).
 fn legacy_metrics(path: &Path, step: usize) -> Vec<MetricRow> {
