@@ -1,0 +1,259 @@
+//! Maze figures: trajectories over the walls with the task's start and goal, and visit counts
+//! per cell.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{Backend, DrawError, Figure, PlotError, Series, both, draw_lines};
+use crate::env::maze::Layout;
+
+/// A labelled point on a maze figure: a task's start or its goal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MazeMark {
+    /// Where the episodes start (qpos coordinates, as the paths): a black disk.
+    Start(f64, f64),
+    /// The goal (layout cell coordinates): a green disk of the success radius, ringed.
+    Goal {
+        /// qpos coordinates, as the paths.
+        at: (f64, f64),
+        /// Success radius, in qpos units.
+        radius: f64,
+    },
+}
+
+struct MazeChart<'a> {
+    title: &'a str,
+    layout: &'a Layout,
+    /// Shift from layout indices to plot coordinates of wall centres (qpos: −0.2).
+    wall_offset: f64,
+    paths: &'a [Series],
+    marks: &'a [MazeMark],
+}
+
+impl Figure for MazeChart<'_> {
+    fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
+        let (rows, cols) = (self.layout.rows() as f64, self.layout.cols() as f64);
+        let o = self.wall_offset;
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d((o - 0.5)..(rows + o - 0.5), (o - 0.5)..(cols + o - 0.5))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (row)")
+            .y_desc("y (column)")
+            .label_style(("sans-serif", 13))
+            .draw()?;
+        let walls = self.layout.walls().map(|(r, c)| {
+            let (x, y) = (r as f64 + o, c as f64 + o);
+            Rectangle::new(
+                [(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)],
+                RGBColor(90, 90, 100).filled(),
+            )
+        });
+        chart.draw_series(walls)?;
+        for m in self.marks {
+            match *m {
+                MazeMark::Start(x, y) => {
+                    chart
+                        .draw_series([Circle::new((x, y), 6, BLACK.filled())])?
+                        .label("start")
+                        .legend(|(x, y)| Circle::new((x + 9, y), 5, BLACK.filled()));
+                }
+                MazeMark::Goal { at: (x, y), radius } => {
+                    // The radius in pixels of the plot's x axis, so the disk is the success region.
+                    let span = chart.plotting_area().get_x_range();
+                    let px = chart.plotting_area().dim_in_pixel().0 as f64;
+                    let r = (radius * px / (span.end - span.start)).round().max(4.0) as i32;
+                    let green = RGBColor(30, 160, 60);
+                    chart
+                        .draw_series([
+                            Circle::new((x, y), r, green.mix(0.45).filled()),
+                            Circle::new((x, y), r, green.stroke_width(2)),
+                        ])?
+                        .label("goal")
+                        .legend(move |(x, y)| Circle::new((x + 9, y), 5, green.filled()));
+                }
+            }
+        }
+        draw_lines(&mut chart, self.paths, 13)
+    }
+}
+
+/// Trajectories (in qpos coordinates) drawn over the maze's walls, with the task's start and
+/// goal if given.
+pub fn maze_paths(
+    stem: &Path,
+    title: &str,
+    layout: &Layout,
+    wall_offset: f64,
+    paths: &[Series],
+    marks: &[MazeMark],
+) -> Result<(), PlotError> {
+    let chart = MazeChart {
+        title,
+        layout,
+        wall_offset,
+        paths,
+        marks,
+    };
+    both(stem, &chart)
+}
+
+struct Heatmap<'a> {
+    title: &'a str,
+    layout: &'a Layout,
+    /// Visits per cell, `[row * cols + col]`.
+    counts: &'a [u64],
+}
+
+impl Figure for Heatmap<'_> {
+    fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
+        let (rows, cols) = (self.layout.rows(), self.layout.cols());
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(-0.5..(rows as f64 - 0.5), -0.5..(cols as f64 - 0.5))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("row (x)")
+            .y_desc("column (y)")
+            .label_style(("sans-serif", 13))
+            .draw()?;
+        let max = self.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
+        let cells = (0..rows)
+            .flat_map(|r| (0..cols).map(move |c| (r, c)))
+            .map(|(r, c)| {
+                let colour = if !self.layout.is_free(r as i64, c as i64) {
+                    RGBColor(90, 90, 100)
+                } else {
+                    let n = self.counts[r * cols + c] as f64;
+                    if n == 0.0 {
+                        RGBColor(245, 245, 245)
+                    } else {
+                        // Log scale from pale yellow to dark red.
+                        let f = (n.ln_1p() / max.ln_1p()).clamp(0.0, 1.0);
+                        RGBColor(
+                            255 - (80.0 * f) as u8,
+                            230 - (210.0 * f) as u8,
+                            150 - (130.0 * f) as u8,
+                        )
+                    }
+                };
+                let (x, y) = (r as f64, c as f64);
+                Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], colour.filled())
+            });
+        chart.draw_series(cells)?;
+        Ok(())
+    }
+}
+
+/// Visit counts per maze cell (log colour scale), walls grey.
+pub fn visitation_map(
+    stem: &Path,
+    title: &str,
+    layout: &Layout,
+    counts: &[u64],
+) -> Result<(), PlotError> {
+    both(
+        stem,
+        &Heatmap {
+            title,
+            layout,
+            counts,
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The `<circle …/>` elements of an SVG whose attributes contain `colour`, as (cx, cy, r).
+    fn circles(svg: &str, colour: &str) -> Vec<(f64, f64, f64)> {
+        svg.split("<circle")
+            .skip(1)
+            .map(|c| &c[..c.find("/>").expect("closed circle")])
+            .filter(|c| c.contains(colour))
+            .map(|c| {
+                let attr = |name: &str| -> f64 {
+                    let at = c.find(&format!(" {name}=\"")).expect(name) + name.len() + 3;
+                    c[at..at + c[at..].find('"').expect("quoted")]
+                        .parse()
+                        .expect("number")
+                };
+                (attr("cx"), attr("cy"), attr("r"))
+            })
+            .collect()
+    }
+
+    /// The SVG's `<text>` contents, trimmed.
+    fn texts(svg: &str) -> Vec<&str> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let body = &t[t.find('>')? + 1..];
+                Some(body[..body.find("</text>")?].trim())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_start_and_the_goal_disk_land_where_the_paths_put_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let layout = Layout::simpl();
+        let path = Series {
+            name: "episode 0".into(),
+            points: vec![(10.0, 10.0), (12.0, 4.0)],
+        };
+        let marks = [
+            MazeMark::Start(10.0, 10.0),
+            MazeMark::Goal {
+                at: (12.0, 4.0),
+                radius: 1.0,
+            },
+        ];
+        let stem = dir.path().join("paths");
+        maze_paths(&stem, "t", &layout, -0.2, &[path], &marks).unwrap();
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+        assert!(stem.with_extension("png").is_file());
+        // Plot disks, not legend swatches (radius 5): the start's, then the goal's two.
+        let start: Vec<_> = circles(&svg, "#000000")
+            .into_iter()
+            .filter(|c| c.2 == 6.0)
+            .collect();
+        let goal: Vec<_> = circles(&svg, "#1EA03C")
+            .into_iter()
+            .filter(|c| c.2 > 5.0)
+            .collect();
+        assert_eq!((start.len(), goal.len()), (1, 2), "{svg}");
+        // 2 qpos units right and 6 down from the start (SVG y grows downwards). Both axes
+        // span 20 units; the plot area is about 1.75 times wider than tall, so 6 units down
+        // are about 1.7 times 2 units across in pixels.
+        let (dx, dy) = (goal[0].0 - start[0].0, goal[0].1 - start[0].1);
+        let ratio = dy / dx;
+        assert!(dx > 0.0 && (1.3..2.2).contains(&ratio), "{dx} {dy}");
+        // The disk's radius is one qpos unit along x: half the start-to-goal x distance.
+        assert!((goal[0].2 - dx / 2.0).abs() <= 1.0, "{goal:?} {dx}");
+        let legend = texts(&svg);
+        assert!(
+            legend.contains(&"start") && legend.contains(&"goal"),
+            "{legend:?}"
+        );
+
+        // Without marks there are none.
+        maze_paths(&stem, "t", &layout, -0.2, &[], &[]).unwrap();
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+        assert!(circles(&svg, "#1EA03C").is_empty() && !texts(&svg).contains(&"goal"));
+    }
+}
