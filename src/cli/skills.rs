@@ -59,6 +59,7 @@ pub enum SkillsCommand {
         /// Trajectories probed, spread evenly over the dataset.
         #[arg(long, default_value_t = 48)]
         episodes: usize,
+        /// Where reconstruction.json and reconstruction.md go.
         #[arg(long)]
         out: PathBuf,
     },
@@ -140,6 +141,9 @@ impl SkillsCommand {
                 episodes,
                 out,
             } => {
+                if let Some(threads) = common.threads {
+                    tch::set_num_threads(threads as i32);
+                }
                 let data = Dataset::load(&dataset)?;
                 let layout = data.manifest.layout;
                 let model = load_trained_model(

@@ -1,14 +1,20 @@
 //! Closed-loop skill reconstruction in the kitchen: can the skill space do what the data did?
 //!
-//! Each probed dataset trajectory is followed from D4RL's init state, credited in its own
-//! subtask order. Every K steps the skill encoder reads the trajectory's next K recorded
-//! (state, action) pairs and gives z = E[q(z | s, a)] (or a sample of q); the decoder then acts
-//! for K steps:
+//! Each probed dataset trajectory is followed from D4RL's init state for as many steps as it
+//! was recorded, credited in its own subtask order. Every K steps the skill encoder reads the
+//! trajectory's next K recorded (state, action) pairs and gives z = E[q(z | s, a)] (or a sample
+//! of q); the decoder then acts for K steps:
 //!
 //! - **closed loop** (mean or sampled z): the decoder reads the scene's own, drifting state:
 //!   what a high-level policy that picked the data's own skills would get;
 //! - **recorded states**: the decoder reads the recorded states, and its actions are applied
-//!   to the scene: its reconstruction error without closed-loop correction.
+//!   to the scene: its reconstruction error without closed-loop correction;
+//! - **recorded actions** (the control of the one above): the recorded actions themselves,
+//!   applied through the scene's own observation noise;
+//! - **prior** (sample or mean): z from p(z | s) on the scene's state, the recording unread.
+//!
+//! Skills follow the recording's clock: once the scene lags the recording, later skills belong
+//! to another phase of the task, so the closed-loop counts of late subtasks are lower bounds.
 //!
 //! A subtask the closed-loop arm completes is within the skill space's reach, so when the
 //! prior never completes it the prior's choice is the limit; one the data completes and no arm
@@ -66,14 +72,17 @@ pub enum ReconstructionArm {
     Prior,
     /// z = E[p(z | s)] on the scene's state.
     PriorMean,
+    /// The recorded actions, through the scene's own observation noise.
+    RecordedActions,
 }
 
 impl ReconstructionArm {
-    /// The three arms, in report order.
-    pub const ALL: [ReconstructionArm; 5] = [
+    /// The arms, in report order.
+    pub const ALL: [ReconstructionArm; 6] = [
         ReconstructionArm::ClosedLoopMean,
         ReconstructionArm::ClosedLoopSample,
         ReconstructionArm::RecordedStates,
+        ReconstructionArm::RecordedActions,
         ReconstructionArm::Prior,
         ReconstructionArm::PriorMean,
     ];
@@ -100,17 +109,33 @@ pub struct ReconstructionResult {
     pub mean_completed: f64,
     /// Per subtask, how often it came due and was completed.
     pub per_subtask: BTreeMap<String, DueDone>,
-    /// Mean squared difference between the decoded and the recorded actions, over every step
+    /// Mean squared difference between the arm's and the recorded actions, over the steps
     /// the arm took.
     pub action_mse: f64,
 }
 
-/// `n` trajectories spread evenly over the dataset (every `len / n`-th), so every recorded
-/// subtask order is probed when `n` is a multiple of the orders.
+/// `n` trajectories taken round-robin over the dataset's subtask orders (sorted by label, each
+/// order's episodes in dataset order), so every order is probed equally often when `n` is a
+/// multiple of their number.
 pub fn probe_episodes(dataset: &Dataset, n: usize) -> Vec<&Episode> {
-    let len = dataset.episodes.len();
-    let n = n.min(len);
-    (0..n).map(|i| &dataset.episodes[i * len / n]).collect()
+    let mut by_order: BTreeMap<&str, std::collections::VecDeque<&Episode>> = BTreeMap::new();
+    for e in &dataset.episodes {
+        by_order
+            .entry(e.meta.task.as_str())
+            .or_default()
+            .push_back(e);
+    }
+    let mut out = Vec::with_capacity(n.min(dataset.episodes.len()));
+    while out.len() < n && by_order.values().any(|q| !q.is_empty()) {
+        for q in by_order.values_mut() {
+            if out.len() < n
+                && let Some(e) = q.pop_front()
+            {
+                out.push(e);
+            }
+        }
+    }
+    out
 }
 
 /// Runs one arm on `episodes` in lockstep (one encoder and one decoder batch per step).
@@ -127,6 +152,7 @@ pub fn reconstruct(
         )));
     }
     let k = model.config.horizon;
+    let device = model.vs.device();
     let config = KitchenConfig {
         crediting: Crediting::Ordered,
         ..KitchenConfig::default()
@@ -142,7 +168,12 @@ pub fn reconstruct(
                 e.meta.index, e.meta.task
             ))
         })?;
-        let mut env = KitchenEnv::with_model(scene.clone(), task, config.clone())?;
+        // As long as the recording: the arms get the time the data took.
+        let config = KitchenConfig {
+            horizon: e.len(),
+            ..config.clone()
+        };
+        let mut env = KitchenEnv::with_model(scene.clone(), task, config)?;
         let seed = crate::rng::stream(seed, "skill-reconstruction", i as u64).random();
         obs.push(env.reset(Some(seed))?.0);
         envs.push(env);
@@ -168,8 +199,12 @@ pub fn reconstruct(
             let b = episodes.len() as i64;
             let q = tch::no_grad(|| {
                 model.posterior(
-                    &Tensor::from_slice(&wo).reshape([b, k as i64, s_dim as i64]),
-                    &Tensor::from_slice(&wa).reshape([b, k as i64, a_dim as i64]),
+                    &Tensor::from_slice(&wo)
+                        .reshape([b, k as i64, s_dim as i64])
+                        .to_device(device),
+                    &Tensor::from_slice(&wa)
+                        .reshape([b, k as i64, a_dim as i64])
+                        .to_device(device),
                 )
             });
             let eps = |noise: &mut crate::rng::Rng| {
@@ -178,7 +213,12 @@ pub fn reconstruct(
             let prior = || {
                 let s: Vec<f32> = obs.iter().flatten().map(|&v| v as f32).collect();
                 tch::no_grad(|| {
-                    model.prior_dist(&Tensor::from_slice(&s).reshape([b, s_dim as i64]), false)
+                    model.prior_dist(
+                        &Tensor::from_slice(&s)
+                            .reshape([b, s_dim as i64])
+                            .to_device(device),
+                        false,
+                    )
                 })
             };
             z = match arm {
@@ -204,22 +244,30 @@ pub fn reconstruct(
         let n = episodes.len() as i64;
         let actions = tch::no_grad(|| {
             model.decode(
-                &Tensor::from_slice(&states).reshape([n, 1, s_dim as i64]),
+                &Tensor::from_slice(&states)
+                    .reshape([n, 1, s_dim as i64])
+                    .to_device(device),
                 &z,
                 false,
             )
         })
         .to_kind(Kind::Float)
+        .to_device(tch::Device::Cpu)
         .flatten(0, -1);
         let actions = Vec::<f32>::try_from(actions).expect("f32 actions");
         for (i, env) in envs.iter_mut().enumerate() {
             if !active[i] {
                 continue;
             }
-            let a: Vec<f64> = actions[i * a_dim..(i + 1) * a_dim]
-                .iter()
-                .map(|&v| f64::from(v))
-                .collect();
+            let a: Vec<f64> = match arm {
+                ReconstructionArm::RecordedActions => {
+                    recorded(&episodes[i].actions, t, a_dim).to_vec()
+                }
+                _ => actions[i * a_dim..(i + 1) * a_dim]
+                    .iter()
+                    .map(|&v| f64::from(v))
+                    .collect(),
+            };
             if t < episodes[i].len() {
                 let r = recorded(&episodes[i].actions, t, a_dim);
                 sq_err += a.iter().zip(r).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a_dim as f64;
@@ -293,7 +341,7 @@ fn window(e: &Episode, t: usize, k: usize) -> (Vec<f32>, Vec<f32>) {
     )
 }
 
-/// All three arms on `episodes` trajectories of `dataset`; writes `reconstruction.json` and
+/// Every arm on `episodes` trajectories of `dataset`; writes `reconstruction.json` and
 /// `reconstruction.md` into `out` and returns the markdown.
 pub fn reconstruction_report(
     model: &SkillModel,
@@ -321,7 +369,7 @@ pub fn reconstruction_report(
 fn markdown(results: &[ReconstructionResult], dataset: &Dataset) -> String {
     let episodes = results.first().map_or(0, |r| r.episodes);
     let mut md = format!(
-        "## Skill reconstruction ({episodes} trajectories of `{}`, each in its own subtask order)\n\nEvery K steps z is read from the trajectory's next K recorded steps by the skill encoder; the decoder acts from the scene's state (closed loop) or from the recorded states. Each recorded trajectory completed all 4 of its subtasks.\n\n| arm | completed subtasks (of 4) | action MSE |",
+        "## Skill reconstruction ({episodes} trajectories of `{}`, each in its own subtask order)\n\nEvery K steps z is read from the trajectory's next K recorded steps by the skill encoder; the decoder acts from the scene's state (closed loop) or from the recorded states; the recorded-actions arm replays the recorded actions through the scene's own observation noise; the prior arms draw z from p(z | s). Every arm runs as many steps as the recording, in which the planner completed all 4 subtasks. Skills follow the recording's clock, so late subtasks' closed-loop counts are lower bounds.\n\n| arm | completed subtasks (of 4) | action MSE |",
         dataset.dir.display()
     );
     let names: std::collections::BTreeSet<&String> =

@@ -14,7 +14,7 @@ use crate::env::maze::Layout;
 pub enum MazeMark {
     /// Where the episodes start (qpos coordinates, as the paths): a black disk.
     Start(f64, f64),
-    /// The goal (layout cell coordinates): a green disk of the success radius, ringed.
+    /// The goal: a green disk of the success radius, ringed.
     Goal {
         /// qpos coordinates, as the paths.
         at: (f64, f64),
@@ -67,16 +67,20 @@ impl Figure for MazeChart<'_> {
                         .legend(|(x, y)| Circle::new((x + 9, y), 5, BLACK.filled()));
                 }
                 MazeMark::Goal { at: (x, y), radius } => {
-                    // The radius in pixels of the plot's x axis, so the disk is the success region.
-                    let span = chart.plotting_area().get_x_range();
-                    let px = chart.plotting_area().dim_in_pixel().0 as f64;
-                    let r = (radius * px / (span.end - span.start)).round().max(4.0) as i32;
+                    // A polygon in data coordinates, so the disk is the success region whatever
+                    // the axes' pixel scales.
+                    let ring: Vec<(f64, f64)> = (0..48)
+                        .map(|i| {
+                            let a = f64::from(i) * std::f64::consts::TAU / 48.0;
+                            (x + radius * a.cos(), y + radius * a.sin())
+                        })
+                        .collect();
                     let green = RGBColor(30, 160, 60);
+                    let mut closed = ring.clone();
+                    closed.push(ring[0]);
+                    chart.draw_series([Polygon::new(ring, green.mix(0.45).filled())])?;
                     chart
-                        .draw_series([
-                            Circle::new((x, y), r, green.mix(0.45).filled()),
-                            Circle::new((x, y), r, green.stroke_width(2)),
-                        ])?
+                        .draw_series([PathElement::new(closed, green.stroke_width(2))])?
                         .label("goal")
                         .legend(move |(x, y)| Circle::new((x + 9, y), 5, green.filled()));
                 }
@@ -208,13 +212,32 @@ mod tests {
             .collect()
     }
 
+    /// The points of every `<tag … points="x,y x,y …"/>` element containing `filter`, in pixels.
+    fn point_lists(svg: &str, tag: &str, filter: &str) -> Vec<Vec<(f64, f64)>> {
+        svg.split(&format!("<{tag}"))
+            .skip(1)
+            .map(|c| &c[..c.find("/>").expect("closed element")])
+            .filter(|c| c.contains(filter))
+            .map(|c| {
+                let at = c.find(" points=\"").expect("points") + 9;
+                c[at..at + c[at..].find('"').expect("quoted")]
+                    .split_whitespace()
+                    .map(|p| {
+                        let (x, y) = p.split_once(',').expect("x,y");
+                        (x.parse().expect("x"), y.parse().expect("y"))
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
     #[test]
     fn the_start_and_the_goal_disk_land_where_the_paths_put_them() {
         let dir = tempfile::tempdir().unwrap();
         let layout = Layout::simpl();
         let path = Series {
             name: "episode 0".into(),
-            points: vec![(10.0, 10.0), (12.0, 4.0)],
+            points: vec![(10.0, 10.0), (11.0, 7.0), (12.0, 4.0)],
         };
         let marks = [
             MazeMark::Start(10.0, 10.0),
@@ -227,24 +250,46 @@ mod tests {
         maze_paths(&stem, "t", &layout, -0.2, &[path], &marks).unwrap();
         let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
         assert!(stem.with_extension("png").is_file());
-        // Plot disks, not legend swatches (radius 5): the start's, then the goal's two.
+        // The plot's start disk (the legend swatch has radius 5) and the goal's polygon.
         let start: Vec<_> = circles(&svg, "#000000")
             .into_iter()
             .filter(|c| c.2 == 6.0)
             .collect();
-        let goal: Vec<_> = circles(&svg, "#1EA03C")
-            .into_iter()
-            .filter(|c| c.2 > 5.0)
-            .collect();
-        assert_eq!((start.len(), goal.len()), (1, 2), "{svg}");
-        // 2 qpos units right and 6 down from the start (SVG y grows downwards). Both axes
-        // span 20 units; the plot area is about 1.75 times wider than tall, so 6 units down
-        // are about 1.7 times 2 units across in pixels.
-        let (dx, dy) = (goal[0].0 - start[0].0, goal[0].1 - start[0].1);
-        let ratio = dy / dx;
-        assert!(dx > 0.0 && (1.3..2.2).contains(&ratio), "{dx} {dy}");
-        // The disk's radius is one qpos unit along x: half the start-to-goal x distance.
-        assert!((goal[0].2 - dx / 2.0).abs() <= 1.0, "{goal:?} {dx}");
+        let goal = point_lists(&svg, "polygon", "#1EA03C");
+        assert_eq!((start.len(), goal.len()), (1, 1), "{svg}");
+        let (sx, sy) = (start[0].0, start[0].1);
+        let xs = goal[0].iter().map(|p| p.0);
+        let ys = goal[0].iter().map(|p| p.1);
+        let (x0, x1) = (
+            xs.clone().fold(f64::MAX, f64::min),
+            xs.fold(f64::MIN, f64::max),
+        );
+        let (y0, y1) = (
+            ys.clone().fold(f64::MAX, f64::min),
+            ys.fold(f64::MIN, f64::max),
+        );
+        let (gx, gy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        // The path runs from the start disk to the goal disk's centre.
+        let near =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() <= 1.5 && (a.1 - b.1).abs() <= 1.5;
+        assert!(
+            point_lists(&svg, "polyline", "points")
+                .iter()
+                .any(|l| near(l[0], (sx, sy)) && near(*l.last().unwrap(), (gx, gy))),
+            "start ({sx}, {sy}), goal ({gx}, {gy})"
+        );
+        // The goal is 2 units right of the start and 6 down (SVG y grows downwards), and the
+        // disk's radius is 1 unit on both axes, whatever their pixel scales.
+        let (dx, dy) = (gx - sx, gy - sy);
+        assert!(dx > 0.0 && dy > 0.0, "{dx} {dy}");
+        assert!(
+            ((x1 - x0) / 2.0 - dx / 2.0).abs() <= 1.5,
+            "{x0}..{x1} against {dx}"
+        );
+        assert!(
+            ((y1 - y0) / 2.0 - dy / 6.0).abs() <= 1.5,
+            "{y0}..{y1} against {dy}"
+        );
         let legend = texts(&svg);
         assert!(
             legend.contains(&"start") && legend.contains(&"goal"),
@@ -254,6 +299,7 @@ mod tests {
         // Without marks there are none.
         maze_paths(&stem, "t", &layout, -0.2, &[], &[]).unwrap();
         let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
-        assert!(circles(&svg, "#1EA03C").is_empty() && !texts(&svg).contains(&"goal"));
+        assert!(point_lists(&svg, "polygon", "#1EA03C").is_empty());
+        assert!(!texts(&svg).contains(&"goal"));
     }
 }

@@ -161,6 +161,7 @@ pub fn write_report(dir: &Path, report: &FidelityReport) -> Result<(), ReportErr
         &layout,
         offset,
         &paths,
+        &[],
     )?;
     write(dir.join("report.md"), &markdown(report))
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::PipelineError;
 use super::report::paper_numbers;
-use crate::env::maze::{Layout, PARTICLE_OFFSET};
+use crate::env::maze::{Layout, MazeTask, PARTICLE_OFFSET, Start};
 use crate::experiment::curves::method_name;
 use crate::experiment::subtask_report::kitchen_subtask_section;
 use crate::experiment::target::paths::read_paths;
@@ -15,7 +15,7 @@ use crate::experiment::target_report::{
     TaskLabels, marks_table, per_task_table, window_table, write_curves,
 };
 use crate::experiment::targets::{Curve, TargetStage, run_dir_name};
-use crate::plot::{Series, maze_paths};
+use crate::plot::{MazeMark, Series, maze_paths};
 
 /// The target-task section: mean ± standard error at the paper's episodes, the figure, the
 /// mean over episodes 20–60 with SiMPL's margin over SPiRL, and the per-task table.
@@ -93,7 +93,25 @@ pub(super) fn targets_markdown(
         md.push_str(&kitchen_subtask_section(curves, &kitchen_tasks, t.episodes));
     }
     if let (Some(&task), Some(&seed)) = (tasks.first(), t.seeds.first()) {
-        md.push_str(&paths_section(targets_dir, curves, task, seed, &labels)?);
+        // The target runs' maze tasks are SiMPL's: its start, the goal, its success radius.
+        let mut marks = Vec::new();
+        if let Some(&goal) = goals.as_ref().and_then(|g| g.get(task)) {
+            let m = MazeTask::simpl(goal);
+            if let Start::Point([x, y]) = m.start {
+                marks.push(MazeMark::Start(x, y));
+            }
+            marks.push(MazeMark::Goal {
+                at: (goal[0], goal[1]),
+                radius: m.success_radius,
+            });
+        }
+        md.push_str(&paths_section(
+            targets_dir,
+            curves,
+            (task, seed),
+            &labels,
+            &marks,
+        )?);
     }
     Ok(md)
 }
@@ -103,9 +121,9 @@ pub(super) fn targets_markdown(
 fn paths_section(
     targets_dir: &Path,
     curves: &[Curve],
-    task: usize,
-    seed: u64,
+    (task, seed): (usize, u64),
     labels: &[String],
+    marks: &[MazeMark],
 ) -> Result<String, PipelineError> {
     let mut md = String::new();
     for c in curves {
@@ -132,6 +150,7 @@ fn paths_section(
             &Layout::simpl(),
             1.0 - PARTICLE_OFFSET[0],
             &series,
+            marks,
         )
         .map_err(TargetError::from)?;
         writeln!(md, "![{name}'s paths](targets/{stem}.png)").expect("String write");
@@ -140,6 +159,6 @@ fn paths_section(
         return Ok(md);
     }
     Ok(format!(
-        "### Paths on task {task}, seed {seed}\n\nThe paper's qualitative figure: the states each method's run visited on the recorded episodes (0, 20, 100 and the last), over the maze's walls.\n\n{md}\n"
+        "### Paths on task {task}, seed {seed}\n\nThe paper's qualitative figure: the states each method's run visited on the recorded episodes (0, 20, 100 and the last), over the maze's walls, with the task's start (black) and its goal's success disk (green).\n\n{md}\n"
     ))
 }
