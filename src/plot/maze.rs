@@ -6,7 +6,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{Backend, DrawError, Figure, PlotError, Series, both, draw_lines};
+use super::{Backend, Chart, DrawError, Figure, PlotError, Series, both, draw_lines};
 use crate::env::maze::Layout;
 
 /// A labelled point on a maze figure: a task's start or its goal.
@@ -23,6 +23,35 @@ pub enum MazeMark {
     },
 }
 
+/// A white canvas with the layout's cells as the axes' range, cell centres shifted by `offset`.
+fn maze_axes<'a, DB: Backend + 'a>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    layout: &Layout,
+    offset: f64,
+    (x_desc, y_desc): (&str, &str),
+) -> Result<Chart<'a, DB>, DrawError> {
+    let (rows, cols) = (layout.rows() as f64, layout.cols() as f64);
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(44)
+        .build_cartesian_2d(
+            (offset - 0.5)..(rows + offset - 0.5),
+            (offset - 0.5)..(cols + offset - 0.5),
+        )?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    Ok(chart)
+}
+
 struct MazeChart<'a> {
     title: &'a str,
     layout: &'a Layout,
@@ -34,22 +63,8 @@ struct MazeChart<'a> {
 
 impl Figure for MazeChart<'_> {
     fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
-        let (rows, cols) = (self.layout.rows() as f64, self.layout.cols() as f64);
         let o = self.wall_offset;
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(self.title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(44)
-            .build_cartesian_2d((o - 0.5)..(rows + o - 0.5), (o - 0.5)..(cols + o - 0.5))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x (row)")
-            .y_desc("y (column)")
-            .label_style(("sans-serif", 13))
-            .draw()?;
+        let mut chart = maze_axes(root, self.title, self.layout, o, ("x (row)", "y (column)"))?;
         let walls = self.layout.walls().map(|(r, c)| {
             let (x, y) = (r as f64 + o, c as f64 + o);
             Rectangle::new(
@@ -120,20 +135,13 @@ struct Heatmap<'a> {
 impl Figure for Heatmap<'_> {
     fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
         let (rows, cols) = (self.layout.rows(), self.layout.cols());
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(self.title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(44)
-            .build_cartesian_2d(-0.5..(rows as f64 - 0.5), -0.5..(cols as f64 - 0.5))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("row (x)")
-            .y_desc("column (y)")
-            .label_style(("sans-serif", 13))
-            .draw()?;
+        let mut chart = maze_axes(
+            root,
+            self.title,
+            self.layout,
+            0.0,
+            ("row (x)", "column (y)"),
+        )?;
         let max = self.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
         let cells = (0..rows)
             .flat_map(|r| (0..cols).map(move |c| (r, c)))
