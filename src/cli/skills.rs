@@ -152,8 +152,13 @@ impl SkillsCommand {
                     layout.action_dim,
                     common.torch_device()?,
                 )?;
-                let (_, md) =
-                    reconstruction_report(&model, &data, episodes, common.seed_or(0), &out)?;
+                let (_, md) = reconstruction_report(
+                    (&model, &run),
+                    &data,
+                    episodes,
+                    common.seed_or(0),
+                    &out,
+                )?;
                 println!("{md}");
             }
         }

@@ -341,10 +341,22 @@ fn window(e: &Episode, t: usize, k: usize) -> (Vec<f32>, Vec<f32>) {
     )
 }
 
+/// What a probe's files record of its inputs, so a table can be traced to the phase 1 it read.
+#[derive(Debug, Clone, Serialize)]
+struct Provenance<'a> {
+    skills_run: String,
+    dataset: String,
+    seed: u64,
+    trajectories: Vec<u64>,
+    git_revision: String,
+    numerics: String,
+    arms: &'a [ReconstructionResult],
+}
+
 /// Every arm on `episodes` trajectories of `dataset`; writes `reconstruction.json` and
 /// `reconstruction.md` into `out` and returns the markdown.
 pub fn reconstruction_report(
-    model: &SkillModel,
+    (model, skills_run): (&SkillModel, &Path),
     dataset: &Dataset,
     episodes: usize,
     seed: u64,
@@ -357,8 +369,22 @@ pub fn reconstruction_report(
         .into_iter()
         .map(|arm| reconstruct(model, &probed, arm, seed))
         .collect::<Result<Vec<_>, _>>()?;
-    let md = markdown(&results, dataset);
-    let json = serde_json::to_string_pretty(&results).expect("results serialise");
+    let mut md = markdown(&results, dataset);
+    md.push_str(&format!(
+        "\nSkill model: the checkpoint of `{}`; seed {seed}; simpl {}.\n",
+        skills_run.display(),
+        crate::resumable::git_revision()
+    ));
+    let json = serde_json::to_string_pretty(&Provenance {
+        skills_run: skills_run.display().to_string(),
+        dataset: dataset.dir.display().to_string(),
+        seed,
+        trajectories: probed.iter().map(|e| e.meta.index).collect(),
+        git_revision: crate::resumable::git_revision(),
+        numerics: crate::numerics::label(),
+        arms: &results,
+    })
+    .expect("results serialise");
     std::fs::write(out.join("reconstruction.json"), json)
         .map_err(io(out.join("reconstruction.json")))?;
     std::fs::write(out.join("reconstruction.md"), &md)
