@@ -245,6 +245,69 @@ fn every_kept_maze_episode_reaches_its_goal() {
 }
 
 #[test]
+fn random_layout_episodes_each_run_in_their_own_maze_and_reach_their_goal() {
+    let config = MazeDataConfig {
+        layout: "random20".into(),
+        seed: 3,
+        transitions: 6_000,
+        max_steps: 500,
+        ..MazeDataConfig::default()
+    };
+    let run = |dir: &Path, threads: usize| {
+        let source = MazeSource::new(config.clone()).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| generate(dir, &source, target(6_000)))
+            .unwrap();
+        Dataset::load(dir).unwrap()
+    };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (one, two) = (run(a.path(), 1), run(b.path(), 2));
+    assert_eq!(
+        one.episodes, two.episodes,
+        "deterministic whatever the threads"
+    );
+    let mut layouts = std::collections::BTreeSet::new();
+    for ep in &one.episodes {
+        let name = &ep.meta.extra["layout"];
+        let layout = simpl::env::maze::Layout::named(name).unwrap();
+        assert_eq!((layout.rows(), layout.cols()), (22, 22), "{name}");
+        assert!(ep.meta.task.starts_with(name.as_str()), "{}", ep.meta.task);
+        // Every recorded position is in a free cell of the episode's own maze, and the goal
+        // is reached.
+        for t in 0..ep.len() {
+            let p = ep.obs_at(t);
+            let (r, c) = (p[0].round() as i64, p[1].round() as i64);
+            assert!(
+                layout.is_free(r, c),
+                "{name}: step {t} at {p:?} is in a wall"
+            );
+        }
+        let goal = [
+            ep.meta.extra["goal_x"].parse::<f64>().unwrap(),
+            ep.meta.extra["goal_y"].parse::<f64>().unwrap(),
+        ];
+        let last = ep.obs_at(ep.len() - 1);
+        assert!(
+            (last[0] - goal[0]).hypot(last[1] - goal[1]) < 0.1 || ep.len() == 500,
+            "{name}: ends away from its goal before the step limit"
+        );
+        layouts.insert(name.clone());
+    }
+    assert!(one.episodes.len() > 5, "{} episodes", one.episodes.len());
+    assert_eq!(layouts.len(), one.episodes.len(), "one maze per episode");
+    // A size the sampler refuses is an error naming the layout, before anything is generated.
+    let bad = MazeDataConfig {
+        layout: "random3".into(),
+        ..config.clone()
+    };
+    let e = MazeSource::new(bad).err().unwrap().to_string();
+    assert!(e.contains("random3-s0") && e.contains("6..=200"), "{e}");
+}
+
+#[test]
 fn killed_generation_resumes_to_the_uninterrupted_result() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let whole = small_maze(a.path(), 10_000, 9, 2);

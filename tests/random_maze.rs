@@ -86,3 +86,39 @@ fn random_layout_settings_are_checked() {
         assert!(err.to_string().contains(field), "{err}");
     }
 }
+
+#[test]
+fn random_layouts_are_found_by_name() {
+    let sampler = RandomLayout::default();
+    assert_eq!(
+        Layout::named("random20-s7").unwrap(),
+        sampler.sample(7).unwrap()
+    );
+    let big = RandomLayout {
+        size: 40,
+        ..RandomLayout::default()
+    };
+    assert_eq!(
+        Layout::named("random40-s3").unwrap(),
+        big.sample(3).unwrap()
+    );
+    // Malformed names are unknown layouts; a size the sampler refuses says why.
+    for name in [
+        "random20",
+        "random-s3",
+        "random20-s",
+        "random20-sx",
+        "randomx-s1",
+    ] {
+        let e = Layout::named(name).unwrap_err().to_string();
+        assert!(
+            e.contains("unknown layout") && e.contains("random<size>-s<seed>"),
+            "{name}: {e}"
+        );
+    }
+    let e = Layout::named("random3-s1").unwrap_err().to_string();
+    assert!(
+        e.contains("random3-s1") && e.contains("outside 6..=200"),
+        "{e}"
+    );
+}

@@ -3,6 +3,11 @@
 //!
 //! Episodes are task-agnostic: nothing about the goal is in the observation, and rewards are
 //! stored as 0 (the goal is recorded in the episode metadata only).
+//!
+//! With `layout = "random<size>"` every episode runs in its own random maze (SPiRL's image-maze
+//! data, D4RL's `generate_randMaze2d_datasets.py`: a fresh 20 × 20 layout per trajectory,
+//! start and goal random free cells): the episode's layout is named in its metadata
+//! (`extra.layout`, `random<size>-s<seed>`), from which `Layout::named` draws it again.
 
 use std::sync::Arc;
 
@@ -26,7 +31,8 @@ use crate::rng;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MazeDataConfig {
-    /// The maze layout by name (`Layout::named`; SiMPL's `simpl-seed0`).
+    /// The maze layout by name (`Layout::named`; SiMPL's `simpl-seed0`), or `random<size>` for
+    /// a random layout of that size per episode.
     pub layout: String,
     /// Dataset seed: with the episode index, it fixes each episode's random stream.
     pub seed: u64,
@@ -61,14 +67,30 @@ impl MazeDataConfig {
         self.checked_layout().map(|_| ())
     }
 
-    /// The layout and the cells reachable from SiMPL's start, where starts and goals are drawn.
+    /// The size of the per-episode random layouts, if `layout` asks for them.
+    pub fn random_size(&self) -> Option<usize> {
+        let size = self.layout.strip_prefix("random")?;
+        (!size.is_empty() && size.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| size.parse().ok())
+            .flatten()
+    }
+
+    /// The layout and the cells reachable from SiMPL's start, where starts and goals are drawn
+    /// (for random layouts: the first episode's kind of layout, checked the same way).
     fn checked_layout(&self) -> Result<(Layout, Vec<(usize, usize)>), MazeDataError> {
-        let layout = Layout::named(&self.layout)?;
-        let origin = layout
-            .start_cell()
-            .filter(|_| self.layout != "simpl-seed0")
-            .unwrap_or((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
-        let cells = layout.reachable_from(origin);
+        let layout = match self.random_size() {
+            Some(size) => random_layout(size, 0)?,
+            None => Layout::named(&self.layout)?,
+        };
+        let cells = if self.random_size().is_some() {
+            layout.free_cells()
+        } else {
+            let origin = layout
+                .start_cell()
+                .filter(|_| self.layout != "simpl-seed0")
+                .unwrap_or((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
+            layout.reachable_from(origin)
+        };
         if cells.len() < 2 {
             return Err(MazeDataError::Unreachable(layout.name().to_string()));
         }
@@ -114,13 +136,35 @@ pub enum MazeDataError {
     Model(#[from] MujocoError),
 }
 
+/// The random layout `random<size>-s<seed>`.
+fn random_layout(size: usize, seed: u64) -> Result<Layout, LayoutError> {
+    Layout::named(&format!("random{size}-s{seed}"))
+}
+
+/// A layout with its compiled point maze and the cells starts and goals are drawn from.
+struct Maze {
+    layout: Arc<Layout>,
+    model: Arc<Model>,
+    cells: Vec<(usize, usize)>,
+}
+
+impl Maze {
+    fn new(layout: Layout, cells: Vec<(usize, usize)>) -> Result<Self, MujocoError> {
+        let model = point_maze_model(&layout)?;
+        Ok(Maze {
+            layout: Arc::new(layout),
+            model,
+            cells,
+        })
+    }
+}
+
 /// Produces maze episodes by index.
 pub struct MazeSource {
     config: MazeDataConfig,
-    layout: Arc<Layout>,
-    model: Arc<Model>,
-    /// Cells reachable from SiMPL's start: starts and goals are drawn from these.
-    cells: Vec<(usize, usize)>,
+    /// The one maze of a fixed layout; for random layouts, the seed-0 one (whose physics
+    /// digest stands for all: only the walls differ).
+    maze: Maze,
 }
 
 impl MazeSource {
@@ -129,14 +173,22 @@ impl MazeSource {
     pub fn new(config: MazeDataConfig) -> Result<Self, MazeDataError> {
         config.validate()?;
         let (layout, cells) = config.checked_layout()?;
-        let layout = Arc::new(layout);
-        let model = point_maze_model(&layout)?;
-        Ok(MazeSource {
-            config,
-            layout,
-            model,
-            cells,
-        })
+        let maze = Maze::new(layout, cells)?;
+        Ok(MazeSource { config, maze })
+    }
+
+    /// The maze episode `index` runs in, and the seed of its layout if random.
+    fn maze_of(&self, index: u64) -> Result<(Option<Maze>, Option<u64>), EnvError> {
+        let Some(size) = self.config.random_size() else {
+            return Ok((None, None));
+        };
+        let seed =
+            u64::from(rng::stream(self.config.seed, "maze-data-layout", index).random::<u32>());
+        let layout = random_layout(size, seed).map_err(|e| EnvError::Config(e.to_string()))?;
+        // Random layouts are connected: every free cell is reachable.
+        let cells = layout.free_cells();
+        let maze = Maze::new(layout, cells).map_err(EnvError::from)?;
+        Ok((Some(maze), Some(seed)))
     }
 }
 
@@ -171,10 +223,12 @@ impl EpisodeSource for MazeSource {
 
     fn episode(&self, index: u64) -> Result<Option<Episode>, EnvError> {
         let cfg = &self.config;
+        let (own, layout_seed) = self.maze_of(index)?;
+        let maze = own.as_ref().unwrap_or(&self.maze);
         let mut rng = rng::stream(cfg.seed, "maze-data", index);
-        let start_cell = self.cells[rng.random_range(0..self.cells.len())];
+        let start_cell = maze.cells[rng.random_range(0..maze.cells.len())];
         let goal_cell = loop {
-            let c = self.cells[rng.random_range(0..self.cells.len())];
+            let c = maze.cells[rng.random_range(0..maze.cells.len())];
             if c != start_cell {
                 break c;
             }
@@ -190,9 +244,9 @@ impl EpisodeSource for MazeSource {
             horizon: cfg.max_steps,
             reward: crate::env::maze::Reward::Sparse,
         };
-        let mut env = PointMazeEnv::with_model(self.model.clone(), self.layout.clone(), task)?;
+        let mut env = PointMazeEnv::with_model(maze.model.clone(), maze.layout.clone(), task)?;
         let mut expert = WaypointExpert::new(
-            (*self.layout).clone(),
+            (*maze.layout).clone(),
             cfg.waypoint.clone(),
             rng::stream(cfg.seed, "maze-data-expert", index).random(),
         );
@@ -204,7 +258,7 @@ impl EpisodeSource for MazeSource {
             env: "maze".into(),
             task: format!(
                 "{} start ({:.3}, {:.3}) goal ({:.3}, {:.3})",
-                self.layout.name(),
+                maze.layout.name(),
                 start[0],
                 start[1],
                 goal[0],
@@ -218,7 +272,9 @@ impl EpisodeSource for MazeSource {
                 ("goal_x".to_string(), goal[0].to_string()),
                 ("goal_y".to_string(), goal[1].to_string()),
             ]
-            .into(),
+            .into_iter()
+            .chain(layout_seed.map(|_| ("layout".to_string(), maze.layout.name().to_string())))
+            .collect(),
             final_obs: Vec::new(),
         };
         let mut episode = Episode::new(meta, self.layout());
@@ -243,6 +299,6 @@ impl EpisodeSource for MazeSource {
         Ok((episode.len() > cfg.drop_at_most).then_some(episode))
     }
     fn physics(&self) -> Option<String> {
-        Some(crate::env::physics_digest(&self.model))
+        Some(crate::env::physics_digest(&self.maze.model))
     }
 }

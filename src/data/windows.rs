@@ -24,6 +24,8 @@ pub struct WindowBatch {
     pub obs: Vec<f32>,
     /// Actions, B × K × action_dim.
     pub actions: Vec<f32>,
+    /// Each window's episode, as its position in the list the windows were built from.
+    pub episodes: Vec<usize>,
 }
 
 impl<'a> Windows<'a> {
@@ -68,9 +70,12 @@ impl<'a> Windows<'a> {
             k: self.k,
             obs: Vec::new(),
             actions: Vec::new(),
+            episodes: Vec::with_capacity(batch),
         };
         for _ in 0..batch {
-            let (obs, actions) = self.window(rng.random_range(0..self.starts.len()));
+            let i = rng.random_range(0..self.starts.len());
+            out.episodes.push(self.starts[i].0);
+            let (obs, actions) = self.window(i);
             out.obs
                 .extend(obs.iter().flat_map(|r| r.iter().map(|&v| v as f32)));
             out.actions

@@ -103,6 +103,15 @@ impl AnyEnv {
             AnyEnv::Kitchen(e) => &e.scene().data,
         }
     }
+
+    /// A point maze's layout and time step (what image inputs are drawn from); `None` in the
+    /// kitchen.
+    pub fn maze(&self) -> Option<(Arc<Layout>, f64)> {
+        match self {
+            AnyEnv::Maze(e) => Some((e.layout().clone(), e.scene().data().model().timestep())),
+            AnyEnv::Kitchen(_) => None,
+        }
+    }
 }
 
 impl Env for AnyEnv {

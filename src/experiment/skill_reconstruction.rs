@@ -205,6 +205,7 @@ pub fn reconstruct(
                     &Tensor::from_slice(&wa)
                         .reshape([b, k as i64, a_dim as i64])
                         .to_device(device),
+                    false,
                 )
             });
             let eps = |noise: &mut crate::rng::Rng| {

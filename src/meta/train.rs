@@ -111,13 +111,16 @@ pub fn run_meta(
     device: Device,
     stop_after: Option<usize>,
 ) -> Result<MetaReport, MetaError> {
-    let skills = Rc::new(FrozenSkills::load(skills_path, device)?);
+    let mut skills = FrozenSkills::load(skills_path, device)?;
     let mut envs = build_envs(
         &training_tasks(config)?,
         config.horizon,
         config.kitchen_scene,
     )?;
-    meta_train(dir, &mut envs, skills, config, seed, stop_after)
+    if let Some(env) = envs.first() {
+        skills.set_maze_of(env)?;
+    }
+    meta_train(dir, &mut envs, Rc::new(skills), config, seed, stop_after)
 }
 
 /// One episode per environment, all in lockstep, task t acting with embedding `es[t]`.

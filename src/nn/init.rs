@@ -12,6 +12,8 @@
 //! | [`batch_norm1d`] | scale 1, shift 0, running mean 0, running variance 1 (PyTorch's `BatchNorm1d`) | SPiRL's `Predictor` blocks |
 //! | `ReluMlp::rlkit_init` (`mlp.rs`) | hidden weights U(±1/√fan_out), hidden biases 0.1, output weight and bias U(±3e-3) (policy heads U(±1e-3)): rlkit's `fanin_init` | PEARL's encoder, policy and critics |
 //! | LSTM cell (`lstm.rs`) | U(±1/√hidden) for every weight and bias (PyTorch's `LSTMCell`) | skill encoder |
+//! | [`torch_conv2d`] | weight and bias U(±1/√(c_in·k²)) (PyTorch's `nn.Conv2d`, which SPiRL's Xavier rule leaves alone) | SPiRL's image encoder (`conv.rs`) |
+//! | [`batch_norm2d`] | scale 1, shift 0, running mean 0, running variance 1 (PyTorch's `BatchNorm2d`) | SPiRL's image encoder blocks |
 
 use tch::nn;
 
@@ -88,6 +90,53 @@ pub fn batch_norm1d<'a>(path: impl std::borrow::Borrow<nn::Path<'a>>, width: i64
     )
 }
 
+/// A 2-D convolution as PyTorch's `nn.Conv2d(c_in, c_out, k, stride, padding, bias)` starts:
+/// weight (and bias) U(±1/√(c_in·k²)). tch's default would draw the weight from U(±√(6/fan_in))
+/// and start the bias at 0.
+pub fn torch_conv2d<'a>(
+    path: impl std::borrow::Borrow<nn::Path<'a>>,
+    c_in: i64,
+    c_out: i64,
+    kernel: i64,
+    stride: i64,
+    padding: i64,
+    bias: bool,
+) -> nn::Conv2D {
+    let b = torch_bound(c_in * kernel * kernel);
+    let init = nn::Init::Uniform { lo: -b, up: b };
+    nn::conv2d(
+        path,
+        c_in,
+        c_out,
+        kernel,
+        nn::ConvConfig {
+            stride,
+            padding,
+            bias,
+            ws_init: init,
+            bs_init: init,
+            ..Default::default()
+        },
+    )
+}
+
+/// BatchNorm over `channels` feature maps as PyTorch's `nn.BatchNorm2d` starts: scale 1,
+/// shift 0.
+pub fn batch_norm2d<'a>(
+    path: impl std::borrow::Borrow<nn::Path<'a>>,
+    channels: i64,
+) -> nn::BatchNorm {
+    nn::batch_norm2d(
+        path,
+        channels,
+        nn::BatchNormConfig {
+            ws_init: nn::Init::Const(1.0),
+            bs_init: nn::Init::Const(0.0),
+            ..Default::default()
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -144,6 +193,40 @@ mod tests {
         assert!((xavier_uniform_bound(&[1, 32, 128]) - (6.0f64 / 4224.0).sqrt()).abs() < 1e-12);
         assert!((xavier_uniform_bound(&[1, 1, 128]) - (6.0f64 / 256.0).sqrt()).abs() < 1e-12);
         assert!((xavier_uniform_bound(&[64, 32]) - (6.0f64 / 96.0).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn torch_conv2d_matches_pytorch_nn_conv2d() {
+        let vs = nn::VarStore::new(Device::Cpu);
+        // fan_in 16 · 4 · 4 = 256: bound 1/16 for weight and bias.
+        let conv =
+            crate::nn::seeding::seeded(2, || torch_conv2d(vs.root() / "c", 16, 512, 4, 2, 1, true));
+        assert_eq!(conv.ws.size(), [512, 16, 4, 4]);
+        assert_uniform_bound(&conv.ws, 1.0 / 16.0, "weight");
+        assert_uniform_bound(conv.bs.as_ref().unwrap(), 1.0 / 16.0, "bias");
+        // Stride 2 and padding 1 halve an 8 × 8 map, as SPiRL's ConvBlockEnc does.
+        let out = tch::nn::Module::forward(
+            &conv,
+            &Tensor::zeros([1, 16, 8, 8], (Kind::Float, Device::Cpu)),
+        );
+        assert_eq!(out.size(), [1, 512, 4, 4]);
+        assert!(
+            torch_conv2d(vs.root() / "nb", 3, 4, 3, 1, 1, false)
+                .bs
+                .is_none()
+        );
+        let tch_default = nn::conv2d(vs.root() / "d", 16, 512, 4, Default::default());
+        assert!(max_abs(&tch_default.ws) > 2.0 / 16.0);
+    }
+
+    #[test]
+    fn batch_norm2d_starts_as_the_identity_scale() {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let bn = batch_norm2d(vs.root() / "bn", 8);
+        assert_eq!(bn.ws.as_ref().unwrap().min().double_value(&[]), 1.0);
+        assert_eq!(bn.ws.as_ref().unwrap().max().double_value(&[]), 1.0);
+        assert_eq!(max_abs(bn.bs.as_ref().unwrap()), 0.0);
+        assert_eq!(bn.running_var.min().double_value(&[]), 1.0);
     }
 
     #[test]

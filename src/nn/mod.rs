@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod checkpoint;
+pub mod conv;
 mod device;
 pub mod gaussian;
 pub mod init;
@@ -14,6 +15,7 @@ pub mod optim;
 pub mod seeding;
 pub mod set_transformer;
 
+pub use conv::SpirlConvEncoder;
 pub use device::{Backend, DevicePreference, one_torch_thread, select_device};
 pub use gaussian::{DiagGaussian, TanhGaussian};
 pub use lstm::LstmEncoder;

@@ -1,14 +1,21 @@
 //! SPiRL's closed-loop skill model (phase 1 of SiMPL): a skill encoder q(z | s, a) over
 //! K-step windows, a skill decoder π(a | s, z) applied at every step, and a skill prior
 //! p(z | s₀) that learns which skills are likely from a state.
+//!
+//! With an image input (`[skills.image]`, SPiRL's `ImageClSPiRLMdl`) the three networks see
+//! observations through convolutional encoders instead of states: one encodes each step's
+//! stacked views for both the skill encoder's LSTM and the decoder (SPiRL's `img_encoder`),
+//! the prior has its own. Observations are then [.., C, H, W] images
+//! ([`crate::skill::image`]), not [.., S] states.
 
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, ModuleT};
 use tch::{Device, Kind, Tensor};
 
+use super::image::ImageInput;
 use crate::config::InvalidField;
 use crate::nn::init::torch_linear;
-use crate::nn::{DiagGaussian, LstmEncoder, SpirlMlp};
+use crate::nn::{DiagGaussian, LstmEncoder, SpirlConvEncoder, SpirlMlp};
 
 /// Sizes and training settings; defaults are SPiRL's closed-loop kitchen / SkiLD maze
 /// configuration (K = 10, z = 10, 128-wide networks, decoder 6 layers, prior 7).
@@ -51,6 +58,9 @@ pub struct SkillConfig {
     pub checkpoint_every: usize,
     /// libtorch intra-op threads (0 = libtorch's default).
     pub threads: usize,
+    /// Image observations instead of states (the image maze); none for state inputs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub image: Option<ImageInput>,
 }
 
 /// The widest layer (and LSTM) a skill model may have.
@@ -140,6 +150,9 @@ impl SkillConfig {
                 format!("must be positive, got {}", self.lr),
             ));
         }
+        if let Some(image) = &self.image {
+            image.validate()?;
+        }
         if !(0.0..1.0).contains(&self.validation_fraction) {
             return Err(InvalidField::new(
                 "validation_fraction",
@@ -171,6 +184,7 @@ impl Default for SkillConfig {
             validate_every: 500,
             checkpoint_every: 1000,
             threads: 0,
+            image: None,
         }
     }
 }
@@ -191,6 +205,16 @@ pub struct SkillModel {
     pub decoder: SpirlMlp,
     /// The skill prior p(z | s): s → the mean and log σ of z.
     pub prior: SpirlMlp,
+    image: Option<ImageEncoders>,
+}
+
+/// The convolutional encoders of an image input.
+struct ImageEncoders {
+    /// Each step's views, for the skill encoder and the decoder (under `decoder.image`, so the
+    /// frozen artefact keeps it).
+    steps: SpirlConvEncoder,
+    /// The first step's views, for the prior (under `prior.image`).
+    prior: SpirlConvEncoder,
 }
 
 /// The loss terms of one batch (scalars).
@@ -213,8 +237,17 @@ impl SkillModel {
     pub fn new(config: SkillConfig, state_dim: usize, action_dim: usize, device: Device) -> Self {
         let vs = nn::VarStore::new(device);
         let root = vs.root();
-        let (s, a, z) = (state_dim as i64, action_dim as i64, config.z_dim as i64);
+        let (a, z) = (action_dim as i64, config.z_dim as i64);
         let h = config.hidden as i64;
+        let image = config.image.map(|i| {
+            let (c, f, g) = (i.channels(), i.features as i64, i.filters as i64);
+            ImageEncoders {
+                steps: SpirlConvEncoder::new(&(&root / "decoder" / "image"), i.pixels, c, g, f),
+                prior: SpirlConvEncoder::new(&(&root / "prior" / "image"), i.pixels, c, g, f),
+            }
+        });
+        // What the networks see of a step: the state, or its images' features.
+        let s = config.image.map_or(state_dim as i64, |i| i.features as i64);
         let encoder = LstmEncoder::new(
             &(&root / "encoder"),
             a + s,
@@ -229,32 +262,59 @@ impl SkillModel {
         SkillModel {
             vs,
             config,
-            state_dim: s,
+            state_dim: state_dim as i64,
             action_dim: a,
             encoder,
             encoder_head,
             decoder,
             prior,
+            image,
         }
     }
 
-    /// q(z | s_{0:K−1}, a_{0:K−1}) from obs [B, K, S] and actions [B, K, A].
-    pub fn posterior(&self, obs: &Tensor, actions: &Tensor) -> DiagGaussian {
-        let x = Tensor::cat(&[actions, obs], -1);
+    /// What the skill encoder and the decoder see of obs [B, K, ..]: the states themselves,
+    /// or the features of each step's images [B, K, F].
+    pub fn step_features(&self, obs: &Tensor, train: bool) -> Tensor {
+        match &self.image {
+            None => obs.shallow_clone(),
+            Some(i) => {
+                let (b, k) = (obs.size()[0], obs.size()[1]);
+                i.steps
+                    .forward_t(&obs.flatten(0, 1), train)
+                    .reshape([b, k, -1])
+            }
+        }
+    }
+
+    /// q(z | s_{0:K−1}, a_{0:K−1}) from obs [B, K, ..] and actions [B, K, A].
+    pub fn posterior(&self, obs: &Tensor, actions: &Tensor, train: bool) -> DiagGaussian {
+        self.posterior_on(&self.step_features(obs, train), actions)
+    }
+
+    fn posterior_on(&self, features: &Tensor, actions: &Tensor) -> DiagGaussian {
+        let x = Tensor::cat(&[actions, features], -1);
         let last = self.encoder.last(&x);
         DiagGaussian::from_params(&tch::nn::Module::forward(&self.encoder_head, &last))
     }
 
-    /// p(z | s) for states [.., S].
-    pub fn prior_dist(&self, states: &Tensor, train: bool) -> DiagGaussian {
-        DiagGaussian::from_params(&self.prior.forward_t(states, train))
+    /// p(z | s) for observations [N, ..] (states [N, S] or images [N, C, H, W]).
+    pub fn prior_dist(&self, obs: &Tensor, train: bool) -> DiagGaussian {
+        let x = match &self.image {
+            None => obs.shallow_clone(),
+            Some(i) => i.prior.forward_t(obs, train),
+        };
+        DiagGaussian::from_params(&self.prior.forward_t(&x, train))
     }
 
-    /// Decoded actions for obs [B, K, S] and one skill per window z [B, Z]: [B, K, A].
+    /// Decoded actions for obs [B, K, ..] and one skill per window z [B, Z]: [B, K, A].
     pub fn decode(&self, obs: &Tensor, z: &Tensor, train: bool) -> Tensor {
-        let (b, k) = (obs.size()[0], obs.size()[1]);
+        self.decode_on(&self.step_features(obs, train), z, train)
+    }
+
+    fn decode_on(&self, features: &Tensor, z: &Tensor, train: bool) -> Tensor {
+        let (b, k) = (features.size()[0], features.size()[1]);
         let zz = z.unsqueeze(1).expand([b, k, z.size()[1]], false);
-        let x = Tensor::cat(&[obs, &zz], -1).reshape([b * k, -1]);
+        let x = Tensor::cat(&[features, &zz], -1).reshape([b * k, -1]);
         self.decoder
             .forward_t(&x, train)
             .reshape([b, k, self.action_dim])
@@ -272,12 +332,14 @@ impl SkillModel {
         train: bool,
         noise: Option<&Tensor>,
     ) -> Losses {
-        let q = self.posterior(obs, actions);
+        // One pass of the step encoder serves the skill encoder and the decoder, as in SPiRL.
+        let features = self.step_features(obs, train);
+        let q = self.posterior_on(&features, actions);
         let z = match noise {
             Some(eps) => q.sample_with(eps),
             None => q.mean.shallow_clone(),
         };
-        let recon = self.decode(obs, &z, train);
+        let recon = self.decode_on(&features, &z, train);
         let reconstruction = ((actions - recon).square() * 0.5 + HALF_LOG_2PI).mean(Kind::Float);
         let kl = q
             .kl_per_dim(&DiagGaussian::standard(&q.mean))

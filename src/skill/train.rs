@@ -13,9 +13,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
+use super::batches::{Observations, to_tensors};
 use super::frozen::{FrozenError, export_artefact};
 use super::model::{SkillConfig, SkillModel};
-use crate::data::{Dataset, WindowBatch, Windows};
+use crate::data::{Dataset, Windows};
 use crate::nn::Adam;
 use crate::nn::checkpoint::{CheckpointError, StateError, load_into_var_store, nan_as_null};
 use crate::nn::seeding::{seeded, standard_normal};
@@ -65,6 +66,12 @@ pub enum SkillError {
         #[source]
         source: std::io::Error,
     },
+    /// An episode's maze, which image inputs are drawn in, could not be found.
+    #[error("skill training: {0}")]
+    Layout(#[from] super::image::EpisodeLayoutError),
+    /// The point maze the images' time step is read from does not compile.
+    #[error("skill training: the point maze does not compile: {0}")]
+    Model(#[from] crate::mujoco::MujocoError),
     /// The total loss became NaN or infinite.
     #[error("training diverged at step {step}: loss is {value}")]
     Diverged {
@@ -133,22 +140,6 @@ impl SkillTrainReport {
 const LOG_EVERY: usize = 50;
 const VALIDATION_WINDOWS: usize = 512;
 
-fn to_tensors(
-    batch: &WindowBatch,
-    state_dim: usize,
-    action_dim: usize,
-    device: Device,
-) -> (Tensor, Tensor) {
-    let (b, k) = (batch.batch as i64, batch.k as i64);
-    let obs = Tensor::from_slice(&batch.obs)
-        .reshape([b, k, state_dim as i64])
-        .to_device(device);
-    let actions = Tensor::from_slice(&batch.actions)
-        .reshape([b, k, action_dim as i64])
-        .to_device(device);
-    (obs, actions)
-}
-
 fn io(path: &Path) -> impl Fn(std::io::Error) -> SkillError + '_ {
     move |source| SkillError::Io {
         path: path.to_path_buf(),
@@ -172,6 +163,10 @@ pub fn train_skills(
     }
     let layout = dataset.manifest.layout;
     let (train_eps, val_eps) = dataset.split(config.validation_fraction, seed);
+    let (train_obs, val_obs_kind) = (
+        Observations::of(config, dataset, &train_eps)?,
+        Observations::of(config, dataset, &val_eps)?,
+    );
     let train = Windows::new(train_eps, config.horizon);
     let val = Windows::new(val_eps, config.horizon);
     if train.is_empty() || val.is_empty() {
@@ -187,7 +182,13 @@ pub fn train_skills(
         VALIDATION_WINDOWS.min(val.len()),
         &mut rng::stream(seed, "skill-validation", 0),
     );
-    let (val_obs, val_actions) = to_tensors(&val_batch, layout.obs_dim, layout.action_dim, device);
+    let (val_obs, val_actions) = to_tensors(
+        &val_batch,
+        &val_obs_kind,
+        layout.obs_dim,
+        layout.action_dim,
+        device,
+    );
 
     let run = Resumable::open(dir, config, seed)?;
     crate::files::create_dir_all(&dir.join("plots")).map_err(io(dir))?;
@@ -245,7 +246,13 @@ pub fn train_skills(
             config.batch,
             &mut rng::stream(seed, "skill-batch", step as u64),
         );
-        let (obs, actions) = to_tensors(&batch, layout.obs_dim, layout.action_dim, device);
+        let (obs, actions) = to_tensors(
+            &batch,
+            &train_obs,
+            layout.obs_dim,
+            layout.action_dim,
+            device,
+        );
         // Noise of the reparameterised sample: a stream per step, so a resumed run draws the
         // same noise as an uninterrupted one.
         let mut noise_rng = rng::stream(seed, "skill-noise", step as u64);

@@ -123,6 +123,48 @@ impl AgentView {
         rgb
     }
 
+    /// SPiRL's image observation of the point-maze state `[x, y, vx, vy, ..]` (qpos
+    /// coordinates, as the environment observes it): `frames` views stacked oldest first on the
+    /// channel axis, appended to `out` as `frames · 3 × pixels × pixels` values in [−1, 1]
+    /// (channel-major; a channel value v becomes v / 127.5 − 1, SPiRL's `img · 2 − 1`).
+    ///
+    /// Frame j is taken where the particle was `frames − 1 − j` steps of `dt` before, at
+    /// position − (frames − 1 − j) · dt · velocity: for SPiRL's two frames that is exactly the
+    /// previous step's position under MuJoCo's Euler integrator (q_t = q_{t−1} + dt · v_t), so
+    /// the image is a function of the state and replay buffers keep states, not pixels.
+    pub fn stacked_frames_into(
+        &self,
+        layout: &Layout,
+        state: &[f32],
+        frames: usize,
+        dt: f64,
+        out: &mut Vec<f32>,
+    ) {
+        assert!(state.len() >= 4, "a point-maze state is [x, y, vx, vy]");
+        let [x, y, vx, vy] = [0, 1, 2, 3].map(|i| f64::from(state[i]));
+        let n = self.pixels;
+        let plane = n * n;
+        for j in 0..frames {
+            let back = (frames - 1 - j) as f64 * dt;
+            let agent = [
+                x - back * vx + super::point::PARTICLE_OFFSET[0],
+                y - back * vy + super::point::PARTICLE_OFFSET[1],
+            ];
+            let first = out.len();
+            out.resize(first + 3 * plane, 0.0);
+            let frame = &mut out[first..];
+            for row in 0..n {
+                for col in 0..n {
+                    let p = self.pixel_centre(agent, col, row);
+                    let rgb = Self::shade_at(layout, agent, p).rgb();
+                    for (c, v) in rgb.into_iter().enumerate() {
+                        frame[c * plane + row * n + col] = f32::from(v) / 127.5 - 1.0;
+                    }
+                }
+            }
+        }
+    }
+
     /// The camera MuJoCo draws this view from: straight down onto the agent from high above,
     /// the wall tops (z = 0.2) in focus.
     pub fn camera(&self, agent: [f64; 2]) -> Camera {

@@ -64,8 +64,17 @@ pub enum LayoutError {
         ch: char,
     },
     /// No built-in layout has this name (see `LAYOUT_NAMES`).
-    #[error("unknown layout {0:?}; known: {known}", known = LAYOUT_NAMES.join(", "))]
+    #[error("unknown layout {0:?}; known: {known}, or random<size>-s<seed> (a random maze)", known = LAYOUT_NAMES.join(", "))]
     UnknownName(String),
+    /// A random maze's name whose size the sampler refuses.
+    #[error("layout {name}: {source}")]
+    Random {
+        /// The layout's name.
+        name: String,
+        /// Why the sampler refused it.
+        #[source]
+        source: super::random_layout::RandomLayoutError,
+    },
 }
 
 /// A rectangular maze.
@@ -235,6 +244,7 @@ impl Layout {
             .chain(ANT_LAYOUTS.iter())
             .find(|(n, _)| *n == name)
             .map(|(n, text)| Self::parse(n, text))
+            .or_else(|| super::random_layout::RandomLayout::named(name))
             .unwrap_or_else(|| Err(LayoutError::UnknownName(name.into())))
     }
 

@@ -87,6 +87,29 @@ impl RandomLayout {
         ))
     }
 
+    /// The layout a name `random<size>-s<seed>` stands for: the default sampler at that size
+    /// drawn from that seed (what [`RandomLayout::sample`] names it). `None` for any other name.
+    pub fn named(name: &str) -> Option<Result<Layout, super::layout::LayoutError>> {
+        let (size, seed) = name.strip_prefix("random")?.split_once("-s")?;
+        let digits = |t: &str| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit());
+        if !(digits(size) && digits(seed)) {
+            return None;
+        }
+        let (size, seed) = (size.parse().ok()?, seed.parse().ok()?);
+        let sampler = RandomLayout {
+            size,
+            ..RandomLayout::default()
+        };
+        Some(
+            sampler
+                .sample(seed)
+                .map_err(|source| super::layout::LayoutError::Random {
+                    name: name.to_string(),
+                    source,
+                }),
+        )
+    }
+
     fn check(&self) -> Result<(), RandomLayoutError> {
         let bad = |m: String| Err(RandomLayoutError::Settings(m));
         if !(6..=200).contains(&self.size) {

@@ -63,7 +63,9 @@ impl<'c> TargetRun<'c> {
                 let p = artefacts.skills.ok_or_else(|| {
                     TargetError::Config(format!("{:?} needs a skills artefact", config.method))
                 })?;
-                Some(Rc::new(FrozenSkills::load(p, device)?))
+                let mut skills = FrozenSkills::load(p, device)?;
+                skills.set_maze_of(env)?;
+                Some(Rc::new(skills))
             }
             _ => None,
         };

@@ -1,0 +1,140 @@
+//! SPiRL's image skill model on random-maze data (the image maze's phase 1): it trains on the
+//! views drawn in each episode's own maze, and its frozen artefact sees a state in a maze
+//! exactly as the model saw it in training.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use simpl::data::maze::{MazeDataConfig, MazeSource};
+use simpl::data::{Dataset, Target, generate};
+use simpl::env::maze::{Layout, MazeTask, PointMazeEnv};
+use simpl::skill::{
+    FrozenSkills, ImageInput, SkillConfig, Split, load_trained_model, train_skills,
+};
+use tch::{Device, Kind, Tensor};
+
+fn random_maze_data(dir: &Path) -> Dataset {
+    let source = MazeSource::new(MazeDataConfig {
+        layout: "random20".into(),
+        seed: 1,
+        transitions: 4_000,
+        max_steps: 300,
+        ..MazeDataConfig::default()
+    })
+    .unwrap();
+    let target = Target {
+        transitions: Some(4_000),
+        episodes: None,
+        shard_size: 32,
+        max_indices: 10_000,
+    };
+    generate(dir, &source, target).unwrap();
+    Dataset::load(dir).unwrap()
+}
+
+fn image_config() -> SkillConfig {
+    SkillConfig {
+        z_dim: 4,
+        lstm_embed: 32,
+        lstm_hidden: 32,
+        encoder_out: 32,
+        hidden: 32,
+        decoder_layers: 2,
+        prior_layers: 2,
+        batch: 32,
+        steps: 150,
+        // SPiRL's first 100 steps barely move (gradient norm 0.001): skipped at this size.
+        early_clip_steps: 0,
+        validation_fraction: 0.2,
+        validate_every: 50,
+        checkpoint_every: 50,
+        threads: 1,
+        image: Some(ImageInput {
+            features: 16,
+            ..ImageInput::default()
+        }),
+        ..SkillConfig::default()
+    }
+}
+
+#[test]
+fn image_skill_model_trains_on_random_mazes_and_its_artefact_sees_states_as_in_training() {
+    let data_dir = tempfile::tempdir().unwrap();
+    let d = random_maze_data(data_dir.path());
+    let run = tempfile::tempdir().unwrap();
+    let config = image_config();
+    let report = train_skills(run.path(), &d, &config, 0, Device::Cpu, None).unwrap();
+    let val: Vec<f64> = report
+        .metrics
+        .iter()
+        .filter(|m| m.split == Split::Validation)
+        .map(|m| m.reconstruction)
+        .collect();
+    assert_eq!(val.len(), 3);
+    assert!(val.iter().all(|v| v.is_finite()));
+    assert!(val[2] < val[0], "validation reconstruction falls: {val:?}");
+
+    // The artefact keeps the convolutional encoders and the image sizes.
+    let mut frozen = FrozenSkills::load(&report.artefact, Device::Cpu).unwrap();
+    assert_eq!(frozen.image_input(), config.image);
+    assert_eq!(frozen.sizes.state_dim, 4);
+    assert!(frozen.needs_maze());
+
+    // In a maze, the frozen prior and decoder see a state as the trained model saw its views.
+    let layout = Arc::new(Layout::named(&d.episodes[0].meta.extra["layout"]).unwrap());
+    let env = PointMazeEnv::new(layout.clone(), MazeTask::simpl([5.0, 5.0])).unwrap();
+    let dt = env.scene().data().model().timestep();
+    assert_eq!(dt, 0.01);
+    frozen.set_maze(layout.clone(), dt);
+    assert!(!frozen.needs_maze());
+    let ep = &d.episodes[0];
+    let states: Vec<f32> = (0..8)
+        .flat_map(|t| ep.obs_at(t).iter().map(|&v| v as f32).collect::<Vec<_>>())
+        .collect();
+    let s = Tensor::from_slice(&states).reshape([8, 4]);
+    let model = load_trained_model(run.path(), 4, 2, Device::Cpu).unwrap();
+    let images = config
+        .image
+        .unwrap()
+        .images(&states, 4, dt, |_| layout.as_ref(), Device::Cpu);
+    let want = tch::no_grad(|| model.prior_dist(&images, false));
+    let got = frozen.prior(&s);
+    let diff = |a: &Tensor, b: &Tensor| (a - b).abs().max().double_value(&[]);
+    assert!(diff(&got.mean, &want.mean) < 1e-5);
+    assert!(diff(&got.std(), &want.std()) < 1e-5);
+    let z = Tensor::randn([8, 4], (Kind::Float, Device::Cpu));
+    let want_a = tch::no_grad(|| model.decode(&images.unsqueeze(1), &z, false)).squeeze_dim(1);
+    assert!(diff(&frozen.decode(&s, &z), &want_a) < 1e-5);
+    // A copy for another worker keeps the maze.
+    let copy = frozen.duplicate();
+    assert!(!copy.needs_maze());
+    assert!(diff(&copy.prior(&s).mean, &want.mean) < 1e-5);
+    // The views differ between mazes: the prior of the same states in another maze differs.
+    let other = Arc::new(Layout::named("random20-s999").unwrap());
+    frozen.set_maze(other, dt);
+    assert!(diff(&frozen.prior(&s).mean, &want.mean) > 1e-4);
+}
+
+#[test]
+fn an_image_artefact_refuses_to_act_before_it_knows_its_maze() {
+    let data_dir = tempfile::tempdir().unwrap();
+    let d = random_maze_data(data_dir.path());
+    let run = tempfile::tempdir().unwrap();
+    let config = SkillConfig {
+        steps: 2,
+        validate_every: 1,
+        checkpoint_every: 1,
+        ..image_config()
+    };
+    let report = train_skills(run.path(), &d, &config, 0, Device::Cpu, None).unwrap();
+    let frozen = FrozenSkills::load(&report.artefact, Device::Cpu).unwrap();
+    let s = Tensor::zeros([1, 4], (Kind::Float, Device::Cpu));
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| frozen.prior(&s)));
+    let message = caught.unwrap_err();
+    let text = message
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| message.downcast_ref::<String>().cloned())
+        .unwrap();
+    assert!(text.contains("set_maze"), "{text}");
+}
