@@ -122,3 +122,46 @@ fn random_layouts_are_found_by_name() {
         "{e}"
     );
 }
+
+#[test]
+fn tasks_at_another_site_run_in_its_maze_from_its_start() {
+    use simpl::env::Env;
+    use simpl::env::any::{AnyEnv, TaskSpec, build_envs};
+    use simpl::env::kitchen::KitchenSceneKind;
+    use simpl::env::maze::{GoalSet, MazeSite};
+
+    let layout = Layout::named("random40-s0").unwrap();
+    let free = layout.free_cells();
+    let (start, goal) = (free[0], free[free.len() - 1]);
+    let site = MazeSite {
+        layout: "random40-s0".into(),
+        start: [start.0 as f64, start.1 as f64],
+    };
+    assert!(!site.is_simpl() && MazeSite::default().is_simpl());
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("goals.csv");
+    std::fs::write(&file, format!("x,y\n{},{}\n", goal.0, goal.1)).unwrap();
+    let tasks = TaskSpec::maze_goals_in(&GoalSet::File(file.clone()), &site).unwrap();
+    let mut envs = build_envs(&tasks, 0, KitchenSceneKind::Primitive).unwrap();
+    let AnyEnv::Maze(env) = &mut envs[0] else {
+        panic!("a maze task builds a maze");
+    };
+    assert_eq!(env.layout().name(), "random40-s0");
+    let (obs, _) = env.reset(Some(3)).unwrap();
+    assert!((obs[0] - site.start[0]).abs() <= 0.1 && (obs[1] - site.start[1]).abs() <= 0.1);
+    assert_eq!(env.task().goal, [goal.0 as f64, goal.1 as f64]);
+    let (maze, dt) = envs[0].maze().unwrap();
+    assert_eq!((maze.name(), dt), ("random40-s0", 0.01));
+    // The same goal is checked against the site's maze, not SiMPL's: SiMPL's bundled target
+    // goals are refused where they fall in a wall of it, naming the list.
+    let e = TaskSpec::maze_goals_in(&GoalSet::Target, &site).err();
+    if let Some(e) = e {
+        assert!(e.to_string().contains("target"), "{e}");
+    }
+    let wall = layout.walls().next().unwrap();
+    std::fs::write(&file, format!("x,y\n{},{}\n", wall.0, wall.1)).unwrap();
+    let e = TaskSpec::maze_goals_in(&GoalSet::File(file), &site)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("wall"), "{e}");
+}

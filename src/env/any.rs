@@ -7,22 +7,32 @@ use std::sync::Arc;
 use super::kitchen::{
     KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, KitchenTaskSet, kitchen_scene_model,
 };
-use super::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, point_maze_model};
+use super::maze::{GoalSet, Layout, MazeSite, PointMazeEnv, point_maze_model};
 use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
 
 /// A task of either family.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TaskSpec {
-    /// SiMPL's maze task with this goal (x, y in cells).
-    Maze([f64; 2]),
+    /// SiMPL's maze task with this goal (x, y in cells), in its site's maze from its start.
+    Maze([f64; 2], MazeSite),
     /// A kitchen task: an ordered list of subtasks to complete.
     Kitchen(KitchenTask),
 }
 
 impl TaskSpec {
-    /// The maze tasks of a goal list, one per goal.
+    /// The maze tasks of a goal list in SiMPL's maze, one per goal.
     pub fn maze_goals(goals: &GoalSet) -> Result<Vec<TaskSpec>, EnvError> {
-        Ok(goals.goals()?.into_iter().map(TaskSpec::Maze).collect())
+        Self::maze_goals_in(goals, &MazeSite::default())
+    }
+
+    /// The maze tasks of a goal list at `site`, one per goal (each checked against its maze).
+    pub fn maze_goals_in(goals: &GoalSet, site: &MazeSite) -> Result<Vec<TaskSpec>, EnvError> {
+        let layout = Layout::named(&site.layout).map_err(|e| EnvError::Config(e.to_string()))?;
+        Ok(goals
+            .goals_in(&layout, site.start)?
+            .into_iter()
+            .map(|g| TaskSpec::Maze(g, site.clone()))
+            .collect())
     }
 
     /// The tasks of a kitchen task list, one per subtask sequence.
@@ -33,7 +43,7 @@ impl TaskSpec {
     /// Which environment family the task belongs to.
     pub fn kind(&self) -> EnvKind {
         match self {
-            TaskSpec::Maze(_) => EnvKind::Maze,
+            TaskSpec::Maze(..) => EnvKind::Maze,
             TaskSpec::Kitchen(_) => EnvKind::Kitchen,
         }
     }
@@ -55,21 +65,24 @@ pub fn build_envs(
     horizon: usize,
     kitchen_scene: KitchenSceneKind,
 ) -> Result<Vec<AnyEnv>, EnvError> {
-    let mut maze = None;
+    let mut mazes = std::collections::BTreeMap::new();
     let mut kitchen = None;
     tasks
         .iter()
         .map(|task| match task {
-            TaskSpec::Maze(goal) => {
-                let (layout, model) = match &maze {
+            TaskSpec::Maze(goal, site) => {
+                let (layout, model) = match mazes.get(&site.layout) {
                     Some(built) => built,
                     None => {
-                        let layout = Arc::new(Layout::simpl());
+                        let layout = Arc::new(
+                            Layout::named(&site.layout)
+                                .map_err(|e| EnvError::Config(e.to_string()))?,
+                        );
                         let model = point_maze_model(&layout)?;
-                        maze.insert((layout, model))
+                        mazes.entry(site.layout.clone()).or_insert((layout, model))
                     }
                 };
-                let mut task = MazeTask::simpl(*goal);
+                let mut task = site.task(*goal);
                 if horizon > 0 {
                     task.horizon = horizon;
                 }

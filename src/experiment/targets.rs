@@ -15,7 +15,7 @@ use super::target::{
 use super::task_lists::{TargetTasks, with_kitchen_tasks};
 use crate::config::InvalidField;
 use crate::env::kitchen::KitchenSceneKind;
-use crate::env::maze::GoalSet;
+use crate::env::maze::{GoalSet, Layout, MazeSite};
 
 /// Which target tasks and seeds a preset runs for each method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -25,6 +25,9 @@ pub struct TargetStage {
     pub env: EnvKind,
     /// The maze's target goals: SiMPL's 10 (`target`) or a CSV file (see `GoalSet`).
     pub goals: GoalSet,
+    /// The maze the goals are in and the start (SiMPL's, left out of written configs then).
+    #[serde(default, skip_serializing_if = "MazeSite::is_simpl")]
+    pub maze: MazeSite,
     /// Indices into the goal list (maze) or into SiMPL's kitchen target tasks, or a kitchen
     /// task list whose every task is run (`"tasks/mine.csv"`).
     pub tasks: TargetTasks,
@@ -63,6 +66,7 @@ impl Default for TargetStage {
         TargetStage {
             env: EnvKind::Maze,
             goals: GoalSet::Target,
+            maze: MazeSite::default(),
             tasks: TargetTasks::Indices((0..10).collect()),
             seeds: vec![0],
             episodes: 200,
@@ -82,7 +86,12 @@ impl TargetStage {
     /// The maze goals of the stage's list (None for the kitchen).
     pub fn goal_list(&self) -> Result<Option<Vec<[f64; 2]>>, TargetError> {
         match self.env {
-            EnvKind::Maze => self.goals.goals().map(Some).map_err(TargetError::from),
+            EnvKind::Maze => {
+                let layout = Layout::named(&self.maze.layout)
+                    .map_err(|e| TargetError::Config(format!("[target.maze]: {e}")))?;
+                let goals = self.goals.goals_in(&layout, self.maze.start);
+                goals.map(Some).map_err(TargetError::from)
+            }
             EnvKind::Kitchen => Ok(None),
         }
     }
@@ -102,6 +111,7 @@ impl TargetStage {
             horizon: self.horizon,
             kitchen_scene: self.kitchen_scene,
             conditioning_episodes: self.conditioning_episodes,
+            maze: self.maze.clone(),
             ..TargetConfig::paper(method, self.env)
         };
         // The raw-action learners: SAC, PEARL-ft (the SAC baseline's settings) and BC+PEARL
@@ -197,6 +207,7 @@ impl TargetStage {
         if let Some(&task) = indices.first() {
             let config = TargetConfig {
                 task,
+                maze: self.maze.clone(),
                 ..TargetConfig::paper(Method::Spirl, self.env)
             };
             with_goals(config, &self.goals).map_err(goals_err)?;
@@ -232,7 +243,7 @@ fn overlay<T: Serialize + serde::de::DeserializeOwned>(
 /// still fit. Another list puts the goal itself into the run's config, and so into its
 /// checkpoint fingerprint: a run directory resumed with another goal is refused.
 pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig, TargetError> {
-    if *goals == GoalSet::Target {
+    if *goals == GoalSet::Target && config.maze.is_simpl() {
         return Ok(config);
     }
     if config.env == EnvKind::Kitchen {
@@ -240,7 +251,9 @@ pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig,
             "goals {goals}: a goal list applies to the maze, not the kitchen"
         )));
     }
-    let list = goals.goals()?;
+    let layout = Layout::named(&config.maze.layout)
+        .map_err(|e| TargetError::Config(format!("[target.maze]: {e}")))?;
+    let list = goals.goals_in(&layout, config.maze.start)?;
     if config.task >= list.len() {
         return Err(TargetError::Config(format!(
             "task {} does not exist: {goals} has {} goals",

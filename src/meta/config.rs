@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::InvalidField;
 use crate::env::EnvKind;
 use crate::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
-use crate::env::maze::GoalSet;
+use crate::env::maze::{GoalSet, MazeSite};
 
 /// Phase 2's settings: the training tasks, buffers, reuse rate and checkpointing, and the
 /// agent's [`SimplConfig`].
@@ -17,6 +17,9 @@ pub struct MetaConfig {
     pub env: EnvKind,
     /// The maze's training goals.
     pub goals: GoalSet,
+    /// The maze the goals are in and the start (SiMPL's, left out of the written config then).
+    #[serde(skip_serializing_if = "MazeSite::is_simpl")]
+    pub maze: MazeSite,
     /// The kitchen's training tasks: `train` (SiMPL's 23), `target` or a task CSV file. Left
     /// out of the written config at its default, so earlier checkpoints' fingerprints hold.
     #[serde(skip_serializing_if = "is_simpl_train")]
@@ -76,6 +79,7 @@ impl MetaConfig {
             EnvKind::Maze => MetaConfig {
                 env,
                 goals: GoalSet::Train40,
+                maze: MazeSite::default(),
                 tasks: KitchenTaskSet::TRAIN,
                 horizon: 0,
                 kitchen_scene: KitchenSceneKind::Primitive,
@@ -90,6 +94,7 @@ impl MetaConfig {
             EnvKind::Kitchen => MetaConfig {
                 env,
                 goals: GoalSet::Train40,
+                maze: MazeSite::default(),
                 tasks: KitchenTaskSet::TRAIN,
                 horizon: 0,
                 kitchen_scene: KitchenSceneKind::Primitive,

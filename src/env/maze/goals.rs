@@ -194,6 +194,12 @@ impl GoalSet {
     /// The goals in list order, as (x, y) in qpos/grid coordinates, each checked against the
     /// SiMPL maze (`parse_goals`). A file is read on every call: callers keep the result.
     pub fn goals(&self) -> Result<Vec<[f64; 2]>, GoalsError> {
+        self.goals_in(&Layout::simpl(), SIMPL_START)
+    }
+
+    /// The goals, each checked against `layout` and reachable from `start` (a file's goals in
+    /// another maze than SiMPL's; the bundled lists are SiMPL's maze's).
+    pub fn goals_in(&self, layout: &Layout, start: [f64; 2]) -> Result<Vec<[f64; 2]>, GoalsError> {
         match self {
             GoalSet::File(path) => {
                 let file = path.display().to_string();
@@ -201,13 +207,13 @@ impl GoalSet {
                     file: file.clone(),
                     source,
                 })?;
-                parse_goals(&file, &text)
+                parse_goals_in(&file, &text, layout, start)
             }
             bundled => {
                 let csv = bundled
                     .bundled_csv()
                     .expect("every list but a file is bundled");
-                parse_goals(&format!("bundled goal list {bundled}"), csv)
+                parse_goals_in(&format!("bundled goal list {bundled}"), csv, layout, start)
             }
         }
     }
@@ -263,8 +269,20 @@ impl From<GoalSet> for String {
 /// index); it must be a free cell of the SiMPL maze that a path connects to the start cell
 /// (10, 10), since SiMPL's tasks all start there.
 pub fn parse_goals(file: &str, text: &str) -> Result<Vec<[f64; 2]>, GoalsError> {
-    let layout = Layout::simpl();
-    let start = (SIMPL_START[0] as usize, SIMPL_START[1] as usize);
+    parse_goals_in(file, text, &Layout::simpl(), SIMPL_START)
+}
+
+/// [`parse_goals`] in `layout`, the goals reachable from `start`.
+pub fn parse_goals_in(
+    file: &str,
+    text: &str,
+    layout: &Layout,
+    start: [f64; 2],
+) -> Result<Vec<[f64; 2]>, GoalsError> {
+    let start = (
+        start[0].round().max(0.0) as usize,
+        start[1].round().max(0.0) as usize,
+    );
     let dist = layout.bfs_distances(start);
     let mut lines = text
         .lines()
@@ -333,159 +351,5 @@ pub fn parse_goals(file: &str, text: &str) -> Result<Vec<[f64; 2]>, GoalsError> 
 }
 
 #[cfg(test)]
-mod tests {
-
-    use super::*;
-
-    fn bundled(set: GoalSet) -> Vec<[f64; 2]> {
-        set.goals().unwrap()
-    }
-
-    #[test]
-    fn goal_lists_match_reference() {
-        assert_eq!(bundled(GoalSet::Train40).len(), 40);
-        assert_eq!(
-            bundled(GoalSet::Train20)[..10],
-            bundled(GoalSet::Train10)[..]
-        );
-        let target = bundled(GoalSet::Target);
-        assert_eq!(target.len(), 10);
-        assert_eq!(target[0], [12.0, 7.0]);
-        assert_eq!(target[9], [20.0, 16.0]);
-        assert_eq!(bundled(GoalSet::NarrowBottomTarget)[5], [1.0, 1.0]);
-    }
-
-    #[test]
-    fn names_round_trip_and_paths_are_files() {
-        for name in GOAL_SET_NAMES {
-            let set: GoalSet = name.parse().unwrap();
-            assert_eq!(set.to_string(), name);
-            assert!(set.goals().is_ok(), "{name}");
-        }
-        assert_eq!(
-            "my goals.csv".parse::<GoalSet>().unwrap(),
-            GoalSet::File("my goals.csv".into())
-        );
-        assert_eq!(
-            "dir/goals".parse::<GoalSet>().unwrap(),
-            GoalSet::File("dir/goals".into())
-        );
-        let typo = "train30".parse::<GoalSet>().unwrap_err();
-        assert!(typo.to_string().contains("train40"), "{typo}");
-        // Through serde as presets spell them.
-        #[derive(Deserialize, Serialize)]
-        struct T {
-            goals: GoalSet,
-        }
-        let t: T = toml::from_str("goals = \"narrow-train\"").unwrap();
-        assert_eq!(t.goals, GoalSet::NarrowTrain);
-        let t: T = toml::from_str("goals = \"goals/a.csv\"").unwrap();
-        assert_eq!(t.goals, GoalSet::File("goals/a.csv".into()));
-        assert_eq!(
-            toml::to_string(&t).unwrap().trim(),
-            "goals = \"goals/a.csv\""
-        );
-        assert!(toml::from_str::<T>("goals = \"trian20\"").is_err());
-    }
-
-    #[test]
-    fn a_goals_file_parses() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("goals.csv");
-        std::fs::write(&path, "x,y\r\n12,7\n\n 1.5 , 19 \n20,16\n").unwrap();
-        let goals = GoalSet::File(path).goals().unwrap();
-        assert_eq!(goals, vec![[12.0, 7.0], [1.5, 19.0], [20.0, 16.0]]);
-        let missing = GoalSet::File(dir.path().join("none.csv"))
-            .goals()
-            .unwrap_err();
-        assert!(matches!(missing, GoalsError::Io { .. }), "{missing}");
-        assert!(missing.to_string().contains("none.csv"), "{missing}");
-    }
-
-    /// The message of parsing `body` after the header, as file `g.csv`.
-    fn error(body: &str) -> (GoalsError, String) {
-        let e = parse_goals("g.csv", &format!("x,y\n12,7\n{body}\n")).unwrap_err();
-        let msg = e.to_string();
-        (e, msg)
-    }
-
-    #[test]
-    fn unreachable_goals_are_errors_naming_line_and_cell() {
-        // (13, 16) is free but walled off from the start (layout test: unreachable cells).
-        let (e, msg) = error("13,16");
-        assert!(matches!(
-            e,
-            GoalsError::Unusable {
-                line: 3,
-                index: 1,
-                cell: (13, 16),
-                problem: GoalProblem::Unreachable { .. },
-                ..
-            }
-        ));
-        assert!(msg.starts_with("g.csv line 3 (goal 1)"), "{msg}");
-        assert!(msg.contains("cell (13, 16)"), "{msg}");
-        assert!(msg.contains("no path"), "{msg}");
-        // Rounding puts (15.2, 16.8) in the unreachable cell (15, 17).
-        let (_, msg) = error("15.2,16.8");
-        assert!(msg.contains("cell (15, 17)"), "{msg}");
-    }
-
-    #[test]
-    fn wall_and_outside_goals_are_errors_naming_line_and_cell() {
-        let (e, msg) = error("0,5");
-        assert!(
-            matches!(
-                e,
-                GoalsError::Unusable {
-                    problem: GoalProblem::Wall,
-                    ..
-                }
-            ),
-            "{msg}"
-        );
-        assert!(
-            msg.contains("line 3") && msg.contains("cell (0, 5), a wall"),
-            "{msg}"
-        );
-        let (e, msg) = error("30,-2");
-        assert!(
-            matches!(
-                e,
-                GoalsError::Unusable {
-                    problem: GoalProblem::OutsideMaze { .. },
-                    ..
-                }
-            ),
-            "{msg}"
-        );
-        assert!(
-            msg.contains("line 3") && msg.contains("cell (30, -2)"),
-            "{msg}"
-        );
-        assert!(msg.contains("outside the 22 × 22 maze"), "{msg}");
-    }
-
-    #[test]
-    fn malformed_lines_are_errors_naming_line_and_text() {
-        for bad in ["3;4", "3", "3,4,5", "x,4", "nan,4", "inf,2"] {
-            let (e, msg) = error(bad);
-            assert!(matches!(e, GoalsError::Malformed { line: 3, .. }), "{msg}");
-            assert!(
-                msg.starts_with("g.csv line 3") && msg.contains(bad),
-                "{msg}"
-            );
-        }
-        let header = parse_goals("g.csv", "\n12,7\n").unwrap_err();
-        assert!(
-            header
-                .to_string()
-                .starts_with("g.csv line 2: expected the header"),
-            "{header}"
-        );
-        assert!(matches!(
-            parse_goals("g.csv", "x,y\n\n"),
-            Err(GoalsError::Empty { .. })
-        ));
-    }
-}
+#[path = "goals_tests.rs"]
+mod tests;

@@ -19,12 +19,12 @@ pub use ant::{
     ant_maze_xml_with,
 };
 pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
-pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals};
+pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals, parse_goals_in};
 pub use layout::{Cell, LAYOUT_NAMES, Layout, LayoutError};
 pub use point::{
     PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, WALL_HALF_SIZE, point_maze_model,
     point_maze_model_with, point_maze_xml, point_maze_xml_with,
 };
 pub use random_layout::{RandomLayout, RandomLayoutError};
-pub use task::{MazeTask, Reward, SIMPL_START, Start};
+pub use task::{MazeSite, MazeTask, Reward, SIMPL_START, Start};
 pub use walls::{WallGeometry, WallRect, wall_rectangles};

@@ -52,6 +52,42 @@ pub struct MazeTask {
 /// SiMPL's start for every maze task.
 pub const SIMPL_START: [f64; 2] = [10.0, 10.0];
 
+/// Where a family of SiMPL-style maze tasks lives: the layout (by name, `Layout::named`) and
+/// the start they share. SiMPL's maze and start by default; the image maze's unseen random
+/// maze otherwise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MazeSite {
+    /// The layout's name.
+    pub layout: String,
+    /// The start of every task, in qpos coordinates.
+    pub start: [f64; 2],
+}
+
+impl Default for MazeSite {
+    fn default() -> Self {
+        MazeSite {
+            layout: "simpl-seed0".into(),
+            start: SIMPL_START,
+        }
+    }
+}
+
+impl MazeSite {
+    /// Whether it is SiMPL's maze and start (configs leave it out then).
+    pub fn is_simpl(&self) -> bool {
+        *self == MazeSite::default()
+    }
+
+    /// SiMPL's task with this site's start.
+    pub fn task(&self, goal: [f64; 2]) -> MazeTask {
+        MazeTask {
+            start: Start::Point(self.start),
+            ..MazeTask::simpl(goal)
+        }
+    }
+}
+
 impl MazeTask {
     /// SiMPL's task (`simpl/env/maze`): start (10, 10), sparse reward within 1.0, terminate.
     pub fn simpl(goal: [f64; 2]) -> Self {

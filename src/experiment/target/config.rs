@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::EnvKind;
 use crate::env::kitchen::{KitchenSceneKind, KitchenTask};
+use crate::env::maze::MazeSite;
 use crate::rl::{PriorSacConfig, SacConfig};
 use crate::rng;
 
@@ -72,6 +73,9 @@ pub struct TargetConfig {
     /// list, so the fingerprints of runs on it stay what they were.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal: Option<[f64; 2]>,
+    /// The maze and start of the task (SiMPL's, left out of the written config then).
+    #[serde(skip_serializing_if = "MazeSite::is_simpl")]
+    pub maze: MazeSite,
     /// A kitchen task other than SiMPL's target `task` (from a task file); absent for SiMPL's
     /// own list, as `goal` is.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -106,6 +110,7 @@ impl Default for TargetConfig {
             env: EnvKind::Maze,
             task: 0,
             goal: None,
+            maze: MazeSite::default(),
             kitchen_task: None,
             seed: 0,
             episodes: 500,
@@ -260,5 +265,15 @@ mod tests {
             ..spirl.clone()
         };
         assert_ne!(spirl.fingerprint(), tighter.fingerprint());
+        // SiMPL's maze is left out, so runs from before sites existed resume; another is in.
+        assert!(!spirl.fingerprint().contains("\"maze\":"));
+        let elsewhere = TargetConfig {
+            maze: MazeSite {
+                layout: "random40-s0".into(),
+                start: [1.0, 1.0],
+            },
+            ..spirl.clone()
+        };
+        assert!(elsewhere.fingerprint().contains("random40-s0"));
     }
 }

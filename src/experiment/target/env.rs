@@ -9,9 +9,9 @@ use crate::env::maze::GoalSet;
 
 pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
     let task = match (config.env, config.goal, &config.kitchen_task) {
-        (EnvKind::Maze, Some(goal), _) => TaskSpec::Maze(goal),
+        (EnvKind::Maze, Some(goal), _) => TaskSpec::Maze(goal, config.maze.clone()),
         (EnvKind::Maze, None, _) => {
-            let goals = TaskSpec::maze_goals(&GoalSet::Target)?;
+            let goals = TaskSpec::maze_goals_in(&GoalSet::Target, &config.maze)?;
             let n = goals.len();
             goals.into_iter().nth(config.task).ok_or_else(|| {
                 TargetError::Config(format!("maze target task {} of {n}", config.task))
