@@ -5,6 +5,7 @@ mod agent_view;
 mod ant;
 mod env;
 mod goals;
+mod image_tasks;
 mod layout;
 mod point;
 mod random_layout;
@@ -20,6 +21,10 @@ pub use ant::{
 };
 pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
 pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals, parse_goals_in};
+pub use image_tasks::{
+    IMAGE_MAZE_LAYOUT, SPIRL_START, TARGET_DISTANCES, TRAIN_DISTANCES, goals_at_distance,
+    image_maze_goals, image_maze_layout, image_maze_site,
+};
 pub use layout::{Cell, LAYOUT_NAMES, Layout, LayoutError};
 pub use point::{
     PARTICLE_OFFSET, PointMazeEnv, PointMazeScene, TEMPLATE, WALL_HALF_SIZE, point_maze_model,
