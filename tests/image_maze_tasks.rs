@@ -61,3 +61,24 @@ fn the_image_maze_tasks_are_as_long_as_spirls_and_apart() {
     let train_steps = expert_steps(&site, &train);
     assert!(train_steps.iter().all(Option::is_some), "{train_steps:?}");
 }
+
+#[test]
+fn the_image_lists_are_named_goal_sets_checked_in_their_own_maze() {
+    use simpl::env::any::TaskSpec;
+    use simpl::env::maze::GoalSet;
+    let (target, train) = image_maze_goals();
+    let t: GoalSet = "image-target".parse().unwrap();
+    assert_eq!(t, GoalSet::ImageTarget);
+    assert_eq!(t.to_string(), "image-target");
+    assert_eq!(t.goals().unwrap(), target);
+    assert_eq!(GoalSet::ImageTrain.goals().unwrap(), train);
+    let tasks = TaskSpec::maze_goals_in(&GoalSet::ImageTarget, &image_maze_site()).unwrap();
+    assert_eq!(tasks.len(), 10);
+    // SiMPL's maze is another maze: the image goals do not all fit it.
+    let simpl = simpl::env::maze::Layout::simpl();
+    assert!(
+        GoalSet::ImageTrain
+            .goals_in(&simpl, simpl::env::maze::SIMPL_START)
+            .is_err()
+    );
+}

@@ -38,12 +38,16 @@ pub enum GoalSet {
     TrainEasy,
     /// The meta-RL ablation's short-range, larger-variance training goals (20).
     TrainMedium,
+    /// The image maze's 40 meta-training goals (in its unseen maze; `image_tasks.rs`).
+    ImageTrain,
+    /// The image maze's 10 target goals.
+    ImageTarget,
     /// A custom CSV file.
     File(PathBuf),
 }
 
 /// The bundled lists' names, as presets and the command line spell them.
-pub const GOAL_SET_NAMES: [&str; 9] = [
+pub const GOAL_SET_NAMES: [&str; 11] = [
     "train40",
     "train20",
     "train10",
@@ -53,6 +57,8 @@ pub const GOAL_SET_NAMES: [&str; 9] = [
     "narrow-bottom-target",
     "train-easy",
     "train-medium",
+    "image-train",
+    "image-target",
 ];
 
 /// Why a goal cannot be one of the SiMPL maze's.
@@ -171,7 +177,7 @@ impl GoalSet {
             }
             GoalSet::TrainEasy => include_str!("data/maze_easy_train_goals.csv"),
             GoalSet::TrainMedium => include_str!("data/maze_medium_train_goals.csv"),
-            GoalSet::File(_) => return None,
+            GoalSet::ImageTrain | GoalSet::ImageTarget | GoalSet::File(_) => return None,
         })
     }
 
@@ -187,14 +193,23 @@ impl GoalSet {
             "narrow-bottom-target" => GoalSet::NarrowBottomTarget,
             "train-easy" => GoalSet::TrainEasy,
             "train-medium" => GoalSet::TrainMedium,
+            "image-train" => GoalSet::ImageTrain,
+            "image-target" => GoalSet::ImageTarget,
             _ => return None,
         })
     }
 
     /// The goals in list order, as (x, y) in qpos/grid coordinates, each checked against the
-    /// SiMPL maze (`parse_goals`). A file is read on every call: callers keep the result.
+    /// SiMPL maze (`parse_goals`), or the image maze's for its lists. A file is read on every
+    /// call: callers keep the result.
     pub fn goals(&self) -> Result<Vec<[f64; 2]>, GoalsError> {
-        self.goals_in(&Layout::simpl(), SIMPL_START)
+        match self {
+            GoalSet::ImageTrain | GoalSet::ImageTarget => {
+                let site = super::image_tasks::image_maze_site();
+                self.goals_in(&super::image_tasks::image_maze_layout(), site.start)
+            }
+            _ => self.goals_in(&Layout::simpl(), SIMPL_START),
+        }
     }
 
     /// The goals, each checked against `layout` and reachable from `start` (a file's goals in
@@ -208,6 +223,19 @@ impl GoalSet {
                     source,
                 })?;
                 parse_goals_in(&file, &text, layout, start)
+            }
+            GoalSet::ImageTrain | GoalSet::ImageTarget => {
+                let (target, train) = super::image_tasks::image_maze_goals();
+                let goals = if *self == GoalSet::ImageTrain {
+                    train
+                } else {
+                    target
+                };
+                let csv: String = std::iter::once("x,y".to_string())
+                    .chain(goals.iter().map(|[x, y]| format!("{x},{y}")))
+                    .collect::<Vec<_>>()
+                    .join("\n");
+                parse_goals_in(&format!("goal list {self}"), &csv, layout, start)
             }
             bundled => {
                 let csv = bundled
