@@ -8,6 +8,7 @@ use std::sync::Arc;
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, generate};
 use simpl::env::maze::{Layout, MazeTask, PointMazeEnv};
+use simpl::skill::eval::{Arm, SkillEvalConfig, maze_arm};
 use simpl::skill::{
     FrozenSkills, ImageInput, SkillConfig, Split, load_trained_model, train_skills,
 };
@@ -137,4 +138,16 @@ fn an_image_artefact_refuses_to_act_before_it_knows_its_maze() {
         .or_else(|| message.downcast_ref::<String>().cloned())
         .unwrap();
     assert!(text.contains("set_maze"), "{text}");
+    // The skill evaluation runs it in the evaluation's maze.
+    let eval = SkillEvalConfig {
+        episodes: 2,
+        horizon: 30,
+        ..SkillEvalConfig::default()
+    };
+    let r = maze_arm(Some(&frozen), Arm::Prior, &eval, 0).unwrap();
+    assert!(
+        frozen.needs_maze(),
+        "the caller's artefact is left as it was"
+    );
+    drop(r);
 }

@@ -105,6 +105,13 @@ pub fn maze_arm(
 ) -> Result<ArmResult, EnvError> {
     let layout = Arc::new(Layout::named(&config.layout)?);
     let model = point_maze_model(&layout)?;
+    // An image artefact draws its views in this maze.
+    let in_maze = skills.filter(|s| s.needs_maze()).map(|s| {
+        let mut copy = s.duplicate();
+        copy.set_maze(layout.clone(), model.timestep());
+        copy
+    });
+    let skills = in_maze.as_ref().or(skills);
     let task = MazeTask {
         horizon: config.horizon,
         terminate_on_success: false,
