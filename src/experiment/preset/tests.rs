@@ -388,3 +388,24 @@ fn kitchen_task_files_are_checked_when_the_preset_loads() {
         "{e}"
     );
 }
+
+#[test]
+fn the_image_maze_preset_learns_skills_on_random_mazes_and_tasks_in_the_unseen_one() {
+    let p = Preset::load("maze-image-quick").unwrap();
+    assert_eq!(p.data.random_size(), Some(20));
+    assert_eq!(p.skills.image, Some(crate::skill::ImageInput::default()));
+    let site = crate::env::maze::image_maze_site();
+    assert_eq!((&p.meta.maze, &p.target.maze), (&site, &site));
+    assert_eq!(p.meta.goals, crate::env::maze::GoalSet::ImageTrain);
+    assert_eq!(p.target.goals, crate::env::maze::GoalSet::ImageTarget);
+    // Every target run is a goal of the image list in the unseen maze.
+    let (targets, _) = crate::env::maze::image_maze_goals();
+    assert_eq!(targets.len(), 10);
+    for (task, goal) in targets.into_iter().enumerate() {
+        let c = p
+            .target
+            .config(crate::experiment::target::Method::Simpl, task, 0)
+            .unwrap();
+        assert_eq!((c.goal, &c.maze), (Some(goal), &site));
+    }
+}
