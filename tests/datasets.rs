@@ -279,7 +279,8 @@ fn random_layout_episodes_each_run_in_their_own_maze_and_reach_their_goal() {
         // is reached.
         for t in 0..ep.len() {
             let p = ep.obs_at(t);
-            let (r, c) = (p[0].round() as i64, p[1].round() as i64);
+            // qpos + 1.2 is the world point; cell r spans world r + 1 ± 0.5.
+            let (r, c) = ((p[0] + 0.2).round() as i64, (p[1] + 0.2).round() as i64);
             assert!(
                 layout.is_free(r, c),
                 "{name}: step {t} at {p:?} is in a wall"

@@ -260,6 +260,17 @@ mod tests {
             "a wall edge lies within the 5 cm moved"
         );
         assert!(v.iter().all(|x| (-1.0..=1.0).contains(x)));
+        // The current frame is the rasteriser's view at the world point qpos + offset (which
+        // `tests/agent_view.rs` ties to MuJoCo's rendering), channel-major and scaled.
+        let offset = crate::env::maze::PARTICLE_OFFSET;
+        let rgb = i
+            .view()
+            .rasterise(&layout, [3.3f32 as f64 + offset[0], 5.0 + offset[1]]);
+        for (p, px) in rgb.chunks_exact(3).enumerate() {
+            for (c, &v8) in px.iter().enumerate() {
+                assert_eq!(now[c * 32 * 32 + p], f32::from(v8) / 127.5 - 1.0);
+            }
+        }
         // Wall, floor: the two colours of the rasteriser, scaled to [−1, 1].
         let wall = f32::from(crate::env::maze::WALL_RGB[2]) / 127.5 - 1.0;
         assert!(v[2 * 32 * 32..3 * 32 * 32].contains(&wall));

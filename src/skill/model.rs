@@ -6,7 +6,10 @@
 //! observations through convolutional encoders instead of states: one encodes each step's
 //! stacked views for both the skill encoder's LSTM and the decoder (SPiRL's `img_encoder`),
 //! the prior has its own. Observations are then [.., C, H, W] images
-//! ([`crate::skill::image`]), not [.., S] states.
+//! ([`crate::skill::image`]), not [.., S] states. SPiRL reads 12 frames for 11 actions and
+//! runs its LSTM over all 11 (action i with frames i, i + 1), the first action never
+//! reconstructed; here step t's views are frames t − 1 and t, and the LSTM, like the decoder,
+//! runs over the K reconstructed actions.
 
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, ModuleT};

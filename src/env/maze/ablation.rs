@@ -16,9 +16,23 @@ use super::task::SIMPL_START;
 /// lists are this rule's output (tested).
 pub fn ablation_goals(layout: &Layout, min: u32, max: u32, n: usize) -> Vec<[f64; 2]> {
     let start = (SIMPL_START[0] as usize, SIMPL_START[1] as usize);
+    goals_by_distance(layout, start, (min, max), n, &[])
+}
+
+/// `n` goals of `layout` whose 4-connected BFS distance from `start` lies in `min..=max`, at
+/// evenly spaced ranks (⌊i·len/n⌋) of (distance, row, column), leaving out `except`: the rule
+/// of the ablation's lists and of the image maze's.
+pub fn goals_by_distance(
+    layout: &Layout,
+    start: (usize, usize),
+    (min, max): (u32, u32),
+    n: usize,
+    except: &[[f64; 2]],
+) -> Vec<[f64; 2]> {
     let dist = layout.bfs_distances(start);
     let mut cells: Vec<(u32, usize, usize)> = (0..layout.rows())
         .flat_map(|r| (0..layout.cols()).map(move |c| (r, c)))
+        .filter(|&(r, c)| !except.contains(&[r as f64, c as f64]))
         .filter_map(|(r, c)| {
             dist[r * layout.cols() + c]
                 .filter(|d| (min..=max).contains(d))

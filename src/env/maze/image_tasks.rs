@@ -10,6 +10,7 @@
 //! waypoint expert needs 621–851 steps, 738 on average (`tests/image_maze_tasks.rs`);
 //! meta-training goals 10–40 cells away, on other cells than the targets.
 
+use super::ablation::goals_by_distance;
 use super::layout::Layout;
 use super::task::MazeSite;
 
@@ -46,31 +47,16 @@ pub fn image_maze_site() -> MazeSite {
 }
 
 /// `n` goals at BFS distance `min..=max` from the site's start, at evenly spaced ranks of
-/// (distance, row, column), leaving out `except`.
+/// (distance, row, column), leaving out `except` (the ablation lists' rule).
 pub fn goals_at_distance(
     site: &MazeSite,
-    (min, max): (u32, u32),
+    distances: (u32, u32),
     n: usize,
     except: &[[f64; 2]],
 ) -> Vec<[f64; 2]> {
     let layout = Layout::named(&site.layout).expect("a site names a layout");
-    let dist = layout.bfs_distances((site.start[0] as usize, site.start[1] as usize));
-    let mut cells: Vec<(u32, usize, usize)> = (0..layout.rows())
-        .flat_map(|r| (0..layout.cols()).map(move |c| (r, c)))
-        .filter(|&(r, c)| !except.contains(&[r as f64, c as f64]))
-        .filter_map(|(r, c)| {
-            dist[r * layout.cols() + c]
-                .filter(|d| (min..=max).contains(d))
-                .map(|d| (d, r, c))
-        })
-        .collect();
-    cells.sort_unstable();
-    (0..n.min(cells.len()))
-        .map(|i| {
-            let (_, r, c) = cells[i * cells.len() / n];
-            [r as f64, c as f64]
-        })
-        .collect()
+    let start = (site.start[0] as usize, site.start[1] as usize);
+    goals_by_distance(&layout, start, distances, n, except)
 }
 
 /// The 10 target goals and the 40 meta-training goals of the image maze.

@@ -12,7 +12,7 @@ mod random_layout;
 mod task;
 mod walls;
 
-pub use ablation::ablation_goals;
+pub use ablation::{ablation_goals, goals_by_distance};
 pub use agent_view::{AGENT_RADIUS, AGENT_RGB, AgentView, FLOOR_RGB, Shade, WALL_RGB, maze_paint};
 pub use ant::{
     ANT_ACTION_DIM, ANT_CELL_SIZE, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, AntGoal,

@@ -68,7 +68,15 @@ pub(super) fn run_experts(ctx: &Ctx<'_>) -> Result<String, PipelineError> {
 /// Loads the experts' policies and replay buffers from their checkpoints and distils them.
 pub(super) fn run_distill(ctx: &Ctx<'_>) -> Result<String, PipelineError> {
     let stage = experts_stage(ctx)?;
-    let skills = Rc::new(FrozenSkills::load(&ctx.skills, ctx.device)?);
+    let mut skills = FrozenSkills::load(&ctx.skills, ctx.device)?;
+    if skills.needs_maze() {
+        // An image artefact sees the training tasks' maze.
+        let tasks = crate::meta::training_tasks(&ctx.preset.meta).map_err(TargetError::from)?;
+        let envs = crate::env::any::build_envs(&tasks[..1], 0, ctx.preset.meta.kitchen_scene)
+            .map_err(TargetError::from)?;
+        skills.set_maze_of(&envs[0])?;
+    }
+    let skills = Rc::new(skills);
     let experts_dir = ctx.mtrl_dir.join("experts");
     let seed = ctx.preset.seed;
     let mut names = Vec::new();
