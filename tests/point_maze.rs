@@ -282,16 +282,37 @@ fn merged_walls_keep_the_maze_and_the_experts_success_on_every_goal_list() {
         }
     }
     let mut episodes = 0;
+    // The image maze's lists are in their own maze, from its start.
+    let image_site = simpl::env::maze::image_maze_site();
+    let image_layout = Arc::new(simpl::env::maze::image_maze_layout());
+    let image_models = [
+        point_maze_model(&image_layout).unwrap(),
+        point_maze_model_with(&image_layout, WallGeometry::Merged).unwrap(),
+    ];
     for name in GOAL_SET_NAMES {
         let goals = name.parse::<GoalSet>().unwrap().goals().unwrap();
+        let image = name.starts_with("image-");
+        let (layout, models, site) = if image {
+            (
+                &image_layout,
+                [&image_models[0], &image_models[1]],
+                image_site.clone(),
+            )
+        } else {
+            (
+                &layout,
+                [&cells, &merged],
+                simpl::env::maze::MazeSite::default(),
+            )
+        };
         for (i, &goal) in goals.iter().enumerate() {
             let mut outcome = Vec::new();
-            for model in [&cells, &merged] {
+            for model in models {
                 let mut env =
-                    PointMazeEnv::with_model(model.clone(), layout.clone(), MazeTask::simpl(goal))
+                    PointMazeEnv::with_model(model.clone(), layout.clone(), site.task(goal))
                         .unwrap();
                 let mut expert =
-                    WaypointExpert::new((*layout).clone(), WaypointConfig::default(), i as u64);
+                    WaypointExpert::new((**layout).clone(), WaypointConfig::default(), i as u64);
                 let (mut obs, _) = env.reset(Some(i as u64)).unwrap();
                 let success = loop {
                     let (a, _) = expert.act(&obs, goal);

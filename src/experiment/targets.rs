@@ -86,12 +86,7 @@ impl TargetStage {
     /// The maze goals of the stage's list (None for the kitchen).
     pub fn goal_list(&self) -> Result<Option<Vec<[f64; 2]>>, TargetError> {
         match self.env {
-            EnvKind::Maze => {
-                let layout = Layout::named(&self.maze.layout)
-                    .map_err(|e| TargetError::Config(format!("[target.maze]: {e}")))?;
-                let goals = self.goals.goals_in(&layout, self.maze.start);
-                goals.map(Some).map_err(TargetError::from)
-            }
+            EnvKind::Maze => site_goals(&self.goals, &self.maze).map(Some),
             EnvKind::Kitchen => Ok(None),
         }
     }
@@ -237,11 +232,10 @@ fn overlay<T: Serialize + serde::de::DeserializeOwned>(
     toml::Value::Table(table).try_into()
 }
 
-/// `config` set to learn target task `config.task` of `goals` (the maze's goal list).
-///
-/// A run of SiMPL's own target list keeps its config as it was, so checkpoints of earlier runs
-/// still fit. Another list puts the goal itself into the run's config, and so into its
-/// checkpoint fingerprint: a run directory resumed with another goal is refused.
+/// `config` set to learn target task `config.task` of `goals` (the maze's goal list). A run of
+/// SiMPL's own target list in SiMPL's maze keeps its config as it was, so earlier checkpoints
+/// still fit; another puts the goal itself into the run's config, and so into its checkpoint
+/// fingerprint: a run directory resumed with another goal is refused.
 pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig, TargetError> {
     if *goals == GoalSet::Target && config.maze.is_simpl() {
         return Ok(config);
@@ -251,9 +245,7 @@ pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig,
             "goals {goals}: a goal list applies to the maze, not the kitchen"
         )));
     }
-    let layout = Layout::named(&config.maze.layout)
-        .map_err(|e| TargetError::Config(format!("[target.maze]: {e}")))?;
-    let list = goals.goals_in(&layout, config.maze.start)?;
+    let list = site_goals(goals, &config.maze)?;
     if config.task >= list.len() {
         return Err(TargetError::Config(format!(
             "task {} does not exist: {goals} has {} goals",
@@ -265,6 +257,13 @@ pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig,
         goal: Some(list[config.task]),
         ..config
     })
+}
+
+/// The goals of `goals`, checked in `site`'s maze.
+fn site_goals(goals: &GoalSet, site: &MazeSite) -> Result<Vec<[f64; 2]>, TargetError> {
+    let layout = Layout::named(&site.layout)
+        .map_err(|e| TargetError::Config(format!("[target.maze]: {e}")))?;
+    Ok(goals.goals_in(&layout, site.start)?)
 }
 
 /// An episode's score: success in the maze, completed subtasks in the kitchen.
