@@ -27,7 +27,7 @@ impl TaskSpec {
 
     /// The maze tasks of a goal list at `site`, one per goal (each checked against its maze).
     pub fn maze_goals_in(goals: &GoalSet, site: &MazeSite) -> Result<Vec<TaskSpec>, EnvError> {
-        let layout = Layout::named(&site.layout).map_err(|e| EnvError::Config(e.to_string()))?;
+        let layout = Layout::named(&site.layout)?;
         Ok(goals
             .goals_in(&layout, site.start)?
             .into_iter()
@@ -74,10 +74,7 @@ pub fn build_envs(
                 let (layout, model) = match mazes.get(&site.layout) {
                     Some(built) => built,
                     None => {
-                        let layout = Arc::new(
-                            Layout::named(&site.layout)
-                                .map_err(|e| EnvError::Config(e.to_string()))?,
-                        );
+                        let layout = Arc::new(Layout::named(&site.layout)?);
                         let model = point_maze_model(&layout)?;
                         mazes.entry(site.layout.clone()).or_insert((layout, model))
                     }

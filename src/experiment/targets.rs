@@ -14,6 +14,7 @@ use super::target::{
 };
 use super::task_lists::{TargetTasks, with_kitchen_tasks};
 use crate::config::InvalidField;
+use crate::env::EnvError;
 use crate::env::kitchen::KitchenSceneKind;
 use crate::env::maze::{GoalSet, Layout, MazeSite};
 
@@ -261,8 +262,7 @@ pub fn with_goals(config: TargetConfig, goals: &GoalSet) -> Result<TargetConfig,
 
 /// The goals of `goals`, checked in `site`'s maze.
 fn site_goals(goals: &GoalSet, site: &MazeSite) -> Result<Vec<[f64; 2]>, TargetError> {
-    let layout = Layout::named(&site.layout)
-        .map_err(|e| TargetError::Config(format!("[target.maze]: {e}")))?;
+    let layout = Layout::named(&site.layout).map_err(EnvError::from)?;
     Ok(goals.goals_in(&layout, site.start)?)
 }
 

@@ -66,3 +66,54 @@ pub(super) fn to_tensors(
         .to_device(device);
     (obs, actions)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two windows at the same states in two different mazes: each window's images are the
+    /// ones its own maze gives, and the two differ.
+    #[test]
+    fn each_window_is_drawn_in_its_own_maze() {
+        let mazes: Vec<Arc<Layout>> = [1, 2]
+            .map(|seed| Arc::new(Layout::named(&format!("random20-s{seed}")).unwrap()))
+            .to_vec();
+        let (k, state_dim) = (2, 4);
+        // A cell near the corner (free or not, the view shows the walls around it).
+        let window = [2.0f32, 2.0, 0.5, -0.25, 2.05, 1.98, 0.5, -0.25];
+        let batch = WindowBatch {
+            batch: 2,
+            k,
+            obs: [window, window].concat(),
+            actions: vec![0.0; 2 * k * 2],
+            episodes: vec![1, 0],
+        };
+        let input = ImageInput::default();
+        let dt = 0.1;
+        let observations = Observations::Images {
+            input,
+            layouts: mazes.clone(),
+            dt,
+        };
+        let (obs, actions) = to_tensors(&batch, &observations, state_dim, 2, Device::Cpu);
+        assert_eq!(actions.size(), [2, k as i64, 2]);
+        let alone = |maze: &Arc<Layout>| {
+            input.images(&window, state_dim, dt, |_| maze.as_ref(), Device::Cpu)
+        };
+        let (in_second, in_first) = (alone(&mazes[1]), alone(&mazes[0]));
+        assert_eq!(obs.size()[..2], [2, k as i64]);
+        let flat = |t: &Tensor| t.flatten(0, -1);
+        assert!(
+            flat(&obs.get(0)).equal(&flat(&in_second)),
+            "window 0 is episode 1's maze"
+        );
+        assert!(
+            flat(&obs.get(1)).equal(&flat(&in_first)),
+            "window 1 is episode 0's maze"
+        );
+        assert!(
+            !in_first.equal(&in_second),
+            "the two mazes look different here"
+        );
+    }
+}

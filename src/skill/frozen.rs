@@ -385,6 +385,10 @@ impl FrozenSkills {
     }
 
     /// p(z | s) for states [N, S].
+    ///
+    /// # Panics
+    /// For an image artefact not yet told its maze ([`FrozenSkills::needs_maze`]): every
+    /// caller that builds its environments sets it first ([`FrozenSkills::set_maze_of`]).
     pub fn prior(&self, states: &Tensor) -> DiagGaussian {
         tch::no_grad(|| {
             let x = self.input(states, true);
@@ -394,6 +398,9 @@ impl FrozenSkills {
 
     /// The decoder's action for states [N, S] and skills [N, Z]: deterministic (z itself for
     /// a flat artefact).
+    ///
+    /// # Panics
+    /// As [`FrozenSkills::prior`], for an image artefact with no maze.
     pub fn decode(&self, states: &Tensor, z: &Tensor) -> Tensor {
         match &self.decoder {
             Some(d) => tch::no_grad(|| {

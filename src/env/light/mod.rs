@@ -91,7 +91,7 @@ impl LightPointScene {
     fn resolve_walls(&mut self) -> bool {
         let r = self.params.radius;
         let half = WALL_HALF_SIZE[0];
-        // The cell containing the centre, in layout indices: qpos + 0.2 rounds to the cell.
+        // The cell containing the centre, in layout indices: qpos + 1 − PARTICLE_OFFSET rounds to it.
         let row = (self.pos[0] + 1.0 - PARTICLE_OFFSET[0]).round() as i64;
         let col = (self.pos[1] + 1.0 - PARTICLE_OFFSET[1]).round() as i64;
         let mut touched = false;

@@ -108,6 +108,15 @@ pub enum PipelineError {
         /// Where the artefact should be.
         path: PathBuf,
     },
+    /// A finished stage's record cannot be read back.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
     /// The report cannot be written.
     #[error("cannot write {path}: {source}")]
     Io {

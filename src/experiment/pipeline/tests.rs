@@ -46,3 +46,28 @@ fn stage_dirs_are_distinct_and_named_as_presets_spell_stages() {
     assert_eq!(dirs.len(), n);
     assert_eq!(stage_name(Stage::SkillEval), "skill-eval");
 }
+
+#[test]
+fn a_finished_skill_evaluation_is_reused_and_an_unfinished_one_is_not() {
+    let run = tempfile::tempdir().unwrap();
+    let dir = stage_dir(run.path(), Stage::SkillEval);
+    assert!(
+        finished_skill_eval(run.path()).unwrap().is_none(),
+        "nothing ran yet"
+    );
+    let clock = StageClock::start(&dir).unwrap();
+    std::fs::write(dir.join("eval.md"), "## Skills\n![map](visits-prior.png)\n").unwrap();
+    assert!(
+        finished_skill_eval(run.path()).unwrap().is_none(),
+        "a running (or killed) evaluation is not reused"
+    );
+    clock.finish().unwrap();
+    let (md, timing) = finished_skill_eval(run.path()).unwrap().expect("reused");
+    assert!(timing.finished);
+    assert!(md.contains("(skills/eval/visits-prior.png)"), "{md}");
+    std::fs::remove_file(dir.join("eval.md")).unwrap();
+    assert!(
+        finished_skill_eval(run.path()).unwrap().is_none(),
+        "no report, no reuse"
+    );
+}
