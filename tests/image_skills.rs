@@ -149,5 +149,29 @@ fn an_image_artefact_refuses_to_act_before_it_knows_its_maze() {
         frozen.needs_maze(),
         "the caller's artefact is left as it was"
     );
-    drop(r);
+    assert_eq!(r.target_success.len(), 10);
+    // At the image maze's site: its start, its target goals, the cells reachable from there.
+    let site = simpl::env::maze::image_maze_site();
+    let at_site = SkillEvalConfig {
+        layout: site.layout.clone(),
+        start: site.start,
+        goals: simpl::env::maze::GoalSet::ImageTarget,
+        ..eval.clone()
+    };
+    at_site.validate().unwrap();
+    let r = maze_arm(Some(&frozen), Arm::Prior, &at_site, 0).unwrap();
+    let layout = simpl::env::maze::Layout::named(&site.layout).unwrap();
+    assert_eq!(r.cells_reachable, layout.reachable_from((10, 24)).len());
+    assert_eq!(r.target_success.len(), 10);
+    assert!(
+        r.cells_visited >= 1,
+        "the episodes start in a reachable cell"
+    );
+    // A start in a wall is refused, naming the field.
+    let in_wall = SkillEvalConfig {
+        start: [0.0, 0.0],
+        ..at_site
+    };
+    let e = in_wall.validate().unwrap_err().to_string();
+    assert!(e.contains("start"), "{e}");
 }

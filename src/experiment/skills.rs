@@ -82,8 +82,13 @@ fn mean(v: &[f64]) -> f64 {
 /// each arm's success per target task.
 pub fn eval_markdown(arms: &[ArmResult], config: &SkillEvalConfig) -> String {
     let mut md = format!(
-        "## Skill-space coverage ({} episodes of {} steps from (10, 10))\n\n| arm | cells visited | coverage | target goals touched | success on the target tasks (mean) | mean path length |\n|---|---|---|---|---|---|\n",
-        config.episodes, config.horizon
+        "## Skill-space coverage ({} episodes of {} steps from ({}, {}) in {}; target goals {})\n\n| arm | cells visited | coverage | target goals touched | success on the target tasks (mean) | mean path length |\n|---|---|---|---|---|---|\n",
+        config.episodes,
+        config.horizon,
+        config.start[0],
+        config.start[1],
+        config.layout,
+        config.goals
     );
     for a in arms {
         writeln!(

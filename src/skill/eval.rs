@@ -13,7 +13,9 @@ use tch::{Kind, Tensor};
 
 use super::frozen::FrozenSkills;
 use crate::config::InvalidField;
-use crate::env::maze::{GoalSet, Layout, MazeTask, PointMazeEnv, SIMPL_START, point_maze_model};
+use crate::env::maze::{
+    GoalSet, Layout, MazeSite, MazeTask, PointMazeEnv, SIMPL_START, point_maze_model,
+};
 use crate::env::{Env, EnvError};
 use crate::nn::seeding::standard_normal;
 use crate::rng;
@@ -28,6 +30,22 @@ pub struct SkillEvalConfig {
     pub horizon: usize,
     /// Name of the maze layout to run in.
     pub layout: String,
+    /// Where every episode starts, in qpos coordinates (SiMPL's (10, 10), left out of written
+    /// configs then).
+    #[serde(skip_serializing_if = "is_simpl_start")]
+    pub start: [f64; 2],
+    /// The target goals whose touches are counted (SiMPL's `target`, left out of written
+    /// configs then), checked against the layout.
+    #[serde(skip_serializing_if = "is_simpl_target")]
+    pub goals: GoalSet,
+}
+
+fn is_simpl_start(start: &[f64; 2]) -> bool {
+    *start == SIMPL_START
+}
+
+fn is_simpl_target(goals: &GoalSet) -> bool {
+    *goals == GoalSet::Target
 }
 
 impl SkillEvalConfig {
@@ -41,8 +59,17 @@ impl SkillEvalConfig {
             };
             return Err(InvalidField::new(field, "must be at least 1"));
         }
-        if let Err(e) = crate::env::maze::Layout::named(&self.layout) {
-            return Err(InvalidField::new("layout", e.to_string()));
+        let layout =
+            Layout::named(&self.layout).map_err(|e| InvalidField::new("layout", e.to_string()))?;
+        let (r, c) = (self.start[0].round(), self.start[1].round());
+        if !(r >= 0.0 && c >= 0.0 && layout.is_free(r as i64, c as i64)) {
+            return Err(InvalidField::new(
+                "start",
+                format!("{:?} is not a free cell of {}", self.start, self.layout),
+            ));
+        }
+        if let Err(e) = self.goals.goals_in(&layout, self.start) {
+            return Err(InvalidField::new("goals", e.to_string()));
         }
         Ok(())
     }
@@ -54,6 +81,8 @@ impl Default for SkillEvalConfig {
             episodes: 20,
             horizon: 2000,
             layout: "simpl-seed0".into(),
+            start: SIMPL_START,
+            goals: GoalSet::Target,
         }
     }
 }
@@ -83,7 +112,8 @@ pub struct ArmResult {
     pub cells_visited: usize,
     /// Cells reachable from the start (the denominator of `coverage`).
     pub cells_reachable: usize,
-    /// Fraction of the 10 SiMPL target goals that some episode came within 1.0 of.
+    /// Fraction of the target goals (SiMPL's 10 by default) that some episode came within 1.0
+    /// of.
     pub target_goals_touched: f64,
     /// Per target goal, the share of episodes that came within 1.0 of it: the success this
     /// arm would have on that target task (its episode ends at the first touch), SPiRL's
@@ -115,7 +145,11 @@ pub fn maze_arm(
     let task = MazeTask {
         horizon: config.horizon,
         terminate_on_success: false,
-        ..MazeTask::simpl([-100.0, -100.0])
+        ..MazeSite {
+            layout: config.layout.clone(),
+            start: config.start,
+        }
+        .task([-100.0, -100.0])
     };
     let n = config.episodes;
     let mut envs = (0..n)
@@ -133,9 +167,7 @@ pub fn maze_arm(
         .collect::<Result<_, _>>()?;
     let (rows, cols) = (layout.rows(), layout.cols());
     let mut visits = vec![0u64; rows * cols];
-    let targets = GoalSet::Target
-        .goals()
-        .expect("the bundled target list is valid (goals tests)");
+    let targets = config.goals.goals_in(&layout, config.start)?;
     let mut touched = vec![vec![false; targets.len()]; n];
     let mut path = 0.0;
     let mut rng = rng::stream(seed, "skill-eval", arm as u64);
@@ -184,7 +216,10 @@ pub fn maze_arm(
             obs[i] = step.obs;
         }
     }
-    let reachable = layout.reachable_from((SIMPL_START[0] as usize, SIMPL_START[1] as usize));
+    let reachable = layout.reachable_from((
+        config.start[0].round() as usize,
+        config.start[1].round() as usize,
+    ));
     let cells_visited = reachable
         .iter()
         .filter(|&&(r, c)| visits[r * cols + c] > 0)

@@ -6,7 +6,8 @@ use std::path::Path;
 
 use super::PipelineError;
 use super::report::paper_numbers;
-use crate::env::maze::{Layout, MazeTask, PARTICLE_OFFSET, Start};
+use crate::env::EnvError;
+use crate::env::maze::{Layout, PARTICLE_OFFSET, Start};
 use crate::experiment::curves::method_name;
 use crate::experiment::subtask_report::kitchen_subtask_section;
 use crate::experiment::target::paths::read_paths;
@@ -93,10 +94,11 @@ pub(super) fn targets_markdown(
         md.push_str(&kitchen_subtask_section(curves, &kitchen_tasks, t.episodes));
     }
     if let (Some(&task), Some(&seed)) = (tasks.first(), t.seeds.first()) {
-        // The target runs' maze tasks are SiMPL's: its start, the goal, its success radius.
+        // The target runs' maze tasks are SiMPL's at the stage's site: its start, the goal,
+        // the success radius.
         let mut marks = Vec::new();
         if let Some(&goal) = goals.as_ref().and_then(|g| g.get(task)) {
-            let m = MazeTask::simpl(goal);
+            let m = t.maze.task(goal);
             if let Start::Point([x, y]) = m.start {
                 marks.push(MazeMark::Start(x, y));
             }
@@ -105,13 +107,17 @@ pub(super) fn targets_markdown(
                 radius: m.success_radius,
             });
         }
-        md.push_str(&paths_section(
-            targets_dir,
-            curves,
-            (task, seed),
-            &labels,
-            &marks,
-        )?);
+        if t.env == EnvKind::Maze {
+            let layout =
+                Layout::named(&t.maze.layout).map_err(|e| TargetError::from(EnvError::from(e)))?;
+            md.push_str(&paths_section(
+                targets_dir,
+                curves,
+                (task, seed),
+                &labels,
+                (&layout, &marks),
+            )?);
+        }
     }
     Ok(md)
 }
@@ -123,7 +129,7 @@ fn paths_section(
     curves: &[Curve],
     (task, seed): (usize, u64),
     labels: &[String],
-    marks: &[MazeMark],
+    (layout, marks): (&Layout, &[MazeMark]),
 ) -> Result<String, PipelineError> {
     let mut md = String::new();
     for c in curves {
@@ -147,7 +153,7 @@ fn paths_section(
         maze_paths(
             &targets_dir.join(&stem),
             &format!("{name} on task {task}{goal}, seed {seed}"),
-            &Layout::simpl(),
+            layout,
             1.0 - PARTICLE_OFFSET[0],
             &series,
             marks,

@@ -396,6 +396,11 @@ fn the_image_maze_preset_learns_skills_on_random_mazes_and_tasks_in_the_unseen_o
     assert_eq!(p.skills.image, Some(crate::skill::ImageInput::default()));
     let site = crate::env::maze::image_maze_site();
     assert_eq!((&p.meta.maze, &p.target.maze), (&site, &site));
+    // The skill evaluation looks from the target tasks' start, at their goals.
+    let e = &p.skill_eval;
+    assert_eq!((&e.layout, e.start), (&site.layout, site.start));
+    assert_eq!(e.goals, crate::env::maze::GoalSet::ImageTarget);
+    e.validate().unwrap();
     assert_eq!(p.meta.goals, crate::env::maze::GoalSet::ImageTrain);
     assert_eq!(p.target.goals, crate::env::maze::GoalSet::ImageTarget);
     // Every target run is a goal of the image list in the unseen maze.
