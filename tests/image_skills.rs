@@ -93,7 +93,9 @@ fn image_skill_model_trains_on_random_mazes_and_its_artefact_sees_states_as_in_t
         .flat_map(|t| ep.obs_at(t).iter().map(|&v| v as f32).collect::<Vec<_>>())
         .collect();
     let s = Tensor::from_slice(&states).reshape([8, 4]);
-    let model = load_trained_model(run.path(), 4, 2, Device::Cpu).unwrap();
+    let model = load_trained_model(run.path(), &d, Device::Cpu)
+        .unwrap()
+        .model;
     let images = config
         .image
         .unwrap()

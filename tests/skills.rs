@@ -190,7 +190,23 @@ fn the_kitchen_skill_model_trains_on_generated_kitchen_data() {
 /// from the data reproduce its actions better than the prior's.
 fn reconstruction_probe(run: &Path, d: &Dataset, frozen: &FrozenSkills) {
     use simpl::experiment::skill_reconstruction::{ReconstructionArm, reconstruct};
-    let model = simpl::skill::load_trained_model(run, 60, 9, Device::Cpu).unwrap();
+    let trained = simpl::skill::load_trained_model(run, d, Device::Cpu).unwrap();
+    assert_eq!(trained.step, 200, "the checkpoint's step");
+    let model = trained.model;
+    // The dataset is the one the checkpoint was trained on, recorded in the primitive scene.
+    let other_dir = tempfile::tempdir().unwrap();
+    let other = dataset(other_dir.path());
+    let err = simpl::skill::load_trained_model(run, &other, Device::Cpu)
+        .err()
+        .expect("another dataset is refused");
+    assert!(err.to_string().contains("another dataset"), "{err}");
+    use simpl::env::kitchen::KitchenSceneKind;
+    use simpl::experiment::skill_reconstruction::recording_scene;
+    assert_eq!(recording_scene(d).unwrap(), KitchenSceneKind::Primitive);
+    let mut altered = d.clone();
+    altered.manifest.physics = Some("0000".into());
+    let err = recording_scene(&altered).unwrap_err().to_string();
+    assert!(err.contains("0000") && err.contains("regenerate"), "{err}");
     let cpu = (Kind::Float, Device::Cpu);
     let (s, z) = (Tensor::randn([5, 60], cpu), Tensor::randn([5, 10], cpu));
     let ours = tch::no_grad(|| model.decode(&s.unsqueeze(1), &z, false)).squeeze_dim(1);
@@ -199,7 +215,7 @@ fn reconstruction_probe(run: &Path, d: &Dataset, frozen: &FrozenSkills) {
     let episodes: Vec<_> = d.episodes.iter().collect();
     let mut mse = std::collections::BTreeMap::new();
     for arm in ReconstructionArm::ALL {
-        let r = reconstruct(&model, &episodes, arm, 4).unwrap();
+        let r = reconstruct(&model, &episodes, KitchenSceneKind::Primitive, arm, 4).unwrap();
         assert_eq!(r.episodes, 3);
         // Each trajectory's first subtask is due from the start, and each later one once the
         // one before it is done: due = done + the trajectories that stopped short of 4.
@@ -208,7 +224,7 @@ fn reconstruction_probe(run: &Path, d: &Dataset, frozen: &FrozenSkills) {
         assert!(due >= 3 && due - done <= 3, "{arm:?}: {:?}", r.per_subtask);
         assert!(r.per_subtask.values().all(|c| c.done <= c.due));
         assert!((r.mean_completed - done as f64 / 3.0).abs() < 1e-12);
-        let again = reconstruct(&model, &episodes, arm, 4).unwrap();
+        let again = reconstruct(&model, &episodes, KitchenSceneKind::Primitive, arm, 4).unwrap();
         assert_eq!(
             (again.per_subtask, again.action_mse),
             (r.per_subtask, r.action_mse)
@@ -219,9 +235,15 @@ fn reconstruction_probe(run: &Path, d: &Dataset, frozen: &FrozenSkills) {
 
     // A model of other widths is refused, naming them.
     let maze_model = simpl::skill::SkillModel::new(tiny(1), 4, 2, Device::Cpu);
-    let err = reconstruct(&maze_model, &episodes, ReconstructionArm::Prior, 0)
-        .unwrap_err()
-        .to_string();
+    let err = reconstruct(
+        &maze_model,
+        &episodes,
+        KitchenSceneKind::Primitive,
+        ReconstructionArm::Prior,
+        0,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("4-d states") && err.contains("60"), "{err}");
 }
 

@@ -145,15 +145,9 @@ impl SkillsCommand {
                     tch::set_num_threads(threads as i32);
                 }
                 let data = Dataset::load(&dataset)?;
-                let layout = data.manifest.layout;
-                let model = load_trained_model(
-                    &run,
-                    layout.obs_dim,
-                    layout.action_dim,
-                    common.torch_device()?,
-                )?;
+                let trained = load_trained_model(&run, &data, common.torch_device()?)?;
                 let (_, md) = reconstruction_report(
-                    (&model, &run),
+                    (&trained, &run),
                     &data,
                     episodes,
                     common.seed_or(0),

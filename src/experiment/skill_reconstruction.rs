@@ -30,19 +30,72 @@ use tch::{Kind, Tensor};
 
 use crate::data::{Dataset, Episode};
 use crate::env::kitchen::{
-    Crediting, KitchenConfig, KitchenEnv, KitchenTask, OBS_DIM, ROBOT_DOFS, kitchen_scene_model,
+    Crediting, KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, OBS_DIM, ROBOT_DOFS,
+    kitchen_scene_model,
 };
 use crate::env::{Env, EnvError};
 use crate::nn::seeding::standard_normal;
-use crate::skill::SkillModel;
+use crate::skill::{SkillModel, TrainedModel};
 
 /// Why the reconstruction probe failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ReconstructionError {
-    /// The dataset is not a kitchen dataset of this model's widths, or an episode's task label
-    /// names no kitchen task.
-    #[error("skill reconstruction: {0}")]
-    Data(String),
+    /// The skill model is not a kitchen model.
+    #[error(
+        "skill reconstruction: the skill model reads {state}-d states and {action}-d actions, the kitchen's are {OBS_DIM} and {ROBOT_DOFS}"
+    )]
+    NotKitchenModel {
+        /// The model's state width.
+        state: usize,
+        /// The model's action width.
+        action: usize,
+    },
+    /// An episode's widths are not the skill model's.
+    #[error(
+        "skill reconstruction: episode {episode} has {obs}-d observations and {action}-d actions, the skill model {OBS_DIM} and {ROBOT_DOFS}"
+    )]
+    EpisodeWidths {
+        /// The episode's index in the dataset.
+        episode: u64,
+        /// Its observation width.
+        obs: usize,
+        /// Its action width.
+        action: usize,
+    },
+    /// An episode is shorter than one skill.
+    #[error(
+        "skill reconstruction: episode {episode} has {steps} steps, fewer than the skill horizon {horizon}"
+    )]
+    TooShort {
+        /// The episode's index in the dataset.
+        episode: u64,
+        /// Its steps.
+        steps: usize,
+        /// The skill horizon K.
+        horizon: usize,
+    },
+    /// An episode's task label names no kitchen subtask order.
+    #[error(
+        "skill reconstruction: episode {episode} has task {task:?}, not a kitchen subtask order"
+    )]
+    UnknownTask {
+        /// The episode's index in the dataset.
+        episode: u64,
+        /// Its task label.
+        task: String,
+    },
+    /// The dataset was recorded in physics neither kitchen scene has today.
+    #[error(
+        "skill reconstruction: {dataset} was recorded in physics {digest}, which neither kitchen scene has today (primitive {primitive}); regenerate it"
+    )]
+    UnknownPhysics {
+        /// The dataset's folder.
+        dataset: PathBuf,
+        /// The digest in its manifest.
+        digest: String,
+        /// The primitive scene's digest today.
+        primitive: String,
+    },
     /// A kitchen environment could not be built or stepped.
     #[error(transparent)]
     Env(#[from] EnvError),
@@ -142,19 +195,22 @@ pub fn probe_episodes(dataset: &Dataset, n: usize) -> Vec<&Episode> {
 pub fn reconstruct(
     model: &SkillModel,
     episodes: &[&Episode],
+    scene: KitchenSceneKind,
     arm: ReconstructionArm,
     seed: u64,
 ) -> Result<ReconstructionResult, ReconstructionError> {
     let (s_dim, a_dim) = (model.state_dim as usize, model.action_dim as usize);
     if s_dim != OBS_DIM || a_dim != ROBOT_DOFS {
-        return Err(ReconstructionError::Data(format!(
-            "the skill model reads {s_dim}-d states and {a_dim}-d actions, the kitchen's are {OBS_DIM} and {ROBOT_DOFS}"
-        )));
+        return Err(ReconstructionError::NotKitchenModel {
+            state: s_dim,
+            action: a_dim,
+        });
     }
     let k = model.config.horizon;
     let device = model.vs.device();
     let config = KitchenConfig {
         crediting: Crediting::Ordered,
+        scene,
         ..KitchenConfig::default()
     };
     let scene = kitchen_scene_model(config.scene).map_err(EnvError::from)?;
@@ -163,10 +219,10 @@ pub fn reconstruct(
     for (i, e) in episodes.iter().enumerate() {
         check_episode(e, s_dim, a_dim, k)?;
         let task = KitchenTask::from_label(&e.meta.task).ok_or_else(|| {
-            ReconstructionError::Data(format!(
-                "episode {} has task {:?}, not a kitchen subtask order",
-                e.meta.index, e.meta.task
-            ))
+            ReconstructionError::UnknownTask {
+                episode: e.meta.index,
+                task: e.meta.task.clone(),
+            }
         })?;
         // As long as the recording: the arms get the time the data took.
         let config = KitchenConfig {
@@ -283,6 +339,31 @@ pub fn reconstruct(
     Ok(summarise(arm, &envs, sq_err / steps.max(1) as f64))
 }
 
+/// The kitchen scene whose physics the dataset was recorded in (its manifest's digest); a
+/// dataset from before digests were recorded is taken to be the primitive scene's.
+pub fn recording_scene(dataset: &Dataset) -> Result<KitchenSceneKind, ReconstructionError> {
+    let Some(digest) = &dataset.manifest.physics else {
+        return Ok(KitchenSceneKind::Primitive);
+    };
+    let digest_of = |kind| -> Result<String, ReconstructionError> {
+        let model = kitchen_scene_model(kind).map_err(EnvError::from)?;
+        Ok(crate::env::physics_digest(&model))
+    };
+    let primitive = digest_of(KitchenSceneKind::Primitive)?;
+    if *digest == primitive {
+        return Ok(KitchenSceneKind::Primitive);
+    }
+    // The mesh scene needs the gymnasium-robotics package; without it, say which digest failed.
+    if digest_of(KitchenSceneKind::Mesh).is_ok_and(|mesh| mesh == *digest) {
+        return Ok(KitchenSceneKind::Mesh);
+    }
+    Err(ReconstructionError::UnknownPhysics {
+        dataset: dataset.dir.clone(),
+        digest: digest.clone(),
+        primitive,
+    })
+}
+
 fn summarise(arm: ReconstructionArm, envs: &[KitchenEnv], action_mse: f64) -> ReconstructionResult {
     let mut per_subtask: BTreeMap<String, DueDone> = BTreeMap::new();
     let mut completed = 0;
@@ -311,17 +392,18 @@ fn check_episode(
     k: usize,
 ) -> Result<(), ReconstructionError> {
     if e.layout.obs_dim != s_dim || e.layout.action_dim != a_dim {
-        return Err(ReconstructionError::Data(format!(
-            "episode {} has {}-d observations and {}-d actions, the skill model {s_dim} and {a_dim}",
-            e.meta.index, e.layout.obs_dim, e.layout.action_dim
-        )));
+        return Err(ReconstructionError::EpisodeWidths {
+            episode: e.meta.index,
+            obs: e.layout.obs_dim,
+            action: e.layout.action_dim,
+        });
     }
     if e.len() < k {
-        return Err(ReconstructionError::Data(format!(
-            "episode {} has {} steps, fewer than the skill horizon {k}",
-            e.meta.index,
-            e.len()
-        )));
+        return Err(ReconstructionError::TooShort {
+            episode: e.meta.index,
+            steps: e.len(),
+            horizon: k,
+        });
     }
     Ok(())
 }
@@ -346,7 +428,9 @@ fn window(e: &Episode, t: usize, k: usize) -> (Vec<f32>, Vec<f32>) {
 #[derive(Debug, Clone, Serialize)]
 struct Provenance<'a> {
     skills_run: String,
+    checkpoint_step: usize,
     dataset: String,
+    scene: KitchenSceneKind,
     seed: u64,
     trajectories: Vec<u64>,
     git_revision: String,
@@ -357,7 +441,7 @@ struct Provenance<'a> {
 /// Every arm on `episodes` trajectories of `dataset`; writes `reconstruction.json` and
 /// `reconstruction.md` into `out` and returns the markdown.
 pub fn reconstruction_report(
-    (model, skills_run): (&SkillModel, &Path),
+    (trained, skills_run): (&TrainedModel, &Path),
     dataset: &Dataset,
     episodes: usize,
     seed: u64,
@@ -366,19 +450,34 @@ pub fn reconstruction_report(
     let io = |path: PathBuf| move |source| ReconstructionError::Io { path, source };
     crate::files::create_dir_all(out).map_err(io(out.to_path_buf()))?;
     let probed = probe_episodes(dataset, episodes);
+    let scene = recording_scene(dataset)?;
+    let bar = indicatif::ProgressBar::new(ReconstructionArm::ALL.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template(
+            "skill reconstruction {bar:30} {pos}/{len} arms {elapsed} (eta {eta})",
+        )
+        .expect("static template"),
+    );
     let results = ReconstructionArm::ALL
         .into_iter()
-        .map(|arm| reconstruct(model, &probed, arm, seed))
+        .map(|arm| {
+            let r = reconstruct(&trained.model, &probed, scene, arm, seed);
+            bar.inc(1);
+            r
+        })
         .collect::<Result<Vec<_>, _>>()?;
+    bar.finish();
     let mut md = markdown(&results, dataset);
     md.push_str(&format!(
-        "\nSkill model: the checkpoint of `{}`; seed {seed}; simpl {}.\n",
+        "\nSkill model: the checkpoint of `{}` at step {}; the {scene:?} kitchen scene (the dataset's physics); seed {seed}; simpl {}.\n",
         skills_run.display(),
+        trained.step,
         crate::resumable::git_revision()
     ));
     let json = serde_json::to_string_pretty(&Provenance {
         skills_run: skills_run.display().to_string(),
+        checkpoint_step: trained.step,
         dataset: dataset.dir.display().to_string(),
+        scene,
         seed,
         trajectories: probed.iter().map(|e| e.meta.index).collect(),
         git_revision: crate::resumable::git_revision(),

@@ -12,4 +12,6 @@ pub use bc::{BC_ARTEFACT, BcConfig, BcReport, BcRow, train_bc};
 pub use frozen::{ARTEFACT_KIND, FrozenError, FrozenSkills, SkillSizes, export_artefact};
 pub use image::ImageInput;
 pub use model::{Losses, SkillConfig, SkillModel};
-pub use train::{MetricRow, SkillError, SkillTrainReport, Split, load_trained_model, train_skills};
+pub use train::{
+    MetricRow, SkillError, SkillTrainReport, Split, TrainedModel, load_trained_model, train_skills,
+};

@@ -397,25 +397,46 @@ fn save_checkpoint(
     Ok(())
 }
 
+/// A phase-1 run's whole model as its checkpoint holds it, and the step it was saved at.
+pub struct TrainedModel {
+    /// The skill model, encoder included.
+    pub model: SkillModel,
+    /// Gradient steps the checkpoint had taken.
+    pub step: usize,
+}
+
 /// The whole skill model (encoder included, which the frozen artefact leaves out) as a phase-1
 /// run directory's checkpoint holds it, for probes that need q(z | s, a); sizes from its
-/// `config.toml`, observation and action widths from the dataset it was trained on.
+/// `config.toml`, observation and action widths from `dataset`, which must be the one it was
+/// trained on (checkpoints from before datasets were recorded are taken on trust).
 pub fn load_trained_model(
     dir: &Path,
-    state_dim: usize,
-    action_dim: usize,
+    dataset: &Dataset,
     device: Device,
-) -> Result<SkillModel, SkillError> {
+) -> Result<TrainedModel, SkillError> {
     let (config, _seed) = crate::resumable::read_run_config::<SkillConfig>(dir)?;
     let path = dir.join("checkpoints").join("latest.safetensors");
-    let (tensors, _meta) = crate::nn::checkpoint::load_tensors(&path)?;
-    let weights: BTreeMap<String, Tensor> = tensors
+    let (tensors, meta) = crate::nn::checkpoint::load_tensors(&path)?;
+    let given = dataset_identity(dataset);
+    if let Some(stored) = meta.get("dataset")
+        && *stored != given
+    {
+        return Err(SkillError::OtherDataset {
+            path,
+            stored: stored.clone(),
+            given,
+        });
+    }
+    let (optim, weights): (BTreeMap<String, Tensor>, BTreeMap<String, Tensor>) = tensors
         .into_iter()
-        .filter(|(k, _)| !k.starts_with("optim/"))
-        .collect();
-    let model = SkillModel::new(config, state_dim, action_dim, device);
+        .partition(|(k, _)| k.starts_with("optim/"));
+    let layout = &dataset.manifest.layout;
+    let model = SkillModel::new(config, layout.obs_dim, layout.action_dim, device);
     load_into_var_store(&model.vs, &weights, &path)?;
-    Ok(model)
+    let step = optim
+        .get("optim/step")
+        .map_or(0, |t| t.double_value(&[0]) as usize);
+    Ok(TrainedModel { model, step })
 }
 
 /// The rows of a checkpoint written before rows were kept in checkpoints: re-read from its
