@@ -177,3 +177,92 @@ fn an_image_artefact_refuses_to_act_before_it_knows_its_maze() {
     let e = in_wall.validate().unwrap_err().to_string();
     assert!(e.contains("start"), "{e}");
 }
+
+/// Phases 2 and 3 start from an image artefact: meta-training in the unseen 40 × 40 maze and
+/// SiMPL's and SPiRL's target runs there each tell the artefact that maze, and run.
+#[test]
+fn meta_training_and_target_runs_start_from_an_image_artefact() {
+    use simpl::env::EnvKind;
+    use simpl::env::maze::{GoalSet, image_maze_goals, image_maze_site};
+    use simpl::experiment::target::{Artefacts, Method, TargetConfig, run_target_with};
+    use simpl::meta::{MetaConfig, SimplConfig, run_meta};
+    let data_dir = tempfile::tempdir().unwrap();
+    let d = random_maze_data(data_dir.path());
+    let dir = tempfile::tempdir().unwrap();
+    let config = SkillConfig {
+        steps: 20,
+        validate_every: 20,
+        checkpoint_every: 20,
+        ..image_config()
+    };
+    let report = train_skills(
+        &dir.path().join("skills"),
+        &d,
+        &config,
+        0,
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    let site = image_maze_site();
+    let meta = MetaConfig {
+        env: EnvKind::Maze,
+        goals: GoalSet::ImageTrain,
+        maze: site.clone(),
+        horizon: 30,
+        epochs: 1,
+        enc_buffer: 300,
+        buffer: 300,
+        reuse_rate: 8.0,
+        threads: 1,
+        simpl: SimplConfig {
+            hidden: vec![16, 16],
+            encoder_hidden: 16,
+            batch: 8,
+            n_prior_batch: 1,
+            n_post_batch: 1,
+            prior_context: 2,
+            post_context: 8,
+            ..SimplConfig::maze()
+        },
+        ..MetaConfig::default()
+    };
+    let meta_report = run_meta(
+        &dir.path().join("meta"),
+        &meta,
+        &report.artefact,
+        0,
+        Device::Cpu,
+        None,
+    )
+    .unwrap();
+    assert_eq!(meta_report.rows.len(), 1);
+    let (targets, _) = image_maze_goals();
+    for method in [Method::Simpl, Method::Spirl] {
+        let mut target = TargetConfig {
+            task: 0,
+            goal: Some(targets[0]),
+            maze: site.clone(),
+            episodes: 2,
+            horizon: 30,
+            conditioning_episodes: 1,
+            ..TargetConfig::paper(method, EnvKind::Maze)
+        };
+        target.prior_sac.batch = 8;
+        target.prior_sac.hidden = vec![16];
+        let artefacts = Artefacts {
+            skills: Some(&report.artefact),
+            meta: Some(&meta_report.artefact),
+            ..Artefacts::default()
+        };
+        let rows = run_target_with(
+            &dir.path().join(format!("{method:?}")),
+            &target,
+            artefacts,
+            Device::Cpu,
+            None,
+        )
+        .unwrap();
+        assert_eq!(rows.len(), 2, "{method:?}");
+    }
+}
