@@ -162,20 +162,45 @@ fn an_image_artefact_refuses_to_act_before_it_knows_its_maze() {
     };
     at_site.validate().unwrap();
     let r = maze_arm(Some(&frozen), Arm::Prior, &at_site, 0).unwrap();
-    let layout = simpl::env::maze::Layout::named(&site.layout).unwrap();
-    assert_eq!(r.cells_reachable, layout.reachable_from((10, 24)).len());
     assert_eq!(r.target_success.len(), 10);
-    assert!(
-        r.cells_visited >= 1,
-        "the episodes start in a reachable cell"
+    // One step from the site's start, against a one-goal list at that start: every episode is
+    // still in the start's cell and touches the goal.
+    let dir = tempfile::tempdir().unwrap();
+    let goal_file = dir.path().join("at-start.csv");
+    std::fs::write(
+        &goal_file,
+        format!("x,y\n{},{}\n", site.start[0], site.start[1]),
+    )
+    .unwrap();
+    let one_step = SkillEvalConfig {
+        horizon: 1,
+        goals: simpl::env::maze::GoalSet::File(goal_file),
+        ..at_site.clone()
+    };
+    one_step.validate().unwrap();
+    let r = maze_arm(Some(&frozen), Arm::Prior, &one_step, 0).unwrap();
+    let layout = simpl::env::maze::Layout::named(&site.layout).unwrap();
+    let [row, col] = site.start.map(|v| v as usize);
+    assert_eq!(
+        r.visits[row * layout.cols() + col],
+        2,
+        "both episodes' one step"
     );
+    assert_eq!(r.cells_visited, 1);
+    assert_eq!(r.target_success, vec![1.0]);
     // A start in a wall is refused, naming the field.
     let in_wall = SkillEvalConfig {
         start: [0.0, 0.0],
         ..at_site
     };
     let e = in_wall.validate().unwrap_err().to_string();
-    assert!(e.contains("start"), "{e}");
+    assert!(e.contains("start") && e.contains("not a free cell"), "{e}");
+    let between = SkillEvalConfig {
+        start: [10.4, 24.0],
+        ..in_wall
+    };
+    let e = between.validate().unwrap_err().to_string();
+    assert!(e.contains("whole-number"), "{e}");
 }
 
 /// Phases 2 and 3 start from an image artefact: meta-training in the unseen 40 × 40 maze and

@@ -30,8 +30,8 @@ pub struct SkillEvalConfig {
     pub horizon: usize,
     /// Name of the maze layout to run in.
     pub layout: String,
-    /// Where every episode starts, in qpos coordinates (SiMPL's (10, 10), left out of written
-    /// configs then).
+    /// Where every episode starts: a free cell's (row, column), in qpos coordinates (SiMPL's
+    /// (10, 10), left out of written configs then).
     #[serde(skip_serializing_if = "is_simpl_start")]
     pub start: [f64; 2],
     /// The target goals whose touches are counted (SiMPL's `target`, left out of written
@@ -61,7 +61,17 @@ impl SkillEvalConfig {
         }
         let layout =
             Layout::named(&self.layout).map_err(|e| InvalidField::new("layout", e.to_string()))?;
-        let (r, c) = (self.start[0].round(), self.start[1].round());
+        // Whole numbers: the cell a fractional start lies in depends on the particle's offset.
+        let [r, c] = self.start;
+        if r.fract() != 0.0 || c.fract() != 0.0 {
+            return Err(InvalidField::new(
+                "start",
+                format!(
+                    "{:?} must be a cell's whole-number (row, column)",
+                    self.start
+                ),
+            ));
+        }
         if !(r >= 0.0 && c >= 0.0 && layout.is_free(r as i64, c as i64)) {
             return Err(InvalidField::new(
                 "start",

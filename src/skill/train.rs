@@ -433,9 +433,12 @@ pub fn load_trained_model(
     let layout = &dataset.manifest.layout;
     let model = SkillModel::new(config, layout.obs_dim, layout.action_dim, device);
     load_into_var_store(&model.vs, &weights, &path)?;
-    let step = optim
-        .get("optim/step")
-        .map_or(0, |t| t.double_value(&[0]) as usize);
+    let step = StateError::get(&optim, "optim/step")
+        .map_err(|source| ResumeError::Corrupt {
+            path: path.clone(),
+            source,
+        })?
+        .double_value(&[0]) as usize;
     Ok(TrainedModel { model, step })
 }
 

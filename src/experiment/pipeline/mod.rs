@@ -13,7 +13,7 @@ use super::run_dir::{RunDir, expert_markdown};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
 use super::target::{EnvKind, Method};
 use super::targets::{Curve, TargetStage, run_targets};
-use super::timing::{StageClock, StageTiming};
+use super::timing::StageClock;
 use crate::baselines::{
     BC_MAML_ARTEFACT, MTRL_ARTEFACT, PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport,
     TrainingTasks, run_pearl_meta,
@@ -32,8 +32,10 @@ mod mtrl_stages;
 pub use dataset_dirs::{dataset_dir, dataset_lock, kitchen_dataset_dir};
 pub use error::PipelineError;
 mod report;
+mod skill_eval_reuse;
 mod stage_dirs;
 mod targets_section;
+use skill_eval_reuse::{eval_key, finished_skill_eval, record_skill_eval};
 use stage_dirs::overlap_dir;
 pub use stage_dirs::{MethodArtefacts, stage_dir, stage_name};
 
@@ -280,27 +282,6 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
     }
 }
 
-/// The report and timing of a skill evaluation this run finished before: it is deterministic
-/// given the run's skills, which a resumed run cannot change, so it is not repeated.
-fn finished_skill_eval(run: &Path) -> Result<Option<(String, StageTiming)>, PipelineError> {
-    let dir = stage_dir(run, Stage::SkillEval);
-    let timing = crate::experiment::timing::read_timing(&dir)?;
-    if !timing.finished {
-        return Ok(None);
-    }
-    match std::fs::read_to_string(dir.join("eval.md")) {
-        Ok(md) => Ok(Some((
-            md.replace("(visits-", "(skills/eval/visits-"),
-            timing,
-        ))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(source) => Err(PipelineError::Read {
-            path: dir.join("eval.md"),
-            source,
-        }),
-    }
-}
-
 /// Runs every stage of the preset; returns the markdown report it wrote.
 pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<String, PipelineError> {
     let run = RunDir::create(out, preset)?;
@@ -414,11 +395,24 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
                     b.spirl_timing.last_seconds
                 );
             }
-            Stage::SkillEval if finished_skill_eval(run.path())?.is_some() => {
-                let (md, mut timing) = finished_skill_eval(run.path())?.expect("checked above");
-                timing.last_seconds = 0.0;
-                tracing::info!("stage SkillEval done before: its report is reused");
+            Stage::SkillEval => {
+                let key = eval_key(preset, &ctx.skills)?;
+                let (md, timing) = match finished_skill_eval(run.path(), &key)? {
+                    Some((md, mut timing)) => {
+                        tracing::info!("stage SkillEval done before on these skills: reused");
+                        timing.last_seconds = 0.0;
+                        (md, timing)
+                    }
+                    None => {
+                        let clock = StageClock::start(&stage_dir(run.path(), stage))?;
+                        let output = run_stage(&ctx, stage)?;
+                        let timing = clock.finish()?;
+                        record_skill_eval(run.path(), &key)?;
+                        (output.markdown.unwrap_or_default(), timing)
+                    }
+                };
                 report.push_str(&md);
+                tracing::info!("stage {stage:?} done in {:.1} s", timing.last_seconds);
                 timings.push(TimingRow {
                     label: stage_name(stage),
                     timing,

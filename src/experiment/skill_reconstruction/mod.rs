@@ -37,78 +37,8 @@ use crate::env::{Env, EnvError};
 use crate::nn::seeding::standard_normal;
 use crate::skill::{SkillModel, TrainedModel};
 
-/// Why the reconstruction probe failed.
-#[derive(Debug, thiserror::Error)]
-pub enum ReconstructionError {
-    /// The skill model is not a kitchen model.
-    #[error(
-        "skill reconstruction: the skill model reads {state}-d states and {action}-d actions, the kitchen's are {OBS_DIM} and {ROBOT_DOFS}"
-    )]
-    NotKitchenModel {
-        /// The model's state width.
-        state: usize,
-        /// The model's action width.
-        action: usize,
-    },
-    /// An episode's widths are not the skill model's.
-    #[error(
-        "skill reconstruction: episode {episode} has {obs}-d observations and {action}-d actions, the skill model {OBS_DIM} and {ROBOT_DOFS}"
-    )]
-    EpisodeWidths {
-        /// The episode's index in the dataset.
-        episode: u64,
-        /// Its observation width.
-        obs: usize,
-        /// Its action width.
-        action: usize,
-    },
-    /// An episode is shorter than one skill.
-    #[error(
-        "skill reconstruction: episode {episode} has {steps} steps, fewer than the skill horizon {horizon}"
-    )]
-    TooShort {
-        /// The episode's index in the dataset.
-        episode: u64,
-        /// Its steps.
-        steps: usize,
-        /// The skill horizon K.
-        horizon: usize,
-    },
-    /// An episode's task label names no kitchen subtask order.
-    #[error(
-        "skill reconstruction: episode {episode} has task {task:?}, not a kitchen subtask order"
-    )]
-    UnknownTask {
-        /// The episode's index in the dataset.
-        episode: u64,
-        /// Its task label.
-        task: String,
-    },
-    /// The dataset was recorded in physics neither kitchen scene has today.
-    #[error(
-        "skill reconstruction: {dataset} was recorded in physics {digest}, which neither kitchen scene has today (primitive {primitive}); regenerate it"
-    )]
-    UnknownPhysics {
-        /// The dataset's folder.
-        dataset: PathBuf,
-        /// The digest in its manifest.
-        digest: String,
-        /// The primitive scene's digest today.
-        primitive: String,
-    },
-    /// A kitchen environment could not be built or stepped.
-    #[error(transparent)]
-    Env(#[from] EnvError),
-    /// The output folder or a file in it could not be written.
-    #[error("cannot write {path}: {source}")]
-    Io {
-        /// The folder or file.
-        path: PathBuf,
-        /// The underlying I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-}
+mod error;
+pub use error::ReconstructionError;
 
 /// How the probe turns recorded windows into actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -199,13 +129,7 @@ pub fn reconstruct(
     arm: ReconstructionArm,
     seed: u64,
 ) -> Result<ReconstructionResult, ReconstructionError> {
-    let (s_dim, a_dim) = (model.state_dim as usize, model.action_dim as usize);
-    if s_dim != OBS_DIM || a_dim != ROBOT_DOFS {
-        return Err(ReconstructionError::NotKitchenModel {
-            state: s_dim,
-            action: a_dim,
-        });
-    }
+    let (s_dim, a_dim) = check_model(model)?;
     let k = model.config.horizon;
     let device = model.vs.device();
     let config = KitchenConfig {
@@ -353,14 +277,17 @@ pub fn recording_scene(dataset: &Dataset) -> Result<KitchenSceneKind, Reconstruc
     if *digest == primitive {
         return Ok(KitchenSceneKind::Primitive);
     }
-    // The mesh scene needs the gymnasium-robotics package; without it, say which digest failed.
-    if digest_of(KitchenSceneKind::Mesh).is_ok_and(|mesh| mesh == *digest) {
-        return Ok(KitchenSceneKind::Mesh);
-    }
+    // The mesh scene needs the gymnasium-robotics package; without it the error says why.
+    let mesh = match digest_of(KitchenSceneKind::Mesh) {
+        Ok(mesh) if mesh == *digest => return Ok(KitchenSceneKind::Mesh),
+        Ok(mesh) => mesh,
+        Err(e) => format!("not built: {e}"),
+    };
     Err(ReconstructionError::UnknownPhysics {
         dataset: dataset.dir.clone(),
         digest: digest.clone(),
         primitive,
+        mesh,
     })
 }
 
@@ -383,6 +310,18 @@ fn summarise(arm: ReconstructionArm, envs: &[KitchenEnv], action_mse: f64) -> Re
         per_subtask,
         action_mse,
     }
+}
+
+/// The model's state and action widths, which must be the kitchen's.
+fn check_model(model: &SkillModel) -> Result<(usize, usize), ReconstructionError> {
+    let (s_dim, a_dim) = (model.state_dim as usize, model.action_dim as usize);
+    if s_dim != OBS_DIM || a_dim != ROBOT_DOFS {
+        return Err(ReconstructionError::NotKitchenModel {
+            state: s_dim,
+            action: a_dim,
+        });
+    }
+    Ok((s_dim, a_dim))
 }
 
 fn check_episode(
@@ -449,6 +388,7 @@ pub fn reconstruction_report(
 ) -> Result<(Vec<ReconstructionResult>, String), ReconstructionError> {
     let io = |path: PathBuf| move |source| ReconstructionError::Io { path, source };
     crate::files::create_dir_all(out).map_err(io(out.to_path_buf()))?;
+    check_model(&trained.model)?;
     let probed = probe_episodes(dataset, episodes);
     let scene = recording_scene(dataset)?;
     let bar = indicatif::ProgressBar::new(ReconstructionArm::ALL.len() as u64).with_style(
