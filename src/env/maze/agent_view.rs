@@ -153,13 +153,48 @@ impl AgentView {
             let first = out.len();
             out.resize(first + 3 * plane, 0.0);
             let frame = &mut out[first..];
-            for row in 0..n {
-                for col in 0..n {
-                    let p = self.pixel_centre(agent, col, row);
-                    let rgb = Self::shade_at(layout, agent, p).rgb();
-                    for (c, v) in rgb.into_iter().enumerate() {
-                        frame[c * plane + row * n + col] = f32::from(v) / 127.5 - 1.0;
-                    }
+            self.draw_values(layout, agent, frame);
+        }
+    }
+
+    /// One view as [`AgentView::shade_at`] shades each pixel centre, written channel-major as
+    /// values v / 127.5 − 1 into `frame` (3 × pixels²). The same arithmetic, hoisted: a
+    /// pixel's x and its cell row depend only on its column, y and the cell column only on its
+    /// row, and the agent's disk is tested only within its bounding square.
+    fn draw_values(&self, layout: &Layout, agent: [f64; 2], frame: &mut [f32]) {
+        let n = self.pixels;
+        let plane = n * n;
+        let value = |s: Shade| s.rgb().map(|v| f32::from(v) / 127.5 - 1.0);
+        let shades = [Shade::Wall, Shade::Floor, Shade::Agent].map(value);
+        let (rows, cols) = (layout.rows() as f64, layout.cols() as f64);
+        // Per column: the pixel's x and its cell row, if inside the layout.
+        let xs: Vec<(f64, Option<i64>)> = (0..n)
+            .map(|col| {
+                let x = self.pixel_centre(agent, col, 0)[0];
+                let r = (x - 1.0).round();
+                (x, (r >= 0.0 && r < rows).then_some(r as i64))
+            })
+            .collect();
+        for row in 0..n {
+            let y = self.pixel_centre(agent, 0, row)[1];
+            let c = (y - 1.0).round();
+            let c = (c >= 0.0 && c < cols).then_some(c as i64);
+            let dy = y - agent[1];
+            for (col, &(x, r)) in xs.iter().enumerate() {
+                let wall = matches!((r, c), (Some(r), Some(c)) if !layout.is_free(r, c));
+                let dx = x - agent[0];
+                let shade = if wall {
+                    0
+                } else if dx.abs() <= AGENT_RADIUS
+                    && dy.abs() <= AGENT_RADIUS
+                    && dx.hypot(dy) <= AGENT_RADIUS
+                {
+                    2
+                } else {
+                    1
+                };
+                for (ch, v) in shades[shade].into_iter().enumerate() {
+                    frame[ch * plane + row * n + col] = v;
                 }
             }
         }
@@ -213,4 +248,57 @@ pub fn maze_paint(
             Some((g, rgba))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The hoisted drawing gives, value for value, what shading every pixel centre on its own
+    /// gives: near walls, on the layout's border and outside it, the agent anywhere. At 32
+    /// pixels over 6 m no pixel centre falls within the agent's 0.1 m (the nearest are 0.13 m
+    /// off), as in MuJoCo's one-sample rendering; an odd size puts one on it.
+    #[test]
+    fn drawn_views_are_the_per_pixel_shades() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let odd = AgentView {
+            pixels: 33,
+            span: 6.0,
+        };
+        for view in [AgentView::default(), odd] {
+            let n = view.pixels;
+            for name in ["simpl-seed0", "random20-s3"] {
+                let layout = Layout::named(name).unwrap();
+                for _ in 0..200 {
+                    let agent = [
+                        rng.random_range(-2.0..layout.rows() as f64 + 2.0),
+                        rng.random_range(-2.0..layout.cols() as f64 + 2.0),
+                    ];
+                    let mut drawn = vec![0.0f32; 3 * n * n];
+                    view.draw_values(&layout, agent, &mut drawn);
+                    for row in 0..n {
+                        for col in 0..n {
+                            let p = view.pixel_centre(agent, col, row);
+                            let rgb = AgentView::shade_at(&layout, agent, p).rgb();
+                            for (ch, v) in rgb.into_iter().enumerate() {
+                                let want = f32::from(v) / 127.5 - 1.0;
+                                let got = drawn[ch * n * n + row * n + col];
+                                assert_eq!(got.to_bits(), want.to_bits(), "{name} {agent:?}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // At SiMPL's start the odd view's centre pixel is the agent's colour.
+        let layout = Layout::named("simpl-seed0").unwrap();
+        let n = odd.pixels;
+        let mut drawn = vec![0.0f32; 3 * n * n];
+        let start = super::super::SIMPL_START;
+        let world = [0, 1].map(|i| start[i] + super::super::point::PARTICLE_OFFSET[i]);
+        odd.draw_values(&layout, world, &mut drawn);
+        let red = f32::from(AGENT_RGB[0]) / 127.5 - 1.0;
+        assert_eq!(drawn[(n / 2) * n + n / 2], red);
+    }
 }
