@@ -205,16 +205,7 @@ pub fn train_skills(
     let data_identity = dataset_identity(dataset);
     if let Some(restored) = run.restore::<SkillConfig, MetricRow>()? {
         let ckpt = run.checkpoint_path();
-        // Checkpoints from before the dataset was recorded are taken on trust.
-        if let Some(stored) = restored.meta.get("dataset")
-            && *stored != data_identity
-        {
-            return Err(SkillError::OtherDataset {
-                path: ckpt,
-                stored: stored.clone(),
-                given: data_identity,
-            });
-        }
+        check_dataset(&restored.meta, &data_identity, &ckpt)?;
         let (optim, weights): (BTreeMap<String, Tensor>, BTreeMap<String, Tensor>) = restored
             .tensors
             .into_iter()
@@ -397,6 +388,23 @@ fn save_checkpoint(
     Ok(())
 }
 
+/// An error unless the checkpoint at `path` (its header `meta`) was trained on the dataset
+/// `given`; checkpoints from before the dataset was recorded are taken on trust.
+fn check_dataset(
+    meta: &BTreeMap<String, String>,
+    given: &str,
+    path: &Path,
+) -> Result<(), SkillError> {
+    match meta.get("dataset") {
+        Some(stored) if stored != given => Err(SkillError::OtherDataset {
+            path: path.to_path_buf(),
+            stored: stored.clone(),
+            given: given.to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// A phase-1 run's whole model as its checkpoint holds it, and the step it was saved at.
 pub struct TrainedModel {
     /// The skill model, encoder included.
@@ -417,16 +425,7 @@ pub fn load_trained_model(
     let (config, _seed) = crate::resumable::read_run_config::<SkillConfig>(dir)?;
     let path = dir.join("checkpoints").join("latest.safetensors");
     let (tensors, meta) = crate::nn::checkpoint::load_tensors(&path)?;
-    let given = dataset_identity(dataset);
-    if let Some(stored) = meta.get("dataset")
-        && *stored != given
-    {
-        return Err(SkillError::OtherDataset {
-            path,
-            stored: stored.clone(),
-            given,
-        });
-    }
+    check_dataset(&meta, &dataset_identity(dataset), &path)?;
     let (optim, weights): (BTreeMap<String, Tensor>, BTreeMap<String, Tensor>) = tensors
         .into_iter()
         .partition(|(k, _)| k.starts_with("optim/"));
