@@ -26,6 +26,11 @@ enum Command {
     Run(cli::run::RunArgs),
     Ablation(cli::run::AblationArgs),
     Expert(cli::expert::ExpertArgs),
+    /// Train and evaluate the ant maze's goal-reaching controller.
+    AntController {
+        #[command(subcommand)]
+        command: cli::ant_controller::AntControllerCommand,
+    },
     Fidelity(cli::expert::FidelityArgs),
     /// Phase 1: train the skill model, or evaluate a trained one.
     Skills {
@@ -99,6 +104,7 @@ fn run() -> anyhow::Result<()> {
     match command {
         Command::Run(args) => args.run(&common),
         Command::Expert(args) => args.run(&common),
+        Command::AntController { command } => command.run(&common),
         Command::Fidelity(args) => args.run(&common),
         Command::Skills { command } => command.run(&common),
         Command::Train(args) => args.run(&common),

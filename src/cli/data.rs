@@ -4,10 +4,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
+use simpl::data::ant::{AntDataConfig, AntSource};
 use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
 use simpl::env::kitchen::KitchenSceneKind;
+use simpl::experiment::ant_controller::AntController;
 
 use super::{Common, LayoutName};
 
@@ -24,6 +26,25 @@ pub enum DataCommand {
         noise: f64,
         #[arg(long, value_enum, default_value = "simpl-seed0")]
         layout: LayoutName,
+    },
+    /// The ant maze dataset (D4RL antmaze style): the trained goal-reaching controller along
+    /// the waypoint planner's path between random free cells, N(0, 0.2²) action noise; only
+    /// episodes that reach their goal are kept (resumable).
+    Ant {
+        #[arg(long, default_value = "datasets/generated/ant")]
+        out: PathBuf,
+        /// The trained controller (a controller.safetensors or its run directory).
+        #[arg(long, default_value = "runs/ant-controller")]
+        controller: PathBuf,
+        /// A TOML `AntDataConfig`; fields left out keep their defaults.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Transitions to keep [default: 1M, or the config's].
+        #[arg(long)]
+        transitions: Option<usize>,
+        /// The ant layout [default: ant-big, or the config's].
+        #[arg(long, value_enum)]
+        layout: Option<LayoutName>,
     },
     /// The kitchen dataset: IK-planned, teleop-style trajectories of 4 subtasks in the 24
     /// recorded orders (resumable). Writes stats.json with per-subtask and per-order success.
@@ -182,6 +203,51 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
                 summary.shards,
                 summary.resumed_shards,
                 start.elapsed().as_secs_f64(),
+                out.display()
+            );
+        }
+        DataCommand::Ant {
+            out,
+            controller,
+            config,
+            transitions,
+            layout,
+        } => {
+            let mut config = match config {
+                Some(path) => {
+                    let text = std::fs::read_to_string(&path)
+                        .with_context(|| format!("reading {}", path.display()))?;
+                    toml::from_str::<AntDataConfig>(&text)
+                        .with_context(|| format!("parsing {}", path.display()))?
+                }
+                None => AntDataConfig::default(),
+            };
+            config.transitions = transitions.unwrap_or(config.transitions);
+            if let Some(l) = layout {
+                config.layout = l.name().to_string();
+            }
+            config.seed = common.seed_or(config.seed);
+            let file = super::ant_controller::controller_file(&controller);
+            let gait = AntController::load(&file, tch::Device::Cpu)?.gait();
+            let source = AntSource::new(config.clone(), &gait, &file.display().to_string())?;
+            let target = Target {
+                transitions: Some(config.transitions),
+                episodes: None,
+                shard_size: 64,
+                // A controller that never arrives stops after as many tries as transitions.
+                max_indices: config.transitions as u64,
+            };
+            let start = std::time::Instant::now();
+            let summary = thread_pool(threads)?.install(|| generate(&out, &source, target))?;
+            let seconds = start.elapsed().as_secs_f64();
+            println!(
+                "{} episodes, {} transitions in {} shards ({} resumed) in {seconds:.1} s \
+                 ({:.0} env steps/s kept) → {}",
+                summary.episodes,
+                summary.transitions,
+                summary.shards,
+                summary.resumed_shards,
+                summary.transitions as f64 / seconds.max(1e-9),
                 out.display()
             );
         }

@@ -6,39 +6,82 @@ use anyhow::Result;
 use clap::Args;
 use simpl::env::kitchen::KitchenSceneKind;
 use simpl::env::maze::GoalSet;
+use simpl::experiment::ant_controller::AntController;
+use simpl::experiment::ant_expert::run_ant_expert;
 use simpl::experiment::fidelity::kitchen::{
     KitchenFidelityConfig, run_kitchen_fidelity, write_kitchen_report,
 };
 use simpl::experiment::fidelity::{FidelityConfig, run_fidelity, write_report};
-use simpl::experiment::run_dir::expert_markdown;
+use simpl::experiment::run_dir::{expert_markdown, waypoint_expert_title};
 use simpl::experiment::target::EnvKind;
 use simpl::experiment::{ExpertStage, run_expert_stage};
 
 use super::{Common, LayoutName};
 
-/// Roll out the D4RL waypoint expert on a goal list and print success and steps/s.
+/// Which expert `simpl expert` rolls out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExpertEnv {
+    /// D4RL's maze2d waypoint expert in the point maze.
+    Maze,
+    /// The trained goal-reaching controller along the waypoint planner's path in the ant maze.
+    Ant,
+}
+
+/// Roll out the D4RL waypoint expert on a goal list (point maze), or the ant controller on a
+/// layout's D4RL task (ant maze), and print success and steps/s.
 #[derive(Args)]
 pub struct ExpertArgs {
-    /// A bundled goal list (train40, train20, train10, target, narrow-...) or a CSV file.
+    #[arg(long, value_enum, default_value = "maze")]
+    env: ExpertEnv,
+    /// Point maze: a bundled goal list (train40, train20, train10, target, narrow-...) or a
+    /// CSV file.
     #[arg(long, default_value = "target")]
     goals: GoalSet,
-    #[arg(long, value_enum, default_value = "simpl-seed0")]
-    layout: LayoutName,
+    /// The layout [default: simpl-seed0 for the maze, ant-umaze for the ant].
+    #[arg(long, value_enum)]
+    layout: Option<LayoutName>,
+    /// Episodes per goal (maze) or in all (ant).
     #[arg(long, default_value_t = 1)]
     episodes: usize,
+    /// Ant: the trained controller (a controller.safetensors or its run directory).
+    #[arg(long, default_value = "runs/ant-controller")]
+    controller: PathBuf,
 }
 
 impl ExpertArgs {
     pub fn run(self, common: &Common) -> Result<()> {
+        if self.env == ExpertEnv::Ant {
+            let layout = self.layout.map_or("ant-umaze", LayoutName::name);
+            let file = super::ant_controller::controller_file(&self.controller);
+            let controller = AntController::load(&file, tch::Device::Cpu)?;
+            let report = run_ant_expert(
+                layout,
+                &controller.gait(),
+                self.episodes.max(1),
+                common.seed_or(0),
+                common.workers_or(0),
+            )?;
+            println!(
+                "{}",
+                expert_markdown(&report, &format!("Ant controller on {layout}"))
+            );
+            return Ok(());
+        }
         let stage = ExpertStage {
-            layout: self.layout.name().to_string(),
+            layout: self
+                .layout
+                .map_or("simpl-seed0", LayoutName::name)
+                .to_string(),
             goals: self.goals,
             episodes_per_goal: self.episodes.max(1),
             threads: common.workers_or(0),
             ..ExpertStage::default()
         };
         let report = run_expert_stage(&stage, common.seed_or(0))?;
-        println!("{}", expert_markdown(&report));
+        println!(
+            "{}",
+            expert_markdown(&report, &waypoint_expert_title(&stage.layout))
+        );
         Ok(())
     }
 }

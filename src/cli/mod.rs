@@ -7,6 +7,7 @@ use simpl::env::maze::LAYOUT_NAMES;
 use simpl::nn::{DevicePreference, select_device};
 use tch::Device;
 
+pub mod ant_controller;
 pub mod artefacts;
 pub mod data;
 pub mod expert;

@@ -2,6 +2,7 @@
 //! manifest, K-step windows for skill training, and a D4RL-style export.
 #![warn(missing_docs)]
 
+pub mod ant;
 mod dataset;
 mod episode;
 mod export;

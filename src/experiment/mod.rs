@@ -1,6 +1,8 @@
 //! Runs: presets, the pipeline stages, run directories and reports.
 
 pub mod ablation;
+pub mod ant_controller;
+pub mod ant_expert;
 pub mod artefacts;
 pub mod carry;
 pub mod curves;

@@ -68,17 +68,29 @@ impl RunDir {
     }
 
     /// Writes `expert.csv` (one row per episode), `expert.json` and `report.md`.
-    pub fn write_expert(&self, report: &ExpertReport) -> Result<(), RunDirError> {
+    pub fn write_expert(&self, report: &ExpertReport, title: &str) -> Result<(), RunDirError> {
         write_csv(&self.root.join("expert.csv"), &report.episodes)?;
         let json = serde_json::to_string_pretty(report)?;
         write(&self.root.join("expert.json"), &json)?;
-        write(&self.root.join("report.md"), &expert_markdown(report))
+        write(
+            &self.root.join("report.md"),
+            &expert_markdown(report, title),
+        )
     }
 }
 
-/// The human-readable summary: success and steps per goal.
-pub fn expert_markdown(report: &ExpertReport) -> String {
-    let mut md = String::from("# Waypoint expert on the SiMPL maze\n\n");
+/// The title of the point-maze expert's report on `layout`.
+pub fn waypoint_expert_title(layout: &str) -> String {
+    if layout == "simpl-seed0" {
+        "Waypoint expert on the SiMPL maze".into()
+    } else {
+        format!("Waypoint expert on {layout}")
+    }
+}
+
+/// The human-readable summary under the heading `title`: success and steps per goal.
+pub fn expert_markdown(report: &ExpertReport, title: &str) -> String {
+    let mut md = format!("# {title}\n\n");
     writeln!(
         md,
         "Success {:.1}% over {} episodes; {} env steps in {:.2} s = {:.0} steps/s on {} threads.\n",

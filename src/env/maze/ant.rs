@@ -113,6 +113,9 @@ pub enum AntGoal {
 pub struct AntMazeTask {
     /// Where each episode's goal is.
     pub goal: AntGoal,
+    /// World xy the torso starts at before the reset noise (D4RL: the origin, the `R` cell).
+    #[serde(default)]
+    pub start: [f64; 2],
     /// Half-width of the uniform noise added to every qpos entry at reset.
     pub start_noise: f64,
     /// Standard deviation of the Gaussian qvel at reset.
@@ -140,6 +143,7 @@ impl AntMazeTask {
         }
         Ok(AntMazeTask {
             goal: AntGoal::Cells(cells),
+            start: [0.0, 0.0],
             start_noise: 0.1,
             velocity_noise: 0.1,
             success_radius: 0.5,
@@ -290,6 +294,9 @@ impl Env for AntMazeEnv {
         }
         self.goal = self.sample_goal();
         self.data.reset();
+        let [x, y] = self.task.start;
+        self.data.qpos_mut()[0] += x;
+        self.data.qpos_mut()[1] += y;
         let n = self.task.start_noise;
         if n > 0.0 {
             for q in self.data.qpos_mut().iter_mut() {

@@ -3,6 +3,7 @@
 mod ablation;
 mod agent_view;
 mod ant;
+mod ant_reach;
 mod env;
 mod goals;
 mod image_tasks;
@@ -18,6 +19,10 @@ pub use ant::{
     ANT_ACTION_DIM, ANT_CELL_SIZE, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, AntGoal,
     AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_model_with, ant_maze_xml,
     ant_maze_xml_with,
+};
+pub use ant_reach::{
+    ANT_STEP_SECONDS, AntReachEnv, AntReachTask, CONTROLLER_INPUT_DIM, TARGET_DIRECTION_NORM,
+    ant_open_model, controller_input,
 };
 pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
 pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals, parse_goals_in};

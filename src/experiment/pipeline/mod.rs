@@ -9,7 +9,7 @@ use tch::Device;
 
 use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
-use super::run_dir::{RunDir, expert_markdown};
+use super::run_dir::{RunDir, expert_markdown, waypoint_expert_title};
 use super::skills::{eval_markdown, evaluate_kitchen_skills, evaluate_skills};
 use super::target::{EnvKind, Method};
 use super::targets::{Curve, TargetStage, run_targets};
@@ -135,8 +135,9 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
     match stage {
         Stage::Expert => {
             let r = run_expert_stage(&preset.expert, preset.seed)?;
-            ctx.run.write_expert(&r)?;
-            md(expert_markdown(&r).replacen("# ", "## ", 1))
+            let title = waypoint_expert_title(&preset.expert.layout);
+            ctx.run.write_expert(&r, &title)?;
+            md(expert_markdown(&r, &title).replacen("# ", "## ", 1))
         }
         Stage::Data if preset.env == EnvKind::Kitchen => {
             let _lock = dataset_lock(&ctx.data_dir)?;
