@@ -1,6 +1,6 @@
 //! `simpl data`: generate, inspect and export the offline datasets.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
@@ -33,9 +33,10 @@ pub enum DataCommand {
     Ant {
         #[arg(long, default_value = "datasets/generated/ant")]
         out: PathBuf,
-        /// The trained controller (a controller.safetensors or its run directory).
-        #[arg(long, default_value = "runs/ant-controller")]
-        controller: PathBuf,
+        /// The trained controller (a controller.safetensors or its run directory) [default:
+        /// the published one, or the config's].
+        #[arg(long)]
+        controller: Option<PathBuf>,
         /// A TOML `AntDataConfig`; fields left out keep their defaults.
         #[arg(long)]
         config: Option<PathBuf>,
@@ -227,9 +228,13 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
                 config.layout = l.name().to_string();
             }
             config.seed = common.seed_or(config.seed);
-            let file = super::ant_controller::controller_file(&controller);
-            let gait = AntController::load(&file, tch::Device::Cpu)?.gait();
-            let source = AntSource::new(config.clone(), &gait, &file.display().to_string())?;
+            if let Some(c) = controller {
+                config.controller = super::ant_controller::controller_file(&c)
+                    .display()
+                    .to_string();
+            }
+            let gait = AntController::load(Path::new(&config.controller), tch::Device::Cpu)?.gait();
+            let source = AntSource::new(config.clone(), &gait)?;
             let target = Target {
                 transitions: Some(config.transitions),
                 episodes: None,

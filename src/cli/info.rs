@@ -5,7 +5,7 @@ use clap::Args;
 use rand::{Rng, SeedableRng};
 use simpl::env::Env;
 use simpl::env::kitchen::{KitchenEnv, KitchenTask};
-use simpl::env::maze::{Layout, MazeTask, PointMazeEnv};
+use simpl::env::maze::{AntMazeEnv, AntMazeTask, Layout, MazeTask, PointMazeEnv};
 use simpl::experiment::target::EnvKind;
 use simpl::nn::Backend;
 
@@ -75,6 +75,18 @@ impl ProfileArgs {
                     }
                 }
                 e.scene().data().timers()
+            }
+            EnvKind::Ant => {
+                let layout = Layout::named("ant-big")?;
+                let mut e = AntMazeEnv::new(&layout, AntMazeTask::d4rl(&layout)?)?;
+                e.reset(Some(0))?;
+                for _ in 0..steps {
+                    let a: Vec<f64> = (0..8).map(|_| rng.random_range(-1.0..1.0)).collect();
+                    if e.step(&a)?.done() {
+                        e.reset(None)?;
+                    }
+                }
+                e.data().timers()
             }
         };
         println!(

@@ -88,6 +88,7 @@ impl RenderArgs {
         };
         let (every, width, height) = match config.env {
             EnvKind::Maze => (10, 320, 320),
+            EnvKind::Ant => (2, 320, 320),
             EnvKind::Kitchen => (2, 400, 300),
         };
         let settings = FilmSettings {

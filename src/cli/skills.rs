@@ -132,7 +132,13 @@ impl SkillsCommand {
                     .markdown;
                     println!("{md}");
                 } else {
-                    print_eval(&evaluate_skills(&frozen, &preset.skill_eval, seed, &out)?);
+                    print_eval(&evaluate_skills(
+                        preset.env,
+                        &frozen,
+                        &preset.skill_eval,
+                        seed,
+                        &out,
+                    )?);
                 }
             }
             SkillsCommand::Reconstruct {

@@ -81,7 +81,11 @@ impl TaskArgs {
                     horizon: self.horizon,
                     ..TargetConfig::paper(method, self.env)
                 };
-                let goals = self.goals.clone().unwrap_or(GoalSet::Target);
+                let goals = self.goals.clone().unwrap_or(if self.env == EnvKind::Ant {
+                    GoalSet::AntTarget
+                } else {
+                    GoalSet::Target
+                });
                 let tasks = self.tasks.clone().unwrap_or(KitchenTaskSet::TARGET);
                 with_kitchen_tasks(with_goals(paper, &goals)?, &tasks)?
             }

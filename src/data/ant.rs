@@ -34,12 +34,18 @@ pub trait AntGait: Sync {
     fn act(&self, obs: &[f64], waypoint: [f64; 2]) -> Vec<f64>;
 }
 
+/// Where the published controller lives.
+pub const DEFAULT_CONTROLLER: &str = "reports/ant-controller/controller.safetensors";
+
 /// Settings of the ant dataset generator; the defaults are D4RL's antmaze-medium-diverse.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AntDataConfig {
     /// The maze layout by name (`ant-umaze`, `ant-big`, `ant-hardest`, ...).
     pub layout: String,
+    /// The goal-reaching controller's file (`simpl ant-controller train`), which the caller
+    /// loads into the [`AntGait`] it passes.
+    pub controller: String,
     /// Dataset seed: with the episode index, it fixes each episode's random stream.
     pub seed: u64,
     /// Transitions to generate (D4RL: 1M).
@@ -63,6 +69,7 @@ impl Default for AntDataConfig {
     fn default() -> Self {
         AntDataConfig {
             layout: "ant-big".into(),
+            controller: DEFAULT_CONTROLLER.into(),
             seed: 0,
             transitions: 1_000_000,
             max_steps: 1000,
@@ -145,17 +152,12 @@ pub struct AntSource<'g> {
     cells: Vec<(usize, usize)>,
     model: Arc<Model>,
     gait: &'g dyn AntGait,
-    gait_name: String,
 }
 
 impl<'g> AntSource<'g> {
-    /// A source for `config` with the controller `gait` (named `gait_name` in each episode's
-    /// metadata); bad settings or an unknown layout are errors naming them.
-    pub fn new(
-        config: AntDataConfig,
-        gait: &'g dyn AntGait,
-        gait_name: &str,
-    ) -> Result<Self, AntDataError> {
+    /// A source for `config` driving `gait` (loaded from `config.controller`, which each
+    /// episode's metadata names); bad settings or an unknown layout are errors naming them.
+    pub fn new(config: AntDataConfig, gait: &'g dyn AntGait) -> Result<Self, AntDataError> {
         let (layout, cells) = config.checked_layout()?;
         let model = ant_maze_model(&layout)?;
         Ok(AntSource {
@@ -164,7 +166,6 @@ impl<'g> AntSource<'g> {
             cells,
             model,
             gait,
-            gait_name: gait_name.to_string(),
         })
     }
 }
@@ -245,7 +246,7 @@ impl EpisodeSource for AntSource<'_> {
                 goal[1]
             ),
             seed: cfg.seed,
-            generator: format!("{} ({})", self.generator_name(), self.gait_name),
+            generator: format!("{} ({})", self.generator_name(), cfg.controller),
             steps: 0,
             subtask_completions: Vec::new(),
             extra: [
@@ -336,7 +337,7 @@ mod tests {
             transitions: 100,
             ..AntDataConfig::default()
         };
-        let source = AntSource::new(config, &Still, "still").unwrap();
+        let source = AntSource::new(config, &Still).unwrap();
         for i in 0..3 {
             assert!(source.episode(i).unwrap().is_none());
         }
@@ -348,19 +349,13 @@ mod tests {
             action_noise: -1.0,
             ..AntDataConfig::default()
         };
-        let err = AntSource::new(config, &Still, "still")
-            .err()
-            .unwrap()
-            .to_string();
+        let err = AntSource::new(config, &Still).err().unwrap().to_string();
         assert!(err.contains("action_noise"), "{err}");
         let config = AntDataConfig {
             layout: "nowhere".into(),
             ..AntDataConfig::default()
         };
-        let err = AntSource::new(config, &Still, "still")
-            .err()
-            .unwrap()
-            .to_string();
+        let err = AntSource::new(config, &Still).err().unwrap().to_string();
         assert!(err.contains("nowhere"), "{err}");
     }
 }

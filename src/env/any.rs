@@ -1,5 +1,5 @@
-//! One environment of either family the runs learn on, chosen at run time: the SiMPL point
-//! maze with a goal, or the kitchen with a subtask sequence. Meta-training builds one per
+//! One environment of any family the runs learn on, chosen at run time: the SiMPL point
+//! maze with a goal, the kitchen with a subtask sequence, or the ant maze with a goal. Meta-training builds one per
 //! training task and a target run one for its task, from the same [`TaskSpec`]s.
 
 use std::sync::Arc;
@@ -7,7 +7,10 @@ use std::sync::Arc;
 use super::kitchen::{
     KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, KitchenTaskSet, kitchen_scene_model,
 };
-use super::maze::{GoalSet, Layout, MazeSite, PointMazeEnv, point_maze_model};
+use super::maze::{
+    AntMazeEnv, AntMazeTask, GoalSet, Layout, MazeSite, PointMazeEnv, ant_maze_model,
+    point_maze_model,
+};
 use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
 
 /// A task of either family.
@@ -17,6 +20,9 @@ pub enum TaskSpec {
     Maze([f64; 2], MazeSite),
     /// A kitchen task: an ordered list of subtasks to complete.
     Kitchen(KitchenTask),
+    /// An ant-maze task with this goal, in the point maze's cell coordinates (x = row,
+    /// y = col; a cell is 4 m), in its site's maze from its start.
+    Ant([f64; 2], MazeSite),
 }
 
 impl TaskSpec {
@@ -35,6 +41,29 @@ impl TaskSpec {
             .collect())
     }
 
+    /// The ant-maze tasks of a goal list at `site`, one per goal (in cell coordinates, each
+    /// checked against its maze).
+    pub fn ant_goals_in(goals: &GoalSet, site: &MazeSite) -> Result<Vec<TaskSpec>, EnvError> {
+        let layout = Layout::named(&site.layout)?;
+        Ok(goals
+            .goals_in(&layout, site.start)?
+            .into_iter()
+            .map(|g| TaskSpec::Ant(g, site.clone()))
+            .collect())
+    }
+
+    /// The goal tasks of a maze-like family (point maze or ant maze) at `site`.
+    pub fn goals_of(
+        kind: EnvKind,
+        goals: &GoalSet,
+        site: &MazeSite,
+    ) -> Result<Vec<TaskSpec>, EnvError> {
+        match kind {
+            EnvKind::Ant => Self::ant_goals_in(goals, site),
+            EnvKind::Maze | EnvKind::Kitchen => Self::maze_goals_in(goals, site),
+        }
+    }
+
     /// The tasks of a kitchen task list, one per subtask sequence.
     pub fn kitchen_tasks(list: &KitchenTaskSet) -> Result<Vec<TaskSpec>, EnvError> {
         Ok(list.tasks()?.into_iter().map(TaskSpec::Kitchen).collect())
@@ -45,6 +74,7 @@ impl TaskSpec {
         match self {
             TaskSpec::Maze(..) => EnvKind::Maze,
             TaskSpec::Kitchen(_) => EnvKind::Kitchen,
+            TaskSpec::Ant(..) => EnvKind::Ant,
         }
     }
 }
@@ -55,6 +85,8 @@ pub enum AnyEnv {
     Maze(Box<PointMazeEnv>),
     /// A kitchen with its subtask sequence.
     Kitchen(Box<KitchenEnv>),
+    /// An ant maze with its goal.
+    Ant(Box<AntMazeEnv>),
 }
 
 /// The environments of `tasks`, sharing one compiled model per family; `horizon` > 0
@@ -66,6 +98,7 @@ pub fn build_envs(
     kitchen_scene: KitchenSceneKind,
 ) -> Result<Vec<AnyEnv>, EnvError> {
     let mut mazes = std::collections::BTreeMap::new();
+    let mut ants = std::collections::BTreeMap::new();
     let mut kitchen = None;
     tasks
         .iter()
@@ -85,6 +118,22 @@ pub fn build_envs(
                 }
                 let env = PointMazeEnv::with_model(model.clone(), layout.clone(), task)?;
                 Ok(AnyEnv::Maze(Box::new(env)))
+            }
+            TaskSpec::Ant(goal, site) => {
+                let (layout, model) = match ants.get(&site.layout) {
+                    Some(built) => built,
+                    None => {
+                        let layout = Layout::named(&site.layout)?;
+                        let model = ant_maze_model(&layout)?;
+                        ants.entry(site.layout.clone()).or_insert((layout, model))
+                    }
+                };
+                let mut task = AntMazeTask::at_cells(layout, site.start, *goal);
+                if horizon > 0 {
+                    task.horizon = horizon;
+                }
+                let env = AntMazeEnv::with_model(model.clone(), layout, task)?;
+                Ok(AnyEnv::Ant(Box::new(env)))
             }
             TaskSpec::Kitchen(task) => {
                 let model = match &kitchen {
@@ -111,6 +160,7 @@ impl AnyEnv {
         match self {
             AnyEnv::Maze(e) => e.scene().data(),
             AnyEnv::Kitchen(e) => &e.scene().data,
+            AnyEnv::Ant(e) => e.data(),
         }
     }
 
@@ -119,7 +169,7 @@ impl AnyEnv {
     pub fn maze(&self) -> Option<(Arc<Layout>, f64)> {
         match self {
             AnyEnv::Maze(e) => Some((e.layout().clone(), e.scene().data().model().timestep())),
-            AnyEnv::Kitchen(_) => None,
+            AnyEnv::Kitchen(_) | AnyEnv::Ant(_) => None,
         }
     }
 }
@@ -129,6 +179,7 @@ impl Env for AnyEnv {
         match self {
             AnyEnv::Maze(e) => e.observation_space(),
             AnyEnv::Kitchen(e) => e.observation_space(),
+            AnyEnv::Ant(e) => e.observation_space(),
         }
     }
 
@@ -136,6 +187,7 @@ impl Env for AnyEnv {
         match self {
             AnyEnv::Maze(e) => e.action_space(),
             AnyEnv::Kitchen(e) => e.action_space(),
+            AnyEnv::Ant(e) => e.action_space(),
         }
     }
 
@@ -143,6 +195,7 @@ impl Env for AnyEnv {
         match self {
             AnyEnv::Maze(e) => e.reset(seed),
             AnyEnv::Kitchen(e) => e.reset(seed),
+            AnyEnv::Ant(e) => e.reset(seed),
         }
     }
 
@@ -150,6 +203,7 @@ impl Env for AnyEnv {
         match self {
             AnyEnv::Maze(e) => e.step(action),
             AnyEnv::Kitchen(e) => e.step(action),
+            AnyEnv::Ant(e) => e.step(action),
         }
     }
 }

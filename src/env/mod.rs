@@ -134,7 +134,7 @@ pub enum EnvError {
     Config(String),
 }
 
-/// The environment families a run can learn on (the SiMPL point maze or the kitchen).
+/// The environment families a run can learn on (the SiMPL point maze, the kitchen, the ant maze).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
 )]
@@ -144,6 +144,16 @@ pub enum EnvKind {
     Maze,
     /// The Franka kitchen (9-dof arm, subtask sequences).
     Kitchen,
+    /// The ant maze (D4RL's ant: 29-d observation, 8 torques; goals in 4 m cells).
+    Ant,
+}
+
+impl EnvKind {
+    /// A maze family (point or ant): goal tasks from goal lists at a maze site, scored by
+    /// success. The ant maze follows the point maze's settings wherever the paper has none.
+    pub fn is_maze_like(self) -> bool {
+        matches!(self, EnvKind::Maze | EnvKind::Ant)
+    }
 }
 
 /// A gymnasium-style environment: `reset` starts an episode, `step` advances it until it

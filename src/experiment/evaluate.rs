@@ -50,7 +50,7 @@ pub struct TaskChoice {
 pub fn retarget(stage: &TargetStage, choice: &TaskChoice) -> Result<TargetStage, TargetError> {
     let mut out = stage.clone();
     if let Some(goals) = &choice.goals {
-        if stage.env != EnvKind::Maze {
+        if !stage.env.is_maze_like() {
             return Err(TargetError::Config(format!(
                 "goals {goals}: a goal list applies to the maze, not the kitchen (use a task list)"
             )));
@@ -68,7 +68,7 @@ pub fn retarget(stage: &TargetStage, choice: &TaskChoice) -> Result<TargetStage,
     }
     if let Some(task) = choice.task {
         let n = match (&out.tasks, out.env) {
-            (TargetTasks::Indices(_), EnvKind::Maze) => out.goals.goals()?.len(),
+            (TargetTasks::Indices(_), EnvKind::Maze | EnvKind::Ant) => out.goals.goals()?.len(),
             (TargetTasks::Indices(_), EnvKind::Kitchen) => KitchenTaskSet::TARGET
                 .tasks()
                 .map_err(EnvError::from)?
@@ -168,7 +168,7 @@ pub fn eval_markdown(
     conditioning: usize,
 ) -> String {
     let what = match env {
-        EnvKind::Maze => "success",
+        EnvKind::Maze | EnvKind::Ant => "success",
         EnvKind::Kitchen => "completed subtasks",
     };
     let col = |f: fn(&EvalRow) -> f64| -> Vec<f64> { rows.iter().map(f).collect() };

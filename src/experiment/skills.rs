@@ -11,8 +11,9 @@ use rand::Rng as _;
 use serde::Serialize;
 use tch::Tensor;
 
+use crate::env::EnvKind;
 use crate::nn::seeding::standard_normal;
-use crate::skill::eval::{Arm, ArmResult, SkillEvalConfig, maze_arm};
+use crate::skill::eval::{Arm, ArmResult, SkillEvalConfig, ant_arm, maze_arm};
 
 /// Why the skill evaluation failed.
 #[derive(Debug, thiserror::Error)]
@@ -41,9 +42,10 @@ fn write(path: PathBuf, text: &str) -> Result<(), SkillEvalError> {
     std::fs::write(&path, text).map_err(|source| SkillEvalError::Io { path, source })
 }
 
-/// Runs prior, N(0, I) and random-action rollouts and writes `eval.json`, `eval.md` and one
-/// visitation map per arm into `out`.
+/// Runs prior, N(0, I) and random-action rollouts in the point maze (or, for `EnvKind::Ant`,
+/// the ant maze) and writes `eval.json`, `eval.md` and one visitation map per arm into `out`.
 pub fn evaluate_skills(
+    env: EnvKind,
     skills: &FrozenSkills,
     config: &SkillEvalConfig,
     seed: u64,
@@ -55,7 +57,10 @@ pub fn evaluate_skills(
     })?;
     let arms = ARMS
         .into_iter()
-        .map(|arm| maze_arm(Some(skills), arm, config, seed))
+        .map(|arm| match env {
+            EnvKind::Ant => ant_arm(Some(skills), arm, config, seed),
+            EnvKind::Maze | EnvKind::Kitchen => maze_arm(Some(skills), arm, config, seed),
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let layout = Layout::named(&config.layout).map_err(EnvError::from)?;
     for a in &arms {

@@ -306,7 +306,7 @@ pub fn write_curves(dir: &Path, curves: &[Curve], env: EnvKind) -> Result<(), Ou
             }
         })
         .collect();
-    let (y, top) = if env == EnvKind::Maze {
+    let (y, top) = if env.is_maze_like() {
         ("success rate", 1.0)
     } else {
         ("completed subtasks", 4.0)

@@ -87,7 +87,7 @@ impl TargetStage {
     /// The maze goals of the stage's list (None for the kitchen).
     pub fn goal_list(&self) -> Result<Option<Vec<[f64; 2]>>, TargetError> {
         match self.env {
-            EnvKind::Maze => site_goals(&self.goals, &self.maze).map(Some),
+            EnvKind::Maze | EnvKind::Ant => site_goals(&self.goals, &self.maze).map(Some),
             EnvKind::Kitchen => Ok(None),
         }
     }
@@ -155,7 +155,7 @@ impl TargetStage {
         }
         let goals_err = |e: TargetError| InvalidField::new("goals", e.to_string());
         let n = match self.env {
-            EnvKind::Maze => {
+            EnvKind::Maze | EnvKind::Ant => {
                 let goals = self.goal_list().map_err(goals_err)?;
                 goals.map_or(0, |g| g.len())
             }
@@ -188,7 +188,7 @@ impl TargetStage {
         };
         if let Some(t) = indices.iter().find(|&&t| t >= n) {
             let list = match self.env {
-                EnvKind::Maze => format!("goal list {}", self.goals),
+                EnvKind::Maze | EnvKind::Ant => format!("goal list {}", self.goals),
                 EnvKind::Kitchen => format!("kitchen task list {}", self.tasks.kitchen_list()),
             };
             return Err(InvalidField::new(
@@ -269,7 +269,7 @@ fn site_goals(goals: &GoalSet, site: &MazeSite) -> Result<Vec<[f64; 2]>, TargetE
 /// An episode's score: success in the maze, completed subtasks in the kitchen.
 pub(crate) fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
     match env {
-        EnvKind::Maze => f64::from(u8::from(r.success)),
+        EnvKind::Maze | EnvKind::Ant => f64::from(u8::from(r.success)),
         EnvKind::Kitchen => r.subtasks as f64,
     }
 }
@@ -278,7 +278,7 @@ pub(crate) fn score(r: &EpisodeRow, env: EnvKind) -> f64 {
 /// disagree with its count: rows written before the `completed` column.
 fn kitchen_completed(rows: &[EpisodeRow], env: EnvKind) -> Vec<String> {
     let names = |r: &EpisodeRow| r.completed.split('+').filter(|n| !n.is_empty()).count();
-    if env == EnvKind::Maze || rows.iter().any(|r| names(r) != r.subtasks) {
+    if env.is_maze_like() || rows.iter().any(|r| names(r) != r.subtasks) {
         return Vec::new();
     }
     rows.iter().map(|r| r.completed.clone()).collect()

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::InvalidField;
 use crate::env::EnvKind;
 use crate::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
-use crate::env::maze::{GoalSet, MazeSite};
+use crate::env::maze::{ANT_MAZE_LAYOUT, GoalSet, Layout, MazeSite, ant_maze_site};
 
 /// Phase 2's settings: the training tasks, buffers, reuse rate and checkpointing, and the
 /// agent's [`SimplConfig`].
@@ -91,6 +91,13 @@ impl MetaConfig {
                 threads: 0,
                 simpl: SimplConfig::maze(),
             },
+            // The paper has no ant maze: the point maze's settings, on the ant's lists.
+            EnvKind::Ant => MetaConfig {
+                env,
+                goals: GoalSet::AntTrain,
+                maze: ant_maze_site(&Layout::named(ANT_MAZE_LAYOUT).expect("a bundled layout")),
+                ..MetaConfig::paper(EnvKind::Maze)
+            },
             EnvKind::Kitchen => MetaConfig {
                 env,
                 goals: GoalSet::Train40,
@@ -118,7 +125,7 @@ impl MetaConfig {
         // A goal or task file is read and checked here, before any stage runs; each list
         // belongs to one family.
         match self.env {
-            EnvKind::Maze => {
+            EnvKind::Maze | EnvKind::Ant => {
                 if let Err(e) = self.goals.goals() {
                     return Err(InvalidField::new("goals", e.to_string()));
                 }

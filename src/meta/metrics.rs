@@ -224,7 +224,7 @@ pub fn write_outputs(dir: &Path, rows: &[MetaRow], env: EnvKind) -> Result<(), O
     // rarely completes all four.
     let (title, axis, post, prior, informed, informed_prior): (_, _, Field, Field, Field, Field) =
         match env {
-            EnvKind::Maze => (
+            EnvKind::Maze | EnvKind::Ant => (
                 "Meta-training success (mean over training tasks)",
                 "success",
                 |r| r.post_success,

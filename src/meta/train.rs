@@ -97,7 +97,7 @@ pub struct MetaReport {
 /// The training tasks of `config`: its goal list (maze) or its kitchen task list.
 pub fn training_tasks(config: &MetaConfig) -> Result<Vec<TaskSpec>, EnvError> {
     match config.env {
-        EnvKind::Maze => TaskSpec::maze_goals_in(&config.goals, &config.maze),
+        EnvKind::Maze | EnvKind::Ant => TaskSpec::goals_of(config.env, &config.goals, &config.maze),
         EnvKind::Kitchen => TaskSpec::kitchen_tasks(&config.tasks),
     }
 }

@@ -14,7 +14,8 @@ use tch::{Kind, Tensor};
 use super::frozen::FrozenSkills;
 use crate::config::InvalidField;
 use crate::env::maze::{
-    GoalSet, Layout, MazeSite, MazeTask, PointMazeEnv, SIMPL_START, point_maze_model,
+    ANT_ACTION_DIM, ANT_CELL_SIZE, AntMazeEnv, AntMazeFrame, AntMazeTask, GoalSet, Layout,
+    MazeSite, MazeTask, PointMazeEnv, SIMPL_START, ant_maze_model, point_maze_model,
 };
 use crate::env::{Env, EnvError};
 use crate::nn::seeding::standard_normal;
@@ -123,13 +124,13 @@ pub struct ArmResult {
     /// Cells reachable from the start (the denominator of `coverage`).
     pub cells_reachable: usize,
     /// Fraction of the target goals (SiMPL's 10 by default) that some episode came within 1.0
-    /// of.
+    /// of (a cell; 0.5 m in the ant maze).
     pub target_goals_touched: f64,
     /// Per target goal, the share of episodes that came within 1.0 of it: the success this
     /// arm would have on that target task (its episode ends at the first touch), SPiRL's
     /// episode-0 success when the arm is the prior.
     pub target_success: Vec<f64>,
-    /// Mean distance travelled per episode (path length).
+    /// Mean distance travelled per episode (path length), in cells.
     pub mean_path_length: f64,
     /// Steps spent in each free cell over all episodes, row-major over the layout's grid.
     #[serde(skip)]
@@ -161,10 +162,75 @@ pub fn maze_arm(
         }
         .task([-100.0, -100.0])
     };
-    let n = config.episodes;
-    let mut envs = (0..n)
-        .map(|_| PointMazeEnv::with_model(model.clone(), layout.clone(), task.clone()))
+    let envs = (0..config.episodes)
+        .map(|_| {
+            PointMazeEnv::with_model(model.clone(), layout.clone(), task.clone())
+                .map(|e| Box::new(e) as Box<dyn Env>)
+        })
         .collect::<Result<Vec<_>, _>>()?;
+    let site = ArmSite {
+        layout: &layout,
+        action_dim: 2,
+        cell: |obs: &[f64]| [obs[0], obs[1]],
+        touch: 1.0,
+    };
+    run_arm(skills, arm, config, seed, envs, &site)
+}
+
+/// Runs one arm in the ant maze of `config.layout` (positions mapped to cells of 4 m, a target
+/// touched within D4RL's 0.5 m).
+pub fn ant_arm(
+    skills: Option<&FrozenSkills>,
+    arm: Arm,
+    config: &SkillEvalConfig,
+    seed: u64,
+) -> Result<ArmResult, EnvError> {
+    let layout = Layout::named(&config.layout)?;
+    let model = ant_maze_model(&layout)?;
+    let task = AntMazeTask {
+        horizon: config.horizon,
+        terminate_on_success: false,
+        ..AntMazeTask::at_cells(&layout, config.start, [-100.0, -100.0])
+    };
+    let envs = (0..config.episodes)
+        .map(|_| {
+            AntMazeEnv::with_model(model.clone(), &layout, task.clone())
+                .map(|e| Box::new(e) as Box<dyn Env>)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let frame = AntMazeFrame::of(&layout);
+    let (r0, c0) = (frame.start.0 as f64, frame.start.1 as f64);
+    let site = ArmSite {
+        layout: &layout,
+        action_dim: ANT_ACTION_DIM,
+        cell: move |obs: &[f64]| [r0 + obs[1] / ANT_CELL_SIZE, c0 + obs[0] / ANT_CELL_SIZE],
+        touch: 0.5 / ANT_CELL_SIZE,
+    };
+    run_arm(skills, arm, config, seed, envs, &site)
+}
+
+/// What the shared rollout needs to know of a maze family.
+struct ArmSite<'a, F> {
+    layout: &'a Layout,
+    action_dim: usize,
+    /// An observation's position in cell coordinates (row, column).
+    cell: F,
+    /// Distance in cells within which a target goal counts as touched.
+    touch: f64,
+}
+
+/// The arm's episodes in lockstep on `envs` (one per episode); positions, paths and touches
+/// are measured in cells.
+fn run_arm<F: Fn(&[f64]) -> [f64; 2]>(
+    skills: Option<&FrozenSkills>,
+    arm: Arm,
+    config: &SkillEvalConfig,
+    seed: u64,
+    mut envs: Vec<Box<dyn Env>>,
+    site: &ArmSite<'_, F>,
+) -> Result<ArmResult, EnvError> {
+    let layout = site.layout;
+    let n = envs.len();
     let mut obs: Vec<Vec<f64>> = envs
         .iter_mut()
         .enumerate()
@@ -175,9 +241,10 @@ pub fn maze_arm(
             .map(|(o, _)| o)
         })
         .collect::<Result<_, _>>()?;
-    let (rows, cols) = (layout.rows(), layout.cols());
-    let mut visits = vec![0u64; rows * cols];
-    let targets = config.goals.goals_in(&layout, config.start)?;
+    let obs_dim = obs.first().map_or(0, Vec::len) as i64;
+    let cols = layout.cols();
+    let mut visits = vec![0u64; layout.rows() * cols];
+    let targets = config.goals.goals_in(layout, config.start)?;
     let mut touched = vec![vec![false; targets.len()]; n];
     let mut path = 0.0;
     let mut rng = rng::stream(seed, "skill-eval", arm as u64);
@@ -190,11 +257,15 @@ pub fn maze_arm(
     for t in 0..config.horizon {
         let states = || {
             let flat: Vec<f32> = obs.iter().flatten().map(|&v| v as f32).collect();
-            Tensor::from_slice(&flat).reshape([n as i64, 4])
+            Tensor::from_slice(&flat).reshape([n as i64, obs_dim])
         };
-        let actions: Vec<[f64; 2]> = match (arm, skills) {
+        let actions: Vec<Vec<f64>> = match (arm, skills) {
             (Arm::RandomActions, _) | (_, None) => (0..n)
-                .map(|_| [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)])
+                .map(|_| {
+                    (0..site.action_dim)
+                        .map(|_| rng.random_range(-1.0..1.0))
+                        .collect()
+                })
                 .collect(),
             (_, Some(s)) => {
                 let st = states().to_device(s.device());
@@ -209,19 +280,22 @@ pub fn maze_arm(
                     s.decode(&st, &z).to_device(tch::Device::Cpu).flatten(0, -1),
                 )
                 .expect("f32 actions");
-                a.chunks(2).map(|c| [c[0] as f64, c[1] as f64]).collect()
+                a.chunks(site.action_dim)
+                    .map(|c| c.iter().map(|&v| f64::from(v)).collect())
+                    .collect()
             }
         };
         for (i, env) in envs.iter_mut().enumerate() {
             let step = env.step(&actions[i])?;
-            let (x, y) = (step.obs[0], step.obs[1]);
-            path += (x - obs[i][0]).hypot(y - obs[i][1]);
+            let [x, y] = (site.cell)(&step.obs);
+            let [px, py] = (site.cell)(&obs[i]);
+            path += (x - px).hypot(y - py);
             let (r, c) = (x.round() as i64, y.round() as i64);
             if layout.is_free(r, c) {
                 visits[r as usize * cols + c as usize] += 1;
             }
             for (g, goal) in targets.iter().enumerate() {
-                touched[i][g] |= (x - goal[0]).hypot(y - goal[1]) <= 1.0;
+                touched[i][g] |= (x - goal[0]).hypot(y - goal[1]) <= site.touch;
             }
             obs[i] = step.obs;
         }

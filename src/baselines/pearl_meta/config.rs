@@ -46,6 +46,12 @@ impl TrainingTasks {
         let specs = match self.env {
             EnvKind::Maze => TaskSpec::maze_goals(&self.goals)?,
             EnvKind::Kitchen => TaskSpec::kitchen_tasks(&self.tasks)?,
+            EnvKind::Ant => {
+                return Err(EnvError::Config(
+                    "PEARL meta-training runs on the point maze and the kitchen, not yet the ant maze"
+                        .into(),
+                ));
+            }
         };
         build_envs(&specs, self.horizon, self.kitchen_scene)
     }

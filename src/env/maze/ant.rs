@@ -52,6 +52,14 @@ impl AntMazeFrame {
         ]
     }
 
+    /// World (x, y) of a point in the point maze's cell coordinates ([row, col], fractional).
+    pub fn point(&self, cell: [f64; 2]) -> [f64; 2] {
+        [
+            ANT_CELL_SIZE * (cell[1] - self.start.1 as f64),
+            ANT_CELL_SIZE * (cell[0] - self.start.0 as f64),
+        ]
+    }
+
     /// The cell containing world point `xy` as (row, col), possibly outside the grid.
     pub fn cell_of(&self, xy: [f64; 2]) -> (i64, i64) {
         (
@@ -158,6 +166,25 @@ impl AntMazeTask {
     }
 }
 
+impl AntMazeTask {
+    /// A SiMPL-style goal task in the ant maze of `layout`: start and goal in the point maze's
+    /// cell coordinates (x = row, y = col), mapped to the ant's world; D4RL's reset noise,
+    /// radius 0.5, terminate at the goal, sparse reward, horizon 1000.
+    pub fn at_cells(layout: &Layout, start: [f64; 2], goal: [f64; 2]) -> Self {
+        let frame = AntMazeFrame::of(layout);
+        AntMazeTask {
+            goal: AntGoal::Point(frame.point(goal)),
+            start: frame.point(start),
+            start_noise: 0.1,
+            velocity_noise: 0.1,
+            success_radius: 0.5,
+            terminate_on_success: true,
+            horizon: 1000,
+            reward: Reward::Sparse,
+        }
+    }
+}
+
 /// Ids resolved once at load.
 #[derive(Debug, Clone, Copy)]
 struct AntIds {
@@ -169,6 +196,7 @@ pub struct AntMazeEnv {
     data: Data,
     ids: AntIds,
     frame: AntMazeFrame,
+    shape: (usize, usize),
     task: AntMazeTask,
     goal: [f64; 2],
     observation_space: BoxSpace,
@@ -213,6 +241,7 @@ impl AntMazeEnv {
             data: Data::new(model)?,
             ids,
             frame: AntMazeFrame::of(layout),
+            shape: (layout.rows(), layout.cols()),
             goal: [0.0, 0.0],
             observation_space: BoxSpace::uniform(ANT_OBS_DIM, f64::NEG_INFINITY, f64::INFINITY),
             action_space: BoxSpace::uniform(ANT_ACTION_DIM, -1.0, 1.0),
@@ -230,6 +259,16 @@ impl AntMazeEnv {
     /// The cell-to-world frame of the env's layout.
     pub fn frame(&self) -> AntMazeFrame {
         self.frame
+    }
+
+    /// The layout's rows and columns.
+    pub fn shape(&self) -> (usize, usize) {
+        self.shape
+    }
+
+    /// The task.
+    pub fn task(&self) -> &AntMazeTask {
+        &self.task
     }
 
     /// The goal of the current episode (world xy).

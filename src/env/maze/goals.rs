@@ -42,12 +42,16 @@ pub enum GoalSet {
     ImageTrain,
     /// The image maze's 10 target goals.
     ImageTarget,
+    /// The ant maze's 40 meta-training goals (in cells of its layout; `ant_tasks.rs`).
+    AntTrain,
+    /// The ant maze's 10 target goals.
+    AntTarget,
     /// A custom CSV file.
     File(PathBuf),
 }
 
 /// The bundled lists' names, as presets and the command line spell them.
-pub const GOAL_SET_NAMES: [&str; 11] = [
+pub const GOAL_SET_NAMES: [&str; 13] = [
     "train40",
     "train20",
     "train10",
@@ -59,6 +63,8 @@ pub const GOAL_SET_NAMES: [&str; 11] = [
     "train-medium",
     "image-train",
     "image-target",
+    "ant-train",
+    "ant-target",
 ];
 
 /// Why a goal cannot be one of the SiMPL maze's.
@@ -177,7 +183,11 @@ impl GoalSet {
             }
             GoalSet::TrainEasy => include_str!("data/maze_easy_train_goals.csv"),
             GoalSet::TrainMedium => include_str!("data/maze_medium_train_goals.csv"),
-            GoalSet::ImageTrain | GoalSet::ImageTarget | GoalSet::File(_) => return None,
+            GoalSet::ImageTrain
+            | GoalSet::ImageTarget
+            | GoalSet::AntTrain
+            | GoalSet::AntTarget
+            | GoalSet::File(_) => return None,
         })
     }
 
@@ -195,6 +205,8 @@ impl GoalSet {
             "train-medium" => GoalSet::TrainMedium,
             "image-train" => GoalSet::ImageTrain,
             "image-target" => GoalSet::ImageTarget,
+            "ant-train" => GoalSet::AntTrain,
+            "ant-target" => GoalSet::AntTarget,
             _ => return None,
         })
     }
@@ -207,6 +219,12 @@ impl GoalSet {
             GoalSet::ImageTrain | GoalSet::ImageTarget => {
                 let site = super::image_tasks::image_maze_site();
                 self.goals_in(&super::image_tasks::image_maze_layout(), site.start)
+            }
+            GoalSet::AntTrain | GoalSet::AntTarget => {
+                let layout =
+                    Layout::named(super::ant_tasks::ANT_MAZE_LAYOUT).expect("a bundled layout");
+                let site = super::ant_tasks::ant_maze_site(&layout);
+                self.goals_in(&layout, site.start)
             }
             _ => self.goals_in(&Layout::simpl(), SIMPL_START),
         }
@@ -224,9 +242,13 @@ impl GoalSet {
                 })?;
                 parse_goals_in(&file, &text, layout, start)
             }
-            GoalSet::ImageTrain | GoalSet::ImageTarget => {
-                let (target, train) = super::image_tasks::image_maze_goals();
-                let goals = if *self == GoalSet::ImageTrain {
+            GoalSet::ImageTrain | GoalSet::ImageTarget | GoalSet::AntTrain | GoalSet::AntTarget => {
+                let (target, train) = if matches!(self, GoalSet::AntTrain | GoalSet::AntTarget) {
+                    super::ant_tasks::ant_maze_goals(layout)
+                } else {
+                    super::image_tasks::image_maze_goals()
+                };
+                let goals = if matches!(self, GoalSet::ImageTrain | GoalSet::AntTrain) {
                     train
                 } else {
                     target

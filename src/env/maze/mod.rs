@@ -4,6 +4,7 @@ mod ablation;
 mod agent_view;
 mod ant;
 mod ant_reach;
+mod ant_tasks;
 mod env;
 mod goals;
 mod image_tasks;
@@ -24,6 +25,7 @@ pub use ant_reach::{
     ANT_STEP_SECONDS, AntReachEnv, AntReachTask, CONTROLLER_INPUT_DIM, TARGET_DIRECTION_NORM,
     ant_open_model, controller_input,
 };
+pub use ant_tasks::{ANT_MAZE_LAYOUT, TARGET_MIN_CELLS, ant_maze_goals, ant_maze_site};
 pub use env::{MazeEnv, PointMassPhysics, VELOCITY_LIMIT};
 pub use goals::{GOAL_SET_NAMES, GoalProblem, GoalSet, GoalsError, parse_goals, parse_goals_in};
 pub use image_tasks::{

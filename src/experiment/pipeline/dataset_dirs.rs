@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::data::ant::AntDataConfig;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::MazeDataConfig;
 use crate::env::kitchen::KitchenSceneKind;
@@ -29,6 +30,24 @@ pub fn kitchen_dataset_dir(config: &KitchenDataConfig) -> PathBuf {
         config.episodes,
         config.seed,
         digest_if_changed(&rest, &base)
+    ))
+}
+
+/// Where a preset's ant dataset lives: layout, size and seed spelt out, a digest of any other
+/// setting (the controller's path included) that differs from the default.
+pub fn ant_dataset_dir(config: &AntDataConfig) -> PathBuf {
+    let spelt = |c: &AntDataConfig| AntDataConfig {
+        layout: String::new(),
+        seed: 0,
+        transitions: 0,
+        ..c.clone()
+    };
+    PathBuf::from("datasets/generated").join(format!(
+        "ant-{}-{}-s{}{}",
+        config.layout,
+        config.transitions,
+        config.seed,
+        digest_if_changed(&spelt(config), &spelt(&AntDataConfig::default()))
     ))
 }
 

@@ -17,6 +17,12 @@ pub enum PipelineError {
     /// The kitchen dataset's settings or generator failed.
     #[error("data stage: {0}")]
     KitchenData(#[from] crate::data::kitchen::KitchenDataError),
+    /// The ant dataset's settings failed.
+    #[error("data stage: {0}")]
+    AntData(#[from] crate::data::ant::AntDataError),
+    /// The ant dataset's controller could not be loaded.
+    #[error("data stage: {0}")]
+    AntController(#[from] crate::experiment::ant_controller::ControllerError),
     /// The data stage's worker pool could not be started.
     #[error("data stage: cannot start {threads} worker threads (`data_threads`)")]
     Threads {

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use tch::Device;
 
+use super::ant_controller::AntController;
 use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown, waypoint_expert_title};
@@ -18,6 +19,7 @@ use crate::baselines::{
     BC_MAML_ARTEFACT, MTRL_ARTEFACT, PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport,
     TrainingTasks, run_pearl_meta,
 };
+use crate::data::ant::AntSource;
 use crate::data::kitchen::generate_kitchen;
 use crate::data::maze::MazeSource;
 use crate::data::{Dataset, Target, generate};
@@ -29,7 +31,7 @@ mod dataset_dirs;
 mod error;
 mod maml_stages;
 mod mtrl_stages;
-pub use dataset_dirs::{dataset_dir, dataset_lock, kitchen_dataset_dir};
+pub use dataset_dirs::{ant_dataset_dir, dataset_dir, dataset_lock, kitchen_dataset_dir};
 pub use error::PipelineError;
 mod report;
 mod skill_eval_reuse;
@@ -153,6 +155,34 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
                 s.trajectory.attempts
             ))
         }
+        Stage::Data if preset.env == EnvKind::Ant => {
+            let config = &preset.ant_data;
+            let controller = AntController::load(Path::new(&config.controller), tch::Device::Cpu)?;
+            let gait = controller.gait();
+            let source = AntSource::new(config.clone(), &gait)?;
+            let target = Target {
+                transitions: Some(config.transitions),
+                episodes: None,
+                shard_size: 64,
+                max_indices: config.transitions as u64,
+            };
+            let _lock = dataset_lock(&ctx.data_dir)?;
+            let started = std::time::Instant::now();
+            let s = data_pool(preset.data_threads)?
+                .install(|| generate(&ctx.data_dir, &source, target))?;
+            let seconds = started.elapsed().as_secs_f64();
+            md(format!(
+                "## Ant dataset\n\n{} episodes, {} transitions in `{}` from {} episode indices (only episodes that reach their goal are kept; {} of {} shards reused) in {seconds:.0} s, {:.0} kept env steps/s, with the controller `{}`.\n\n",
+                s.episodes,
+                s.transitions,
+                ctx.data_dir.display(),
+                s.indices,
+                s.resumed_shards,
+                s.shards,
+                s.transitions as f64 / seconds.max(1e-9),
+                config.controller
+            ))
+        }
         Stage::Data => {
             let source = MazeSource::new(preset.data.clone())?;
             let target = Target {
@@ -162,16 +192,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
                 max_indices: u64::MAX,
             };
             let _lock = dataset_lock(&ctx.data_dir)?;
-            let mut pool = rayon::ThreadPoolBuilder::new();
-            if preset.data_threads > 0 {
-                pool = pool.num_threads(preset.data_threads);
-            }
-            let s = pool
-                .build()
-                .map_err(|source| PipelineError::Threads {
-                    threads: preset.data_threads,
-                    source,
-                })?
+            let s = data_pool(preset.data_threads)?
                 .install(|| generate(&ctx.data_dir, &source, target))?;
             md(format!(
                 "## Dataset\n\n{} episodes, {} transitions in `{}` ({} of {} shards reused from an earlier run).\n\n",
@@ -270,6 +291,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
         Stage::SkillEval => {
             let frozen = FrozenSkills::load(&ctx.skills, device)?;
             let arms = evaluate_skills(
+                preset.env,
                 &frozen,
                 &preset.skill_eval,
                 preset.seed,
@@ -293,6 +315,7 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
         data_dir: match preset.env {
             EnvKind::Maze => dataset_dir(&preset.data),
             EnvKind::Kitchen => kitchen_dataset_dir(&preset.kitchen_data),
+            EnvKind::Ant => ant_dataset_dir(&preset.ant_data),
         },
         skills: run.path().join("skills").join("skills.safetensors"),
         meta_dir: run.path().join("meta"),
@@ -482,3 +505,13 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
 #[cfg(test)]
 #[path = "tests.rs"]
 mod tests;
+
+/// The data stage's worker pool (0 threads: every core).
+fn data_pool(threads: usize) -> Result<rayon::ThreadPool, PipelineError> {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if threads > 0 {
+        pool = pool.num_threads(threads);
+    }
+    pool.build()
+        .map_err(|source| PipelineError::Threads { threads, source })
+}

@@ -25,7 +25,7 @@ pub(super) fn experts_stage(ctx: &Ctx<'_>) -> Result<TargetStage, PipelineError>
         ..p.target.clone()
     };
     match p.env {
-        EnvKind::Maze => {
+        EnvKind::Maze | EnvKind::Ant => {
             let n = p.meta.goals.goals().map_err(TargetError::from)?.len();
             stage.goals = p.meta.goals.clone();
             stage.tasks = TargetTasks::Indices((0..n).collect());

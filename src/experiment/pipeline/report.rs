@@ -52,7 +52,7 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
         "{} training tasks ({}), {} epochs after {} warm-up episodes; the stage took {:.0} s over {} invocation(s){}. {} over the first {k} epochs → the last {k} (mean over tasks): prior-embedding episodes {:.2} → {:.2}, posterior-embedding episodes {:.2} → {:.2}{}.\n",
         config_tasks(config),
         match config.env {
-            EnvKind::Maze => format!("goals {}", config.goals),
+            EnvKind::Maze | EnvKind::Ant => format!("goals {}", config.goals),
             EnvKind::Kitchen => format!("tasks {}", config.tasks),
         },
         r.rows.len(),
@@ -66,7 +66,7 @@ pub(super) fn meta_markdown(r: &MetaReport, config: &MetaConfig, timing: &StageT
         window(head, score.post),
         window(tail, score.post),
         match config.env {
-            EnvKind::Maze => format!(
+            EnvKind::Maze | EnvKind::Ant => format!(
                 "; posterior return {:.2} → {:.2}",
                 first.post_return, last.post_return
             ),
@@ -123,7 +123,7 @@ struct Score {
 impl Score {
     fn of(env: EnvKind) -> Score {
         match env {
-            EnvKind::Maze => Score {
+            EnvKind::Maze | EnvKind::Ant => Score {
                 title: "Success",
                 noun: "success",
                 prior: |r| r.prior_success,
@@ -198,7 +198,7 @@ fn config_tasks(config: &MetaConfig) -> usize {
     match config.env {
         // The preset's validation read the list; a file changed since shows as 0 tasks here
         // and fails the stage itself.
-        EnvKind::Maze => config.goals.goals().map_or(0, |g| g.len()),
+        EnvKind::Maze | EnvKind::Ant => config.goals.goals().map_or(0, |g| g.len()),
         EnvKind::Kitchen => config.tasks.tasks().map_or(0, |t| t.len()),
     }
 }
@@ -213,6 +213,15 @@ pub(super) fn paper_numbers(env: EnvKind) -> [(Method, &'static [(usize, f64)]);
             (Method::PearlFt, PAPER_MAZE_PEARL_FT),
             (Method::Pearl, PAPER_MAZE_PEARL),
             (Method::Sac, PAPER_MAZE_SAC),
+        ],
+        // The paper has no ant maze.
+        EnvKind::Ant => [
+            (Method::Simpl, &[]),
+            (Method::Spirl, &[]),
+            (Method::Mtrl, &[]),
+            (Method::PearlFt, &[]),
+            (Method::Pearl, &[]),
+            (Method::Sac, &[]),
         ],
         EnvKind::Kitchen => [
             (Method::Simpl, PAPER_KITCHEN_SIMPL),

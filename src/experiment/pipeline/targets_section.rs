@@ -28,7 +28,7 @@ pub(super) fn targets_markdown(
     write_curves(targets_dir, curves, t.env)?;
     let goals = t.goal_list()?;
     let kitchen_tasks = match t.env {
-        EnvKind::Maze => Vec::new(),
+        EnvKind::Maze | EnvKind::Ant => Vec::new(),
         EnvKind::Kitchen => t.tasks.kitchen_list().tasks()?,
     };
     let labels: Vec<String> = match &goals {
@@ -39,7 +39,7 @@ pub(super) fn targets_markdown(
     let paper = paper_numbers(t.env);
     let tasks = t.tasks.indices().map_err(TargetError::from)?;
     let runs = tasks.len() * t.seeds.len();
-    let score = if t.env == EnvKind::Maze {
+    let score = if t.env.is_maze_like() {
         "success"
     } else {
         "number of completed subtasks"
@@ -49,7 +49,7 @@ pub(super) fn targets_markdown(
         md,
         "## Target tasks\n\nTasks {}{}, seeds {:?}, {} episodes each: {runs} runs (tasks × seeds) per method. Each number is the mean over runs of the per-episode {score} (stochastic policy, as the paper logs it) ± its standard error over runs (sample std / √runs){}.\n\n{}\n![curves](targets/curves.png)\n\nThe figure's lines are the means over runs and its bands ± 1 standard deviation across runs (not standard errors), both smoothed over a trailing window of 10 episodes.\n",
         t.tasks,
-        if t.env == EnvKind::Maze {
+        if t.env.is_maze_like() {
             format!(" of goal list {}", t.goals)
         } else {
             String::new()
@@ -107,7 +107,7 @@ pub(super) fn targets_markdown(
                 radius: m.success_radius,
             });
         }
-        if t.env == EnvKind::Maze {
+        if t.env.is_maze_like() {
             let layout =
                 Layout::named(&t.maze.layout).map_err(|e| TargetError::from(EnvError::from(e)))?;
             md.push_str(&paths_section(

@@ -14,6 +14,7 @@ use super::target::EnvKind;
 use super::targets::TargetStage;
 use crate::baselines::{BcMamlSettings, BcPearlSettings, MtrlSettings, PearlMetaSettings};
 use crate::config::InvalidField;
+use crate::data::ant::AntDataConfig;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::{MazeDataConfig, MazeDataError};
 use crate::env::maze::GoalSet;
@@ -194,6 +195,10 @@ pub struct Preset {
     /// The kitchen dataset (used when `env` is the kitchen).
     #[serde(default)]
     pub kitchen_data: KitchenDataConfig,
+    /// The ant maze dataset and the controller it is generated with (used when `env` is the
+    /// ant maze).
+    #[serde(default)]
+    pub ant_data: AntDataConfig,
     /// Worker threads of the data stage, maze or kitchen (0: every core); the dataset is the
     /// same whatever the number.
     #[serde(default)]
@@ -298,6 +303,7 @@ impl Preset {
         let expected = match self.env {
             EnvKind::Maze => "maze",
             EnvKind::Kitchen => "kitchen",
+            EnvKind::Ant => "ant",
         };
         if dataset.manifest.env != expected {
             return Err(PresetError::OtherEnvDataset {
@@ -360,6 +366,11 @@ impl Preset {
             self.kitchen_data
                 .validate()
                 .map_err(|e| invalid(e.within("kitchen_data")))?;
+        } else if self.env == EnvKind::Ant {
+            self.ant_data.checked_layout().map_err(|e| match e {
+                crate::data::ant::AntDataError::Invalid(field) => invalid(field.within("ant_data")),
+                other => bad("ant_data", other.to_string()),
+            })?;
         } else {
             // The layout and noise, as the maze source checks them when it is built.
             self.data.validate().map_err(|e| match e {

@@ -124,7 +124,7 @@ fn cell_curves(cell: &Unit) -> Result<Vec<Curve>, CollectError> {
                 let scores = rows
                     .iter()
                     .map(|r| match t.env {
-                        EnvKind::Maze => value(r, "success"),
+                        EnvKind::Maze | EnvKind::Ant => value(r, "success"),
                         EnvKind::Kitchen => value(r, "subtasks"),
                     })
                     .collect();

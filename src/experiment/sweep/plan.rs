@@ -350,6 +350,7 @@ impl Plan {
             let data_section = match base.env {
                 crate::env::EnvKind::Maze => "data",
                 crate::env::EnvKind::Kitchen => "kitchen_data",
+                crate::env::EnvKind::Ant => "ant_data",
             };
             let skills_key = key_of(
                 &table,

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::EnvKind;
 use crate::env::kitchen::{KitchenSceneKind, KitchenTask};
-use crate::env::maze::MazeSite;
+use crate::env::maze::{ANT_MAZE_LAYOUT, Layout, MazeSite, ant_maze_site};
 use crate::rl::{PriorSacConfig, SacConfig};
 use crate::rng;
 
@@ -133,7 +133,7 @@ impl TargetConfig {
     /// kitchen, α only increasing (its start comes from meta-training).
     pub fn paper(method: Method, env: EnvKind) -> Self {
         let prior_sac = match (method, env) {
-            (Method::Simpl | Method::BcPearl, EnvKind::Maze) => PriorSacConfig {
+            (Method::Simpl | Method::BcPearl, EnvKind::Maze | EnvKind::Ant) => PriorSacConfig {
                 kl_clip: 5.0,
                 only_increase: true,
                 ..PriorSacConfig::default()
@@ -145,7 +145,7 @@ impl TargetConfig {
                 hidden: vec![128; 5],
                 ..PriorSacConfig::default()
             },
-            (_, EnvKind::Maze) => PriorSacConfig::default(),
+            (_, EnvKind::Maze | EnvKind::Ant) => PriorSacConfig::default(),
             (_, EnvKind::Kitchen) => PriorSacConfig {
                 alpha_init: 1.0,
                 alpha_lr: 3e-3,
@@ -169,13 +169,19 @@ impl TargetConfig {
         TargetConfig {
             method,
             env,
-            episodes: if env == EnvKind::Maze && method == Method::Spirl {
+            episodes: if env.is_maze_like() && method == Method::Spirl {
                 500
             } else {
                 1000
             },
             prior_sac,
             sac,
+            maze: if env == EnvKind::Ant {
+                let layout = Layout::named(ANT_MAZE_LAYOUT).expect("a bundled layout");
+                ant_maze_site(&layout)
+            } else {
+                MazeSite::default()
+            },
             ..Default::default()
         }
     }

@@ -17,6 +17,14 @@ pub(super) fn make_env(config: &TargetConfig) -> Result<AnyEnv, TargetError> {
                 TargetError::Config(format!("maze target task {} of {n}", config.task))
             })?
         }
+        (EnvKind::Ant, Some(goal), _) => TaskSpec::Ant(goal, config.maze.clone()),
+        (EnvKind::Ant, None, _) => {
+            let goals = TaskSpec::ant_goals_in(&GoalSet::AntTarget, &config.maze)?;
+            let n = goals.len();
+            goals.into_iter().nth(config.task).ok_or_else(|| {
+                TargetError::Config(format!("ant target task {} of {n}", config.task))
+            })?
+        }
         (EnvKind::Kitchen, _, Some(task)) => TaskSpec::Kitchen(task.clone()),
         (EnvKind::Kitchen, _, None) => {
             let tasks = TaskSpec::kitchen_tasks(&KitchenTaskSet::TARGET)?;

@@ -13,7 +13,7 @@ use super::env::make_env;
 use super::run::TargetRun;
 use super::{Artefacts, EpisodeRow, TargetError};
 use crate::env::any::AnyEnv;
-use crate::env::maze::{PARTICLE_OFFSET, PointMassPhysics, maze_paint};
+use crate::env::maze::{ANT_CELL_SIZE, PARTICLE_OFFSET, PointMassPhysics, maze_paint};
 use crate::env::{BoxSpace, Env, EnvError, Info, Step};
 use crate::mujoco::{Camera, Frame, Marker, MujocoError, RenderSettings, Renderer};
 use crate::nn::one_torch_thread;
@@ -137,6 +137,29 @@ pub fn default_look(env: &AnyEnv) -> Look {
                 markers: vec![Marker {
                     pos: goal,
                     radius: task.success_radius,
+                    rgba: GOAL,
+                }],
+                geom_groups: [true; 6],
+            }
+        }
+        AnyEnv::Ant(ant) => {
+            // Straight down on the middle of the layout, far enough for its longer side.
+            let (rows, cols) = ant.shape();
+            let frame = ant.frame();
+            let [x, y] = frame.point([(rows as f64 - 1.0) / 2.0, (cols as f64 - 1.0) / 2.0]);
+            let half = ANT_CELL_SIZE * rows.max(cols) as f64 / 2.0 + 0.5;
+            let goal = ant.goal();
+            Look {
+                camera: Camera::Free {
+                    lookat: [x, y, 0.0],
+                    distance: half / (22.5f64).to_radians().tan(),
+                    azimuth: 90.0,
+                    elevation: -90.0,
+                },
+                paint: Vec::new(),
+                markers: vec![Marker {
+                    pos: [goal[0], goal[1], 0.05],
+                    radius: ant.task().success_radius,
                     rgba: GOAL,
                 }],
                 geom_groups: [true; 6],

@@ -1,0 +1,152 @@
+//! The ant maze end to end: its presets and tasks, and every command that takes `--env ant`
+//! (run through the binary, at toy sizes).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use simpl::env::any::{AnyEnv, TaskSpec, build_envs};
+use simpl::env::kitchen::KitchenSceneKind;
+use simpl::env::maze::{AntMazeFrame, GoalSet, Layout, ant_maze_goals};
+use simpl::env::{Env, EnvKind};
+use simpl::experiment::Preset;
+use simpl::meta::train::training_tasks;
+
+fn simpl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_simpl"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("the simpl binary runs")
+}
+
+fn ok(out: &Output, what: &str) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{what} failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn the_ant_presets_build_ant_tasks_in_their_maze() {
+    for name in ["ant-quick", "ant-long"] {
+        let preset = Preset::load(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(preset.env, EnvKind::Ant, "{name}");
+        assert_eq!(preset.meta.goals, GoalSet::AntTrain);
+        assert_eq!(preset.target.goals, GoalSet::AntTarget);
+        let tasks = training_tasks(&preset.meta).unwrap();
+        assert_eq!(tasks.len(), 40);
+        assert!(tasks.iter().all(|t| matches!(t, TaskSpec::Ant(..))));
+        let layout = Layout::named(&preset.meta.maze.layout).unwrap();
+        let (_, train) = ant_maze_goals(&layout);
+        let frame = AntMazeFrame::of(&layout);
+        let mut envs = build_envs(&tasks[..3], 0, KitchenSceneKind::Primitive).unwrap();
+        for (env, goal) in envs.iter_mut().zip(&train) {
+            let AnyEnv::Ant(ant) = env else {
+                panic!("an ant task builds an ant env")
+            };
+            let (obs, info) = ant.reset(Some(1)).unwrap();
+            assert_eq!(obs.len(), 29);
+            // The R cell is the origin; the goal is its cell coordinates in metres.
+            assert!(obs[0].abs() < 0.2 && obs[1].abs() < 0.2, "{obs:?}");
+            assert_eq!(ant.goal(), frame.point(*goal));
+            assert_eq!(ant.task().horizon, 1000);
+            assert!(info.goal_distance.unwrap() > 3.0);
+        }
+    }
+}
+
+#[test]
+fn every_ant_command_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |p: &str| dir.path().join(p).display().to_string();
+    let config = dir.path().join("controller.toml");
+    std::fs::write(
+        &config,
+        "episodes = 2\nrandom_episodes = 1\neval_every = 0\nfinal_eval_targets = 2\n\
+         [task]\nhorizon = 20\n[sac]\nhidden = [16, 16]\nbatch = 8\n",
+    )
+    .unwrap();
+    let out = simpl(&[
+        "ant-controller",
+        "train",
+        "--out",
+        &path("controller"),
+        "--config",
+        &config.display().to_string(),
+    ]);
+    assert!(ok(&out, "ant-controller train").contains("2 random targets"));
+    assert!(Path::new(&path("controller/controller.safetensors")).exists());
+    let out = simpl(&[
+        "ant-controller",
+        "eval",
+        &path("controller"),
+        "--targets",
+        "2",
+        "--out",
+        &path("eval.json"),
+    ]);
+    ok(&out, "ant-controller eval");
+    assert!(Path::new(&path("eval.json")).exists());
+
+    let out = simpl(&[
+        "expert",
+        "--env",
+        "ant",
+        "--controller",
+        &path("controller"),
+        "--layout",
+        "ant-umaze",
+        "--episodes",
+        "1",
+    ]);
+    assert!(ok(&out, "expert --env ant").contains("Ant controller on ant-umaze"));
+
+    let out = simpl(&["profile", "--env", "ant", "--steps", "20"]);
+    assert!(ok(&out, "profile --env ant").contains("20 env steps"));
+
+    // An untrained controller reaches no goal: the generator gives up after as many tries as
+    // transitions asked for, and says so.
+    let data = dir.path().join("data.toml");
+    std::fs::write(&data, "max_steps = 20\n").unwrap();
+    let out = simpl(&[
+        "data",
+        "ant",
+        "--out",
+        &path("ant-data"),
+        "--controller",
+        &path("controller"),
+        "--config",
+        &data.display().to_string(),
+        "--layout",
+        "ant-umaze",
+        "--transitions",
+        "5",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("gave up after 5 episode indices with 0 kept"),
+        "{stderr}"
+    );
+
+    let out = simpl(&[
+        "train",
+        "--method",
+        "sac",
+        "--env",
+        "ant",
+        "--task",
+        "3",
+        "--episodes",
+        "1",
+        "--horizon",
+        "20",
+        "--out",
+        &path("sac"),
+    ]);
+    ok(&out, "train --env ant");
+    let metrics = std::fs::read_to_string(path("sac/metrics.csv")).unwrap();
+    assert_eq!(metrics.lines().count(), 2, "{metrics}");
+}
