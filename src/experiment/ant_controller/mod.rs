@@ -165,3 +165,36 @@ impl RunConfig for AntControllerConfig {
         serde_json::to_string(&c).expect("config serialises")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bundled_config_spells_out_the_defaults() {
+        let path = crate::experiment::preset::presets_dir().join("controllers/ant.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let config: AntControllerConfig = toml::from_str(&text).unwrap();
+        assert_eq!(config, AntControllerConfig::default());
+        config.validate().unwrap();
+    }
+
+    #[test]
+    fn bad_settings_name_their_field() {
+        let config = AntControllerConfig {
+            replay_capacity: 10,
+            ..AntControllerConfig::default()
+        };
+        let err = config.validate().unwrap_err().to_string();
+        assert!(err.contains("replay_capacity"), "{err}");
+        let config = AntControllerConfig {
+            task: AntReachTask {
+                success_radius: -1.0,
+                ..AntReachTask::default()
+            },
+            ..AntControllerConfig::default()
+        };
+        let err = config.validate().unwrap_err().to_string();
+        assert!(err.contains("task.success_radius"), "{err}");
+    }
+}
