@@ -40,7 +40,7 @@ fn the_ant_presets_build_ant_tasks_in_their_maze() {
         assert_eq!(tasks.len(), 40);
         assert!(tasks.iter().all(|t| matches!(t, TaskSpec::Ant(..))));
         let layout = Layout::named(&preset.meta.maze.layout).unwrap();
-        let (_, train) = ant_maze_goals(&layout);
+        let (_, train) = ant_maze_goals(&layout, preset.meta.maze.start);
         let frame = AntMazeFrame::of(&layout);
         let mut envs = build_envs(&tasks[..3], 0, KitchenSceneKind::Primitive).unwrap();
         for (env, goal) in envs.iter_mut().zip(&train) {
@@ -149,4 +149,51 @@ fn every_ant_command_runs() {
     ok(&out, "train --env ant");
     let metrics = std::fs::read_to_string(path("sac/metrics.csv")).unwrap();
     assert_eq!(metrics.lines().count(), 2, "{metrics}");
+}
+
+/// The published controller (`reports/ant-controller/`) drives a small D4RL-style dataset in
+/// the U-maze: it validates, and every kept episode ends within 0.5 m of its goal.
+#[test]
+fn a_small_ant_dataset_validates_and_every_episode_reaches_its_goal() {
+    use simpl::data::ant::{AntDataConfig, AntSource, DEFAULT_CONTROLLER};
+    use simpl::data::{Dataset, Target, generate};
+    use simpl::experiment::ant_controller::AntController;
+
+    let controller = Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_CONTROLLER);
+    let gait = AntController::load(&controller, tch::Device::Cpu)
+        .unwrap()
+        .gait();
+    let config = AntDataConfig {
+        layout: "ant-umaze".into(),
+        controller: controller.display().to_string(),
+        transitions: 600,
+        ..AntDataConfig::default()
+    };
+    let source = AntSource::new(config, &gait).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let target = Target {
+        transitions: Some(600),
+        episodes: None,
+        shard_size: 4,
+        max_indices: 40,
+    };
+    let summary = generate(dir.path(), &source, target).unwrap();
+    assert!(summary.transitions >= 600, "{summary:?}");
+    let data = Dataset::load(dir.path()).unwrap();
+    assert_eq!(data.manifest.env, "ant");
+    for e in &data.episodes {
+        let goal = [
+            e.meta.extra["goal_x"].parse::<f64>().unwrap(),
+            e.meta.extra["goal_y"].parse::<f64>().unwrap(),
+        ];
+        let last = &e.meta.final_obs;
+        let d = (last[0] - goal[0]).hypot(last[1] - goal[1]);
+        assert!(
+            d <= 0.5,
+            "episode {} ends {d:.2} m from its goal",
+            e.meta.index
+        );
+        assert!(*e.terminals.last().unwrap(), "episode {}", e.meta.index);
+        assert_eq!(e.layout.obs_dim, 29);
+    }
 }

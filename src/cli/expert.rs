@@ -34,7 +34,7 @@ pub struct ExpertArgs {
     #[arg(long, value_enum, default_value = "maze")]
     env: ExpertEnv,
     /// Point maze: a bundled goal list (train40, train20, train10, target, narrow-...) or a
-    /// CSV file.
+    /// CSV file (the ant runs its layout's D4RL task, whose goals are its `G` cells).
     #[arg(long, default_value = "target")]
     goals: GoalSet,
     /// The layout [default: simpl-seed0 for the maze, ant-umaze for the ant].
@@ -43,8 +43,9 @@ pub struct ExpertArgs {
     /// Episodes per goal (maze) or in all (ant).
     #[arg(long, default_value_t = 1)]
     episodes: usize,
-    /// Ant: the trained controller (a controller.safetensors or its run directory).
-    #[arg(long, default_value = "runs/ant-controller")]
+    /// Ant: the trained controller (a controller.safetensors or its run directory; the
+    /// published one by default).
+    #[arg(long, default_value = "reports/ant-controller")]
     controller: PathBuf,
 }
 
@@ -122,6 +123,11 @@ pub struct FidelityArgs {
 
 impl FidelityArgs {
     pub fn run(self, common: &Common) -> Result<()> {
+        if self.env == EnvKind::Ant {
+            anyhow::bail!(
+                "the ant maze has no lightweight counterpart to compare with: fidelity runs on `--env maze` or `--env kitchen`"
+            );
+        }
         if self.env == EnvKind::Kitchen {
             let config = KitchenFidelityConfig {
                 dataset: self.dataset,

@@ -6,8 +6,8 @@
 //! passes the trained controller's host copy). Episodes are task-agnostic, as the point maze's:
 //! the stored observation is the ant's 29-d one without the goal, rewards are 0, and the goal is
 //! in the episode's metadata. An episode ends when the torso is within `success_radius` of the
-//! goal; one that has not by `max_steps`, or that flips the ant, is dropped, so every kept
-//! episode reaches its goal.
+//! goal; one that has not by `max_steps`, or in which the ant falls (it is then cut at once),
+//! is dropped, so every kept episode reaches its goal.
 
 use std::sync::Arc;
 
@@ -32,6 +32,10 @@ use crate::rng;
 pub trait AntGait: Sync {
     /// The action toward `waypoint`.
     fn act(&self, obs: &[f64], waypoint: [f64; 2]) -> Vec<f64>;
+
+    /// What identifies this controller's behaviour (a digest of its weights): recorded with
+    /// the dataset's physics, so a dataset is never resumed or reused under another controller.
+    fn identity(&self) -> String;
 }
 
 /// Where the published controller lives.
@@ -203,11 +207,13 @@ impl EpisodeSource for AntSource<'_> {
             }
         };
         let frame = AntMazeFrame::of(&self.layout);
+        // One stream per purpose: a setting that draws nothing shifts no other draw.
+        let mut point_rng = rng::stream(cfg.seed, "ant-data-points", index);
         let mut point = |cell: (usize, usize)| {
             let [x, y] = frame.cell_centre(cell.0, cell.1);
             let mut u = || {
                 if cfg.cell_noise > 0.0 {
-                    rng.random_range(0.0..cfg.cell_noise)
+                    point_rng.random_range(0.0..cfg.cell_noise)
                 } else {
                     0.0
                 }
@@ -233,7 +239,9 @@ impl EpisodeSource for AntSource<'_> {
         );
         let noise = (cfg.action_noise > 0.0)
             .then(|| Normal::new(0.0, cfg.action_noise).expect("validated"));
-        let (obs, _) = env.reset(Some(rng.random()))?;
+        let (obs, _) = env.reset(Some(
+            rng::stream(cfg.seed, "ant-data-reset", index).random(),
+        ))?;
         let meta = EpisodeMeta {
             index,
             env: "ant".into(),
@@ -259,7 +267,8 @@ impl EpisodeSource for AntSource<'_> {
             final_obs: Vec::new(),
         };
         let mut episode = Episode::new(meta, self.layout());
-        let noise = noise.map(|n| (n, &mut rng));
+        let mut action_rng = rng::stream(cfg.seed, "ant-data-action", index);
+        let noise = noise.map(|n| (n, &mut action_rng));
         let last = drive(
             &mut env,
             &mut navigator,
@@ -272,18 +281,25 @@ impl EpisodeSource for AntSource<'_> {
                 episode.push(obs, action, 0.0, reached, s.truncated, qpos, qvel);
             },
         )?;
+        let keep = last.terminated
+            && last.info.success
+            && env.healthy()
+            && episode.len() > cfg.drop_at_most;
         episode.meta.final_obs = last.obs;
-        let keep = last.terminated && last.info.success && episode.len() > cfg.drop_at_most;
         Ok(keep.then_some(episode))
     }
 
     fn physics(&self) -> Option<String> {
-        Some(crate::env::physics_digest(&self.model))
+        Some(format!(
+            "{}; controller {}",
+            crate::env::physics_digest(&self.model),
+            self.gait.identity()
+        ))
     }
 }
 
 /// Drives the ant from observation `obs` toward `goal` along the navigator's waypoints until
-/// the episode ends, with N(0, σ²) noise on each action when `noise` is given; `record` sees
+/// the episode ends or the ant falls (`AntMazeEnv::healthy`), with N(0, σ²) noise on each action when `noise` is given; `record` sees
 /// each step's observation, action, the ant's qpos[:15] and qvel[:14] before the step, and the
 /// step. Returns the last step. Off the free cells (a torso pressed into a wall's margin) it
 /// heads for the goal itself.
@@ -310,7 +326,7 @@ pub fn drive(
         );
         let s = env.step(&action)?;
         record(&obs, &action, [&qpos, &qvel], &s);
-        if s.done() {
+        if s.done() || !env.healthy() {
             return Ok(s);
         }
         obs = s.obs.clone();
@@ -326,6 +342,9 @@ mod tests {
     impl AntGait for Still {
         fn act(&self, _obs: &[f64], _waypoint: [f64; 2]) -> Vec<f64> {
             vec![0.0; ANT_ACTION_DIM]
+        }
+        fn identity(&self) -> String {
+            "still".into()
         }
     }
 

@@ -75,7 +75,7 @@ pub enum GenerateError {
     },
     /// The folder holds a dataset recorded under other physics (the model changed since).
     #[error(
-        "{dir} was recorded with physics {recorded}, but the model now compiles to {now} (its MJCF changed since): delete that folder to record the dataset again, or give another --out"
+        "{dir} was recorded with physics {recorded}, but the model now compiles to {now} (its MJCF, or the ant's controller, changed since): delete that folder to record the dataset again, or give another --out"
     )]
     PhysicsChanged {
         /// The dataset folder.

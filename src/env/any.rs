@@ -20,8 +20,8 @@ pub enum TaskSpec {
     Maze([f64; 2], MazeSite),
     /// A kitchen task: an ordered list of subtasks to complete.
     Kitchen(KitchenTask),
-    /// An ant-maze task with this goal, in the point maze's cell coordinates (x = row,
-    /// y = col; a cell is 4 m), in its site's maze from its start.
+    /// An ant-maze task with this goal in cell-centred grid coordinates ([row, col], whole
+    /// numbers at cell centres; a cell is 4 m), in its site's maze from its start.
     Ant([f64; 2], MazeSite),
 }
 

@@ -109,7 +109,13 @@ pub fn eval_markdown(arms: &[ArmResult], config: &SkillEvalConfig) -> String {
         )
         .expect("String write");
     }
-    md.push_str("\nSuccess per target task (share of episodes that reach the goal within the horizon; the prior's is SPiRL's episode-0 success, the paper's ≈0.22):\n\n| arm |");
+    // The paper's figure is for SiMPL's maze only.
+    let paper = if config.layout == "simpl-seed0" {
+        ", the paper's ≈0.22"
+    } else {
+        ""
+    };
+    write!(md, "\nSuccess per target task (share of episodes that reach the goal within the horizon; the prior's is SPiRL's episode-0 success{paper}):\n\n| arm |").expect("String write");
     let goals = arms.first().map_or(0, |a| a.target_success.len());
     for g in 0..goals {
         write!(md, " {g} |").expect("String write");

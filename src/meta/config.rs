@@ -126,7 +126,11 @@ impl MetaConfig {
         // belongs to one family.
         match self.env {
             EnvKind::Maze | EnvKind::Ant => {
-                if let Err(e) = self.goals.goals() {
+                // In the site's maze, from its start (a file's goals in another maze than
+                // SiMPL's, an ant list in its own layout).
+                let layout = Layout::named(&self.maze.layout)
+                    .map_err(|e| InvalidField::new("maze.layout", e.to_string()))?;
+                if let Err(e) = self.goals.goals_in(&layout, self.maze.start) {
                     return Err(InvalidField::new("goals", e.to_string()));
                 }
                 if !is_simpl_train(&self.tasks) {

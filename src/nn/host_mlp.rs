@@ -45,6 +45,22 @@ impl HostMlp {
         }
     }
 
+    /// SHA-256 of every weight and bias (f32 little-endian, layer by layer), first 8 bytes in
+    /// hex: the network's identity, for the records of what it produced.
+    pub fn digest(&self) -> String {
+        use sha2::{Digest, Sha256};
+        let mut h = Sha256::new();
+        for l in &self.layers {
+            for v in l.weight.iter().chain(&l.bias) {
+                h.update(v.to_le_bytes());
+            }
+        }
+        h.finalize()[..8]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+
     /// Input width.
     pub fn inputs(&self) -> usize {
         self.layers.first().map_or(0, |l| l.inputs)
@@ -82,6 +98,13 @@ mod tests {
         let mlp = crate::nn::seeding::seeded(1, || ReluMlp::new(&vs.root(), 5, &[7, 6], 3));
         let host = HostMlp::from_layers(&mlp.layer_tensors());
         assert_eq!(host.inputs(), 5);
+        assert_eq!(host.digest().len(), 16);
+        let other =
+            crate::nn::seeding::seeded(2, || ReluMlp::new(&(vs.root() / "b"), 5, &[7, 6], 3));
+        assert_ne!(
+            HostMlp::from_layers(&other.layer_tensors()).digest(),
+            host.digest()
+        );
         for k in 0..10 {
             let x: Vec<f32> = (0..5)
                 .map(|i| ((k * 5 + i) as f32 * 0.61).sin() * 2.0)

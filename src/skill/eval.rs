@@ -242,6 +242,17 @@ fn run_arm<F: Fn(&[f64]) -> [f64; 2]>(
         })
         .collect::<Result<_, _>>()?;
     let obs_dim = obs.first().map_or(0, Vec::len) as i64;
+    if let Some(s) = skills
+        && (s.sizes.state_dim != obs_dim as usize || s.sizes.action_dim != site.action_dim)
+    {
+        return Err(EnvError::Config(format!(
+            "skills for {}-d states and {}-d actions cannot run in {} ({obs_dim}-d states, {}-d actions)",
+            s.sizes.state_dim,
+            s.sizes.action_dim,
+            layout.name(),
+            site.action_dim
+        )));
+    }
     let cols = layout.cols();
     let mut visits = vec![0u64; layout.rows() * cols];
     let targets = config.goals.goals_in(layout, config.start)?;

@@ -52,7 +52,8 @@ impl AntMazeFrame {
         ]
     }
 
-    /// World (x, y) of a point in the point maze's cell coordinates ([row, col], fractional).
+    /// World (x, y) of a point in cell-centred grid coordinates ([row, col], whole numbers at
+    /// cell centres; the point maze's particle sits 0.2 of a cell off them, this does not).
     pub fn point(&self, cell: [f64; 2]) -> [f64; 2] {
         [
             ANT_CELL_SIZE * (cell[1] - self.start.1 as f64),
@@ -167,8 +168,8 @@ impl AntMazeTask {
 }
 
 impl AntMazeTask {
-    /// A SiMPL-style goal task in the ant maze of `layout`: start and goal in the point maze's
-    /// cell coordinates (x = row, y = col), mapped to the ant's world; D4RL's reset noise,
+    /// A SiMPL-style goal task in the ant maze of `layout`: start and goal in cell-centred
+    /// grid coordinates ([row, col]), mapped to the ant's world; D4RL's reset noise,
     /// radius 0.5, terminate at the goal, sparse reward, horizon 1000.
     pub fn at_cells(layout: &Layout, start: [f64; 2], goal: [f64; 2]) -> Self {
         let frame = AntMazeFrame::of(layout);
@@ -183,6 +184,13 @@ impl AntMazeTask {
             reward: Reward::Sparse,
         }
     }
+}
+
+/// Whether an ant with generalised positions `qpos` stands: torso height in [0.2, 1] m (gym
+/// Ant's healthy range) and its up axis above the horizon.
+pub fn ant_is_healthy(qpos: &[f64]) -> bool {
+    let up_z = 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5]);
+    (0.2..=1.0).contains(&qpos[2]) && up_z > 0.0
 }
 
 /// Ids resolved once at load.
@@ -274,6 +282,12 @@ impl AntMazeEnv {
     /// The goal of the current episode (world xy).
     pub fn goal(&self) -> [f64; 2] {
         self.goal
+    }
+
+    /// Whether the ant is on its legs ([`ant_is_healthy`]); D4RL's antmaze does not end an
+    /// episode on a fall, so this is for callers that do (data generation).
+    pub fn healthy(&self) -> bool {
+        ant_is_healthy(self.data.qpos())
     }
 
     /// Torso position in the world.

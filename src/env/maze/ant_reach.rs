@@ -1,5 +1,6 @@
 //! The ant's goal-reaching task in open space: what the low-level controller of the ant maze
-//! learns (D4RL's `GoalReachingAntEnv` with a disk goal sampler of radius 10).
+//! learns (after D4RL's `GoalReachingAntEnv` with its disk goal sampler of radius 10; ours draws
+//! targets uniformly over the annulus 1–10 m around the ant and a new one on each arrival).
 //!
 //! The controller sees the ant's body state without its position (qpos[2:15], qvel[:14]) and
 //! the direction to its target rescaled to norm 10, as D4RL's data policy does
@@ -15,7 +16,9 @@ use rand::Rng as _;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use super::ant::{ANT_ACTION_DIM, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE};
+use super::ant::{
+    ANT_ACTION_DIM, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, ant_is_healthy,
+};
 use super::walls::WALL_MARKER;
 use crate::config::InvalidField;
 use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
@@ -59,7 +62,7 @@ pub fn ant_open_model() -> Result<Arc<Model>, MujocoError> {
 pub struct AntReachTask {
     /// Targets are drawn uniformly in a disk of this radius around the ant, in metres.
     pub goal_radius: f64,
-    /// Targets nearer than this are redrawn (a target under the torso teaches nothing).
+    /// Targets are drawn at least this far away (a target under the torso teaches nothing).
     pub min_goal_distance: f64,
     /// Torso-to-target distance that counts as reaching it, in metres (D4RL: 0.5).
     pub success_radius: f64,
@@ -193,12 +196,9 @@ impl AntReachEnv {
         self.distance
     }
 
-    /// Whether the torso is upright and on its legs: height in [0.2, 1] (gym's healthy range)
-    /// and its up axis above the horizon.
+    /// Whether the ant stands ([`ant_is_healthy`]).
     pub fn healthy(&self) -> bool {
-        let q = self.data.qpos();
-        let up_z = 1.0 - 2.0 * (q[4] * q[4] + q[5] * q[5]);
-        (0.2..=1.0).contains(&q[2]) && up_z > 0.0
+        ant_is_healthy(self.data.qpos())
     }
 
     fn draw_target(&mut self) {

@@ -1,12 +1,13 @@
-//! The ant maze's SiMPL tasks: one start (the layout's `R` cell, D4RL's), goals in the point
-//! maze's cell coordinates (x = row, y = col; `AntMazeTask::at_cells` maps them to metres).
+//! The ant maze's SiMPL tasks: one start (the layout's `R` cell, D4RL's), goals in
+//! cell-centred grid coordinates ([row, col]; `AntMazeTask::at_cells` maps them to metres).
 //!
 //! The lists are drawn as SiMPL's maze lists were, uniformly over free cells, with one fixed
 //! stream per list. Each goal gets D4RL antmaze's positive-only noise,
 //! U(0, 1 m) + U(0, 0.5 m) per axis, which in cells is U(0, 0.25) + U(0, 0.125). The 40
 //! meta-training goals are drawn over every reachable cell except the start's. The 10 target
 //! goals are drawn over the cells at least `TARGET_MIN_CELLS` BFS steps from the start, so that
-//! every target task needs a turn through the maze.
+//! every target task needs a turn through the maze. Both are drawn for the start they are
+//! asked for (the layout's `R` cell in the presets).
 
 use rand::Rng as _;
 
@@ -29,9 +30,13 @@ pub fn ant_maze_site(layout: &Layout) -> MazeSite {
     }
 }
 
-/// The 10 target goals and the 40 meta-training goals of the ant tasks in `layout`.
-pub fn ant_maze_goals(layout: &Layout) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
-    let start = AntMazeFrame::of(layout).start;
+/// The 10 target goals and the 40 meta-training goals of the ant tasks in `layout` that start
+/// at cell `start` (whole-number [row, col]); a list with no cell to draw from is empty.
+pub fn ant_maze_goals(layout: &Layout, start: [f64; 2]) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let start = (
+        start[0].round().max(0.0) as usize,
+        start[1].round().max(0.0) as usize,
+    );
     let dist = layout.bfs_distances(start);
     let reachable = |min: u32| -> Vec<(usize, usize)> {
         (0..layout.rows())
@@ -41,6 +46,9 @@ pub fn ant_maze_goals(layout: &Layout) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
     };
     let draw = |cells: &[(usize, usize)], n: usize, purpose: &str| -> Vec<[f64; 2]> {
         let mut rng = rng::stream(0, purpose, 0);
+        if cells.is_empty() {
+            return Vec::new();
+        }
         (0..n)
             .map(|_| {
                 let (r, c) = cells[rng.random_range(0..cells.len())];
@@ -70,7 +78,7 @@ mod tests {
         let layout = Layout::named(ANT_MAZE_LAYOUT).unwrap();
         let site = ant_maze_site(&layout);
         assert_eq!(site.start, [1.0, 1.0]);
-        let (target, train) = ant_maze_goals(&layout);
+        let (target, train) = ant_maze_goals(&layout, site.start);
         assert_eq!((target.len(), train.len()), (10, 40));
         let dist = layout.bfs_distances((1, 1));
         for (goals, min) in [(&target, TARGET_MIN_CELLS), (&train, 1)] {
@@ -83,6 +91,12 @@ mod tests {
             }
         }
         // The draws are fixed: the lists are the same every time.
-        assert_eq!(ant_maze_goals(&layout), (target, train));
+        assert_eq!(ant_maze_goals(&layout, site.start), (target, train));
+        // From a start with no other cell in reach the lists are empty, not a panic.
+        let closed = Layout::parse("closed", "#####\\#R#O#\\#####").unwrap();
+        assert_eq!(
+            ant_maze_goals(&closed, [1.0, 1.0]),
+            (Vec::new(), Vec::new())
+        );
     }
 }

@@ -244,7 +244,7 @@ impl GoalSet {
             }
             GoalSet::ImageTrain | GoalSet::ImageTarget | GoalSet::AntTrain | GoalSet::AntTarget => {
                 let (target, train) = if matches!(self, GoalSet::AntTrain | GoalSet::AntTarget) {
-                    super::ant_tasks::ant_maze_goals(layout)
+                    super::ant_tasks::ant_maze_goals(layout, start)
                 } else {
                     super::image_tasks::image_maze_goals()
                 };

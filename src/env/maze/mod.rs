@@ -18,8 +18,8 @@ pub use ablation::{ablation_goals, goals_by_distance};
 pub use agent_view::{AGENT_RADIUS, AGENT_RGB, AgentView, FLOOR_RGB, Shade, WALL_RGB, maze_paint};
 pub use ant::{
     ANT_ACTION_DIM, ANT_CELL_SIZE, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, AntGoal,
-    AntMazeEnv, AntMazeFrame, AntMazeTask, ant_maze_model, ant_maze_model_with, ant_maze_xml,
-    ant_maze_xml_with,
+    AntMazeEnv, AntMazeFrame, AntMazeTask, ant_is_healthy, ant_maze_model, ant_maze_model_with,
+    ant_maze_xml, ant_maze_xml_with,
 };
 pub use ant_reach::{
     ANT_STEP_SECONDS, AntReachEnv, AntReachTask, CONTROLLER_INPUT_DIM, TARGET_DIRECTION_NORM,

@@ -106,6 +106,10 @@ impl AntGait for ControllerGait {
     fn act(&self, obs: &[f64], waypoint: [f64; 2]) -> Vec<f64> {
         self.act_on_input(&controller_input(obs, waypoint))
     }
+
+    fn identity(&self) -> String {
+        self.mlp.digest()
+    }
 }
 
 #[cfg(test)]

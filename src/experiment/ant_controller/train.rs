@@ -236,7 +236,7 @@ fn collect(
             s2: to_f32(&s.obs),
         });
         if s.done() {
-            return Ok((transitions, s.terminated, env.reached()));
+            return Ok((transitions, !env.healthy(), env.reached()));
         }
         obs = s.obs;
     }

@@ -1,6 +1,6 @@
 //! Presets: TOML files in `presets/` holding every tunable of a run.
 //!
-//! One top-level `env` (`maze` or `kitchen`) names the environment of every phase: the
+//! One top-level `env` (`maze`, `kitchen` or `ant`) names the environment of every phase: the
 //! dataset phase 1 learns from, phase 2's training tasks and phase 3's target tasks. Each
 //! section checks its own values (`validate`), and an error names the field from the top
 //! (`meta.simpl.post_context`). A relative goal-file path is relative to the working
@@ -371,6 +371,39 @@ impl Preset {
                 crate::data::ant::AntDataError::Invalid(field) => invalid(field.within("ant_data")),
                 other => bad("ant_data", other.to_string()),
             })?;
+            // Every phase in the dataset's maze: a section left at its point-maze default
+            // would run the ant in SiMPL's maze.
+            let data_layout = &self.ant_data.layout;
+            for (field, layout) in [
+                ("meta.maze.layout", &self.meta.maze.layout),
+                ("target.maze.layout", &self.target.maze.layout),
+                ("skill_eval.layout", &self.skill_eval.layout),
+            ] {
+                if layout != data_layout {
+                    return Err(bad(
+                        field,
+                        format!("{layout:?} is not the ant dataset's layout {data_layout:?}"),
+                    ));
+                }
+            }
+            if let Some(stage) = self.stages.iter().find(|s| {
+                matches!(
+                    s,
+                    Stage::Expert
+                        | Stage::PearlMeta
+                        | Stage::Pearl
+                        | Stage::PearlFt
+                        | Stage::BcPearlMeta
+                        | Stage::BcPearl
+                )
+            }) {
+                return Err(bad(
+                    "stages",
+                    format!(
+                        "{stage:?} does not run on the ant maze (the expert stage is the point maze's; `simpl expert --env ant` drives the ant controller; PEARL is not ported)"
+                    ),
+                ));
+            }
         } else {
             // The layout and noise, as the maze source checks them when it is built.
             self.data.validate().map_err(|e| match e {
