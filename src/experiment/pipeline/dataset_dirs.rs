@@ -42,8 +42,14 @@ pub fn ant_dataset_dir(config: &AntDataConfig) -> PathBuf {
         transitions: 0,
         ..c.clone()
     };
+    // The ant layouts' names already say "ant-".
+    let family = if config.layout.starts_with("ant-") {
+        ""
+    } else {
+        "ant-"
+    };
     PathBuf::from("datasets/generated").join(format!(
-        "ant-{}-{}-s{}{}",
+        "{family}{}-{}-s{}{}",
         config.layout,
         config.transitions,
         config.seed,
