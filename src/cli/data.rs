@@ -235,15 +235,9 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
             }
             let gait = AntController::load(Path::new(&config.controller), tch::Device::Cpu)?.gait();
             let source = AntSource::new(config.clone(), &gait)?;
-            let target = Target {
-                transitions: Some(config.transitions),
-                episodes: None,
-                shard_size: 64,
-                // A controller that never arrives stops after as many tries as transitions.
-                max_indices: config.transitions as u64,
-            };
             let start = std::time::Instant::now();
-            let summary = thread_pool(threads)?.install(|| generate(&out, &source, target))?;
+            let summary =
+                thread_pool(threads)?.install(|| generate(&out, &source, config.target()))?;
             let seconds = start.elapsed().as_secs_f64();
             println!(
                 "{} episodes, {} transitions in {} shards ({} resumed) in {seconds:.1} s \

@@ -16,7 +16,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use super::episode::{Episode, EpisodeMeta, StepLayout};
-use super::generate::EpisodeSource;
+use super::generate::{EpisodeSource, Target};
 use crate::config::InvalidField;
 use crate::env::maze::{
     ANT_ACTION_DIM, ANT_OBS_DIM, AntGoal, AntMazeEnv, AntMazeFrame, AntMazeTask, Layout,
@@ -146,6 +146,19 @@ impl AntDataConfig {
             return Err(AntDataError::Unreachable(self.layout.clone()));
         }
         Ok((layout, cells))
+    }
+}
+
+impl AntDataConfig {
+    /// What the generator aims for: `transitions`, in shards of 64 episode indices; a
+    /// controller that never arrives gives up after as many tries as transitions.
+    pub fn target(&self) -> Target {
+        Target {
+            transitions: Some(self.transitions),
+            episodes: None,
+            shard_size: 64,
+            max_indices: self.transitions as u64,
+        }
     }
 }
 

@@ -78,13 +78,9 @@ pub fn run_ant_expert(
     });
     bar.finish_and_clear();
     let episodes = rows?;
-    let seconds = start.elapsed().as_secs_f64();
-    let total_steps = episodes.iter().map(|e| e.steps).sum();
-    Ok(ExpertReport {
-        steps_per_second: total_steps as f64 / seconds.max(1e-9),
-        total_steps,
-        seconds,
-        threads: pool.current_num_threads(),
+    Ok(ExpertReport::timed(
         episodes,
-    })
+        start.elapsed().as_secs_f64(),
+        pool.current_num_threads(),
+    ))
 }

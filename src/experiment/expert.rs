@@ -52,6 +52,18 @@ pub struct ExpertReport {
 }
 
 impl ExpertReport {
+    /// The report of `episodes` that took `seconds` on `threads` workers.
+    pub fn timed(episodes: Vec<ExpertEpisode>, seconds: f64, threads: usize) -> Self {
+        let total_steps = episodes.iter().map(|e| e.steps).sum();
+        ExpertReport {
+            steps_per_second: total_steps as f64 / seconds.max(1e-9),
+            total_steps,
+            seconds,
+            threads,
+            episodes,
+        }
+    }
+
     /// Share of the episodes that reached their goal (0 without episodes).
     pub fn success_rate(&self) -> f64 {
         let n = self.episodes.len().max(1) as f64;
@@ -148,13 +160,9 @@ pub fn run_expert_stage(stage: &ExpertStage, seed: u64) -> Result<ExpertReport, 
     });
     bar.finish_and_clear();
     let episodes = episodes?;
-    let seconds = start.elapsed().as_secs_f64();
-    let total_steps = episodes.iter().map(|e| e.steps).sum();
-    Ok(ExpertReport {
-        steps_per_second: total_steps as f64 / seconds.max(1e-9),
-        total_steps,
-        seconds,
-        threads: pool.current_num_threads(),
+    Ok(ExpertReport::timed(
         episodes,
-    })
+        start.elapsed().as_secs_f64(),
+        pool.current_num_threads(),
+    ))
 }

@@ -186,6 +186,30 @@ impl AntMazeTask {
     }
 }
 
+/// D4RL's reset noise on an ant just placed: U(±`start_noise`) on every qpos entry, then
+/// qvel ~ N(0, `velocity_noise`²), then the derived quantities.
+pub(crate) fn reset_noise(
+    data: &mut Data,
+    rng: &mut Rng,
+    start_noise: f64,
+    velocity_noise: f64,
+) -> Result<(), EnvError> {
+    if start_noise > 0.0 {
+        for q in data.qpos_mut().iter_mut() {
+            *q += rng.random_range(-start_noise..start_noise);
+        }
+    }
+    if velocity_noise > 0.0 {
+        let normal = Normal::new(0.0, velocity_noise)
+            .map_err(|e| EnvError::Config(format!("ant velocity_noise {velocity_noise}: {e}")))?;
+        for v in data.qvel_mut().iter_mut() {
+            *v = normal.sample(rng);
+        }
+    }
+    data.forward()?;
+    Ok(())
+}
+
 /// Whether an ant with generalised positions `qpos` stands: torso height in [0.2, 1] m (gym
 /// Ant's healthy range) and its up axis above the horizon.
 pub fn ant_is_healthy(qpos: &[f64]) -> bool {
@@ -350,21 +374,12 @@ impl Env for AntMazeEnv {
         let [x, y] = self.task.start;
         self.data.qpos_mut()[0] += x;
         self.data.qpos_mut()[1] += y;
-        let n = self.task.start_noise;
-        if n > 0.0 {
-            for q in self.data.qpos_mut().iter_mut() {
-                *q += self.rng.random_range(-n..n);
-            }
-        }
-        let sd = self.task.velocity_noise;
-        if sd > 0.0 {
-            let normal = Normal::new(0.0, sd)
-                .map_err(|e| EnvError::Config(format!("ant velocity_noise {sd}: {e}")))?;
-            for v in self.data.qvel_mut().iter_mut() {
-                *v = normal.sample(&mut self.rng);
-            }
-        }
-        self.data.forward()?;
+        reset_noise(
+            &mut self.data,
+            &mut self.rng,
+            self.task.start_noise,
+            self.task.velocity_noise,
+        )?;
         self.clock.begin();
         Ok((self.observation(), self.info(self.xy_distance())))
     }

@@ -13,11 +13,11 @@
 use std::sync::Arc;
 
 use rand::Rng as _;
-use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use super::ant::{
     ANT_ACTION_DIM, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, ant_is_healthy,
+    reset_noise,
 };
 use super::walls::WALL_MARKER;
 use crate::config::InvalidField;
@@ -243,21 +243,12 @@ impl Env for AntReachEnv {
             self.rng = rng::stream(seed, "ant-reach-reset", 0);
         }
         self.data.reset();
-        let n = self.task.start_noise;
-        if n > 0.0 {
-            for q in self.data.qpos_mut().iter_mut() {
-                *q += self.rng.random_range(-n..n);
-            }
-        }
-        let sd = self.task.velocity_noise;
-        if sd > 0.0 {
-            let normal = Normal::new(0.0, sd)
-                .map_err(|e| EnvError::Config(format!("ant velocity_noise {sd}: {e}")))?;
-            for v in self.data.qvel_mut().iter_mut() {
-                *v = normal.sample(&mut self.rng);
-            }
-        }
-        self.data.forward()?;
+        reset_noise(
+            &mut self.data,
+            &mut self.rng,
+            self.task.start_noise,
+            self.task.velocity_noise,
+        )?;
         self.reached = 0;
         self.draw_target();
         self.clock.begin();

@@ -160,16 +160,10 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             let controller = AntController::load(Path::new(&config.controller), tch::Device::Cpu)?;
             let gait = controller.gait();
             let source = AntSource::new(config.clone(), &gait)?;
-            let target = Target {
-                transitions: Some(config.transitions),
-                episodes: None,
-                shard_size: 64,
-                max_indices: config.transitions as u64,
-            };
             let _lock = dataset_lock(&ctx.data_dir)?;
             let started = std::time::Instant::now();
             let s = data_pool(preset.data_threads)?
-                .install(|| generate(&ctx.data_dir, &source, target))?;
+                .install(|| generate(&ctx.data_dir, &source, config.target()))?;
             let seconds = started.elapsed().as_secs_f64();
             md(format!(
                 "## Ant dataset\n\n{} episodes, {} transitions in `{}` from {} episode indices (only episodes that reach their goal are kept; {} of {} shards reused) in {seconds:.0} s, {:.0} kept env steps/s, with the controller `{}`.\n\n",
