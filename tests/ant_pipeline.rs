@@ -197,3 +197,107 @@ fn a_small_ant_dataset_validates_and_every_episode_reaches_its_goal() {
         assert_eq!(e.layout.obs_dim, 29);
     }
 }
+
+/// `simpl run` on a tiny ant preset, every stage the ant presets run: data from the published
+/// controller, phase 1, the skill evaluation, meta-training, SPiRL, SiMPL and SAC, and the
+/// report.
+#[test]
+fn a_tiny_ant_pipeline_runs_every_stage() {
+    use simpl::experiment::pipeline::run_pipeline;
+
+    let tmp = tempfile::tempdir().unwrap();
+    let controller = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(simpl::data::ant::DEFAULT_CONTROLLER)
+        .display()
+        .to_string();
+    let text = format!(
+        r#"
+name = "tiny-ant"
+env = "ant"
+stages = ["data", "skills", "skill-eval", "meta", "spirl", "simpl", "sac"]
+
+[ant_data]
+layout = "ant-umaze"
+controller = {controller:?}
+transitions = 3000
+
+[skills]
+lstm_embed = 32
+lstm_hidden = 32
+encoder_out = 32
+hidden = 64
+decoder_layers = 3
+prior_layers = 3
+batch = 64
+steps = 100
+validation_fraction = 0.2
+validate_every = 50
+checkpoint_every = 100
+threads = 1
+
+[skill_eval]
+episodes = 2
+horizon = 40
+layout = "ant-umaze"
+start = [1.0, 1.0]
+goals = "ant-target"
+
+[meta]
+goals = "ant-train"
+horizon = 60
+epochs = 1
+enc_buffer = 300
+buffer = 300
+reuse_rate = 4.0
+checkpoint_every = 1
+threads = 1
+
+[meta.maze]
+layout = "ant-umaze"
+start = [1.0, 1.0]
+
+[meta.simpl]
+e_dim = 3
+hidden = [32, 32]
+batch = 32
+n_prior_batch = 1
+n_post_batch = 1
+post_context = 32
+
+[target]
+goals = "ant-target"
+tasks = [0]
+seeds = [0]
+episodes = 2
+horizon = 60
+conditioning_episodes = 1
+baseline_hidden = [32, 32]
+sac_updates_per_transition = 0.05
+
+[target.maze]
+layout = "ant-umaze"
+start = [1.0, 1.0]
+"#
+    );
+    let preset = Preset::parse(&text, Path::new("tiny-ant.toml")).unwrap();
+    // The dataset goes to `datasets/generated/` under the working directory.
+    std::env::set_current_dir(tmp.path()).unwrap();
+    let report = run_pipeline(&preset, &tmp.path().join("runs"), tch::Device::Cpu).unwrap();
+    for needle in [
+        "## Ant dataset",
+        "## Skill model (phase 1)",
+        "## Target tasks",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report lacks {needle:?}:\n{report}"
+        );
+    }
+    let run = tmp.path().join("runs/tiny-ant");
+    for method in ["simpl", "spirl", "sac"] {
+        let rows =
+            std::fs::read_to_string(run.join(format!("targets/{method}-task0-seed0/metrics.csv")))
+                .unwrap_or_else(|e| panic!("{method}: {e}"));
+        assert_eq!(rows.lines().count(), 3, "{method}:\n{rows}");
+    }
+}
