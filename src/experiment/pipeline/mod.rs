@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 
 use tch::Device;
 
-use super::ant_controller::AntController;
 use super::expert::run_expert_stage;
 use super::preset::{Preset, Stage};
 use super::run_dir::{RunDir, expert_markdown, waypoint_expert_title};
@@ -19,14 +18,12 @@ use crate::baselines::{
     BC_MAML_ARTEFACT, MTRL_ARTEFACT, PEARL_ARTEFACT, PearlMetaConfig, PearlMetaReport,
     TrainingTasks, run_pearl_meta,
 };
-use crate::data::ant::AntSource;
-use crate::data::kitchen::generate_kitchen;
-use crate::data::maze::MazeSource;
-use crate::data::{Dataset, Target, generate};
+use crate::data::Dataset;
 use crate::meta::{MetaConfig, MetaReport, run_meta};
 use crate::skill::{BC_ARTEFACT, FrozenSkills, train_bc, train_skills};
 
 mod beside;
+mod data_stage;
 mod dataset_dirs;
 mod error;
 mod maml_stages;
@@ -141,62 +138,7 @@ fn run_stage(ctx: &Ctx<'_>, stage: Stage) -> Result<StageOutput, PipelineError> 
             ctx.run.write_expert(&r, &title)?;
             md(expert_markdown(&r, &title).replacen("# ", "## ", 1))
         }
-        Stage::Data if preset.env == EnvKind::Kitchen => {
-            let _lock = dataset_lock(&ctx.data_dir)?;
-            let threads = (preset.data_threads > 0).then_some(preset.data_threads);
-            let s = generate_kitchen(&ctx.data_dir, preset.kitchen_data.clone(), threads)?;
-            md(format!(
-                "## Kitchen dataset\n\n{} trajectories, {} transitions (mean length {:.0}) in `{}`; planner success {}/{} attempts.\n\n",
-                s.generate.episodes,
-                s.generate.transitions,
-                s.mean_length,
-                ctx.data_dir.display(),
-                s.trajectory.successes,
-                s.trajectory.attempts
-            ))
-        }
-        Stage::Data if preset.env == EnvKind::Ant => {
-            let config = &preset.ant_data;
-            let controller = AntController::load(Path::new(&config.controller), tch::Device::Cpu)?;
-            let gait = controller.gait();
-            let source = AntSource::new(config.clone(), &gait)?;
-            let _lock = dataset_lock(&ctx.data_dir)?;
-            let started = std::time::Instant::now();
-            let s = data_pool(preset.data_threads)?
-                .install(|| generate(&ctx.data_dir, &source, config.target()))?;
-            let seconds = started.elapsed().as_secs_f64();
-            md(format!(
-                "## Ant dataset\n\n{} episodes, {} transitions in `{}` from {} episode indices (only episodes that reach their goal are kept; {} of {} shards reused) in {seconds:.0} s, {:.0} kept env steps/s, with the controller `{}`.\n\n",
-                s.episodes,
-                s.transitions,
-                ctx.data_dir.display(),
-                s.indices,
-                s.resumed_shards,
-                s.shards,
-                s.transitions as f64 / seconds.max(1e-9),
-                config.controller
-            ))
-        }
-        Stage::Data => {
-            let source = MazeSource::new(preset.data.clone())?;
-            let target = Target {
-                transitions: Some(preset.data.transitions),
-                episodes: None,
-                shard_size: 256,
-                max_indices: u64::MAX,
-            };
-            let _lock = dataset_lock(&ctx.data_dir)?;
-            let s = data_pool(preset.data_threads)?
-                .install(|| generate(&ctx.data_dir, &source, target))?;
-            md(format!(
-                "## Dataset\n\n{} episodes, {} transitions in `{}` ({} of {} shards reused from an earlier run).\n\n",
-                s.episodes,
-                s.transitions,
-                ctx.data_dir.display(),
-                s.resumed_shards,
-                s.shards
-            ))
-        }
+        Stage::Data => md(data_stage::run_data_stage(preset, &ctx.data_dir)?),
         Stage::Skills => {
             let dataset = Dataset::load(&ctx.data_dir)?;
             preset.check_dataset(&dataset)?;
@@ -499,13 +441,3 @@ pub fn run_pipeline(preset: &Preset, out: &Path, device: Device) -> Result<Strin
 #[cfg(test)]
 #[path = "tests.rs"]
 mod tests;
-
-/// The data stage's worker pool (0 threads: every core).
-fn data_pool(threads: usize) -> Result<rayon::ThreadPool, PipelineError> {
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if threads > 0 {
-        pool = pool.num_threads(threads);
-    }
-    pool.build()
-        .map_err(|source| PipelineError::Threads { threads, source })
-}

@@ -367,43 +367,7 @@ impl Preset {
                 .validate()
                 .map_err(|e| invalid(e.within("kitchen_data")))?;
         } else if self.env == EnvKind::Ant {
-            self.ant_data.checked_layout().map_err(|e| match e {
-                crate::data::ant::AntDataError::Invalid(field) => invalid(field.within("ant_data")),
-                other => bad("ant_data", other.to_string()),
-            })?;
-            // Every phase in the dataset's maze: a section left at its point-maze default
-            // would run the ant in SiMPL's maze.
-            let data_layout = &self.ant_data.layout;
-            for (field, layout) in [
-                ("meta.maze.layout", &self.meta.maze.layout),
-                ("target.maze.layout", &self.target.maze.layout),
-                ("skill_eval.layout", &self.skill_eval.layout),
-            ] {
-                if layout != data_layout {
-                    return Err(bad(
-                        field,
-                        format!("{layout:?} is not the ant dataset's layout {data_layout:?}"),
-                    ));
-                }
-            }
-            if let Some(stage) = self.stages.iter().find(|s| {
-                matches!(
-                    s,
-                    Stage::Expert
-                        | Stage::PearlMeta
-                        | Stage::Pearl
-                        | Stage::PearlFt
-                        | Stage::BcPearlMeta
-                        | Stage::BcPearl
-                )
-            }) {
-                return Err(bad(
-                    "stages",
-                    format!(
-                        "{stage:?} does not run on the ant maze (the expert stage is the point maze's; `simpl expert --env ant` drives the ant controller; PEARL is not ported)"
-                    ),
-                ));
-            }
+            self.validate_ant().map_err(invalid)?;
         } else {
             // The layout and noise, as the maze source checks them when it is built.
             self.data.validate().map_err(|e| match e {
@@ -500,5 +464,6 @@ fn available_presets() -> Vec<String> {
     names
 }
 
+mod ant;
 #[cfg(test)]
 mod tests;
