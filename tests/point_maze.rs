@@ -290,6 +290,10 @@ fn merged_walls_keep_the_maze_and_the_experts_success_on_every_goal_list() {
         point_maze_model_with(&image_layout, WallGeometry::Merged).unwrap(),
     ];
     for name in GOAL_SET_NAMES {
+        // The ant's lists are goals of the ant maze, not of a point maze.
+        if name.starts_with("ant-") {
+            continue;
+        }
         let goals = name.parse::<GoalSet>().unwrap().goals().unwrap();
         let image = name.starts_with("image-");
         let (layout, models, site) = if image {
