@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::layout::Layout;
 use super::task::Reward;
 use super::walls::{WALL_MARKER, WallGeometry, wall_geoms};
-use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
+use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, Truncation, check_action};
 use crate::mujoco::{Data, Model, MujocoError, ObjKind};
 use crate::rng::{self, Rng};
 
@@ -210,6 +210,23 @@ pub(crate) fn reset_noise(
     Ok(())
 }
 
+/// One env step's physics of an ant: refuses a step outside an episode or a bad action, applies
+/// the action as torques (clamped to [−1, 1], × 30 N·m) and runs the 5 physics steps; a
+/// truncating warning is returned.
+pub(crate) fn ant_physics_step(
+    data: &mut Data,
+    clock: &mut EpisodeClock,
+    space: &BoxSpace,
+    action: &[f64],
+) -> Result<Option<Truncation>, EnvError> {
+    clock.check_running()?;
+    check_action(space, action)?;
+    for (u, a) in data.ctrl_mut().iter_mut().zip(action) {
+        *u = a.clamp(-1.0, 1.0) * ANT_TORQUE;
+    }
+    clock.substeps(ANT_FRAME_SKIP, data)
+}
+
 /// Whether an ant with generalised positions `qpos` stands: torso height in [0.2, 1] m (gym
 /// Ant's healthy range) and its up axis above the horizon.
 pub fn ant_is_healthy(qpos: &[f64]) -> bool {
@@ -385,12 +402,8 @@ impl Env for AntMazeEnv {
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
-        self.clock.check_running()?;
-        check_action(&self.action_space, action)?;
-        for (u, a) in self.data.ctrl_mut().iter_mut().zip(action) {
-            *u = a.clamp(-1.0, 1.0) * ANT_TORQUE;
-        }
-        let physics = self.clock.substeps(ANT_FRAME_SKIP, &mut self.data)?;
+        let physics =
+            ant_physics_step(&mut self.data, &mut self.clock, &self.action_space, action)?;
         let distance = self.xy_distance();
         let success = distance <= self.task.success_radius;
         let outcome = self

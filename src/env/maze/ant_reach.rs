@@ -16,12 +16,12 @@ use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
 use super::ant::{
-    ANT_ACTION_DIM, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ANT_TORQUE, ant_is_healthy,
+    ANT_ACTION_DIM, ANT_FRAME_SKIP, ANT_OBS_DIM, ANT_TEMPLATE, ant_is_healthy, ant_physics_step,
     reset_noise,
 };
 use super::walls::WALL_MARKER;
 use crate::config::InvalidField;
-use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step, check_action};
+use crate::env::{BoxSpace, Env, EnvError, EpisodeClock, Info, Step};
 use crate::mujoco::{Data, Model, MujocoError};
 use crate::rng::{self, Rng};
 
@@ -256,12 +256,8 @@ impl Env for AntReachEnv {
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
-        self.clock.check_running()?;
-        check_action(&self.action_space, action)?;
-        for (u, a) in self.data.ctrl_mut().iter_mut().zip(action) {
-            *u = a.clamp(-1.0, 1.0) * ANT_TORQUE;
-        }
-        let physics = self.clock.substeps(ANT_FRAME_SKIP, &mut self.data)?;
+        let physics =
+            ant_physics_step(&mut self.data, &mut self.clock, &self.action_space, action)?;
         let [x, y] = self.torso_xy();
         let before = self.distance;
         self.distance = (x - self.target[0]).hypot(y - self.target[1]);
