@@ -11,6 +11,7 @@ use simpl::experiment::Preset;
 use simpl::experiment::artefacts::{ArtefactError, TrainedArtefacts, publish};
 use simpl::experiment::evaluate::{TaskChoice, evaluate_zero_shot, retarget};
 use simpl::experiment::few_episode::{FewEpisodeStudy, run_few_episode_study};
+use simpl::experiment::fidelity::{outcome_fidelity, write_outcome_report};
 use simpl::experiment::pipeline::run_pipeline;
 use simpl::experiment::target::read_rows;
 use simpl::experiment::target::{Method, zero_shot};
@@ -139,6 +140,14 @@ fn a_published_report_carries_checked_artefacts_that_reproduce_its_runs() {
         (20, r20.ret, r20.success, r20.steps)
     );
     assert!(z.evaluation.iter().all(|r| !r.conditioning));
+    // The visited high-level states: each 10-step segment's start, then the last one's end;
+    // they begin at the maze's start (10, 10) and are 4-d (position, velocity).
+    assert_eq!(z.visited.len(), 3);
+    for (states, row) in z.visited.iter().zip(&z.evaluation) {
+        assert_eq!(states.len(), row.steps.div_ceil(10) + 1, "{row:?}");
+        assert!(states.iter().all(|s| s.len() == 4));
+        assert!((states[0][0] - 10.0).abs() < 0.2 && (states[0][1] - 10.0).abs() < 0.2);
+    }
     // The comparison means something only if episodes differ: near goals, some reached.
     let outcomes: std::collections::BTreeSet<usize> = original.iter().map(|r| r.steps).collect();
     assert!(outcomes.len() > 1, "every episode alike: {original:?}");
@@ -150,6 +159,32 @@ fn a_published_report_carries_checked_artefacts_that_reproduce_its_runs() {
     let mean = z.evaluation.iter().filter(|r| r.success).count() as f64 / 3.0;
     assert_eq!(two.score, mean);
     assert_eq!(two.first_score, f64::from(u8::from(r20.success)));
+    // Outcome fidelity: the same agent in MuJoCo and in the light maze, from the same streams.
+    // The MuJoCo side is the zero-shot evaluation itself; both start every evaluation episode
+    // from the same state, and part as the physics differs.
+    let outcome = outcome_fidelity(&trained, &stage, 3, Device::Cpu).unwrap();
+    assert_eq!(outcome.pairs.len(), 2);
+    let pair = outcome.pairs.iter().find(|p| p.task == 2).unwrap();
+    assert_eq!((pair.high_score, pair.episodes), (mean, 3));
+    assert!((0.0..=1.0).contains(&pair.low_score) && (0.0..=1.0).contains(&pair.agreement));
+    assert!(pair.divergence_mean.is_finite() && pair.divergence_end >= 0.0);
+    let at = |step: usize| outcome.divergence.iter().find(|d| d.step == step).unwrap();
+    assert_eq!((at(0).mean, at(0).n), (0.0, 6), "the same start in both");
+    assert!(
+        outcome.divergence.iter().any(|d| d.mean > 0.0),
+        "the simulators never part: {:?}",
+        outcome.divergence
+    );
+    let md = write_outcome_report(&tmp.path().join("outcome"), &outcome, "tiny", 1.0).unwrap();
+    assert!(md.contains("MuJoCo maze vs light maze"), "{md}");
+    for file in [
+        "outcome.csv",
+        "outcome-divergence.csv",
+        "outcome-divergence.png",
+        "outcome.json",
+    ] {
+        assert!(tmp.path().join("outcome").join(file).is_file(), "{file}");
+    }
     // A goal list of one's own: every goal is a task.
     let mine = tmp.path().join("mine.csv");
     std::fs::write(&mine, "x,y\n10,13\n8,10\n").unwrap();

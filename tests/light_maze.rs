@@ -175,3 +175,123 @@ fn fidelity_report_on_a_tiny_case_has_the_documented_fields() {
     let header = std::fs::read_to_string(dir.path().join("cases.csv")).unwrap();
     assert!(header.starts_with("name,kind,start_x,start_y,steps_mujoco"));
 }
+
+#[test]
+fn a_light_site_runs_every_maze_consumer_in_the_light_simulator() {
+    use simpl::env::any::{AnyEnv, TaskSpec, build_envs};
+    use simpl::env::kitchen::KitchenSceneKind;
+    use simpl::env::maze::{MazePhysics, MazeSite};
+
+    let site = MazeSite {
+        physics: MazePhysics::Light,
+        ..MazeSite::default()
+    };
+    // Configs spell it in kebab case; MuJoCo, the default, is left out when written.
+    let text = toml::to_string(&site).unwrap();
+    assert!(text.contains("physics = \"light\""), "{text}");
+    assert_eq!(toml::from_str::<MazeSite>(&text).unwrap(), site);
+    let default = toml::to_string(&MazeSite::default()).unwrap();
+    assert!(!default.contains("physics"), "{default}");
+    let e = toml::from_str::<MazeSite>("physics = \"bullet\"").unwrap_err();
+    assert!(e.to_string().contains("bullet"), "{e}");
+
+    let goals = TaskSpec::maze_goals_in(&GoalSet::Target, &site).unwrap();
+    let mut envs = build_envs(&goals[..2], 50, KitchenSceneKind::Primitive).unwrap();
+    let AnyEnv::LightMaze(env) = &envs[0] else {
+        panic!("a light site builds the light maze");
+    };
+    assert_eq!(env.task().horizon, 50, "the horizon override applies");
+    assert!(envs[0].physics().is_none(), "no MuJoCo state to render");
+    let (layout, dt) = envs[0].maze().unwrap();
+    assert_eq!((layout.name(), dt), ("simpl-seed0", 0.01));
+    // The same tasks in MuJoCo start from the same observation, and the first steps agree to
+    // the open-space tolerance (the start cell is far from every wall).
+    let mujoco = TaskSpec::maze_goals_in(&GoalSet::Target, &MazeSite::default()).unwrap();
+    let mut mj = build_envs(&mujoco[..1], 50, KitchenSceneKind::Primitive).unwrap();
+    assert!(matches!(mj[0], AnyEnv::Maze(_)));
+    let (a, _) = envs[0].reset(Some(11)).unwrap();
+    let (b, _) = mj[0].reset(Some(11)).unwrap();
+    assert_eq!(a, b);
+    for _ in 0..10 {
+        let x = envs[0].step(&[0.5, -0.3]).unwrap().obs;
+        let y = mj[0].step(&[0.5, -0.3]).unwrap().obs;
+        assert!(
+            (x[0] - y[0]).abs() < 1e-3 && (x[1] - y[1]).abs() < 1e-3,
+            "{x:?} {y:?}"
+        );
+    }
+    envs[1].reset(Some(12)).unwrap();
+    let e = envs[1].step(&[f64::NAN, 0.0]).unwrap_err();
+    assert!(e.to_string().to_lowercase().contains("nan"), "{e}");
+
+    // The ant has no lightweight counterpart: asking for one is a configuration error.
+    let ants = TaskSpec::ant_goals_in(&GoalSet::Target, &site);
+    if let Ok(ants) = ants {
+        let e = build_envs(&ants[..1], 0, KitchenSceneKind::Primitive)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("MuJoCo only"), "{e}");
+    }
+}
+
+#[test]
+fn light_datasets_are_deterministic_and_record_their_physics() {
+    use simpl::data::maze::{MazeDataConfig, MazeSource};
+    use simpl::data::{Dataset, Manifest, Target, generate};
+    use simpl::env::maze::MazePhysics;
+
+    let config = |physics| MazeDataConfig {
+        seed: 4,
+        transitions: 3_000,
+        max_steps: 400,
+        physics,
+        ..MazeDataConfig::default()
+    };
+    let target = Target {
+        transitions: Some(3_000),
+        episodes: None,
+        shard_size: 16,
+        max_indices: 100_000,
+    };
+    let run = |dir: &std::path::Path, physics, threads| {
+        let source = MazeSource::new(config(physics)).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| generate(dir, &source, target)).unwrap();
+        Dataset::load(dir).unwrap()
+    };
+    let dirs: Vec<_> = (0..3).map(|_| tempfile::tempdir().unwrap()).collect();
+    let light = run(dirs[0].path(), MazePhysics::Light, 1);
+    let again = run(dirs[1].path(), MazePhysics::Light, 2);
+    let mujoco = run(dirs[2].path(), MazePhysics::Mujoco, 2);
+    assert_eq!(light.episodes, again.episodes, "whatever the threads");
+    let manifest = Manifest::load(dirs[0].path()).unwrap();
+    let digest = manifest.physics.clone().unwrap();
+    assert!(
+        digest.starts_with("light-") && digest.len() == 22,
+        "{digest}"
+    );
+    assert_eq!(digest, LightParams::default().digest());
+    assert_eq!(manifest.config["physics"], "light");
+    let mj = Manifest::load(dirs[2].path()).unwrap();
+    assert_ne!(mj.physics, manifest.physics);
+    assert!(
+        mj.config.get("physics").is_none(),
+        "MuJoCo configs keep their old digest"
+    );
+    // The same starts, goals and expert: the first steps match, and the simulators part only
+    // where the ball meets a wall.
+    let (a, b) = (&light.episodes[0], &mujoco.episodes[0]);
+    assert_eq!(a.meta.extra["goal_x"], b.meta.extra["goal_x"]);
+    assert_eq!(a.obs_at(0), b.obs_at(0));
+    assert_ne!(light.episodes, mujoco.episodes);
+    // A light dataset's folder is refused as a MuJoCo one's: the recorded physics differs.
+    let source = MazeSource::new(config(MazePhysics::Mujoco)).unwrap();
+    let e = generate(dirs[0].path(), &source, target).unwrap_err();
+    assert!(
+        e.to_string().contains(dirs[0].path().to_str().unwrap()),
+        "{e}"
+    );
+}

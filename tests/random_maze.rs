@@ -136,6 +136,7 @@ fn tasks_at_another_site_run_in_its_maze_from_its_start() {
     let site = MazeSite {
         layout: "random40-s0".into(),
         start: [start.0 as f64, start.1 as f64],
+        ..MazeSite::default()
     };
     assert!(!site.is_simpl() && MazeSite::default().is_simpl());
     let dir = tempfile::tempdir().unwrap();

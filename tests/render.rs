@@ -26,7 +26,8 @@ fn maze_renderer(size: usize) -> (PointMazeEnv, Renderer, Camera) {
     let env = PointMazeEnv::new(layout, MazeTask::simpl([10.0, 5.0])).unwrap();
     let look = default_look(&AnyEnv::Maze(Box::new(
         PointMazeEnv::new(Arc::new(Layout::simpl()), MazeTask::simpl([10.0, 5.0])).unwrap(),
-    )));
+    )))
+    .expect("a MuJoCo maze has a look");
     let settings = RenderSettings {
         samples: 0,
         paint: look.paint,
@@ -145,7 +146,7 @@ fn a_rendered_frame_of_a_known_state_matches_its_reference_image() {
         KitchenConfig::default(),
     )
     .unwrap();
-    let look = default_look(&AnyEnv::Kitchen(Box::new(env)));
+    let look = default_look(&AnyEnv::Kitchen(Box::new(env))).expect("the kitchen has a look");
     let settings = RenderSettings {
         samples: 0,
         geom_groups: look.geom_groups,

@@ -1,6 +1,7 @@
 //! `simpl publish` (a finished run's report and trained artefacts into a report directory),
-//! `simpl eval` (the artefacts' zero-shot numbers on a task list) and `simpl few-episode`
-//! (the methods after only a few episodes of experience, from the artefacts).
+//! `simpl eval` (the artefacts' zero-shot numbers on a task list), `simpl few-episode`
+//! (the methods after only a few episodes of experience, from the artefacts) and `simpl
+//! outcome-fidelity` (the artefacts' agent in both simulators of its environment).
 
 use std::path::PathBuf;
 
@@ -11,6 +12,7 @@ use simpl::env::maze::GoalSet;
 use simpl::experiment::artefacts::{ARTEFACTS_DIR, MANIFEST, publish};
 use simpl::experiment::evaluate::{TaskChoice, eval_markdown, evaluate_zero_shot, retarget};
 use simpl::experiment::few_episode::{FewEpisodeStudy, run_few_episode_study};
+use simpl::experiment::fidelity::{outcome_fidelity, write_outcome_report};
 use simpl::experiment::target::Method;
 use simpl::table::write_csv;
 
@@ -156,6 +158,50 @@ impl EvalArgs {
             std::fs::write(&path, &md).with_context(|| path.display().to_string())?;
             write_csv(&out.join("zero-shot.csv"), &rows)?;
         }
+        Ok(())
+    }
+}
+
+/// Fidelity of learning outcomes: the artefacts' SiMPL agent zero-shot in the high- and the
+/// low-fidelity simulator of its environment (MuJoCo vs the light point maze, the mesh vs the
+/// primitive kitchen), every task and seed in both from the same streams; `outcome.md`, `.csv`,
+/// `.json` and the visited states' divergence (CSV and figure) in `--out`.
+#[derive(Args)]
+pub struct OutcomeFidelityArgs {
+    /// A report directory (`artefacts/`, checked against the manifest) or a run directory.
+    #[arg(long)]
+    from: PathBuf,
+    /// Only this task of the preset's target tasks.
+    #[arg(long)]
+    task: Option<usize>,
+    /// Seeds, comma-separated [default: `--seed`, else the preset's target seeds].
+    #[arg(long, value_delimiter = ',')]
+    seeds: Option<Vec<u64>>,
+    /// Evaluation episodes per task, seed and simulator after the conditioning ones.
+    #[arg(long, default_value_t = 10)]
+    episodes: usize,
+    /// The report's directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl OutcomeFidelityArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let start = std::time::Instant::now();
+        let trained = open_from(&self.from)?;
+        let preset = trained.preset()?;
+        let choice = TaskChoice {
+            task: self.task,
+            seeds: self.seeds.clone().or(common.seed.map(|s| vec![s])),
+            ..TaskChoice::default()
+        };
+        let mut stage = retarget(&preset.target, &choice)?;
+        stage.threads = common.workers_or(stage.threads);
+        let report = outcome_fidelity(&trained, &stage, self.episodes, common.torch_device()?)?;
+        let source = format!("{} (preset {})", self.from.display(), preset.name);
+        let md = write_outcome_report(&self.out, &report, &source, start.elapsed().as_secs_f64())?;
+        println!("{md}");
+        println!("results in {}", self.out.display());
         Ok(())
     }
 }

@@ -9,6 +9,7 @@ use simpl::data::kitchen::{KitchenDataConfig, generate_kitchen};
 use simpl::data::maze::{MazeDataConfig, MazeSource};
 use simpl::data::{Dataset, Target, export_npz, generate};
 use simpl::env::kitchen::KitchenSceneKind;
+use simpl::env::maze::MazePhysics;
 use simpl::experiment::ant_controller::AntController;
 
 use super::{Common, LayoutName};
@@ -26,6 +27,9 @@ pub enum DataCommand {
         noise: f64,
         #[arg(long, value_enum, default_value = "simpl-seed0")]
         layout: LayoutName,
+        /// The simulator the episodes are recorded in.
+        #[arg(long, value_enum, default_value_t = MazePhysics::Mujoco)]
+        physics: MazePhysics,
     },
     /// The ant maze dataset (D4RL antmaze style): the trained goal-reaching controller along
     /// the waypoint planner's path between random free cells, N(0, 0.2²) action noise; only
@@ -180,12 +184,14 @@ pub fn run(command: DataCommand, common: &Common) -> Result<()> {
             transitions,
             noise,
             layout,
+            physics,
         } => {
             let config = MazeDataConfig {
                 layout: layout.name().to_string(),
                 seed: common.seed_or(0),
                 transitions,
                 action_noise: noise,
+                physics,
                 ..MazeDataConfig::default()
             };
             let source = MazeSource::new(config)?;

@@ -1,5 +1,6 @@
 //! The maze dataset, generated like D4RL's maze2d: the waypoint expert drives the MuJoCo
-//! point maze from a random reachable start to a random reachable goal.
+//! point maze (or, with `physics = "light"`, the lightweight one) from a random reachable start
+//! to a random reachable goal.
 //!
 //! Episodes are task-agnostic: nothing about the goal is in the observation, and rewards are
 //! stored as 0 (the goal is recorded in the episode metadata only).
@@ -18,9 +19,11 @@ use serde::{Deserialize, Serialize};
 use super::episode::{Episode, EpisodeMeta, StepLayout};
 use super::generate::EpisodeSource;
 use crate::config::InvalidField;
+use crate::env::light::{LightMazeEnv, LightParams};
 use crate::env::maze::LayoutError;
 use crate::env::maze::{
-    Layout, MazeTask, PointMassPhysics, PointMazeEnv, SIMPL_START, Start, point_maze_model,
+    Layout, MazeEnv, MazePhysics, MazeTask, PointMassPhysics, PointMazeEnv, SIMPL_START, Start,
+    point_maze_model,
 };
 use crate::env::{Env, EnvError};
 use crate::mujoco::{Model, MujocoError};
@@ -46,6 +49,9 @@ pub struct MazeDataConfig {
     pub action_noise: f64,
     /// The waypoint expert's gains and thresholds.
     pub waypoint: WaypointConfig,
+    /// The simulator the episodes are recorded in.
+    #[serde(skip_serializing_if = "MazePhysics::is_mujoco")]
+    pub physics: MazePhysics,
 }
 
 impl MazeDataConfig {
@@ -115,6 +121,7 @@ impl Default for MazeDataConfig {
             drop_at_most: 20,
             action_noise: 0.0,
             waypoint: WaypointConfig::default(),
+            physics: MazePhysics::Mujoco,
         }
     }
 }
@@ -141,16 +148,24 @@ fn random_layout(size: usize, seed: u64) -> Result<Layout, LayoutError> {
     Layout::named(&format!("random{size}-s{seed}"))
 }
 
-/// A layout with its compiled point maze and the cells starts and goals are drawn from.
+/// A layout with its compiled point maze (none in the lightweight simulator) and the cells
+/// starts and goals are drawn from.
 struct Maze {
     layout: Arc<Layout>,
-    model: Arc<Model>,
+    model: Option<Arc<Model>>,
     cells: Vec<(usize, usize)>,
 }
 
 impl Maze {
-    fn new(layout: Layout, cells: Vec<(usize, usize)>) -> Result<Self, MujocoError> {
-        let model = point_maze_model(&layout)?;
+    fn new(
+        layout: Layout,
+        cells: Vec<(usize, usize)>,
+        physics: MazePhysics,
+    ) -> Result<Self, MujocoError> {
+        let model = match physics {
+            MazePhysics::Mujoco => Some(point_maze_model(&layout)?),
+            MazePhysics::Light => None,
+        };
         Ok(Maze {
             layout: Arc::new(layout),
             model,
@@ -173,7 +188,7 @@ impl MazeSource {
     pub fn new(config: MazeDataConfig) -> Result<Self, MazeDataError> {
         config.validate()?;
         let (layout, cells) = config.checked_layout()?;
-        let maze = Maze::new(layout, cells)?;
+        let maze = Maze::new(layout, cells, config.physics)?;
         Ok(MazeSource { config, maze })
     }
 
@@ -187,7 +202,7 @@ impl MazeSource {
         let layout = random_layout(size, seed).map_err(|e| EnvError::Config(e.to_string()))?;
         // Random layouts are connected: every free cell is reachable.
         let cells = layout.free_cells();
-        let maze = Maze::new(layout, cells).map_err(EnvError::from)?;
+        let maze = Maze::new(layout, cells, self.config.physics).map_err(EnvError::from)?;
         Ok((Some(maze), Some(seed)))
     }
 }
@@ -244,15 +259,11 @@ impl EpisodeSource for MazeSource {
             horizon: cfg.max_steps,
             reward: crate::env::maze::Reward::Sparse,
         };
-        let mut env = PointMazeEnv::with_model(maze.model.clone(), maze.layout.clone(), task)?;
         let mut expert = WaypointExpert::new(
             (*maze.layout).clone(),
             cfg.waypoint.clone(),
             rng::stream(cfg.seed, "maze-data-expert", index).random(),
         );
-        let noise = (cfg.action_noise > 0.0)
-            .then(|| Normal::new(0.0, cfg.action_noise).expect("validated"));
-        let (mut obs, _) = env.reset(Some(rng.random()))?;
         let meta = EpisodeMeta {
             index,
             env: "maze".into(),
@@ -277,28 +288,63 @@ impl EpisodeSource for MazeSource {
             .collect(),
             final_obs: Vec::new(),
         };
-        let mut episode = Episode::new(meta, self.layout());
-        loop {
-            let (mut action, solved) = expert.act(&obs, goal);
-            if let Some(n) = &noise {
-                for a in &mut action {
-                    *a = (*a + n.sample(&mut rng)).clamp(-1.0, 1.0);
-                }
-            }
-            let t = episode.len();
-            let timeout = !solved && t + 1 >= cfg.max_steps;
-            let (qpos, qvel) = (env.scene().position(), env.scene().velocity());
-            episode.push(&obs, &action, 0.0, solved, timeout, &qpos, &qvel);
-            obs = env.step(&action)?.obs;
-            if solved || timeout {
-                // The last action is recorded and stepped: `obs` is the final observation.
-                episode.meta.final_obs = obs;
-                break;
-            }
-        }
+        let episode = Episode::new(meta, self.layout());
+        let layout = maze.layout.clone();
+        let episode = match &maze.model {
+            Some(model) => drive(
+                PointMazeEnv::with_model(model.clone(), layout, task)?,
+                episode,
+                &mut expert,
+                cfg,
+                &mut rng,
+            )?,
+            None => drive(
+                LightMazeEnv::light(layout, task, LightParams::default())?,
+                episode,
+                &mut expert,
+                cfg,
+                &mut rng,
+            )?,
+        };
         Ok((episode.len() > cfg.drop_at_most).then_some(episode))
     }
     fn physics(&self) -> Option<String> {
-        Some(crate::env::physics_digest(&self.maze.model))
+        Some(match &self.maze.model {
+            Some(model) => crate::env::physics_digest(model),
+            None => LightParams::default().digest(),
+        })
+    }
+}
+
+/// Runs the expert's episode in `env` (either simulator) to its goal or its step limit,
+/// recording every step into `episode`.
+fn drive<P: PointMassPhysics>(
+    mut env: MazeEnv<P>,
+    mut episode: Episode,
+    expert: &mut WaypointExpert,
+    cfg: &MazeDataConfig,
+    rng: &mut rng::Rng,
+) -> Result<Episode, EnvError> {
+    let goal = env.task().goal;
+    let noise =
+        (cfg.action_noise > 0.0).then(|| Normal::new(0.0, cfg.action_noise).expect("validated"));
+    let (mut obs, _) = env.reset(Some(rng.random()))?;
+    loop {
+        let (mut action, solved) = expert.act(&obs, goal);
+        if let Some(n) = &noise {
+            for a in &mut action {
+                *a = (*a + n.sample(rng)).clamp(-1.0, 1.0);
+            }
+        }
+        let t = episode.len();
+        let timeout = !solved && t + 1 >= cfg.max_steps;
+        let (qpos, qvel) = (env.scene().position(), env.scene().velocity());
+        episode.push(&obs, &action, 0.0, solved, timeout, &qpos, &qvel);
+        obs = env.step(&action)?.obs;
+        if solved || timeout {
+            // The last action is recorded and stepped: `obs` is the final observation.
+            episode.meta.final_obs = obs;
+            return Ok(episode);
+        }
     }
 }

@@ -7,8 +7,9 @@ use std::sync::Arc;
 use super::kitchen::{
     KitchenConfig, KitchenEnv, KitchenSceneKind, KitchenTask, KitchenTaskSet, kitchen_scene_model,
 };
+use super::light::{LightMazeEnv, LightParams};
 use super::maze::{
-    AntMazeEnv, AntMazeTask, GoalSet, Layout, MazeSite, PointMazeEnv, ant_maze_model,
+    AntMazeEnv, AntMazeTask, GoalSet, Layout, MazePhysics, MazeSite, PointMazeEnv, ant_maze_model,
     point_maze_model,
 };
 use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
@@ -83,6 +84,8 @@ impl TaskSpec {
 pub enum AnyEnv {
     /// A point maze with its goal.
     Maze(Box<PointMazeEnv>),
+    /// A point maze with its goal in the lightweight simulator.
+    LightMaze(Box<LightMazeEnv>),
     /// A kitchen with its subtask sequence.
     Kitchen(Box<KitchenEnv>),
     /// An ant maze with its goal.
@@ -91,7 +94,7 @@ pub enum AnyEnv {
 
 /// The environments of `tasks`, sharing one compiled model per family; `horizon` > 0
 /// replaces the tasks' own time limit (maze 2000, kitchen 280); kitchen tasks run in
-/// `kitchen_scene`.
+/// `kitchen_scene`, maze tasks in their site's simulator (the ant has MuJoCo's only).
 pub fn build_envs(
     tasks: &[TaskSpec],
     horizon: usize,
@@ -103,6 +106,15 @@ pub fn build_envs(
     tasks
         .iter()
         .map(|task| match task {
+            TaskSpec::Maze(goal, site) if site.physics == MazePhysics::Light => {
+                let mut task = site.task(*goal);
+                if horizon > 0 {
+                    task.horizon = horizon;
+                }
+                let layout = Arc::new(Layout::named(&site.layout)?);
+                let env = LightMazeEnv::light(layout, task, LightParams::default())?;
+                Ok(AnyEnv::LightMaze(Box::new(env)))
+            }
             TaskSpec::Maze(goal, site) => {
                 let (layout, model) = match mazes.get(&site.layout) {
                     Some(built) => built,
@@ -119,6 +131,10 @@ pub fn build_envs(
                 let env = PointMazeEnv::with_model(model.clone(), layout.clone(), task)?;
                 Ok(AnyEnv::Maze(Box::new(env)))
             }
+            TaskSpec::Ant(_, site) if !site.physics.is_mujoco() => Err(EnvError::Config(format!(
+                "the ant maze runs in MuJoCo only; its site asks for physics \"{}\"",
+                site.physics
+            ))),
             TaskSpec::Ant(goal, site) => {
                 let (layout, model) = match ants.get(&site.layout) {
                     Some(built) => built,
@@ -155,12 +171,14 @@ pub fn build_envs(
 }
 
 impl AnyEnv {
-    /// The MuJoCo state being simulated (for rendering and inspection).
-    pub fn physics(&self) -> &crate::mujoco::Data {
+    /// The MuJoCo state being simulated (for rendering and inspection); `None` in the
+    /// lightweight maze, which has no MuJoCo model.
+    pub fn physics(&self) -> Option<&crate::mujoco::Data> {
         match self {
-            AnyEnv::Maze(e) => e.scene().data(),
-            AnyEnv::Kitchen(e) => &e.scene().data,
-            AnyEnv::Ant(e) => e.data(),
+            AnyEnv::Maze(e) => Some(e.scene().data()),
+            AnyEnv::LightMaze(_) => None,
+            AnyEnv::Kitchen(e) => Some(&e.scene().data),
+            AnyEnv::Ant(e) => Some(e.data()),
         }
     }
 
@@ -169,6 +187,7 @@ impl AnyEnv {
     pub fn maze(&self) -> Option<(Arc<Layout>, f64)> {
         match self {
             AnyEnv::Maze(e) => Some((e.layout().clone(), e.scene().data().model().timestep())),
+            AnyEnv::LightMaze(e) => Some((e.layout().clone(), e.scene().params().timestep)),
             AnyEnv::Kitchen(_) | AnyEnv::Ant(_) => None,
         }
     }
@@ -178,6 +197,7 @@ impl Env for AnyEnv {
     fn observation_space(&self) -> &BoxSpace {
         match self {
             AnyEnv::Maze(e) => e.observation_space(),
+            AnyEnv::LightMaze(e) => e.observation_space(),
             AnyEnv::Kitchen(e) => e.observation_space(),
             AnyEnv::Ant(e) => e.observation_space(),
         }
@@ -186,6 +206,7 @@ impl Env for AnyEnv {
     fn action_space(&self) -> &BoxSpace {
         match self {
             AnyEnv::Maze(e) => e.action_space(),
+            AnyEnv::LightMaze(e) => e.action_space(),
             AnyEnv::Kitchen(e) => e.action_space(),
             AnyEnv::Ant(e) => e.action_space(),
         }
@@ -194,6 +215,7 @@ impl Env for AnyEnv {
     fn reset(&mut self, seed: Option<u64>) -> Result<(Vec<f64>, Info), EnvError> {
         match self {
             AnyEnv::Maze(e) => e.reset(seed),
+            AnyEnv::LightMaze(e) => e.reset(seed),
             AnyEnv::Kitchen(e) => e.reset(seed),
             AnyEnv::Ant(e) => e.reset(seed),
         }
@@ -202,6 +224,7 @@ impl Env for AnyEnv {
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
         match self {
             AnyEnv::Maze(e) => e.step(action),
+            AnyEnv::LightMaze(e) => e.step(action),
             AnyEnv::Kitchen(e) => e.step(action),
             AnyEnv::Ant(e) => e.step(action),
         }

@@ -159,6 +159,7 @@ pub fn maze_arm(
         ..MazeSite {
             layout: config.layout.clone(),
             start: config.start,
+            ..MazeSite::default()
         }
         .task([-100.0, -100.0])
     };

@@ -51,6 +51,20 @@ impl Default for LightParams {
     }
 }
 
+impl LightParams {
+    /// A digest of the parameters, as `physics_digest` is of a MuJoCo model: `light-` and 16
+    /// hex digits of the SHA-256 of their JSON (datasets record it).
+    pub fn digest(&self) -> String {
+        use sha2::{Digest, Sha256};
+        let json = serde_json::to_vec(self).expect("parameters serialise");
+        let hex: String = Sha256::digest(json)[..8]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        format!("light-{hex}")
+    }
+}
+
 /// The point mass and the wall squares of one layout.
 #[derive(Debug, Clone)]
 pub struct LightPointScene {

@@ -27,6 +27,7 @@ pub fn ant_maze_site(layout: &Layout) -> MazeSite {
     MazeSite {
         layout: layout.name().to_string(),
         start: [r as f64, c as f64],
+        ..MazeSite::default()
     }
 }
 

@@ -43,6 +43,7 @@ pub fn image_maze_site() -> MazeSite {
     MazeSite {
         layout: IMAGE_MAZE_LAYOUT.into(),
         start: [start.0 as f64, start.1 as f64],
+        ..MazeSite::default()
     }
 }
 

@@ -38,5 +38,5 @@ pub use point::{
     point_maze_model_with, point_maze_xml, point_maze_xml_with,
 };
 pub use random_layout::{RandomLayout, RandomLayoutError};
-pub use task::{MazeSite, MazeTask, Reward, SIMPL_START, Start};
+pub use task::{MazePhysics, MazeSite, MazeTask, Reward, SIMPL_START, Start};
 pub use walls::{WallGeometry, WallRect, wall_rectangles};

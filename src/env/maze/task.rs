@@ -52,9 +52,46 @@ pub struct MazeTask {
 /// SiMPL's start for every maze task.
 pub const SIMPL_START: [f64; 2] = [10.0, 10.0];
 
-/// Where a family of SiMPL-style maze tasks lives: the layout (by name, `Layout::named`) and
-/// the start they share. SiMPL's maze and start by default; the image maze's unseen random
-/// maze otherwise.
+/// Which simulator steps the point mass: MuJoCo (the high-fidelity one every preset uses) or
+/// the pure-Rust lightweight one (`env::light`: the same integrator in open space, hard wall
+/// projection instead of soft contact), for sim-to-sim studies.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Hash, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum MazePhysics {
+    /// MuJoCo over the maze's MJCF.
+    #[default]
+    Mujoco,
+    /// The lightweight simulator with its default parameters (MuJoCo's mass, time step and
+    /// radius).
+    Light,
+}
+
+impl MazePhysics {
+    /// MuJoCo (the default); lets configs leave the field out when it holds.
+    pub fn is_mujoco(&self) -> bool {
+        *self == MazePhysics::Mujoco
+    }
+
+    /// Lower-case name, as the CLI and configs spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            MazePhysics::Mujoco => "mujoco",
+            MazePhysics::Light => "light",
+        }
+    }
+}
+
+impl std::fmt::Display for MazePhysics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Where a family of SiMPL-style maze tasks lives: the layout (by name, `Layout::named`), the
+/// start they share and the simulator. SiMPL's maze and start in MuJoCo by default; the image
+/// maze's unseen random maze, or the lightweight simulator, otherwise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MazeSite {
@@ -62,6 +99,9 @@ pub struct MazeSite {
     pub layout: String,
     /// The start of every task, in qpos coordinates.
     pub start: [f64; 2],
+    /// The simulator the tasks run in.
+    #[serde(skip_serializing_if = "MazePhysics::is_mujoco")]
+    pub physics: MazePhysics,
 }
 
 impl Default for MazeSite {
@@ -69,6 +109,7 @@ impl Default for MazeSite {
         MazeSite {
             layout: "simpl-seed0".into(),
             start: SIMPL_START,
+            physics: MazePhysics::Mujoco,
         }
     }
 }

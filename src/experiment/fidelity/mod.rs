@@ -10,6 +10,8 @@
 mod compare;
 mod effects;
 pub mod kitchen;
+mod outcome;
+mod outcome_report;
 mod report;
 
 use std::sync::Arc;
@@ -20,6 +22,11 @@ use serde::{Deserialize, Serialize};
 
 pub use compare::{Drive, ErrorStats, Trace, contact_counts, position_errors, trace};
 use effects::measure_effects;
+pub use outcome::{
+    DivergencePoint, Fidelity, OutcomePair, OutcomeReport, in_simulator, outcome_fidelity,
+    simulator_names, state_groups,
+};
+pub use outcome_report::write_outcome_report;
 pub use report::{ReportError, write_report};
 
 use crate::config::InvalidField;

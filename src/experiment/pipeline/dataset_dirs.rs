@@ -66,15 +66,21 @@ pub fn dataset_dir(config: &MazeDataConfig) -> PathBuf {
     } else {
         String::new()
     };
+    let physics = if config.physics.is_mujoco() {
+        String::new()
+    } else {
+        format!("-{}", config.physics)
+    };
     let spelt = |c: &MazeDataConfig| MazeDataConfig {
         layout: String::new(),
         seed: 0,
         transitions: 0,
         action_noise: 0.0,
+        physics: Default::default(),
         ..c.clone()
     };
     PathBuf::from("datasets/generated").join(format!(
-        "maze-{}-{}-s{}{noise}{}",
+        "maze-{}-{}-s{}{noise}{physics}{}",
         config.layout,
         config.transitions,
         config.seed,
@@ -141,6 +147,14 @@ mod tests {
         assert_eq!(names.len(), 3, "{names:?}");
         assert!(dataset_dir(&longer).to_string_lossy().contains("-s0-c"));
         assert_eq!(dataset_dir(&longer), dataset_dir(&longer.clone()), "stable");
+        let light = MazeDataConfig {
+            physics: crate::env::maze::MazePhysics::Light,
+            ..base.clone()
+        };
+        assert_eq!(
+            dataset_dir(&light),
+            PathBuf::from("datasets/generated/maze-simpl-seed0-1000000-s0-light")
+        );
         let kitchen = KitchenDataConfig::default();
         let other = KitchenDataConfig {
             max_attempts: kitchen.max_attempts + 1,

@@ -277,6 +277,7 @@ mod tests {
             maze: MazeSite {
                 layout: "random40-s0".into(),
                 start: [1.0, 1.0],
+                ..MazeSite::default()
             },
             ..spirl.clone()
         };

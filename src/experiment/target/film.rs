@@ -111,8 +111,10 @@ const GOAL: [f32; 4] = [0.1, 0.65, 0.2, 0.8];
 /// The environment's look: the maze from straight above (dark walls, light floor, the agent
 /// red, its goal a green disk of the success radius), the kitchen in its own colours from
 /// D4RL's viewer pose (distance 2.2, azimuth 70°, elevation −35°, looking at (−0.2, 0.5, 2.0)).
-pub fn default_look(env: &AnyEnv) -> Look {
-    match env {
+/// `None` for the lightweight maze, which has no MuJoCo scene to draw.
+pub fn default_look(env: &AnyEnv) -> Option<Look> {
+    Some(match env {
+        AnyEnv::LightMaze(_) => return None,
         AnyEnv::Maze(maze) => {
             let paint = maze_paint(maze.scene().data().model(), FLOOR, AGENT, WALL);
             let task = maze.task();
@@ -182,7 +184,7 @@ pub fn default_look(env: &AnyEnv) -> Look {
                 [true, true, true, false, false, false]
             },
         },
-    }
+    })
 }
 
 /// Films `settings.episodes` episodes of the run in `dir` (a target-run directory with a
@@ -217,7 +219,11 @@ pub fn film_target_run(
         .into());
     }
     run.restore(&run_dir, restored)?;
-    let mut look = default_look(&env);
+    let Some(mut look) = default_look(&env) else {
+        return Err(FilmError::Settings(
+            "the run's maze is the lightweight simulator, which has no MuJoCo scene to render; film a run in MuJoCo physics".into(),
+        ));
+    };
     if let Some(camera) = &settings.camera {
         look.camera = camera.clone();
     }
@@ -226,7 +232,8 @@ pub fn film_target_run(
         geom_groups: look.geom_groups,
         ..RenderSettings::new(settings.width, settings.height)
     };
-    let mut renderer = Renderer::new(env.physics().model(), render)?;
+    let physics = env.physics().expect("a scene with a look is a MuJoCo one");
+    let mut renderer = Renderer::new(physics.model(), render)?;
     let mut video = VideoWriter::create(out, settings.fps)?;
     let start = run.rows.len();
     let mut episodes = Vec::with_capacity(settings.episodes);
@@ -305,9 +312,12 @@ impl Filming<'_> {
             });
         }
         let t = Instant::now();
-        let frame =
-            self.renderer
-                .render(self.env.physics(), &self.look.camera, &markers, Some(&text))?;
+        let frame = self.renderer.render(
+            self.env.physics().expect("checked when the film started"),
+            &self.look.camera,
+            &markers,
+            Some(&text),
+        )?;
         self.render_seconds += t.elapsed().as_secs_f64();
         self.frames.push(frame);
         Ok(())

@@ -315,12 +315,21 @@ impl<'c> TargetRun<'c> {
         env: &mut E,
         episode: usize,
     ) -> Result<EpisodeRow, TargetError> {
+        Ok(self.evaluate_visiting(env, episode)?.0)
+    }
+
+    /// [`TargetRun::evaluate`], with the high-level states the episode visited: each skill
+    /// segment's first state, then the last segment's end state.
+    pub(super) fn evaluate_visiting<E: Env>(
+        &self,
+        env: &mut E,
+        episode: usize,
+    ) -> Result<(EpisodeRow, Vec<Vec<f32>>), TargetError> {
         let conditioning = self.agent.conditioning();
-        Ok(episode_row(
-            &self.collect(env, episode)?,
-            episode,
-            conditioning,
-        ))
+        let ep = self.collect(env, episode)?;
+        let mut states: Vec<Vec<f32>> = ep.transitions.iter().map(|t| t.s.clone()).collect();
+        states.extend(ep.transitions.last().map(|t| t.s2.clone()));
+        Ok((episode_row(&ep, episode, conditioning), states))
     }
 
     /// SiMPL's e*, once its conditioning episodes are done.

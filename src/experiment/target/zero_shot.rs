@@ -21,6 +21,9 @@ pub struct ZeroShot {
     pub evaluation: Vec<EpisodeRow>,
     /// The posterior mean the evaluation episodes ran with.
     pub e_star: Vec<f32>,
+    /// The high-level states each evaluation episode visited (each skill segment's first
+    /// state, then the last one's end state).
+    pub visited: Vec<Vec<Vec<f32>>>,
 }
 
 /// Runs `config`'s conditioning episodes, then `episodes` evaluation episodes with e*, on one
@@ -49,13 +52,16 @@ pub fn zero_shot(
         run.episode(&mut env, episode)?;
     }
     let start = config.conditioning_episodes;
-    let evaluation = (start..start + episodes)
-        .map(|episode| run.evaluate(&mut env, episode))
-        .collect::<Result<Vec<_>, _>>()?;
+    let (evaluation, visited) = (start..start + episodes)
+        .map(|episode| run.evaluate_visiting(&mut env, episode))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .unzip();
     let e_star = run.e_star().expect("conditioning is done").to_vec();
     Ok(ZeroShot {
         conditioning: std::mem::take(&mut run.rows),
         evaluation,
         e_star,
+        visited,
     })
 }
