@@ -166,6 +166,15 @@ fn a_published_report_carries_checked_artefacts_that_reproduce_its_runs() {
     assert_eq!(outcome.pairs.len(), 2);
     let pair = outcome.pairs.iter().find(|p| p.task == 2).unwrap();
     assert_eq!((pair.high_score, pair.episodes), (mean, 3));
+    let of = |rows: &[simpl::experiment::target::EpisodeRow],
+              f: fn(&simpl::experiment::target::EpisodeRow) -> f64| {
+        rows.iter().map(f).sum::<f64>() / rows.len() as f64
+    };
+    assert_eq!(pair.high_return, of(&z.evaluation, |r| r.ret));
+    assert_eq!(
+        pair.high_conditioning,
+        of(&z.conditioning, |r| f64::from(u8::from(r.success)))
+    );
     assert!((0.0..=1.0).contains(&pair.low_score) && (0.0..=1.0).contains(&pair.agreement));
     assert!(pair.divergence_mean.is_finite() && pair.divergence_end >= 0.0);
     let at = |step: usize| outcome.divergence.iter().find(|d| d.step == step).unwrap();

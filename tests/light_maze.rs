@@ -225,19 +225,21 @@ fn a_light_site_runs_every_maze_consumer_in_the_light_simulator() {
     assert!(e.to_string().to_lowercase().contains("nan"), "{e}");
 
     // The ant has no lightweight counterpart: asking for one is a configuration error.
-    let ants = TaskSpec::ant_goals_in(&GoalSet::Target, &site);
-    if let Ok(ants) = ants {
-        let e = build_envs(&ants[..1], 0, KitchenSceneKind::Primitive)
-            .err()
-            .unwrap();
-        assert!(e.to_string().contains("MuJoCo only"), "{e}");
-    }
+    let ant_site = MazeSite {
+        physics: MazePhysics::Light,
+        ..simpl::env::maze::ant_maze_site(&Layout::named("ant-big").unwrap())
+    };
+    let ants = TaskSpec::ant_goals_in(&GoalSet::AntTarget, &ant_site).unwrap();
+    let e = build_envs(&ants[..1], 0, KitchenSceneKind::Primitive)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("MuJoCo only"), "{e}");
 }
 
 #[test]
 fn light_datasets_are_deterministic_and_record_their_physics() {
     use simpl::data::maze::{MazeDataConfig, MazeSource};
-    use simpl::data::{Dataset, Manifest, Target, generate};
+    use simpl::data::{Dataset, GenerateError, Manifest, Target, generate};
     use simpl::env::maze::MazePhysics;
 
     let config = |physics| MazeDataConfig {
@@ -287,11 +289,15 @@ fn light_datasets_are_deterministic_and_record_their_physics() {
     assert_eq!(a.meta.extra["goal_x"], b.meta.extra["goal_x"]);
     assert_eq!(a.obs_at(0), b.obs_at(0));
     assert_ne!(light.episodes, mujoco.episodes);
-    // A light dataset's folder is refused as a MuJoCo one's: the recorded physics differs.
+    // A light dataset's folder is refused as a MuJoCo one's (its config differs), and a light
+    // dataset recorded by another version of the simulator (its digest differs) is refused too.
     let source = MazeSource::new(config(MazePhysics::Mujoco)).unwrap();
     let e = generate(dirs[0].path(), &source, target).unwrap_err();
-    assert!(
-        e.to_string().contains(dirs[0].path().to_str().unwrap()),
-        "{e}"
-    );
+    assert!(matches!(e, GenerateError::ConfigMismatch { .. }), "{e}");
+    let path = dirs[1].path().join(simpl::data::MANIFEST);
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.replace(&digest, "light-0000000000000000")).unwrap();
+    let source = MazeSource::new(config(MazePhysics::Light)).unwrap();
+    let e = generate(dirs[1].path(), &source, target).unwrap_err();
+    assert!(matches!(e, GenerateError::PhysicsChanged { .. }), "{e}");
 }

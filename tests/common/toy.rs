@@ -79,6 +79,7 @@ pub fn line_tasks() -> simpl::baselines::TrainingTasks {
     simpl::baselines::TrainingTasks {
         env: simpl::env::EnvKind::Maze,
         goals: simpl::env::maze::GoalSet::Train10,
+        maze: simpl::env::maze::MazeSite::default(),
         tasks: simpl::env::kitchen::KitchenTaskSet::TRAIN,
         horizon: 20,
         kitchen_scene: simpl::env::kitchen::KitchenSceneKind::Primitive,

@@ -7,13 +7,13 @@ use super::super::pearl::PearlConfig;
 use crate::config::InvalidField;
 use crate::env::any::{AnyEnv, TaskSpec, build_envs};
 use crate::env::kitchen::{KitchenSceneKind, KitchenTaskSet};
-use crate::env::maze::GoalSet;
+use crate::env::maze::{GoalSet, MazeSite};
 use crate::env::{EnvError, EnvKind};
 use crate::meta::MetaConfig;
 use crate::resumable::RunConfig;
 
 /// The training tasks a meta-trained baseline shares with SiMPL: `[meta]`'s environment,
-/// goal or task list, horizon and scene.
+/// goal or task list, maze site (layout, start, simulator), horizon and scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainingTasks {
@@ -21,6 +21,10 @@ pub struct TrainingTasks {
     pub env: EnvKind,
     /// The maze's training goals.
     pub goals: GoalSet,
+    /// Where the maze's goals are (layout, start) and which simulator runs them; SiMPL's maze
+    /// in MuJoCo is left out when written.
+    #[serde(default, skip_serializing_if = "MazeSite::is_simpl")]
+    pub maze: MazeSite,
     /// The kitchen's training tasks.
     pub tasks: KitchenTaskSet,
     /// Low-level time limit per episode; 0 keeps the task's.
@@ -35,6 +39,7 @@ impl TrainingTasks {
         TrainingTasks {
             env: meta.env,
             goals: meta.goals.clone(),
+            maze: meta.maze.clone(),
             tasks: meta.tasks.clone(),
             horizon: meta.horizon,
             kitchen_scene: meta.kitchen_scene,
@@ -44,7 +49,7 @@ impl TrainingTasks {
     /// One environment per training task.
     pub fn envs(&self) -> Result<Vec<AnyEnv>, EnvError> {
         let specs = match self.env {
-            EnvKind::Maze => TaskSpec::maze_goals(&self.goals)?,
+            EnvKind::Maze => TaskSpec::maze_goals_in(&self.goals, &self.maze)?,
             EnvKind::Kitchen => TaskSpec::kitchen_tasks(&self.tasks)?,
             EnvKind::Ant => {
                 return Err(EnvError::Config(

@@ -51,13 +51,22 @@ impl Default for LightParams {
     }
 }
 
+/// The lightweight simulator's behaviour version: bump it whenever a change to its code (the
+/// integrator, the wall response) changes trajectories, so that datasets recorded before are
+/// refused as a changed MuJoCo model's are.
+pub const LIGHT_SIM_VERSION: u32 = 1;
+
 impl LightParams {
-    /// A digest of the parameters, as `physics_digest` is of a MuJoCo model: `light-` and 16
-    /// hex digits of the SHA-256 of their JSON (datasets record it).
+    /// A digest of the simulator, as `physics_digest` is of a MuJoCo model: `light-` and 16
+    /// hex digits of the SHA-256 of [`LIGHT_SIM_VERSION`] and the parameters' JSON (datasets
+    /// record it).
     pub fn digest(&self) -> String {
         use sha2::{Digest, Sha256};
         let json = serde_json::to_vec(self).expect("parameters serialise");
-        let hex: String = Sha256::digest(json)[..8]
+        let mut hash = Sha256::new();
+        hash.update(LIGHT_SIM_VERSION.to_le_bytes());
+        hash.update(json);
+        let hex: String = hash.finalize()[..8]
             .iter()
             .map(|b| format!("{b:02x}"))
             .collect();

@@ -115,7 +115,7 @@ impl Default for MazeSite {
 }
 
 impl MazeSite {
-    /// Whether it is SiMPL's maze and start (configs leave it out then).
+    /// Whether it is SiMPL's maze and start in MuJoCo (configs leave it out then).
     pub fn is_simpl(&self) -> bool {
         *self == MazeSite::default()
     }

@@ -89,9 +89,11 @@ pub struct OutcomePair {
     /// Share of paired evaluation episodes with the same score.
     pub agreement: f64,
     /// Distance between the paired episodes' visited states in the first state group, averaged
-    /// over the high-level steps both episodes reached, then over the episodes.
+    /// over the high-level steps after the first (where both start alike) that both episodes
+    /// reached, then over the episodes.
     pub divergence_mean: f64,
-    /// The same at the last high-level step both reached.
+    /// The same at the last high-level step both reached (the shorter episode's end state
+    /// there, against the other's state at that step).
     pub divergence_end: f64,
     /// Evaluation episodes per simulator.
     pub episodes: usize,
@@ -170,7 +172,12 @@ fn pair(task: usize, seed: u64, env: EnvKind, high: &ZeroShot, low: &ZeroShot) -
                 .zip(&low.evaluation)
                 .map(|(a, b)| f64::from(u8::from(s(a) == s(b)))),
         ),
-        divergence_mean: mean(distances.iter().map(|d| mean(d.iter().copied()))),
+        divergence_mean: mean(
+            distances
+                .iter()
+                .filter(|d| d.len() > 1)
+                .map(|d| mean(d[1..].iter().copied())),
+        ),
         divergence_end: mean(distances.iter().filter_map(|d| d.last().copied())),
         episodes: high.evaluation.len(),
     }
@@ -286,6 +293,52 @@ mod tests {
                 .iter()
                 .all(|(_, r)| r.end <= 30)
         );
+    }
+
+    fn row(ret: f64, success: bool) -> EpisodeRow {
+        EpisodeRow {
+            ret,
+            success,
+            ..EpisodeRow::default()
+        }
+    }
+
+    fn run(rows: &[EpisodeRow], visited: Vec<Vec<Vec<f32>>>) -> ZeroShot {
+        ZeroShot {
+            conditioning: vec![row(0.0, false), row(1.0, true)],
+            evaluation: rows.to_vec(),
+            e_star: vec![0.0],
+            visited,
+        }
+    }
+
+    #[test]
+    fn a_pair_scores_each_side_and_measures_the_paths_apart() {
+        let s = |x: f32, y: f32| vec![x, y, 0.0, 0.0];
+        let high = run(
+            &[row(1.0, true), row(0.0, false)],
+            vec![
+                vec![s(0.0, 0.0), s(1.0, 0.0), s(2.0, 0.0)],
+                vec![s(0.0, 0.0), s(0.0, 1.0)],
+            ],
+        );
+        let low = run(
+            &[row(1.0, true), row(1.0, true)],
+            vec![
+                vec![s(0.0, 0.0), s(1.0, 3.0), s(2.0, 4.0)],
+                vec![s(0.0, 0.0), s(0.0, 2.0), s(0.0, 9.0)],
+            ],
+        );
+        let p = pair(3, 7, EnvKind::Maze, &high, &low);
+        assert_eq!((p.task, p.seed, p.episodes), (3, 7, 2));
+        assert_eq!((p.high_conditioning, p.low_conditioning), (0.5, 0.5));
+        assert_eq!((p.high_score, p.low_score), (0.5, 1.0));
+        assert_eq!((p.high_return, p.low_return), (0.5, 1.0));
+        assert_eq!(p.agreement, 0.5);
+        // Episode 1: steps 1 and 2 are 3 and 4 apart; episode 2: step 1 is 1 apart (the
+        // longer episode's third state has no partner).
+        assert_eq!(p.divergence_mean, (3.5 + 1.0) / 2.0);
+        assert_eq!(p.divergence_end, (4.0 + 1.0) / 2.0);
     }
 
     #[test]

@@ -111,7 +111,7 @@ fn markdown(report: &OutcomeReport, source: &str, seconds: f64) -> String {
     let (group, _) = &state_groups(report.env)[0];
     let _ = write!(
         md,
-        "\nPaired evaluation episodes agree on the {what} in {} of cases. The visited {group} states (the first state of each skill segment) lie {} apart on average over the segments both episodes reached, {} at the last of them (`outcome-divergence.csv`, `outcome-divergence.png`).\n\n",
+        "\nPaired evaluation episodes agree on the {what} in {} of cases. The visited {group} states (the first state of each skill segment, then the episode's end state) lie {} apart on average over the segments after the first (where both start alike) that both episodes reached, {} at the last of them (the shorter episode's end state against the other's state at that segment) (`outcome-divergence.csv`, `outcome-divergence.png`).\n\n",
         mean_se(&col(|p| p.agreement)),
         mean_se(&col(|p| p.divergence_mean)),
         mean_se(&col(|p| p.divergence_end)),

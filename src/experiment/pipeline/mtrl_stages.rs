@@ -22,6 +22,7 @@ pub(super) fn experts_stage(ctx: &Ctx<'_>) -> Result<TargetStage, PipelineError>
         seeds: vec![p.seed],
         horizon: p.meta.horizon,
         kitchen_scene: p.meta.kitchen_scene,
+        maze: p.meta.maze.clone(),
         ..p.target.clone()
     };
     match p.env {

@@ -350,6 +350,23 @@ impl Preset {
         if self.stages.is_empty() {
             return Err(bad("stages", "must list at least one stage".into()));
         }
+        // Only the point maze has a lightweight simulator: refused here, not hours later.
+        if self.env != EnvKind::Maze {
+            for (field, physics) in [
+                ("data.physics", self.data.physics),
+                ("meta.maze.physics", self.meta.maze.physics),
+                ("target.maze.physics", self.target.maze.physics),
+            ] {
+                if !physics.is_mujoco() {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "\"{physics}\": only the point maze has a lightweight simulator; the kitchen and the ant maze run in MuJoCo"
+                        ),
+                    ));
+                }
+            }
+        }
         self.skills
             .validate()
             .map_err(|e| invalid(e.within("skills")))?;

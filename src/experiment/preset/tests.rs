@@ -414,3 +414,55 @@ fn the_image_maze_preset_learns_skills_on_random_mazes_and_tasks_in_the_unseen_o
         assert_eq!((c.goal, &c.maze), (Some(goal), &site));
     }
 }
+
+#[test]
+fn the_sim_to_sim_preset_is_maze_quick_with_phases_0_to_2_in_the_light_maze() {
+    use crate::env::maze::MazePhysics;
+    let quick = Preset::load("maze-quick").unwrap();
+    let light = Preset::load("maze-sim2sim-quick").unwrap();
+    assert_eq!(light.data.physics, MazePhysics::Light);
+    assert_eq!(light.meta.maze.physics, MazePhysics::Light);
+    assert_eq!(light.target.maze.physics, MazePhysics::Mujoco);
+    // Nothing else differs: the two reports compare the simulator of phases 0-2 alone.
+    let back = Preset {
+        name: quick.name.clone(),
+        data: crate::data::maze::MazeDataConfig {
+            physics: MazePhysics::Mujoco,
+            ..light.data.clone()
+        },
+        meta: crate::meta::MetaConfig {
+            maze: crate::env::maze::MazeSite::default(),
+            ..light.meta.clone()
+        },
+        ..light.clone()
+    };
+    assert_eq!(back, quick);
+    // Its dataset has a folder of its own, and phase 3's runs are MuJoCo's.
+    use crate::experiment::pipeline::dataset_dir;
+    assert_ne!(dataset_dir(&light.data), dataset_dir(&quick.data));
+    let c = light
+        .target
+        .config(crate::experiment::target::Method::Simpl, 0, 0)
+        .unwrap();
+    assert!(c.maze.physics.is_mujoco());
+}
+
+#[test]
+fn only_the_point_maze_runs_in_the_lightweight_simulator() {
+    use crate::env::maze::MazePhysics;
+    for (name, field) in [
+        ("kitchen-quick", "target.maze.physics"),
+        ("ant-quick", "meta.maze.physics"),
+        ("ant-quick", "data.physics"),
+    ] {
+        let mut p = Preset::load(name).unwrap();
+        match field {
+            "target.maze.physics" => p.target.maze.physics = MazePhysics::Light,
+            "meta.maze.physics" => p.meta.maze.physics = MazePhysics::Light,
+            _ => p.data.physics = MazePhysics::Light,
+        }
+        let e = p.validate(Path::new("p.toml")).unwrap_err().to_string();
+        assert!(e.contains(field) && e.contains("light"), "{name}: {e}");
+    }
+    Preset::load("maze-sim2sim-quick").unwrap();
+}

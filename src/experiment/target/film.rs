@@ -205,6 +205,11 @@ pub fn film_target_run(
     let (config, seed) = read_run_config::<TargetConfig>(dir)?;
     one_torch_thread();
     let mut env = make_env(&config)?;
+    let Some(mut look) = default_look(&env) else {
+        return Err(FilmError::Settings(
+            "the run's maze is the lightweight simulator, which has no MuJoCo scene to render; film a run in MuJoCo physics".into(),
+        ));
+    };
     let mut run = TargetRun::new(&config, &env, artefacts, device)?;
     let run_dir = Resumable::reader(dir, &config, seed)?;
     let Some(restored) = run_dir.peek::<TargetConfig, EpisodeRow>()? else {
@@ -219,11 +224,6 @@ pub fn film_target_run(
         .into());
     }
     run.restore(&run_dir, restored)?;
-    let Some(mut look) = default_look(&env) else {
-        return Err(FilmError::Settings(
-            "the run's maze is the lightweight simulator, which has no MuJoCo scene to render; film a run in MuJoCo physics".into(),
-        ));
-    };
     if let Some(camera) = &settings.camera {
         look.camera = camera.clone();
     }
