@@ -216,16 +216,24 @@ pub fn outcome_fidelity(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(stage.threads)
         .build()?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let (high_name, low_name) = simulator_names(stage.env);
     let runs = pool.install(|| {
         jobs.par_iter()
             .map(|&(task, seed, fidelity)| {
-                let stage = if fidelity == Fidelity::High {
-                    &high
+                let (stage, name) = if fidelity == Fidelity::High {
+                    (&high, high_name)
                 } else {
-                    &low
+                    (&low, low_name)
                 };
                 let config = stage.config(Method::Simpl, task, seed)?;
-                zero_shot(&config, artefacts.for_target(), device, episodes)
+                let run = zero_shot(&config, artefacts.for_target(), device, episodes)?;
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                tracing::info!(
+                    "outcome fidelity: task {task}, seed {seed} in the {name} done ({n} of {} runs)",
+                    jobs.len()
+                );
+                Ok(run)
             })
             .collect::<Result<Vec<_>, TargetError>>()
     })?;
