@@ -1,7 +1,8 @@
 //! The environments' constructors: the SiMPL point maze and its lightweight twin on any layout
 //! and goal, the ant maze, and the kitchen with any subtask list.
 
-use std::sync::Arc;
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex, Weak};
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -11,8 +12,10 @@ use simpl::env::kitchen::{
 use simpl::env::light::{LightMazeEnv, LightParams};
 use simpl::env::maze::{
     AntGoal, AntMazeEnv, AntMazeTask, GoalSet, Layout, MazeTask, PointMazeEnv, Start,
+    point_maze_model,
 };
 use simpl::env::{Env, EnvError};
+use simpl::mujoco::Model;
 
 use crate::single::NativeEnv;
 use crate::to_py;
@@ -71,6 +74,29 @@ fn maze(
     ))
 }
 
+/// The compiled point maze of `layout`, shared by every point maze of that layout alive in the
+/// process (MuJoCo only reads a model while stepping): a vector environment's N mazes then
+/// step one model, not N copies that each fall out of cache.
+/// A layout read from a file is compared whole, so an edited file gets a model of its own.
+fn shared_point_maze_model(layout: &Layout) -> Result<Arc<Model>, EnvError> {
+    type Models = BTreeMap<String, (Layout, Weak<Model>)>;
+    static MODELS: Mutex<Models> = Mutex::new(BTreeMap::new());
+    let mut models = MODELS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((cached, model)) = models.get(layout.name())
+        && cached == layout
+        && let Some(model) = model.upgrade()
+    {
+        return Ok(model);
+    }
+    let model = point_maze_model(layout)?;
+    models.retain(|_, (_, m)| m.strong_count() > 0);
+    models.insert(
+        layout.name().to_string(),
+        (layout.clone(), Arc::downgrade(&model)),
+    );
+    Ok(model)
+}
+
 /// The point maze on MuJoCo.
 #[pyfunction]
 #[pyo3(signature = (layout = "simpl-seed0", goal = None, start = None, horizon = None))]
@@ -83,7 +109,10 @@ pub(crate) fn point_maze(
 ) -> PyResult<NativeEnv> {
     let (layout, task) = maze(layout, goal, start, horizon)?;
     let env = py
-        .allow_threads(|| PointMazeEnv::new(layout, task))
+        .allow_threads(|| {
+            let model = shared_point_maze_model(&layout)?;
+            PointMazeEnv::with_model(model, layout, task)
+        })
         .map_err(to_py)?;
     Ok(NativeEnv::new(Box::new(env) as Box<dyn Env>, "point-maze"))
 }
