@@ -9,11 +9,13 @@ use anyhow::{Context, Result};
 use clap::Args;
 use simpl::env::kitchen::KitchenTaskSet;
 use simpl::env::maze::GoalSet;
-use simpl::experiment::artefacts::{ARTEFACTS_DIR, MANIFEST, publish};
+use simpl::experiment::Preset;
+use simpl::experiment::artefacts::{ARTEFACTS_DIR, MANIFEST, TrainedArtefacts, publish};
 use simpl::experiment::evaluate::{TaskChoice, eval_markdown, evaluate_zero_shot, retarget};
 use simpl::experiment::few_episode::{FewEpisodeStudy, run_few_episode_study};
 use simpl::experiment::fidelity::{outcome_fidelity, write_outcome_report};
 use simpl::experiment::target::Method;
+use simpl::experiment::targets::TargetStage;
 use simpl::table::write_csv;
 
 use super::Common;
@@ -93,10 +95,10 @@ impl CarryArgs {
     }
 }
 
-/// Zero-shot SiMPL from trained artefacts: per task and seed, the conditioning episodes, e*,
-/// then evaluation episodes with e* frozen and no fine-tuning; a table of the results.
+/// Which trained agent runs zero-shot on which tasks and seeds: shared by `simpl eval` and
+/// `simpl outcome-fidelity`.
 #[derive(Args)]
-pub struct EvalArgs {
+pub struct ZeroShotSelection {
     /// A report directory (`artefacts/`, checked against the manifest) or a run directory.
     #[arg(long)]
     from: PathBuf,
@@ -113,17 +115,15 @@ pub struct EvalArgs {
     /// Seeds, comma-separated [default: `--seed`, else the preset's target seeds].
     #[arg(long, value_delimiter = ',')]
     seeds: Option<Vec<u64>>,
-    /// Evaluation episodes per task and seed after the conditioning ones.
+    /// Evaluation episodes per task and seed (and simulator) after the conditioning ones.
     #[arg(long, default_value_t = 10)]
     episodes: usize,
-    /// Also write `zero-shot.md` and `zero-shot.csv` here.
-    #[arg(long)]
-    out: Option<PathBuf>,
 }
 
-impl EvalArgs {
-    pub fn run(self, common: &Common) -> Result<()> {
-        let start = std::time::Instant::now();
+impl ZeroShotSelection {
+    /// The artefacts, their preset and its target stage pointed at the chosen tasks and seeds,
+    /// on `--threads` workers.
+    fn open(&self, common: &Common) -> Result<(TrainedArtefacts, Preset, TargetStage)> {
         let trained = open_from(&self.from)?;
         let preset = trained.preset()?;
         let choice = TaskChoice {
@@ -134,7 +134,27 @@ impl EvalArgs {
         };
         let mut stage = retarget(&preset.target, &choice)?;
         stage.threads = common.workers_or(stage.threads);
-        let rows = evaluate_zero_shot(&trained, &stage, self.episodes, common.torch_device()?)?;
+        Ok((trained, preset, stage))
+    }
+}
+
+/// Zero-shot SiMPL from trained artefacts: per task and seed, the conditioning episodes, e*,
+/// then evaluation episodes with e* frozen and no fine-tuning; a table of the results.
+#[derive(Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    select: ZeroShotSelection,
+    /// Also write `zero-shot.md` and `zero-shot.csv` here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl EvalArgs {
+    pub fn run(self, common: &Common) -> Result<()> {
+        let start = std::time::Instant::now();
+        let (trained, _, stage) = self.select.open(common)?;
+        let episodes = self.select.episodes;
+        let rows = evaluate_zero_shot(&trained, &stage, episodes, common.torch_device()?)?;
         let goals = stage.goal_list()?;
         let mut md = eval_markdown(
             &rows,
@@ -144,7 +164,7 @@ impl EvalArgs {
         );
         md.push_str(&format!(
             "\nArtefacts from `{}`{}; {:.0} s.\n",
-            self.from.display(),
+            self.select.from.display(),
             trained.manifest().map_or(String::new(), |m| format!(
                 " (preset {}, sha256 checked)",
                 m.preset
@@ -168,18 +188,8 @@ impl EvalArgs {
 /// `.json` and the visited states' divergence (CSV and figure) in `--out`.
 #[derive(Args)]
 pub struct OutcomeFidelityArgs {
-    /// A report directory (`artefacts/`, checked against the manifest) or a run directory.
-    #[arg(long)]
-    from: PathBuf,
-    /// Only this task of the preset's target tasks.
-    #[arg(long)]
-    task: Option<usize>,
-    /// Seeds, comma-separated [default: `--seed`, else the preset's target seeds].
-    #[arg(long, value_delimiter = ',')]
-    seeds: Option<Vec<u64>>,
-    /// Evaluation episodes per task, seed and simulator after the conditioning ones.
-    #[arg(long, default_value_t = 10)]
-    episodes: usize,
+    #[command(flatten)]
+    select: ZeroShotSelection,
     /// The report's directory.
     #[arg(long)]
     out: PathBuf,
@@ -188,17 +198,10 @@ pub struct OutcomeFidelityArgs {
 impl OutcomeFidelityArgs {
     pub fn run(self, common: &Common) -> Result<()> {
         let start = std::time::Instant::now();
-        let trained = open_from(&self.from)?;
-        let preset = trained.preset()?;
-        let choice = TaskChoice {
-            task: self.task,
-            seeds: self.seeds.clone().or(common.seed.map(|s| vec![s])),
-            ..TaskChoice::default()
-        };
-        let mut stage = retarget(&preset.target, &choice)?;
-        stage.threads = common.workers_or(stage.threads);
-        let report = outcome_fidelity(&trained, &stage, self.episodes, common.torch_device()?)?;
-        let source = format!("{} (preset {})", self.from.display(), preset.name);
+        let (trained, preset, stage) = self.select.open(common)?;
+        let episodes = self.select.episodes;
+        let report = outcome_fidelity(&trained, &stage, episodes, common.torch_device()?)?;
+        let source = format!("{} (preset {})", self.select.from.display(), preset.name);
         let md = write_outcome_report(&self.out, &report, &source, start.elapsed().as_secs_f64())?;
         println!("{md}");
         println!("results in {}", self.out.display());
