@@ -251,6 +251,43 @@ fn a_knob_turns_as_far_in_both_scenes_for_the_same_servo_targets() {
 }
 
 #[test]
+fn replays_can_hold_the_last_targets_past_the_recording_in_both_scenes() {
+    let config = KitchenFidelityConfig {
+        dataset: samples("kitchen-4"),
+        episodes: 1,
+        threads: 2,
+        pair_samples: 100,
+        random_sequences: 1,
+        random_steps: 10,
+        hold_steps: 15,
+        ..KitchenFidelityConfig::default()
+    };
+    let held = run_kitchen_fidelity(&config).unwrap();
+    let plain = sample_fidelity();
+    for p in &held.pairs {
+        let q = plain
+            .pairs
+            .iter()
+            .find(|q| (q.index, q.mode) == (p.index, p.mode))
+            .unwrap();
+        // The recorded steps replay as before; the held ones add credits, never remove one.
+        assert_eq!(
+            (p.replay_error, p.steps, p.divergence.len()),
+            (0.0, q.steps, q.steps)
+        );
+        assert_eq!(p.divergence, q.divergence);
+        assert_eq!(p.recorded_scene.len(), 4);
+        assert!(p.other_scene.starts_with(&q.other_scene), "{p:?} {q:?}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let md = write_kitchen_report(dir.path(), &held).unwrap();
+    assert!(
+        md.contains("hold its servo targets for 15 more env steps"),
+        "{md}"
+    );
+}
+
+#[test]
 fn a_maze_dataset_is_refused_by_the_kitchen_fidelity_naming_it() {
     let config = KitchenFidelityConfig {
         dataset: samples("maze-20k"),

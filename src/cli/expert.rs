@@ -113,6 +113,10 @@ pub struct FidelityArgs {
     /// Kitchen: env steps of each random sequence.
     #[arg(long, default_value_t = 200)]
     random_steps: usize,
+    /// Kitchen: env steps each replay holds the last servo targets after the recording ends,
+    /// in both scenes (subtasks can still be credited).
+    #[arg(long, default_value_t = 0)]
+    hold: usize,
     /// Random start cells besides SiMPL's start.
     #[arg(long, default_value_t = 4)]
     starts: usize,
@@ -138,6 +142,7 @@ impl FidelityArgs {
                 random_sequences: self.random_sequences,
                 random_steps: self.random_steps,
                 seed: common.seed_or(0),
+                hold_steps: self.hold,
             };
             let report = run_kitchen_fidelity(&config)?;
             println!("{}", write_kitchen_report(&self.out, &report)?);

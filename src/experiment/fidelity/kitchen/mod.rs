@@ -51,6 +51,10 @@ pub struct KitchenFidelityConfig {
     pub random_steps: usize,
     /// Seed of the random sequences and of the configuration sampling.
     pub seed: u64,
+    /// Env steps each replay holds the last servo targets after the recording ends, in both
+    /// scenes, during which subtasks can still be credited (0: the recording's length).
+    #[serde(default)]
+    pub hold_steps: usize,
 }
 
 impl KitchenFidelityConfig {
@@ -74,6 +78,7 @@ impl Default for KitchenFidelityConfig {
             random_sequences: 20,
             random_steps: 200,
             seed: 0,
+            hold_steps: 0,
         }
     }
 }
@@ -209,9 +214,10 @@ fn compare(
     task: &KitchenTask,
     scenes: &mut [KitchenScene; 2],
     mode: Loop,
+    hold: usize,
 ) -> Result<Pair, EnvError> {
-    let recorded = replay(&mut scenes[0], episode, task, mode)?;
-    let other = replay(&mut scenes[1], episode, task, mode)?;
+    let recorded = replay(&mut scenes[0], episode, task, mode, hold)?;
+    let other = replay(&mut scenes[1], episode, task, mode, hold)?;
     let init = &episode.qpos[..QPOS_DIM];
     // The replay's qpos[t] follows step t, the recording's qpos[t + 1].
     let replay_error = recorded
@@ -343,7 +349,7 @@ pub fn run_kitchen_fidelity(
                     KitchenScene::new(models[1].clone(), kinds[1])?,
                 ];
                 let (ep, task) = &episodes[i];
-                let pair = compare(ep, task, &mut scenes, mode);
+                let pair = compare(ep, task, &mut scenes, mode, config.hold_steps);
                 bar.inc(1);
                 pair
             })

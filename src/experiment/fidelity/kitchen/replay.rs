@@ -7,6 +7,10 @@
 //!   difference from the recording is the physics.
 //!
 //! In the scene the data was recorded in both replays reproduce the recording exactly.
+//!
+//! A recording ends on the step its last subtask is credited, often within millimetres of the
+//! threshold, so a replay may hold the last servo targets for a few more steps (the same number
+//! in both scenes) during which subtasks can still be credited.
 
 use std::time::Instant;
 
@@ -70,12 +74,14 @@ pub(super) fn env_step(
     Ok(())
 }
 
-/// Replays `episode` (a trajectory of `task`) in `scene` from D4RL's init state.
+/// Replays `episode` (a trajectory of `task`) in `scene` from D4RL's init state, then holds the
+/// last servo targets for `hold` more env steps, crediting subtasks but recording no qpos.
 pub fn replay(
     scene: &mut KitchenScene,
     episode: &Episode,
     task: &KitchenTask,
     mode: Loop,
+    hold: usize,
 ) -> Result<Replay, EnvError> {
     let steps = episode.len();
     let ctrl_range: Vec<[f64; 2]> = scene.data.model().actuator_ctrlrange()[..ROBOT_DOFS].to_vec();
@@ -96,6 +102,15 @@ pub fn replay(
         env_step(scene, &observed, action, &ctrl_range, t)?;
         progress.update(scene.qpos(), t);
         qpos.push(std::array::from_fn(|i| scene.qpos()[i]));
+    }
+    for t in steps..steps + hold {
+        for _ in 0..FRAME_SKIP {
+            scene
+                .data
+                .step()
+                .map_err(|source| EnvError::Physics { step: t, source })?;
+        }
+        progress.update(scene.qpos(), t);
     }
     Ok(Replay {
         qpos,

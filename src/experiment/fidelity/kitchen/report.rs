@@ -84,8 +84,13 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
     let mut md = String::new();
     writeln!(
         md,
-        "# Kitchen fidelity: {rec} scene vs {oth} scene\n\n{trajectories} trajectories of `{}` (recorded in the {rec} scene), each replayed in both scenes open loop (the recorded servo targets) and closed loop (the recorded actions through D4RL's velocity law on each scene's own state, with the recording's observation noise). {:.0} s in all.\n",
+        "# Kitchen fidelity: {rec} scene vs {oth} scene\n\n{trajectories} trajectories of `{}` (recorded in the {rec} scene), each replayed in both scenes open loop (the recorded servo targets) and closed loop (the recorded actions through D4RL's velocity law on each scene's own state, with the recording's observation noise).{} {:.0} s in all.\n",
         r.config.dataset.display(),
+        if r.config.hold_steps > 0 {
+            format!(" After each recording's last step both scenes hold its servo targets for {} more env steps, during which subtasks can still be credited (the recording stops on the step its last subtask is credited, often within millimetres of the threshold).", r.config.hold_steps)
+        } else {
+            String::new()
+        },
         r.seconds
     )
     .expect("String write");
