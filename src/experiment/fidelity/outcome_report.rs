@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::outcome::{OutcomeReport, simulator_names, state_groups};
+use super::outcome::{OutcomePair, OutcomeReport, simulator_names, state_groups};
 use super::report::{ReportError, write};
 use crate::experiment::curves::mean_std_se;
 use crate::experiment::target::EnvKind;
@@ -69,9 +69,7 @@ fn markdown(report: &OutcomeReport, source: &str, seconds: f64) -> String {
         EnvKind::Kitchen => "completed subtasks",
         EnvKind::Maze | EnvKind::Ant => "success",
     };
-    let col = |f: fn(&super::outcome::OutcomePair) -> f64| -> Vec<f64> {
-        report.pairs.iter().map(f).collect()
-    };
+    let col = |f: fn(&OutcomePair) -> f64| -> Vec<f64> { report.pairs.iter().map(f).collect() };
     let episodes = report.pairs.first().map_or(0, |p| p.episodes);
     let mut md = format!(
         "# Fidelity of learning outcomes: {high} vs {low}\n\n\
@@ -79,35 +77,34 @@ fn markdown(report: &OutcomeReport, source: &str, seconds: f64) -> String {
          | | {high} | {low} | paired difference (high − low) |\n|---|---|---|---|\n",
         report.pairs.len()
     );
-    let diff = |a: fn(&super::outcome::OutcomePair) -> f64,
-                b: fn(&super::outcome::OutcomePair) -> f64| {
-        report
-            .pairs
-            .iter()
-            .map(|p| a(p) - b(p))
-            .collect::<Vec<f64>>()
-    };
-    let _ = writeln!(
-        md,
-        "| conditioning episodes, {what} | {} | {} | {} |",
-        mean_se(&col(|p| p.high_conditioning)),
-        mean_se(&col(|p| p.low_conditioning)),
-        mean_se(&diff(|p| p.high_conditioning, |p| p.low_conditioning)),
-    );
-    let _ = writeln!(
-        md,
-        "| evaluation episodes, {what} | {} | {} | {} |",
-        mean_se(&col(|p| p.high_score)),
-        mean_se(&col(|p| p.low_score)),
-        mean_se(&diff(|p| p.high_score, |p| p.low_score)),
-    );
-    let _ = writeln!(
-        md,
-        "| evaluation episodes, return | {} | {} | {} |",
-        mean_se(&col(|p| p.high_return)),
-        mean_se(&col(|p| p.low_return)),
-        mean_se(&diff(|p| p.high_return, |p| p.low_return)),
-    );
+    type Side = fn(&OutcomePair) -> f64;
+    let rows: [(String, Side, Side); 3] = [
+        (
+            format!("conditioning episodes, {what}"),
+            |p| p.high_conditioning,
+            |p| p.low_conditioning,
+        ),
+        (
+            format!("evaluation episodes, {what}"),
+            |p| p.high_score,
+            |p| p.low_score,
+        ),
+        (
+            "evaluation episodes, return".into(),
+            |p| p.high_return,
+            |p| p.low_return,
+        ),
+    ];
+    for (label, high, low) in rows {
+        let paired: Vec<f64> = report.pairs.iter().map(|p| high(p) - low(p)).collect();
+        let _ = writeln!(
+            md,
+            "| {label} | {} | {} | {} |",
+            mean_se(&col(high)),
+            mean_se(&col(low)),
+            mean_se(&paired),
+        );
+    }
     let (group, _) = &state_groups(report.env)[0];
     let _ = write!(
         md,
