@@ -193,8 +193,17 @@ pub fn check_action(space: &BoxSpace, action: &[f64]) -> Result<(), EnvError> {
 /// compiled binary form. Recorded beside the data a model produced, so data recorded under other
 /// physics is told apart (any change to a geom, an inertia or an option changes it).
 pub fn physics_digest(model: &crate::mujoco::Model) -> String {
+    short_digest(&[&model.to_mjb()])
+}
+
+/// 16 hex digits of the SHA-256 of `parts` in order: the form of every physics digest.
+pub(crate) fn short_digest(parts: &[&[u8]]) -> String {
     use sha2::{Digest, Sha256};
-    Sha256::digest(model.to_mjb())[..8]
+    let mut hash = Sha256::new();
+    for part in parts {
+        hash.update(part);
+    }
+    hash.finalize()[..8]
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect()

@@ -61,15 +61,8 @@ impl LightParams {
     /// hex digits of the SHA-256 of [`LIGHT_SIM_VERSION`] and the parameters' JSON (datasets
     /// record it).
     pub fn digest(&self) -> String {
-        use sha2::{Digest, Sha256};
         let json = serde_json::to_vec(self).expect("parameters serialise");
-        let mut hash = Sha256::new();
-        hash.update(LIGHT_SIM_VERSION.to_le_bytes());
-        hash.update(json);
-        let hex: String = hash.finalize()[..8]
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect();
+        let hex = super::short_digest(&[&LIGHT_SIM_VERSION.to_le_bytes(), &json]);
         format!("light-{hex}")
     }
 }
