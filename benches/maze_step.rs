@@ -1,6 +1,8 @@
 //! Point-maze `Env::step` against a bare `mj_step` loop on the same compiled model (one core).
 //! Target: the Env reaches at least 0.8 of the bare loop. Then the bare loop on the cell-box
-//! walls against the merged ones (one box per maximal rectangle of wall cells).
+//! walls against the merged ones (one box per maximal rectangle of wall cells). Then one
+//! environment against 64 stepped in turn on one core, the Python vector env's work without
+//! Python: each of the 64 has its own `mjData`, which no longer stays in cache.
 
 mod common;
 
@@ -14,6 +16,8 @@ use simpl::env::maze::{
 };
 
 const BLOCK: usize = 1000;
+/// The vector env of `docs/python.md`'s profile: 64 environments.
+const MANY: usize = 64;
 
 fn bench(c: &mut Criterion) {
     let layout = Arc::new(Layout::simpl());
@@ -39,6 +43,35 @@ fn bench(c: &mut Criterion) {
         || bare.borrow_mut().block(BLOCK),
         "merged boxes",
         || merged.borrow_mut().block(BLOCK),
+    );
+    // One compiled model for all, as the Python package shares one per layout.
+    let shared = point_maze_model(&layout).unwrap();
+    let many: Vec<_> = (0..MANY as u64)
+        .map(|seed| {
+            let env = PointMazeEnv::with_model(
+                shared.clone(),
+                layout.clone(),
+                MazeTask::simpl(goal),
+            )
+            .unwrap();
+            EnvDriver::new(env, seed)
+        })
+        .collect();
+    let many = RefCell::new(many);
+    common::paired(
+        "point maze, environments stepped in turn (1 core)",
+        "one environment",
+        || env.borrow_mut().block(BLOCK),
+        &format!("{MANY} environments"),
+        || {
+            let mut steps = 0;
+            for _ in 0..BLOCK / MANY {
+                for d in many.borrow_mut().iter_mut() {
+                    steps += d.block(1);
+                }
+            }
+            steps
+        },
     );
     let mut group = c.benchmark_group("point_maze");
     group.throughput(Throughput::Elements(BLOCK as u64));

@@ -161,6 +161,7 @@ fn sample_fidelity() -> &'static KitchenFidelityReport {
             pair_samples: 1000,
             random_sequences: 2,
             random_steps: 50,
+            self_perturbations: vec![0.0, 1e-3],
             ..KitchenFidelityConfig::default()
         };
         run_kitchen_fidelity(&config).unwrap()
@@ -285,6 +286,51 @@ fn replays_can_hold_the_last_targets_past_the_recording_in_both_scenes() {
         md.contains("hold its servo targets for 15 more env steps"),
         "{md}"
     );
+}
+
+/// The recording scene against itself: a zero offset is the recording (every subtask kept, no
+/// divergence); a 1e-3 rad one parts the arm from it, closed loop at least as far as open loop.
+#[test]
+fn a_perturbed_replay_in_the_recording_scene_measures_the_ceiling_of_agreement() {
+    let r = sample_fidelity();
+    let rows: Vec<_> = r
+        .self_agreement
+        .iter()
+        .map(|a| (a.epsilon, a.mode, a.credited))
+        .collect();
+    assert_eq!(
+        rows,
+        vec![
+            (0.0, Loop::Open, 16),
+            (0.0, Loop::Closed, 16),
+            (1e-3, Loop::Open, 16),
+            (1e-3, Loop::Closed, 16)
+        ]
+    );
+    for a in &r.self_agreement[..2] {
+        assert_eq!(a.kept, 16);
+        assert!(a.arm_divergence.iter().all(|&d| d == 0.0), "{a:?}");
+    }
+    let [open, closed] = [&r.self_agreement[2], &r.self_agreement[3]];
+    let largest = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+    assert!(open.arm_divergence[0] > 1e-5, "{open:?}");
+    assert!(largest(&open.arm_divergence) < 0.1, "{open:?}");
+    assert!(largest(&closed.arm_divergence) >= largest(&open.arm_divergence));
+    assert!(open.kept <= 16 && closed.kept <= 16);
+    let dir = tempfile::tempdir().unwrap();
+    let md = write_kitchen_report(dir.path(), r).unwrap();
+    assert!(
+        md.contains("## The recording scene against itself")
+            && md.contains("| 1e-3 | closed | 16 |"),
+        "{md}"
+    );
+    let bad = KitchenFidelityConfig {
+        dataset: samples("kitchen-4"),
+        self_perturbations: vec![1e-3, f64::NAN],
+        ..KitchenFidelityConfig::default()
+    };
+    let e = run_kitchen_fidelity(&bad).unwrap_err().to_string();
+    assert!(e.contains("self_perturbations") && e.contains("NaN"), "{e}");
 }
 
 #[test]

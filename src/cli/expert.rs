@@ -117,6 +117,11 @@ pub struct FidelityArgs {
     /// in both scenes (subtasks can still be credited).
     #[arg(long, default_value_t = 0)]
     hold: usize,
+    /// Kitchen: first-step offsets ε (comma-separated) with which every trajectory is replayed
+    /// again in the recording scene, the ceiling the other scene's share is read against
+    /// (`--self-perturb` with no value: none).
+    #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "1e-6,1e-3")]
+    self_perturb: Vec<f64>,
     /// Random start cells besides SiMPL's start.
     #[arg(long, default_value_t = 4)]
     starts: usize,
@@ -143,6 +148,7 @@ impl FidelityArgs {
                 random_steps: self.random_steps,
                 seed: common.seed_or(0),
                 hold_steps: self.hold,
+                self_perturbations: self.self_perturb,
             };
             let report = run_kitchen_fidelity(&config)?;
             println!("{}", write_kitchen_report(&self.out, &report)?);

@@ -12,6 +12,7 @@ mod hull;
 mod random;
 mod replay;
 mod report;
+mod self_agreement;
 mod shapes;
 
 use std::path::PathBuf;
@@ -22,6 +23,7 @@ use serde::{Deserialize, Serialize};
 pub use random::{RandomRun, random_actions, run_random};
 pub use replay::{Loop, Replay, replay};
 pub use report::write_kitchen_report;
+pub use self_agreement::{SelfAgreement, offset};
 pub use shapes::{ShapeGap, TouchingPair, arm_bodies, shape_gaps, touching_pairs};
 
 use crate::data::{DataError, Dataset, Episode};
@@ -55,6 +57,10 @@ pub struct KitchenFidelityConfig {
     /// scenes, during which subtasks can still be credited (0: the recording's length).
     #[serde(default)]
     pub hold_steps: usize,
+    /// First-step offsets ε with which every trajectory is replayed again in the recording
+    /// scene ([`SelfAgreement`]): the share of subtasks a perturbation that small keeps.
+    #[serde(default)]
+    pub self_perturbations: Vec<f64>,
 }
 
 impl KitchenFidelityConfig {
@@ -79,6 +85,7 @@ impl Default for KitchenFidelityConfig {
             random_steps: 200,
             seed: 0,
             hold_steps: 0,
+            self_perturbations: Vec::new(),
         }
     }
 }
@@ -100,6 +107,9 @@ pub enum KitchenFidelityError {
         /// What is wrong.
         problem: String,
     },
+    /// A self-perturbation is negative or not finite.
+    #[error("self_perturbations: {0} is not an offset (a finite ε ≥ 0, in rad)")]
+    Perturbation(f64),
     /// The thread pool could not start.
     #[error("cannot start the fidelity thread pool: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
@@ -284,6 +294,8 @@ pub struct KitchenFidelityReport {
     pub pairs: Vec<Pair>,
     /// The random action sequences.
     pub random: Vec<RandomRun>,
+    /// Per first-step offset ε and loop, the recording scene against itself.
+    pub self_agreement: Vec<SelfAgreement>,
     /// The physics digest the dataset's manifest records (none in datasets written before
     /// digests were), and the recording scene's today (`env::physics_digest`).
     pub physics: (Option<String>, String),
@@ -296,6 +308,13 @@ pub fn run_kitchen_fidelity(
     config: &KitchenFidelityConfig,
 ) -> Result<KitchenFidelityReport, KitchenFidelityError> {
     let start = std::time::Instant::now();
+    if let Some(&e) = config
+        .self_perturbations
+        .iter()
+        .find(|e| !(e.is_finite() && **e >= 0.0))
+    {
+        return Err(KitchenFidelityError::Perturbation(e));
+    }
     let dataset = Dataset::load(&config.dataset)?;
     let not_kitchen = |problem: String| KitchenFidelityError::NotKitchen {
         dataset: config.dataset.clone(),
@@ -356,6 +375,8 @@ pub fn run_kitchen_fidelity(
             .collect::<Result<Vec<_>, EnvError>>()
     })?;
     bar.finish_and_clear();
+    let self_agreement =
+        pool.install(|| self_agreement_runs(config, &episodes, &pairs, &models[0], kinds[0]))?;
     let geometry = pool.install(|| -> Result<Geometry, EnvError> {
         let by_kind = |k: KitchenSceneKind| {
             if k == kinds[0] {
@@ -396,7 +417,52 @@ pub fn run_kitchen_fidelity(
         ),
         geometry,
         random,
+        self_agreement,
         pairs,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Every trajectory replayed again in the recording scene with each first-step offset ε of the
+/// config, in both loop modes; `pairs` holds the unperturbed replays (open loop first).
+fn self_agreement_runs(
+    config: &KitchenFidelityConfig,
+    episodes: &[(&Episode, KitchenTask)],
+    pairs: &[Pair],
+    model: &std::sync::Arc<crate::mujoco::Model>,
+    kind: KitchenSceneKind,
+) -> Result<Vec<SelfAgreement>, EnvError> {
+    let jobs: Vec<(f64, usize, usize)> = config
+        .self_perturbations
+        .iter()
+        .flat_map(|&e| {
+            (0..Loop::ALL.len()).flat_map(move |m| (0..episodes.len()).map(move |i| (e, m, i)))
+        })
+        .collect();
+    let runs = jobs
+        .par_iter()
+        .map(|&(epsilon, m, i)| {
+            let mut scene = KitchenScene::new(model.clone(), kind)?;
+            let (ep, task) = &episodes[i];
+            let (credited, divergence) = self_agreement::perturbed(
+                &mut scene,
+                ep,
+                task,
+                Loop::ALL[m],
+                config.hold_steps,
+                (config.seed, epsilon),
+            )?;
+            Ok((
+                pairs[m * episodes.len() + i].recorded_scene.clone(),
+                credited,
+                divergence,
+            ))
+        })
+        .collect::<Result<Vec<_>, EnvError>>()?;
+    let n = episodes.len().max(1);
+    Ok(runs
+        .chunks(n)
+        .zip(jobs.chunks(n))
+        .map(|(chunk, job)| self_agreement::pool(job[0].0, Loop::ALL[job[0].1], chunk))
+        .collect())
 }

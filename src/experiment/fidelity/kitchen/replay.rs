@@ -83,6 +83,19 @@ pub fn replay(
     mode: Loop,
     hold: usize,
 ) -> Result<Replay, EnvError> {
+    replay_offset(scene, episode, task, mode, hold, &[0.0; ROBOT_DOFS])
+}
+
+/// [`replay`] with `offset` added to the observed robot state of the first step only: one
+/// servo-target error of that size, which the rest of the replay carries or corrects.
+pub fn replay_offset(
+    scene: &mut KitchenScene,
+    episode: &Episode,
+    task: &KitchenTask,
+    mode: Loop,
+    hold: usize,
+    offset: &[f64; ROBOT_DOFS],
+) -> Result<Replay, EnvError> {
     let steps = episode.len();
     let ctrl_range: Vec<[f64; 2]> = scene.data.model().actuator_ctrlrange()[..ROBOT_DOFS].to_vec();
     scene.reset()?;
@@ -92,13 +105,19 @@ pub fn replay(
     for t in 0..steps {
         let obs = &episode.obs[t * OBS_DIM..t * OBS_DIM + ROBOT_DOFS];
         let action = &episode.actions[t * ROBOT_DOFS..(t + 1) * ROBOT_DOFS];
-        let observed: [f64; ROBOT_DOFS] = match mode {
+        let mut observed: [f64; ROBOT_DOFS] = match mode {
             Loop::Open => std::array::from_fn(|i| obs[i]),
             Loop::Closed => {
                 let recorded = &episode.qpos[t * QPOS_DIM..t * QPOS_DIM + ROBOT_DOFS];
                 std::array::from_fn(|i| scene.qpos()[i] + (obs[i] - recorded[i]))
             }
         };
+        if t == 0 {
+            // Adding zeros leaves every value as it was, so `replay` is unchanged.
+            for (o, d) in observed.iter_mut().zip(offset) {
+                *o += d;
+            }
+        }
         env_step(scene, &observed, action, &ctrl_range, t)?;
         progress.update(scene.qpos(), t);
         qpos.push(std::array::from_fn(|i| scene.qpos()[i]));

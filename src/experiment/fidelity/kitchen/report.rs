@@ -136,6 +136,8 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
             .expect("String write");
     }
 
+    md.push_str(&self_agreement_markdown(r));
+
     md.push_str("\n## How far each subtask's object moves\n\nPer subtask, over the trajectories that contain it: the mean extreme excursion of its object from the init state (main joint in rad or m; the kettle's distance in m) in each scene, and their ratio. The burners' rows are the knob angle per twist.\n\n");
     writeln!(md, "| subtask | loop | trajectories | {rec} | {oth} | {oth} / {rec} |\n|---|---|---|---|---|---|").expect("String write");
     for s in Subtask::ALL {
@@ -255,6 +257,41 @@ pub fn write_kitchen_report(dir: &Path, r: &KitchenFidelityReport) -> Result<Str
     write(dir.join("pairs.json"), &serde_json::to_string_pretty(r)?)?;
     write(dir.join("report.md"), &md)?;
     Ok(md)
+}
+
+/// The recording scene against itself, beside the other scene's share (empty without
+/// perturbations).
+fn self_agreement_markdown(r: &KitchenFidelityReport) -> String {
+    if r.self_agreement.is_empty() {
+        return String::new();
+    }
+    let (rec, oth) = (r.config.recorded_in, r.config.other_scene());
+    let mut md = format!(
+        "\n## The recording scene against itself\n\nEvery trajectory replayed again in the {rec} scene with each robot DOF's observed state at the first step offset by ±ε (one servo-target error, nothing else changed). Unperturbed the replay is the recording, so the share of its subtasks a perturbed replay keeps is the most any other simulator's replay can be expected to keep; the {oth} scene's share is beside it.\n\n| ε | loop | credited in the recording | kept | share | the {oth} scene's share | arm divergence at step 50 / 100 / 200 (rad) |\n|---|---|---|---|---|---|---|\n"
+    );
+    for a in &r.self_agreement {
+        let (c, k, _) = agreement(&r.pairs, a.mode);
+        let at = |t: usize| {
+            a.arm_divergence
+                .get(t - 1)
+                .map_or("–".into(), |d| format!("{d:.4}"))
+        };
+        writeln!(
+            md,
+            "| {:e} | {} | {} | {} | {} | {} | {} / {} / {} |",
+            a.epsilon,
+            a.mode.name(),
+            a.credited,
+            a.kept,
+            pct(a.kept, a.credited),
+            pct(k, c),
+            at(50),
+            at(100),
+            at(200)
+        )
+        .expect("String write");
+    }
+    md
 }
 
 /// The collision-geometry section: per link the gaps between the two scenes' shapes, and the
