@@ -12,7 +12,6 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 use simpl::env::{Env, EnvError, Info};
 
 use crate::single::NativeEnv;
@@ -29,7 +28,10 @@ struct Slot {
 pub struct NativeVecEnv {
     /// The environments, and why the last step failed (then every call but reset refuses).
     slots: Mutex<(Vec<Slot>, Option<String>)>,
-    pool: rayon::ThreadPool,
+    /// Threads beside the calling one (none with one worker).
+    pool: Option<rayon::ThreadPool>,
+    /// Threads stepping the environments, the calling one included.
+    workers: usize,
     obs_dim: usize,
     action_dim: usize,
 }
@@ -87,6 +89,46 @@ fn all_ok(results: Vec<Result<Outcome, EnvError>>) -> Result<Vec<Outcome>, (Stri
             })
         })
         .collect()
+}
+
+/// Runs `f` on every slot, in order, split into one contiguous chunk per worker: the calling
+/// thread takes the first and each of the pool's threads one of the rest. The pool has one
+/// thread fewer than the workers, so with two workers an environment always runs on the same
+/// thread (its `mjData` stays in that core's cache) and a step wakes one thread, not one task
+/// per environment; without a pool everything runs on the calling thread.
+fn on_fixed_threads<F>(
+    pool: Option<&rayon::ThreadPool>,
+    workers: usize,
+    slots: &mut [Slot],
+    f: F,
+) -> Vec<Result<Outcome, EnvError>>
+where
+    F: Fn(usize, &mut Slot) -> Result<Outcome, EnvError> + Sync,
+{
+    let run = |first: usize, chunk: &mut [Slot]| -> Vec<Result<Outcome, EnvError>> {
+        chunk
+            .iter_mut()
+            .enumerate()
+            .map(|(i, s)| f(first + i, s))
+            .collect()
+    };
+    let workers = workers.min(slots.len()).max(1);
+    let Some(pool) = pool.filter(|_| workers > 1) else {
+        return run(0, slots);
+    };
+    let size = slots.len().div_ceil(workers);
+    let mut out: Vec<Vec<Result<Outcome, EnvError>>> = Vec::new();
+    out.resize_with(slots.len().div_ceil(size), Vec::new);
+    let mut chunks = slots.chunks_mut(size).zip(out.iter_mut()).enumerate();
+    let (_, (own, own_out)) = chunks.next().expect("at least one environment");
+    let run = &run;
+    pool.in_place_scope(|scope| {
+        for (k, (chunk, o)) in chunks {
+            scope.spawn(move |_| *o = run(k * size, chunk));
+        }
+        *own_out = run(0, own);
+    });
+    out.into_iter().flatten().collect()
 }
 
 impl NativeVecEnv {
@@ -188,13 +230,27 @@ impl NativeVecEnv {
                 )));
             }
         }
-        let mut pool = rayon::ThreadPoolBuilder::new();
-        if threads > 0 {
-            pool = pool.num_threads(threads);
-        }
-        let pool = pool.build().map_err(|e| {
-            PyRuntimeError::new_err(format!("cannot start {threads} worker threads: {e}"))
-        })?;
+        let workers = if threads > 0 {
+            threads
+        } else {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        };
+        // The calling thread is one of the workers.
+        let pool = if workers > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(workers - 1)
+                    .build()
+                    .map_err(|e| {
+                        PyRuntimeError::new_err(format!(
+                            "cannot start {} worker threads: {e}",
+                            workers - 1
+                        ))
+                    })?,
+            )
+        } else {
+            None
+        };
         let taken = envs
             .iter()
             .map(|e| e.take())
@@ -208,6 +264,7 @@ impl NativeVecEnv {
                 None,
             )),
             pool,
+            workers,
             obs_dim: spaces[0].0.dim(),
             action_dim: spaces[0].1.dim(),
         })
@@ -230,17 +287,11 @@ impl NativeVecEnv {
             let mut guard = self.lock()?;
             let (slots, broken) = &mut *guard;
             *broken = None;
-            let results: Vec<Result<Outcome, EnvError>> = self.pool.install(|| {
-                slots
-                    .par_iter_mut()
-                    .enumerate()
-                    .map(|(i, slot)| {
-                        slot.ended = false;
-                        Ok(Outcome::reset(
-                            slot.env.reset(seed.map(|s| s.wrapping_add(i as u64)))?,
-                        ))
-                    })
-                    .collect()
+            let results = on_fixed_threads(self.pool.as_ref(), self.workers, slots, |i, slot| {
+                slot.ended = false;
+                Ok(Outcome::reset(
+                    slot.env.reset(seed.map(|s| s.wrapping_add(i as u64)))?,
+                ))
             });
             all_ok(results).map_err(|(why, err)| {
                 *broken = Some(why);
@@ -285,20 +336,14 @@ impl NativeVecEnv {
                     )));
                 }
             }
-            let results: Vec<Result<Outcome, EnvError>> = self.pool.install(|| {
-                slots
-                    .par_iter_mut()
-                    .zip(rows.par_iter())
-                    .map(|(slot, action)| {
-                        if slot.ended {
-                            slot.ended = false;
-                            return Ok(Outcome::reset(slot.env.reset(None)?));
-                        }
-                        let step = slot.env.step(action)?;
-                        slot.ended = step.done();
-                        Ok(Outcome::step(step))
-                    })
-                    .collect()
+            let results = on_fixed_threads(self.pool.as_ref(), self.workers, slots, |i, slot| {
+                if slot.ended {
+                    slot.ended = false;
+                    return Ok(Outcome::reset(slot.env.reset(None)?));
+                }
+                let step = slot.env.step(&rows[i])?;
+                slot.ended = step.done();
+                Ok(Outcome::step(step))
             });
             all_ok(results).map_err(|(why, err)| {
                 *broken = Some(why);
