@@ -23,7 +23,7 @@ use crate::env::light::{LightMazeEnv, LightParams};
 use crate::env::maze::LayoutError;
 use crate::env::maze::{
     Layout, MazeEnv, MazePhysics, MazeTask, PointMassPhysics, PointMazeEnv, SIMPL_START, Start,
-    point_maze_model,
+    WallGeometry, point_maze_model_with,
 };
 use crate::env::{Env, EnvError};
 use crate::mujoco::{Model, MujocoError};
@@ -52,6 +52,10 @@ pub struct MazeDataConfig {
     /// The simulator the episodes are recorded in.
     #[serde(skip_serializing_if = "MazePhysics::is_mujoco")]
     pub physics: MazePhysics,
+    /// How MuJoCo builds the walls (`merged` is MuJoCo's only: the light simulator's walls
+    /// are squares).
+    #[serde(skip_serializing_if = "WallGeometry::is_cells")]
+    pub walls: WallGeometry,
 }
 
 impl MazeDataConfig {
@@ -59,6 +63,16 @@ impl MazeDataConfig {
     pub fn validate(&self) -> Result<(), MazeDataError> {
         if self.transitions == 0 {
             return Err(InvalidField::new("transitions", "must be at least 1").into());
+        }
+        if !self.physics.is_mujoco() && !self.walls.is_cells() {
+            return Err(InvalidField::new(
+                "walls",
+                format!(
+                    "\"{}\" applies to MuJoCo's maze only; physics \"{}\" has the layout's wall squares",
+                    self.walls, self.physics
+                ),
+            )
+            .into());
         }
         if self.drop_at_most >= self.max_steps {
             return Err(InvalidField::new(
@@ -122,6 +136,7 @@ impl Default for MazeDataConfig {
             action_noise: 0.0,
             waypoint: WaypointConfig::default(),
             physics: MazePhysics::Mujoco,
+            walls: WallGeometry::Cells,
         }
     }
 }
@@ -161,9 +176,10 @@ impl Maze {
         layout: Layout,
         cells: Vec<(usize, usize)>,
         physics: MazePhysics,
+        walls: WallGeometry,
     ) -> Result<Self, MujocoError> {
         let model = match physics {
-            MazePhysics::Mujoco => Some(point_maze_model(&layout)?),
+            MazePhysics::Mujoco => Some(point_maze_model_with(&layout, walls)?),
             MazePhysics::Light => None,
         };
         Ok(Maze {
@@ -188,7 +204,7 @@ impl MazeSource {
     pub fn new(config: MazeDataConfig) -> Result<Self, MazeDataError> {
         config.validate()?;
         let (layout, cells) = config.checked_layout()?;
-        let maze = Maze::new(layout, cells, config.physics)?;
+        let maze = Maze::new(layout, cells, config.physics, config.walls)?;
         Ok(MazeSource { config, maze })
     }
 
@@ -202,7 +218,8 @@ impl MazeSource {
         let layout = random_layout(size, seed).map_err(|e| EnvError::Config(e.to_string()))?;
         // Random layouts are connected: every free cell is reachable.
         let cells = layout.free_cells();
-        let maze = Maze::new(layout, cells, self.config.physics).map_err(EnvError::from)?;
+        let maze = Maze::new(layout, cells, self.config.physics, self.config.walls)
+            .map_err(EnvError::from)?;
         Ok((Some(maze), Some(seed)))
     }
 }

@@ -9,8 +9,8 @@ use super::kitchen::{
 };
 use super::light::{LightMazeEnv, LightParams};
 use super::maze::{
-    AntMazeEnv, AntMazeTask, GoalSet, Layout, MazePhysics, MazeSite, PointMazeEnv, ant_maze_model,
-    point_maze_model,
+    AntMazeEnv, AntMazeTask, GoalSet, Layout, MazePhysics, MazeSite, PointMazeEnv,
+    ant_maze_model_with, point_maze_model_with,
 };
 use super::{BoxSpace, Env, EnvError, EnvKind, Info, Step};
 
@@ -92,6 +92,14 @@ pub enum AnyEnv {
     Ant(Box<AntMazeEnv>),
 }
 
+/// Merged wall boxes are a MuJoCo construction: the light simulator's walls are squares.
+fn light_walls(site: &MazeSite) -> EnvError {
+    EnvError::Config(format!(
+        "walls \"{}\" applies to MuJoCo's maze only; the site asks for physics \"light\", whose walls are the layout's squares",
+        site.walls
+    ))
+}
+
 /// The environments of `tasks`, sharing one compiled model per family; `horizon` > 0
 /// replaces the tasks' own time limit (maze 2000, kitchen 280); kitchen tasks run in
 /// `kitchen_scene`, maze tasks in their site's simulator (the ant has MuJoCo's only).
@@ -106,6 +114,11 @@ pub fn build_envs(
     tasks
         .iter()
         .map(|task| match task {
+            TaskSpec::Maze(_, site)
+                if site.physics == MazePhysics::Light && !site.walls.is_cells() =>
+            {
+                Err(light_walls(site))
+            }
             TaskSpec::Maze(goal, site) if site.physics == MazePhysics::Light => {
                 let mut task = site.task(*goal);
                 if horizon > 0 {
@@ -116,12 +129,13 @@ pub fn build_envs(
                 Ok(AnyEnv::LightMaze(Box::new(env)))
             }
             TaskSpec::Maze(goal, site) => {
-                let (layout, model) = match mazes.get(&site.layout) {
+                let key = (site.layout.clone(), site.walls);
+                let (layout, model) = match mazes.get(&key) {
                     Some(built) => built,
                     None => {
                         let layout = Arc::new(Layout::named(&site.layout)?);
-                        let model = point_maze_model(&layout)?;
-                        mazes.entry(site.layout.clone()).or_insert((layout, model))
+                        let model = point_maze_model_with(&layout, site.walls)?;
+                        mazes.entry(key).or_insert((layout, model))
                     }
                 };
                 let mut task = site.task(*goal);
@@ -136,12 +150,13 @@ pub fn build_envs(
                 site.physics
             ))),
             TaskSpec::Ant(goal, site) => {
-                let (layout, model) = match ants.get(&site.layout) {
+                let key = (site.layout.clone(), site.walls);
+                let (layout, model) = match ants.get(&key) {
                     Some(built) => built,
                     None => {
                         let layout = Layout::named(&site.layout)?;
-                        let model = ant_maze_model(&layout)?;
-                        ants.entry(site.layout.clone()).or_insert((layout, model))
+                        let model = ant_maze_model_with(&layout, site.walls)?;
+                        ants.entry(key).or_insert((layout, model))
                     }
                 };
                 let mut task = AntMazeTask::at_cells(layout, site.start, *goal);

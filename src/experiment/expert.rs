@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use super::preset::ExpertStage;
 use crate::env::maze::{
-    Layout, MazeEnv, MazeTask, PointMassPhysics, PointMazeEnv, point_maze_model,
+    Layout, MazeEnv, MazeTask, PointMassPhysics, PointMazeEnv, point_maze_model_with,
 };
 use crate::env::{Env, EnvError};
 use crate::planner::waypoint::WaypointExpert;
@@ -122,7 +122,7 @@ pub enum ExpertError {
 /// of the stage's list, in parallel.
 pub fn run_expert_stage(stage: &ExpertStage, seed: u64) -> Result<ExpertReport, ExpertError> {
     let layout = Arc::new(Layout::named(&stage.layout).map_err(EnvError::from)?);
-    let model = point_maze_model(&layout).map_err(EnvError::from)?;
+    let model = point_maze_model_with(&layout, stage.walls).map_err(EnvError::from)?;
     let goals = stage.goals.goals().map_err(EnvError::from)?;
     let jobs: Vec<(usize, usize)> = (0..goals.len())
         .flat_map(|g| (0..stage.episodes_per_goal).map(move |r| (g, r)))

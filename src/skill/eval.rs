@@ -15,7 +15,8 @@ use super::frozen::FrozenSkills;
 use crate::config::InvalidField;
 use crate::env::maze::{
     ANT_ACTION_DIM, ANT_CELL_SIZE, AntMazeEnv, AntMazeFrame, AntMazeTask, GoalSet, Layout,
-    MazeSite, MazeTask, PointMazeEnv, SIMPL_START, ant_maze_model, point_maze_model,
+    MazeSite, MazeTask, PointMazeEnv, SIMPL_START, WallGeometry, ant_maze_model_with,
+    point_maze_model_with,
 };
 use crate::env::{Env, EnvError};
 use crate::nn::seeding::standard_normal;
@@ -39,6 +40,9 @@ pub struct SkillEvalConfig {
     /// configs then), checked against the layout.
     #[serde(skip_serializing_if = "is_simpl_target")]
     pub goals: GoalSet,
+    /// How MuJoCo builds the walls (one box per cell, left out of written configs then).
+    #[serde(skip_serializing_if = "WallGeometry::is_cells")]
+    pub walls: WallGeometry,
 }
 
 fn is_simpl_start(start: &[f64; 2]) -> bool {
@@ -94,6 +98,7 @@ impl Default for SkillEvalConfig {
             layout: "simpl-seed0".into(),
             start: SIMPL_START,
             goals: GoalSet::Target,
+            walls: WallGeometry::Cells,
         }
     }
 }
@@ -145,7 +150,7 @@ pub fn maze_arm(
     seed: u64,
 ) -> Result<ArmResult, EnvError> {
     let layout = Arc::new(Layout::named(&config.layout)?);
-    let model = point_maze_model(&layout)?;
+    let model = point_maze_model_with(&layout, config.walls)?;
     // An image artefact draws its views in this maze.
     let in_maze = skills.filter(|s| s.needs_maze()).map(|s| {
         let mut copy = s.duplicate();
@@ -187,7 +192,7 @@ pub fn ant_arm(
     seed: u64,
 ) -> Result<ArmResult, EnvError> {
     let layout = Layout::named(&config.layout)?;
-    let model = ant_maze_model(&layout)?;
+    let model = ant_maze_model_with(&layout, config.walls)?;
     let task = AntMazeTask {
         horizon: config.horizon,
         terminate_on_success: false,

@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::layout::Layout;
+use super::walls::WallGeometry;
 
 /// Where an episode starts, before the reset noise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -102,6 +103,9 @@ pub struct MazeSite {
     /// The simulator the tasks run in.
     #[serde(skip_serializing_if = "MazePhysics::is_mujoco")]
     pub physics: MazePhysics,
+    /// How MuJoCo builds the walls (the light simulator has wall squares either way).
+    #[serde(skip_serializing_if = "WallGeometry::is_cells")]
+    pub walls: WallGeometry,
 }
 
 impl Default for MazeSite {
@@ -110,6 +114,7 @@ impl Default for MazeSite {
             layout: "simpl-seed0".into(),
             start: SIMPL_START,
             physics: MazePhysics::Mujoco,
+            walls: WallGeometry::Cells,
         }
     }
 }

@@ -11,7 +11,20 @@ use super::layout::Layout;
 pub(crate) const WALL_MARKER: &str = "<!--WALLS-->";
 
 /// How a layout's walls become boxes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum WallGeometry {
     /// One box per wall cell, named `wall_<row>_<col>` (D4RL's construction; every committed
@@ -22,6 +35,27 @@ pub enum WallGeometry {
     /// `wall_<row>_<col>_<rows>x<cols>`: the same occupied space without the seams between
     /// neighbouring cells' boxes.
     Merged,
+}
+
+impl WallGeometry {
+    /// One box per cell (the default); lets configs leave the field out when it holds.
+    pub fn is_cells(&self) -> bool {
+        *self == WallGeometry::Cells
+    }
+
+    /// Lower-case name, as the CLI and configs spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            WallGeometry::Cells => "cells",
+            WallGeometry::Merged => "merged",
+        }
+    }
+}
+
+impl std::fmt::Display for WallGeometry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// A rectangle of wall cells: rows `row..row + rows`, columns `col..col + cols`.

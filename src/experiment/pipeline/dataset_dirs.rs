@@ -71,16 +71,22 @@ pub fn dataset_dir(config: &MazeDataConfig) -> PathBuf {
     } else {
         format!("-{}", config.physics)
     };
+    let walls = if config.walls.is_cells() {
+        String::new()
+    } else {
+        format!("-{}", config.walls)
+    };
     let spelt = |c: &MazeDataConfig| MazeDataConfig {
         layout: String::new(),
         seed: 0,
         transitions: 0,
         action_noise: 0.0,
         physics: Default::default(),
+        walls: Default::default(),
         ..c.clone()
     };
     PathBuf::from("datasets/generated").join(format!(
-        "maze-{}-{}-s{}{noise}{physics}{}",
+        "maze-{}-{}-s{}{noise}{physics}{walls}{}",
         config.layout,
         config.transitions,
         config.seed,

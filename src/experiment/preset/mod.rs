@@ -17,7 +17,7 @@ use crate::config::InvalidField;
 use crate::data::ant::AntDataConfig;
 use crate::data::kitchen::KitchenDataConfig;
 use crate::data::maze::{MazeDataConfig, MazeDataError};
-use crate::env::maze::GoalSet;
+use crate::env::maze::{GoalSet, WallGeometry};
 use crate::meta::MetaConfig;
 use crate::planner::waypoint::WaypointConfig;
 use crate::skill::eval::SkillEvalConfig;
@@ -88,6 +88,9 @@ pub struct ExpertStage {
     pub threads: usize,
     /// The waypoint controller's gains and thresholds.
     pub waypoint: WaypointConfig,
+    /// How MuJoCo builds the walls (one box per cell, left out of written configs then).
+    #[serde(skip_serializing_if = "WallGeometry::is_cells")]
+    pub walls: WallGeometry,
 }
 
 impl Default for ExpertStage {
@@ -98,6 +101,7 @@ impl Default for ExpertStage {
             episodes_per_goal: 1,
             threads: 0,
             waypoint: WaypointConfig::default(),
+            walls: WallGeometry::Cells,
         }
     }
 }
@@ -350,23 +354,7 @@ impl Preset {
         if self.stages.is_empty() {
             return Err(bad("stages", "must list at least one stage".into()));
         }
-        // Only the point maze has a lightweight simulator: refused here, not hours later.
-        if self.env != EnvKind::Maze {
-            for (field, physics) in [
-                ("data.physics", self.data.physics),
-                ("meta.maze.physics", self.meta.maze.physics),
-                ("target.maze.physics", self.target.maze.physics),
-            ] {
-                if !physics.is_mujoco() {
-                    return Err(bad(
-                        field,
-                        format!(
-                            "\"{physics}\": only the point maze has a lightweight simulator; the kitchen and the ant maze run in MuJoCo"
-                        ),
-                    ));
-                }
-            }
-        }
+        self.validate_simulators().map_err(invalid)?;
         self.skills
             .validate()
             .map_err(|e| invalid(e.within("skills")))?;
@@ -482,5 +470,6 @@ fn available_presets() -> Vec<String> {
 }
 
 mod ant;
+mod simulators;
 #[cfg(test)]
 mod tests;
