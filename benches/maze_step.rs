@@ -48,12 +48,9 @@ fn bench(c: &mut Criterion) {
     let shared = point_maze_model(&layout).unwrap();
     let many: Vec<_> = (0..MANY as u64)
         .map(|seed| {
-            let env = PointMazeEnv::with_model(
-                shared.clone(),
-                layout.clone(),
-                MazeTask::simpl(goal),
-            )
-            .unwrap();
+            let env =
+                PointMazeEnv::with_model(shared.clone(), layout.clone(), MazeTask::simpl(goal))
+                    .unwrap();
             EnvDriver::new(env, seed)
         })
         .collect();
