@@ -24,6 +24,24 @@ impl Preset {
                 }
             }
         }
+        // The ant's dataset and controller are recorded on cell boxes (`ant_data` has no walls
+        // setting), and merged boxes slow the ant down (docs/performance.md).
+        if self.env == EnvKind::Ant {
+            for (field, walls) in [
+                ("meta.maze.walls", self.meta.maze.walls),
+                ("target.maze.walls", self.target.maze.walls),
+                ("skill_eval.walls", self.skill_eval.walls),
+            ] {
+                if !walls.is_cells() {
+                    return Err(InvalidField::new(
+                        field,
+                        format!(
+                            "\"{walls}\": the ant maze runs on cell boxes only (its dataset is recorded on them)"
+                        ),
+                    ));
+                }
+            }
+        }
         for (field, physics, walls) in [
             ("data", self.data.physics, self.data.walls),
             ("meta.maze", self.meta.maze.physics, self.meta.maze.walls),

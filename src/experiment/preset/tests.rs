@@ -496,4 +496,9 @@ fn the_merged_walls_preset_is_maze_quick_with_merged_walls_everywhere() {
     light.meta.maze.walls = Merged;
     let e = light.validate(Path::new("p.toml")).unwrap_err().to_string();
     assert!(e.contains("meta.maze.walls") && e.contains("light"), "{e}");
+    // The ant's data is recorded on cell boxes: merged ones for its later phases are refused.
+    let mut ant = Preset::load("ant-quick").unwrap();
+    ant.target.maze.walls = Merged;
+    let e = ant.validate(Path::new("p.toml")).unwrap_err().to_string();
+    assert!(e.contains("target.maze.walls") && e.contains("ant"), "{e}");
 }

@@ -83,7 +83,8 @@ pub fn replay(
     mode: Loop,
     hold: usize,
 ) -> Result<Replay, EnvError> {
-    replay_offset(scene, episode, task, mode, hold, &[0.0; ROBOT_DOFS])
+    // x + (−0.0) is x for every x, −0.0 included.
+    replay_offset(scene, episode, task, mode, hold, &[-0.0; ROBOT_DOFS])
 }
 
 /// [`replay`] with `offset` added to the observed robot state of the first step only: one
@@ -113,7 +114,6 @@ pub fn replay_offset(
             }
         };
         if t == 0 {
-            // Adding zeros leaves every value as it was, so `replay` is unchanged.
             for (o, d) in observed.iter_mut().zip(offset) {
                 *o += d;
             }
