@@ -473,3 +473,5 @@ mod ant;
 mod simulators;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod walls_tests;
