@@ -42,8 +42,8 @@ impl Preset {
                 }
             }
         }
+        // `[data]`'s own validation refuses the pair there.
         for (field, physics, walls) in [
-            ("data", self.data.physics, self.data.walls),
             ("meta.maze", self.meta.maze.physics, self.meta.maze.walls),
             (
                 "target.maze",
